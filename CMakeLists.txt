@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.25)
+project(remarl VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Recursive reasoning for multi-agent policy gradients (header-only C++20)")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# ---- The library: header-only, needs Eigen alone ---------------------------------------------
+add_library(remarl INTERFACE)
+add_library(remarl::remarl ALIAS remarl)
+target_include_directories(remarl INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(remarl INTERFACE cxx_std_20)
+target_link_libraries(remarl INTERFACE Eigen3::Eigen)
+
+option(REMARL_BUILD_TESTS "Build the Catch2 tests" ${PROJECT_IS_TOP_LEVEL})
+option(REMARL_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
+option(REMARL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
+option(REMARL_WITH_MUJOCO "Multi-agent MuJoCo environments (needs libmujoco-dev)" ON)
+option(REMARL_NATIVE "Compile the project's own programs for this host's vector units (-march=native)" ON)
+option(REMARL_WERROR "Treat warnings as errors in the project's own programs" OFF)
+option(REMARL_SANITIZE "Build the project's own programs with AddressSanitizer and UBSan" OFF)
+
+# ---- Optional MuJoCo part (remarl::mujoco) -----------------------------------------------------
+include(cmake/RemarlMujoco.cmake)
+
+# ---- Flags for the project's own programs only (never exported) --------------------------------
+add_library(remarl_warnings INTERFACE)
+target_compile_options(remarl_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  $<$<BOOL:${REMARL_WERROR}>:-Werror>
+  $<$<BOOL:${REMARL_NATIVE}>:-march=native>
+  $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>)
+target_link_options(remarl_warnings INTERFACE
+  $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined>)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEVEL)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+if(REMARL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(REMARL_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(REMARL_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+# ---- Install and package config ----------------------------------------------------------------
+install(TARGETS remarl EXPORT remarlTargets)
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT remarlTargets NAMESPACE remarl:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)
+configure_package_config_file(cmake/remarlConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/remarlConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/remarlConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/remarlConfig.cmake ${PROJECT_BINARY_DIR}/remarlConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)

@@ -1,0 +1,12 @@
+# Google Benchmark programs (Debian libbenchmark-dev). Each lives in benchmarks/<name>/.
+find_package(benchmark QUIET)
+if(NOT benchmark_FOUND)
+  message(STATUS "remarl: Google Benchmark not found (apt-get install libbenchmark-dev): benchmarks OFF")
+  return()
+endif()
+file(GLOB _remarl_bench_dirs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+list(SORT _remarl_bench_dirs)
+foreach(_f IN LISTS _remarl_bench_dirs)
+  get_filename_component(_d ${_f} DIRECTORY)
+  add_subdirectory(${_d})
+endforeach()

@@ -1,0 +1,9 @@
+// remarl/remarl.hpp — umbrella header: everything except the MuJoCo part (remarl/mujoco.hpp).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_REMARL_HPP
+#define REMARL_REMARL_HPP
+
+#include "remarl/core.hpp"
+#include "remarl/concepts/multi_agent_env.hpp"
+
+#endif  // REMARL_REMARL_HPP

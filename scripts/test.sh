@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The test job: installs what is missing, then builds and runs the whole test suite three times:
+#  1. Release (warnings as errors, every optional part on, header self-containment check);
+#  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer;
+#  3. Release configured without MuJoCo, which must still configure, build and pass.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/deps.sh
+jobs=$(nproc)
+ctest_args=(--output-on-failure -j "$jobs" --timeout 900)
+
+echo "== remarl tests: Release =="
+cmake -S . -B build/ci-release -DCMAKE_BUILD_TYPE=Release -DREMARL_WERROR=ON
+cmake --build build/ci-release -j "$jobs"
+ctest --test-dir build/ci-release "${ctest_args[@]}"
+
+echo "== remarl tests: Debug + ASan/UBSan =="
+cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
+  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF
+cmake --build build/ci-sanitize -j "$jobs"
+ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE 'package'
+
+echo "== remarl tests: Release without MuJoCo =="
+cmake -S . -B build/ci-nomujoco -DCMAKE_BUILD_TYPE=Release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WERROR=ON \
+  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF
+cmake --build build/ci-nomujoco -j "$jobs"
+ctest --test-dir build/ci-nomujoco "${ctest_args[@]}" -LE 'learning'

@@ -1,0 +1,10 @@
+cmake_minimum_required(VERSION 3.25)
+project(remarl_consumer LANGUAGES CXX)
+# Either through an installed package (find_package) or a source tree (add_subdirectory).
+if(REMARL_CONSUMER_SOURCE_DIR)
+  add_subdirectory(${REMARL_CONSUMER_SOURCE_DIR} remarl)
+else()
+  find_package(remarl 0.1 REQUIRED)
+endif()
+add_executable(remarl_consumer main.cpp)
+target_link_libraries(remarl_consumer PRIVATE remarl::remarl)

@@ -1,0 +1,17 @@
+// A user's program: takes remarl in through CMake and uses a few of its parts.
+#include <remarl/remarl.hpp>
+
+#include <cstdio>
+
+int main() {
+  remarl::Rng rng = remarl::Rng::stream(42, 7);
+  remarl::Vector x = remarl::Vector::Zero(4);
+  for (remarl::Index i = 0; i < x.size(); ++i) x[i] = static_cast<float>(rng.uniform());
+  try {
+    remarl::check_shape(x, 3, 1, "consumer", "x");
+    return 1;  // must have thrown
+  } catch (const remarl::Error& e) {
+    std::printf("remarl %s consumer ok: %s\n", remarl::kVersion, e.what());
+  }
+  return 0;
+}
