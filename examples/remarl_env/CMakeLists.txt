@@ -1,0 +1,18 @@
+# remarl-env: inspect and exercise the bundled environments from the command line.
+# Each environment family lives in its own source file; the MuJoCo family only when MuJoCo is on.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+set(_sources main.cpp)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/smax_family.cpp)
+  list(APPEND _sources smax_family.cpp)
+  set(_defs REMARL_ENV_HAVE_SMAX=1)
+endif()
+add_executable(remarl-env ${_sources})
+target_link_libraries(remarl-env PRIVATE remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(REMARL_HAVE_MUJOCO AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mujoco_family.cpp)
+  target_sources(remarl-env PRIVATE mujoco_family.cpp)
+  target_link_libraries(remarl-env PRIVATE remarl::mujoco)
+  list(APPEND _defs REMARL_ENV_HAVE_MUJOCO=1)
+endif()
+target_compile_definitions(remarl-env PRIVATE ${_defs})
+install(TARGETS remarl-env)
