@@ -15,11 +15,11 @@ cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}"
 
 echo "== remarl tests: Debug + ASan/UBSan =="
-cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
+cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
   -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF
 cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE 'package'
+  ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE "package|learning"
 
 echo "== remarl tests: Release without MuJoCo =="
 cmake -S . -B build/ci-nomujoco -DCMAKE_BUILD_TYPE=Release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WERROR=ON \

@@ -161,3 +161,23 @@ TEST_CASE("parallel_for rethrows a worker's exception", "[unit][core][parallel]"
   CHECK(std::accumulate(hit.begin(), hit.end(), 0) == 10);
   CHECK_THROWS_AS(remarl::ThreadPool(0), remarl::Error);
 }
+
+#include "alloc_counter.hpp"
+
+TEST_CASE("the allocation counter sees heap allocations", "[unit][core][no-malloc]") {
+  remarl_test::AllocationScope scope;
+  std::vector<int> v(1000, 3);  // one allocation the optimiser cannot elide (it escapes below)
+  CHECK(scope.count() == 1);
+  CHECK(v[999] == 3);
+  remarl::ThreadPool pool(2);
+  std::vector<double> out(100);
+  remarl::parallel_for(&pool, 100, [&](Index b, Index e) {  // warm-up
+    for (Index i = b; i < e; ++i) out[static_cast<std::size_t>(i)] = 1.0;
+  });
+  remarl_test::AllocationScope steady;
+  for (int rep = 0; rep < 100; ++rep)
+    remarl::parallel_for(&pool, 100, [&](Index b, Index e) {
+      for (Index i = b; i < e; ++i) out[static_cast<std::size_t>(i)] += 1.0;
+    });
+  CHECK(steady.count() == 0);  // parallel_for itself never allocates
+}

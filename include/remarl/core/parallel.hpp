@@ -7,7 +7,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <exception>
-#include <functional>
+#include <type_traits>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -50,14 +50,18 @@ class ThreadPool {
 
   /// Runs `body(thread_index)` once on each of the `num_threads()` threads and waits for all.
   /// The first exception thrown by any body is rethrown here after every thread finished.
-  void run(const std::function<void(int)>& body) {
+  /// Never allocates (the body is passed by reference, not wrapped in std::function).
+  template <class Body>
+  void run(Body&& body) {
     if (num_threads_ == 1) {
       body(0);
       return;
     }
     std::lock_guard<std::mutex> serial(run_mutex_);  // one run at a time per pool
     error_ = nullptr;
-    body_ = &body;
+    using B = std::remove_reference_t<Body>;
+    context_ = const_cast<void*>(static_cast<const void*>(&body));
+    trampoline_ = [](void* ctx, int t) { (*static_cast<B*>(ctx))(t); };
     pending_.store(num_threads_ - 1, std::memory_order_relaxed);
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -68,14 +72,14 @@ class ThreadPool {
     // Workers finish in microseconds for environment steps: spin briefly before yielding.
     for (int spin = 0; pending_.load(std::memory_order_acquire) != 0; ++spin)
       if (spin > 2000) std::this_thread::yield();
-    body_ = nullptr;
+    context_ = nullptr;
     if (error_) std::rethrow_exception(error_);
   }
 
  private:
   void invoke(int t) {
     try {
-      (*body_)(t);
+      trampoline_(context_, t);
     } catch (...) {
       std::lock_guard<std::mutex> lock(error_mutex_);
       if (!error_) error_ = std::current_exception();
@@ -106,7 +110,8 @@ class ThreadPool {
   std::condition_variable cv_;
   std::atomic<std::uint64_t> generation_{0};
   std::atomic<int> pending_{0};
-  const std::function<void(int)>* body_ = nullptr;
+  void* context_ = nullptr;
+  void (*trampoline_)(void*, int) = nullptr;
   std::exception_ptr error_;
   bool stop_ = false;
 };
