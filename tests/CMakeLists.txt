@@ -71,3 +71,13 @@ add_test(NAME package:add_subdirectory
                     -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
     --test-command remarl_consumer)
 set_tests_properties(package:add_subdirectory PROPERTIES LABELS package)
+if(REMARL_HAVE_MUJOCO)
+  add_test(NAME package:find_package_mujoco
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+      ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_mujoco ${CMAKE_CURRENT_BINARY_DIR}/package/find_package_mujoco
+      --build-generator ${CMAKE_GENERATOR}
+      --build-options -DCMAKE_PREFIX_PATH=${_pkg_prefix} -DCMAKE_BUILD_TYPE=Release
+                      -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+      --test-command remarl_consumer_mujoco)
+  set_tests_properties(package:find_package_mujoco PROPERTIES FIXTURES_REQUIRED remarl_installed LABELS package)
+endif()

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.25)
+project(remarl_consumer_mujoco LANGUAGES CXX)
+find_package(remarl 0.1 REQUIRED COMPONENTS mujoco)
+add_executable(remarl_consumer_mujoco main.cpp)
+target_link_libraries(remarl_consumer_mujoco PRIVATE remarl::mujoco)
