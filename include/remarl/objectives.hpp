@@ -1,0 +1,10 @@
+// remarl/objectives.hpp — the objectives layer: GAE, PPO losses, ImportanceRatio.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_OBJECTIVES_HPP
+#define REMARL_OBJECTIVES_HPP
+
+#include "remarl/objectives/gae.hpp"
+#include "remarl/objectives/importance_ratio.hpp"
+#include "remarl/objectives/ppo_loss.hpp"
+
+#endif  // REMARL_OBJECTIVES_HPP
