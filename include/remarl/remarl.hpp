@@ -5,5 +5,7 @@
 
 #include "remarl/core.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/envs/smax.hpp"
+#include "remarl/recursion.hpp"
 
 #endif  // REMARL_REMARL_HPP

@@ -1,0 +1,133 @@
+// remarl/concepts/learner.hpp — the Learner contract that Recursion<K, Learner> and gsppm need.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_CONCEPTS_LEARNER_HPP
+#define REMARL_CONCEPTS_LEARNER_HPP
+
+#include <cmath>
+#include <concepts>
+#include <type_traits>
+
+#include <Eigen/Core>
+
+namespace remarl {
+
+/// @file
+/// A *learner* owns every agent's parameters and optimiser state and runs one full update of
+/// its algorithm (all epochs and minibatches, or one gradient step) on its current data, with
+/// every agent responding to the non-self policies it is handed (design.md, "Learner concept").
+/// Skeleton (one comment per member; see docs/recursion.md for a complete 30-line learner):
+/// @code
+/// struct MyLearner {
+///   using State = ...;     // params + optimiser moments + counters (+ any RNG used in update)
+///   using Policies = ...;  // what the others respond to, e.g. the actors' flat parameters
+///   const State& state() const;          // a copyable snapshot (a reference avoids a copy)
+///   void restore(const State& s);        // state() == s afterwards, bit for bit
+///   const Policies& policies() const;    // the current policies of all agents
+///   Stats update(const Policies& p);     // agent i steps against p's non-self part (eq. 1-2)
+///   // optional: void begin_update();  void end_update();   (called once per Recursion::update)
+///   // optional: double distance(const Policies& a, const Policies& b) const;
+/// };
+/// @endcode
+/// Each requirement is its own named concept, so a compiler names the one that is missing
+/// ("required for the satisfaction of 'HasRestore<L>' ... 'l.restore(s)' is invalid").
+
+/// `L::State` exists and `state()` (const) returns a snapshot: parameters, optimiser moments,
+/// step counters and any RNG the update draws from. Returning `const State&` avoids a copy.
+template <class L>
+concept HasState = requires(const L& cl) {
+  typename L::State;
+  requires std::copy_constructible<typename L::State>;
+  { cl.state() } -> std::convertible_to<typename L::State>;
+};
+
+/// `restore(s)` puts the learner back exactly in snapshot `s` (level k restarts from it).
+template <class L>
+concept HasRestore = requires(L& l, const typename L::State& s) { l.restore(s); };
+
+/// `L::Policies` exists and `policies()` (const) returns what the other agents respond to
+/// (for PPO: the actor's flat parameter vector). Recursion keeps one copy per level.
+template <class L>
+concept HasPolicies = requires(const L& cl) {
+  typename L::Policies;
+  requires std::copy_constructible<typename L::Policies>;
+  { cl.policies() } -> std::convertible_to<typename L::Policies>;
+};
+
+/// `update(p)` runs the algorithm's full update with every agent i responding to the non-self
+/// part of `p` (at level 1, `p` is the pre-update policies). It may return a stats value.
+template <class L>
+concept HasUpdate = requires(L& l, const typename L::Policies& p) { l.update(p); };
+
+/// The contract of Recursion<K, Learner> and gsppm (design.md). See the file comment above.
+template <class L>
+concept Learner = HasState<L> && HasRestore<L> && HasPolicies<L> && HasUpdate<L>;
+
+/// The optional hook `begin_update()`, called once before the first level.
+template <class L>
+concept HasBeginUpdate = requires(L& l) { l.begin_update(); };
+
+/// The optional hook `end_update()`, called once after the last level (a PPO learner updates
+/// its critic there: critics are updated once per iteration, only actors recurse).
+template <class L>
+concept HasEndUpdate = requires(L& l) { l.end_update(); };
+
+/// Customisation point 1 for the level step size: a member `distance(a, b)` returning
+/// `||a - b||` (as a double) between two `Policies` values.
+template <class L>
+concept HasMemberDistance =
+    HasPolicies<L> && requires(const L& cl, const typename L::Policies& a) {
+      { cl.distance(a, a) } -> std::convertible_to<double>;
+    };
+
+/// Customisation point 2: a free function `policy_distance(a, b)` found by argument-dependent
+/// lookup (declare it in the namespace of your Policies type).
+template <class L>
+concept HasAdlDistance = HasPolicies<L> && requires(const typename L::Policies& a) {
+  { policy_distance(a, a) } -> std::convertible_to<double>;
+};
+
+namespace detail {
+template <class T>
+inline constexpr bool kIsEigenDense = std::is_base_of_v<Eigen::DenseBase<T>, T>;
+}  // namespace detail
+
+/// Default: an Eigen dense `Policies` (vector or matrix) uses the 2-norm of the difference,
+/// accumulated in double; a plain arithmetic `Policies` uses the absolute difference.
+template <class L>
+concept HasDefaultDistance = HasPolicies<L> && (detail::kIsEigenDense<typename L::Policies> ||
+                                                std::is_arithmetic_v<typename L::Policies>);
+
+/// Recursion can measure `||theta^(k) - theta^(k-1)||` for this learner's policies.
+template <class L>
+concept HasPolicyDistance = HasMemberDistance<L> || HasAdlDistance<L> || HasDefaultDistance<L>;
+
+/// `||a - b||` between two policies of learner `l`, in double. Order of preference: the
+/// member `l.distance(a, b)`, then ADL `policy_distance(a, b)`, then the Eigen / arithmetic
+/// default. A Policies type with none of these is rejected by a static_assert with a sentence.
+template <class L>
+[[nodiscard]] double policy_distance_of(const L& l, const typename L::Policies& a,
+                                        const typename L::Policies& b) {
+  using P = typename L::Policies;
+  if constexpr (HasMemberDistance<L>) {
+    return static_cast<double>(l.distance(a, b));
+  } else if constexpr (HasAdlDistance<L>) {
+    return static_cast<double>(policy_distance(a, b));
+  } else if constexpr (detail::kIsEigenDense<P>) {
+    // Cast before subtracting so float parameters lose nothing; a lazy expression, no temporary.
+    return std::sqrt((a.template cast<double>() - b.template cast<double>()).squaredNorm());
+  } else if constexpr (std::is_arithmetic_v<P>) {
+    return std::abs(static_cast<double>(a) - static_cast<double>(b));
+  } else {
+    static_assert(HasPolicyDistance<L>,
+                  "remarl::Recursion: cannot measure the level step ||theta^(k) - theta^(k-1)|| "
+                  "for Learner::Policies. Make Policies an Eigen vector, or give the learner a "
+                  "member `double distance(const Policies& a, const Policies& b) const`, or "
+                  "declare `double policy_distance(const Policies&, const Policies&)` in the "
+                  "namespace of Policies (found by ADL). See docs/recursion.md#distance.");
+    return 0.0;
+  }
+}
+
+}  // namespace remarl
+
+#endif  // REMARL_CONCEPTS_LEARNER_HPP

@@ -1,0 +1,237 @@
+// remarl/recursion/recursion.hpp — Recursion<K, Learner>: k levels of recursive reasoning (paper §4, §6).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_RECURSION_RECURSION_HPP
+#define REMARL_RECURSION_RECURSION_HPP
+
+#include <concepts>
+#include <optional>
+#include <type_traits>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "remarl/concepts/learner.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/types.hpp"
+
+namespace remarl {
+
+namespace detail {
+
+/// `T`, or `std::monostate` where `T` is void (a learner whose update returns nothing).
+template <class T>
+using StatsSlot = std::conditional_t<std::is_void_v<T>, std::monostate, std::decay_t<T>>;
+
+/// Assigns into an optional, reusing the stored object's memory when it is copy-assignable.
+template <class T, class U>
+void assign_into(std::optional<T>& slot, const U& value) {
+  if constexpr (std::is_copy_assignable_v<T>) {
+    if (slot) {
+      *slot = value;
+      return;
+    }
+  }
+  slot.emplace(value);
+}
+
+/// The return type of the optional `end_update()` hook (void when absent).
+template <class L, bool = HasEndUpdate<L>>
+struct EndUpdateResult {
+  using type = void;
+};
+template <class L>
+struct EndUpdateResult<L, true> {
+  using type = decltype(std::declval<L&>().end_update());
+};
+
+/// Calls the optional `begin_update()` hook.
+template <class L>
+void call_begin_update(L& learner) {
+  if constexpr (HasBeginUpdate<L>) learner.begin_update();
+}
+
+}  // namespace detail
+
+/// What one `Recursion::update()` did, level by level.
+/// @tparam Stats     what the learner's `update` returns per level (`std::monostate` if void)
+/// @tparam EndStats  what the optional `end_update()` hook returns (`std::monostate` if void / absent)
+template <class Stats, class EndStats>
+struct RecursionReport {
+  /// Number of levels run (K).
+  int levels = 0;
+  /// `step_sizes[k-1] = ||theta^(k) - theta^(k-1)||` in double (Theorem 6.2 bounds these);
+  /// level 0 is the policies the update responded to first (the pre-update policies).
+  std::vector<double> step_sizes;
+  /// `stats[k-1]` is level k's return value; empty when the learner's update returns void.
+  std::vector<Stats> stats;
+  /// The value returned by `end_update()`, when that hook exists and returns one.
+  EndStats end_stats{};
+};
+
+/// K levels of recursive reasoning around any Learner (paper eq. 1-2 and §6, design.md).
+///
+/// Level 1 is the plain algorithm: every agent steps against the others' pre-update policies.
+/// Level k restarts from the SAME parameters and optimiser state as level 1 (one `State`
+/// snapshot, restored before each level) and responds to the level-(k-1) policies:
+/// `theta_i^(k) = theta_i + eta * grad_i J_i(theta_i, theta_-i^(k-1))`. No new data is
+/// collected between levels. `update()` runs
+/// @code
+/// begin_update();                       // optional hook
+/// s0 = state(); prev = policies();      // level 0
+/// for k in 1..K: restore(s0); stats_k = update(prev);
+///                step_k = ||policies() - prev||; prev = policies();
+/// end_update();                         // optional hook
+/// @endcode
+/// (level 1 skips its restore, which is a no-op, and K == 1 takes no snapshot at all, so
+/// `Recursion<1, L>` is `L`'s own update, bit for bit). A Recursion is itself a Learner
+/// (same State and Policies), so the paper's names read as aliases:
+/// `using Mappo = Recursion<1, PpoLearner>; using ReMappo = Recursion<2, PpoLearner>;`.
+///
+/// @tparam K        levels at compile time (>= 1), or `remarl::Dynamic` for a run-time count
+///                  given first to the constructor
+/// @tparam Learner  any type modelling remarl::Learner (concepts/learner.hpp)
+template <int K, Learner L>
+class Recursion {
+  static_assert(K >= 1 || K == Dynamic,
+                "remarl::Recursion<K, Learner>: K counts reasoning levels and must be >= 1; K == 1 "
+                "is the plain (non-recursive) update of Learner, K == 2 the paper's Re- variant. "
+                "Use remarl::Dynamic to choose the level count at run time.");
+  static_assert(HasPolicyDistance<L>,
+                "remarl::Recursion<K, Learner>: cannot measure ||theta^(k) - theta^(k-1)|| for "
+                "Learner::Policies. Make Policies an Eigen vector, or give the learner a member "
+                "`double distance(const Policies&, const Policies&) const`, or declare a free "
+                "`double policy_distance(const Policies&, const Policies&)` found by ADL.");
+
+ public:
+  /// The wrapped learner type.
+  using Inner = L;
+  /// Same snapshot and policy types as the wrapped learner, so a Recursion is a Learner too.
+  using State = typename L::State;
+  using Policies = typename L::Policies;
+  /// What the learner's update returns per level (`std::monostate` when it returns void).
+  using LevelStats = detail::StatsSlot<decltype(std::declval<L&>().update(std::declval<const Policies&>()))>;
+  /// What the optional `end_update()` hook returns (`std::monostate` when void or absent).
+  using EndStats = detail::StatsSlot<typename detail::EndUpdateResult<L>::type>;
+  using Report = RecursionReport<LevelStats, EndStats>;
+
+  /// True for `Recursion<remarl::Dynamic, Learner>`.
+  static constexpr bool kDynamic = (K == Dynamic);
+  /// True when the learner's update returns a value (collected in `Report::stats`).
+  static constexpr bool kHasLevelStats =
+      !std::is_void_v<decltype(std::declval<L&>().update(std::declval<const Policies&>()))>;
+
+  /// Builds the owned learner from `args` (compile-time K).
+  template <class... Args>
+    requires(!kDynamic && std::constructible_from<L, Args...>)
+  explicit Recursion(Args&&... args) : learner_(std::forward<Args>(args)...) {
+    reserve(K);
+  }
+
+  /// Builds the owned learner from `args`; `levels` (>= 1) is the run-time level count.
+  /// @throws remarl::Error when `levels < 1`.
+  template <class... Args>
+    requires(kDynamic && std::constructible_from<L, Args...>)
+  explicit Recursion(int levels, Args&&... args) : learner_(std::forward<Args>(args)...) {
+    set_levels(levels);
+  }
+
+  /// The owned learner (to collect data into it, read its parameters, checkpoint it).
+  [[nodiscard]] L& learner() noexcept { return learner_; }
+  [[nodiscard]] const L& learner() const noexcept { return learner_; }
+
+  /// Levels per update: K, or the run-time count.
+  [[nodiscard]] int levels() const noexcept {
+    if constexpr (kDynamic) {
+      return levels_;
+    } else {
+      return K;
+    }
+  }
+
+  /// Changes the run-time level count (Dynamic only). @throws remarl::Error when `k < 1`.
+  void set_levels(int k)
+    requires kDynamic
+  {
+    REMARL_CHECK(k >= 1, "remarl::Recursion<Dynamic, Learner>: the level count must be >= 1 (", k,
+                 " vs >= 1). Level 1 is the plain update; pass 2 for one level of recursive "
+                 "reasoning. See docs/recursion.md.");
+    levels_ = k;
+    reserve(k);
+  }
+
+  /// The learner's snapshot (Learner contract).
+  [[nodiscard]] decltype(auto) state() const { return learner_.state(); }
+  /// Restores the learner's snapshot (Learner contract).
+  void restore(const State& s) { learner_.restore(s); }
+  /// The learner's current policies (Learner contract).
+  [[nodiscard]] decltype(auto) policies() const { return learner_.policies(); }
+  /// `||a - b||` as the learner measures it (member, ADL or Eigen default; concepts/learner.hpp).
+  [[nodiscard]] double distance(const Policies& a, const Policies& b) const {
+    return policy_distance_of(learner_, a, b);
+  }
+
+  /// One update with `levels()` levels, level 1 responding to the current policies.
+  /// @return the report, owned by this object and valid until the next update.
+  /// When K >= 2 and a level throws, the learner is restored to its pre-update snapshot.
+  const Report& update() { return run(learner_.policies()); }
+
+  /// As update(), but level 1 responds to `respond_to` instead of the current policies
+  /// (this makes a Recursion a Learner; `update()` is `update(policies())`).
+  const Report& update(const Policies& respond_to) { return run(respond_to); }
+
+  /// The report of the last update (empty before the first).
+  [[nodiscard]] const Report& last_report() const noexcept { return report_; }
+
+ private:
+  void reserve(int k) {
+    report_.step_sizes.reserve(static_cast<std::size_t>(k));
+    if constexpr (kHasLevelStats) report_.stats.reserve(static_cast<std::size_t>(k));
+  }
+
+  const Report& run(const Policies& respond_to) {
+    detail::call_begin_update(learner_);
+    const int k_max = levels();
+    const bool snapshot = k_max > 1;
+    if (snapshot) detail::assign_into(s0_, learner_.state());
+    detail::assign_into(prev_, respond_to);  // copied before any level changes the learner
+    report_.levels = k_max;
+    report_.step_sizes.clear();
+    report_.stats.clear();
+    try {
+      for (int k = 1; k <= k_max; ++k) {
+        // Level k is one step from theta: same parameters and optimiser moments as level 1.
+        if (k > 1) learner_.restore(*s0_);
+        // theta_i^(k) = theta_i + eta * grad_i J_i(theta_i, theta_-i^(k-1))
+        if constexpr (kHasLevelStats) {
+          report_.stats.push_back(learner_.update(*prev_));
+        } else {
+          learner_.update(*prev_);
+        }
+        const auto& now = learner_.policies();
+        report_.step_sizes.push_back(policy_distance_of(learner_, now, *prev_));
+        if (k < k_max) detail::assign_into(prev_, now);
+      }
+    } catch (...) {
+      if (snapshot) learner_.restore(*s0_);
+      throw;
+    }
+    if constexpr (HasEndUpdate<L>) {
+      if constexpr (std::is_void_v<decltype(learner_.end_update())>) {
+        learner_.end_update();
+      } else {
+        report_.end_stats = learner_.end_update();
+      }
+    }
+    return report_;
+  }
+
+  L learner_;
+  [[no_unique_address]] std::conditional_t<kDynamic, int, std::monostate> levels_{};
+  std::optional<State> s0_;      // the level-0 snapshot, storage reused across updates
+  std::optional<Policies> prev_;  // theta^(k-1), storage reused across levels and updates
+  Report report_;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_RECURSION_RECURSION_HPP
