@@ -1,0 +1,11 @@
+// remarl/train.hpp — the training layer: on-policy runner, greedy evaluation.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_TRAIN_HPP
+#define REMARL_TRAIN_HPP
+
+#include "remarl/buffers/rollout.hpp"
+#include "remarl/train/evaluate.hpp"
+#include "remarl/train/on_policy_runner.hpp"
+#include "remarl/train/rollout_policy.hpp"
+
+#endif  // REMARL_TRAIN_HPP

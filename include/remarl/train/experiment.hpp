@@ -1,0 +1,317 @@
+// remarl/train/experiment.hpp — one seed's training run: updates, evaluations, metrics, checkpoints, resume.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_TRAIN_EXPERIMENT_HPP
+#define REMARL_TRAIN_EXPERIMENT_HPP
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/train/checkpoint.hpp"
+#include "remarl/train/metrics.hpp"
+
+namespace remarl {
+
+/// What one training update (one rollout + the algorithm's update on it) reports.
+struct UpdateReport {
+  /// Environment steps collected by this update (copies × rollout length).
+  std::int64_t env_steps = 0;
+  /// Actor + critic minibatch gradient computations done by this update (all levels).
+  std::int64_t gradient_evaluations = 0;
+  double actor_loss = std::numeric_limits<double>::quiet_NaN();
+  double critic_loss = std::numeric_limits<double>::quiet_NaN();
+  double entropy = std::numeric_limits<double>::quiet_NaN();
+  double approx_kl = std::numeric_limits<double>::quiet_NaN();
+  /// `level_steps[k-1] = ||theta^(k) - theta^(k-1)||` for recursive algorithms, else empty.
+  std::vector<double> level_steps;
+  /// Sum of the team returns of the training episodes that ended during this update, and their count.
+  double train_return_sum = 0.0;
+  std::int64_t train_episodes = 0;
+};
+
+/// Result of a greedy evaluation (paper §7: greedy decentralised actions on separate env copies).
+struct EvalReport {
+  double win_rate = 0.0;
+  double draw_rate = 0.0;
+  double mean_return = 0.0;
+  std::int64_t episodes = 0;
+};
+
+/// A type-erased algorithm × environment pair: the plug-in point of the harness. An
+/// implementation owns its learner, its training and evaluation env copies, its RNG streams
+/// and its thread pool.
+///
+/// Resume contract: `save` writes (under `prefix`) everything `update` depends on except the
+/// training environments' in-flight episodes: parameters, optimiser moments, counters and RNG
+/// streams; `reseed(s)` restarts every training copy from seed `s` and forgets in-flight
+/// episode statistics. The Experiment calls `reseed` at every checkpoint boundary, in the
+/// uninterrupted run and in the resumed one alike, so both continue from identical states.
+class TrainingSession {
+ public:
+  virtual ~TrainingSession() = default;
+  /// Number of `level_step_k` columns (K for recursive algorithms, 0 otherwise).
+  [[nodiscard]] virtual int recursion_levels() const = 0;
+  /// Collects one rollout and runs one update on it.
+  virtual UpdateReport update() = 0;
+  /// Greedy evaluation for `episodes` episodes on env copies seeded from `seed` (no effect on training).
+  virtual EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) = 0;
+  /// Restarts every training env copy from `seed` (a deterministic re-seed at an update boundary).
+  virtual void reseed(std::uint64_t seed) = 0;
+  virtual void save(CheckpointWriter& w, std::string_view prefix) const = 0;
+  virtual void load(const CheckpointReader& r, std::string_view prefix) = 0;
+};
+
+/// Settings of one seed's run that the Experiment itself reads.
+struct ExperimentOptions {
+  std::int64_t total_steps = 1'000'000;   ///< stop after at least this many env steps
+  std::int64_t eval_every = 50'000;       ///< evaluate when env steps cross a multiple of this
+  std::int64_t eval_episodes = 32;        ///< greedy episodes per evaluation
+  std::int64_t checkpoint_every = 10;     ///< checkpoint every this many updates (and at the end)
+  std::uint64_t seed = 0;                 ///< the run seed
+  std::filesystem::path run_dir;          ///< holds metrics.csv and checkpoints/
+  std::string fingerprint;                ///< resolved settings; a resume must present the same
+};
+
+/// What progress callbacks see.
+struct ExperimentProgress {
+  std::int64_t env_steps = 0, total_steps = 0, updates = 0;
+  double wall_seconds = 0.0;
+  double last_win_rate = std::numeric_limits<double>::quiet_NaN();
+  double last_return = std::numeric_limits<double>::quiet_NaN();
+  bool evaluated = false;  ///< true when this call follows an evaluation
+  bool resumed = false;    ///< true on the first call of a resumed run
+};
+
+/// Runs one seed of a training session to completion, logging metrics.csv and checkpoints, or
+/// continues it from `run_dir/checkpoints/latest.ckpt`.
+///
+/// Schedule: an evaluation at 0 steps, then whenever env steps cross a multiple of
+/// `eval_every`, and at the end; a checkpoint at 0 updates, every `checkpoint_every` updates
+/// and at the end. A resumed run rewrites metrics.csv from the rows stored in the checkpoint
+/// (dropping rows logged after it) and then produces the same rows, bit for bit, as the run
+/// that was killed would have (wall_seconds apart).
+class Experiment {
+ public:
+  using Callback = std::function<void(const ExperimentProgress&)>;
+
+  Experiment(TrainingSession& session, ExperimentOptions options) : session_(session), opt_(std::move(options)) {
+    REMARL_CHECK(opt_.total_steps > 0, "remarl::Experiment: total_steps is ", opt_.total_steps, ", expected > 0");
+    REMARL_CHECK(opt_.eval_every > 0, "remarl::Experiment: eval_every is ", opt_.eval_every, ", expected > 0");
+    REMARL_CHECK(opt_.eval_episodes > 0, "remarl::Experiment: eval_episodes is ", opt_.eval_episodes,
+                 ", expected > 0");
+    REMARL_CHECK(opt_.checkpoint_every > 0, "remarl::Experiment: checkpoint_every is ", opt_.checkpoint_every,
+                 ", expected > 0");
+    table_ = MetricsTable(metrics_columns(session_.recursion_levels()));
+  }
+
+  /// Path of the checkpoint a run keeps (the latest one).
+  [[nodiscard]] static std::filesystem::path checkpoint_path(const std::filesystem::path& run_dir) {
+    return run_dir / "checkpoints" / "latest.ckpt";
+  }
+  [[nodiscard]] std::filesystem::path metrics_path() const { return opt_.run_dir / "metrics.csv"; }
+  [[nodiscard]] const MetricsTable& metrics() const noexcept { return table_; }
+  [[nodiscard]] std::int64_t env_steps() const noexcept { return env_steps_; }
+  [[nodiscard]] std::int64_t updates() const noexcept { return updates_; }
+
+  /// Called after every update (and after each evaluation, with `evaluated` set).
+  void on_progress(Callback cb) { progress_ = std::move(cb); }
+
+  /// Trains from scratch (`resume` false) or continues from the run's checkpoint (`resume` true).
+  /// Returns true when the run was already complete (resume of a finished run).
+  bool run(bool resume) {
+    start_ = std::chrono::steady_clock::now();
+    const MetricsCsvWriter csv(metrics_path());
+    if (resume) {
+      if (load_checkpoint()) return true;
+      csv.rewrite(table_);
+      session_.reseed(boundary_seed(updates_));
+      report(false, true);
+    } else {
+      session_.reseed(boundary_seed(0));
+      csv.rewrite(table_);  // header
+      evaluate_and_log(csv);
+      save_checkpoint(false);
+    }
+    while (env_steps_ < opt_.total_steps) {
+      const UpdateReport u = session_.update();
+      REMARL_CHECK(u.env_steps > 0, "remarl::Experiment: an update collected ", u.env_steps,
+                   " env steps, expected > 0");
+      ++updates_;
+      env_steps_ += u.env_steps;
+      gradient_evaluations_ += u.gradient_evaluations;
+      accumulate(u);
+      const bool done = env_steps_ >= opt_.total_steps;
+      if (done || env_steps_ >= next_eval_) evaluate_and_log(csv);
+      else report(false, false);
+      if (done || updates_ % opt_.checkpoint_every == 0) {
+        save_checkpoint(done);
+        if (!done) session_.reseed(boundary_seed(updates_));
+      }
+    }
+    return false;
+  }
+
+ private:
+  // Seed of the training env copies from update `u` on: a pure function of (run seed, u).
+  [[nodiscard]] std::uint64_t boundary_seed(std::int64_t u) const {
+    Rng r = Rng::stream(opt_.seed, 0x7E5EEDULL + static_cast<std::uint64_t>(u));
+    return r();
+  }
+
+  [[nodiscard]] double wall() const {
+    return wall_offset_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+  void accumulate(const UpdateReport& u) {
+    acc_updates_ += 1;
+    acc_actor_ += u.actor_loss;
+    acc_critic_ += u.critic_loss;
+    acc_entropy_ += u.entropy;
+    acc_kl_ += u.approx_kl;
+    const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
+    REMARL_CHECK(u.level_steps.size() == levels, "remarl::Experiment: update reported ", u.level_steps.size(),
+                 " level steps vs ", levels, " recursion levels");
+    acc_levels_.resize(levels, 0.0);
+    for (std::size_t k = 0; k < levels; ++k) acc_levels_[k] += u.level_steps[k];
+    acc_return_ += u.train_return_sum;
+    acc_episodes_ += u.train_episodes;
+  }
+
+  void evaluate_and_log(const MetricsCsvWriter& csv) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    // Evaluation copies are seeded per evaluation index: independent of the training streams.
+    const auto eval_index = static_cast<std::uint64_t>(table_.num_rows());
+    const EvalReport e = session_.evaluate(opt_.eval_episodes, Rng::stream(opt_.seed, 0xE7A1ULL + eval_index)());
+    const double n = static_cast<double>(acc_updates_);
+    auto mean = [&](double s) { return acc_updates_ > 0 ? s / n : nan; };
+    std::vector<double> row = {static_cast<double>(env_steps_),
+                               wall(),
+                               static_cast<double>(gradient_evaluations_),
+                               e.win_rate,
+                               e.draw_rate,
+                               e.mean_return,
+                               acc_episodes_ > 0 ? acc_return_ / static_cast<double>(acc_episodes_) : nan,
+                               mean(acc_actor_),
+                               mean(acc_critic_),
+                               mean(acc_entropy_),
+                               mean(acc_kl_)};
+    const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
+    for (std::size_t k = 0; k < levels; ++k) row.push_back(acc_updates_ > 0 ? acc_levels_[k] / n : nan);
+    table_.add_row(std::move(row));
+    csv.append_last(table_);
+    last_win_ = e.win_rate;
+    last_return_ = e.mean_return;
+    next_eval_ = (env_steps_ / opt_.eval_every + 1) * opt_.eval_every;
+    acc_updates_ = acc_episodes_ = 0;
+    acc_actor_ = acc_critic_ = acc_entropy_ = acc_kl_ = acc_return_ = 0.0;
+    std::fill(acc_levels_.begin(), acc_levels_.end(), 0.0);
+    report(true, false);
+  }
+
+  void report(bool evaluated, bool resumed) {
+    if (!progress_) return;
+    ExperimentProgress p;
+    p.env_steps = env_steps_;
+    p.total_steps = opt_.total_steps;
+    p.updates = updates_;
+    p.wall_seconds = wall();
+    p.last_win_rate = last_win_;
+    p.last_return = last_return_;
+    p.evaluated = evaluated;
+    p.resumed = resumed;
+    progress_(p);
+  }
+
+  void save_checkpoint(bool finished) {
+    CheckpointWriter w;
+    w.put_string("experiment/fingerprint", opt_.fingerprint);
+    w.put("experiment/seed", opt_.seed);
+    w.put("experiment/finished", static_cast<std::int64_t>(finished));
+    w.put("experiment/updates", updates_);
+    w.put("experiment/env_steps", env_steps_);
+    w.put("experiment/gradient_evaluations", gradient_evaluations_);
+    w.put("experiment/next_eval", next_eval_);
+    w.put("experiment/wall_seconds", wall());
+    w.put("experiment/last_win_rate", last_win_);
+    w.put("experiment/last_return", last_return_);
+    w.put("experiment/acc_updates", acc_updates_);
+    w.put("experiment/acc_episodes", acc_episodes_);
+    w.put("experiment/acc", std::vector<double>{acc_actor_, acc_critic_, acc_entropy_, acc_kl_, acc_return_});
+    w.put("experiment/acc_levels", acc_levels_);
+    w.put("metrics/num_columns", static_cast<std::int64_t>(table_.columns().size()));
+    std::vector<double> flat;
+    for (const auto& r : table_.rows()) flat.insert(flat.end(), r.begin(), r.end());
+    w.put("metrics/rows", flat);
+    session_.save(w, "session/");
+    w.write_file(checkpoint_path(opt_.run_dir));
+  }
+
+  // Returns true when the checkpoint marks the run complete.
+  bool load_checkpoint() {
+    const auto path = checkpoint_path(opt_.run_dir);
+    REMARL_CHECK(std::filesystem::exists(path), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
+                 "': no checkpoint at '", path.string(), "' (the run was killed before its first checkpoint; "
+                 "start it again without --resume)");
+    const CheckpointReader r = CheckpointReader::read_file(path);
+    const std::string fp = r.get_string("experiment/fingerprint");
+    REMARL_CHECK(fp == opt_.fingerprint, "remarl::Experiment: checkpoint '", path.string(),
+                 "' was written with other settings (", fp, " vs ", opt_.fingerprint,
+                 "); resume with the run's own config.json");
+    REMARL_CHECK(r.get<std::uint64_t>("experiment/seed") == opt_.seed, "remarl::Experiment: checkpoint '",
+                 path.string(), "' belongs to seed ", r.get<std::uint64_t>("experiment/seed"), " vs ", opt_.seed);
+    updates_ = r.get<std::int64_t>("experiment/updates");
+    env_steps_ = r.get<std::int64_t>("experiment/env_steps");
+    gradient_evaluations_ = r.get<std::int64_t>("experiment/gradient_evaluations");
+    next_eval_ = r.get<std::int64_t>("experiment/next_eval");
+    wall_offset_ = r.get<double>("experiment/wall_seconds");
+    last_win_ = r.get<double>("experiment/last_win_rate");
+    last_return_ = r.get<double>("experiment/last_return");
+    acc_updates_ = r.get<std::int64_t>("experiment/acc_updates");
+    acc_episodes_ = r.get<std::int64_t>("experiment/acc_episodes");
+    const auto acc = r.get_vector<double>("experiment/acc");
+    REMARL_CHECK(acc.size() == 5, "remarl::Experiment: checkpoint '", path.string(), "' has ", acc.size(),
+                 " accumulators vs 5");
+    acc_actor_ = acc[0];
+    acc_critic_ = acc[1];
+    acc_entropy_ = acc[2];
+    acc_kl_ = acc[3];
+    acc_return_ = acc[4];
+    acc_levels_ = r.get_vector<double>("experiment/acc_levels");
+    const auto ncol = static_cast<std::size_t>(r.get<std::int64_t>("metrics/num_columns"));
+    REMARL_CHECK(ncol == table_.columns().size(), "remarl::Experiment: checkpoint '", path.string(), "' has ",
+                 ncol, " metrics columns vs ", table_.columns().size());
+    const auto flat = r.get_vector<double>("metrics/rows");
+    REMARL_CHECK(flat.size() % ncol == 0, "remarl::Experiment: checkpoint '", path.string(),
+                 "' has a partial metrics row");
+    for (std::size_t i = 0; i < flat.size(); i += ncol)
+      table_.add_row(std::vector<double>(flat.begin() + static_cast<std::ptrdiff_t>(i),
+                                         flat.begin() + static_cast<std::ptrdiff_t>(i + ncol)));
+    session_.load(r, "session/");
+    return r.get<std::int64_t>("experiment/finished") != 0;
+  }
+
+  TrainingSession& session_;
+  ExperimentOptions opt_;
+  MetricsTable table_;
+  Callback progress_;
+  std::chrono::steady_clock::time_point start_;
+  double wall_offset_ = 0.0;
+  std::int64_t updates_ = 0, env_steps_ = 0, gradient_evaluations_ = 0, next_eval_ = 0;
+  double last_win_ = std::numeric_limits<double>::quiet_NaN();
+  double last_return_ = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t acc_updates_ = 0, acc_episodes_ = 0;
+  double acc_actor_ = 0, acc_critic_ = 0, acc_entropy_ = 0, acc_kl_ = 0, acc_return_ = 0;
+  std::vector<double> acc_levels_;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_TRAIN_EXPERIMENT_HPP

@@ -1,0 +1,55 @@
+// remarl/train/rollout_policy.hpp — what the on-policy runner and the evaluator need from a policy.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_TRAIN_ROLLOUT_POLICY_HPP
+#define REMARL_TRAIN_ROLLOUT_POLICY_HPP
+
+#include <concepts>
+
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+
+namespace remarl {
+
+/// @file
+/// A rollout policy acts on a whole batch of agent columns at once (column `e·N + i`) and
+/// values observations with its critic. PpoLearner models these; so can any user type.
+/// @code
+/// struct MyPolicy {
+///   bool per_agent_values() const;                          // V(o_i) per agent or V(s) per copy
+///   void values(const Matrix& obs, const Matrix& state, Vector& out);     // out: value columns
+///   // discrete:   masks n_actions x columns, 1 = available
+///   void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& a, Vector& logp);
+///   void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& a);
+///   // continuous: a = raw (unclipped) samples, action_dim x columns
+///   void act(const Matrix& obs, Rng& rng, Matrix& a, Vector& logp);
+///   void act_greedy(const Matrix& obs, Matrix& a);
+/// };
+/// @endcode
+
+/// Critic part: `values(obs, state, out)` writes one value per value column, `num_envs` for a
+/// centralised V(s), `num_envs·num_agents` when `per_agent_values()`.
+template <class P>
+concept RolloutCritic = requires(P& p, const P& cp, const Matrix& obs, const Matrix& state, Vector& out) {
+  { cp.per_agent_values() } -> std::convertible_to<bool>;
+  p.values(obs, state, out);
+};
+
+/// Discrete actor: samples (with log-probabilities) and greedy actions under action masks.
+template <class P>
+concept DiscreteRolloutPolicy =
+    RolloutCritic<P> && requires(P& p, const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& a, Vector& lp) {
+      p.act(obs, masks, rng, a, lp);
+      p.act_greedy(obs, masks, a);
+    };
+
+/// Continuous actor: raw Gaussian samples (with log-probabilities) and the mean action.
+template <class P>
+concept ContinuousRolloutPolicy =
+    RolloutCritic<P> && requires(P& p, const Matrix& obs, Rng& rng, Matrix& a, Vector& lp) {
+      p.act(obs, rng, a, lp);
+      p.act_greedy(obs, a);
+    };
+
+}  // namespace remarl
+
+#endif  // REMARL_TRAIN_ROLLOUT_POLICY_HPP
