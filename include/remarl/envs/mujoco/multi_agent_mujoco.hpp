@@ -103,6 +103,7 @@ class MultiAgentMujoco {
     final_obs_ = Matrix::Zero(obs_dim_, cols);
     state_ = Matrix::Zero(state_dim_, num_envs_);
     final_state_ = Matrix::Zero(state_dim_, num_envs_);
+    final_qpos_ = MatrixD::Zero(model_->nq, num_envs_);
     rewards_ = Matrix::Zero(num_agents_, num_envs_);
     terminated_ = Flags::Zero(num_envs_);
     truncated_ = Flags::Zero(num_envs_);
@@ -163,6 +164,9 @@ class MultiAgentMujoco {
   [[nodiscard]] const Flags& agent_active() const noexcept { return active_; }
   [[nodiscard]] const Matrix& final_observations() const noexcept { return final_obs_; }
   [[nodiscard]] const Matrix& final_state() const noexcept { return final_state_; }
+  /// Where a copy just ended, its qpos before the automatic reset (nq × num_envs; other
+  /// columns are unspecified), e.g. to record or render the last frame of an episode.
+  [[nodiscard]] const MatrixD& final_qpos() const noexcept { return final_qpos_; }
 
   // ---- MuJoCo specifics ----------------------------------------------------------------------
   /// The reward terms of the last step, one entry per copy.
@@ -451,6 +455,7 @@ class MultiAgentMujoco {
     if (terminated || truncated) {
       final_obs_.middleCols(e * num_agents_, num_agents_) = obs_.middleCols(e * num_agents_, num_agents_);
       final_state_.col(e) = state_.col(e);
+      for (int k = 0; k < m->nq; ++k) final_qpos_(k, e) = d->qpos[k];
       reset_copy(e);
       write_outputs(e);
     }
@@ -479,6 +484,7 @@ class MultiAgentMujoco {
   std::vector<Index> obs_offsets_;         // agent i owns sources_[offsets[i], offsets[i+1])
   std::vector<Source> state_sources_;
   Matrix obs_, final_obs_, state_, final_state_, rewards_;
+  MatrixD final_qpos_;
   Flags terminated_, truncated_, success_, active_;
   std::vector<MujocoRewardTerms> terms_;
 };
