@@ -87,7 +87,8 @@ class Smax {
     n_actions_ = scenario_.n_actions();
     // Per-copy blocks, each array padded to 16 floats (64 bytes) so copies never share a line.
     stride_ = (static_cast<Index>(n_) + 15) / 16 * 16;
-    float_block_ = stride_ * (kFloatFields + kSmaxSlotSize);
+    // The feature table has N rows of 13 floats plus one zero row.
+    float_block_ = stride_ * kFloatFields + (kSmaxSlotSize * (n_ + 1) + 15) / 16 * 16;
     int_block_ = stride_ * kIntFields;
     floats_.assign(static_cast<std::size_t>(float_block_ * num_envs_), 0.0f);
     ints_.assign(static_cast<std::size_t>(int_block_ * num_envs_), 0);
@@ -361,13 +362,12 @@ class Smax {
       for (int j = 0; j < n; ++j) {
         if (j == i) continue;
         const float dx = c.x[j] - xi, dy = c.y[j] - yi;
-        if (c.hp[j] > 0.0f && dx * dx + dy * dy < sight2) {
-          std::memcpy(o, c.feat + j * kSmaxSlotSize, sizeof(float) * kSmaxSlotSize);
-          o[1] = dx * inv_sight;
-          o[2] = dy * inv_sight;
-        } else {
-          std::fill_n(o, kSmaxSlotSize, 0.0f);
-        }
+        // Visible: the observer-independent features plus the relative position; else the
+        // zero row kept after the table (one fixed-size copy either way, no memset call).
+        const bool visible = c.hp[j] > 0.0f && dx * dx + dy * dy < sight2;
+        std::memcpy(o, c.feat + (visible ? j : n) * kSmaxSlotSize, sizeof(float) * kSmaxSlotSize);
+        o[1] = visible ? dx * inv_sight : 0.0f;
+        o[2] = visible ? dy * inv_sight : 0.0f;
         o += kSmaxSlotSize;
       }
       const float* f = c.feat + i * kSmaxSlotSize;

@@ -99,6 +99,13 @@ inline void smax_push(const SmaxCopy& c) noexcept {
   for (int i = 0; i < n; ++i) {
     if (!(c.hp[i] > 0.0f)) continue;
     const float xi = c.x[i], yi = c.y[i], ri = c.radius[i];
+    // Branch-free (vectorisable) test first: most units touch nobody on most ticks.
+    int hits = 0;
+    for (int j = i + 1; j < n; ++j) {
+      const float dx = xi - c.x[j], dy = yi - c.y[j], rr = ri + c.radius[j];
+      hits += static_cast<int>(dx * dx + dy * dy < rr * rr) & static_cast<int>(c.hp[j] > 0.0f);
+    }
+    if (hits == 0) continue;
     for (int j = i + 1; j < n; ++j) {
       const float dx = xi - c.x[j], dy = yi - c.y[j], rr = ri + c.radius[j];
       const float d2 = dx * dx + dy * dy;

@@ -1,0 +1,179 @@
+// remarl-env, SMAX family: `smax:MAP --info | --random-episodes N | --record FILE`.
+// SPDX-License-Identifier: MIT
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "family.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/envs/smax.hpp"
+
+namespace remarl_env {
+namespace {
+
+using remarl::Index;
+using remarl::envs::Smax;
+
+/// Uniformly random available action per agent column.
+void random_masked(const Smax& env, remarl::Rng& rng, remarl::VectorI& out) {
+  const auto& m = env.action_masks();
+  for (Index col = 0; col < m.cols(); ++col) {
+    const std::uint8_t* mask = m.data() + col * m.rows();
+    int count = 0;
+    for (Index a = 0; a < m.rows(); ++a) count += mask[a];
+    int pick = static_cast<int>(rng.below(static_cast<std::uint64_t>(count)));
+    Index a = 0;
+    for (;; ++a)
+      if (mask[a] && pick-- == 0) break;
+    out[col] = static_cast<int>(a);
+  }
+}
+
+int info(const std::string& map) {
+  const Smax env(map, 1);
+  nlohmann::json j{{"n_agents", env.num_agents()},
+                   {"obs_dim", env.obs_dim()},
+                   {"state_dim", env.state_dim()},
+                   {"n_actions", env.n_actions()},
+                   {"n_enemies", env.n_enemies()}};
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
+
+/// Plays `episodes` episodes of a uniformly random masked ally policy against the heuristic;
+/// counts the first `episodes` that end, in (step, copy) order, so the result depends only on
+/// the seed and num_envs (not on the thread count).
+int random_episodes(const std::string& map, const Options& opt) {
+  std::unique_ptr<remarl::ThreadPool> pool;
+  if (opt.threads > 1) pool = std::make_unique<remarl::ThreadPool>(opt.threads);
+  Smax env(map, opt.num_envs, {}, pool.get());
+  env.reset(opt.seed);
+  remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105);
+  remarl::VectorI actions(env.num_envs() * env.num_agents());
+  long done = 0, wins = 0, draws = 0, losses = 0, timeouts = 0;
+  double length_sum = 0.0;
+  std::vector<long> length(static_cast<std::size_t>(env.num_envs()), 0);
+  const Index na = env.n_allies(), n = env.n_units();
+  while (done < opt.random_episodes) {
+    random_masked(env, rng, actions);
+    env.step(actions);
+    for (Index e = 0; e < env.num_envs() && done < opt.random_episodes; ++e) {
+      long& len = length[static_cast<std::size_t>(e)];
+      ++len;
+      if (!(env.terminated()[e] || env.truncated()[e])) continue;
+      // Health of each unit is entry 10·u of the final state (0 when dead).
+      bool enemy_alive = false;
+      for (Index u = na; u < n; ++u) enemy_alive = enemy_alive || env.final_state()(10 * u, e) > 0.0f;
+      if (env.success()[e]) {
+        ++wins;
+      } else if (env.truncated()[e]) {
+        ++timeouts;
+      } else if (!enemy_alive) {
+        ++draws;  // both teams wiped out on the same tick
+      } else {
+        ++losses;
+      }
+      length_sum += static_cast<double>(len);
+      len = 0;
+      ++done;
+    }
+  }
+  const double d = static_cast<double>(done);
+  nlohmann::json j{{"map", map},
+                   {"episodes", done},
+                   {"seed", opt.seed},
+                   {"win_rate", static_cast<double>(wins) / d},
+                   {"draw_rate", static_cast<double>(draws) / d},
+                   {"loss_rate", static_cast<double>(losses) / d},
+                   {"timeout_rate", static_cast<double>(timeouts) / d},
+                   {"mean_episode_length", length_sum / d}};
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
+
+nlohmann::json frame(const Smax& env, const std::string& map, long step, bool with_outcome) {
+  nlohmann::json units = nlohmann::json::array();
+  for (Index u = 0; u < env.n_units(); ++u) {
+    const auto s = env.unit(0, u);
+    const auto& t = remarl::envs::kSmaxUnitTypes[static_cast<std::size_t>(s.type)];
+    units.push_back({{"id", u},
+                     {"team", u < env.n_allies() ? 0 : 1},
+                     {"type", s.type},
+                     {"type_name", std::string(t.name)},
+                     {"x", s.x},
+                     {"y", s.y},
+                     {"health", std::max(s.health, 0.0f)},
+                     {"max_health", t.health},
+                     {"radius", t.radius},
+                     {"attack_range", t.attack_range},
+                     {"cooldown", s.cooldown}});
+  }
+  nlohmann::json attacks = nlohmann::json::array();
+  if (step > 0)
+    for (Index u = 0; u < env.n_units(); ++u)
+      if (const int t = env.fired_target(0, u); t >= 0) attacks.push_back({{"from", u}, {"to", t}});
+  nlohmann::json j{{"step", step},
+                   {"map", map},
+                   {"width", env.scenario().width},
+                   {"height", env.scenario().height},
+                   {"n_allies", env.n_allies()},
+                   {"units", units},
+                   {"attacks", attacks}};
+  if (with_outcome) {
+    j["reward"] = env.rewards()(0, 0);
+    j["terminated"] = env.terminated()[0] != 0;
+    j["truncated"] = env.truncated()[0] != 0;
+    j["won"] = env.success()[0] != 0;
+  }
+  return j;
+}
+
+/// Records one random episode: one JSON object per line, the reset state first, then one per
+/// env step (positions, health, types, teams, the shots fired during that step).
+int record(const std::string& map, const Options& opt) {
+  remarl::envs::SmaxOptions so;
+  so.auto_reset = false;  // keep the final frame
+  Smax env(map, 1, so);
+  env.reset(opt.seed);
+  remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105);
+  remarl::VectorI actions(env.num_agents());
+  std::ofstream out(opt.record);
+  if (!out) {
+    std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
+    return 1;
+  }
+  out << frame(env, map, 0, false).dump() << '\n';
+  long step = 0;
+  for (;;) {
+    random_masked(env, rng, actions);
+    env.step(actions);
+    ++step;
+    out << frame(env, map, step, true).dump() << '\n';
+    if (env.terminated()[0] || env.truncated()[0]) break;
+  }
+  std::fprintf(stderr, "remarl-env: recorded %ld steps of smax:%s to %s (%s)\n", step, map.c_str(),
+               opt.record.c_str(),
+               env.success()[0] ? "won" : (env.truncated()[0] ? "time out" : "lost or draw"));
+  return 0;
+}
+
+std::vector<std::string> tasks() { return remarl::envs::smax_scenario_names(); }
+
+int run(const std::string& map, const Options& opt) {
+  int rc = 0;
+  if (opt.info) rc = info(map);
+  if (rc == 0 && opt.random_episodes > 0) rc = random_episodes(map, opt);
+  if (rc == 0 && !opt.record.empty()) rc = record(map, opt);
+  return rc;
+}
+
+}  // namespace
+
+Family smax_family() { return {"smax", &tasks, &run}; }
+
+}  // namespace remarl_env
