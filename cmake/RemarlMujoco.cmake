@@ -4,6 +4,21 @@
 set(REMARL_HAVE_MUJOCO OFF)
 if(REMARL_WITH_MUJOCO)
   find_package(mujoco QUIET)
+  if(NOT TARGET mujoco::mujoco)
+    # No usable package config (e.g. its find_dependency(OpenGL) failed): fall back to the
+    # header and the library themselves, which is all the environments need.
+    find_path(REMARL_MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+    find_library(REMARL_MUJOCO_LIBRARY mujoco)
+    mark_as_advanced(REMARL_MUJOCO_INCLUDE_DIR REMARL_MUJOCO_LIBRARY)
+    if(REMARL_MUJOCO_INCLUDE_DIR AND REMARL_MUJOCO_LIBRARY)
+      add_library(mujoco::mujoco UNKNOWN IMPORTED)
+      set_target_properties(mujoco::mujoco PROPERTIES IMPORTED_LOCATION "${REMARL_MUJOCO_LIBRARY}"
+                            INTERFACE_INCLUDE_DIRECTORIES "${REMARL_MUJOCO_INCLUDE_DIR}")
+      file(STRINGS "${REMARL_MUJOCO_INCLUDE_DIR}/mujoco/mujoco.h" _remarl_mj_ver REGEX "define mjVERSION_HEADER")
+      string(REGEX MATCH "[0-9]+" _remarl_mj_ver "${_remarl_mj_ver}")
+      set(mujoco_VERSION "${_remarl_mj_ver} (header, found without its CMake config)")
+    endif()
+  endif()
   if(TARGET mujoco::mujoco)
     include(${CMAKE_CURRENT_LIST_DIR}/remarlMujocoFixups.cmake)
     set(REMARL_HAVE_MUJOCO ON)

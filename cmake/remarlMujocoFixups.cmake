@@ -1,11 +1,17 @@
 # Drops include directories of mujoco::mujoco that do not exist (Debian 2.2.2 lists libqhull_r).
 if(TARGET mujoco::mujoco)
   get_target_property(_remarl_mj_inc mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+  if(NOT _remarl_mj_inc)
+    set(_remarl_mj_inc "")
+  endif()
   set(_remarl_mj_keep "")
   foreach(_dir IN LISTS _remarl_mj_inc)
     if(EXISTS "${_dir}")
       list(APPEND _remarl_mj_keep "${_dir}")
     endif()
   endforeach()
-  set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_remarl_mj_keep}")
+  # Only touch the property when something was dropped (a later fixed package stays untouched).
+  if(NOT "${_remarl_mj_keep}" STREQUAL "${_remarl_mj_inc}")
+    set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_remarl_mj_keep}")
+  endif()
 endif()
