@@ -4,6 +4,7 @@
 #define REMARL_REMARL_HPP
 
 #include "remarl/core.hpp"
+#include "remarl/nn.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/envs/smax.hpp"
 #include "remarl/recursion.hpp"

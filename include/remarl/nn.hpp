@@ -1,0 +1,12 @@
+// remarl/nn.hpp — the neural-network layer: flat-parameter MLP, Adam, clipping, schedules, distributions.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_NN_HPP
+#define REMARL_NN_HPP
+
+#include "remarl/nn/activation.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/linear_schedule.hpp"
+#include "remarl/nn/mlp.hpp"
+
+#endif  // REMARL_NN_HPP

@@ -1,0 +1,114 @@
+// remarl/nn/adam.hpp — Adam over one flat parameter vector, with snapshot/restore of its state.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_NN_ADAM_HPP
+#define REMARL_NN_ADAM_HPP
+
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/types.hpp"
+
+namespace remarl::nn {
+
+/// Adam hyper-parameters (Kingma & Ba 2015, Algorithm 1; PyTorch's names and defaults).
+/// Build with designated initializers: `AdamConfig{.lr = 3e-4, .eps = 1e-5}`.
+struct AdamConfig {
+  double lr = 1e-3;      ///< step size α (> 0)
+  double beta1 = 0.9;    ///< decay of the first moment, in [0, 1)
+  double beta2 = 0.999;  ///< decay of the second moment, in [0, 1)
+  double eps = 1e-8;     ///< added to √v̂ (> 0)
+
+  /// Throws remarl::Error naming the bad field and its valid range.
+  void validate() const {
+    REMARL_CHECK(std::isfinite(lr) && lr > 0, "remarl::AdamConfig: lr = ", lr, ", expected a finite value > 0");
+    REMARL_CHECK(beta1 >= 0 && beta1 < 1, "remarl::AdamConfig: beta1 = ", beta1, ", expected 0 <= beta1 < 1");
+    REMARL_CHECK(beta2 >= 0 && beta2 < 1, "remarl::AdamConfig: beta2 = ", beta2, ", expected 0 <= beta2 < 1");
+    REMARL_CHECK(std::isfinite(eps) && eps > 0, "remarl::AdamConfig: eps = ", eps, ", expected a finite value > 0");
+  }
+};
+
+/// Adam on a flat parameter vector θ (minimises: θ ← θ − step). Bias-corrected exactly as
+/// Kingma & Ba / torch.optim.Adam:
+///   m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²,  t ← t + 1,
+///   θ ← θ − lr · (m / (1−β1^t)) / (√(v / (1−β2^t)) + eps).
+/// Its state (m, v, t) is a plain copyable `State`, so recursion levels can restart from the
+/// same moments (design.md: "level k starts from the same Adam moments as level 1").
+/// No allocation in `step`. @tparam T scalar of θ and the moments.
+template <class T>
+class BasicAdam {
+ public:
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+
+  /// Optimiser state: first and second moments and the number of steps taken.
+  struct State {
+    Vector m;
+    Vector v;
+    std::int64_t step = 0;
+  };
+
+  /// @param n number of parameters; @param config validated here.
+  BasicAdam(Index n, AdamConfig config = {}) : config_(config) {
+    config_.validate();
+    REMARL_CHECK(n >= 0, "remarl::Adam: n = ", n, ", expected >= 0");
+    state_.m = Vector::Zero(n);
+    state_.v = Vector::Zero(n);
+  }
+
+  /// One Adam step with the configured learning rate.
+  void step(Eigen::Ref<Vector> theta, Eigen::Ref<const Vector> grad) { step(theta, grad, static_cast<T>(config_.lr)); }
+
+  /// One Adam step with learning rate `lr` (e.g. from a LinearSchedule, for annealing).
+  void step(Eigen::Ref<Vector> theta, Eigen::Ref<const Vector> grad, T lr) {
+    const Index n = size();
+    check_shape(theta, n, 1, "remarl::Adam::step", "theta", "the optimiser's parameter count");
+    check_shape(grad, n, 1, "remarl::Adam::step", "grad", "the optimiser's parameter count");
+    REMARL_CHECK(std::isfinite(static_cast<double>(lr)) && lr >= 0, "remarl::Adam::step: lr = ",
+                 lr, ", expected a finite value >= 0");
+    // 1 − β in double, then rounded once: 1.0f − 0.999f would be off by 1.3e-5 relative.
+    const T b1 = static_cast<T>(config_.beta1), b2 = static_cast<T>(config_.beta2);
+    const T one_minus_b1 = static_cast<T>(1.0 - config_.beta1);
+    const T one_minus_b2 = static_cast<T>(1.0 - config_.beta2);
+    ++state_.step;
+    const double t = static_cast<double>(state_.step);
+    // Bias corrections computed in double: β^t for large t underflows gracefully to 0.
+    const T step_size = static_cast<T>(static_cast<double>(lr) / (1.0 - std::pow(config_.beta1, t)));
+    const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(1.0 - std::pow(config_.beta2, t)));
+    const T eps = static_cast<T>(config_.eps);
+    state_.m = b1 * state_.m + one_minus_b1 * grad;
+    state_.v = b2 * state_.v + one_minus_b2 * grad.cwiseAbs2();
+    theta.array() -= step_size * state_.m.array() / (state_.v.array().sqrt() * inv_sqrt_bc2 + eps);
+  }
+
+  [[nodiscard]] Index size() const noexcept { return state_.m.size(); }
+  [[nodiscard]] const AdamConfig& config() const noexcept { return config_; }
+  /// The current state (copy it for a snapshot).
+  [[nodiscard]] const State& state() const noexcept { return state_; }
+  /// Restores a snapshot taken with `state()`; sizes must match (no reallocation).
+  void restore(const State& s) {
+    check_shape(s.m, size(), 1, "remarl::Adam::restore", "state m", "the optimiser's parameter count");
+    check_shape(s.v, size(), 1, "remarl::Adam::restore", "state v", "the optimiser's parameter count");
+    REMARL_CHECK(s.step >= 0, "remarl::Adam::restore: step = ", s.step, ", expected >= 0");
+    state_.m = s.m;
+    state_.v = s.v;
+    state_.step = s.step;
+  }
+  /// Zeroes the moments and the step count.
+  void reset() {
+    state_.m.setZero();
+    state_.v.setZero();
+    state_.step = 0;
+  }
+
+ private:
+  AdamConfig config_;
+  State state_;
+};
+
+/// Adam on float parameters.
+using Adam = BasicAdam<Scalar>;
+
+}  // namespace remarl::nn
+
+#endif  // REMARL_NN_ADAM_HPP

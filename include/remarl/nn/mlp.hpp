@@ -1,0 +1,333 @@
+// remarl/nn/mlp.hpp — multi-layer perceptron as a pure function of (flat parameters θ, input x).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_NN_MLP_HPP
+#define REMARL_NN_MLP_HPP
+
+#include <Eigen/Core>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <utility>
+#include <vector>
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/activation.hpp"
+#include "remarl/nn/gemm.hpp"
+
+namespace remarl::nn {
+
+/// A fully connected network `x → f_out(W_L … f_h(W_1 x + b_1) … + b_L)` whose parameters are
+/// ONE flat vector θ owned by the caller (Flax's `apply(params, x)` in C++).
+///
+/// The object holds only the architecture; `forward` is `const` and keeps the activations in an
+/// explicit `Cache`, so one network can be evaluated at several θ (recursion levels, target
+/// networks) without copies. Layers are `Eigen::Map` views into θ.
+///
+/// **Layout of θ** (docs/nn.md#layout): layer by layer, `W_l` (out_l × in_l, column-major) then
+/// `b_l` (out_l), so `num_parameters() = Σ_l out_l·(in_l + 1)`; `weight(l, θ)` / `bias(l, θ)`
+/// map them. **Batches** are `features × batch`, one column a sample.
+///
+/// **Errors**: a wrong θ size, input row count or `dy` shape raises `remarl::Error` naming both
+/// shapes (in every build type, one check per call). A non-finite input raises too (one
+/// vectorised `allFinite` per forward): it is bad data, not divergence. θ is not checked:
+/// diverged parameters give non-finite outputs, which the learner reports (`stats.finite`).
+///
+/// **Allocation**: none in `forward`/`backward` once a `Cache` has seen the batch size; the cache
+/// resizes its buffers when the batch size changes (use one cache per batch size in hot loops).
+///
+/// @tparam T scalar type: `float` for training (`Mlp`), `double` for gradient checks.
+template <class T>
+class BasicMlp {
+ public:
+  using Scalar = T;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+
+  /// Per-layer activations of the last `forward` and the workspaces of `backward`.
+  /// Reused across calls; allocation happens only when the batch size changes.
+  /// Treat the members as read-only; they are public for inspection in tests.
+  struct Cache {
+    std::vector<Matrix> act;   ///< act[0] = copy of the input, act[l+1] = output of layer l
+    std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l), backward workspace
+    Matrix dw_t;               ///< scratch for a transposed weight gradient (layers with out < in)
+    Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
+    Index batch = -1;          ///< batch size of the last forward (-1: none yet)
+    Index sized_for = -1;      ///< batch size the buffers are sized for
+  };
+
+  /// @param layer_sizes {input, hidden..., output}, at least two entries, all >= 1.
+  /// @param hidden activation after every layer but the last; @param output after the last.
+  explicit BasicMlp(std::vector<Index> layer_sizes, Activation hidden = Activation::kRelu,
+                    Activation output = Activation::kIdentity)
+      : sizes_(std::move(layer_sizes)), hidden_(hidden), output_(output) {
+    REMARL_CHECK(sizes_.size() >= 2, "remarl::Mlp: layer_sizes has ", sizes_.size(),
+                 " entries, expected at least 2 ({input, ..., output})");
+    for (std::size_t i = 0; i < sizes_.size(); ++i)
+      REMARL_CHECK(sizes_[i] >= 1, "remarl::Mlp: layer_sizes[", i, "] = ", sizes_[i],
+                   ", expected >= 1");
+    offsets_.reserve(sizes_.size());
+    Index off = 0;
+    for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) {
+      offsets_.push_back(off);
+      off += sizes_[l + 1] * (sizes_[l] + 1);
+    }
+    offsets_.push_back(off);
+  }
+
+  /// Length of the flat parameter vector θ.
+  [[nodiscard]] Index num_parameters() const noexcept { return offsets_.back(); }
+  [[nodiscard]] Index input_size() const noexcept { return sizes_.front(); }
+  [[nodiscard]] Index output_size() const noexcept { return sizes_.back(); }
+  /// Number of Linear layers (= layer_sizes.size() - 1).
+  [[nodiscard]] Index num_layers() const noexcept { return static_cast<Index>(sizes_.size()) - 1; }
+  [[nodiscard]] const std::vector<Index>& layer_sizes() const noexcept { return sizes_; }
+  [[nodiscard]] Activation hidden_activation() const noexcept { return hidden_; }
+  [[nodiscard]] Activation output_activation() const noexcept { return output_; }
+  /// Multiply-adds of one forward pass per sample (Σ_l in_l·out_l), for FLOP counts.
+  [[nodiscard]] Index multiply_adds() const noexcept {
+    Index n = 0;
+    for (Index l = 0; l < num_layers(); ++l) n += in(l) * out(l);
+    return n;
+  }
+
+  /// y = net(θ, x). @param x input_size × batch (any column block binds without a copy).
+  /// @return output_size × batch, held in `cache` until its next forward.
+  const Matrix& forward(Eigen::Ref<const Vector> theta, const Eigen::Ref<const Matrix>& x,
+                        Cache& cache) const {
+    check_theta(theta, "forward");
+    check_shape(x, input_size(), -1, "remarl::Mlp::forward", "input x",
+                "rows = the network's input size");
+    check_finite(x, "remarl::Mlp::forward", "input x");
+    const Index batch = x.cols();
+    prepare(cache, batch);
+    cache.batch = -1;  // invalid until this forward completes
+    cache.act[0] = x;  // kept for the weight gradient of layer 0 (x may be a temporary)
+    for (Index l = 0; l < num_layers(); ++l) {
+      // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
+      Matrix& a = cache.act[l + 1];
+      a.colwise() = bias(l, theta);
+      gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), batch, in(l), theta.data() + offsets_[l], out(l),
+                                             cache.act[l].data(), in(l), a.data(), out(l), cache);
+      detail::activate(a, activation(l));
+    }
+    cache.batch = batch;
+    return cache.act.back();
+  }
+
+  /// Back-propagates `dy` = ∂L/∂y through the last forward on `cache`.
+  /// Adds ∂L/∂θ to `dtheta` (which the caller zeroes when it wants a fresh gradient) and, if
+  /// `dx` is not null, writes ∂L/∂x (input_size × batch) to `*dx` (resized on shape change).
+  /// The cache is left intact, so backward may be called again for another `dy`.
+  void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                Eigen::Ref<Vector> dtheta, Matrix* dx = nullptr) const {
+    check_theta(theta, "backward");
+    REMARL_CHECK(holds_forward(cache),
+                 "remarl::Mlp::backward: the cache holds no forward pass of this network. Call "
+                 "forward(theta, x, cache) first");
+    check_shape(dy, output_size(), cache.batch, "remarl::Mlp::backward", "dy",
+                "output_size x batch of the last forward");
+    check_shape(dtheta, num_parameters(), 1, "remarl::Mlp::backward", "dtheta",
+                "num_parameters() x 1");
+    const Index last = num_layers() - 1;
+    const Index batch = cache.batch;
+    for (Index l = last; l >= 0; --l) {
+      // g_l = ∂L/∂z_l = (∂L/∂a_l) ⊙ f'(z_l), with ∂L/∂a_last = dy. An identity output layer
+      // uses dy in place (no copy).
+      const Scalar* g = nullptr;
+      Index ldg = out(l);
+      if (l == last && output_ == Activation::kIdentity) {
+        g = dy.data();
+        ldg = dy.outerStride();
+      } else {
+        Matrix& gl = cache.grad[l];
+        if (l == last) gl = dy;
+        detail::activation_backward(gl, cache.act[l + 1], activation(l));
+        g = gl.data();
+      }
+      const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> gmap(g, out(l), batch, Eigen::OuterStride<>(ldg));
+      accumulate(l, gmap, cache, dtheta);
+      // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
+      Matrix* target = l > 0 ? &cache.grad[l - 1] : dx;
+      if (target == nullptr) continue;
+      if (target->rows() != in(l) || target->cols() != batch) target->resize(in(l), batch);
+      target->setZero();
+      gemm<Eigen::RowMajor, Eigen::ColMajor>(in(l), batch, out(l), theta.data() + offsets_[l], out(l),
+                                             g, ldg, target->data(), in(l), cache);
+    }
+  }
+
+  /// Orthogonal init (Saxe et al. 2014), as PPO implementations use: each W_l is `gain` times a
+  /// matrix with orthonormal rows or columns (W Wᵀ = gain² I if out <= in, else Wᵀ W = gain² I),
+  /// `hidden_gain` for all but the last layer, `output_gain` for the last; biases are 0.
+  void init_orthogonal(Eigen::Ref<Vector> theta, Rng& rng, Scalar hidden_gain = std::sqrt(Scalar(2)),
+                       Scalar output_gain = Scalar(1)) const {
+    check_shape(theta, num_parameters(), 1, "remarl::Mlp::init_orthogonal", "theta",
+                "num_parameters() x 1");
+    for (Index l = 0; l < num_layers(); ++l) {
+      const Index rows = out(l), cols = in(l);
+      const Index big = std::max(rows, cols), small = std::min(rows, cols);
+      Eigen::MatrixXd a(big, small);
+      for (Index j = 0; j < small; ++j)
+        for (Index i = 0; i < big; ++i) a(i, j) = rng.normal();
+      Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+      Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(big, small);
+      // Sign fix (as torch.nn.init.orthogonal_): makes Q uniformly distributed (Haar).
+      const auto r = qr.matrixQR().diagonal();
+      for (Index j = 0; j < small; ++j)
+        if (r(j) < 0) q.col(j) = -q.col(j);
+      const double gain = static_cast<double>(l + 1 == num_layers() ? output_gain : hidden_gain);
+      auto w = weight(l, theta);
+      if (rows >= cols) w = (gain * q).template cast<Scalar>();
+      else w = (gain * q.transpose()).template cast<Scalar>();
+      bias(l, theta).setZero();
+    }
+  }
+
+  /// PyTorch's default Linear init: W and b ~ U(-gain/√fan_in, gain/√fan_in).
+  void init_uniform(Eigen::Ref<Vector> theta, Rng& rng, Scalar gain = Scalar(1)) const {
+    check_shape(theta, num_parameters(), 1, "remarl::Mlp::init_uniform", "theta",
+                "num_parameters() x 1");
+    for (Index l = 0; l < num_layers(); ++l) {
+      const double bound = static_cast<double>(gain) / std::sqrt(static_cast<double>(in(l)));
+      auto seg = theta.segment(offsets_[l], out(l) * (in(l) + 1));
+      for (Index i = 0; i < seg.size(); ++i) seg(i) = static_cast<Scalar>(rng.uniform(-bound, bound));
+    }
+  }
+
+  /// W_l (out_l × in_l) as a view into θ.
+  [[nodiscard]] Eigen::Map<const Matrix> weight(Index layer, const Eigen::Ref<const Vector>& theta) const {
+    check_layer(layer);
+    return Eigen::Map<const Matrix>(theta.data() + offsets_[layer], out(layer), in(layer));
+  }
+  [[nodiscard]] Eigen::Map<Matrix> weight(Index layer, Eigen::Ref<Vector> theta) const {
+    check_layer(layer);
+    return Eigen::Map<Matrix>(theta.data() + offsets_[layer], out(layer), in(layer));
+  }
+  /// Exact-match overload so `weight(l, vec)` on a non-const Vector is not ambiguous.
+  [[nodiscard]] Eigen::Map<Matrix> weight(Index layer, Vector& theta) const {
+    return weight(layer, Eigen::Ref<Vector>(theta));
+  }
+  [[nodiscard]] Eigen::Map<const Matrix> weight(Index layer, const Vector& theta) const {
+    return weight(layer, Eigen::Ref<const Vector>(theta));
+  }
+  /// b_l (out_l) as a view into θ.
+  [[nodiscard]] Eigen::Map<const Vector> bias(Index layer, const Eigen::Ref<const Vector>& theta) const {
+    check_layer(layer);
+    return Eigen::Map<const Vector>(theta.data() + offsets_[layer] + out(layer) * in(layer), out(layer));
+  }
+  [[nodiscard]] Eigen::Map<Vector> bias(Index layer, Eigen::Ref<Vector> theta) const {
+    check_layer(layer);
+    return Eigen::Map<Vector>(theta.data() + offsets_[layer] + out(layer) * in(layer), out(layer));
+  }
+  [[nodiscard]] Eigen::Map<Vector> bias(Index layer, Vector& theta) const {
+    return bias(layer, Eigen::Ref<Vector>(theta));
+  }
+  [[nodiscard]] Eigen::Map<const Vector> bias(Index layer, const Vector& theta) const {
+    return bias(layer, Eigen::Ref<const Vector>(theta));
+  }
+  /// Offset of layer l's block (W_l then b_l) in θ; `offset(num_layers())` = num_parameters().
+  [[nodiscard]] Index offset(Index layer) const { return offsets_.at(static_cast<std::size_t>(layer)); }
+
+ private:
+  [[nodiscard]] Index in(Index l) const { return sizes_[static_cast<std::size_t>(l)]; }
+  [[nodiscard]] Index out(Index l) const { return sizes_[static_cast<std::size_t>(l) + 1]; }
+  [[nodiscard]] Activation activation(Index l) const { return l + 1 == num_layers() ? output_ : hidden_; }
+
+  void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
+    REMARL_CHECK(theta.size() == num_parameters(), "remarl::Mlp::", where, ": theta has shape ",
+                 theta.size(), " x 1, expected ", num_parameters(),
+                 " x 1 (num_parameters() of this network)");
+  }
+  void check_layer(Index layer) const {
+    REMARL_CHECK(layer >= 0 && layer < num_layers(), "remarl::Mlp: layer ", layer,
+                 " out of range, expected 0 <= layer < ", num_layers());
+  }
+
+  [[nodiscard]] bool holds_forward(const Cache& cache) const {
+    if (cache.batch < 0 || cache.act.size() != sizes_.size()) return false;
+    for (std::size_t i = 0; i < sizes_.size(); ++i)
+      if (cache.act[i].rows() != sizes_[i] || cache.act[i].cols() != cache.batch) return false;
+    return true;
+  }
+
+  /// Sizes the cache's buffers for `batch` columns (no-op when they already fit this network).
+  void prepare(Cache& cache, Index batch) const {
+    if (cache.sized_for == batch && holds_shapes(cache, batch)) return;
+    cache.act.assign(sizes_.size(), Matrix());
+    cache.grad.assign(sizes_.size() - 1, Matrix());
+    for (std::size_t i = 0; i < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
+    for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], batch);
+    Index need_a = 0, need_b = 0, dw_t = 0;
+    auto need = [&](Index m, Index n, Index k) {
+      const auto [a, b] = detail::gemm_workspace<Scalar>(m, n, k);
+      need_a = std::max(need_a, a);
+      need_b = std::max(need_b, b);
+    };
+    for (Index l = 0; l < num_layers(); ++l) {
+      need(out(l), batch, in(l));  // forward
+      need(in(l), batch, out(l));  // input gradient
+      if (transposed_weight_gradient(l)) {
+        need(in(l), out(l), batch);
+        dw_t = std::max(dw_t, in(l) * out(l));
+      } else {
+        need(out(l), in(l), batch);
+      }
+    }
+    cache.pack_a.resize(need_a);
+    cache.pack_b.resize(need_b);
+    cache.dw_t.resize(dw_t, 1);
+    cache.sized_for = batch;
+  }
+  [[nodiscard]] bool holds_shapes(const Cache& cache, Index batch) const {
+    if (cache.act.size() != sizes_.size() || cache.grad.size() + 1 != sizes_.size()) return false;
+    for (std::size_t i = 0; i < sizes_.size(); ++i)
+      if (cache.act[i].rows() != sizes_[i] || cache.act[i].cols() != batch) return false;
+    return true;
+  }
+
+  /// The weight-gradient GEMM runs with its larger side as the kernel's row dimension: for
+  /// out < in (e.g. a 128 → 9 head) dWᵀ = A gᵀ is ~1.8x faster than dW = g Aᵀ (docs/nn.md).
+  [[nodiscard]] bool transposed_weight_gradient(Index l) const { return out(l) < in(l); }
+
+  template <int LhsOrder, int RhsOrder>
+  static void gemm(Index m, Index n, Index k, const Scalar* a, Index lda, const Scalar* b, Index ldb,
+                   Scalar* c, Index ldc, Cache& cache) {
+    detail::gemm<Scalar, LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc, Scalar(1),
+                                             cache.pack_a.data(), cache.pack_b.data());
+  }
+
+  /// dW_l += g a_{l-1}ᵀ, db_l += g 1 (see docs/nn.md#gemm-layout).
+  template <class G>
+  void accumulate(Index l, const G& g, Cache& cache, Eigen::Ref<Vector>& dtheta) const {
+    Scalar* dw = dtheta.data() + offsets_[l];
+    const Matrix& a_prev = cache.act[l];
+    const Index batch = a_prev.cols();
+    if (transposed_weight_gradient(l)) {
+      Eigen::Map<Matrix> dwt(cache.dw_t.data(), in(l), out(l));
+      dwt.setZero();
+      gemm<Eigen::ColMajor, Eigen::RowMajor>(in(l), out(l), batch, a_prev.data(), in(l), g.data(),
+                                             g.outerStride(), dwt.data(), in(l), cache);
+      Eigen::Map<Matrix>(dw, out(l), in(l)) += dwt.transpose();
+    } else {
+      gemm<Eigen::ColMajor, Eigen::RowMajor>(out(l), in(l), batch, g.data(), g.outerStride(),
+                                             a_prev.data(), in(l), dw, out(l), cache);
+    }
+    Eigen::Map<Vector>(dw + out(l) * in(l), out(l)).noalias() += g.rowwise().sum();
+  }
+
+  std::vector<Index> sizes_;
+  std::vector<Index> offsets_;
+  Activation hidden_;
+  Activation output_;
+};
+
+/// The float network used for training.
+using Mlp = BasicMlp<Scalar>;
+/// Double instantiation, for finite-difference gradient checks.
+using MlpD = BasicMlp<double>;
+
+}  // namespace remarl::nn
+
+#endif  // REMARL_NN_MLP_HPP

@@ -1,0 +1,276 @@
+// Tests of nn/mlp.hpp: hand-computed forward, finite-difference gradients (double), shapes,
+// errors, initialisers and the no-allocation guarantee.
+// SPDX-License-Identifier: MIT
+// GCC 12 + AVX-512: false -Wmaybe-uninitialized inside <immintrin.h> when Eigen kernels inline
+// (GCC PR 105593); harmless, silenced for this file.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "gradient_check.hpp"
+#include "remarl/nn/mlp.hpp"
+
+using remarl::Index;
+using remarl::Rng;
+using remarl::nn::Activation;
+using remarl::nn::Mlp;
+using remarl::nn::MlpD;
+
+namespace {
+
+Eigen::MatrixXd random_matrix(Index r, Index c, Rng& rng) {
+  Eigen::MatrixXd m(r, c);
+  for (Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform(-1.0, 1.0);
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("Mlp forward matches a hand computation", "[unit][nn]") {
+  // 2 -> 2 (relu) -> 1 (identity). W1 = [[1, -1], [2, 0.5]], b1 = [0.5, -1], W2 = [[3, -2]], b2 = [0.25].
+  Mlp net({2, 2, 1});
+  REQUIRE(net.num_parameters() == 2 * 2 + 2 + 1 * 2 + 1);
+  remarl::Vector theta(9);
+  // Layout: W1 column-major (w11, w21, w12, w22), b1, W2 (1 x 2), b2.
+  theta << 1, 2, -1, 0.5, 0.5, -1, 3, -2, 0.25;
+  CHECK(net.weight(0, theta)(0, 1) == -1.0f);
+  CHECK(net.bias(1, theta)(0) == 0.25f);
+  remarl::Matrix x(2, 2);
+  x << 1, -1,   // column 0 = (1, 2), column 1 = (-1, 0)
+      2, 0;
+  Mlp::Cache cache;
+  const remarl::Matrix& y = net.forward(theta, x, cache);
+  // col 0: z1 = (1-2+0.5, 2+1-1) = (-0.5, 2) -> relu (0, 2) -> 3*0 - 2*2 + 0.25 = -3.75
+  // col 1: z1 = (-1-0+0.5, -2+0-1) = (-0.5, -3) -> (0, 0) -> 0.25
+  REQUIRE(y.rows() == 1);
+  REQUIRE(y.cols() == 2);
+  CHECK(y(0, 0) == Approx(-3.75f));
+  CHECK(y(0, 1) == Approx(0.25f));
+}
+
+TEST_CASE("Mlp gradients match finite differences in double for every activation", "[unit][nn][gradient]") {
+  const Activation acts[] = {Activation::kIdentity, Activation::kRelu, Activation::kTanh};
+  const std::vector<std::vector<Index>> shapes = {{3, 2}, {3, 5, 2}, {4, 6, 5, 3}};
+  Rng rng(7);
+  for (const auto& sizes : shapes) {
+    for (Activation hidden : acts) {
+      for (Activation output : acts) {
+        INFO("layers " << sizes.size() - 1 << " hidden " << to_string(hidden) << " output " << to_string(output));
+        MlpD net(sizes, hidden, output);
+        const Index batch = 6;
+        Eigen::VectorXd theta = Eigen::VectorXd::Zero(net.num_parameters());
+        net.init_uniform(theta, rng, 1.5);
+        const Eigen::MatrixXd x = random_matrix(net.input_size(), batch, rng);
+        const Eigen::MatrixXd r = random_matrix(net.output_size(), batch, rng);  // L = Σ r ⊙ y
+        MlpD::Cache cache;
+        auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx) {
+          MlpD::Cache c;
+          return net.forward(th, xx, c).cwiseProduct(r).sum();
+        };
+        net.forward(theta, x, cache);
+        Eigen::VectorXd dtheta = Eigen::VectorXd::Zero(net.num_parameters());
+        Eigen::MatrixXd dx;
+        net.backward(theta, cache, r, dtheta, &dx);
+        const Eigen::VectorXd fd_theta =
+            remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, x); }, theta);
+        const Eigen::MatrixXd fd_x =
+            remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& xx) { return loss(theta, xx); }, x);
+        CHECK(remarl_test::relative_error(dtheta, fd_theta) < 1e-6);
+        REQUIRE(dx.rows() == x.rows());
+        REQUIRE(dx.cols() == x.cols());
+        CHECK(remarl_test::relative_error(dx, fd_x) < 1e-6);
+        // Identity-only networks have a gradient that does not depend on where it is taken;
+        // make sure the relu case exercised both sides of the kink.
+        if (hidden == Activation::kRelu && sizes.size() > 2) {
+          const auto& h = cache.act[1];
+          CHECK((h.array() == 0).any());
+          CHECK((h.array() > 0).any());
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("Mlp backward accumulates into dtheta and leaves the cache reusable", "[unit][nn]") {
+  MlpD net({3, 4, 2}, Activation::kTanh);
+  Rng rng(3);
+  Eigen::VectorXd theta(net.num_parameters());
+  net.init_orthogonal(theta, rng);
+  const Eigen::MatrixXd x = random_matrix(3, 5, rng), dy = random_matrix(2, 5, rng);
+  MlpD::Cache cache;
+  net.forward(theta, x, cache);
+  Eigen::VectorXd once = Eigen::VectorXd::Zero(net.num_parameters());
+  net.backward(theta, cache, dy, once);
+  Eigen::VectorXd twice = Eigen::VectorXd::Zero(net.num_parameters());
+  net.backward(theta, cache, dy, twice);
+  net.backward(theta, cache, dy, twice);
+  CHECK(remarl_test::relative_error(twice, 2.0 * once) < 1e-14);
+}
+
+TEST_CASE("Mlp float forward and backward agree with double", "[unit][nn]") {
+  MlpD netd({5, 16, 16, 3});
+  Mlp netf({5, 16, 16, 3});
+  Rng rng(11);
+  Eigen::VectorXd thd(netd.num_parameters());
+  netd.init_orthogonal(thd, rng);
+  const Eigen::MatrixXd x = random_matrix(5, 33, rng), dy = random_matrix(3, 33, rng);
+  MlpD::Cache cd;
+  Mlp::Cache cf;
+  const Eigen::MatrixXd yd = netd.forward(thd, x, cd);
+  const remarl::Vector thf = thd.cast<float>();
+  const remarl::Matrix yf = netf.forward(thf, x.cast<float>(), cf);
+  CHECK(remarl_test::relative_error(yf, yd) < 1e-5);
+  Eigen::VectorXd gd = Eigen::VectorXd::Zero(thd.size());
+  remarl::Vector gf = remarl::Vector::Zero(thf.size());
+  netd.backward(thd, cd, dy, gd);
+  netf.backward(thf, cf, dy.cast<float>(), gf);
+  CHECK(remarl_test::relative_error(gf, gd) < 1e-5);
+}
+
+TEST_CASE("Mlp binds a column block of the input without changing the result", "[unit][nn]") {
+  Mlp net({4, 8, 2});
+  Rng rng(5);
+  remarl::Vector theta(net.num_parameters());
+  net.init_uniform(theta, rng);
+  const remarl::Matrix big = random_matrix(4, 20, rng).cast<float>();
+  Mlp::Cache c1, c2;
+  const remarl::Matrix block_copy = big.middleCols(5, 7);
+  const remarl::Matrix y1 = net.forward(theta, big.middleCols(5, 7), c1);
+  const remarl::Matrix& y2 = net.forward(theta, block_copy, c2);
+  CHECK(y1 == y2);
+  // theta may itself be a segment of a bigger (joint) vector.
+  remarl::Vector joint = remarl::Vector::Zero(net.num_parameters() + 10);
+  joint.segment(10, net.num_parameters()) = theta;
+  CHECK(net.forward(joint.segment(10, net.num_parameters()), block_copy, c1) == y2);
+}
+
+TEST_CASE("Mlp shape errors name both shapes", "[unit][nn][errors]") {
+  Mlp net({3, 4, 2});
+  remarl::Vector theta = remarl::Vector::Zero(net.num_parameters());
+  Mlp::Cache cache;
+  remarl::Matrix x(5, 7);
+  x.setZero();
+  CHECK_THROWS_AS(net.forward(theta, x, cache), remarl::Error);
+  CHECK_THROWS_WITH(net.forward(theta, x, cache),
+                    Catch::Contains("input x has shape 5 x 7, expected 3 x any"));
+  remarl::Vector short_theta = remarl::Vector::Zero(4);
+  CHECK_THROWS_WITH(net.forward(short_theta, remarl::Matrix::Zero(3, 2), cache),
+                    Catch::Contains("theta has shape 4 x 1, expected 26 x 1"));
+  remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
+  CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 2), dtheta),
+                    Catch::Contains("no forward pass"));
+  net.forward(theta, remarl::Matrix::Zero(3, 2), cache);
+  CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 3), dtheta),
+                    Catch::Contains("dy has shape 2 x 3, expected 2 x 2"));
+  remarl::Vector small = remarl::Vector::Zero(3);
+  CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 2), small),
+                    Catch::Contains("dtheta has shape 3 x 1, expected 26 x 1"));
+  CHECK_THROWS_WITH(Mlp({3}), Catch::Contains("at least 2"));
+  CHECK_THROWS_WITH(Mlp({3, 0, 2}), Catch::Contains("layer_sizes[1] = 0"));
+}
+
+TEST_CASE("Mlp rejects a non-finite input", "[unit][nn][errors]") {
+  Mlp net({2, 3, 1});
+  remarl::Vector theta = remarl::Vector::Zero(net.num_parameters());
+  Mlp::Cache cache;
+  remarl::Matrix x = remarl::Matrix::Zero(2, 4);
+  x(1, 2) = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_WITH(net.forward(theta, x, cache), Catch::Contains("input x holds 1 non-finite"));
+}
+
+TEST_CASE("Orthogonal init gives W W^T = gain^2 I or W^T W = gain^2 I and zero biases", "[unit][nn][init]") {
+  Mlp net({6, 16, 16, 3});
+  Rng rng(42);
+  remarl::Vector theta = remarl::Vector::Constant(net.num_parameters(), 7.0f);
+  const float hidden_gain = std::sqrt(2.0f), output_gain = 0.01f;
+  net.init_orthogonal(theta, rng, hidden_gain, output_gain);
+  for (Index l = 0; l < net.num_layers(); ++l) {
+    const Eigen::MatrixXd w = net.weight(l, theta).cast<double>();
+    const double gain = l + 1 == net.num_layers() ? output_gain : hidden_gain;
+    // out >= in: orthonormal columns; out < in: orthonormal rows.
+    const Eigen::MatrixXd gram = w.rows() >= w.cols() ? Eigen::MatrixXd(w.transpose() * w)
+                                                      : Eigen::MatrixXd(w * w.transpose());
+    const Eigen::MatrixXd expected = gain * gain * Eigen::MatrixXd::Identity(gram.rows(), gram.cols());
+    INFO("layer " << l);
+    CHECK((gram - expected).cwiseAbs().maxCoeff() < 1e-5 * gain * gain);
+    CHECK(net.bias(l, theta).cwiseAbs().maxCoeff() == 0.0f);
+  }
+  // Different seeds give different weights; the same seed the same.
+  remarl::Vector again(net.num_parameters());
+  Rng rng2(42);
+  net.init_orthogonal(again, rng2, hidden_gain, output_gain);
+  CHECK(again == theta);
+}
+
+TEST_CASE("Uniform init draws W and b within gain / sqrt(fan_in)", "[unit][nn][init]") {
+  Mlp net({100, 50, 4});
+  Rng rng(1);
+  remarl::Vector theta(net.num_parameters());
+  net.init_uniform(theta, rng, 2.0f);
+  for (Index l = 0; l < net.num_layers(); ++l) {
+    const double bound = 2.0 / std::sqrt(static_cast<double>(net.layer_sizes()[l]));
+    const auto w = net.weight(l, theta);
+    CHECK(w.cwiseAbs().maxCoeff() <= bound);
+    CHECK(net.bias(l, theta).cwiseAbs().maxCoeff() <= bound);
+    if (l == 0) {
+      // 5000 draws of U(-b, b): mean 0 (sd b/sqrt(3·5000)), variance b²/3.
+      const double mean = w.cast<double>().mean();
+      const double var = (w.cast<double>().array() - mean).square().mean();
+      CHECK(std::abs(mean) < 4 * bound / std::sqrt(3.0 * 5000));
+      CHECK(var == Approx(bound * bound / 3).epsilon(0.05));
+      CHECK(w.cwiseAbs().maxCoeff() > 0.95 * bound);
+    }
+  }
+}
+
+TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn][no-malloc]") {
+  // Sizes large enough that Eigen's own `A * B` would heap-allocate its GEMM packing buffers
+  // (> EIGEN_STACK_ALLOCATION_LIMIT): the network must use the cache's workspaces instead.
+  Mlp net({32, 128, 128, 9});
+  Rng rng(9);
+  remarl::Vector theta(net.num_parameters());
+  net.init_orthogonal(theta, rng);
+  const remarl::Matrix x = random_matrix(32, 512, rng).cast<float>();
+  const remarl::Matrix dy = random_matrix(9, 512, rng).cast<float>();
+  remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
+  remarl::Matrix dx;
+  Mlp::Cache cache;
+  net.forward(theta, x, cache);
+  net.backward(theta, cache, dy, dtheta, &dx);
+  std::vector<const float*> buffers;
+  for (const auto& m : cache.act) buffers.push_back(m.data());
+  for (const auto& m : cache.grad) buffers.push_back(m.data());
+  buffers.push_back(cache.pack_a.data());
+  buffers.push_back(cache.pack_b.data());
+  buffers.push_back(dx.data());
+  remarl_test::AllocationScope scope;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  // Catches Eigen's internal mallocs (which bypass operator new) when the test binary is built
+  // with EIGEN_RUNTIME_NO_MALLOC and assertions on.
+  Eigen::internal::set_is_malloc_allowed(false);
+#endif
+  for (int i = 0; i < 3; ++i) {
+    net.forward(theta, x.middleCols(0, 512), cache);
+    net.backward(theta, cache, dy, dtheta, &dx);
+    net.backward(theta, cache, dy, dtheta);
+  }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(true);
+#endif
+  CHECK(scope.count() == 0);
+  // No buffer was reallocated behind operator new's back (Eigen allocates with malloc).
+  std::vector<const float*> after;
+  for (const auto& m : cache.act) after.push_back(m.data());
+  for (const auto& m : cache.grad) after.push_back(m.data());
+  after.push_back(cache.pack_a.data());
+  after.push_back(cache.pack_b.data());
+  after.push_back(dx.data());
+  CHECK(after == buffers);
+}
