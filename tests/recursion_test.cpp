@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "remarl/envs/meetup_re.hpp"
 #include "remarl/recursion.hpp"
 
@@ -371,4 +372,39 @@ TEST_CASE("update(respond_to) makes level 1 respond to the given policies", "[un
                    theta(1) + 0.5 * game.gradient(1, theta(1), l1(0)));
   CHECK(re.policies().isApprox(l2, 1e-14));
   CHECK(re.last_report().step_sizes[0] == Approx((l1 - others).norm()));
+}
+
+// ---- No allocation after warm-up --------------------------------------------------------------------
+
+namespace {
+struct FlatAdamLike {  // a deep learner's shape: flat parameters + moments, State by reference
+  struct State {
+    Eigen::VectorXf theta, m;
+    long step = 0;
+  };
+  using Policies = Eigen::VectorXf;
+  State s{Eigen::VectorXf::Constant(1000, 0.5f), Eigen::VectorXf::Zero(1000), 0};
+  const State& state() const { return s; }
+  void restore(const State& saved) { s = saved; }
+  const Policies& policies() const { return s.theta; }
+  void update(const Policies& others) {
+    s.m = 0.9f * s.m + 0.1f * (others - s.theta);
+    s.theta += 0.1f * s.m;
+    ++s.step;
+  }
+};
+}  // namespace
+
+TEST_CASE("Recursion::update allocates nothing after the first update", "[unit][recursion][no-malloc]") {
+  remarl::envs::MeetUpRecursiveGa<3> meetup(MeetUp{}, Vector2(-1.0, 0.5));
+  remarl::Recursion<remarl::Dynamic, FlatAdamLike> flat(3);
+  meetup.update();
+  flat.update();  // warm-up: the snapshot and the Policies copy get their storage
+  remarl_test::AllocationScope scope;
+  for (int i = 0; i < 10; ++i) {
+    meetup.update();
+    flat.update();
+  }
+  CHECK(scope.count() == 0);
+  CHECK(flat.learner().s.step == 11);
 }
