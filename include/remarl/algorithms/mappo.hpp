@@ -1,0 +1,891 @@
+// remarl/algorithms/mappo.hpp — the PPO learner behind MAPPO, IPPO and ReMAPPO (paper §4.1, eq. 5-8).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_MAPPO_HPP
+#define REMARL_ALGORITHMS_MAPPO_HPP
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "remarl/buffers/rollout.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/linear_schedule.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/gae.hpp"
+#include "remarl/objectives/importance_ratio.hpp"
+#include "remarl/objectives/ppo_loss.hpp"
+
+namespace remarl {
+
+/// What the value function sees.
+enum class CriticInput {
+  kState,        ///< MAPPO: centralised V(s) on the copy's global state, one value per copy
+  kObservation,  ///< IPPO: V(o_i) on [o_i ; one-hot agent id], one value per agent column
+};
+
+/// Settings of PpoLearner. Defaults are the paper's on-policy settings (section 5.1): Adam with
+/// lr 4e-3 annealed linearly to 0, hidden 128 ReLU (two layers), 2 minibatches, 2 epochs, max
+/// grad norm 0.5, GAE λ 0.95, clip 0.2, value coefficient 0.5, no entropy bonus, γ 0.99,
+/// 64 envs x 128 steps. Build with designated initializers:
+/// `PpoConfig{.num_agents = 3, .obs_dim = 32, .state_dim = 64, .n_actions = 9}`.
+struct PpoConfig {
+  // ---- problem (no defaults that could be right: set them from the environment) ----
+  Index num_agents = 1;   ///< N agents per copy
+  Index obs_dim = 1;      ///< rows of an agent's observation
+  Index state_dim = 1;    ///< rows of the global state (the MAPPO critic's input)
+  Index n_actions = 0;    ///< discrete actions (masked categorical); 0 for continuous
+  Index action_dim = 0;   ///< continuous action size (diagonal Gaussian); 0 for discrete
+  // ---- data ----
+  Index num_envs = 64;    ///< copies per rollout
+  Index num_steps = 128;  ///< steps per copy per iteration
+  // ---- architecture ----
+  std::vector<Index> hidden = {128, 128};  ///< hidden layer sizes of actor and critic (ReLU)
+  bool share_actor = true;  ///< one actor on [o_i ; one-hot i] for all agents, or one per agent
+  CriticInput critic_input = CriticInput::kState;  ///< kState: MAPPO; kObservation: IPPO
+  double init_log_std = 0.0;  ///< initial state-independent log σ (continuous actions)
+  // ---- optimisation ----
+  double lr = 4e-3;          ///< actor learning rate (Adam)
+  double critic_lr = 4e-3;   ///< critic learning rate (its own Adam)
+  bool anneal_lr = true;     ///< lr · (1 − iteration / total_iterations), to 0 at the end
+  std::int64_t total_iterations = 1220;  ///< 1e7 env steps / (64 · 128), paper §5.1
+  double adam_eps = 1e-5;    ///< Adam ε (as JaxMARL / CleanRL PPO)
+  int num_epochs = 2;        ///< passes over the batch per update
+  int num_minibatches = 2;   ///< minibatches per epoch; must divide num_envs · num_steps
+  double clip_eps = 0.2;     ///< PPO clip ε on the (joint) ratio, eq. 5 / 8
+  double value_clip_eps = 0.2;  ///< MAPPO's value clip; 0 disables it
+  double vf_coef = 0.5;      ///< value-loss coefficient
+  double ent_coef = 0.0;     ///< entropy bonus coefficient
+  double max_grad_norm = 0.5;  ///< global grad-norm clip, per network (actor; critic)
+  double gamma = 0.99;       ///< discount
+  double gae_lambda = 0.95;  ///< GAE λ
+  // ---- execution ----
+  int gradient_chunks = 4;   ///< fixed column chunks per minibatch (results never depend on threads)
+  int num_threads = 1;       ///< threads for the chunked gradients (1 = the calling thread only)
+  std::uint64_t seed = 0;    ///< initialisation and minibatch shuffling
+
+  /// Throws remarl::Error naming the first invalid setting, its value and what is expected.
+  void validate() const {
+    constexpr const char* w = "remarl::PpoConfig: ";
+    REMARL_CHECK(num_agents >= 1, w, "num_agents is ", num_agents, ", expected >= 1");
+    REMARL_CHECK(obs_dim >= 1, w, "obs_dim is ", obs_dim, ", expected >= 1");
+    REMARL_CHECK(state_dim >= 1, w, "state_dim is ", state_dim, ", expected >= 1");
+    REMARL_CHECK(n_actions >= 0 && action_dim >= 0 && (n_actions > 0) != (action_dim > 0), w, "n_actions is ",
+                 n_actions, " and action_dim is ", action_dim,
+                 ", expected exactly one > 0 (n_actions for discrete, action_dim for continuous actions)");
+    REMARL_CHECK(n_actions != 1, w, "n_actions is 1, expected >= 2 (a single action leaves nothing to learn)");
+    REMARL_CHECK(num_envs >= 1, w, "num_envs is ", num_envs, ", expected >= 1");
+    REMARL_CHECK(num_steps >= 1, w, "num_steps is ", num_steps, ", expected >= 1");
+    REMARL_CHECK(!hidden.empty(), w, "hidden is empty, expected at least one hidden layer size");
+    for (std::size_t l = 0; l < hidden.size(); ++l)
+      REMARL_CHECK(hidden[l] >= 1, w, "hidden[", l, "] is ", hidden[l], ", expected >= 1");
+    REMARL_CHECK(std::isfinite(init_log_std), w, "init_log_std is ", init_log_std, ", expected finite");
+    REMARL_CHECK(std::isfinite(lr) && lr >= 0, w, "lr is ", lr, ", expected a finite value >= 0");
+    REMARL_CHECK(std::isfinite(critic_lr) && critic_lr >= 0, w, "critic_lr is ", critic_lr,
+                 ", expected a finite value >= 0");
+    REMARL_CHECK(total_iterations >= 1, w, "total_iterations is ", total_iterations,
+                 ", expected >= 1 (the learning rate anneals to 0 over it)");
+    REMARL_CHECK(std::isfinite(adam_eps) && adam_eps > 0, w, "adam_eps is ", adam_eps, ", expected > 0");
+    REMARL_CHECK(num_epochs >= 1, w, "num_epochs is ", num_epochs, ", expected >= 1");
+    REMARL_CHECK(num_minibatches >= 1, w, "num_minibatches is ", num_minibatches, ", expected >= 1");
+    REMARL_CHECK((num_envs * num_steps) % num_minibatches == 0, w, "num_minibatches (", num_minibatches,
+                 ") does not divide the batch of num_envs * num_steps = ", num_envs * num_steps,
+                 " samples. Choose a divisor so every minibatch has the same size");
+    REMARL_CHECK(std::isfinite(clip_eps) && clip_eps > 0, w, "clip_eps is ", clip_eps, ", expected > 0");
+    REMARL_CHECK(std::isfinite(value_clip_eps) && value_clip_eps >= 0, w, "value_clip_eps is ", value_clip_eps,
+                 ", expected >= 0 (0 disables value clipping)");
+    REMARL_CHECK(std::isfinite(vf_coef) && vf_coef >= 0, w, "vf_coef is ", vf_coef, ", expected >= 0");
+    REMARL_CHECK(std::isfinite(ent_coef) && ent_coef >= 0, w, "ent_coef is ", ent_coef, ", expected >= 0");
+    REMARL_CHECK(std::isfinite(max_grad_norm) && max_grad_norm > 0, w, "max_grad_norm is ", max_grad_norm,
+                 ", expected > 0");
+    REMARL_CHECK(gamma >= 0 && gamma <= 1, w, "gamma is ", gamma, ", expected in [0, 1]");
+    REMARL_CHECK(gae_lambda >= 0 && gae_lambda <= 1, w, "gae_lambda is ", gae_lambda, ", expected in [0, 1]");
+    REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= num_envs * num_steps / num_minibatches, w,
+                 "gradient_chunks is ", gradient_chunks, ", expected in [1, samples per minibatch = ",
+                 num_envs * num_steps / num_minibatches, "]");
+    REMARL_CHECK(num_threads >= 1, w, "num_threads is ", num_threads, ", expected >= 1");
+  }
+};
+
+/// What one level's actor update did (averages over all minibatch steps).
+struct PpoStats {
+  double policy_loss = 0.0;     ///< mean clipped-surrogate loss (eq. 5 / 8, as a loss)
+  double entropy = 0.0;         ///< mean policy entropy
+  double approx_kl = 0.0;       ///< mean (r − 1) − log r of the self ratio
+  double clip_fraction = 0.0;   ///< fraction of live columns with |r' − 1| > ε
+  double grad_norm = 0.0;       ///< mean pre-clip actor gradient norm
+  double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| (0 at level 1)
+  bool finite = true;           ///< false when a loss or gradient was not finite (divergence)
+};
+
+/// What the once-per-iteration critic update did.
+struct PpoCriticStats {
+  double value_loss = 0.0;  ///< mean (clipped) value loss, before vf_coef
+  double grad_norm = 0.0;   ///< mean pre-clip critic gradient norm
+  bool finite = true;
+};
+
+namespace detail {
+
+/// Masked log-softmax of one logit column at action `a`: returns log π(a), writes π into `p`
+/// (0 where masked) and the entropy into `entropy`. Scalar loops: the order of operations is
+/// fixed, so results are reproducible bit for bit. `mask` null: all available.
+template <class Z, class M, class P>
+inline float masked_categorical(const Z& z, const M* mask, Index a, P& p, float& entropy) {
+  const Index n = z.size();
+  float zmax = -std::numeric_limits<float>::infinity();
+  for (Index k = 0; k < n; ++k)
+    if (mask == nullptr || (*mask)(k)) zmax = std::max(zmax, z(k));
+  float sum = 0.0f;
+  for (Index k = 0; k < n; ++k) {
+    const float e = (mask == nullptr || (*mask)(k)) ? std::exp(z(k) - zmax) : 0.0f;
+    p(k) = e;
+    sum += e;
+  }
+  const float log_sum = std::log(sum), inv = 1.0f / sum;
+  float h = 0.0f;
+  for (Index k = 0; k < n; ++k) {
+    if (mask == nullptr || (*mask)(k)) {
+      p(k) *= inv;
+      h -= p(k) * (z(k) - zmax - log_sum);
+    }
+  }
+  entropy = h;
+  return z(a) - zmax - log_sum;
+}
+
+}  // namespace detail
+
+/// PPO learner for N agents (MAPPO with a centralised V(s), IPPO with V(o_i)), satisfying
+/// remarl::Learner so that `Recursion<K, PpoLearner>` is ReMAPPO (algorithms/re.hpp).
+///
+/// **Data.** `set_batch(buffer)` hands it one iteration of on-policy data (collected with the
+/// current actor by OnPolicyRunner; the learner is a DiscreteRolloutPolicy /
+/// ContinuousRolloutPolicy). `begin_update()` then computes GAE once with the old critic's
+/// stored values, draws the epochs' minibatch permutations, and lays the batch out in
+/// minibatch order (once per iteration; all levels reuse it).
+///
+/// **One level = `update(respond_to)`.** Every agent i takes num_epochs × num_minibatches Adam
+/// steps on the clipped surrogate of eq. 8, with ImportanceRatio's joint ratio
+/// r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j, where π^(k−1) is the actor `respond_to` (one forward
+/// pass over the batch per level, held constant). When `respond_to` is the pre-update actor
+/// (level 1), π^(0) = π and the factor is exactly 1: no forward pass is made and the loss is
+/// MAPPO's eq. 5 bit for bit. Entropy bonus, per-minibatch advantage normalisation, global
+/// grad-norm clip, linear lr annealing as configured.
+///
+/// **Critic.** Trained once per iteration in `end_update()` (after the last level), on the same
+/// minibatches, with MAPPO's clipped value loss and its own Adam. This is the only asymmetry
+/// between levels; since the actor's loss does not depend on the critic's parameters (the
+/// advantages are computed before any step), training it after the actor epochs gives exactly
+/// the parameters of the interleaved actor/critic minibatch loop of plain MAPPO.
+///
+/// **State** = actor parameters + actor Adam moments + iteration counter + shuffle RNG;
+/// **Policies** = the actor's flat parameter vector (all agents' actors when not shared; the
+/// Gaussian's log σ at the end for continuous actions).
+///
+/// **Threads.** Each minibatch is split into `gradient_chunks` column chunks (a number fixed by
+/// the config, never by the thread count); each chunk's gradient goes to its own buffer
+/// (parallel over a ThreadPool) and the buffers are summed in chunk order. Results are
+/// therefore bit-identical for any `num_threads`.
+///
+/// **Allocation.** All workspaces are sized by the constructor and `set_batch`; `update()` and
+/// `end_update()` allocate nothing.
+class PpoLearner {
+ public:
+  using Policies = Vector;
+  /// The snapshot Recursion restores before each level.
+  struct State {
+    Vector actor;
+    nn::Adam::State adam;
+    std::int64_t iteration = 0;
+    Rng::State rng{};
+    std::uint64_t rng_seed = 0;
+  };
+
+  explicit PpoLearner(const PpoConfig& config)
+      : cfg_((config.validate(), config)),
+        discrete_(config.n_actions > 0),
+        N_(config.num_agents),
+        nets_(config.share_actor ? 1 : config.num_agents),
+        out_dim_(discrete_ ? config.n_actions : config.action_dim),
+        actor_(layers(config.obs_dim + (config.share_actor ? config.num_agents : 0), config.hidden, out_dim_)),
+        critic_(layers(config.critic_input == CriticInput::kState ? config.state_dim
+                                                                    : config.obs_dim + config.num_agents,
+                       config.hidden, 1)),
+        net_params_(actor_.num_parameters()),
+        theta_(Vector::Zero(nets_ * net_params_ + (discrete_ ? 0 : nets_ * config.action_dim))),
+        critic_theta_(Vector::Zero(critic_.num_parameters())),
+        adam_(theta_.size(), adam_config(config.lr, config.adam_eps)),
+        critic_adam_(critic_theta_.size(), adam_config(config.critic_lr, config.adam_eps)),
+        rng_(Rng::stream(config.seed, 0xB0B)) {
+    Rng init = Rng::stream(config.seed, 0x1417);
+    // Orthogonal init as PPO implementations: hidden gain √2, policy head 0.01, value head 1.
+    for (Index k = 0; k < nets_; ++k)
+      actor_.init_orthogonal(theta_.segment(k * net_params_, net_params_), init, std::sqrt(2.0f), 0.01f);
+    if (!discrete_) theta_.tail(nets_ * cfg_.action_dim).setConstant(static_cast<Scalar>(cfg_.init_log_std));
+    critic_.init_orthogonal(critic_theta_, init, std::sqrt(2.0f), 1.0f);
+    if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
+    allocate_workspaces();
+  }
+
+  PpoLearner(PpoLearner&&) = default;
+  PpoLearner& operator=(PpoLearner&&) = default;
+
+  [[nodiscard]] const PpoConfig& config() const noexcept { return cfg_; }
+  /// The buffer layout this learner trains on (RolloutBuffer(learner.rollout_spec())).
+  [[nodiscard]] RolloutSpec rollout_spec() const {
+    return {.num_steps = cfg_.num_steps, .num_envs = cfg_.num_envs, .num_agents = N_, .obs_dim = cfg_.obs_dim,
+            .state_dim = cfg_.state_dim, .n_actions = cfg_.n_actions, .action_dim = cfg_.action_dim,
+            .per_agent_values = per_agent_values()};
+  }
+
+  // ---- Learner contract ------------------------------------------------------------------
+
+  /// Snapshot: actor parameters, actor Adam state, iteration counter, shuffle RNG.
+  [[nodiscard]] const State& state() const {
+    snapshot_.actor = theta_;
+    const auto& a = adam_.state();
+    snapshot_.adam.m = a.m;
+    snapshot_.adam.v = a.v;
+    snapshot_.adam.step = a.step;
+    snapshot_.iteration = iteration_;
+    snapshot_.rng = rng_.state();
+    snapshot_.rng_seed = rng_.seed();
+    return snapshot_;
+  }
+  void restore(const State& s) {
+    check_shape(s.actor, theta_.size(), 1, "remarl::PpoLearner::restore", "state.actor", "the actor's size");
+    theta_ = s.actor;
+    adam_.restore(s.adam);
+    iteration_ = s.iteration;
+    rng_.set_state(s.rng, s.rng_seed);
+  }
+  /// The actor's flat parameters (what the other agents respond to).
+  [[nodiscard]] const Policies& policies() const noexcept { return theta_; }
+
+  /// Hands the learner one iteration of data (kept by pointer until the next set_batch).
+  void set_batch(const RolloutBuffer& buffer) {
+    const RolloutSpec& s = buffer.spec();
+    const RolloutSpec w = rollout_spec();
+    REMARL_CHECK(s.num_steps == w.num_steps && s.num_envs == w.num_envs && s.num_agents == w.num_agents &&
+                     s.obs_dim == w.obs_dim && s.state_dim == w.state_dim && s.n_actions == w.n_actions &&
+                     s.action_dim == w.action_dim && s.per_agent_values == w.per_agent_values,
+                 "remarl::PpoLearner::set_batch: the buffer's spec (T ", s.num_steps, ", E ", s.num_envs, ", N ",
+                 s.num_agents, ", obs ", s.obs_dim, ", state ", s.state_dim, ", actions ", s.n_actions, "/",
+                 s.action_dim, ") does not match the learner's config (T ", w.num_steps, ", E ", w.num_envs,
+                 ", N ", w.num_agents, ", obs ", w.obs_dim, ", state ", w.state_dim, ", actions ", w.n_actions, "/",
+                 w.action_dim, "). Build the buffer with RolloutBuffer(learner.rollout_spec())");
+    batch_ = &buffer;
+    prepared_ = false;
+  }
+
+  /// Once per iteration, before level 1: GAE with the stored (old-critic) values, the epochs'
+  /// minibatch permutations, and the batch laid out in minibatch order.
+  void begin_update() {
+    REMARL_CHECK(batch_ != nullptr, "remarl::PpoLearner: no data. Call set_batch(buffer) before updating");
+    prepare();
+  }
+
+  /// One level: the actor's epochs × minibatches against `respond_to` (see the class comment).
+  PpoStats update(const Policies& respond_to) {
+    REMARL_CHECK(batch_ != nullptr, "remarl::PpoLearner::update: no data. Call set_batch(buffer) first");
+    check_shape(respond_to, theta_.size(), 1, "remarl::PpoLearner::update", "respond_to",
+                "the actor's parameter count");
+    if (!prepared_) prepare();
+    PpoStats stats;
+    // Non-self factor Π_{j≠i} π^(k−1)_j / π_j, once per level (eq. 7-8). At level 1 π^(k−1) = π.
+    factor_is_one_ = (respond_to == base_theta_);
+    if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to);
+    const auto lr = static_cast<Scalar>(schedule(cfg_.lr, iteration_));
+    const Index chunks = cfg_.gradient_chunks;
+    double grad_norm_sum = 0.0;
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
+          for (Index c = begin; c < end; ++c) actor_chunk(ep, mb, c);
+        });
+        grad_ = chunk_grads_[0];
+        for (Index c = 1; c < chunks; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
+        const double norm = nn::clip_grad_norm({grad_}, cfg_.max_grad_norm);
+        stats.finite &= std::isfinite(norm);
+        grad_norm_sum += norm;
+        adam_.step(theta_, grad_, lr);
+        for (Index c = 0; c < chunks; ++c) {
+          const ChunkStats& cs = chunk_stats_[static_cast<std::size_t>(c)];
+          stats.policy_loss += cs.loss;
+          stats.entropy += cs.entropy;
+          stats.approx_kl += cs.kl;
+          stats.clip_fraction += cs.clipped;
+        }
+      }
+    }
+    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
+    const double live = std::max<double>(1.0, static_cast<double>(live_columns_) * cfg_.num_epochs);
+    stats.policy_loss /= live;
+    stats.entropy /= live;
+    stats.approx_kl /= live;
+    stats.clip_fraction /= live;
+    stats.grad_norm = grad_norm_sum / steps;
+    stats.finite &= std::isfinite(stats.policy_loss);
+    ++iteration_;
+    return stats;
+  }
+
+  /// Once per iteration, after the last level: the critic's epochs × minibatches.
+  PpoCriticStats end_update() {
+    REMARL_CHECK(batch_ != nullptr && prepared_, "remarl::PpoLearner::end_update: no prepared batch. Call "
+                 "set_batch(buffer) and begin_update() (Recursion::update does) first");
+    PpoCriticStats stats;
+    const auto lr = static_cast<Scalar>(schedule(cfg_.critic_lr, critic_iteration_));
+    const Index chunks = cfg_.gradient_chunks;
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
+          for (Index c = begin; c < end; ++c) critic_chunk(ep, mb, c);
+        });
+        critic_grad_ = critic_chunk_grads_[0];
+        for (Index c = 1; c < chunks; ++c) critic_grad_ += critic_chunk_grads_[static_cast<std::size_t>(c)];
+        const double norm = nn::clip_grad_norm({critic_grad_}, cfg_.max_grad_norm);
+        stats.finite &= std::isfinite(norm);
+        stats.grad_norm += norm;
+        critic_adam_.step(critic_theta_, critic_grad_, lr);
+        for (Index c = 0; c < chunks; ++c) stats.value_loss += chunk_stats_[static_cast<std::size_t>(c)].loss;
+      }
+    }
+    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
+    stats.grad_norm /= steps;
+    stats.value_loss /= std::max<double>(1.0, static_cast<double>(critic_live_) * cfg_.num_epochs);
+    stats.finite &= std::isfinite(stats.value_loss);
+    ++critic_iteration_;
+    prepared_ = false;
+    return stats;
+  }
+
+  // ---- Rollout policy (train/rollout_policy.hpp) -------------------------------------------
+
+  /// True for IPPO's V(o_i) (one value per agent column), false for MAPPO's V(s).
+  [[nodiscard]] bool per_agent_values() const noexcept { return cfg_.critic_input == CriticInput::kObservation; }
+
+  /// The critic's values of a batch: `state` (state_dim × E) for V(s), or `obs` (obs_dim × E·N).
+  void values(const Matrix& obs, const Matrix& state, Vector& out) {
+    if (per_agent_values()) {
+      check_shape(obs, cfg_.obs_dim, -1, "remarl::PpoLearner::values", "obs", "obs_dim rows");
+      const Index cols = obs.cols();
+      REMARL_CHECK(cols % N_ == 0, "remarl::PpoLearner::values: ", cols, " observation columns are not a multiple of ",
+                   N_, " agents");
+      roll_critic_x_.resize(cfg_.obs_dim + N_, cols);
+      roll_critic_x_.topRows(cfg_.obs_dim) = obs;
+      roll_critic_x_.bottomRows(N_).setZero();
+      for (Index c = 0; c < cols; ++c) roll_critic_x_(cfg_.obs_dim + c % N_, c) = Scalar(1);
+      out = critic_.forward(critic_theta_, roll_critic_x_, roll_critic_cache_).row(0).transpose();
+    } else {
+      check_shape(state, cfg_.state_dim, -1, "remarl::PpoLearner::values", "state", "state_dim rows");
+      out = critic_.forward(critic_theta_, state, roll_critic_cache_).row(0).transpose();
+    }
+  }
+
+  /// Samples discrete actions for a batch of agent columns (obs_dim × E·N), with their log-probs.
+  void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
+    REMARL_CHECK(discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
+                 "act(obs, rng, actions, log_probs)");
+    check_shape(masks, cfg_.n_actions, obs.cols(), "remarl::PpoLearner::act", "masks", "n_actions x columns");
+    const Matrix& logits = rollout_forward(obs);
+    actions.resize(obs.cols());
+    log_probs.resize(obs.cols());
+    for (Index c = 0; c < obs.cols(); ++c) {
+      const Index j = rollout_column(c, obs.cols());
+      const auto mask = masks.col(c);
+      float h = 0.0f;
+      detail::masked_categorical(logits.col(j), &mask, 0, roll_p_, h);
+      const double u = rng.uniform();
+      double cum = 0.0;
+      Index a = -1;
+      for (Index k = 0; k < cfg_.n_actions; ++k) {
+        if (!mask(k)) continue;
+        a = k;  // the last available action takes any rounding remainder
+        cum += roll_p_(k);
+        if (u < cum) break;
+      }
+      REMARL_CHECK(a >= 0, "remarl::PpoLearner::act: column ", c, " has no available action (all masks 0)");
+      actions(c) = static_cast<int>(a);
+      log_probs(c) = detail::masked_categorical(logits.col(j), &mask, a, roll_p_, h);
+    }
+  }
+
+  /// Greedy discrete actions: the argmax of the masked logits.
+  void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    REMARL_CHECK(discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
+    check_shape(masks, cfg_.n_actions, obs.cols(), "remarl::PpoLearner::act_greedy", "masks", "n_actions x columns");
+    const Matrix& logits = rollout_forward(obs);
+    actions.resize(obs.cols());
+    for (Index c = 0; c < obs.cols(); ++c) {
+      const Index j = rollout_column(c, obs.cols());
+      Index best = -1;
+      for (Index k = 0; k < cfg_.n_actions; ++k)
+        if (masks(k, c) && (best < 0 || logits(k, j) > logits(best, j))) best = k;
+      REMARL_CHECK(best >= 0, "remarl::PpoLearner::act_greedy: column ", c, " has no available action");
+      actions(c) = static_cast<int>(best);
+    }
+  }
+
+  /// Samples raw Gaussian actions (action_dim × E·N, before clipping to [-1, 1]) and log-probs.
+  void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+    REMARL_CHECK(!discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
+    const Matrix& mean = rollout_forward(obs);
+    const Index D = cfg_.action_dim;
+    actions.resize(D, obs.cols());
+    log_probs.resize(obs.cols());
+    for (Index c = 0; c < obs.cols(); ++c) {
+      const Index j = rollout_column(c, obs.cols());
+      const Index k = cfg_.share_actor ? 0 : c % N_;
+      double lp = 0.0;
+      for (Index d = 0; d < D; ++d) {
+        const float ls = theta_(log_std_offset(k) + d);
+        const float z = static_cast<float>(rng.normal());
+        actions(d, c) = mean(d, j) + std::exp(ls) * z;
+        lp += -0.5 * double(z) * z - ls - kHalfLog2Pi;
+      }
+      log_probs(c) = static_cast<Scalar>(lp);
+    }
+  }
+
+  /// Greedy continuous actions: the Gaussian mean.
+  void act_greedy(const Matrix& obs, Matrix& actions) {
+    REMARL_CHECK(!discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
+    const Matrix& mean = rollout_forward(obs);
+    actions.resize(cfg_.action_dim, obs.cols());
+    for (Index c = 0; c < obs.cols(); ++c) actions.col(c) = mean.col(rollout_column(c, obs.cols()));
+  }
+
+  // ---- Access ---------------------------------------------------------------------------
+
+  [[nodiscard]] const nn::Mlp& actor_network() const noexcept { return actor_; }
+  [[nodiscard]] const nn::Mlp& critic_network() const noexcept { return critic_; }
+  /// Actor parameters (writable, e.g. to load a checkpoint; Policies = this vector).
+  [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
+  [[nodiscard]] Vector& critic_parameters() noexcept { return critic_theta_; }
+  [[nodiscard]] const Vector& critic_parameters() const noexcept { return critic_theta_; }
+  [[nodiscard]] nn::Adam& critic_optimizer() noexcept { return critic_adam_; }
+  /// Number of actor parameter blocks: 1 when shared, num_agents otherwise.
+  [[nodiscard]] Index num_actor_networks() const noexcept { return nets_; }
+  /// Iterations completed (actor updates; restored per level).
+  [[nodiscard]] std::int64_t iteration() const noexcept { return iteration_; }
+  /// The sample permutation of epoch `ep` of the current iteration (valid after begin_update):
+  /// minibatch mb holds samples perm[mb·M, (mb+1)·M), sample s = t·num_envs + e.
+  [[nodiscard]] const std::vector<Index>& permutation(int ep) const { return perms_.at(static_cast<std::size_t>(ep)); }
+  /// GAE advantages / returns of the current batch (value_columns × T; valid after begin_update).
+  [[nodiscard]] const Matrix& advantages() const noexcept { return adv_; }
+  [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
+
+ private:
+  static constexpr double kHalfLog2Pi = 0.91893853320467274178;
+
+  struct ChunkStats {
+    double loss = 0, entropy = 0, kl = 0, clipped = 0;
+  };
+
+  static std::vector<Index> layers(Index in, const std::vector<Index>& hidden, Index out) {
+    std::vector<Index> s;
+    s.push_back(in);
+    for (Index h : hidden) s.push_back(h);
+    s.push_back(out);
+    return s;
+  }
+  static nn::AdamConfig adam_config(double lr, double eps) {
+    return {.lr = lr > 0 ? lr : 1.0, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};  // lr is passed per step
+  }
+  [[nodiscard]] double schedule(double lr, std::int64_t it) const {
+    if (!cfg_.anneal_lr) return lr;
+    return nn::LinearSchedule{.start = lr, .end = 0.0, .total_steps = cfg_.total_iterations}.at(it);
+  }
+  [[nodiscard]] Index in_dim() const noexcept { return actor_.input_size(); }
+  [[nodiscard]] Index log_std_offset(Index k) const noexcept { return nets_ * net_params_ + k * cfg_.action_dim; }
+  [[nodiscard]] Index samples() const noexcept { return cfg_.num_steps * cfg_.num_envs; }
+  [[nodiscard]] Index mb_samples() const noexcept { return samples() / cfg_.num_minibatches; }
+  /// Sample range [begin, end) of chunk c within a minibatch.
+  [[nodiscard]] Block chunk(Index c) const noexcept {
+    return static_block(mb_samples(), cfg_.gradient_chunks, static_cast<int>(c));
+  }
+
+  void allocate_workspaces() {
+    const auto C = static_cast<std::size_t>(cfg_.gradient_chunks);
+    chunk_cache_.assign(C * static_cast<std::size_t>(nets_), nn::Mlp::Cache{});
+    critic_cache_.assign(C, nn::Mlp::Cache{});
+    chunk_dy_.assign(C, Matrix());
+    critic_dy_.assign(C, Matrix());
+    chunk_grads_.assign(C, Vector::Zero(theta_.size()));
+    critic_chunk_grads_.assign(C, Vector::Zero(critic_theta_.size()));
+    chunk_p_.assign(C, Vector::Zero(out_dim_));
+    chunk_stats_.assign(C, ChunkStats{});
+    for (std::size_t c = 0; c < C; ++c) {
+      const Index S = chunk(static_cast<Index>(c)).end - chunk(static_cast<Index>(c)).begin;
+      chunk_dy_[c].setZero(out_dim_, N_ * S);
+      critic_dy_[c].setZero(1, per_agent_values() ? N_ * S : S);
+    }
+    grad_.setZero(theta_.size());
+    critic_grad_.setZero(critic_theta_.size());
+    base_theta_ = theta_;
+    roll_p_.setZero(out_dim_);
+    const auto E = static_cast<std::size_t>(cfg_.num_epochs);
+    const Index cols = samples() * N_, vcols = per_agent_values() ? cols : samples();
+    perms_.assign(E, std::vector<Index>(static_cast<std::size_t>(samples())));
+    x_.assign(E, Matrix::Zero(in_dim(), cols));
+    src_.assign(E, std::vector<Index>(static_cast<std::size_t>(cols)));
+    if (discrete_) {
+      act_.assign(E, VectorI::Zero(cols));
+      masks_.assign(E, FlagMatrix::Ones(cfg_.n_actions, cols));
+    } else {
+      act_cont_.assign(E, Matrix::Zero(cfg_.action_dim, cols));
+    }
+    logp_old_.assign(E, Vector::Zero(cols));
+    log_factor_.assign(E, Vector::Zero(cols));
+    adv_perm_.assign(E, Vector::Zero(cols));
+    active_.assign(E, Flags::Ones(cols));
+    critic_x_.assign(E, Matrix::Zero(critic_.input_size(), vcols));
+    ret_perm_.assign(E, Vector::Zero(vcols));
+    vold_perm_.assign(E, Vector::Zero(vcols));
+    critic_active_.assign(E, Flags::Ones(vcols));
+    mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    critic_mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    logp_prev_.setZero(cols);
+    logp_prev_buf_.setZero(cols);
+    log_factor_buf_.setZero(cols);
+    team_rewards_.setZero(cfg_.num_envs, cfg_.num_steps);
+  }
+
+  /// GAE, permutations and the per-epoch minibatch layout (once per iteration).
+  void prepare() {
+    const RolloutBuffer& b = *batch_;
+    const Index T = cfg_.num_steps, E = cfg_.num_envs, N = N_, S = samples(), M = mb_samples();
+    const GaeParams gp{.gamma = cfg_.gamma, .lambda = cfg_.gae_lambda};
+    if (per_agent_values()) {
+      compute_gae(b.rewards, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_, ret_);
+    } else {
+      // A centralised V(s) learns the team return: the mean of the agents' rewards per copy.
+      for (Index t = 0; t < T; ++t)
+        for (Index e = 0; e < E; ++e) {
+          double r = 0.0;
+          for (Index i = 0; i < N; ++i) r += b.rewards(e * N + i, t);
+          team_rewards_(e, t) = static_cast<Scalar>(r / static_cast<double>(N));
+        }
+      compute_gae(team_rewards_, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_,
+                  ret_);
+    }
+    live_columns_ = 0;
+    critic_live_ = 0;
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      const auto uep = static_cast<std::size_t>(ep);
+      std::vector<Index>& perm = perms_[uep];
+      for (Index s = 0; s < S; ++s) perm[static_cast<std::size_t>(s)] = s;
+      for (Index s = S - 1; s > 0; --s)  // Fisher-Yates
+        std::swap(perm[static_cast<std::size_t>(s)],
+                  perm[static_cast<std::size_t>(rng_.below(static_cast<std::uint64_t>(s + 1)))]);
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        Index live = 0, critic_live = 0;
+        for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
+          const Block blk = chunk(c);
+          const Index Sc = blk.end - blk.begin;
+          for (Index q = blk.begin; q < blk.end; ++q) {
+            const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
+            for (Index i = 0; i < N; ++i) {
+              const Index src = s * N + i;  // buffer column of (sample s, agent i)
+              const Index dst = mb * M * N + N * blk.begin + i * Sc + (q - blk.begin);
+              src_[uep][static_cast<std::size_t>(dst)] = src;
+              x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
+              if (cfg_.share_actor) {
+                x_[uep].col(dst).tail(N).setZero();
+                x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
+              }
+              if (discrete_) {
+                act_[uep](dst) = b.actions(src);
+                masks_[uep].col(dst) = b.action_masks.col(src);
+              } else {
+                act_cont_[uep].col(dst) = b.continuous_actions.col(src);
+              }
+              logp_old_[uep](dst) = b.log_probs(src);
+              active_[uep](dst) = b.active(src);
+              adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
+              live += b.active(src) ? 1 : 0;
+              if (per_agent_values()) {
+                critic_x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
+                critic_x_[uep].col(dst).tail(N).setZero();
+                critic_x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
+                ret_perm_[uep](dst) = ret_(e * N + i, t);
+                vold_perm_[uep](dst) = b.values(e * N + i, t);
+                critic_active_[uep](dst) = b.active(src);
+                critic_live += b.active(src) ? 1 : 0;
+              }
+            }
+            if (!per_agent_values()) {
+              const Index dst = mb * M + q;
+              critic_x_[uep].col(dst) = b.states.col(s);
+              ret_perm_[uep](dst) = ret_(e, t);
+              vold_perm_[uep](dst) = b.values(e, t);
+              critic_active_[uep](dst) = 1;
+              ++critic_live;
+            }
+          }
+        }
+        // Per-minibatch advantage normalisation over its live agent columns.
+        const Index n_mb = M * N;
+        Flags& act_flags = active_[uep];
+        Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
+        mb_flags_ = act_flags.segment(mb * n_mb, n_mb);
+        normalize_advantages(adv_mb, &mb_flags_);
+        mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] = live;
+        critic_mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] =
+            critic_live;
+        live_columns_ += live;
+        critic_live_ += critic_live;
+      }
+    }
+    live_columns_ /= cfg_.num_epochs;
+    critic_live_ /= cfg_.num_epochs;
+    base_theta_ = theta_;
+    prepared_ = true;
+  }
+
+  /// log π^(k−1)(a_j|o_j) over the whole batch (epoch-0 layout), then the non-self log factor
+  /// in buffer order, then gathered into every epoch's layout. Returns max |log factor|.
+  double compute_log_factor(const Vector& prev) {
+    const Index chunks = cfg_.gradient_chunks, M = mb_samples(), N = N_;
+    parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
+      for (Index c = begin; c < end; ++c) {
+        const Block blk = chunk(c);
+        const Index Sc = blk.end - blk.begin;
+        auto& p = chunk_p_[static_cast<std::size_t>(c)];
+        for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+          const Index col0 = mb * M * N + N * blk.begin;
+          for (Index k = 0; k < nets_; ++k) {
+            const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
+            const Index off = col0 + (cfg_.share_actor ? 0 : k * Sc);
+            const Matrix& y = actor_.forward(prev.segment(k * net_params_, net_params_), x_[0].middleCols(off, n_cols),
+                                             cache(c, k));
+            for (Index j = 0; j < n_cols; ++j) {
+              const Index dst = off + j;
+              if (discrete_) {
+                const auto mask = masks_[0].col(dst);
+                float h = 0.0f;
+                logp_prev_(dst) = detail::masked_categorical(y.col(j), &mask, act_[0](dst), p, h);
+              } else {
+                const Index agent = cfg_.share_actor ? j / Sc : k;
+                logp_prev_(dst) = gaussian_log_prob(prev, y.col(j), act_cont_[0].col(dst), cfg_.share_actor ? 0 : agent);
+              }
+            }
+          }
+        }
+      }
+    });
+    for (Index j = 0; j < logp_prev_.size(); ++j) logp_prev_buf_(src_[0][static_cast<std::size_t>(j)]) = logp_prev_(j);
+    ImportanceRatio::non_self_log_factor(logp_prev_buf_, batch_->log_probs, &batch_->active, N, log_factor_buf_);
+    double max_abs = 0.0;
+    for (Index j = 0; j < log_factor_buf_.size(); ++j)
+      max_abs = std::max(max_abs, std::abs(static_cast<double>(log_factor_buf_(j))));
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      const auto uep = static_cast<std::size_t>(ep);
+      for (Index j = 0; j < log_factor_buf_.size(); ++j)
+        log_factor_[uep](j) = log_factor_buf_(src_[uep][static_cast<std::size_t>(j)]);
+    }
+    return max_abs;
+  }
+
+  template <class Mean, class Act>
+  [[nodiscard]] float gaussian_log_prob(const Vector& theta, const Mean& mean, const Act& a, Index k) const {
+    double lp = 0.0;
+    for (Index d = 0; d < cfg_.action_dim; ++d) {
+      const double ls = theta(log_std_offset(k) + d);
+      const double z = (static_cast<double>(a(d)) - mean(d)) * std::exp(-ls);
+      lp += -0.5 * z * z - ls - kHalfLog2Pi;
+    }
+    return static_cast<float>(lp);
+  }
+
+  nn::Mlp::Cache& cache(Index c, Index k) { return chunk_cache_[static_cast<std::size_t>(c * nets_ + k)]; }
+
+  /// Gradient of chunk c of minibatch mb (epoch ep) into chunk_grads_[c].
+  void actor_chunk(int ep, int mb, Index c) {
+    const auto uc = static_cast<std::size_t>(c), uep = static_cast<std::size_t>(ep);
+    const Block blk = chunk(c);
+    const Index Sc = blk.end - blk.begin, N = N_, M = mb_samples();
+    const Index col0 = mb * M * N + N * blk.begin;
+    const Index live = mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)];
+    const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
+    const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
+    Vector& g = chunk_grads_[uc];
+    g.setZero();
+    Matrix& dy = chunk_dy_[uc];
+    auto& p = chunk_p_[uc];
+    ChunkStats st;
+    for (Index k = 0; k < nets_; ++k) {
+      const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
+      const Index local0 = cfg_.share_actor ? 0 : k * Sc;
+      const Index off = col0 + local0;
+      const auto theta_k = theta_.segment(k * net_params_, net_params_);
+      const Matrix& y = actor_.forward(theta_k, x_[uep].middleCols(off, n_cols), cache(c, k));
+      for (Index j = 0; j < n_cols; ++j) {
+        const Index col = off + j, local = local0 + j;
+        if (!active_[uep](col)) {
+          dy.col(local).setZero();
+          continue;
+        }
+        const float lo = logp_old_[uep](col);
+        const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
+        const float adv = adv_perm_[uep](col);
+        float logp, h;
+        if (discrete_) {
+          const auto mask = masks_[uep].col(col);
+          const Index a = act_[uep](col);
+          logp = detail::masked_categorical(y.col(j), &mask, a, p, h);
+          const float r = ImportanceRatio::ratio(logp, lo, lf);
+          const SurrogateTerm<float> term = clipped_surrogate(r, adv, eps);
+          const float g_lp = term.dloss_dlogp * w;
+          // ∂/∂z_m of [g·log π(a) − c_H·H]: g(1[m=a] − p_m) + c_H·p_m(log p_m + H)
+          for (Index m = 0; m < out_dim_; ++m) {
+            if (!mask(m)) {
+              dy(m, local) = 0.0f;
+              continue;
+            }
+            float d = g_lp * ((m == a ? 1.0f : 0.0f) - p(m));
+            if (ent != 0.0f && p(m) > 0.0f) d += ent * w * p(m) * (std::log(p(m)) + h);
+            dy(m, local) = d;
+          }
+          accumulate_stats(st, term, r, logp, lo, h, eps);
+        } else {
+          const Index agent = cfg_.share_actor ? j / Sc : k;
+          const Index kk = cfg_.share_actor ? 0 : agent;
+          const auto a = act_cont_[uep].col(col);
+          logp = gaussian_log_prob(theta_, y.col(j), a, kk);
+          h = 0.0f;
+          for (Index d = 0; d < cfg_.action_dim; ++d) h += theta_(log_std_offset(kk) + d) + float(0.5 + kHalfLog2Pi);
+          const float r = ImportanceRatio::ratio(logp, lo, lf);
+          const SurrogateTerm<float> term = clipped_surrogate(r, adv, eps);
+          const float g_lp = term.dloss_dlogp * w;
+          for (Index d = 0; d < cfg_.action_dim; ++d) {
+            const Index q = log_std_offset(kk) + d;
+            const float inv_var = std::exp(-2.0f * theta_(q));
+            const float diff = a(d) - y(d, j);
+            dy(d, local) = g_lp * diff * inv_var;  // ∂logπ/∂μ = (a − μ)/σ²
+            g(q) += g_lp * (diff * diff * inv_var - 1.0f) - ent * w;  // ∂logπ/∂logσ, ∂H/∂logσ = 1
+          }
+          accumulate_stats(st, term, r, logp, lo, h, eps);
+        }
+      }
+      actor_.backward(theta_k, cache(c, k), dy.middleCols(local0, n_cols), g.segment(k * net_params_, net_params_));
+    }
+    chunk_stats_[uc] = st;
+  }
+
+  static void accumulate_stats(ChunkStats& st, const SurrogateTerm<float>& term, float r, float logp, float lo,
+                               float h, float eps) {
+    st.loss += term.loss;
+    st.entropy += h;
+    const double log_self = static_cast<double>(logp) - lo;
+    st.kl += std::expm1(log_self) - log_self;
+    st.clipped += std::abs(r - 1.0f) > eps ? 1.0 : 0.0;
+  }
+
+  /// Critic gradient of chunk c of minibatch mb (epoch ep) into critic_chunk_grads_[c].
+  void critic_chunk(int ep, int mb, Index c) {
+    const auto uc = static_cast<std::size_t>(c), uep = static_cast<std::size_t>(ep);
+    const Block blk = chunk(c);
+    const Index Sc = blk.end - blk.begin, M = mb_samples(), g = per_agent_values() ? N_ : 1;
+    const Index off = (mb * M + blk.begin) * g, n_cols = Sc * g;
+    const Index live =
+        critic_mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)];
+    const float w = live > 0 ? static_cast<float>(cfg_.vf_coef) / static_cast<float>(live) : 0.0f;
+    const auto eps = static_cast<float>(cfg_.value_clip_eps);
+    Vector& grad = critic_chunk_grads_[uc];
+    grad.setZero();
+    Matrix& dy = critic_dy_[uc];
+    const Matrix& v = critic_.forward(critic_theta_, critic_x_[uep].middleCols(off, n_cols), critic_cache_[uc]);
+    double loss = 0.0;
+    for (Index j = 0; j < n_cols; ++j) {
+      const Index col = off + j;
+      if (!critic_active_[uep](col)) {
+        dy(0, j) = 0.0f;
+        continue;
+      }
+      const ValueTerm<float> term = clipped_value_loss(v(0, j), vold_perm_[uep](col), ret_perm_[uep](col), eps);
+      dy(0, j) = term.dloss_dv * w;
+      loss += term.loss;
+    }
+    critic_.backward(critic_theta_, critic_cache_[uc], dy, grad);
+    chunk_stats_[uc].loss = loss;
+  }
+
+  /// Actor forward over rollout columns (obs_dim × E·N, agent-column order), laid out
+  /// agent-major (column i·E + e) so an unshared actor runs one forward per agent.
+  const Matrix& rollout_forward(const Matrix& obs) {
+    check_shape(obs, cfg_.obs_dim, -1, "remarl::PpoLearner::act", "obs", "obs_dim rows");
+    const Index cols = obs.cols();
+    REMARL_CHECK(cols % N_ == 0, "remarl::PpoLearner::act: ", cols, " observation columns are not a multiple of ",
+                 N_, " agents");
+    const Index E = cols / N_;
+    roll_x_.resize(in_dim(), cols);
+    for (Index c = 0; c < cols; ++c) {
+      const Index i = c % N_, dst = i * E + c / N_;
+      roll_x_.col(dst).head(cfg_.obs_dim) = obs.col(c);
+      if (cfg_.share_actor) {
+        roll_x_.col(dst).tail(N_).setZero();
+        roll_x_(cfg_.obs_dim + i, dst) = Scalar(1);
+      }
+    }
+    if (cfg_.share_actor) return actor_.forward(theta_.head(net_params_), roll_x_, roll_cache_);
+    roll_y_.resize(out_dim_, cols);
+    for (Index k = 0; k < nets_; ++k)
+      roll_y_.middleCols(k * E, E) =
+          actor_.forward(theta_.segment(k * net_params_, net_params_), roll_x_.middleCols(k * E, E), roll_cache_);
+    return roll_y_;
+  }
+  /// Column of agent column c (e·N + i) in rollout_forward's agent-major output.
+  [[nodiscard]] Index rollout_column(Index c, Index cols) const noexcept { return (c % N_) * (cols / N_) + c / N_; }
+
+  PpoConfig cfg_;
+  bool discrete_;
+  Index N_, nets_, out_dim_;
+  nn::Mlp actor_, critic_;
+  Index net_params_;
+  Vector theta_, critic_theta_;
+  nn::Adam adam_, critic_adam_;
+  Rng rng_;
+  std::int64_t iteration_ = 0, critic_iteration_ = 0;
+  mutable State snapshot_;
+  std::unique_ptr<ThreadPool> pool_;
+
+  const RolloutBuffer* batch_ = nullptr;
+  bool prepared_ = false, factor_is_one_ = true;
+  Vector base_theta_;
+  Matrix team_rewards_, adv_, ret_;
+  Index live_columns_ = 0, critic_live_ = 0;
+  // Per-epoch minibatch layout (column of (minibatch, chunk, agent, sample), see prepare()).
+  std::vector<std::vector<Index>> perms_, src_;
+  std::vector<Matrix> x_, act_cont_, critic_x_;
+  std::vector<VectorI> act_;
+  std::vector<FlagMatrix> masks_;
+  std::vector<Vector> logp_old_, log_factor_, adv_perm_, ret_perm_, vold_perm_;
+  std::vector<Flags> active_, critic_active_;
+  std::vector<Index> mb_live_, critic_mb_live_;
+  Flags mb_flags_;
+  Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
+  // Per-chunk workspaces.
+  std::vector<nn::Mlp::Cache> chunk_cache_, critic_cache_;
+  std::vector<Matrix> chunk_dy_, critic_dy_;
+  std::vector<Vector> chunk_grads_, critic_chunk_grads_, chunk_p_;
+  std::vector<ChunkStats> chunk_stats_;
+  Vector grad_, critic_grad_;
+  // Rollout workspaces.
+  Matrix roll_x_, roll_y_, roll_critic_x_;
+  nn::Mlp::Cache roll_cache_, roll_critic_cache_;
+  Vector roll_p_;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_MAPPO_HPP
