@@ -8,5 +8,8 @@
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/envs/smax.hpp"
 #include "remarl/recursion.hpp"
+#include "remarl/objectives.hpp"
+#include "remarl/train.hpp"
+#include "remarl/algorithms/ppo.hpp"
 
 #endif  // REMARL_REMARL_HPP
