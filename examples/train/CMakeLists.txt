@@ -1,0 +1,17 @@
+# remarl-train: the experiment harness. Every plug-in source (an algorithm x env family pair
+# registering itself, e.g. ppo_smax.cpp) is picked up by the glob below.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+file(GLOB _train_plugins CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_plugin.cpp)
+add_executable(remarl-train main.cpp ${_train_plugins})
+target_link_libraries(remarl-train PRIVATE remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+set_target_properties(remarl-train PROPERTIES OUTPUT_NAME remarl-train)
+install(TARGETS remarl-train)
+
+# End-to-end kill -9 and resume check of the real binary (only when a plug-in is built).
+if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh)
+  add_test(NAME train:kill_resume_binary
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+            ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs)
+  set_tests_properties(train:kill_resume_binary PROPERTIES LABELS unit TIMEOUT 300)
+endif()

@@ -1,0 +1,263 @@
+// remarl-train: command line, settings resolution, run directories and the per-seed loop.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_EXAMPLES_TRAIN_HARNESS_HPP
+#define REMARL_EXAMPLES_TRAIN_HARNESS_HPP
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "progress.hpp"
+#include "registry.hpp"
+#include "remarl/train/experiment.hpp"
+#include "remarl/version.hpp"
+#include "settings.hpp"
+
+namespace remarl_train {
+
+namespace fs = std::filesystem;
+
+/// The harness's own settings (algorithms add theirs through the registry).
+inline std::vector<SettingSpec> harness_settings(const Registry& reg) {
+  std::vector<std::string> algos = reg.algorithm_names();
+  std::string def_algo = algos.empty() ? "" : algos.front();
+  for (const auto& a : algos)
+    if (a == "remappo") def_algo = a;
+  return {
+      make_spec("algo", Kind::kChoice, def_algo, "algorithm to train", algos),
+      make_spec("k", Kind::kInt, std::int64_t{0}, "recursion levels K (0 = the algorithm's default: remappo 2, others 1)",
+           {}, 0, 64),
+      make_spec("env", Kind::kString, std::string("smax:3m"), "environment FAMILY:TASK, e.g. smax:3m"),
+      make_spec("steps", Kind::kInt, std::int64_t{1'000'000}, "environment steps to train for (2e6 style accepted)", {}, 1,
+           1e13),
+      make_spec("seeds", Kind::kSeeds, SeedList{0}, "seeds, one run each: 0,1,2 or 0-9"),
+      make_spec("num_envs", Kind::kInt, std::int64_t{8}, "environment copies stepped together", {}, 1, 65536),
+      make_spec("eval_every", Kind::kInt, std::int64_t{0}, "evaluate every this many env steps (0 = 5% of --steps)", {}, 0,
+           1e13),
+      make_spec("eval_episodes", Kind::kInt, std::int64_t{32}, "greedy evaluation episodes per evaluation", {}, 1, 1e7),
+      make_spec("checkpoint_every", Kind::kInt, std::int64_t{10}, "write a checkpoint every this many updates", {}, 1, 1e9),
+      make_spec("threads", Kind::kInt, std::int64_t{1}, "worker threads (results do not depend on it)", {}, 1, 256),
+      make_spec("out", Kind::kString, std::string("runs"), "output directory (one run directory per seed below it)"),
+      make_spec("progress", Kind::kChoice, std::string("auto"),
+           "progress on stderr: auto (bar on a terminal, plain lines otherwise), bar, plain, none",
+           {"auto", "bar", "plain", "none"}),
+  };
+}
+
+/// Settings that do not change results (excluded from the resume fingerprint).
+inline bool is_cosmetic(const std::string& key) {
+  return key == "threads" || key == "progress" || key == "out" || key == "seeds";
+}
+
+/// Fills derived defaults and checks cross-setting rules (k range per algorithm, env spec).
+inline void resolve(Settings& s, const Registry& reg) {
+  const AlgorithmInfo& a = reg.algorithm(s.get_string("algo"));
+  std::int64_t k = s.get_int("k");
+  if (k == 0) k = a.default_k;
+  if (k < a.min_k || k > a.max_k)
+    remarl::detail::fail("remarl-train: 'k' = ", k, " is invalid for algorithm '", a.name, "'; expected K in [",
+                         a.min_k, ", ", a.max_k, "]",
+                         a.name == "mappo" ? " (MAPPO is K = 1; use --algo remappo for K >= 2)" : "");
+  s.put("k", k);
+  if (s.get_int("eval_every") == 0) s.put("eval_every", std::max<std::int64_t>(1, s.get_int("steps") / 20));
+  const auto [family, task] = reg.parse_env(s.get_string("env"));
+  (void)reg.factory(a.name, family);
+}
+
+/// Directory name of an algorithm configuration: "mappo", "remappo", "remappo-k3", ...
+inline std::string run_label(const Settings& s, const Registry& reg) {
+  const AlgorithmInfo& a = reg.algorithm(s.get_string("algo"));
+  std::string l = a.name;
+  if (s.get_int("k") != a.default_k) l += "-k" + std::to_string(s.get_int("k"));
+  return l;
+}
+
+/// `<out>/<family>-<task>/<label>/seed-<seed>`.
+inline fs::path run_directory(const Settings& s, const Registry& reg, std::uint64_t seed) {
+  std::string env = s.get_string("env");
+  std::replace(env.begin(), env.end(), ':', '-');
+  return fs::path(s.get_string("out")) / env / run_label(s, reg) / ("seed-" + std::to_string(seed));
+}
+
+/// config.json: every resolved setting, the seed, the library version and the run label.
+inline nlohmann::json run_config(const Settings& s, const Registry& reg, std::uint64_t seed) {
+  nlohmann::json j = s.to_json();
+  j["seed"] = seed;
+  j["library_version"] = remarl::kVersion;
+  j["run_label"] = run_label(s, reg);
+  return j;
+}
+
+/// The settings that determine results, as one string (stored in checkpoints).
+inline std::string fingerprint(const Settings& s, std::uint64_t seed) {
+  nlohmann::json j = s.to_json();
+  for (const auto& spec : s.specs())
+    if (is_cosmetic(spec.key)) j.erase(spec.key);
+  j["seed"] = seed;
+  return j.dump();
+}
+
+/// Trains (or resumes) one seed in `dir`. Returns 0 on success.
+inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir, bool resume) {
+  const auto [family, task] = reg.parse_env(s.get_string("env"));
+  const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads"))};
+  auto session = reg.factory(s.get_string("algo"), family)(req);
+  if (!resume) {
+    fs::create_directories(dir / "checkpoints");
+    std::ofstream(dir / "config.json") << run_config(s, reg, seed).dump(2) << "\n";
+  }
+  remarl::ExperimentOptions opt;
+  opt.total_steps = s.get_int("steps");
+  opt.eval_every = s.get_int("eval_every");
+  opt.eval_episodes = s.get_int("eval_episodes");
+  opt.checkpoint_every = s.get_int("checkpoint_every");
+  opt.seed = seed;
+  opt.run_dir = dir;
+  opt.fingerprint = fingerprint(s, seed);
+  remarl::Experiment ex(*session, opt);
+  ProgressReporter progress(s.get_string("progress"), run_label(s, reg) + " seed " + std::to_string(seed));
+  ex.on_progress([&](const remarl::ExperimentProgress& p) { progress(p); });
+  if (ex.run(resume)) {
+    if (progress.mode() != "none")
+      std::fprintf(stderr, "remarl-train: %s is already complete\n", dir.string().c_str());
+  } else if (progress.mode() != "none") {
+    std::fprintf(stderr, "remarl-train: %s done: %s\n", dir.string().c_str(), (dir / "metrics.csv").string().c_str());
+  }
+  return 0;
+}
+
+/// Run directories under `dir` (itself if it holds config.json), sorted.
+inline std::vector<fs::path> find_run_dirs(const fs::path& dir) {
+  std::vector<fs::path> out;
+  if (fs::exists(dir / "config.json")) return {dir};
+  REMARL_CHECK(fs::is_directory(dir), "remarl-train: --resume '", dir.string(), "' is not a directory");
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().filename() == "config.json") out.push_back(e.path().parent_path());
+  std::sort(out.begin(), out.end());
+  REMARL_CHECK(!out.empty(), "remarl-train: --resume '", dir.string(),
+               "' holds no run directory (no config.json found below it)");
+  return out;
+}
+
+inline constexpr const char* kAbout =
+    "remarl-train: train a (recursive) multi-agent learner, log its evaluations and checkpoints.\n"
+    "Settings come from their defaults, then --config FILE (JSON), then flags.";
+
+/// The CLI11 application: one option per setting (help shows its default and allowed values),
+/// plus --config and --resume. `raw` receives each flag's text, `options` maps keys to options.
+struct Cli {
+  CLI::App app;
+  std::map<std::string, std::string> raw;
+  std::vector<std::pair<std::string, CLI::Option*>> options;
+  std::string config_file, resume_dir;
+};
+
+inline void build_cli(Cli& cli, const Settings& settings) {
+  auto& app = cli.app;
+  auto& raw = cli.raw;
+  auto& options = cli.options;
+  app.get_formatter()->column_width(34);
+  for (const auto& spec : settings.specs()) {
+    std::string help = spec.help + " [" + allowed_text(spec) + "]";
+    if (spec.group != "harness") help += " (" + spec.group + ")";
+    auto* o = app.add_option(flag_name(spec.key), raw[spec.key], help)->default_str(value_text(spec.default_value));
+    o->type_name(type_name(spec.kind));
+    o->group(spec.group == "harness" ? "Settings" : "Algorithm settings");
+    options.emplace_back(spec.key, o);
+  }
+  app.add_option("--config", cli.config_file, "JSON file holding any of the settings below (flags override it)")
+      ->type_name("FILE");
+  app.add_option("--resume", cli.resume_dir,
+                 "continue the killed run(s) in DIR (a run directory or a parent of run directories); "
+                 "settings come from DIR's config.json, only --threads and --progress may be given too")
+      ->type_name("DIR");
+}
+
+/// The --help text.
+inline std::string help_text(const Registry& reg) {
+  Settings settings(reg.all_settings(harness_settings(reg)));
+  Cli cli{CLI::App{kAbout}, {}, {}, {}, {}};
+  build_cli(cli, settings);
+  return cli.app.help();
+}
+
+/// The whole command line. Returns the process exit code (0 ok, 2 bad settings or files).
+inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
+  Settings settings(reg.all_settings(harness_settings(reg)));
+  Cli cli{CLI::App{kAbout}, {}, {}, {}, {}};
+  build_cli(cli, settings);
+  auto& app = cli.app;
+  auto& raw = cli.raw;
+  auto& options = cli.options;
+  auto& config_file = cli.config_file;
+  auto& resume_dir = cli.resume_dir;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (!resume_dir.empty()) {
+      for (const auto& [key, o] : options)
+        if (o->count() > 0 && key != "threads" && key != "progress")
+          remarl::detail::fail("remarl-train: ", flag_name(key),
+                               " cannot be combined with --resume: a resumed run keeps the settings in its "
+                               "config.json (only --threads and --progress may be given)");
+      REMARL_CHECK(config_file.empty(), "remarl-train: --config cannot be combined with --resume");
+      const auto dirs = find_run_dirs(resume_dir);
+      struct Job {
+        Settings s;
+        std::uint64_t seed;
+        fs::path dir;
+      };
+      std::vector<Job> jobs;
+      for (const auto& d : dirs) {  // validate every run before resuming any
+        Settings s(reg.all_settings(harness_settings(reg)));
+        std::ifstream in(d / "config.json");
+        nlohmann::json j;
+        try {
+          in >> j;
+        } catch (const nlohmann::json::exception& e) {
+          remarl::detail::fail("remarl-train: '", (d / "config.json").string(), "' is not valid JSON: ", e.what());
+        }
+        REMARL_CHECK(j.contains("seed") && j["seed"].is_number_unsigned(), "remarl-train: '",
+                     (d / "config.json").string(), "' has no 'seed'");
+        s.load_json(j, "'" + (d / "config.json").string() + "':", {"seed", "library_version", "run_label"});
+        for (const auto& [key, o] : options)
+          if (o->count() > 0) s.set_text(key, raw[key], "flag " + flag_name(key) + ":");
+        resolve(s, reg);
+        jobs.push_back({std::move(s), j["seed"].get<std::uint64_t>(), d});
+      }
+      for (const auto& job : jobs) run_one(job.s, reg, job.seed, job.dir, true);
+      return 0;
+    }
+    if (!config_file.empty()) settings.load_json_file(config_file);
+    for (const auto& [key, o] : options)
+      if (o->count() > 0) settings.set_text(key, raw[key], "flag " + flag_name(key) + ":");
+    resolve(settings, reg);
+    const auto& seeds = settings.get_seeds("seeds");
+    for (auto seed : seeds) {
+      const fs::path dir = run_directory(settings, reg, seed);
+      REMARL_CHECK(!fs::exists(dir / "config.json"), "remarl-train: run directory '", dir.string(),
+                   "' already holds a run; continue it with --resume ", dir.string(),
+                   " or choose another --out");
+    }
+    for (auto seed : seeds) run_one(settings, reg, seed, run_directory(settings, reg, seed), false);
+    return 0;
+  } catch (const remarl::Error& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  }
+}
+
+}  // namespace remarl_train
+
+#endif  // REMARL_EXAMPLES_TRAIN_HARNESS_HPP

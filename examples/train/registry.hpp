@@ -1,0 +1,142 @@
+// remarl-train: the registry of algorithms and environment families (the plug-in points).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_EXAMPLES_TRAIN_REGISTRY_HPP
+#define REMARL_EXAMPLES_TRAIN_REGISTRY_HPP
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "remarl/train/experiment.hpp"
+#include "settings.hpp"
+
+namespace remarl_train {
+
+/// An algorithm the harness can train: its name (the --algo value), its recursion-level
+/// defaults and the settings it reads beyond the harness's own (shared keys are declared once;
+/// the first declaration wins).
+struct AlgorithmInfo {
+  std::string name;
+  std::string description;
+  int default_k = 1;  ///< K used when --k is 0 (the default)
+  int min_k = 1, max_k = 1;
+  std::vector<SettingSpec> settings;
+};
+
+/// An environment family: the prefix before ':' in --env and its tasks.
+struct EnvFamilyInfo {
+  std::string prefix;
+  std::string description;
+  std::function<std::vector<std::string>()> tasks;
+};
+
+/// What a factory receives: resolved settings, the task after ':', the seed and thread count.
+struct SessionRequest {
+  const Settings& settings;
+  std::string task;
+  std::uint64_t seed = 0;
+  int threads = 1;
+};
+using SessionFactory = std::function<std::unique_ptr<remarl::TrainingSession>(const SessionRequest&)>;
+
+/// Algorithms, env families and the (algorithm, family) factories that build sessions. A new
+/// algorithm or env family is one source file that registers itself (see ppo_smax.cpp), the
+/// CLI code reads only this registry.
+class Registry {
+ public:
+  /// The registry of the remarl-train binary (filled by static registrars in its sources).
+  static Registry& global() {
+    static Registry r;
+    return r;
+  }
+
+  void add_algorithm(AlgorithmInfo a) {
+    const std::string n = a.name;
+    algorithms_[n] = std::move(a);
+  }
+  void add_family(EnvFamilyInfo f) {
+    const std::string p = f.prefix;
+    families_[p] = std::move(f);
+  }
+  void add_factory(const std::string& algorithm, const std::string& family, SessionFactory f) {
+    factories_[{algorithm, family}] = std::move(f);
+  }
+
+  [[nodiscard]] const std::map<std::string, AlgorithmInfo>& algorithms() const noexcept { return algorithms_; }
+  [[nodiscard]] const std::map<std::string, EnvFamilyInfo>& families() const noexcept { return families_; }
+
+  [[nodiscard]] std::vector<std::string> algorithm_names() const {
+    std::vector<std::string> v;
+    for (const auto& [n, a] : algorithms_) v.push_back(n);
+    return v;
+  }
+
+  [[nodiscard]] const AlgorithmInfo& algorithm(const std::string& name) const {
+    const auto it = algorithms_.find(name);
+    if (it == algorithms_.end()) {
+      std::string known;
+      for (const auto& n : algorithm_names()) known += (known.empty() ? "" : ", ") + n;
+      remarl::detail::fail("remarl-train: unknown algorithm '", name, "'; known algorithms: ", known);
+    }
+    return it->second;
+  }
+
+  /// Splits and checks FAMILY:TASK; errors list the known families or the family's tasks.
+  [[nodiscard]] std::pair<std::string, std::string> parse_env(const std::string& spec) const {
+    const auto colon = spec.find(':');
+    const std::string prefix = colon == std::string::npos ? spec : spec.substr(0, colon);
+    const std::string task = colon == std::string::npos ? std::string() : spec.substr(colon + 1);
+    const auto it = families_.find(prefix);
+    if (it == families_.end()) {
+      std::string known;
+      for (const auto& [p, f] : families_) known += (known.empty() ? "" : ", ") + p + ":TASK";
+      remarl::detail::fail("remarl-train: 'env' = \"", spec, "\" names an unknown environment family '", prefix,
+                           "'; expected FAMILY:TASK with FAMILY one of: ", known.empty() ? "(none built)" : known);
+    }
+    const auto tasks = it->second.tasks();
+    bool ok = false;
+    for (const auto& t : tasks) ok = ok || t == task;
+    if (!ok) {
+      std::string known;
+      for (const auto& t : tasks) known += (known.empty() ? "" : ", ") + prefix + ":" + t;
+      remarl::detail::fail("remarl-train: 'env' = \"", spec, "\" names an unknown ", prefix,
+                           " task; expected one of: ", known);
+    }
+    return {prefix, task};
+  }
+
+  /// Every setting: the harness's own, then each algorithm's (first declaration of a key wins).
+  [[nodiscard]] std::vector<SettingSpec> all_settings(const std::vector<SettingSpec>& harness) const {
+    std::vector<SettingSpec> out = harness;
+    std::set<std::string> seen;
+    for (const auto& s : out) seen.insert(s.key);
+    for (const auto& [n, a] : algorithms_)
+      for (const auto& s : a.settings)
+        if (seen.insert(s.key).second) out.push_back(s);
+    return out;
+  }
+
+  /// The factory for (algorithm, family); errors list the supported pairs.
+  [[nodiscard]] const SessionFactory& factory(const std::string& algorithm, const std::string& family) const {
+    const auto it = factories_.find({algorithm, family});
+    if (it == factories_.end()) {
+      std::string known;
+      for (const auto& [k, f] : factories_) known += (known.empty() ? "" : ", ") + k.first + " on " + k.second;
+      remarl::detail::fail("remarl-train: algorithm '", algorithm, "' is not available for env family '", family,
+                           "'; supported pairs: ", known);
+    }
+    return it->second;
+  }
+
+ private:
+  std::map<std::string, AlgorithmInfo> algorithms_;
+  std::map<std::string, EnvFamilyInfo> families_;
+  std::map<std::pair<std::string, std::string>, SessionFactory> factories_;
+};
+
+}  // namespace remarl_train
+
+#endif  // REMARL_EXAMPLES_TRAIN_REGISTRY_HPP
