@@ -104,6 +104,7 @@ class Smax {
     agent_active_.setZero(agents);
     action_masks_.setZero(n_actions_, agents);
     steps_.assign(static_cast<std::size_t>(num_envs_), 0);
+    obs_zeroed_.assign(static_cast<std::size_t>(agents), 0);
     rngs_.assign(static_cast<std::size_t>(num_envs_), Rng());
     ally_rngs_.assign(static_cast<std::size_t>(num_envs_), Rng());
     reset(0);
@@ -324,7 +325,8 @@ class Smax {
     truncated_[e] = trunc;
     success_[e] = won;
     if (term || trunc) {
-      write_obs_state(c, final_observations_.data() + e * na_ * obs_dim_, final_state_.data() + e * state_dim_);
+      write_obs_state(c, final_observations_.data() + e * na_ * obs_dim_, final_state_.data() + e * state_dim_,
+                      nullptr);
       if (options_.auto_reset) reset_copy_state(e);
     }
     write_all_outputs(e);
@@ -332,12 +334,15 @@ class Smax {
 
   void write_all_outputs(Index e) {
     const detail::SmaxCopy c = view(e);
-    write_obs_state(c, observations_.data() + e * na_ * obs_dim_, state_.data() + e * state_dim_);
+    write_obs_state(c, observations_.data() + e * na_ * obs_dim_, state_.data() + e * state_dim_,
+                    obs_zeroed_.data() + e * na_);
     write_masks(c, e);
   }
 
   /// Observations of every ally of one copy (obs_dim × n_allies, column-major) and its state.
-  void write_obs_state(const detail::SmaxCopy& c, float* obs, float* state) const noexcept {
+  /// `zeroed` (per ally, or nullptr) marks observation columns known to be all zeros already:
+  /// a dead ally's column is cleared once, not on every step it stays dead.
+  void write_obs_state(const detail::SmaxCopy& c, float* obs, float* state, std::uint8_t* zeroed) const noexcept {
     const int n = n_;
     // Observer-independent slot features (all but the relative position, indices 1–2).
     for (int j = 0; j < n; ++j) {
@@ -355,9 +360,11 @@ class Smax {
     for (int i = 0; i < na_; ++i) {
       float* o = obs + static_cast<Index>(i) * obs_dim_;
       if (!(c.hp[i] > 0.0f)) {
-        std::fill_n(o, obs_dim_, 0.0f);
+        if (zeroed == nullptr || !zeroed[i]) std::fill_n(o, obs_dim_, 0.0f);
+        if (zeroed) zeroed[i] = 1;
         continue;
       }
+      if (zeroed) zeroed[i] = 0;
       const float xi = c.x[i], yi = c.y[i], sight2 = c.sight2[i], inv_sight = c.inv_sight[i];
       for (int j = 0; j < n; ++j) {
         if (j == i) continue;
@@ -424,6 +431,7 @@ class Smax {
   Flags terminated_, truncated_, success_, agent_active_;
   FlagMatrix action_masks_;
   std::vector<Index> steps_;
+  std::vector<std::uint8_t> obs_zeroed_;
   std::vector<Rng> rngs_, ally_rngs_;
 };
 

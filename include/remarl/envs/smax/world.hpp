@@ -95,32 +95,34 @@ inline void smax_clear_action(const SmaxCopy& c, int u) noexcept {
 /// pairs add up; no clamp afterwards. Coincident units separate along x (lower id to -x).
 inline void smax_push(const SmaxCopy& c) noexcept {
   const int n = c.n;
+  int* hit = c.scratch;  // per-pair overlap flags of the current i
   for (int i = 0; i < n; ++i) c.push_x[i] = c.push_y[i] = 0.0f;
   for (int i = 0; i < n; ++i) {
     if (!(c.hp[i] > 0.0f)) continue;
     const float xi = c.x[i], yi = c.y[i], ri = c.radius[i];
-    // Branch-free (vectorisable) test first: most units touch nobody on most ticks.
+    // Branch-free (vectorisable) overlap test of i against every later unit, then the few hits.
     int hits = 0;
     for (int j = i + 1; j < n; ++j) {
       const float dx = xi - c.x[j], dy = yi - c.y[j], rr = ri + c.radius[j];
-      hits += static_cast<int>(dx * dx + dy * dy < rr * rr) & static_cast<int>(c.hp[j] > 0.0f);
+      const int h = static_cast<int>(dx * dx + dy * dy < rr * rr) & static_cast<int>(c.hp[j] > 0.0f);
+      hit[j] = h;
+      hits += h;
     }
-    if (hits == 0) continue;
-    for (int j = i + 1; j < n; ++j) {
+    for (int j = i + 1; hits > 0; ++j) {
+      if (!hit[j]) continue;
+      --hits;
       const float dx = xi - c.x[j], dy = yi - c.y[j], rr = ri + c.radius[j];
       const float d2 = dx * dx + dy * dy;
-      if (d2 < rr * rr && c.hp[j] > 0.0f) [[unlikely]] {
-        if (d2 > 0.0f) {
-          const float d = std::sqrt(d2);
-          const float s = 0.5f * (rr - d) / d;  // half penetration, per unit of (dx, dy)
-          c.push_x[i] += s * dx;
-          c.push_y[i] += s * dy;
-          c.push_x[j] -= s * dx;
-          c.push_y[j] -= s * dy;
-        } else {
-          c.push_x[i] -= 0.5f * rr;
-          c.push_x[j] += 0.5f * rr;
-        }
+      if (d2 > 0.0f) {
+        const float d = std::sqrt(d2);
+        const float s = 0.5f * (rr - d) / d;  // half the penetration, per unit of (dx, dy)
+        c.push_x[i] += s * dx;
+        c.push_y[i] += s * dy;
+        c.push_x[j] -= s * dx;
+        c.push_y[j] -= s * dy;
+      } else {
+        c.push_x[i] -= 0.5f * rr;
+        c.push_x[j] += 0.5f * rr;
       }
     }
   }
