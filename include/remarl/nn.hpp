@@ -5,7 +5,10 @@
 
 #include "remarl/nn/activation.hpp"
 #include "remarl/nn/adam.hpp"
+#include "remarl/nn/categorical.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/gaussian.hpp"
+#include "remarl/nn/gumbel_softmax.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
 
