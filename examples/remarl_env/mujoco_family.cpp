@@ -60,8 +60,9 @@ int random_episodes(const std::string& task, const Options& opt) {
   }
   nlohmann::json out = {{"task", task},
                         {"episodes", done},
+                        {"seed", opt.seed},
                         {"mean_return", sum_return / static_cast<double>(done)},
-                        {"mean_length", sum_length / static_cast<double>(done)},
+                        {"mean_episode_length", sum_length / static_cast<double>(done)},
                         {"terminated", terminated},
                         {"truncated", done - terminated}};
   std::printf("%s\n", out.dump().c_str());

@@ -295,3 +295,41 @@ TEST_CASE("mujoco memory: nstack leaves a wide margin and 64 copies stay small",
     CHECK(64.0 * bytes_per_copy < 64e6);  // < 1 MB per copy (the MuJoCo default is ~13 MB)
   }
 }
+
+TEST_CASE("mujoco healthy rules: thresholds and strictness on hand-built states", "[env][mujoco][unit]") {
+  namespace mj = remarl::envs::mujoco;
+  const auto rule = [](const MultiAgentMujoco& env, auto&& edit) {
+    mj::DataPtr d = mj::make_data(env.model());
+    mj_resetData(env.model(), d.get());
+    edit(d.get());
+    return env.is_healthy(d.get());
+  };
+  MultiAgentMujoco hop("Hopper-3x1", 1);  // z > 0.7, -0.2 < angle < 0.2, qpos[2:] and qvel in (-100, 100)
+  CHECK(rule(hop, [](mjData*) {}));
+  CHECK(rule(hop, [](mjData* d) { d->qpos[1] = 0.7001; }));
+  CHECK_FALSE(rule(hop, [](mjData* d) { d->qpos[1] = 0.7; }));
+  CHECK(rule(hop, [](mjData* d) { d->qpos[2] = 0.1999; }));
+  CHECK_FALSE(rule(hop, [](mjData* d) { d->qpos[2] = 0.2; }));
+  CHECK_FALSE(rule(hop, [](mjData* d) { d->qpos[2] = -0.2; }));
+  CHECK(rule(hop, [](mjData* d) { d->qvel[4] = 99.9; }));
+  CHECK_FALSE(rule(hop, [](mjData* d) { d->qvel[4] = 100.0; }));
+  CHECK_FALSE(rule(hop, [](mjData* d) { d->qpos[3] = -100.0; }));
+  CHECK(rule(hop, [](mjData* d) { d->qpos[0] = 500.0; }));  // rootx is not part of qpos[2:]
+  MultiAgentMujoco walker("Walker2d-2x3", 1);  // 0.8 < z < 2, -1 < angle < 1
+  CHECK(rule(walker, [](mjData*) {}));
+  CHECK_FALSE(rule(walker, [](mjData* d) { d->qpos[1] = 0.8; }));
+  CHECK(rule(walker, [](mjData* d) { d->qpos[1] = 1.999; }));
+  CHECK_FALSE(rule(walker, [](mjData* d) { d->qpos[1] = 2.0; }));
+  CHECK(rule(walker, [](mjData* d) { d->qpos[2] = -0.999; }));
+  CHECK_FALSE(rule(walker, [](mjData* d) { d->qpos[2] = 1.0; }));
+  CHECK(rule(walker, [](mjData* d) { d->qvel[3] = 1e3; }));  // no velocity rule for Walker2d
+  MultiAgentMujoco ant("Ant-4x2", 1);  // finite state and 0.2 <= z <= 1.0
+  CHECK(rule(ant, [](mjData*) {}));
+  CHECK(rule(ant, [](mjData* d) { d->qpos[2] = 0.2; }));
+  CHECK(rule(ant, [](mjData* d) { d->qpos[2] = 1.0; }));
+  CHECK_FALSE(rule(ant, [](mjData* d) { d->qpos[2] = 0.1999; }));
+  CHECK_FALSE(rule(ant, [](mjData* d) { d->qpos[2] = 1.0001; }));
+  CHECK_FALSE(rule(ant, [](mjData* d) { d->qvel[5] = std::nan(""); }));
+  MultiAgentMujoco hc("HalfCheetah-2x3", 1);  // never terminates
+  CHECK(rule(hc, [](mjData* d) { d->qpos[1] = -5.0; d->qpos[2] = 3.0; }));
+}
