@@ -23,6 +23,13 @@
 #include "remarl/objectives/importance_ratio.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
 
+// GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics when Eigen's
+// packet code is inlined into the learner (GCC PR 105593, as nn/gemm.hpp notes).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 namespace remarl {
 
 /// What the value function sees.
@@ -887,5 +894,9 @@ class PpoLearner {
 };
 
 }  // namespace remarl
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 #endif  // REMARL_ALGORITHMS_MAPPO_HPP

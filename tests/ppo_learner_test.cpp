@@ -1,0 +1,409 @@
+// Tests of PpoLearner / Mappo / ReMappo: K = 1 against a hand-written plain MAPPO loop (bit for bit),
+// recursion levels, thread-count independence, dead agents, settings validation, no allocation.
+// SPDX-License-Identifier: MIT
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 PR 105593 (AVX-512 intrinsics)
+#endif
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "coordination_game.hpp"
+#include "remarl/algorithms/ppo.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/linear_schedule.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/train.hpp"
+
+using remarl::FlagMatrix;
+using remarl::Flags;
+using remarl::Index;
+using remarl::Matrix;
+using remarl::PpoConfig;
+using remarl::PpoLearner;
+using remarl::Vector;
+using remarl_test::CoordinationGame;
+
+namespace {
+
+CoordinationGame::Config game_config(Index dead = -1) {
+  return {.num_envs = 4, .num_agents = 2, .contexts = 3, .n_actions = 4, .horizon = 3, .dead_agent = dead};
+}
+
+PpoConfig small_config(int chunks = 1, int threads = 1) {
+  CoordinationGame g(game_config());
+  return PpoConfig{.num_agents = 2,
+                   .obs_dim = g.obs_dim(),
+                   .state_dim = g.state_dim(),
+                   .n_actions = 4,
+                   .num_envs = 4,
+                   .num_steps = 8,
+                   .hidden = {16, 16},
+                   .lr = 1e-2,
+                   .critic_lr = 5e-3,
+                   .total_iterations = 10,
+                   .ent_coef = 0.01,
+                   .gradient_chunks = chunks,
+                   .num_threads = threads,
+                   .seed = 5};
+}
+
+bool same(const Vector& a, const Vector& b) { return a.size() == b.size() && (a.array() == b.array()).all(); }
+
+// Collects one batch from the coordination game with the learner's own policy.
+void collect(PpoLearner& learner, remarl::RolloutBuffer& buf, Index dead = -1, std::uint64_t seed = 3) {
+  CoordinationGame game(game_config(dead));
+  remarl::OnPolicyRunner runner(game, learner.config().num_steps, seed);
+  runner.collect(learner, buf);
+}
+
+}  // namespace
+
+TEST_CASE("Mappo (Recursion K = 1) equals a hand-written plain MAPPO loop bit for bit", "[unit][algo][recursion]") {
+  // The reference below is written from the primitives only (Mlp, Adam, clip_grad_norm, GAE, the
+  // losses) with the interleaved actor/critic minibatch loop of plain MAPPO. It shares none of
+  // the learner's batching, ImportanceRatio, chunking, State/restore or Recursion code; only
+  // the minibatch permutation is read from the learner (the shuffle is not what is tested).
+  const PpoConfig cfg = small_config();
+  remarl::Mappo mappo(cfg);
+  PpoLearner& learner = mappo.learner();
+  remarl::RolloutBuffer buf(learner.rollout_spec());
+  collect(learner, buf);
+  Vector theta = learner.actor_parameters(), phi = learner.critic_parameters();
+  const Vector theta0 = theta;
+  learner.set_batch(buf);
+  mappo.update();
+
+  const Index N = 2, E = 4, T = 8, S = E * T, M = S / 2, A = 4;
+  remarl::nn::Mlp actor({cfg.obs_dim + N, 16, 16, A}), critic({cfg.state_dim, 16, 16, 1});
+  remarl::nn::Adam adam(theta.size(), {.lr = cfg.lr, .eps = cfg.adam_eps});
+  remarl::nn::Adam cadam(phi.size(), {.lr = cfg.critic_lr, .eps = cfg.adam_eps});
+  // GAE on the team reward (mean over agents) with the stored values.
+  Matrix team(E, T), adv, ret;
+  for (Index t = 0; t < T; ++t)
+    for (Index e = 0; e < E; ++e)
+      team(e, t) = static_cast<float>((double(buf.rewards(e * N, t)) + buf.rewards(e * N + 1, t)) / 2.0);
+  remarl::compute_gae(team, buf.values, buf.bootstrap_values, buf.last_values, buf.terminated, buf.truncated,
+                      {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+  const auto lr = static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.lr, .end = 0.0, .total_steps = 10}.at(0));
+  const auto clr =
+      static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.critic_lr, .end = 0.0, .total_steps = 10}.at(0));
+  remarl::nn::Mlp::Cache ca, cc;
+  Vector p(A);
+  for (int ep = 0; ep < 2; ++ep) {
+    const auto& perm = learner.permutation(ep);
+    for (int mb = 0; mb < 2; ++mb) {
+      // Actor minibatch: agent-major columns (agent i, sample q) -> i * M + q.
+      Matrix x = Matrix::Zero(cfg.obs_dim + N, N * M), dy(A, N * M);
+      Vector a_adv(N * M);
+      Flags live(N * M);
+      std::vector<Index> src(static_cast<std::size_t>(N * M));
+      for (Index i = 0; i < N; ++i)
+        for (Index q = 0; q < M; ++q) {
+          const Index s = perm[static_cast<std::size_t>(mb * M + q)], col = s * N + i, j = i * M + q;
+          src[static_cast<std::size_t>(j)] = col;
+          x.col(j).head(cfg.obs_dim) = buf.observations.col(col);
+          x(cfg.obs_dim + i, j) = 1.0f;
+          a_adv(j) = adv(s % E, s / E);
+          live(j) = buf.active(col);
+        }
+      remarl::normalize_advantages(a_adv, &live);
+      Index n_live = 0;
+      for (Index j = 0; j < N * M; ++j) n_live += live(j);
+      const float w = 1.0f / static_cast<float>(n_live);
+      const Matrix& logits = actor.forward(theta, x, ca);
+      for (Index j = 0; j < N * M; ++j) {
+        const Index col = src[static_cast<std::size_t>(j)];
+        dy.col(j).setZero();
+        if (!live(j)) continue;
+        const auto mask = buf.action_masks.col(col);
+        float h = 0.0f;
+        const Index a = buf.actions(col);
+        const float logp = remarl::detail::masked_categorical(logits.col(j), &mask, a, p, h);
+        const float r = std::exp(std::clamp(logp - buf.log_probs(col) + 0.0f, -30.0f, 30.0f));
+        const float g_lp = remarl::clipped_surrogate(r, a_adv(j), 0.2f).dloss_dlogp * w;
+        for (Index m = 0; m < A; ++m) {
+          if (!mask(m)) continue;
+          float d = g_lp * ((m == a ? 1.0f : 0.0f) - p(m));
+          if (p(m) > 0.0f) d += 0.01f * w * p(m) * (std::log(p(m)) + h);
+          dy(m, j) = d;
+        }
+      }
+      Vector grad = Vector::Zero(theta.size());
+      actor.backward(theta, ca, dy, grad);
+      remarl::nn::clip_grad_norm({grad}, 0.5);
+      adam.step(theta, grad, lr);
+      // Critic minibatch (interleaved, as plain MAPPO does): samples in minibatch order.
+      Matrix xs(cfg.state_dim, M), dv(1, M);
+      for (Index q = 0; q < M; ++q) xs.col(q) = buf.states.col(perm[static_cast<std::size_t>(mb * M + q)]);
+      const Matrix& v = critic.forward(phi, xs, cc);
+      const float wv = 0.5f / static_cast<float>(M);
+      for (Index q = 0; q < M; ++q) {
+        const Index s = perm[static_cast<std::size_t>(mb * M + q)];
+        dv(0, q) = remarl::clipped_value_loss(v(0, q), buf.values(s % E, s / E), ret(s % E, s / E), 0.2f).dloss_dv * wv;
+      }
+      Vector cgrad = Vector::Zero(phi.size());
+      critic.backward(phi, cc, dv, cgrad);
+      remarl::nn::clip_grad_norm({cgrad}, 0.5);
+      cadam.step(phi, cgrad, clr);
+    }
+  }
+  CHECK(!same(theta, theta0));  // the update moved the actor, so equality below means something
+  CHECK(same(learner.actor_parameters(), theta));
+  CHECK(same(learner.critic_parameters(), phi));
+  CHECK(learner.iteration() == 1);
+}
+
+TEST_CASE("ReMappo level 2 restarts from the same state, responds through the factor, keeps one critic step",
+          "[unit][algo][recursion]") {
+  const PpoConfig cfg = small_config();
+  remarl::Mappo mappo(cfg);
+  remarl::ReMappo<2> remappo(cfg);
+  remarl::RolloutBuffer b1(mappo.learner().rollout_spec()), b2(remappo.learner().rollout_spec());
+  collect(mappo.learner(), b1);
+  collect(remappo.learner(), b2);
+  REQUIRE(same(mappo.learner().actor_parameters(), remappo.learner().actor_parameters()));
+  mappo.learner().set_batch(b1);
+  remappo.learner().set_batch(b2);
+  const auto& r1 = mappo.update();
+  const auto& r2 = remappo.update();
+  REQUIRE(r2.stats.size() == 2);
+  CHECK(r1.stats[0].max_abs_log_factor == 0.0);
+  CHECK(r2.stats[0].max_abs_log_factor == 0.0);  // level 1: the factor is exactly 1
+  CHECK(r2.stats[1].max_abs_log_factor > 0.0);   // level 2 responds to the level-1 actor
+  CHECK(r2.stats[1].finite);
+  // Level 1 of ReMAPPO is MAPPO's update: its step equals MAPPO's whole step.
+  CHECK(r2.step_sizes[0] == r1.step_sizes[0]);
+  // The critic is trained once per iteration, identically for K = 1 and K = 2.
+  CHECK(same(mappo.learner().critic_parameters(), remappo.learner().critic_parameters()));
+  // Level 2 restarted from the same Adam state: one level's worth of steps, one iteration.
+  CHECK(remappo.learner().state().adam.step == mappo.learner().state().adam.step);
+  CHECK(remappo.learner().state().adam.step == 4);
+  CHECK(remappo.learner().iteration() == 1);
+  // ... but it moved elsewhere: the joint ratio changed the gradient.
+  CHECK(!same(mappo.learner().actor_parameters(), remappo.learner().actor_parameters()));
+}
+
+TEST_CASE("PpoLearner results do not depend on the thread count", "[unit][algo]") {
+  remarl::ReMappo<2> one(small_config(4, 1)), two(small_config(4, 2));
+  remarl::RolloutBuffer b1(one.learner().rollout_spec()), b2(two.learner().rollout_spec());
+  for (int it = 0; it < 2; ++it) {
+    collect(one.learner(), b1, -1, 10 + it);
+    collect(two.learner(), b2, -1, 10 + it);
+    one.learner().set_batch(b1);
+    two.learner().set_batch(b2);
+    one.update();
+    two.update();
+  }
+  CHECK(same(one.learner().actor_parameters(), two.learner().actor_parameters()));
+  CHECK(same(one.learner().critic_parameters(), two.learner().critic_parameters()));
+}
+
+TEST_CASE("Dead agents contribute no loss and no factor", "[unit][algo][recursion]") {
+  // Agent 1 is dead in odd copies. Scrambling everything recorded for its dead columns (taken
+  // action, behaviour log-prob) must not change the update, at level 1 or 2.
+  const PpoConfig cfg = small_config();
+  remarl::ReMappo<2> a(cfg), b(cfg);
+  remarl::RolloutBuffer ba(a.learner().rollout_spec());
+  collect(a.learner(), ba, 1);
+  remarl::RolloutBuffer bb = ba;
+  Index dead = 0;
+  for (Index c = 0; c < bb.num_agent_columns(); ++c)
+    if (!bb.active(c)) {
+      ++dead;
+      bb.log_probs(c) = -7.0f;
+      bb.actions(c) = 2;
+    }
+  REQUIRE(dead == 8 * 2);  // 8 steps x 2 odd copies
+  a.learner().set_batch(ba);
+  b.learner().set_batch(bb);
+  const auto& ra = a.update();
+  b.update();
+  CHECK(ra.stats[1].max_abs_log_factor > 0.0);
+  CHECK(same(a.learner().actor_parameters(), b.learner().actor_parameters()));
+}
+
+TEST_CASE("PpoConfig validates every setting and names it", "[unit][algo]") {
+  auto bad = [](auto edit, const char* name) {
+    PpoConfig c = small_config();
+    edit(c);
+    try {
+      PpoLearner l(c);
+      FAIL("no throw for " << name);
+    } catch (const remarl::Error& e) {
+      CHECK_THAT(std::string(e.what()), Catch::Contains(name));
+    }
+  };
+  bad([](PpoConfig& c) { c.clip_eps = 0.0; }, "clip_eps");
+  bad([](PpoConfig& c) { c.clip_eps = -0.1; }, "clip_eps");
+  bad([](PpoConfig& c) { c.lr = -1e-3; }, "lr");
+  bad([](PpoConfig& c) { c.critic_lr = -1.0; }, "critic_lr");
+  bad([](PpoConfig& c) { c.num_minibatches = 3; }, "num_minibatches");  // 32 samples
+  bad([](PpoConfig& c) { c.num_minibatches = 0; }, "num_minibatches");
+  bad([](PpoConfig& c) { c.num_epochs = 0; }, "num_epochs");
+  bad([](PpoConfig& c) { c.gamma = 1.5; }, "gamma");
+  bad([](PpoConfig& c) { c.gae_lambda = -0.1; }, "gae_lambda");
+  bad([](PpoConfig& c) { c.max_grad_norm = 0.0; }, "max_grad_norm");
+  bad([](PpoConfig& c) { c.vf_coef = -1.0; }, "vf_coef");
+  bad([](PpoConfig& c) { c.ent_coef = -0.1; }, "ent_coef");
+  bad([](PpoConfig& c) { c.value_clip_eps = -0.2; }, "value_clip_eps");
+  bad([](PpoConfig& c) { c.n_actions = 0; }, "n_actions");
+  bad([](PpoConfig& c) { c.action_dim = 2; }, "action_dim");
+  bad([](PpoConfig& c) { c.hidden = {}; }, "hidden");
+  bad([](PpoConfig& c) { c.hidden = {16, 0}; }, "hidden[1]");
+  bad([](PpoConfig& c) { c.num_agents = 0; }, "num_agents");
+  bad([](PpoConfig& c) { c.total_iterations = 0; }, "total_iterations");
+  bad([](PpoConfig& c) { c.gradient_chunks = 0; }, "gradient_chunks");
+  bad([](PpoConfig& c) { c.num_threads = 0; }, "num_threads");
+  bad([](PpoConfig& c) { c.adam_eps = 0.0; }, "adam_eps");
+  // K < 1: the run-time level count of Recursion<Dynamic, PpoLearner>.
+  CHECK_THROWS_WITH((remarl::Recursion<remarl::Dynamic, PpoLearner>(0, small_config())),
+                    Catch::Contains("level count"));
+  // Defaults are the paper's section 5.1 settings.
+  const PpoConfig d{};
+  CHECK(d.lr == 4e-3);
+  CHECK(d.anneal_lr);
+  CHECK(d.hidden == std::vector<Index>{128, 128});
+  CHECK(d.num_minibatches == 2);
+  CHECK(d.num_epochs == 2);
+  CHECK(d.max_grad_norm == 0.5);
+  CHECK(d.gae_lambda == 0.95);
+  CHECK(d.clip_eps == 0.2);
+  CHECK(d.vf_coef == 0.5);
+  CHECK(d.ent_coef == 0.0);
+  CHECK(d.gamma == 0.99);
+  CHECK(d.num_envs == 64);
+  CHECK(d.num_steps == 128);
+}
+
+TEST_CASE("PpoLearner rejects a buffer of another shape", "[unit][algo]") {
+  PpoLearner l(small_config());
+  remarl::RolloutSpec s = l.rollout_spec();
+  s.num_steps = 9;
+  remarl::RolloutBuffer b(s);
+  CHECK_THROWS_WITH(l.set_batch(b), Catch::Contains("does not match"));
+  CHECK_THROWS_WITH(l.begin_update(), Catch::Contains("set_batch"));
+}
+
+TEST_CASE("Masked categorical log-prob and entropy match a double-precision computation", "[unit][algo]") {
+  Vector z(4), p(4);
+  z << 0.5f, -1.25f, 2.0f, 0.1f;
+  remarl::FlagMatrix mask(4, 1);
+  mask << 1, 0, 1, 1;
+  const auto m = mask.col(0);
+  float h = 0.0f;
+  const float lp = remarl::detail::masked_categorical(z, &m, 2, p, h);
+  const double s = std::exp(0.5) + std::exp(2.0) + std::exp(0.1);
+  CHECK(lp == Approx(2.0 - std::log(s)).epsilon(1e-6));
+  CHECK(p(1) == 0.0f);
+  CHECK(p(0) == Approx(std::exp(0.5) / s).epsilon(1e-6));
+  double hh = 0.0;
+  for (double zz : {0.5, 2.0, 0.1}) hh -= std::exp(zz) / s * (zz - std::log(s));
+  CHECK(h == Approx(hh).epsilon(1e-5));
+}
+
+TEST_CASE("IPPO and unshared actors update and stay finite", "[unit][algo]") {
+  PpoConfig c = remarl::ippo_config(small_config());
+  c.share_actor = false;
+  remarl::ReMappo<2> algo(c);
+  CHECK(algo.learner().per_agent_values());
+  CHECK(algo.learner().num_actor_networks() == 2);
+  remarl::RolloutBuffer buf(algo.learner().rollout_spec());
+  CHECK(buf.values.rows() == 8);  // E * N value rows
+  collect(algo.learner(), buf, 1);
+  algo.learner().set_batch(buf);
+  const auto& r = algo.update();
+  CHECK(r.stats[0].finite);
+  CHECK(r.stats[1].finite);
+  CHECK(r.stats[1].max_abs_log_factor > 0.0);
+  CHECK(r.end_stats.finite);
+  CHECK(algo.learner().actor_parameters().allFinite());
+}
+
+namespace {
+/// A 1-step continuous game: reward = -(a_0 - 0.5)^2 - (a_1 + 0.5)^2 summed over both agents' dims.
+struct ReachGame {
+  using Actions = Matrix;
+  Index E = 8;
+  Matrix obs = Matrix::Ones(2, 16), st = Matrix::Ones(3, 8), r = Matrix::Zero(2, 8);
+  Flags term = Flags::Ones(8), trunc = Flags::Zero(8), succ = Flags::Zero(8), act = Flags::Ones(16);
+  Index num_envs() const { return 8; }
+  Index num_agents() const { return 2; }
+  Index obs_dim() const { return 2; }
+  Index state_dim() const { return 3; }
+  Index action_dim() const { return 2; }
+  void reset(std::uint64_t) {}
+  void step(const Matrix& a) {
+    for (Index e = 0; e < 8; ++e) {
+      double v = 0.0;
+      for (Index i = 0; i < 2; ++i)
+        for (Index d = 0; d < 2; ++d) v -= std::pow(a(d, e * 2 + i) - (i == 0 ? 0.5 : -0.5), 2);
+      r.col(e).setConstant(static_cast<float>(v));
+    }
+  }
+  const Matrix& observations() const { return obs; }
+  const Matrix& state() const { return st; }
+  const Matrix& rewards() const { return r; }
+  const Flags& terminated() const { return term; }
+  const Flags& truncated() const { return trunc; }
+  const Flags& success() const { return succ; }
+  const Flags& agent_active() const { return act; }
+  const Matrix& final_observations() const { return obs; }
+  const Matrix& final_state() const { return st; }
+};
+static_assert(remarl::ContinuousMultiAgentEnv<ReachGame>);
+}  // namespace
+
+TEST_CASE("Continuous Gaussian actions: log-probs are the density and the learner improves", "[unit][algo]") {
+  ReachGame game;
+  PpoConfig c{.num_agents = 2, .obs_dim = 2, .state_dim = 3, .action_dim = 2, .num_envs = 8, .num_steps = 16,
+              .hidden = {16}, .init_log_std = -0.5, .lr = 1e-2, .critic_lr = 1e-2, .anneal_lr = false,
+              .num_minibatches = 1, .seed = 3};
+  remarl::ReMappo<2> algo(c);
+  // The sampled action's log-prob is the diagonal Gaussian density (double, by hand).
+  remarl::Rng rng(1);
+  Matrix a;
+  Vector lp;
+  algo.learner().act(game.obs, rng, a, lp);
+  Matrix mean;
+  algo.learner().act_greedy(game.obs, mean);
+  const Vector& th = algo.learner().actor_parameters();
+  for (Index col = 0; col < 4; ++col) {
+    double ref = 0.0;
+    for (Index d = 0; d < 2; ++d) {
+      const double ls = th(th.size() - 2 + d), z = (double(a(d, col)) - mean(d, col)) / std::exp(ls);
+      ref += -0.5 * z * z - ls - 0.5 * std::log(2 * M_PI);
+    }
+    CHECK(lp(col) == Approx(ref).margin(1e-4));
+  }
+  remarl::OnPolicyRunner runner(game, 16, 2);
+  remarl::RolloutBuffer buf(algo.learner().rollout_spec());
+  double first = 0.0, last = 0.0;
+  for (int it = 0; it < 40; ++it) {
+    runner.collect(algo.learner(), buf);
+    const double mean_r = buf.rewards.cast<double>().mean();
+    if (it == 0) first = mean_r;
+    last = mean_r;
+    algo.learner().set_batch(buf);
+    const auto& r = algo.update();
+    REQUIRE(r.stats[1].finite);
+  }
+  CHECK(last > first + 0.3);  // from about -0.5 - 2*sigma^2 towards 0
+}
+
+TEST_CASE("ReMappo update allocates nothing after warm-up", "[unit][algo][no-malloc]") {
+  remarl::ReMappo<2> algo(small_config(2, 1));
+  remarl::RolloutBuffer buf(algo.learner().rollout_spec());
+  collect(algo.learner(), buf);
+  algo.learner().set_batch(buf);
+  algo.update();
+  algo.learner().set_batch(buf);
+  algo.update();
+  remarl_test::AllocationScope scope;
+  algo.learner().set_batch(buf);
+  algo.update();
+  CHECK(scope.count() == 0);
+}
