@@ -5,7 +5,11 @@ find_package(nlohmann_json 3 REQUIRED)
 file(GLOB _train_plugins CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_plugin.cpp)
 add_executable(remarl-train main.cpp ${_train_plugins})
 target_link_libraries(remarl-train PRIVATE remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
-set_target_properties(remarl-train PROPERTIES OUTPUT_NAME remarl-train)
+# GCC 12 reports false "may be used uninitialized" warnings inside its own AVX-512 intrinsics
+# (avx512fintrin.h) when Eigen kernels of the nn layer are inlined here under -march=native.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(remarl-train PRIVATE -Wno-maybe-uninitialized)
+endif()
 install(TARGETS remarl-train)
 
 # End-to-end kill -9 and resume check of the real binary (only when a plug-in is built).

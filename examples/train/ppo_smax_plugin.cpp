@@ -1,0 +1,266 @@
+// remarl-train plug-in: MAPPO, ReMAPPO and IPPO (Recursion<K, PpoLearner>) on the SMAX env family.
+// SPDX-License-Identifier: MIT
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "registry.hpp"
+#include "remarl/algorithms/re.hpp"
+#include "remarl/envs/smax.hpp"
+#include "remarl/train/on_policy_runner.hpp"
+
+namespace remarl_train {
+namespace {
+
+using remarl::Index;
+
+// Uses a `set_critic_iteration(n)` setter when the learner has one (dependent, so SFINAE-able).
+template <class L>
+bool try_set_critic_iteration(L& l, std::int64_t n) {
+  if constexpr (requires { l.set_critic_iteration(n); }) {
+    l.set_critic_iteration(n);
+    return true;
+  } else {
+    return false;
+  }
+}
+
+/// One seed of a PPO-family learner on batched SMAX copies.
+///
+/// Resume: SMAX does not expose its copies' internal state, and OnPolicyRunner's per-copy
+/// episode tracker has no reset, so this session re-seeds at update boundaries instead:
+/// `reseed(s)` rebuilds the training env and the runner from seed `s` (the Experiment calls it
+/// at every checkpoint boundary in uninterrupted and resumed runs alike). The checkpoint holds
+/// the actor and its Adam moments, the critic and its Adam moments, the learner's iteration
+/// counters and shuffle RNG.
+class PpoSmaxSession final : public remarl::TrainingSession {
+ public:
+  PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
+      : pool_(threads), map_(map) {
+    env_ = std::make_unique<remarl::envs::Smax>(map, s.get_int("num_envs"), remarl::envs::SmaxOptions{}, &pool_);
+    remarl::PpoConfig c;
+    c.num_agents = env_->num_agents();
+    c.obs_dim = env_->obs_dim();
+    c.state_dim = env_->state_dim();
+    c.n_actions = env_->n_actions();
+    c.num_envs = env_->num_envs();
+    c.num_steps = s.get_int("rollout_length");
+    c.hidden.assign(static_cast<std::size_t>(s.get_int("hidden_layers")), s.get_int("hidden"));
+    c.lr = s.get_float("lr");
+    c.critic_lr = s.get_float("critic_lr");
+    c.anneal_lr = s.get_string("anneal_lr") == "true";
+    const std::int64_t per_update = c.num_envs * c.num_steps;
+    c.total_iterations = std::max<std::int64_t>(1, (s.get_int("steps") + per_update - 1) / per_update);
+    c.num_epochs = static_cast<int>(s.get_int("epochs"));
+    c.num_minibatches = static_cast<int>(s.get_int("minibatches"));
+    c.clip_eps = s.get_float("clip_eps");
+    c.ent_coef = s.get_float("ent_coef");
+    c.vf_coef = s.get_float("vf_coef");
+    c.max_grad_norm = s.get_float("max_grad_norm");
+    c.gamma = s.get_float("gamma");
+    c.gae_lambda = s.get_float("gae_lambda");
+    c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"),
+                                                                per_update / std::max<std::int64_t>(1, c.num_minibatches)));
+    c.num_threads = threads;
+    c.seed = seed;
+    if (ippo) c = remarl::ippo_config(c);
+    levels_ = static_cast<int>(s.get_int("k"));
+    learner_ = std::make_unique<Learner>(levels_, c);
+    buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
+    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 32);
+    eval_env_ = std::make_unique<remarl::envs::Smax>(map, eval_envs, remarl::envs::SmaxOptions{}, &pool_);
+    epochs_ = c.num_epochs;
+    minibatches_ = c.num_minibatches;
+  }
+
+  [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+
+  remarl::UpdateReport update() override {
+    auto& ppo = learner_->learner();
+    const remarl::EpisodeStats ep = runner_->collect(ppo, *buffer_);
+    ppo.set_batch(*buffer_);
+    const auto& r = learner_->update();
+    ++critic_updates_;
+    remarl::UpdateReport u;
+    u.env_steps = ep.env_steps;
+    // Actor: every level runs epochs x minibatches gradient steps; critic: once per iteration.
+    u.gradient_evaluations = static_cast<std::int64_t>(levels_ + 1) * epochs_ * minibatches_;
+    const remarl::PpoStats& last = r.stats.back();
+    u.actor_loss = last.policy_loss;
+    u.entropy = last.entropy;
+    u.approx_kl = last.approx_kl;
+    u.critic_loss = r.end_stats.value_loss;
+    if (levels_ > 1) u.level_steps = r.step_sizes;
+    u.train_episodes = ep.episodes;
+    u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
+    REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",
+                 last.policy_loss, ", value loss ", r.end_stats.value_loss, "); try a smaller --lr");
+    return u;
+  }
+
+  // Greedy decentralised actions (each agent from its own observation) on separate copies.
+  remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
+    auto& ppo = learner_->learner();
+    auto& env = *eval_env_;
+    env.reset(seed);
+    const Index E = env.num_envs(), na = env.n_allies(), n = env.n_units();
+    remarl::VectorI actions = remarl::VectorI::Zero(E * na);
+    std::vector<double> running(static_cast<std::size_t>(E), 0.0);
+    remarl::EvalReport rep;
+    std::int64_t done = 0;
+    for (Index step = 0; done < episodes && step < 100000; ++step) {
+      ppo.act_greedy(env.observations(), env.action_masks(), actions);
+      env.step(actions);
+      for (Index e = 0; e < E && done < episodes; ++e) {
+        running[static_cast<std::size_t>(e)] += env.rewards().col(e).cast<double>().mean();
+        if (!(env.terminated()(e) || env.truncated()(e))) continue;
+        const bool won = env.success()(e) != 0;
+        // Final state: unit u's health fraction is row 10·u (specs in envs/smax/smax.hpp).
+        bool allies_alive = false, enemies_alive = false;
+        for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
+        const bool lost = !won && !allies_alive && enemies_alive;
+        rep.win_rate += won ? 1.0 : 0.0;
+        rep.draw_rate += (!won && !lost) ? 1.0 : 0.0;
+        rep.mean_return += running[static_cast<std::size_t>(e)];
+        running[static_cast<std::size_t>(e)] = 0.0;
+        ++done;
+      }
+    }
+    rep.episodes = done;
+    const double d = static_cast<double>(std::max<std::int64_t>(1, done));
+    rep.win_rate /= d;
+    rep.draw_rate /= d;
+    rep.mean_return /= d;
+    return rep;
+  }
+
+  void reseed(std::uint64_t seed) override {
+    runner_.reset();
+    runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, learner_->learner().config().num_steps,
+                                                                          seed);
+  }
+
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    const std::string p(prefix);
+    const auto& ppo = learner_->learner();
+    const auto& st = ppo.state();
+    w.put(p + "actor", st.actor);
+    w.put(p + "actor_adam_m", st.adam.m);
+    w.put(p + "actor_adam_v", st.adam.v);
+    w.put(p + "actor_adam_step", st.adam.step);
+    w.put(p + "iteration", st.iteration);
+    remarl::Rng rng;
+    rng.set_state(st.rng, st.rng_seed);
+    w.put(p + "shuffle_rng", rng);
+    w.put(p + "critic", ppo.critic_parameters());
+    auto& critic_opt = const_cast<remarl::PpoLearner&>(ppo).critic_optimizer();
+    w.put(p + "critic_adam_m", critic_opt.state().m);
+    w.put(p + "critic_adam_v", critic_opt.state().v);
+    w.put(p + "critic_adam_step", critic_opt.state().step);
+    w.put(p + "critic_iteration", critic_updates_);
+  }
+
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    const std::string p(prefix);
+    auto& ppo = learner_->learner();
+    remarl::PpoLearner::State st = ppo.state();
+    r.get(p + "actor", st.actor, st.actor.size(), 1);
+    r.get(p + "actor_adam_m", st.adam.m, st.adam.m.size(), 1);
+    r.get(p + "actor_adam_v", st.adam.v, st.adam.v.size(), 1);
+    st.adam.step = r.get<std::int64_t>(p + "actor_adam_step");
+    st.iteration = r.get<std::int64_t>(p + "iteration");
+    const remarl::Rng rng = r.get_rng(p + "shuffle_rng");
+    st.rng = rng.state();
+    st.rng_seed = rng.seed();
+    const std::int64_t critic_iteration = r.get<std::int64_t>(p + "critic_iteration");
+    fast_forward_critic(critic_iteration);
+    ppo.restore(st);
+    remarl::Vector critic;
+    r.get(p + "critic", critic, ppo.critic_parameters().size(), 1);
+    ppo.critic_parameters() = critic;
+    auto cs = ppo.critic_optimizer().state();
+    r.get(p + "critic_adam_m", cs.m, cs.m.size(), 1);
+    r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
+    cs.step = r.get<std::int64_t>(p + "critic_adam_step");
+    ppo.critic_optimizer().restore(cs);
+  }
+
+ private:
+  using Learner = remarl::Recursion<remarl::Dynamic, remarl::PpoLearner>;
+
+  // PpoLearner keeps its critic's iteration counter (which drives the critic's lr annealing)
+  // private and only advances it in end_update(); a resumed learner reaches the checkpoint's
+  // count by running that many throw-away critic updates (their parameters are overwritten by
+  // the checkpoint right after). Without annealing the counter has no effect and is skipped.
+  void fast_forward_critic(std::int64_t n) {
+    auto& ppo = learner_->learner();
+    if (!try_set_critic_iteration(ppo, n)) {
+      if (ppo.config().anneal_lr) {
+        ppo.set_batch(*buffer_);
+        for (std::int64_t i = 0; i < n; ++i) {
+          ppo.begin_update();
+          (void)ppo.end_update();
+        }
+      }
+    }
+    critic_updates_ = n;
+  }
+
+  remarl::ThreadPool pool_;
+  std::string map_;
+  std::unique_ptr<remarl::envs::Smax> env_, eval_env_;
+  std::unique_ptr<Learner> learner_;
+  std::unique_ptr<remarl::RolloutBuffer> buffer_;
+  std::unique_ptr<remarl::OnPolicyRunner<remarl::envs::Smax>> runner_;
+  int levels_ = 1, epochs_ = 1, minibatches_ = 1;
+  std::int64_t critic_updates_ = 0;  // end_update() calls so far (mirrors the learner's counter)
+};
+
+std::vector<SettingSpec> ppo_settings() {
+  const std::string g = "ppo";
+  return {
+      make_spec("rollout_length", Kind::kInt, std::int64_t{128}, "env steps per copy per update", {}, 1, 1e6, g),
+      make_spec("hidden", Kind::kInt, std::int64_t{128}, "units per hidden layer (actor and critic)", {}, 1, 4096, g),
+      make_spec("hidden_layers", Kind::kInt, std::int64_t{2}, "hidden layers (ReLU)", {}, 1, 8, g),
+      make_spec("lr", Kind::kFloat, 4e-3, "actor learning rate (Adam)", {}, 0, 1, g),
+      make_spec("critic_lr", Kind::kFloat, 4e-3, "critic learning rate (Adam)", {}, 0, 1, g),
+      make_spec("anneal_lr", Kind::kChoice, std::string("true"), "anneal both learning rates linearly to 0",
+                {"true", "false"}, -1, 1, g),
+      make_spec("epochs", Kind::kInt, std::int64_t{2}, "PPO epochs per update (per level)", {}, 1, 100, g),
+      make_spec("minibatches", Kind::kInt, std::int64_t{2}, "minibatches per epoch (must divide num_envs x rollout_length)",
+                {}, 1, 1e6, g),
+      make_spec("clip_eps", Kind::kFloat, 0.2, "PPO clip on the (joint) ratio", {}, 1e-6, 10, g),
+      make_spec("ent_coef", Kind::kFloat, 0.0, "entropy bonus coefficient", {}, 0, 10, g),
+      make_spec("vf_coef", Kind::kFloat, 0.5, "value loss coefficient", {}, 0, 100, g),
+      make_spec("max_grad_norm", Kind::kFloat, 0.5, "global gradient-norm clip per network", {}, 1e-9, 1e9, g),
+      make_spec("gamma", Kind::kFloat, 0.99, "discount", {}, 0, 1, g),
+      make_spec("gae_lambda", Kind::kFloat, 0.95, "GAE lambda", {}, 0, 1, g),
+      make_spec("gradient_chunks", Kind::kInt, std::int64_t{4},
+                "column chunks per minibatch (fixed, so results never depend on --threads)", {}, 1, 4096, g),
+  };
+}
+
+struct Registrar {
+  Registrar() {
+    Registry& reg = Registry::global();
+    reg.add_algorithm({"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings()});
+    reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
+                       ppo_settings()});
+    reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings()});
+    reg.add_family({"smax", "SMAX-style StarCraft micromanagement (heuristic enemy)",
+                    [] { return remarl::envs::smax_scenario_names(); }});
+    for (const char* algo : {"mappo", "remappo"})
+      reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+        return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);
+      });
+    reg.add_factory("ippo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, true);
+    });
+  }
+};
+const Registrar registrar;
+
+}  // namespace
+}  // namespace remarl_train
