@@ -191,7 +191,7 @@ TEST_CASE("mujoco Ant: cfrc_ext is non-zero standing on the floor; contact cost 
   const auto labels = env.observation_labels(0);
   for (std::size_t k = 0; k < labels.size(); ++k)
     if (labels[k].rfind("cfrc_ext", 0) == 0) {
-      CHECK(env.observations().col(0).segment(static_cast<Index>(k), 6).cwiseAbs().maxCoeff() <= 1.0f);
+      for (Index r = 0; r < 6; ++r) CHECK(std::abs(env.observations()(static_cast<Index>(k) + r, 0)) <= 1.0f);
       break;
     }
 }
