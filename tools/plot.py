@@ -7,6 +7,9 @@ Subcommands:
   meetup DIR   the Meet-up figures from `meetup --out DIR` (trajectories.csv, levels.csv,
                contour.csv, meta.csv): fig7b_trajectories.png (paper Figure 7b),
                fig6_levels.png (paper Figure 6) and ne_distance.png (recursive vs plain).
+  runs DIR...  learning curves of remarl-train run directories (several seeds of several
+               algorithms): mean +- standard error over seeds of --y against --x, one line per
+               algorithm (paper Figure 2), written as PNG and SVG (and the numbers as CSV).
 """
 import argparse
 import csv
@@ -125,12 +128,143 @@ def plot_meetup(args):
         print("tools/plot.py: wrote", p)
 
 
+# ---- runs: remarl-train learning curves -------------------------------------------------------
+
+RUN_X = {"env_steps": "environment steps", "wall_seconds": "wall time (s)",
+         "gradient_evaluations": "gradient evaluations (actor + critic minibatches)"}
+ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO"}
+
+
+def find_runs(dirs):
+    """Every directory at or below `dirs` holding config.json and metrics.csv, sorted."""
+    found = []
+    for d in dirs:
+        if not os.path.isdir(d):
+            sys.exit("tools/plot.py runs: '%s' is not a directory" % d)
+        for root, _, files in os.walk(d):
+            if "config.json" in files and "metrics.csv" in files:
+                found.append(root)
+    if not found:
+        sys.exit("tools/plot.py runs: no run directory (config.json + metrics.csv) below %s" % ", ".join(dirs))
+    return sorted(set(found))
+
+
+def run_label(cfg):
+    algo = cfg.get("algo", "?")
+    name = ALGO_NAMES.get(algo, algo)
+    k = int(cfg.get("k", 1))
+    if algo == "remappo" or k != 1:
+        name += " (K=%d)" % k
+    return name
+
+
+def interp(x, xs, ys):
+    """Linear interpolation of the points (xs, ys) at x (xs increasing), None outside."""
+    if not xs or x < xs[0] or x > xs[-1]:
+        return None
+    for i in range(1, len(xs)):
+        if x <= xs[i]:
+            if xs[i] == xs[i - 1]:
+                return ys[i]
+            t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+            return ys[i - 1] + t * (ys[i] - ys[i - 1])
+    return ys[-1]
+
+
+def aggregate(curves, points=None):
+    """Mean and standard error (sample std / sqrt(n)) over seeds at common x values.
+
+    When every seed logged the same x values (env_steps, gradient_evaluations of one setting)
+    those are used; otherwise (wall time) 101 points spanning the range all seeds cover."""
+    xs0 = curves[0][0]
+    if all(c[0] == xs0 for c in curves):
+        grid = list(xs0)
+    else:
+        lo = max(c[0][0] for c in curves)
+        hi = min(c[0][-1] for c in curves)
+        n = points or 101
+        grid = [lo + (hi - lo) * i / (n - 1) for i in range(n)] if hi > lo else [lo]
+    out = []
+    for x in grid:
+        vals = [v for v in (interp(x, c[0], c[1]) for c in curves) if v is not None]
+        if not vals:
+            continue
+        n = len(vals)
+        mean = sum(vals) / n
+        sem = math.sqrt(sum((v - mean) ** 2 for v in vals) / (n - 1) / n) if n > 1 else 0.0
+        out.append((x, mean, sem, n))
+    return out
+
+
+def plot_runs(args):
+    import json
+    groups = {}
+    env = set()
+    for d in find_runs(args.dirs):
+        with open(os.path.join(d, "config.json")) as f:
+            cfg = json.load(f)
+        rows = read_csv(os.path.join(d, "metrics.csv"))
+        for col in (args.x, args.y):
+            if rows and col not in rows[0]:
+                sys.exit("tools/plot.py runs: %s/metrics.csv has no column '%s' (columns: %s)"
+                         % (d, col, ", ".join(rows[0].keys())))
+        pts = [(float(r[args.x]), float(r[args.y])) for r in rows if r[args.x] != "" and r[args.y] != ""]
+        if not pts:
+            continue
+        groups.setdefault(run_label(cfg), []).append(([p[0] for p in pts], [p[1] for p in pts], d))
+        env.add(cfg.get("env", "?"))
+    if not groups:
+        sys.exit("tools/plot.py runs: no run has values of %s" % args.y)
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    table = []
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (label, curves) in enumerate(sorted(groups.items())):
+        agg = aggregate(curves)
+        xs = [a[0] for a in agg]
+        mean = [a[1] for a in agg]
+        lo = [a[1] - a[2] for a in agg]
+        hi = [a[1] + a[2] for a in agg]
+        c = colours[i % len(colours)]
+        ax.plot(xs, mean, color=c, label="%s, %d seed%s" % (label, len(curves), "s" if len(curves) > 1 else ""))
+        ax.fill_between(xs, lo, hi, color=c, alpha=0.25, linewidth=0)
+        table += [(label, a[0], a[1], a[2], a[3]) for a in agg]
+    ax.set_xlabel(RUN_X.get(args.x, args.x))
+    ax.set_ylabel(args.y.replace("_", " ") + " (mean +- s.e. over seeds)")
+    if args.y.endswith("_rate"):
+        ax.set_ylim(-0.02, 1.02)
+    ax.set_title(args.title or ", ".join(sorted(env)))
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    fig.tight_layout()
+    out = args.out
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    for ext in ("png", "svg"):
+        fig.savefig("%s.%s" % (out, ext), dpi=120)
+        print("tools/plot.py: wrote %s.%s" % (out, ext))
+    plt.close(fig)
+    with open(out + ".csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["algorithm", args.x, args.y + "_mean", args.y + "_sem", "seeds"])
+        for r in table:
+            w.writerow([r[0], repr(r[1]), repr(r[2]), repr(r[3]), r[4]])
+    print("tools/plot.py: wrote %s.csv" % out)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("meetup", help="the Meet-up figures from `meetup --out DIR`")
     p.add_argument("dir", help="the directory given to meetup --out")
     p.set_defaults(func=plot_meetup)
+    p = sub.add_parser("runs", help="learning curves of remarl-train run directories (mean +- s.e. over seeds)")
+    p.add_argument("dirs", nargs="+", help="run directories, or directories above them (searched recursively)")
+    p.add_argument("--x", default="env_steps", choices=sorted(RUN_X), help="x axis (default env_steps)")
+    p.add_argument("--y", default="eval_win_rate", help="metrics.csv column to plot (default eval_win_rate; "
+                   "e.g. eval_return, train_return)")
+    p.add_argument("--out", default="runs", help="output path without extension: writes OUT.png, OUT.svg, OUT.csv")
+    p.add_argument("--title", default="", help="plot title (default: the environment)")
+    p.set_defaults(func=plot_runs)
     args = parser.parse_args(argv)
     args.func(args)
 

@@ -19,3 +19,15 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
             ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs)
   set_tests_properties(train:kill_resume_binary PROPERTIES LABELS unit TIMEOUT 300)
 endif()
+
+# `tools/plot.py runs` on synthetic run directories (Debian's python3, which has matplotlib).
+find_program(REMARL_PLOT_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT REMARL_PLOT_PYTHON)
+  find_program(REMARL_PLOT_PYTHON python3)
+endif()
+if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
+  add_test(NAME train:plot_runs
+    COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plot_runs_test.py ${PROJECT_SOURCE_DIR}/tools/plot.py
+            ${CMAKE_CURRENT_BINARY_DIR}/plot_runs_scratch)
+  set_tests_properties(train:plot_runs PROPERTIES LABELS unit TIMEOUT 120)
+endif()
