@@ -38,7 +38,7 @@ TEST_CASE("settings have documented defaults", "[unit][train]") {
   CHECK(s.get_int("steps") == 1000000);
   CHECK(s.get_seeds("seeds") == remarl_train::SeedList{0});
   CHECK(s.get_int("eval_episodes") == 32);
-  CHECK(s.get_int("num_envs") == 8);
+  CHECK(s.get_int("num_envs") == 64);
   CHECK(s.get_float("toy_lr") == 0.5);
 }
 

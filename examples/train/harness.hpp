@@ -39,7 +39,7 @@ inline std::vector<SettingSpec> harness_settings(const Registry& reg) {
       make_spec("steps", Kind::kInt, std::int64_t{1'000'000}, "environment steps to train for (2e6 style accepted)", {}, 1,
            1e13),
       make_spec("seeds", Kind::kSeeds, SeedList{0}, "seeds, one run each: 0,1,2 or 0-9"),
-      make_spec("num_envs", Kind::kInt, std::int64_t{8}, "environment copies stepped together", {}, 1, 65536),
+      make_spec("num_envs", Kind::kInt, std::int64_t{64}, "environment copies stepped together", {}, 1, 65536),
       make_spec("eval_every", Kind::kInt, std::int64_t{0}, "evaluate every this many env steps (0 = 5% of --steps)", {}, 0,
            1e13),
       make_spec("eval_episodes", Kind::kInt, std::int64_t{32}, "greedy evaluation episodes per evaluation", {}, 1, 1e7),
