@@ -1,7 +1,6 @@
 // Concept tests: the types that must model remarl's concepts do, and near-misses do not.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
-
 #include <vector>
 
 #include "remarl/concepts/learner.hpp"

@@ -1,12 +1,12 @@
 // Tests of envs/meetup.hpp and envs/meetup_learner.hpp against hand computations and finite differences.
 // SPDX-License-Identifier: MIT
-#include <catch2/catch.hpp>
+#include "remarl/envs/meetup.hpp"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <numbers>
 
-#include "remarl/envs/meetup.hpp"
 #include "remarl/envs/meetup_learner.hpp"
 #include "remarl/envs/meetup_re.hpp"
 
@@ -98,7 +98,8 @@ TEST_CASE("Meet-up Nash equilibrium: both move straight toward each other", "[un
 // = [-1/(|D| - 1), 1/(|D| + 1)], and with |cos| <= 1 (equality at theta_i = phi_i):
 //   L = sup |d^2 J_i / dtheta_i dtheta_-i| = 1 / (|D| - 1) = 1 / (sqrt(13) - 1) ~ 0.3836.
 // N = 2, so Theorem 6.2 needs eta < 1 / (L (N - 1)) = sqrt(13) - 1 ~ 2.606.
-TEST_CASE("Meet-up Lipschitz constant L = 1/(|D| - 1) bounds the mixed second derivative", "[unit][env][meetup]") {
+TEST_CASE("Meet-up Lipschitz constant L = 1/(|D| - 1) bounds the mixed second derivative",
+          "[unit][env][meetup]") {
   const MeetUp game;
   const double L = 1.0 / (std::sqrt(13.0) - 1.0);
   CHECK(game.lipschitz() == Approx(L));

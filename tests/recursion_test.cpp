@@ -1,7 +1,8 @@
 // Tests of recursion/: Recursion<K, Learner> and gsppm, on Meet-up and on hand-written learners.
 // SPDX-License-Identifier: MIT
-#include <catch2/catch.hpp>
+#include "remarl/recursion.hpp"
 
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -10,7 +11,6 @@
 
 #include "alloc_counter.hpp"
 #include "remarl/envs/meetup_re.hpp"
-#include "remarl/recursion.hpp"
 
 using remarl::Dynamic;
 using remarl::Recursion;
@@ -23,8 +23,8 @@ using Vector2 = Eigen::Vector2d;
 namespace docs_example {
 // Two agents, one parameter each: J_i = -(theta_i - c * theta_-i)^2 / 2, gradient ascent.
 struct TwoAgentQuadratic {
-  using Policies = Eigen::Vector2d;                       // what the others respond to
-  struct State {                                          // everything update() changes
+  using Policies = Eigen::Vector2d;  // what the others respond to
+  struct State {                     // everything update() changes
     Eigen::Vector2d theta;
     long steps = 0;
   };
@@ -35,9 +35,9 @@ struct TwoAgentQuadratic {
   const State& state() const { return s; }
   void restore(const State& saved) { s = saved; }
   const Policies& policies() const { return s.theta; }
-  void update(const Policies& others) {                   // agent i responds to others(1 - i)
+  void update(const Policies& others) {  // agent i responds to others(1 - i)
     const Eigen::Vector2d target(c * others(1), c * others(0));
-    s.theta += eta * (target - s.theta);                  // theta_i += eta * dJ_i/dtheta_i
+    s.theta += eta * (target - s.theta);  // theta_i += eta * dJ_i/dtheta_i
     ++s.steps;
   }
 };
@@ -143,8 +143,8 @@ TEST_CASE("Near the equilibrium the distance within one step is non-increasing i
   // along which level k's error obeys e^(k) = (1 - eta) e + eta |b| e^(k-1): monotone.
   const auto d = level_distances(game, ne + Vector2(0.3, -0.3), 0.3, 15);
   for (std::size_t k = 1; k < d.size(); ++k) CHECK(d[k] <= d[k - 1] + 1e-15);
-  CHECK(std::abs(d[15] - d[14]) < 1e-9);     // converged
-  CHECK(d[15] < d[1]);                        // and recursion did better than the plain step
+  CHECK(std::abs(d[15] - d[14]) < 1e-9);  // converged
+  CHECK(d[15] < d[1]);                    // and recursion did better than the plain step
   // Linearised prediction of the limit: e_inf = (1 - eta) / (1 - eta L) e (within nonlinearity).
   const double L = 1.0 / (std::sqrt(13.0) - 1.0);
   CHECK(d[15] == Approx(0.7 / (1.0 - 0.3 * L) * d[0]).epsilon(0.05));
@@ -228,7 +228,8 @@ TEST_CASE("Invalid recursion settings raise remarl::Error", "[unit][recursion]")
   CHECK_THROWS_AS(remarl::gsppm(l, -1e-6, 10), remarl::Error);
   CHECK_THROWS_AS(remarl::gsppm(l, nan, 10), remarl::Error);
   CHECK_THROWS_AS(remarl::gsppm(l, 1e-6, 0), remarl::Error);
-  CHECK_THROWS_WITH(remarl::gsppm(l, 1e-6, 0), Catch::Contains("remarl::gsppm") && Catch::Contains("max_levels"));
+  CHECK_THROWS_WITH(remarl::gsppm(l, 1e-6, 0),
+                    Catch::Contains("remarl::gsppm") && Catch::Contains("max_levels"));
   CHECK(l.state().steps == 0);  // nothing ran
   CHECK_THROWS_AS(remarl::envs::MeetUpReGa(game, Vector2(nan, 0.0)), remarl::Error);
   CHECK_THROWS_AS(remarl::envs::MeetUpReGa(game, th, MeetUpLearnerConfig{-0.1, 0.1, 0.0}), remarl::Error);
@@ -309,7 +310,8 @@ struct WithAdlDistance {
 };
 }  // namespace adl_space
 
-TEST_CASE("Recursion calls begin_update and end_update once and collects per-level stats", "[unit][recursion]") {
+TEST_CASE("Recursion calls begin_update and end_update once and collects per-level stats",
+          "[unit][recursion]") {
   std::vector<std::string> log;
   remarl::Recursion<3, Counting> re;
   re.learner().log = &log;
@@ -338,7 +340,8 @@ TEST_CASE("A level that throws leaves the learner at its pre-update state", "[un
   CHECK(re.learner().theta.isApprox(Eigen::VectorXf::Ones(3)));
 }
 
-TEST_CASE("Step sizes use the member or ADL distance when Policies is not an Eigen type", "[unit][recursion]") {
+TEST_CASE("Step sizes use the member or ADL distance when Policies is not an Eigen type",
+          "[unit][recursion]") {
   remarl::Recursion<2, WithMemberDistance> m;
   const auto& rm = m.update();
   // level 1: a = 0 + 1 + 0 = 1 (distance 1 from level 0); level 2 from a = 0: a = 1 + b = 1 -> 0.

@@ -20,7 +20,8 @@ void BM_MeetUpLearnerUpdate(benchmark::State& st) {
   MeetUpLearner l(MeetUp{}, Eigen::Vector2d(-1.0, 0.5), kConfig);
   for (auto _ : st) {
     benchmark::DoNotOptimize(l.update(l.policies()));
-    if (l.state().steps % 4096 == 0) l.restore(MeetUpLearner::State{Eigen::Vector2d(-1.0, 0.5), {0.0, 0.0}, 0});
+    if (l.state().steps % 4096 == 0)
+      l.restore(MeetUpLearner::State{Eigen::Vector2d(-1.0, 0.5), {0.0, 0.0}, 0});
   }
 }
 BENCHMARK(BM_MeetUpLearnerUpdate);
@@ -43,7 +44,8 @@ BENCHMARK_TEMPLATE(BM_MeetUpRecursion, 3);
 
 // Recursion<Dynamic> at Arg(1)/Arg(2)/Arg(3) levels.
 void BM_MeetUpRecursionDynamic(benchmark::State& st) {
-  remarl::envs::MeetUpDynamicGa re(static_cast<int>(st.range(0)), MeetUp{}, Eigen::Vector2d(-1.0, 0.5), kConfig);
+  remarl::envs::MeetUpDynamicGa re(static_cast<int>(st.range(0)), MeetUp{}, Eigen::Vector2d(-1.0, 0.5),
+                                   kConfig);
   const auto start = re.state();
   std::int64_t n = 0;
   for (auto _ : st) {

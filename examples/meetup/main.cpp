@@ -1,12 +1,11 @@
 // meetup — plain vs recursive simultaneous gradient ascent on the Meet-up game (paper §6.2, app. B).
 // SPDX-License-Identifier: MIT
 #include <CLI/CLI.hpp>
-
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
-#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -75,7 +74,7 @@ int first_below(const std::vector<Row>& rows, double tol) {
 }
 
 std::vector<std::vector<Row>> write_outputs(const MeetUp& game, const Options& o,
-                                           const std::filesystem::path& dir) {
+                                            const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
   std::vector<std::vector<Row>> runs;
   for (int k = 1; k <= o.max_k; ++k) runs.push_back(trajectory(game, o, k));
@@ -83,9 +82,10 @@ std::vector<std::vector<Row>> write_outputs(const MeetUp& game, const Options& o
   const Vector2 ne = game.nash_equilibrium();
   std::printf("Meet-up (paper appendix B): starts (0,0) and (3,2), Nash equilibrium theta* = (%.6f, %.6f)\n",
               ne(0), ne(1));
-  std::printf("simultaneous gradient ascent, eta = %g, momentum = %g, start theta = (%g, %g) "
-              "[ne_distance %.4f], T = %d steps\n\n", o.lr, o.momentum, o.theta1, o.theta2,
-              runs[0][0].ne, o.steps);
+  std::printf(
+      "simultaneous gradient ascent, eta = %g, momentum = %g, start theta = (%g, %g) "
+      "[ne_distance %.4f], T = %d steps\n\n",
+      o.lr, o.momentum, o.theta1, o.theta2, runs[0][0].ne, o.steps);
   std::printf("  k   steps to ne_distance < 1e-3   ne_distance after %3d steps   J1+J2 after %d steps\n",
               o.steps, o.steps);
   for (int k = 1; k <= o.max_k; ++k) {
@@ -102,8 +102,8 @@ std::vector<std::vector<Row>> write_outputs(const MeetUp& game, const Options& o
   double lo1 = 1e300, hi1 = -1e300, lo2 = 1e300, hi2 = -1e300;
   for (int k = 1; k <= o.max_k; ++k)
     for (const Row& r : runs[static_cast<std::size_t>(k - 1)]) {
-      traj << k << ',' << r.step << ',' << r.theta(0) << ',' << r.theta(1) << ',' << r.j1 << ',' << r.j2 << ','
-           << r.ne << '\n';
+      traj << k << ',' << r.step << ',' << r.theta(0) << ',' << r.theta(1) << ',' << r.j1 << ',' << r.j2
+           << ',' << r.ne << '\n';
       lo1 = std::min(lo1, r.theta(0)), hi1 = std::max(hi1, r.theta(0));
       lo2 = std::min(lo2, r.theta(1)), hi2 = std::max(hi2, r.theta(1));
     }
@@ -163,12 +163,15 @@ void write_svg(const std::vector<std::vector<Row>>& runs, const std::filesystem:
   const double lo = std::log10(kFloor), hi = std::log10(top);
   std::ofstream svg(file);
   svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << kW << "' height='" << kH << "'>\n"
-      << "<rect width='100%' height='100%' fill='white'/>\n<text x='" << kM << "' y='20'>Meet-up: distance to "
+      << "<rect width='100%' height='100%' fill='white'/>\n<text x='" << kM
+      << "' y='20'>Meet-up: distance to "
       << "the Nash equilibrium vs step (log10 from " << lo << " to " << hi << "), k = 1 (light) .. "
       << runs.size() << " (dark)</text>\n";
   for (std::size_t k = 0; k < runs.size(); ++k) {
-    const int shade = static_cast<int>(200 - 200.0 * static_cast<double>(k) / std::max<std::size_t>(1, runs.size() - 1));
-    svg << "<polyline fill='none' stroke='rgb(" << 255 - shade / 4 << ',' << shade << ',' << shade << ")' points='";
+    const int shade =
+        static_cast<int>(200 - 200.0 * static_cast<double>(k) / std::max<std::size_t>(1, runs.size() - 1));
+    svg << "<polyline fill='none' stroke='rgb(" << 255 - shade / 4 << ',' << shade << ',' << shade
+        << ")' points='";
     for (const Row& row : runs[k]) {
       const double x = kM + (kW - 2 * kM) * row.step / std::max(1, steps);
       const double y = kH - kM - (kH - 2 * kM) * (std::log10(std::max(row.ne, kFloor)) - lo) / (hi - lo);
@@ -183,22 +186,28 @@ void write_svg(const std::vector<std::vector<Row>>& runs, const std::filesystem:
 
 int main(int argc, char** argv) {
   Options o;
-  CLI::App app{"Meet-up (paper appendix B): simultaneous gradient ascent with k levels of recursive "
-               "reasoning. --csv prints one run, --trace-levels the levels of its first step; "
-               "otherwise compares k = 1..5 and writes plots into --out."};
-  app.add_option("--k", o.k, "levels of recursive reasoning (1 = plain gradient ascent)")->capture_default_str();
+  CLI::App app{
+      "Meet-up (paper appendix B): simultaneous gradient ascent with k levels of recursive "
+      "reasoning. --csv prints one run, --trace-levels the levels of its first step; "
+      "otherwise compares k = 1..5 and writes plots into --out."};
+  app.add_option("--k", o.k, "levels of recursive reasoning (1 = plain gradient ascent)")
+      ->capture_default_str();
   app.add_option("--steps", o.steps, "update steps T")->capture_default_str();
   app.add_option("--lr", o.lr, "learning rate eta of both agents")->capture_default_str();
   app.add_option("--momentum", o.momentum, "heavy-ball momentum beta in [0, 1)")->capture_default_str();
   app.add_option("--theta1", o.theta1, "start angle of agent 1 (radians)")->capture_default_str();
   app.add_option("--theta2", o.theta2, "start angle of agent 2 (radians)")->capture_default_str();
   auto* csv = app.add_flag("--csv", o.csv, "print step,theta1,theta2,j1,j2,ne_distance for steps 0..T");
-  app.add_flag("--trace-levels", o.trace_levels, "print level,theta1,theta2,ne_distance for levels 0..K "
-               "of the first update step (Figure 6)")->excludes(csv);
+  app.add_flag("--trace-levels", o.trace_levels,
+               "print level,theta1,theta2,ne_distance for levels 0..K "
+               "of the first update step (Figure 6)")
+      ->excludes(csv);
   app.add_option("--max-k", o.max_k, "summary/plots: compare k = 1..max-k")->capture_default_str();
   app.add_option("--out", o.out, "summary/plots: output directory")->capture_default_str();
-  app.add_option("--plot-script", o.plot_script, "summary/plots: path of tools/plot.py")->capture_default_str();
-  app.add_option("--python", o.python, "summary/plots: python interpreter with matplotlib "
+  app.add_option("--plot-script", o.plot_script, "summary/plots: path of tools/plot.py")
+      ->capture_default_str();
+  app.add_option("--python", o.python,
+                 "summary/plots: python interpreter with matplotlib "
                  "(default: python3, else /usr/bin/python3)");
   app.add_flag("--no-plot", o.no_plot, "summary/plots: write the CSV files but do not run the plot script");
   CLI11_PARSE(app, argc, argv);
@@ -234,14 +243,18 @@ int main(int argc, char** argv) {
     const std::string cmd = "\"" + py + "\" \"" + o.plot_script + "\" meetup \"" + o.out + "\"";
     if (py.empty() || std::system(cmd.c_str()) != 0) {
       write_svg(runs, std::filesystem::path(o.out) / "ne_distance.svg");
-      std::fprintf(stderr, "\nmeetup: could not draw the PNG plots (%s). Wrote %s/ne_distance.svg instead; "
+      std::fprintf(stderr,
+                   "\nmeetup: could not draw the PNG plots (%s). Wrote %s/ne_distance.svg instead; "
                    "the data are in %s/*.csv. To draw the PNGs: apt-get install python3-matplotlib, then\n"
-                   "  python3 %s meetup %s\n", py.empty() ? "no python3 with matplotlib found" : "tools/plot.py failed",
-                   o.out.c_str(), o.out.c_str(), o.plot_script.c_str(), o.out.c_str());
+                   "  python3 %s meetup %s\n",
+                   py.empty() ? "no python3 with matplotlib found" : "tools/plot.py failed", o.out.c_str(),
+                   o.out.c_str(), o.plot_script.c_str(), o.out.c_str());
       return 0;
     }
-    std::printf("\nplots: %s/fig7b_trajectories.png (Figure 7b), %s/fig6_levels.png (Figure 6), "
-                "%s/ne_distance.png (recursive vs plain)\n", o.out.c_str(), o.out.c_str(), o.out.c_str());
+    std::printf(
+        "\nplots: %s/fig7b_trajectories.png (Figure 7b), %s/fig6_levels.png (Figure 6), "
+        "%s/ne_distance.png (recursive vs plain)\n",
+        o.out.c_str(), o.out.c_str(), o.out.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "meetup: %s\n", e.what());
     return 1;

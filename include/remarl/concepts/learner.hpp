@@ -3,11 +3,10 @@
 #ifndef REMARL_CONCEPTS_LEARNER_HPP
 #define REMARL_CONCEPTS_LEARNER_HPP
 
+#include <Eigen/Core>
 #include <cmath>
 #include <concepts>
 #include <type_traits>
-
-#include <Eigen/Core>
 
 namespace remarl {
 
@@ -42,7 +41,9 @@ concept HasState = requires(const L& cl) {
 
 /// `restore(s)` puts the learner back exactly in snapshot `s` (level k restarts from it).
 template <class L>
-concept HasRestore = requires(L& l, const typename L::State& s) { l.restore(s); };
+concept HasRestore = requires(L& l, const typename L::State& s) {
+  l.restore(s);
+};
 
 /// `L::Policies` exists and `policies()` (const) returns what the other agents respond to
 /// (for PPO: the actor's flat parameter vector). Recursion keeps one copy per level.
@@ -56,7 +57,9 @@ concept HasPolicies = requires(const L& cl) {
 /// `update(p)` runs the algorithm's full update with every agent i responding to the non-self
 /// part of `p` (at level 1, `p` is the pre-update policies). It may return a stats value.
 template <class L>
-concept HasUpdate = requires(L& l, const typename L::Policies& p) { l.update(p); };
+concept HasUpdate = requires(L& l, const typename L::Policies& p) {
+  l.update(p);
+};
 
 /// The contract of Recursion<K, Learner> and gsppm (design.md). See the file comment above.
 template <class L>
@@ -64,20 +67,23 @@ concept Learner = HasState<L> && HasRestore<L> && HasPolicies<L> && HasUpdate<L>
 
 /// The optional hook `begin_update()`, called once before the first level.
 template <class L>
-concept HasBeginUpdate = requires(L& l) { l.begin_update(); };
+concept HasBeginUpdate = requires(L& l) {
+  l.begin_update();
+};
 
 /// The optional hook `end_update()`, called once after the last level (a PPO learner updates
 /// its critic there: critics are updated once per iteration, only actors recurse).
 template <class L>
-concept HasEndUpdate = requires(L& l) { l.end_update(); };
+concept HasEndUpdate = requires(L& l) {
+  l.end_update();
+};
 
 /// Customisation point 1 for the level step size: a member `distance(a, b)` returning
 /// `||a - b||` (as a double) between two `Policies` values.
 template <class L>
-concept HasMemberDistance =
-    HasPolicies<L> && requires(const L& cl, const typename L::Policies& a) {
-      { cl.distance(a, a) } -> std::convertible_to<double>;
-    };
+concept HasMemberDistance = HasPolicies<L> && requires(const L& cl, const typename L::Policies& a) {
+  { cl.distance(a, a) } -> std::convertible_to<double>;
+};
 
 /// Customisation point 2: a free function `policy_distance(a, b)` found by argument-dependent
 /// lookup (declare it in the namespace of your Policies type).
@@ -94,8 +100,8 @@ inline constexpr bool kIsEigenDense = std::is_base_of_v<Eigen::DenseBase<T>, T>;
 /// Default: an Eigen dense `Policies` (vector or matrix) uses the 2-norm of the difference,
 /// accumulated in double; a plain arithmetic `Policies` uses the absolute difference.
 template <class L>
-concept HasDefaultDistance = HasPolicies<L> && (detail::kIsEigenDense<typename L::Policies> ||
-                                                std::is_arithmetic_v<typename L::Policies>);
+concept HasDefaultDistance = HasPolicies<L> &&
+    (detail::kIsEigenDense<typename L::Policies> || std::is_arithmetic_v<typename L::Policies>);
 
 /// Recursion can measure `||theta^(k) - theta^(k-1)||` for this learner's policies.
 template <class L>

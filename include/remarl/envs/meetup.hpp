@@ -3,10 +3,9 @@
 #ifndef REMARL_ENVS_MEETUP_HPP
 #define REMARL_ENVS_MEETUP_HPP
 
+#include <Eigen/Core>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Core>
 
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"

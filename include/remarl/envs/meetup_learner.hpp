@@ -3,10 +3,9 @@
 #ifndef REMARL_ENVS_MEETUP_LEARNER_HPP
 #define REMARL_ENVS_MEETUP_LEARNER_HPP
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
-
-#include <Eigen/Core>
 
 #include "remarl/core/error.hpp"
 #include "remarl/envs/meetup.hpp"

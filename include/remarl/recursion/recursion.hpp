@@ -122,16 +122,16 @@ class Recursion {
 
   /// Builds the owned learner from `args` (compile-time K).
   template <class... Args>
-    requires(!kDynamic && std::constructible_from<L, Args...>)
-  explicit Recursion(Args&&... args) : learner_(std::forward<Args>(args)...) {
+  requires(!kDynamic && std::constructible_from<L, Args...>) explicit Recursion(Args&&... args)
+      : learner_(std::forward<Args>(args)...) {
     reserve(K);
   }
 
   /// Builds the owned learner from `args`; `levels` (>= 1) is the run-time level count.
   /// @throws remarl::Error when `levels < 1`.
   template <class... Args>
-    requires(kDynamic && std::constructible_from<L, Args...>)
-  explicit Recursion(int levels, Args&&... args) : learner_(std::forward<Args>(args)...) {
+  requires(kDynamic&& std::constructible_from<L, Args...>) explicit Recursion(int levels, Args&&... args)
+      : learner_(std::forward<Args>(args)...) {
     set_levels(levels);
   }
 
@@ -149,9 +149,7 @@ class Recursion {
   }
 
   /// Changes the run-time level count (Dynamic only). @throws remarl::Error when `k < 1`.
-  void set_levels(int k)
-    requires kDynamic
-  {
+  void set_levels(int k) requires kDynamic {
     REMARL_CHECK(k >= 1, "remarl::Recursion<Dynamic, Learner>: the level count must be >= 1 (", k,
                  " vs >= 1). Level 1 is the plain update; pass 2 for one level of recursive "
                  "reasoning. See docs/recursion.md.");
@@ -227,7 +225,7 @@ class Recursion {
 
   L learner_;
   [[no_unique_address]] std::conditional_t<kDynamic, int, std::monostate> levels_{};
-  std::optional<State> s0_;      // the level-0 snapshot, storage reused across updates
+  std::optional<State> s0_;       // the level-0 snapshot, storage reused across updates
   std::optional<Policies> prev_;  // theta^(k-1), storage reused across levels and updates
   Report report_;
 };
