@@ -75,7 +75,7 @@ def draw(ax, fr, zoom=None):
         ax.text(x, y, LETTERS.get(u["type"], "?"), ha="center", va="center", color="white",
                 fontsize=7, fontweight="bold", zorder=4)
         frac = max(0.0, min(1.0, u["health"] / u["max_health"]))
-        bw, bh, by = 1.2, 0.22, y + r + 0.18
+        bw, bh, by = 1.3, 0.32, y + r + 0.18
         ax.add_patch(Rectangle((x - bw / 2, by), bw, bh, fc="#5a0000", ec="none", zorder=4))
         ax.add_patch(Rectangle((x - bw / 2, by), bw * frac, bh, fc="#22c03a", ec="none", zorder=5))
     if zoom is None:
