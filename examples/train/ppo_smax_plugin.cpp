@@ -1,5 +1,6 @@
 // remarl-train plug-in: MAPPO, ReMAPPO and IPPO (Recursion<K, PpoLearner>) on the SMAX env family.
 // SPDX-License-Identifier: MIT
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -69,7 +70,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     levels_ = static_cast<int>(s.get_int("k"));
     learner_ = std::make_unique<Learner>(levels_, c);
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
-    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 32);
+    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     eval_env_ = std::make_unique<remarl::envs::Smax>(map, eval_envs, remarl::envs::SmaxOptions{}, &pool_);
     epochs_ = c.num_epochs;
     minibatches_ = c.num_minibatches;
@@ -101,32 +102,44 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
   // Greedy decentralised actions (each agent from its own observation) on separate copies.
+  // Exactly one episode per copy, in batches of the eval env's copies: counting episodes in the
+  // order they end would over-sample short episodes (quick wins and quick losses).
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
     auto& ppo = learner_->learner();
     auto& env = *eval_env_;
-    env.reset(seed);
     const Index E = env.num_envs(), na = env.n_allies(), n = env.n_units();
     remarl::VectorI actions = remarl::VectorI::Zero(E * na);
-    std::vector<double> running(static_cast<std::size_t>(E), 0.0);
+    std::vector<double> running(static_cast<std::size_t>(E));
+    std::vector<char> ended(static_cast<std::size_t>(E));
     remarl::EvalReport rep;
     std::int64_t done = 0;
-    for (Index step = 0; done < episodes && step < 100000; ++step) {
-      ppo.act_greedy(env.observations(), env.action_masks(), actions);
-      env.step(actions);
-      for (Index e = 0; e < E && done < episodes; ++e) {
-        running[static_cast<std::size_t>(e)] += env.rewards().col(e).cast<double>().mean();
-        if (!(env.terminated()(e) || env.truncated()(e))) continue;
-        const bool won = env.success()(e) != 0;
-        // Final state: unit u's health fraction is row 10·u (specs in envs/smax/smax.hpp).
-        bool allies_alive = false, enemies_alive = false;
-        for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
-        const bool lost = !won && !allies_alive && enemies_alive;
-        rep.win_rate += won ? 1.0 : 0.0;
-        rep.draw_rate += (!won && !lost) ? 1.0 : 0.0;
-        rep.mean_return += running[static_cast<std::size_t>(e)];
-        running[static_cast<std::size_t>(e)] = 0.0;
-        ++done;
+    for (std::uint64_t batch = 0; done < episodes; ++batch) {
+      const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
+      env.reset(remarl::Rng::stream(seed, batch)());
+      std::fill(running.begin(), running.end(), 0.0);
+      std::fill(ended.begin(), ended.end(), 0);
+      Index open = need;
+      for (Index step = 0; open > 0 && step < 100000; ++step) {
+        ppo.act_greedy(env.observations(), env.action_masks(), actions);
+        env.step(actions);
+        for (Index e = 0; e < need; ++e) {
+          const auto ue = static_cast<std::size_t>(e);
+          if (ended[ue]) continue;
+          running[ue] += env.rewards().col(e).cast<double>().mean();
+          if (!(env.terminated()(e) || env.truncated()(e))) continue;
+          const bool won = env.success()(e) != 0;
+          // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
+          bool allies_alive = false, enemies_alive = false;
+          for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
+          const bool lost = !won && !allies_alive && enemies_alive;
+          rep.win_rate += won ? 1.0 : 0.0;
+          rep.draw_rate += (!won && !lost) ? 1.0 : 0.0;
+          rep.mean_return += running[ue];
+          ended[ue] = 1;
+          --open;
+        }
       }
+      done += need;
     }
     rep.episodes = done;
     const double d = static_cast<double>(std::max<std::int64_t>(1, done));

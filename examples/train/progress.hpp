@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -60,7 +61,7 @@ class ProgressReporter {
     }
     const double dt = p.wall_seconds - resume_wall_;
     const double rate = dt > 0 ? static_cast<double>(p.env_steps - resume_steps_) / dt : 0.0;
-    const double eta = rate > 0 ? static_cast<double>(p.total_steps - p.env_steps) / rate : NAN;
+    const double eta = rate > 0 ? std::max(0.0, static_cast<double>(p.total_steps - p.env_steps) / rate) : NAN;
     if (mode_ == "plain") {
       if (p.evaluated) line(p, "eval");
       return;
