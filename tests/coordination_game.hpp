@@ -25,8 +25,8 @@ using remarl::VectorI;
 /// Every step each copy draws a context c in [0, contexts) (from its own stream), shown one-hot
 /// to every agent together with the fraction of the episode elapsed. The team reward is 1 when
 /// ALL agents pick the context's target action `target(c) = 1 + (c * 2) % (n_actions - 1)`, else 0.
-/// Miscoordination (the agents pick different actions) TERMINATES the episode; otherwise it is
-/// TRUNCATED after `horizon` steps (the time limit), with success = 1 when every step scored.
+/// Miscoordination (the agents pick different actions) TERMINATES the episode (unless
+/// `terminate_on_miscoordination` is false); otherwise it is TRUNCATED after `horizon` steps (the time limit), with success = 1 when every step scored.
 /// The optimum return is `horizon`. Action 0 is masked out for odd contexts (never a target), and `dead_agent` (>= 0) makes that agent inactive in odd copies: it is
 /// ignored by the coordination check and its action must be masked to 0 only.
 /// Observation: [one-hot context ; elapsed fraction] (obs_dim = contexts + 1); state: the same
@@ -42,6 +42,7 @@ class CoordinationGame {
     Index n_actions = 4;
     Index horizon = 8;
     Index dead_agent = -1;
+    bool terminate_on_miscoordination = true;  ///< false: every episode runs to the time limit
   };
 
   explicit CoordinationGame(Config c) : c_(c) {
@@ -106,8 +107,9 @@ class CoordinationGame {
       last_reward_[ue] = r;
       score_[ue] += (r > 0.0f) ? 1 : 0;
       ++t_[ue];
-      terminated_(e) = agree ? 0 : 1;
-      truncated_(e) = (agree && t_[ue] >= c_.horizon) ? 1 : 0;
+      const bool ends = c_.terminate_on_miscoordination && !agree;
+      terminated_(e) = ends ? 1 : 0;
+      truncated_(e) = (!ends && t_[ue] >= c_.horizon) ? 1 : 0;
       success_(e) = (truncated_(e) && score_[ue] == c_.horizon) ? 1 : 0;
       if (terminated_(e) || truncated_(e)) {
         // Final observation = what the agents would see next, had the episode gone on.
