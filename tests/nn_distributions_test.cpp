@@ -197,6 +197,9 @@ TEST_CASE("Categorical allocates nothing after warm-up", "[unit][nn][categorical
   remarl::Matrix d = remarl::Matrix::Zero(n, batch);
   pi.compute(logits, mask);
   remarl_test::AllocationScope scope;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(false);  // also catches Eigen's own mallocs
+#endif
   for (int i = 0; i < 2; ++i) {
     pi.compute(logits, mask);
     pi.sample(rng, a);
@@ -206,6 +209,9 @@ TEST_CASE("Categorical allocates nothing after warm-up", "[unit][nn][categorical
     pi.log_prob_grad(a, w, d);
     pi.entropy_grad(w, d);
   }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(true);
+#endif
   CHECK(scope.count() == 0);
 }
 

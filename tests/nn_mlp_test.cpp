@@ -98,6 +98,35 @@ TEST_CASE("Mlp gradients match finite differences in double for every activation
   }
 }
 
+TEST_CASE("Mlp column blocking changes nothing but rounding, including a partial last block", "[unit][nn][gradient]") {
+  Rng rng(21);
+  for (Activation output : {Activation::kIdentity, Activation::kTanh}) {
+    MlpD whole({4, 7, 6, 3}, Activation::kRelu, output), blocked = whole;
+    whole.set_batch_block(0);
+    blocked.set_batch_block(3);  // batch 10 = 3 + 3 + 3 + 1
+    Eigen::VectorXd theta(whole.num_parameters());
+    whole.init_uniform(theta, rng);
+    const Eigen::MatrixXd x = random_matrix(4, 10, rng), dy = random_matrix(3, 10, rng);
+    MlpD::Cache c1, c2;
+    const Eigen::MatrixXd y1 = whole.forward(theta, x, c1);
+    const Eigen::MatrixXd y2 = blocked.forward(theta, x, c2);
+    CHECK(remarl_test::relative_error(y1, y2) < 1e-14);
+    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(theta.size()), g2 = g1;
+    Eigen::MatrixXd dx1, dx2;
+    whole.backward(theta, c1, dy, g1, &dx1);
+    blocked.backward(theta, c2, dy, g2, &dx2);
+    CHECK(remarl_test::relative_error(g1, g2) < 1e-14);
+    CHECK(remarl_test::relative_error(dx1, dx2) < 1e-14);
+    // And the blocked gradient against finite differences.
+    auto loss = [&](const Eigen::VectorXd& th) {
+      MlpD::Cache c;
+      return blocked.forward(th, x, c).cwiseProduct(dy).sum();
+    };
+    CHECK(remarl_test::relative_error(g2, remarl_test::numerical_gradient(loss, theta)) < 1e-6);
+  }
+  CHECK_THROWS_WITH(MlpD({2, 2}).set_batch_block(-1), Catch::Contains("block = -1"));
+}
+
 TEST_CASE("Mlp backward accumulates into dtheta and leaves the cache reusable", "[unit][nn]") {
   MlpD net({3, 4, 2}, Activation::kTanh);
   Rng rng(3);
@@ -233,12 +262,13 @@ TEST_CASE("Uniform init draws W and b within gain / sqrt(fan_in)", "[unit][nn][i
 TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn][no-malloc]") {
   // Sizes large enough that Eigen's own `A * B` would heap-allocate its GEMM packing buffers
   // (> EIGEN_STACK_ALLOCATION_LIMIT): the network must use the cache's workspaces instead.
+  // Batch 1500 = one full column block of 1024 and a partial one.
   Mlp net({32, 128, 128, 9});
   Rng rng(9);
   remarl::Vector theta(net.num_parameters());
   net.init_orthogonal(theta, rng);
-  const remarl::Matrix x = random_matrix(32, 512, rng).cast<float>();
-  const remarl::Matrix dy = random_matrix(9, 512, rng).cast<float>();
+  const remarl::Matrix x = random_matrix(32, 1500, rng).cast<float>();
+  const remarl::Matrix dy = random_matrix(9, 1500, rng).cast<float>();
   remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
   remarl::Matrix dx;
   Mlp::Cache cache;
@@ -257,7 +287,7 @@ TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn]
   Eigen::internal::set_is_malloc_allowed(false);
 #endif
   for (int i = 0; i < 3; ++i) {
-    net.forward(theta, x.middleCols(0, 512), cache);
+    net.forward(theta, x.middleCols(0, 1500), cache);
     net.backward(theta, cache, dy, dtheta, &dx);
     net.backward(theta, cache, dy, dtheta);
   }

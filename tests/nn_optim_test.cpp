@@ -99,7 +99,13 @@ TEST_CASE("Adam step allocates nothing", "[unit][nn][adam][no-malloc]") {
   Vector theta = Vector::Zero(50000), g = Vector::Ones(50000);
   a.step(theta, g);
   remarl_test::AllocationScope scope;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(false);  // also catches Eigen's own mallocs
+#endif
   for (int i = 0; i < 3; ++i) a.step(theta, g);
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(true);
+#endif
   CHECK(scope.count() == 0);
 }
 

@@ -55,6 +55,7 @@ class BasicMlp {
     Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
     Index batch = -1;          ///< batch size of the last forward (-1: none yet)
     Index sized_for = -1;      ///< batch size the buffers are sized for
+    Index sized_block = -1;    ///< column block the GEMM workspaces are sized for
   };
 
   /// @param layer_sizes {input, hidden..., output}, at least two entries, all >= 1.
@@ -103,14 +104,21 @@ class BasicMlp {
     const Index batch = x.cols();
     prepare(cache, batch);
     cache.batch = -1;  // invalid until this forward completes
-    cache.act[0] = x;  // kept for the weight gradient of layer 0 (x may be a temporary)
-    for (Index l = 0; l < num_layers(); ++l) {
-      // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
-      Matrix& a = cache.act[l + 1];
-      a.colwise() = bias(l, theta);
-      gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), batch, in(l), theta.data() + offsets_[l], out(l),
-                                             cache.act[l].data(), in(l), a.data(), out(l), cache);
-      detail::activate(a, activation(l));
+    // Column blocks of `block` samples go through all layers in turn, so a block's activations
+    // are still in cache for the next layer (docs/nn.md#gemm-layout).
+    const Index block = block_for(batch);
+    for (Index c0 = 0; c0 < batch; c0 += block) {
+      const Index nc = std::min(block, batch - c0);
+      cache.act[0].middleCols(c0, nc) = x.middleCols(c0, nc);  // kept for layer 0's dW
+      for (Index l = 0; l < num_layers(); ++l) {
+        // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
+        auto a = cache.act[l + 1].middleCols(c0, nc);
+        a.colwise() = bias(l, theta);
+        gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), nc, in(l), theta.data() + offsets_[l], out(l),
+                                               cache.act[l].data() + c0 * in(l), in(l), a.data(), out(l),
+                                               cache);
+        detail::activate(a, activation(l));
+      }
     }
     cache.batch = batch;
     return cache.act.back();
@@ -132,31 +140,47 @@ class BasicMlp {
                 "num_parameters() x 1");
     const Index last = num_layers() - 1;
     const Index batch = cache.batch;
-    for (Index l = last; l >= 0; --l) {
-      // g_l = ∂L/∂z_l = (∂L/∂a_l) ⊙ f'(z_l), with ∂L/∂a_last = dy. An identity output layer
-      // uses dy in place (no copy).
-      const Scalar* g = nullptr;
-      Index ldg = out(l);
-      if (l == last && output_ == Activation::kIdentity) {
-        g = dy.data();
-        ldg = dy.outerStride();
-      } else {
-        Matrix& gl = cache.grad[l];
-        if (l == last) gl = dy;
-        detail::activation_backward(gl, cache.act[l + 1], activation(l));
-        g = gl.data();
+    if (dx != nullptr && (dx->rows() != input_size() || dx->cols() != batch)) dx->resize(input_size(), batch);
+    const Index block = block_for(batch);
+    for (Index c0 = 0; c0 < batch; c0 += block) {
+      const Index nc = std::min(block, batch - c0);
+      for (Index l = last; l >= 0; --l) {
+        // g_l = ∂L/∂z_l = (∂L/∂a_l) ⊙ f'(z_l), with ∂L/∂a_last = dy. An identity output layer
+        // uses dy in place (no copy).
+        const Scalar* g = nullptr;
+        Index ldg = out(l);
+        if (l == last && output_ == Activation::kIdentity) {
+          g = dy.data() + c0 * dy.outerStride();
+          ldg = dy.outerStride();
+        } else {
+          auto gl = cache.grad[l].middleCols(c0, nc);
+          if (l == last) gl = dy.middleCols(c0, nc);
+          const auto al = cache.act[l + 1].middleCols(c0, nc);
+          detail::activation_backward(gl, al, activation(l));
+          g = gl.data();
+        }
+        const StridedMap gmap(g, out(l), nc, Eigen::OuterStride<>(ldg));
+        accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, dtheta);
+        // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
+        Matrix* target = l > 0 ? &cache.grad[l - 1] : dx;
+        if (target == nullptr) continue;
+        auto t = target->middleCols(c0, nc);
+        t.setZero();
+        gemm<Eigen::RowMajor, Eigen::ColMajor>(in(l), nc, out(l), theta.data() + offsets_[l], out(l), g,
+                                               ldg, t.data(), in(l), cache);
       }
-      const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> gmap(g, out(l), batch, Eigen::OuterStride<>(ldg));
-      accumulate(l, gmap, cache, dtheta);
-      // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
-      Matrix* target = l > 0 ? &cache.grad[l - 1] : dx;
-      if (target == nullptr) continue;
-      if (target->rows() != in(l) || target->cols() != batch) target->resize(in(l), batch);
-      target->setZero();
-      gemm<Eigen::RowMajor, Eigen::ColMajor>(in(l), batch, out(l), theta.data() + offsets_[l], out(l),
-                                             g, ldg, target->data(), in(l), cache);
     }
   }
+
+  /// Samples per column block in forward/backward (0 = the whole batch at once). The default,
+  /// kDefaultBatchBlock, was measured best for 128-wide layers (docs/nn.md). Changing it changes
+  /// the summation order of dθ (not its value beyond rounding).
+  void set_batch_block(Index block) {
+    REMARL_CHECK(block >= 0, "remarl::Mlp::set_batch_block: block = ", block, ", expected >= 0");
+    block_ = block;
+  }
+  [[nodiscard]] Index batch_block() const noexcept { return block_; }
+  static constexpr Index kDefaultBatchBlock = 1024;
 
   /// Orthogonal init (Saxe et al. 2014), as PPO implementations use: each W_l is `gain` times a
   /// matrix with orthonormal rows or columns (W Wᵀ = gain² I if out <= in, else Wᵀ W = gain² I),
@@ -231,6 +255,8 @@ class BasicMlp {
   [[nodiscard]] Index offset(Index layer) const { return offsets_.at(static_cast<std::size_t>(layer)); }
 
  private:
+  using StridedMap = Eigen::Map<const Matrix, 0, Eigen::OuterStride<>>;
+
   [[nodiscard]] Index in(Index l) const { return sizes_[static_cast<std::size_t>(l)]; }
   [[nodiscard]] Index out(Index l) const { return sizes_[static_cast<std::size_t>(l) + 1]; }
   [[nodiscard]] Activation activation(Index l) const { return l + 1 == num_layers() ? output_ : hidden_; }
@@ -254,31 +280,33 @@ class BasicMlp {
 
   /// Sizes the cache's buffers for `batch` columns (no-op when they already fit this network).
   void prepare(Cache& cache, Index batch) const {
-    if (cache.sized_for == batch && holds_shapes(cache, batch)) return;
+    if (cache.sized_for == batch && cache.sized_block == block_ && holds_shapes(cache, batch)) return;
     cache.act.assign(sizes_.size(), Matrix());
     cache.grad.assign(sizes_.size() - 1, Matrix());
     for (std::size_t i = 0; i < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
     for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], batch);
     Index need_a = 0, need_b = 0, dw_t = 0;
+    const Index nc = std::min(block_for(batch), batch);
     auto need = [&](Index m, Index n, Index k) {
       const auto [a, b] = detail::gemm_workspace<Scalar>(m, n, k);
       need_a = std::max(need_a, a);
       need_b = std::max(need_b, b);
     };
     for (Index l = 0; l < num_layers(); ++l) {
-      need(out(l), batch, in(l));  // forward
-      need(in(l), batch, out(l));  // input gradient
+      need(out(l), nc, in(l));  // forward
+      need(in(l), nc, out(l));  // input gradient
       if (transposed_weight_gradient(l)) {
-        need(in(l), out(l), batch);
+        need(in(l), out(l), nc);
         dw_t = std::max(dw_t, in(l) * out(l));
       } else {
-        need(out(l), in(l), batch);
+        need(out(l), in(l), nc);
       }
     }
     cache.pack_a.resize(need_a);
     cache.pack_b.resize(need_b);
     cache.dw_t.resize(dw_t, 1);
     cache.sized_for = batch;
+    cache.sized_block = block_;
   }
   [[nodiscard]] bool holds_shapes(const Cache& cache, Index batch) const {
     if (cache.act.size() != sizes_.size() || cache.grad.size() + 1 != sizes_.size()) return false;
@@ -298,25 +326,29 @@ class BasicMlp {
                                              cache.pack_a.data(), cache.pack_b.data());
   }
 
-  /// dW_l += g a_{l-1}ᵀ, db_l += g 1 (see docs/nn.md#gemm-layout).
-  template <class G>
-  void accumulate(Index l, const G& g, Cache& cache, Eigen::Ref<Vector>& dtheta) const {
+  /// dW_l += g a_{l-1}ᵀ, db_l += g 1 over one column block (see docs/nn.md#gemm-layout).
+  void accumulate(Index l, const StridedMap& g, const Scalar* a_prev, Cache& cache,
+                  Eigen::Ref<Vector>& dtheta) const {
     Scalar* dw = dtheta.data() + offsets_[l];
-    const Matrix& a_prev = cache.act[l];
-    const Index batch = a_prev.cols();
+    const Index nc = g.cols();
     if (transposed_weight_gradient(l)) {
       Eigen::Map<Matrix> dwt(cache.dw_t.data(), in(l), out(l));
       dwt.setZero();
-      gemm<Eigen::ColMajor, Eigen::RowMajor>(in(l), out(l), batch, a_prev.data(), in(l), g.data(),
-                                             g.outerStride(), dwt.data(), in(l), cache);
+      gemm<Eigen::ColMajor, Eigen::RowMajor>(in(l), out(l), nc, a_prev, in(l), g.data(), g.outerStride(),
+                                             dwt.data(), in(l), cache);
       Eigen::Map<Matrix>(dw, out(l), in(l)) += dwt.transpose();
     } else {
-      gemm<Eigen::ColMajor, Eigen::RowMajor>(out(l), in(l), batch, g.data(), g.outerStride(),
-                                             a_prev.data(), in(l), dw, out(l), cache);
+      gemm<Eigen::ColMajor, Eigen::RowMajor>(out(l), in(l), nc, g.data(), g.outerStride(), a_prev, in(l), dw,
+                                             out(l), cache);
     }
     Eigen::Map<Vector>(dw + out(l) * in(l), out(l)).noalias() += g.rowwise().sum();
   }
 
+  [[nodiscard]] Index block_for(Index batch) const {
+    return block_ == 0 || block_ >= batch ? std::max<Index>(batch, 1) : block_;
+  }
+
+  Index block_ = kDefaultBatchBlock;
   std::vector<Index> sizes_;
   std::vector<Index> offsets_;
   Activation hidden_;

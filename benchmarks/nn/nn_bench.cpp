@@ -1,0 +1,170 @@
+// remarl-bench-nn: MLP forward+backward against plain Eigen GEMMs of the same shapes, Adam, and
+// the categorical head. See benchmarks/README.md ("nn") for how to read the output.
+// SPDX-License-Identifier: MIT
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "remarl/nn.hpp"
+
+namespace {
+
+using remarl::Index;
+using remarl::Matrix;
+using remarl::Vector;
+namespace nn = remarl::nn;
+
+// The PPO actor shape of the issue: obs 32 -> 128 -> 128 -> 9.
+const std::vector<Index> kSizes = {32, 128, 128, 9};
+
+/// FLOPs of the GEMMs of one step, counting 2 per multiply-add: forward Σ in·out per sample,
+/// weight gradient the same, input gradient Σ over layers >= 1 (plus layer 0 if `with_dx`).
+/// Bias adds, activations and reductions are not counted (they are O(out·batch), not O(in·out·batch)).
+double gemm_flops(const std::vector<Index>& sizes, Index batch, bool forward_only, bool with_dx) {
+  double macs = 0;
+  for (std::size_t l = 0; l + 1 < sizes.size(); ++l) {
+    const double m = static_cast<double>(sizes[l] * sizes[l + 1]);
+    macs += m;                                       // forward
+    if (forward_only) continue;
+    macs += m;                                       // dW
+    if (l > 0 || with_dx) macs += m;                 // dX
+  }
+  return 2.0 * macs * static_cast<double>(batch);
+}
+
+void set_counters(benchmark::State& state, Index batch, double flops) {
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+struct MlpFixture {
+  nn::Mlp net{kSizes};
+  Vector theta, dtheta;
+  Matrix x, dy, dx;
+  nn::Mlp::Cache cache;
+  explicit MlpFixture(Index batch, Index block = nn::Mlp::kDefaultBatchBlock)
+      : theta(net.num_parameters()), dtheta(Vector::Zero(net.num_parameters())),
+        x(Matrix::Random(kSizes.front(), batch)), dy(Matrix::Random(kSizes.back(), batch)) {
+    remarl::Rng rng(1);
+    net.set_batch_block(block);
+    net.init_orthogonal(theta, rng);
+    net.forward(theta, x, cache);  // warm-up: sizes the cache
+    net.backward(theta, cache, dy, dtheta, &dx);
+  }
+};
+
+void BM_MlpForward(benchmark::State& state) {
+  const Index batch = state.range(0);
+  MlpFixture f(batch);
+  for (auto _ : state) benchmark::DoNotOptimize(f.net.forward(f.theta, f.x, f.cache).data());
+  set_counters(state, batch, gemm_flops(kSizes, batch, true, false));
+}
+
+/// What a PPO learner does per minibatch: forward, then backward into dtheta (no input gradient).
+/// Second argument: samples per column block (0 = whole batch), see Mlp::set_batch_block.
+void BM_MlpForwardBackward(benchmark::State& state) {
+  const Index batch = state.range(0);
+  MlpFixture f(batch, state.range(1));
+  for (auto _ : state) {
+    f.net.forward(f.theta, f.x, f.cache);
+    f.dtheta.setZero();
+    f.net.backward(f.theta, f.cache, f.dy, f.dtheta);
+    benchmark::DoNotOptimize(f.dtheta.data());
+  }
+  set_counters(state, batch, gemm_flops(kSizes, batch, false, false));
+}
+
+/// Same with the input gradient dx (what DeterministicJointCritic needs for dQ/da).
+void BM_MlpForwardBackwardDx(benchmark::State& state) {
+  const Index batch = state.range(0);
+  MlpFixture f(batch);
+  for (auto _ : state) {
+    f.net.forward(f.theta, f.x, f.cache);
+    f.dtheta.setZero();
+    f.net.backward(f.theta, f.cache, f.dy, f.dtheta, &f.dx);
+    benchmark::DoNotOptimize(f.dx.data());
+  }
+  set_counters(state, batch, gemm_flops(kSizes, batch, false, true));
+}
+
+/// The reference: the same GEMMs as BM_MlpForwardBackward (per layer Y = W X, dW += dY Xᵀ and,
+/// for layers >= 1, dX = Wᵀ dY) as plain Eigen products on preallocated matrices, with no bias,
+/// activation or bookkeeping. This is what Eigen's kernel reaches on these shapes.
+void BM_PlainEigenGemm(benchmark::State& state) {
+  const Index batch = state.range(0);
+  const std::size_t layers = kSizes.size() - 1;
+  std::vector<Matrix> w(layers), dw(layers), act(layers + 1), grad(layers + 1);
+  for (std::size_t l = 0; l < layers; ++l) {
+    w[l] = Matrix::Random(kSizes[l + 1], kSizes[l]);
+    dw[l] = Matrix::Zero(kSizes[l + 1], kSizes[l]);
+  }
+  for (std::size_t l = 0; l <= layers; ++l) {
+    act[l] = Matrix::Random(kSizes[l], batch);
+    grad[l] = Matrix::Random(kSizes[l], batch);
+  }
+  for (auto _ : state) {
+    for (std::size_t l = 0; l < layers; ++l) act[l + 1].noalias() = w[l] * act[l];
+    for (std::size_t l = layers; l-- > 0;) {
+      dw[l].noalias() += grad[l + 1] * act[l].transpose();
+      if (l > 0) grad[l].noalias() = w[l].transpose() * grad[l + 1];
+    }
+    benchmark::DoNotOptimize(dw[0].data());
+  }
+  set_counters(state, batch, gemm_flops(kSizes, batch, false, false));
+}
+
+/// Adam step on 50k parameters (items = parameters updated).
+void BM_Adam(benchmark::State& state) {
+  const Index n = state.range(0);
+  nn::Adam adam(n, nn::AdamConfig{.lr = 3e-4});
+  Vector theta = Vector::Random(n), grad = Vector::Random(n);
+  for (auto _ : state) {
+    adam.step(theta, grad);
+    benchmark::DoNotOptimize(theta.data());
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+  state.SetBytesProcessed(state.iterations() * n * static_cast<Index>(sizeof(float)) * 5);  // θ, g, m, v read; θ, m, v written
+}
+
+/// Masked categorical head on the MLP's output: compute + sample + log_prob + both gradients.
+void BM_CategoricalHead(benchmark::State& state) {
+  const Index batch = state.range(0), n = kSizes.back();
+  const Matrix logits = Matrix::Random(n, batch);
+  remarl::FlagMatrix mask = remarl::FlagMatrix::Ones(n, batch);
+  mask.row(3).setZero();
+  nn::Categorical pi;
+  remarl::Rng rng(3);
+  remarl::VectorI a(batch);
+  Vector lp(batch), w = Vector::Ones(batch);
+  Matrix d = Matrix::Zero(n, batch);
+  for (auto _ : state) {
+    pi.compute(logits, mask);
+    pi.sample(rng, a);
+    pi.log_prob(a, lp);
+    pi.log_prob_grad(a, w, d);
+    pi.entropy_grad(w, d);
+    benchmark::DoNotOptimize(d.data());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+
+}  // namespace
+
+BENCHMARK(BM_MlpForward)->Arg(8192)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MlpForwardBackward)
+    ->ArgNames({"batch", "block"})
+    ->Args({4096, nn::Mlp::kDefaultBatchBlock})
+    ->Args({8192, nn::Mlp::kDefaultBatchBlock})
+    ->Args({8192, 0})
+    ->Args({8192, 256})
+    ->Args({8192, 512})
+    ->Args({8192, 2048})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MlpForwardBackwardDx)->Arg(8192)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PlainEigenGemm)->Arg(4096)->Arg(8192)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Adam)->Arg(50000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CategoricalHead)->Arg(8192)->Unit(benchmark::kMillisecond);
