@@ -416,3 +416,36 @@ TEST_CASE("smax heuristic heads for the stored reflection of its first position"
   CHECK(detail::smax_cardinal(2.0f, -2.0f) == 1);
   CHECK(detail::smax_cardinal(0.0f, 0.0f) == 0);
 }
+
+TEST_CASE("smax heuristic attack_mode random picks uniformly among shootable opponents", "[unit][env][smax]") {
+  // 200 copies of the same board: enemy 0 at (20, 16), ally 0 at distance 2, ally 1 at distance 4
+  // (both shootable), ally 2 at distance 6 (visible, not shootable). Closest mode always picks
+  // ally 0; random mode picks ally 0 or 1 with probability 1/2 each (binomial sd 7 over 200).
+  for (auto mode : {SmaxAttackMode::kClosest, SmaxAttackMode::kRandom}) {
+    SmaxOptions opt;
+    opt.attack_mode = mode;
+    Smax env("3m", 200, opt);
+    env.reset(8);
+    for (Index e = 0; e < 200; ++e) {
+      clear_board(env, e);
+      place(env, 3, 20.0f, 16.0f, 45.0f, 0.0f, kMarine, e);
+      place(env, 0, 18.0f, 16.0f, 45.0f, 0.0f, kMarine, e);
+      place(env, 1, 20.0f, 20.0f, 45.0f, 0.0f, kMarine, e);
+      place(env, 2, 26.0f, 16.0f, 45.0f, 0.0f, kMarine, e);
+    }
+    VectorI a;
+    env.heuristic_actions(SmaxTeam::kEnemies, a);
+    int picks[3] = {0, 0, 0};
+    for (Index e = 0; e < 200; ++e) {
+      REQUIRE(a[e * 3] >= 5);
+      ++picks[a[e * 3] - 5];
+    }
+    CHECK(picks[2] == 0);
+    if (mode == SmaxAttackMode::kClosest) {
+      CHECK(picks[0] == 200);
+    } else {
+      CHECK(picks[0] > 65);
+      CHECK(picks[1] > 65);
+    }
+  }
+}
