@@ -89,7 +89,7 @@ struct RecursionReport {
 ///
 /// @tparam K        levels at compile time (>= 1), or `remarl::Dynamic` for a run-time count
 ///                  given first to the constructor
-/// @tparam Learner  any type modelling remarl::Learner (concepts/learner.hpp)
+/// @tparam L        the learner: any type modelling remarl::Learner (concepts/learner.hpp)
 template <int K, Learner L>
 class Recursion {
   static_assert(K >= 1 || K == Dynamic,
@@ -121,19 +121,21 @@ class Recursion {
       !std::is_void_v<decltype(std::declval<L&>().update(std::declval<const Policies&>()))>;
 
   /// Builds the owned learner from `args` (compile-time K).
+  // clang-format off
   template <class... Args>
-  requires(!kDynamic && std::constructible_from<L, Args...>) explicit Recursion(Args&&... args)
-      : learner_(std::forward<Args>(args)...) {
+    requires(!kDynamic && std::constructible_from<L, Args...>)
+  explicit Recursion(Args&&... args) : learner_(std::forward<Args>(args)...) {
     reserve(K);
   }
 
   /// Builds the owned learner from `args`; `levels` (>= 1) is the run-time level count.
   /// @throws remarl::Error when `levels < 1`.
   template <class... Args>
-  requires(kDynamic&& std::constructible_from<L, Args...>) explicit Recursion(int levels, Args&&... args)
-      : learner_(std::forward<Args>(args)...) {
+    requires(kDynamic && std::constructible_from<L, Args...>)
+  explicit Recursion(int levels, Args&&... args) : learner_(std::forward<Args>(args)...) {
     set_levels(levels);
   }
+  // clang-format on
 
   /// The owned learner (to collect data into it, read its parameters, checkpoint it).
   [[nodiscard]] L& learner() noexcept { return learner_; }
