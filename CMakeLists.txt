@@ -32,7 +32,10 @@ add_library(remarl_warnings INTERFACE)
 target_compile_options(remarl_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
   $<$<BOOL:${REMARL_WERROR}>:-Werror>
   $<$<BOOL:${REMARL_NATIVE}>:-march=native>
-  $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>)
+  $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>
+  # GCC 12's -Wmaybe-uninitialized gives false positives under the sanitizers' instrumentation at
+  # -O1 (inside Catch2 and Eigen's AVX-512 reductions); the Release build keeps the warning.
+  $<$<AND:$<BOOL:${REMARL_SANITIZE}>,$<CXX_COMPILER_ID:GNU>>:-Wno-maybe-uninitialized>)
 target_link_options(remarl_warnings INTERFACE
   $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined>)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEVEL)
