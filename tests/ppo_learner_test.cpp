@@ -13,6 +13,7 @@
 #include "coordination_game.hpp"
 #include "remarl/algorithms/ppo.hpp"
 #include "remarl/nn/adam.hpp"
+#include "remarl/nn/categorical.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -92,7 +93,6 @@ TEST_CASE("Mappo (Recursion K = 1) equals a hand-written plain MAPPO loop bit fo
   const auto clr =
       static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.critic_lr, .end = 0.0, .total_steps = 10}.at(0));
   remarl::nn::Mlp::Cache ca, cc;
-  Vector p(A);
   for (int ep = 0; ep < 2; ++ep) {
     const auto& perm = learner.permutation(ep);
     for (int mb = 0; mb < 2; ++mb) {
@@ -115,23 +115,27 @@ TEST_CASE("Mappo (Recursion K = 1) equals a hand-written plain MAPPO loop bit fo
       for (Index j = 0; j < N * M; ++j) n_live += live(j);
       const float w = 1.0f / static_cast<float>(n_live);
       const Matrix& logits = actor.forward(theta, x, ca);
+      FlagMatrix masks(A, N * M);
+      remarl::VectorI acts(N * M);
       for (Index j = 0; j < N * M; ++j) {
-        const Index col = src[static_cast<std::size_t>(j)];
-        dy.col(j).setZero();
-        if (!live(j)) continue;
-        const auto mask = buf.action_masks.col(col);
-        float h = 0.0f;
-        const Index a = buf.actions(col);
-        const float logp = remarl::detail::masked_categorical(logits.col(j), &mask, a, p, h);
-        const float r = std::exp(std::clamp(logp - buf.log_probs(col) + 0.0f, -30.0f, 30.0f));
-        const float g_lp = remarl::clipped_surrogate(r, a_adv(j), 0.2f).dloss_dlogp * w;
-        for (Index m = 0; m < A; ++m) {
-          if (!mask(m)) continue;
-          float d = g_lp * ((m == a ? 1.0f : 0.0f) - p(m));
-          if (p(m) > 0.0f) d += 0.01f * w * p(m) * (std::log(p(m)) + h);
-          dy(m, j) = d;
-        }
+        masks.col(j) = buf.action_masks.col(src[static_cast<std::size_t>(j)]);
+        acts(j) = buf.actions(src[static_cast<std::size_t>(j)]);
       }
+      remarl::nn::Categorical pi;
+      pi.compute(logits, masks);
+      Vector logp(N * M), w_lp = Vector::Zero(N * M), w_h = Vector::Zero(N * M);
+      pi.log_prob(acts, logp);
+      for (Index j = 0; j < N * M; ++j) {
+        if (!live(j)) continue;
+        // MAPPO's eq. 5: the self ratio only.
+        const float r = std::exp(std::clamp(logp(j) - buf.log_probs(src[static_cast<std::size_t>(j)]) + 0.0f,
+                                            -30.0f, 30.0f));
+        w_lp(j) = remarl::clipped_surrogate(r, a_adv(j), 0.2f).dloss_dlogp * w;
+        w_h(j) = -0.01f * w;
+      }
+      dy.setZero();
+      pi.log_prob_grad(acts, w_lp, dy);
+      pi.entropy_grad(w_h, dy);
       Vector grad = Vector::Zero(theta.size());
       actor.backward(theta, ca, dy, grad);
       remarl::nn::clip_grad_norm({grad}, 0.5);
@@ -286,23 +290,6 @@ TEST_CASE("PpoLearner rejects a buffer of another shape", "[unit][algo]") {
   remarl::RolloutBuffer b(s);
   CHECK_THROWS_WITH(l.set_batch(b), Catch::Contains("does not match"));
   CHECK_THROWS_WITH(l.begin_update(), Catch::Contains("set_batch"));
-}
-
-TEST_CASE("Masked categorical log-prob and entropy match a double-precision computation", "[unit][algo]") {
-  Vector z(4), p(4);
-  z << 0.5f, -1.25f, 2.0f, 0.1f;
-  remarl::FlagMatrix mask(4, 1);
-  mask << 1, 0, 1, 1;
-  const auto m = mask.col(0);
-  float h = 0.0f;
-  const float lp = remarl::detail::masked_categorical(z, &m, 2, p, h);
-  const double s = std::exp(0.5) + std::exp(2.0) + std::exp(0.1);
-  CHECK(lp == Approx(2.0 - std::log(s)).epsilon(1e-6));
-  CHECK(p(1) == 0.0f);
-  CHECK(p(0) == Approx(std::exp(0.5) / s).epsilon(1e-6));
-  double hh = 0.0;
-  for (double zz : {0.5, 2.0, 0.1}) hh -= std::exp(zz) / s * (zz - std::log(s));
-  CHECK(h == Approx(hh).epsilon(1e-5));
 }
 
 TEST_CASE("IPPO and unshared actors update and stay finite", "[unit][algo]") {

@@ -16,7 +16,9 @@
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
+#include "remarl/nn/categorical.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/gaussian.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/gae.hpp"
@@ -138,37 +140,6 @@ struct PpoCriticStats {
   double grad_norm = 0.0;   ///< mean pre-clip critic gradient norm
   bool finite = true;
 };
-
-namespace detail {
-
-/// Masked log-softmax of one logit column at action `a`: returns log π(a), writes π into `p`
-/// (0 where masked) and the entropy into `entropy`. Scalar loops: the order of operations is
-/// fixed, so results are reproducible bit for bit. `mask` null: all available.
-template <class Z, class M, class P>
-inline float masked_categorical(const Z& z, const M* mask, Index a, P& p, float& entropy) {
-  const Index n = z.size();
-  float zmax = -std::numeric_limits<float>::infinity();
-  for (Index k = 0; k < n; ++k)
-    if (mask == nullptr || (*mask)(k)) zmax = std::max(zmax, z(k));
-  float sum = 0.0f;
-  for (Index k = 0; k < n; ++k) {
-    const float e = (mask == nullptr || (*mask)(k)) ? std::exp(z(k) - zmax) : 0.0f;
-    p(k) = e;
-    sum += e;
-  }
-  const float log_sum = std::log(sum), inv = 1.0f / sum;
-  float h = 0.0f;
-  for (Index k = 0; k < n; ++k) {
-    if (mask == nullptr || (*mask)(k)) {
-      p(k) *= inv;
-      h -= p(k) * (z(k) - zmax - log_sum);
-    }
-  }
-  entropy = h;
-  return z(a) - zmax - log_sum;
-}
-
-}  // namespace detail
 
 /// PPO learner for N agents (MAPPO with a centralised V(s), IPPO with V(o_i)), satisfying
 /// remarl::Learner so that `Recursion<K, PpoLearner>` is ReMAPPO (algorithms/re.hpp).
@@ -402,73 +373,44 @@ class PpoLearner {
   void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
     REMARL_CHECK(discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
                  "act(obs, rng, actions, log_probs)");
-    check_shape(masks, cfg_.n_actions, obs.cols(), "remarl::PpoLearner::act", "masks", "n_actions x columns");
-    const Matrix& logits = rollout_forward(obs);
+    roll_cat_.compute(rollout_forward(obs), masks);
     actions.resize(obs.cols());
     log_probs.resize(obs.cols());
-    for (Index c = 0; c < obs.cols(); ++c) {
-      const Index j = rollout_column(c, obs.cols());
-      const auto mask = masks.col(c);
-      float h = 0.0f;
-      detail::masked_categorical(logits.col(j), &mask, 0, roll_p_, h);
-      const double u = rng.uniform();
-      double cum = 0.0;
-      Index a = -1;
-      for (Index k = 0; k < cfg_.n_actions; ++k) {
-        if (!mask(k)) continue;
-        a = k;  // the last available action takes any rounding remainder
-        cum += roll_p_(k);
-        if (u < cum) break;
-      }
-      REMARL_CHECK(a >= 0, "remarl::PpoLearner::act: column ", c, " has no available action (all masks 0)");
-      actions(c) = static_cast<int>(a);
-      log_probs(c) = detail::masked_categorical(logits.col(j), &mask, a, roll_p_, h);
-    }
+    roll_cat_.sample(rng, actions);
+    roll_cat_.log_prob(actions, log_probs);
   }
 
-  /// Greedy discrete actions: the argmax of the masked logits.
+  /// Greedy discrete actions: the most probable available action.
   void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
     REMARL_CHECK(discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
-    check_shape(masks, cfg_.n_actions, obs.cols(), "remarl::PpoLearner::act_greedy", "masks", "n_actions x columns");
-    const Matrix& logits = rollout_forward(obs);
+    roll_cat_.compute(rollout_forward(obs), masks);
     actions.resize(obs.cols());
-    for (Index c = 0; c < obs.cols(); ++c) {
-      const Index j = rollout_column(c, obs.cols());
-      Index best = -1;
-      for (Index k = 0; k < cfg_.n_actions; ++k)
-        if (masks(k, c) && (best < 0 || logits(k, j) > logits(best, j))) best = k;
-      REMARL_CHECK(best >= 0, "remarl::PpoLearner::act_greedy: column ", c, " has no available action");
-      actions(c) = static_cast<int>(best);
-    }
+    roll_cat_.greedy(actions);
   }
 
   /// Samples raw Gaussian actions (action_dim × E·N, before clipping to [-1, 1]) and log-probs.
   void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
     REMARL_CHECK(!discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
     const Matrix& mean = rollout_forward(obs);
-    const Index D = cfg_.action_dim;
-    actions.resize(D, obs.cols());
+    actions.resize(cfg_.action_dim, obs.cols());
     log_probs.resize(obs.cols());
-    for (Index c = 0; c < obs.cols(); ++c) {
-      const Index j = rollout_column(c, obs.cols());
-      const Index k = cfg_.share_actor ? 0 : c % N_;
-      double lp = 0.0;
-      for (Index d = 0; d < D; ++d) {
-        const float ls = theta_(log_std_offset(k) + d);
-        const float z = static_cast<float>(rng.normal());
-        actions(d, c) = mean(d, j) + std::exp(ls) * z;
-        lp += -0.5 * double(z) * z - ls - kHalfLog2Pi;
-      }
-      log_probs(c) = static_cast<Scalar>(lp);
+    if (cfg_.share_actor) {
+      const auto log_std = theta_.segment(log_std_offset(0), cfg_.action_dim);
+      nn::Gaussian::sample(mean, log_std, rng, actions);
+      nn::Gaussian::log_prob(mean, log_std, actions, log_probs);
+      return;
+    }
+    for (Index c = 0; c < obs.cols(); ++c) {  // one log σ per agent
+      const auto log_std = theta_.segment(log_std_offset(c % N_), cfg_.action_dim);
+      nn::Gaussian::sample(mean.col(c), log_std, rng, actions.col(c));
+      nn::Gaussian::log_prob(mean.col(c), log_std, actions.col(c), log_probs.segment(c, 1));
     }
   }
 
   /// Greedy continuous actions: the Gaussian mean.
   void act_greedy(const Matrix& obs, Matrix& actions) {
     REMARL_CHECK(!discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
-    const Matrix& mean = rollout_forward(obs);
-    actions.resize(cfg_.action_dim, obs.cols());
-    for (Index c = 0; c < obs.cols(); ++c) actions.col(c) = mean.col(rollout_column(c, obs.cols()));
+    actions = rollout_forward(obs);
   }
 
   // ---- Access ---------------------------------------------------------------------------
@@ -492,10 +434,14 @@ class PpoLearner {
   [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
 
  private:
-  static constexpr double kHalfLog2Pi = 0.91893853320467274178;
-
   struct ChunkStats {
     double loss = 0, entropy = 0, kl = 0, clipped = 0;
+  };
+  /// One chunk's distribution and loss workspaces (each chunk owns its own: chunks run in parallel).
+  struct ChunkWork {
+    nn::Categorical cat;
+    Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
+    Vector logp, entropy, w_logp, w_entropy;
   };
 
   static std::vector<Index> layers(Index in, const std::vector<Index>& hidden, Index out) {
@@ -525,21 +471,23 @@ class PpoLearner {
     const auto C = static_cast<std::size_t>(cfg_.gradient_chunks);
     chunk_cache_.assign(C * static_cast<std::size_t>(nets_), nn::Mlp::Cache{});
     critic_cache_.assign(C, nn::Mlp::Cache{});
-    chunk_dy_.assign(C, Matrix());
+    work_.assign(C, ChunkWork{});
     critic_dy_.assign(C, Matrix());
     chunk_grads_.assign(C, Vector::Zero(theta_.size()));
     critic_chunk_grads_.assign(C, Vector::Zero(critic_theta_.size()));
-    chunk_p_.assign(C, Vector::Zero(out_dim_));
     chunk_stats_.assign(C, ChunkStats{});
     for (std::size_t c = 0; c < C; ++c) {
       const Index S = chunk(static_cast<Index>(c)).end - chunk(static_cast<Index>(c)).begin;
-      chunk_dy_[c].setZero(out_dim_, N_ * S);
+      work_[c].dy.setZero(out_dim_, N_ * S);
+      work_[c].logp.setZero(N_ * S);
+      work_[c].entropy.setZero(N_ * S);
+      work_[c].w_logp.setZero(N_ * S);
+      work_[c].w_entropy.setZero(N_ * S);
       critic_dy_[c].setZero(1, per_agent_values() ? N_ * S : S);
     }
     grad_.setZero(theta_.size());
     critic_grad_.setZero(critic_theta_.size());
     base_theta_ = theta_;
-    roll_p_.setZero(out_dim_);
     const auto E = static_cast<std::size_t>(cfg_.num_epochs);
     const Index cols = samples() * N_, vcols = per_agent_values() ? cols : samples();
     perms_.assign(E, std::vector<Index>(static_cast<std::size_t>(samples())));
@@ -667,7 +615,7 @@ class PpoLearner {
       for (Index c = begin; c < end; ++c) {
         const Block blk = chunk(c);
         const Index Sc = blk.end - blk.begin;
-        auto& p = chunk_p_[static_cast<std::size_t>(c)];
+        ChunkWork& wk = work_[static_cast<std::size_t>(c)];
         for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
           const Index col0 = mb * M * N + N * blk.begin;
           for (Index k = 0; k < nets_; ++k) {
@@ -675,16 +623,12 @@ class PpoLearner {
             const Index off = col0 + (cfg_.share_actor ? 0 : k * Sc);
             const Matrix& y = actor_.forward(prev.segment(k * net_params_, net_params_), x_[0].middleCols(off, n_cols),
                                              cache(c, k));
-            for (Index j = 0; j < n_cols; ++j) {
-              const Index dst = off + j;
-              if (discrete_) {
-                const auto mask = masks_[0].col(dst);
-                float h = 0.0f;
-                logp_prev_(dst) = detail::masked_categorical(y.col(j), &mask, act_[0](dst), p, h);
-              } else {
-                const Index agent = cfg_.share_actor ? j / Sc : k;
-                logp_prev_(dst) = gaussian_log_prob(prev, y.col(j), act_cont_[0].col(dst), cfg_.share_actor ? 0 : agent);
-              }
+            if (discrete_) {
+              wk.cat.compute(y, masks_[0].middleCols(off, n_cols));
+              wk.cat.log_prob(act_[0].segment(off, n_cols), logp_prev_.segment(off, n_cols));
+            } else {
+              nn::Gaussian::log_prob(y, prev.segment(log_std_offset(k), cfg_.action_dim),
+                                     act_cont_[0].middleCols(off, n_cols), logp_prev_.segment(off, n_cols));
             }
           }
         }
@@ -703,17 +647,6 @@ class PpoLearner {
     return max_abs;
   }
 
-  template <class Mean, class Act>
-  [[nodiscard]] float gaussian_log_prob(const Vector& theta, const Mean& mean, const Act& a, Index k) const {
-    double lp = 0.0;
-    for (Index d = 0; d < cfg_.action_dim; ++d) {
-      const double ls = theta(log_std_offset(k) + d);
-      const double z = (static_cast<double>(a(d)) - mean(d)) * std::exp(-ls);
-      lp += -0.5 * z * z - ls - kHalfLog2Pi;
-    }
-    return static_cast<float>(lp);
-  }
-
   nn::Mlp::Cache& cache(Index c, Index k) { return chunk_cache_[static_cast<std::size_t>(c * nets_ + k)]; }
 
   /// Gradient of chunk c of minibatch mb (epoch ep) into chunk_grads_[c].
@@ -727,8 +660,7 @@ class PpoLearner {
     const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
     Vector& g = chunk_grads_[uc];
     g.setZero();
-    Matrix& dy = chunk_dy_[uc];
-    auto& p = chunk_p_[uc];
+    ChunkWork& wk = work_[uc];
     ChunkStats st;
     for (Index k = 0; k < nets_; ++k) {
       const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
@@ -736,55 +668,48 @@ class PpoLearner {
       const Index off = col0 + local0;
       const auto theta_k = theta_.segment(k * net_params_, net_params_);
       const Matrix& y = actor_.forward(theta_k, x_[uep].middleCols(off, n_cols), cache(c, k));
+      auto lp = wk.logp.head(n_cols);
+      auto h = wk.entropy.head(n_cols);
+      auto w_lp = wk.w_logp.head(n_cols);
+      auto w_h = wk.w_entropy.head(n_cols);
+      auto dy = wk.dy.middleCols(local0, n_cols);
+      dy.setZero();
+      const auto log_std = theta_.segment(log_std_offset(k), discrete_ ? 0 : cfg_.action_dim);
+      if (discrete_) {
+        wk.cat.compute(y, masks_[uep].middleCols(off, n_cols));
+        wk.cat.log_prob(act_[uep].segment(off, n_cols), lp);
+        wk.cat.entropy(h);
+      } else {
+        nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, n_cols), lp);
+        h.setConstant(nn::Gaussian::entropy(log_std));
+      }
+      float w_h_sum = 0.0f;
       for (Index j = 0; j < n_cols; ++j) {
-        const Index col = off + j, local = local0 + j;
-        if (!active_[uep](col)) {
-          dy.col(local).setZero();
+        const Index col = off + j;
+        if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
+          w_lp(j) = 0.0f;
+          w_h(j) = 0.0f;
           continue;
         }
         const float lo = logp_old_[uep](col);
         const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
-        const float adv = adv_perm_[uep](col);
-        float logp, h;
-        if (discrete_) {
-          const auto mask = masks_[uep].col(col);
-          const Index a = act_[uep](col);
-          logp = detail::masked_categorical(y.col(j), &mask, a, p, h);
-          const float r = ImportanceRatio::ratio(logp, lo, lf);
-          const SurrogateTerm<float> term = clipped_surrogate(r, adv, eps);
-          const float g_lp = term.dloss_dlogp * w;
-          // ∂/∂z_m of [g·log π(a) − c_H·H]: g(1[m=a] − p_m) + c_H·p_m(log p_m + H)
-          for (Index m = 0; m < out_dim_; ++m) {
-            if (!mask(m)) {
-              dy(m, local) = 0.0f;
-              continue;
-            }
-            float d = g_lp * ((m == a ? 1.0f : 0.0f) - p(m));
-            if (ent != 0.0f && p(m) > 0.0f) d += ent * w * p(m) * (std::log(p(m)) + h);
-            dy(m, local) = d;
-          }
-          accumulate_stats(st, term, r, logp, lo, h, eps);
-        } else {
-          const Index agent = cfg_.share_actor ? j / Sc : k;
-          const Index kk = cfg_.share_actor ? 0 : agent;
-          const auto a = act_cont_[uep].col(col);
-          logp = gaussian_log_prob(theta_, y.col(j), a, kk);
-          h = 0.0f;
-          for (Index d = 0; d < cfg_.action_dim; ++d) h += theta_(log_std_offset(kk) + d) + float(0.5 + kHalfLog2Pi);
-          const float r = ImportanceRatio::ratio(logp, lo, lf);
-          const SurrogateTerm<float> term = clipped_surrogate(r, adv, eps);
-          const float g_lp = term.dloss_dlogp * w;
-          for (Index d = 0; d < cfg_.action_dim; ++d) {
-            const Index q = log_std_offset(kk) + d;
-            const float inv_var = std::exp(-2.0f * theta_(q));
-            const float diff = a(d) - y(d, j);
-            dy(d, local) = g_lp * diff * inv_var;  // ∂logπ/∂μ = (a − μ)/σ²
-            g(q) += g_lp * (diff * diff * inv_var - 1.0f) - ent * w;  // ∂logπ/∂logσ, ∂H/∂logσ = 1
-          }
-          accumulate_stats(st, term, r, logp, lo, h, eps);
-        }
+        // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product.
+        const float r = ImportanceRatio::ratio(lp(j), lo, lf);
+        const SurrogateTerm<float> term = clipped_surrogate(r, adv_perm_[uep](col), eps);
+        w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
+        w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
+        w_h_sum += w_h(j);
+        accumulate_stats(st, term, r, lp(j), lo, h(j), eps);
       }
-      actor_.backward(theta_k, cache(c, k), dy.middleCols(local0, n_cols), g.segment(k * net_params_, net_params_));
+      if (discrete_) {
+        wk.cat.log_prob_grad(act_[uep].segment(off, n_cols), w_lp, dy);
+        if (ent != 0.0f) wk.cat.entropy_grad(w_h, dy);
+      } else {
+        auto dlog_std = g.segment(log_std_offset(k), cfg_.action_dim);
+        nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, n_cols), w_lp, dy, dlog_std);
+        if (ent != 0.0f) nn::Gaussian::entropy_grad(log_std, w_h_sum, dlog_std);
+      }
+      actor_.backward(theta_k, cache(c, k), dy, g.segment(k * net_params_, net_params_));
     }
     chunk_stats_[uc] = st;
   }
@@ -827,32 +752,30 @@ class PpoLearner {
     chunk_stats_[uc].loss = loss;
   }
 
-  /// Actor forward over rollout columns (obs_dim × E·N, agent-column order), laid out
-  /// agent-major (column i·E + e) so an unshared actor runs one forward per agent.
+  /// Actor output for rollout columns (obs_dim × E·N, agent-column order e·N + i), in the same
+  /// column order. An unshared actor runs one forward per agent on a gathered copy.
   const Matrix& rollout_forward(const Matrix& obs) {
     check_shape(obs, cfg_.obs_dim, -1, "remarl::PpoLearner::act", "obs", "obs_dim rows");
     const Index cols = obs.cols();
     REMARL_CHECK(cols % N_ == 0, "remarl::PpoLearner::act: ", cols, " observation columns are not a multiple of ",
                  N_, " agents");
     const Index E = cols / N_;
-    roll_x_.resize(in_dim(), cols);
-    for (Index c = 0; c < cols; ++c) {
-      const Index i = c % N_, dst = i * E + c / N_;
-      roll_x_.col(dst).head(cfg_.obs_dim) = obs.col(c);
-      if (cfg_.share_actor) {
-        roll_x_.col(dst).tail(N_).setZero();
-        roll_x_(cfg_.obs_dim + i, dst) = Scalar(1);
-      }
+    if (cfg_.share_actor) {
+      roll_x_.resize(in_dim(), cols);
+      roll_x_.topRows(cfg_.obs_dim) = obs;
+      roll_x_.bottomRows(N_).setZero();
+      for (Index c = 0; c < cols; ++c) roll_x_(cfg_.obs_dim + c % N_, c) = Scalar(1);
+      return actor_.forward(theta_.head(net_params_), roll_x_, roll_cache_);
     }
-    if (cfg_.share_actor) return actor_.forward(theta_.head(net_params_), roll_x_, roll_cache_);
+    roll_x_.resize(in_dim(), E);
     roll_y_.resize(out_dim_, cols);
-    for (Index k = 0; k < nets_; ++k)
-      roll_y_.middleCols(k * E, E) =
-          actor_.forward(theta_.segment(k * net_params_, net_params_), roll_x_.middleCols(k * E, E), roll_cache_);
+    for (Index k = 0; k < nets_; ++k) {
+      for (Index e = 0; e < E; ++e) roll_x_.col(e) = obs.col(e * N_ + k);
+      const Matrix& y = actor_.forward(theta_.segment(k * net_params_, net_params_), roll_x_, roll_cache_);
+      for (Index e = 0; e < E; ++e) roll_y_.col(e * N_ + k) = y.col(e);
+    }
     return roll_y_;
   }
-  /// Column of agent column c (e·N + i) in rollout_forward's agent-major output.
-  [[nodiscard]] Index rollout_column(Index c, Index cols) const noexcept { return (c % N_) * (cols / N_) + c / N_; }
 
   PpoConfig cfg_;
   bool discrete_;
@@ -883,14 +806,15 @@ class PpoLearner {
   Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
   // Per-chunk workspaces.
   std::vector<nn::Mlp::Cache> chunk_cache_, critic_cache_;
-  std::vector<Matrix> chunk_dy_, critic_dy_;
-  std::vector<Vector> chunk_grads_, critic_chunk_grads_, chunk_p_;
+  std::vector<ChunkWork> work_;
+  std::vector<Matrix> critic_dy_;
+  std::vector<Vector> chunk_grads_, critic_chunk_grads_;
   std::vector<ChunkStats> chunk_stats_;
   Vector grad_, critic_grad_;
   // Rollout workspaces.
   Matrix roll_x_, roll_y_, roll_critic_x_;
   nn::Mlp::Cache roll_cache_, roll_critic_cache_;
-  Vector roll_p_;
+  nn::Categorical roll_cat_;
 };
 
 }  // namespace remarl
