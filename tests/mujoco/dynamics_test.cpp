@@ -166,7 +166,7 @@ TEST_CASE("mujoco rewards: x velocity is the finite difference of the root posit
   }
 }
 
-TEST_CASE("mujoco Ant: cfrc_ext is non-zero standing on the floor; contact cost and state use it", "[env][mujoco]") {
+TEST_CASE("mujoco Ant: cfrc_ext is non-zero standing on the floor, and contact cost and state use it", "[env][mujoco]") {
   MultiAgentMujoco env("Ant-2x4", 1);
   const Matrix zero = Matrix::Zero(env.action_dim(), 2);
   for (int t = 0; t < 40; ++t) {
@@ -230,7 +230,7 @@ TEST_CASE("mujoco reset: noise has the v5 distribution around the initial state"
   }
 }
 
-TEST_CASE("mujoco batching: 1 and 2 threads give bit-identical rollouts; seeds are per copy", "[env][mujoco]") {
+TEST_CASE("mujoco batching: 1 and 2 threads give bit-identical rollouts and seeds are per copy", "[env][mujoco]") {
   for (const char* task : {"Hopper-3x1", "Ant-2x4"}) {
     INFO(task);
     remarl::ThreadPool pool(2);
