@@ -71,7 +71,7 @@ TEST_CASE("smax 1 and 2 threads give bit-identical trajectories", "[unit][env][s
   }
 }
 
-TEST_CASE("smax the same seed gives the same episodes; copy e depends only on (seed, e)", "[unit][env][smax]") {
+TEST_CASE("smax the same seed gives the same episodes and copy e depends only on seed and e", "[unit][env][smax]") {
   Smax a("2s3z", 4), b("2s3z", 9);
   a.reset(77);
   b.reset(77);
@@ -143,7 +143,7 @@ TEST_CASE("smax bad actions are rejected once per call with a clear message", "[
   CHECK_THROWS_AS(Smax("3m", 1, bad), remarl::Error);
 }
 
-TEST_CASE("smax SMACv2 spawns: reflect or surround, enemy i copies ally i's type, reproducible", "[unit][env][smax]") {
+TEST_CASE("smax SMACv2 spawns are reflect or surround with enemy i typed like ally i and reproducible", "[unit][env][smax]") {
   const Index copies = 64;
   Smax env("smacv2_10_units", copies), again("smacv2_10_units", copies);
   env.reset(123);
@@ -182,7 +182,7 @@ TEST_CASE("smax SMACv2 spawns: reflect or surround, enemy i copies ally i's type
   CHECK(env.unit(0, 0).x != again.unit(0, 0).x);
 }
 
-TEST_CASE("smax episode returns lie in [0, 2] and equal 1 + damage fraction (= 2) on a win", "[unit][env][smax]") {
+TEST_CASE("smax episode returns lie in 0..2 and equal 1 + damage fraction = 2 on a win", "[unit][env][smax]") {
   // Heuristic allies against the heuristic enemy win about half of 3m games, so both kinds occur.
   Smax env("3m", 32);
   env.reset(2024);

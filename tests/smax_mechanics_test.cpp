@@ -64,7 +64,7 @@ TEST_CASE("smax sizes of every built-in map match the spec table", "[unit][env][
   CHECK(smax_scenario_names().size() >= 14);
 }
 
-TEST_CASE("smax unknown map is a remarl::Error listing the known maps; registration adds one", "[unit][env][smax]") {
+TEST_CASE("smax unknown map is a remarl::Error listing the known maps and registration adds one", "[unit][env][smax]") {
   try {
     Smax env("4m_vs_nothing", 1);
     FAIL("no throw");
@@ -205,7 +205,7 @@ TEST_CASE("smax overlapping units are pushed apart by half the penetration each"
   CHECK(env.unit(0, 1).x == 10.625f);
 }
 
-TEST_CASE("smax masks: a dead unit may only stop; attacks need an alive target in range", "[unit][env][smax]") {
+TEST_CASE("smax masks - a dead unit may only stop and attacks need an alive target in range", "[unit][env][smax]") {
   Smax env("3m", 1, ticks(1));
   clear_board(env);
   place(env, 0, 10.0f, 16.0f, 45.0f);  // ally 0
@@ -227,7 +227,7 @@ TEST_CASE("smax masks: a dead unit may only stop; attacks need an alive target i
   CHECK(env.agent_active()[1] == 0);
 }
 
-TEST_CASE("smax observation of a hand-built state, feature by feature", "[unit][env][smax]") {
+TEST_CASE("smax observation of a hand-built state feature by feature", "[unit][env][smax]") {
   Smax env("3m", 1, ticks(1));
   clear_board(env);
   place(env, 0, 10.0f, 16.0f, 45.0f);           // observer
@@ -294,7 +294,7 @@ TEST_CASE("smax observation of a hand-built state, feature by feature", "[unit][
   CHECK(nonzero == 0);
 }
 
-TEST_CASE("smax see_enemy_actions false hides enemies' move and attack features", "[unit][env][smax]") {
+TEST_CASE("smax see_enemy_actions false hides the move and attack features of enemies", "[unit][env][smax]") {
   SmaxOptions opt = ticks(1);
   opt.see_enemy_actions = false;
   Smax env("3m", 1, opt);
@@ -332,7 +332,7 @@ TEST_CASE("smax reward is the damage fraction over n_enemies plus the win bonus"
   CHECK(env.success()[0] == 1);
 }
 
-TEST_CASE("smax a draw (both last units die on the same tick) is not a win", "[unit][env][smax]") {
+TEST_CASE("smax a draw - both last units die on the same tick - is not a win", "[unit][env][smax]") {
   register_smax_scenario("test_1m", {.ally_types = {kMarine}, .enemy_types = {kMarine}});
   Smax env("test_1m", 1, ticks(8));
   place(env, 0, 10.0f, 16.0f, 9.0f);
@@ -378,7 +378,7 @@ TEST_CASE("smax heuristic keeps its closest target while it stays shootable", "[
   CHECK(a[0] == 5 + 0);
 }
 
-TEST_CASE("smax heuristic without shooting chases a random visible opponent, re-drawn each call", "[unit][env][smax]") {
+TEST_CASE("smax heuristic without shooting chases a random visible opponent re-drawn each call", "[unit][env][smax]") {
   SmaxOptions opt;
   opt.enemy_shoots = false;
   Smax env("3m", 1, opt);
