@@ -44,47 +44,6 @@ void env_steps(benchmark::State& state, std::string task, int threads) {
       benchmark::Counter(static_cast<double>(state.iterations()) * kCopies, benchmark::Counter::kIsRate);
 }
 
-/// The baseline: the same model, 64 mjData, the same thread pool and partition, random ctrl
-/// written straight into mjData, frame_skip × mj_step per env step, and mj_resetData +
-/// mj_forward where the env would reset (same healthy rule, time limit 1000). No observations,
-/// rewards, reset noise or mj_rnePostConstraint.
-void raw_mj_step(benchmark::State& state, std::string task, int threads) {
-  remarl::ThreadPool pool(threads);
-  MultiAgentMujoco env(task, 1);  // only for its model, frame skip and healthy rule
-  const mjModel* m = env.model();
-  const int frame_skip = env.frame_skip();
-  std::vector<mj::DataPtr> data;
-  for (Index e = 0; e < kCopies; ++e) {
-    data.push_back(mj::make_data(m));
-    mj_forward(m, data.back().get());
-  }
-  remarl::Rng rng(1);
-  std::vector<std::vector<double>> ctrl(kActionSets, std::vector<double>(static_cast<std::size_t>(kCopies * m->nu)));
-  for (auto& c : ctrl)
-    for (auto& u : c) u = rng.uniform(-1.0, 1.0);
-  std::vector<int> steps(static_cast<std::size_t>(kCopies), 0);
-  std::size_t k = 0;
-  for (auto _ : state) {
-    const std::vector<double>& u = ctrl[k++ % kActionSets];
-    remarl::parallel_for(&pool, kCopies, [&](Index begin, Index end) {
-      for (Index e = begin; e < end; ++e) {
-        mjData* d = data[static_cast<std::size_t>(e)].get();
-        for (int a = 0; a < m->nu; ++a) d->ctrl[a] = u[static_cast<std::size_t>(e * m->nu + a)];
-        for (int f = 0; f < frame_skip; ++f) mj_step(m, d);
-        int& t = steps[static_cast<std::size_t>(e)];
-        if (!env.is_healthy(d) || ++t >= 1000) {
-          mj_resetData(m, d);
-          mj_forward(m, d);
-          t = 0;
-        }
-      }
-    });
-    benchmark::DoNotOptimize(data[0]->qpos);
-  }
-  state.counters["env_steps_per_second"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * kCopies, benchmark::Counter::kIsRate);
-}
-
 /// The raw loop's body for copies [begin, end): ctrl, frame_skip × mj_step, reset where the env would.
 struct RawLoop {
   const MultiAgentMujoco& env;
@@ -121,6 +80,23 @@ struct RawLoop {
     });
   }
 };
+
+/// The baseline: the same model, 64 mjData, the same thread pool and partition, random ctrl
+/// written straight into mjData, frame_skip × mj_step per env step, and mj_resetData +
+/// mj_forward where the env would reset (same healthy rule, time limit 1000). No observations,
+/// rewards, reset noise or mj_rnePostConstraint.
+void raw_mj_step(benchmark::State& state, std::string task, int threads) {
+  remarl::ThreadPool pool(threads);
+  MultiAgentMujoco env(task, 1);  // only for its model, frame skip and healthy rule
+  RawLoop raw(env);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    raw.step(&pool, k++);
+    benchmark::DoNotOptimize(raw.data[0]->qpos);
+  }
+  state.counters["env_steps_per_second"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * kCopies, benchmark::Counter::kIsRate);
+}
 
 /// CPU time of the calling thread (1 thread) or of the whole process (workers included).
 double cpu_seconds(bool process) {
