@@ -30,7 +30,7 @@ TEST_CASE("ImportanceRatio non-self factor on a hand example", "[unit][objective
   CHECK(std::exp(lf(2)) == Approx(2.4).epsilon(1e-5));
 }
 
-TEST_CASE("ImportanceRatio: dead agents have factor 1 and leave the others' products", "[unit][objectives]") {
+TEST_CASE("ImportanceRatio: dead agents have factor 1 and leave the products of the others", "[unit][objectives]") {
   Vector lo(3), lp(3), lf(3);
   lo << std::log(0.5f), std::log(0.25f), std::log(0.2f);
   lp << std::log(0.6f), std::log(0.5f), std::log(0.1f);

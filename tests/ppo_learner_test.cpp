@@ -63,7 +63,7 @@ void collect(PpoLearner& learner, remarl::RolloutBuffer& buf, Index dead = -1, s
 
 }  // namespace
 
-TEST_CASE("Mappo (Recursion K = 1) equals a hand-written plain MAPPO loop bit for bit", "[unit][algo][recursion]") {
+TEST_CASE("Mappo as Recursion K 1 equals a hand-written plain MAPPO loop bit for bit", "[unit][algo][recursion]") {
   // The reference below is written from the primitives only (Mlp, Adam, clip_grad_norm, GAE, the
   // losses) with the interleaved actor/critic minibatch loop of plain MAPPO. It shares none of
   // the learner's batching, ImportanceRatio, chunking, State/restore or Recursion code; only
@@ -161,7 +161,7 @@ TEST_CASE("Mappo (Recursion K = 1) equals a hand-written plain MAPPO loop bit fo
   CHECK(learner.iteration() == 1);
 }
 
-TEST_CASE("ReMappo level 2 restarts from the same state, responds through the factor, keeps one critic step",
+TEST_CASE("ReMappo level 2 restarts from the same state and responds through the factor with one critic step",
           "[unit][algo][recursion]") {
   const PpoConfig cfg = small_config();
   remarl::Mappo mappo(cfg);

@@ -58,7 +58,7 @@ TEST_CASE("Clipped surrogate gradient matches finite differences in double", "[u
   }
 }
 
-TEST_CASE("Clipped surrogate equals the hand values of min(rA, clip(r)A)", "[unit][objectives]") {
+TEST_CASE("Clipped surrogate equals the hand values of min of rA and clipped rA", "[unit][objectives]") {
   CHECK(remarl::clipped_surrogate(1.1, 2.0, 0.2).loss == Approx(-2.2));
   CHECK(remarl::clipped_surrogate(1.5, 2.0, 0.2).loss == Approx(-2.4));
   CHECK(remarl::clipped_surrogate(1.5, -2.0, 0.2).loss == Approx(3.0));
