@@ -212,3 +212,44 @@ TEST_CASE("smax episode returns lie in 0..2 and equal 1 + damage fraction = 2 on
   CHECK(wins > 10);
   CHECK(others > 10);
 }
+
+TEST_CASE("smax observation slots follow sight and health over random play", "[unit][env][smax]") {
+  // Independent recomputation from unit(): slot j of ally i is zero iff i or j is dead or
+  // dist >= sight(i); otherwise feature 0 = health_j / max HP_j and 1-2 = offset / sight(i).
+  Smax env("3s5z_vs_3s6z", 4);
+  env.reset(31);
+  remarl::Rng rng(6);
+  VectorI a(env.num_envs() * env.num_agents());
+  long visible = 0, hidden = 0;
+  for (int t = 0; t < 150; ++t) {
+    random_masked(env, rng, a);
+    env.step(a);
+    for (Index e = 0; e < env.num_envs(); ++e)
+      for (Index i = 0; i < env.num_agents(); ++i) {
+        const SmaxUnit me = env.unit(e, i);
+        const float sight = kSmaxUnitTypes[static_cast<std::size_t>(me.type)].sight_range;
+        const auto o = env.observations().col(e * env.num_agents() + i);
+        Index slot = 0;
+        for (Index j = 0; j < env.n_units(); ++j) {
+          if (j == i) continue;
+          const SmaxUnit u = env.unit(e, j);
+          const float dx = u.x - me.x, dy = u.y - me.y;
+          const bool seen = me.health > 0 && u.health > 0 && dx * dx + dy * dy < sight * sight;
+          float mag = 0.0f;
+          for (Index f = 0; f < 13; ++f) mag += std::abs(o[13 * slot + f]);
+          if (seen) {
+            ++visible;
+            REQUIRE(o[13 * slot] == Approx(u.health / kSmaxUnitTypes[static_cast<std::size_t>(u.type)].health));
+            REQUIRE(o[13 * slot + 1] == Approx(dx / sight).margin(1e-6));
+            REQUIRE(o[13 * slot + 2] == Approx(dy / sight).margin(1e-6));
+          } else {
+            ++hidden;
+            REQUIRE(mag == 0.0f);
+          }
+          ++slot;
+        }
+      }
+  }
+  CHECK(visible > 1000);
+  CHECK(hidden > 1000);
+}
