@@ -262,7 +262,7 @@ TEST_CASE("Uniform init draws W and b within gain / sqrt(fan_in)", "[unit][nn][i
 TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn][no-malloc]") {
   // Sizes large enough that Eigen's own `A * B` would heap-allocate its GEMM packing buffers
   // (> EIGEN_STACK_ALLOCATION_LIMIT): the network must use the cache's workspaces instead.
-  // Batch 1500 = one full column block of 1024 and a partial one.
+  // Batch 1500 = two full column blocks of 512 and a partial one.
   Mlp net({32, 128, 128, 9});
   Rng rng(9);
   remarl::Vector theta(net.num_parameters());

@@ -117,6 +117,18 @@ void BM_PlainEigenGemm(benchmark::State& state) {
   set_counters(state, batch, gemm_flops(kSizes, batch, false, false));
 }
 
+/// The kernel's best case on this machine: a square n × n × n float GEMM (no transposes).
+void BM_EigenGemmSquare(benchmark::State& state) {
+  const Index n = state.range(0);
+  const Matrix a = Matrix::Random(n, n), b = Matrix::Random(n, n);
+  Matrix c(n, n);
+  for (auto _ : state) {
+    c.noalias() = a * b;
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * n * n * n * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 /// Adam step on 50k parameters (items = parameters updated).
 void BM_Adam(benchmark::State& state) {
   const Index n = state.range(0);
@@ -161,10 +173,11 @@ BENCHMARK(BM_MlpForwardBackward)
     ->Args({8192, nn::Mlp::kDefaultBatchBlock})
     ->Args({8192, 0})
     ->Args({8192, 256})
-    ->Args({8192, 512})
+    ->Args({8192, 1024})
     ->Args({8192, 2048})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlpForwardBackwardDx)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PlainEigenGemm)->Arg(4096)->Arg(8192)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_EigenGemmSquare)->Arg(512)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Adam)->Arg(50000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CategoricalHead)->Arg(8192)->Unit(benchmark::kMillisecond);

@@ -180,7 +180,7 @@ class BasicMlp {
     block_ = block;
   }
   [[nodiscard]] Index batch_block() const noexcept { return block_; }
-  static constexpr Index kDefaultBatchBlock = 1024;
+  static constexpr Index kDefaultBatchBlock = 512;
 
   /// Orthogonal init (Saxe et al. 2014), as PPO implementations use: each W_l is `gain` times a
   /// matrix with orthonormal rows or columns (W Wᵀ = gain² I if out <= in, else Wᵀ W = gain² I),
