@@ -129,7 +129,8 @@ TEST_CASE("a JSON config file sets settings and flags override it", "[unit][trai
   }
   // A bad key in the file fails before any run directory is made.
   std::ofstream(cfg) << R"({"steps": 100, "learning_rate": 1})";
-  const char* argv2[] = {"remarl-train", "--config", cfgs.c_str(), "--out", (dir / "other").c_str()};
+  const std::string other = (dir / "other").string();
+  const char* argv2[] = {"remarl-train", "--config", cfgs.c_str(), "--out", other.c_str()};
   CHECK(remarl_train::run_cli(5, argv2, toy_registry()) == 2);
   CHECK_FALSE(std::filesystem::exists(dir / "other"));
   std::filesystem::remove_all(dir);
