@@ -8,7 +8,7 @@ bin=$1
 dir=$2
 rm -rf "$dir"
 mkdir -p "$dir"
-args=(--algo remappo --k 2 --env smax:3m --steps 3e4 --num-envs 8 --rollout-length 64 --eval-every 5e3
+args=(--algo remappo --k 2 --env smax:3m --steps 4e4 --num-envs 8 --rollout-length 64 --eval-every 5e3
       --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none)
 run="smax-3m/remappo/seed-0"
 
@@ -18,7 +18,8 @@ run="smax-3m/remappo/seed-0"
 pid=$!
 # Wait for the third evaluation row, then let it run a little further and kill it mid-way.
 for _ in $(seq 1 600); do
-  rows=$(wc -l < "$dir/killed/$run/metrics.csv" 2>/dev/null || echo 0)
+  rows=0
+  [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
   [ "$rows" -ge 4 ] && break
   sleep 0.05
 done
