@@ -182,7 +182,7 @@ TEST_CASE("a checkpoint of another format version is rejected even with a valid 
   fs::remove_all(dir);
 }
 
-TEST_CASE("checkpoint entries are checked for key, type and shape", "[unit][train][checkpoint]") {
+TEST_CASE("checkpoint entries are checked for key and type and shape", "[unit][train][checkpoint]") {
   const auto w = sample_writer();
   const remarl::CheckpointReader r(w.bytes(), "mem");
   REQUIRE_THROWS_WITH(r.get<double>("nope"), Catch::Contains("no entry 'nope'"));

@@ -136,7 +136,7 @@ TEST_CASE("a JSON config file sets settings and flags override it", "[unit][trai
   std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("--help lists every setting with its default", "[unit][train]") {
+TEST_CASE("the help text lists every setting with its default", "[unit][train]") {
   const std::string help = remarl_train::help_text(toy_registry());
   const Settings all = fresh();
   for (const auto& spec : all.specs()) {

@@ -79,7 +79,7 @@ std::vector<std::string> base_args(const fs::path& out, const std::string& extra
 
 }  // namespace
 
-TEST_CASE("a run writes config.json, metrics.csv on the evaluation schedule and a checkpoint", "[unit][train]") {
+TEST_CASE("a run writes config.json and metrics.csv on the evaluation schedule and a checkpoint", "[unit][train]") {
   const fs::path dir = scratch("layout");
   REQUIRE(cli(base_args(dir / "runs", "1000")) == 0);
   const fs::path run = dir / "runs" / "toy-match" / "toy-k2" / "seed-0";

@@ -36,7 +36,7 @@ TEST_CASE("metrics columns are the issue's list plus one step size per recursion
         "actor_loss,critic_loss,entropy,approx_kl\n");
 }
 
-TEST_CASE("metrics values format deterministically; NaN is an empty field", "[unit][train]") {
+TEST_CASE("metrics values format deterministically and NaN is an empty field", "[unit][train]") {
   using T = remarl::MetricsTable;
   CHECK(T::format(2e6) == "2000000");
   CHECK(T::format(0.0) == "0");
@@ -51,7 +51,7 @@ TEST_CASE("metrics values format deterministically; NaN is an empty field", "[un
   CHECK(static_cast<float>(std::stod(T::format(static_cast<double>(f)))) == f);
 }
 
-TEST_CASE("metrics CSV file: rewrite, append and parse back", "[unit][train]") {
+TEST_CASE("metrics CSV file rewrite and append and parse back", "[unit][train]") {
   const auto dir = std::filesystem::temp_directory_path() / ("remarl_metrics_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   remarl::MetricsTable t({"env_steps", "wall_seconds", "x"});
