@@ -50,7 +50,7 @@ class BasicMlp {
   /// Treat the members as read-only; they are public for inspection in tests.
   struct Cache {
     std::vector<Matrix> act;   ///< act[0] = copy of the input, act[l+1] = output of layer l
-    std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l), backward workspace
+    std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l) of one column block
     Matrix dw_t;               ///< scratch for a transposed weight gradient (layers with out < in)
     Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
     Index batch = -1;          ///< batch size of the last forward (-1: none yet)
@@ -100,7 +100,6 @@ class BasicMlp {
     check_theta(theta, "forward");
     check_shape(x, input_size(), -1, "remarl::Mlp::forward", "input x",
                 "rows = the network's input size");
-    check_finite(x, "remarl::Mlp::forward", "input x");
     const Index batch = x.cols();
     prepare(cache, batch);
     cache.batch = -1;  // invalid until this forward completes
@@ -109,7 +108,12 @@ class BasicMlp {
     const Index block = block_for(batch);
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
-      cache.act[0].middleCols(c0, nc) = x.middleCols(c0, nc);  // kept for layer 0's dW
+      auto x0 = cache.act[0].middleCols(c0, nc);
+      x0 = x.middleCols(c0, nc);  // kept for layer 0's dW
+      // Finite check on the freshly copied (cache-hot) block: Σ 0·x is 0 iff every x is finite
+      // (inf·0 and NaN·0 are NaN), a vectorised sum instead of Eigen's scalar allFinite loop.
+      if (!((x0.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
+        check_finite(x, "remarl::Mlp::forward", "input x");
       for (Index l = 0; l < num_layers(); ++l) {
         // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
         auto a = cache.act[l + 1].middleCols(c0, nc);
@@ -153,7 +157,7 @@ class BasicMlp {
           g = dy.data() + c0 * dy.outerStride();
           ldg = dy.outerStride();
         } else {
-          auto gl = cache.grad[l].middleCols(c0, nc);
+          auto gl = cache.grad[l].leftCols(nc);  // block-sized workspace: stays in cache
           if (l == last) gl = dy.middleCols(c0, nc);
           const auto al = cache.act[l + 1].middleCols(c0, nc);
           detail::activation_backward(gl, al, activation(l));
@@ -162,9 +166,8 @@ class BasicMlp {
         const StridedMap gmap(g, out(l), nc, Eigen::OuterStride<>(ldg));
         accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, dtheta);
         // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
-        Matrix* target = l > 0 ? &cache.grad[l - 1] : dx;
-        if (target == nullptr) continue;
-        auto t = target->middleCols(c0, nc);
+        if (l == 0 && dx == nullptr) continue;
+        auto t = l > 0 ? cache.grad[l - 1].leftCols(nc) : dx->middleCols(c0, nc);
         t.setZero();
         gemm<Eigen::RowMajor, Eigen::ColMajor>(in(l), nc, out(l), theta.data() + offsets_[l], out(l), g,
                                                ldg, t.data(), in(l), cache);
@@ -284,9 +287,9 @@ class BasicMlp {
     cache.act.assign(sizes_.size(), Matrix());
     cache.grad.assign(sizes_.size() - 1, Matrix());
     for (std::size_t i = 0; i < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
-    for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], batch);
-    Index need_a = 0, need_b = 0, dw_t = 0;
     const Index nc = std::min(block_for(batch), batch);
+    for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], nc);
+    Index need_a = 0, need_b = 0, dw_t = 0;
     auto need = [&](Index m, Index n, Index k) {
       const auto [a, b] = detail::gemm_workspace<Scalar>(m, n, k);
       need_a = std::max(need_a, a);
