@@ -21,7 +21,7 @@ std::string slurp(const std::filesystem::path& p) {
 }
 }  // namespace
 
-TEST_CASE("metrics columns are the issue's list plus one step size per recursion level", "[unit][train]") {
+TEST_CASE("metrics columns are the issue list plus one step size per recursion level", "[unit][train]") {
   const std::vector<std::string> plain = {"env_steps",    "wall_seconds", "gradient_evaluations", "eval_win_rate",
                                           "eval_draw_rate", "eval_return", "train_return", "actor_loss",
                                           "critic_loss",  "entropy",      "approx_kl"};
