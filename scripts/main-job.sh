@@ -1,12 +1,10 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds remarl in Release and runs the short
-# recursive-vs-plain training with its plot. Output goes to ./remarl-out/.
+# The main job: installs what is missing, builds remarl in Release, and runs the two short
+# recursive-vs-plain trainings with their plots:
+#  1. the paper's Meet-up game (appendix B), plain vs recursive gradient ascent (seconds);
+#  2. ReMAPPO (K = 2) vs MAPPO on smax:3m, 2 seeds each, 5e5 env steps (about 5-7 minutes on 2 cores).
+# Output: remarl-out/meetup/ and remarl-out/smax/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/deps.sh
-jobs=$(nproc)
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DREMARL_BUILD_TESTS=OFF
-cmake --build build/release -j "$jobs" --target meetup
-out=remarl-out/meetup
-./build/release/examples/meetup/meetup --out "$out"
-echo "remarl: main job done; plots in $out/"
+bash scripts/main-job-meetup.sh
+bash scripts/main-job-smax.sh
