@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <utility>
 
+#include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
 namespace remarl::nn::detail {
@@ -43,8 +44,8 @@ template <class T>
 
 /// C += alpha · op(A) · op(B), with C m × n column-major (leading dimension ldc), op(A) m × k and
 /// op(B) k × n stored in `LhsOrder` / `RhsOrder` (Eigen::ColMajor or Eigen::RowMajor) with
-/// leading dimensions lda / ldb. `work_a` / `work_b` hold at least `gemm_workspace(m, n, k)`
-/// elements (aligned as Eigen's allocator aligns). Single-threaded.
+/// leading dimensions lda / ldb. `work_a` / `work_b` hold `size_a` / `size_b` >=
+/// `gemm_workspace(m, n, k)` elements, aligned as Eigen's allocator aligns. Single-threaded.
 // GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics
 // (_mm256_undefined_pd) when Eigen's double-precision packing is inlined here (GCC PR 105593).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -54,9 +55,15 @@ template <class T>
 #endif
 template <class T, int LhsOrder, int RhsOrder>
 void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
-          T alpha, T* work_a, T* work_b) {
+          T alpha, T* work_a, Index size_a, T* work_b, Index size_b) {
   if (m == 0 || n == 0 || k == 0) return;
   GemmBlocking<T> blocking(m, n, k);
+  // Internal invariant (one comparison per product): the caller sized the workspaces with
+  // gemm_workspace for this shape.
+  REMARL_CHECK(blocking.size_a() <= size_a && blocking.size_b() <= size_b,
+               "remarl::nn::detail::gemm: packing workspace too small (", size_a, ", ", size_b, " vs ",
+               blocking.size_a(), ", ", blocking.size_b(), ") for a ", m, " x ", n, " x ", k,
+               " product. This is a remarl bug; please report it");
   blocking.set_buffers(work_a, work_b);
   Eigen::internal::general_matrix_matrix_product<Index, T, LhsOrder, false, T, RhsOrder, false,
                                                  Eigen::ColMajor, 1>::run(m, n, k, a, lda, b, ldb, c,

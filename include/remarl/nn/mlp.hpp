@@ -31,7 +31,7 @@ namespace remarl::nn {
 ///
 /// **Errors**: a wrong θ size, input row count or `dy` shape raises `remarl::Error` naming both
 /// shapes (in every build type, one check per call). A non-finite input raises too (one
-/// vectorised `allFinite` per forward): it is bad data, not divergence. θ is not checked:
+/// vectorised pass per forward): it is bad data, not divergence. θ is not checked:
 /// diverged parameters give non-finite outputs, which the learner reports (`stats.finite`).
 ///
 /// **Allocation**: none in `forward`/`backward` once a `Cache` has seen the batch size; the cache
@@ -295,14 +295,19 @@ class BasicMlp {
       need_a = std::max(need_a, a);
       need_b = std::max(need_b, b);
     };
-    for (Index l = 0; l < num_layers(); ++l) {
-      need(out(l), nc, in(l));  // forward
-      need(in(l), nc, out(l));  // input gradient
-      if (transposed_weight_gradient(l)) {
-        need(in(l), out(l), nc);
-        dw_t = std::max(dw_t, in(l) * out(l));
-      } else {
-        need(out(l), in(l), nc);
+    // Column blocks have `nc` columns except a shorter last one: size for both widths.
+    const Index tail = nc > 0 ? batch % nc : 0;
+    for (const Index w : {nc, tail}) {
+      if (w == 0) continue;
+      for (Index l = 0; l < num_layers(); ++l) {
+        need(out(l), w, in(l));  // forward
+        need(in(l), w, out(l));  // input gradient
+        if (transposed_weight_gradient(l)) {
+          need(in(l), out(l), w);
+          dw_t = std::max(dw_t, in(l) * out(l));
+        } else {
+          need(out(l), in(l), w);
+        }
       }
     }
     cache.pack_a.resize(need_a);
@@ -325,8 +330,8 @@ class BasicMlp {
   template <int LhsOrder, int RhsOrder>
   static void gemm(Index m, Index n, Index k, const Scalar* a, Index lda, const Scalar* b, Index ldb,
                    Scalar* c, Index ldc, Cache& cache) {
-    detail::gemm<Scalar, LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc, Scalar(1),
-                                             cache.pack_a.data(), cache.pack_b.data());
+    detail::gemm<Scalar, LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc, Scalar(1), cache.pack_a.data(),
+                                             cache.pack_a.size(), cache.pack_b.data(), cache.pack_b.size());
   }
 
   /// dW_l += g a_{l-1}ᵀ, db_l += g 1 over one column block (see docs/nn.md#gemm-layout).
