@@ -5,6 +5,7 @@
 // the nn headers' code is instantiated here, so the whole translation unit silences it.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"  // the same false positive at -O1 (sanitizer build)
 #endif
 #include <benchmark/benchmark.h>
 
