@@ -35,7 +35,10 @@ target_compile_options(remarl_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
   $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>
   # GCC 12's -Wmaybe-uninitialized gives false positives under the sanitizers' instrumentation at
   # -O1 (inside Catch2 and Eigen's AVX-512 reductions); the Release build keeps the warning.
-  $<$<AND:$<BOOL:${REMARL_SANITIZE}>,$<CXX_COMPILER_ID:GNU>>:-Wno-maybe-uninitialized>)
+  $<$<AND:$<BOOL:${REMARL_SANITIZE}>,$<CXX_COMPILER_ID:GNU>>:-Wno-maybe-uninitialized>
+  # GCC < 13 reports _mm512_undefined_ps() inside its own avx512fintrin.h as "used uninitialized"
+  # once Eigen's AVX-512 kernels are inlined (GCC bug 105593, fixed in GCC 13).
+  $<$<AND:$<BOOL:${REMARL_NATIVE}>,$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-uninitialized -Wno-maybe-uninitialized>)
 target_link_options(remarl_warnings INTERFACE
   $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined>)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEVEL)
