@@ -6,6 +6,9 @@ file(GLOB REMARL_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test
 add_executable(remarl_tests main.cpp alloc_counter.cpp ${REMARL_UNIT_TESTS})
 target_link_libraries(remarl_tests PRIVATE remarl::remarl remarl_warnings Catch2::Catch2)
 target_include_directories(remarl_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Lets [no-malloc] tests forbid Eigen heap allocation with set_is_malloc_allowed(false); active
+# where eigen_assert is (the Debug/sanitizer build). Defined for the whole binary (ODR).
+target_compile_definitions(remarl_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 catch_discover_tests(remarl_tests TEST_PREFIX "unit:" PROPERTIES LABELS unit)
 
 # MuJoCo tests only when the optional part is on.
