@@ -8,7 +8,7 @@ bin=$1
 dir=$2
 rm -rf "$dir"
 mkdir -p "$dir"
-args=(--algo remappo --k 2 --env smax:3m --steps 4e4 --num-envs 8 --rollout-length 64 --eval-every 5e3
+args=(--algo remappo --k 2 --env smax:3m --steps 1.2e5 --num-envs 8 --rollout-length 64 --eval-every 5e3
       --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none)
 run="smax-3m/remappo/seed-0"
 
@@ -16,14 +16,14 @@ run="smax-3m/remappo/seed-0"
 
 "$bin" "${args[@]}" --threads 2 --out "$dir/killed" &
 pid=$!
-# Wait for the third evaluation row, then let it run a little further and kill it mid-way.
+# Wait for the second evaluation row (of ~25), then kill it between checkpoints, well before its end.
 for _ in $(seq 1 600); do
   rows=0
   [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
-  [ "$rows" -ge 4 ] && break
+  [ "$rows" -ge 3 ] && break
   sleep 0.05
 done
-sleep 0.3
+sleep 0.05
 if ! kill -9 "$pid" 2>/dev/null; then
   echo "kill_resume_test: the run finished before it could be killed; make it longer" >&2
   exit 1
