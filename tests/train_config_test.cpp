@@ -11,18 +11,10 @@
 #include "../examples/train/toy_session.hpp"
 
 using remarl_train::Registry;
+using remarl_train::toy_registry;
 using remarl_train::Settings;
 
 namespace {
-
-const Registry& toy_registry() {
-  static Registry r = [] {
-    Registry reg;
-    remarl_train::register_toy(reg);
-    return reg;
-  }();
-  return r;
-}
 
 Settings fresh() {
   const Registry& reg = toy_registry();

@@ -18,17 +18,9 @@
 
 namespace fs = std::filesystem;
 using remarl_train::Registry;
+using remarl_train::toy_registry;
 
 namespace {
-
-const Registry& toy_registry() {
-  static Registry r = [] {
-    Registry reg;
-    remarl_train::register_toy(reg);
-    return reg;
-  }();
-  return r;
-}
 
 fs::path scratch(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("remarl_harness_" + name + "_" + std::to_string(::getpid()));

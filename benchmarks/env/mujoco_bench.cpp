@@ -22,18 +22,25 @@ namespace mj = remarl::envs::mujoco;
 constexpr Index kCopies = 64;
 constexpr int kActionSets = 16;  // random actions drawn up front and cycled (policy cost excluded)
 
-/// Our wrapper: 64 copies, random actions in [-1, 1]; observations, rewards, termination and
-/// auto-resets included. One iteration = one batched step = 64 env steps.
-void env_steps(benchmark::State& state, std::string task, int threads) {
-  remarl::ThreadPool pool(threads);
-  MultiAgentMujoco env(task, kCopies, {}, &pool);
-  remarl::Rng rng(1);
+/// kActionSets random action matrices in [-1, 1] for `env`, drawn up front so the policy's cost
+/// stays out of the timed loop.
+std::vector<Matrix> random_action_sets(const MultiAgentMujoco& env, remarl::Rng& rng) {
   std::vector<Matrix> actions;
   for (int k = 0; k < kActionSets; ++k) {
     Matrix a(env.action_dim(), kCopies * env.num_agents());
     for (Index i = 0; i < a.size(); ++i) a.data()[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
     actions.push_back(std::move(a));
   }
+  return actions;
+}
+
+/// Our wrapper: 64 copies, random actions in [-1, 1]; observations, rewards, termination and
+/// auto-resets included. One iteration = one batched step = 64 env steps.
+void env_steps(benchmark::State& state, std::string task, int threads) {
+  remarl::ThreadPool pool(threads);
+  MultiAgentMujoco env(task, kCopies, {}, &pool);
+  remarl::Rng rng(1);
+  const std::vector<Matrix> actions = random_action_sets(env, rng);
   for (int k = 0; k < 10; ++k) env.step(actions[static_cast<std::size_t>(k % kActionSets)]);  // warm-up
   std::size_t k = 0;
   for (auto _ : state) {
@@ -123,12 +130,7 @@ void overhead(benchmark::State& state, std::string task, int threads) {
   MultiAgentMujoco env(task, kCopies, {}, &pool);
   RawLoop raw(env);
   remarl::Rng rng(1);
-  std::vector<Matrix> actions;
-  for (int k = 0; k < kActionSets; ++k) {
-    Matrix a(env.action_dim(), kCopies * env.num_agents());
-    for (Index i = 0; i < a.size(); ++i) a.data()[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
-    actions.push_back(std::move(a));
-  }
+  const std::vector<Matrix> actions = random_action_sets(env, rng);
   for (std::size_t k = 0; k < 10; ++k) {
     env.step(actions[k % kActionSets]);
     raw.step(&pool, k);

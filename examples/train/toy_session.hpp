@@ -235,6 +235,16 @@ inline void register_toy(Registry& reg) {
   });
 }
 
+/// A registry holding only the toy algorithm and game (built once; for tests).
+inline const Registry& toy_registry() {
+  static const Registry r = [] {
+    Registry reg;
+    register_toy(reg);
+    return reg;
+  }();
+  return r;
+}
+
 }  // namespace remarl_train
 
 #endif  // REMARL_EXAMPLES_TRAIN_TOY_SESSION_HPP
