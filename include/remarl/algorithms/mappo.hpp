@@ -439,7 +439,7 @@ class PpoLearner {
   };
   /// One chunk's distribution and loss workspaces (each chunk owns its own: chunks run in parallel).
   struct ChunkWork {
-    nn::Categorical cat;
+    nn::Categorical cat, cat_tail;  ///< for full column blocks / the shorter last block
     Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
     Vector logp, entropy, w_logp, w_entropy;
   };
@@ -469,8 +469,8 @@ class PpoLearner {
 
   void allocate_workspaces() {
     const auto C = static_cast<std::size_t>(cfg_.gradient_chunks);
-    chunk_cache_.assign(C * static_cast<std::size_t>(nets_), nn::Mlp::Cache{});
-    critic_cache_.assign(C, nn::Mlp::Cache{});
+    chunk_cache_.assign(2 * C * static_cast<std::size_t>(nets_), nn::Mlp::Cache{});
+    critic_cache_.assign(2 * C, nn::Mlp::Cache{});
     work_.assign(C, ChunkWork{});
     critic_dy_.assign(C, Matrix());
     chunk_grads_.assign(C, Vector::Zero(theta_.size()));
@@ -620,15 +620,20 @@ class PpoLearner {
           const Index col0 = mb * M * N + N * blk.begin;
           for (Index k = 0; k < nets_; ++k) {
             const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
-            const Index off = col0 + (cfg_.share_actor ? 0 : k * Sc);
-            const Matrix& y = actor_.forward(prev.segment(k * net_params_, net_params_), x_[0].middleCols(off, n_cols),
-                                             cache(c, k));
-            if (discrete_) {
-              wk.cat.compute(y, masks_[0].middleCols(off, n_cols));
-              wk.cat.log_prob(act_[0].segment(off, n_cols), logp_prev_.segment(off, n_cols));
-            } else {
-              nn::Gaussian::log_prob(y, prev.segment(log_std_offset(k), cfg_.action_dim),
-                                     act_cont_[0].middleCols(off, n_cols), logp_prev_.segment(off, n_cols));
+            const Index off0 = col0 + (cfg_.share_actor ? 0 : k * Sc);
+            const Index bs = column_block(n_cols);
+            for (Index j0 = 0; j0 < n_cols; j0 += bs) {
+              const Index nb = std::min(bs, n_cols - j0), off = off0 + j0;
+              const Matrix& y = actor_.forward(prev.segment(k * net_params_, net_params_),
+                                               x_[0].middleCols(off, nb), cache(c, k, nb < bs));
+              if (discrete_) {
+                nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
+                cat.compute(y, masks_[0].middleCols(off, nb));
+                cat.log_prob(act_[0].segment(off, nb), logp_prev_.segment(off, nb));
+              } else {
+                nn::Gaussian::log_prob(y, prev.segment(log_std_offset(k), cfg_.action_dim),
+                                       act_cont_[0].middleCols(off, nb), logp_prev_.segment(off, nb));
+              }
             }
           }
         }
@@ -647,7 +652,17 @@ class PpoLearner {
     return max_abs;
   }
 
-  nn::Mlp::Cache& cache(Index c, Index k) { return chunk_cache_[static_cast<std::size_t>(c * nets_ + k)]; }
+  /// Actor cache of chunk c, net k: one for full column blocks, one for the shorter last block
+  /// (an Mlp cache reallocates when its batch size changes).
+  nn::Mlp::Cache& cache(Index c, Index k, bool tail) {
+    return chunk_cache_[static_cast<std::size_t>(2 * (c * nets_ + k) + (tail ? 1 : 0))];
+  }
+  /// Columns per fused forward → loss → backward step: the Mlp's column block, so a block's
+  /// activations are still in L2 when its backward runs (docs/algorithms/remappo.md#speed).
+  [[nodiscard]] Index column_block(Index n_cols) const noexcept {
+    const Index b = actor_.batch_block();
+    return b == 0 || b >= n_cols ? std::max<Index>(n_cols, 1) : b;
+  }
 
   /// Gradient of chunk c of minibatch mb (epoch ep) into chunk_grads_[c].
   void actor_chunk(int ep, int mb, Index c) {
@@ -665,51 +680,59 @@ class PpoLearner {
     for (Index k = 0; k < nets_; ++k) {
       const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
       const Index local0 = cfg_.share_actor ? 0 : k * Sc;
-      const Index off = col0 + local0;
       const auto theta_k = theta_.segment(k * net_params_, net_params_);
-      const Matrix& y = actor_.forward(theta_k, x_[uep].middleCols(off, n_cols), cache(c, k));
-      auto lp = wk.logp.head(n_cols);
-      auto h = wk.entropy.head(n_cols);
-      auto w_lp = wk.w_logp.head(n_cols);
-      auto w_h = wk.w_entropy.head(n_cols);
-      auto dy = wk.dy.middleCols(local0, n_cols);
-      dy.setZero();
       const auto log_std = theta_.segment(log_std_offset(k), discrete_ ? 0 : cfg_.action_dim);
-      if (discrete_) {
-        wk.cat.compute(y, masks_[uep].middleCols(off, n_cols));
-        wk.cat.log_prob(act_[uep].segment(off, n_cols), lp);
-        wk.cat.entropy(h);
-      } else {
-        nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, n_cols), lp);
-        h.setConstant(nn::Gaussian::entropy(log_std));
-      }
       float w_h_sum = 0.0f;
-      for (Index j = 0; j < n_cols; ++j) {
-        const Index col = off + j;
-        if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
-          w_lp(j) = 0.0f;
-          w_h(j) = 0.0f;
-          continue;
+      // Forward, loss and backward one column block at a time (the block's activations stay in
+      // cache); dθ accumulates block by block in column order, as one whole-chunk backward would.
+      const Index bs = column_block(n_cols);
+      for (Index j0 = 0; j0 < n_cols; j0 += bs) {
+        const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
+        nn::Mlp::Cache& cc = cache(c, k, nb < bs);
+        const Matrix& y = actor_.forward(theta_k, x_[uep].middleCols(off, nb), cc);
+        auto lp = wk.logp.segment(local0 + j0, nb);
+        auto h = wk.entropy.segment(local0 + j0, nb);
+        auto w_lp = wk.w_logp.segment(local0 + j0, nb);
+        auto w_h = wk.w_entropy.segment(local0 + j0, nb);
+        auto dy = wk.dy.middleCols(local0 + j0, nb);
+        dy.setZero();
+        nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
+        if (discrete_) {
+          cat.compute(y, masks_[uep].middleCols(off, nb));
+          cat.log_prob(act_[uep].segment(off, nb), lp);
+          cat.entropy(h);
+        } else {
+          nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, nb), lp);
+          h.setConstant(nn::Gaussian::entropy(log_std));
         }
-        const float lo = logp_old_[uep](col);
-        const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
-        // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product.
-        const float r = ImportanceRatio::ratio(lp(j), lo, lf);
-        const SurrogateTerm<float> term = clipped_surrogate(r, adv_perm_[uep](col), eps);
-        w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
-        w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
-        w_h_sum += w_h(j);
-        accumulate_stats(st, term, r, lp(j), lo, h(j), eps);
+        for (Index j = 0; j < nb; ++j) {
+          const Index col = off + j;
+          if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
+            w_lp(j) = 0.0f;
+            w_h(j) = 0.0f;
+            continue;
+          }
+          const float lo = logp_old_[uep](col);
+          const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
+          // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product.
+          const float r = ImportanceRatio::ratio(lp(j), lo, lf);
+          const SurrogateTerm<float> term = clipped_surrogate(r, adv_perm_[uep](col), eps);
+          w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
+          w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
+          w_h_sum += w_h(j);
+          accumulate_stats(st, term, r, lp(j), lo, h(j), eps);
+        }
+        if (discrete_) {
+          cat.log_prob_grad(act_[uep].segment(off, nb), w_lp, dy);
+          if (ent != 0.0f) cat.entropy_grad(w_h, dy);
+        } else {
+          auto dlog_std = g.segment(log_std_offset(k), cfg_.action_dim);
+          nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, nb), w_lp, dy, dlog_std);
+        }
+        actor_.backward(theta_k, cc, dy, g.segment(k * net_params_, net_params_));
       }
-      if (discrete_) {
-        wk.cat.log_prob_grad(act_[uep].segment(off, n_cols), w_lp, dy);
-        if (ent != 0.0f) wk.cat.entropy_grad(w_h, dy);
-      } else {
-        auto dlog_std = g.segment(log_std_offset(k), cfg_.action_dim);
-        nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, n_cols), w_lp, dy, dlog_std);
-        if (ent != 0.0f) nn::Gaussian::entropy_grad(log_std, w_h_sum, dlog_std);
-      }
-      actor_.backward(theta_k, cache(c, k), dy, g.segment(k * net_params_, net_params_));
+      if (!discrete_ && ent != 0.0f)
+        nn::Gaussian::entropy_grad(log_std, w_h_sum, g.segment(log_std_offset(k), cfg_.action_dim));
     }
     chunk_stats_[uc] = st;
   }
@@ -735,20 +758,27 @@ class PpoLearner {
     const auto eps = static_cast<float>(cfg_.value_clip_eps);
     Vector& grad = critic_chunk_grads_[uc];
     grad.setZero();
-    Matrix& dy = critic_dy_[uc];
-    const Matrix& v = critic_.forward(critic_theta_, critic_x_[uep].middleCols(off, n_cols), critic_cache_[uc]);
+    Matrix& dy_all = critic_dy_[uc];
     double loss = 0.0;
-    for (Index j = 0; j < n_cols; ++j) {
-      const Index col = off + j;
-      if (!critic_active_[uep](col)) {
-        dy(0, j) = 0.0f;
-        continue;
+    const Index bs = critic_.batch_block() == 0 || critic_.batch_block() >= n_cols ? std::max<Index>(n_cols, 1)
+                                                                                  : critic_.batch_block();
+    for (Index j0 = 0; j0 < n_cols; j0 += bs) {  // fused per column block, as actor_chunk
+      const Index nb = std::min(bs, n_cols - j0);
+      nn::Mlp::Cache& cc = critic_cache_[2 * uc + (nb < bs ? 1 : 0)];
+      const Matrix& v = critic_.forward(critic_theta_, critic_x_[uep].middleCols(off + j0, nb), cc);
+      auto dy = dy_all.middleCols(j0, nb);
+      for (Index j = 0; j < nb; ++j) {
+        const Index col = off + j0 + j;
+        if (!critic_active_[uep](col)) {
+          dy(0, j) = 0.0f;
+          continue;
+        }
+        const ValueTerm<float> term = clipped_value_loss(v(0, j), vold_perm_[uep](col), ret_perm_[uep](col), eps);
+        dy(0, j) = term.dloss_dv * w;
+        loss += term.loss;
       }
-      const ValueTerm<float> term = clipped_value_loss(v(0, j), vold_perm_[uep](col), ret_perm_[uep](col), eps);
-      dy(0, j) = term.dloss_dv * w;
-      loss += term.loss;
+      critic_.backward(critic_theta_, cc, dy, grad);
     }
-    critic_.backward(critic_theta_, critic_cache_[uc], dy, grad);
     chunk_stats_[uc].loss = loss;
   }
 

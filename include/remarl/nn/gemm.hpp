@@ -5,10 +5,20 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <type_traits>
 #include <utility>
 
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
+#include "remarl/detail/sgemm_avx512.hpp"
+
+/// Define REMARL_NN_EIGEN_GEMM to route every float product through Eigen's kernel even when the
+/// AVX-512 kernel of remarl/detail/sgemm_avx512.hpp is available (for comparisons).
+#if REMARL_HAS_SGEMM_AVX512 && !defined(REMARL_NN_EIGEN_GEMM)
+#define REMARL_NN_OWN_SGEMM 1
+#else
+#define REMARL_NN_OWN_SGEMM 0
+#endif
 
 namespace remarl::nn::detail {
 
@@ -34,10 +44,20 @@ class GemmBlocking : public Eigen::internal::level3_blocking<T, T> {
   }
 };
 
+/// True when `gemm` runs an m-row float product on remarl's AVX-512 kernel (rows >= 16: below
+/// that, a 32-row register tile would be mostly padding and Eigen's kernel is used).
+template <class T>
+[[nodiscard]] constexpr bool uses_own_sgemm(Index m) noexcept {
+  return REMARL_NN_OWN_SGEMM && std::is_same_v<T, float> && m >= 16;
+}
+
 /// Workspace sizes needed by `gemm` for an m × n × k product: {A panel, B panel}.
 template <class T>
 [[nodiscard]] std::pair<Index, Index> gemm_workspace(Index m, Index n, Index k) {
   if (m == 0 || n == 0 || k == 0) return {0, 0};
+#if REMARL_NN_OWN_SGEMM
+  if (uses_own_sgemm<T>(m)) return {remarl::detail::sgemm_workspace(m, k), 0};
+#endif
   GemmBlocking<T> blocking(m, n, k);
   return {blocking.size_a(), blocking.size_b()};
 }
@@ -46,6 +66,8 @@ template <class T>
 /// op(B) k × n stored in `LhsOrder` / `RhsOrder` (Eigen::ColMajor or Eigen::RowMajor) with
 /// leading dimensions lda / ldb. `work_a` / `work_b` hold `size_a` / `size_b` >=
 /// `gemm_workspace(m, n, k)` elements, aligned as Eigen's allocator aligns. Single-threaded.
+/// float products with m >= 16 run on remarl's AVX-512 kernel when the compiler targets AVX-512
+/// (remarl/detail/sgemm_avx512.hpp; docs/nn.md#gemm-kernel), everything else on Eigen's.
 // GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics
 // (_mm256_undefined_pd) when Eigen's double-precision packing is inlined here (GCC PR 105593).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -57,6 +79,19 @@ template <class T, int LhsOrder, int RhsOrder>
 void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
           T alpha, T* work_a, Index size_a, T* work_b, Index size_b) {
   if (m == 0 || n == 0 || k == 0) return;
+#if REMARL_NN_OWN_SGEMM
+  if constexpr (std::is_same_v<T, float>) {
+    if (uses_own_sgemm<T>(m)) {
+      REMARL_CHECK(remarl::detail::sgemm_workspace(m, k) <= size_a,
+                   "remarl::nn::detail::gemm: packing workspace too small (", size_a, " vs ",
+                   remarl::detail::sgemm_workspace(m, k), ") for a ", m, " x ", n, " x ", k,
+                   " product. This is a remarl bug; please report it");
+      remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor,
+                            c, ldc, alpha, work_a);
+      return;
+    }
+  }
+#endif
   GemmBlocking<T> blocking(m, n, k);
   // Internal invariant (one comparison per product): the caller sized the workspaces with
   // gemm_workspace for this shape.

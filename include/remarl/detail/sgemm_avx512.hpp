@@ -1,0 +1,191 @@
+// remarl/detail/sgemm_avx512.hpp — float GEMM micro-kernel for AVX-512 (private; used by nn/gemm.hpp).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_DETAIL_SGEMM_AVX512_HPP
+#define REMARL_DETAIL_SGEMM_AVX512_HPP
+
+#include <algorithm>
+#include <cstdint>
+
+#include "remarl/core/types.hpp"
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#define REMARL_HAS_SGEMM_AVX512 1
+#else
+#define REMARL_HAS_SGEMM_AVX512 0
+#endif
+
+namespace remarl::detail {
+
+/// Goto-style single-threaded float GEMM, C (col-major, m × n) += alpha · A · op(B), written
+/// for the shapes of a network layer on one column block (docs/nn.md#gemm-kernel):
+/// m = output features (>= 16), k = input features or samples, n = samples or features.
+///
+/// Why it exists: Eigen 3.4's AVX-512 kernel keeps a 48 × 4 tile of C in registers (12 of 32
+/// vector registers), which caps it near 70 % of the FMA peak on this project's 128-wide layers;
+/// this kernel keeps a 32 × 12 tile (24 accumulators) and reads B without packing it (a 12-column
+/// panel of B is at most kc × 12 floats and stays in L1 across the m-panels), so it removes
+/// Eigen's B-packing pass as well. A is packed into 32-row panels (zero-padded), so any m works.
+/// Measured against Eigen on the same shapes in benchmarks/nn (`BM_Gemm/*`).
+///
+/// Layouts: A is column-major (`a_row_major` false: A(i, p) = a[i + p·lda]) or row-major
+/// (A(i, p) = a[i·lda + p]); B is column-major (B(p, j) = b[p + j·ldb]) or row-major
+/// (B(p, j) = b[p·ldb + j]). `work` holds `sgemm_workspace(m, k)` floats (any alignment).
+/// Summation order is fixed by the shape (k is summed in order within each kc block), so
+/// results are deterministic and independent of the data pointers' alignment.
+inline constexpr Index kSgemmMr = 32;  ///< rows of the register tile (two 16-float vectors)
+inline constexpr Index kSgemmNr = 12;  ///< columns of the register tile
+inline constexpr Index kSgemmKc = 256; ///< depth block (A panel 32 × 256 floats = 32 KiB)
+inline constexpr Index kSgemmMc = 256; ///< row block (A block 256 × 256 floats = 256 KiB, in L2)
+
+/// Floats of packing workspace `sgemm` needs for an m × k A operand.
+[[nodiscard]] inline Index sgemm_workspace(Index m, Index k) noexcept {
+  const Index mc = std::min(m, kSgemmMc);
+  const Index kc = std::min(k, kSgemmKc);
+  return ((mc + kSgemmMr - 1) / kSgemmMr) * kSgemmMr * kc;
+}
+
+#if REMARL_HAS_SGEMM_AVX512
+
+namespace sgemm_impl {
+
+/// Packs rows [i0, i0 + mc) × depth [p0, p0 + kc) of A into panels of 32 rows: panel q holds
+/// dst[q·32·kc + p·32 + r] = A(i0 + 32q + r, p0 + p), rows beyond m are zero.
+inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0, Index mc, Index p0,
+                   Index kc, float* dst) {
+  for (Index q = 0; q * kSgemmMr < mc; ++q) {
+    const Index r0 = i0 + q * kSgemmMr;
+    const Index rows = std::min(kSgemmMr, m - r0);
+    float* d = dst + q * kSgemmMr * kc;
+    if (!row_major) {
+      const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
+      const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF)
+                           : rows > 16 ? __mmask16((1u << (rows - 16)) - 1u)
+                                       : __mmask16(0);
+      for (Index p = 0; p < kc; ++p) {
+        const float* s = a + r0 + (p0 + p) * lda;
+        _mm512_storeu_ps(d + p * kSgemmMr, _mm512_maskz_loadu_ps(m0, s));
+        _mm512_storeu_ps(d + p * kSgemmMr + 16, _mm512_maskz_loadu_ps(m1, s + 16));
+      }
+    } else {
+      // Row-major A: one 16-lane gather per half panel and depth step (rows lda apart).
+      const __m512i idx = _mm512_mullo_epi32(
+          _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+          _mm512_set1_epi32(static_cast<int>(lda)));
+      const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
+      const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF)
+                           : rows > 16 ? __mmask16((1u << (rows - 16)) - 1u)
+                                       : __mmask16(0);
+      const float* s0 = a + r0 * lda + p0;
+      const float* s1 = rows > 16 ? s0 + 16 * lda : s0;
+      for (Index p = 0; p < kc; ++p) {
+        _mm512_storeu_ps(d + p * kSgemmMr,
+                        _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m0, idx, s0 + p, 4));
+        _mm512_storeu_ps(d + p * kSgemmMr + 16,
+                        m1 ? _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m1, idx, s1 + p, 4)
+                           : _mm512_setzero_ps());
+      }
+    }
+  }
+}
+
+/// C(0:rows, 0:N) += alpha · Apanel · B(0:kc, 0:N) for one 32-row A panel (packed, zero-padded)
+/// and N <= 12 columns of B read in place. `mask1` masks rows 16..31 of the tile (rows 0..15
+/// use mask0); a tile with rows <= 16 skips the second vector entirely (kTwo = false).
+template <int N, bool kTwo, bool kBRowMajor>
+inline void micro(Index kc, const float* __restrict ap, const float* __restrict b, Index ldb, float* c,
+                  Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1) {
+  __m512 acc0[N], acc1[N];
+  for (int j = 0; j < N; ++j) {
+    acc0[j] = _mm512_setzero_ps();
+    acc1[j] = _mm512_setzero_ps();
+  }
+  // Column pointers for a column-major B (a row-major B steps one row of ldb per p).
+  const float* bc[N];
+  for (int j = 0; j < N; ++j) bc[j] = kBRowMajor ? b + j : b + j * ldb;
+#pragma GCC unroll 4
+  for (Index p = 0; p < kc; ++p) {
+    const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
+    const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
+    const Index off = kBRowMajor ? p * ldb : p;
+    for (int j = 0; j < N; ++j) {
+      const __m512 bj = _mm512_set1_ps(bc[j][off]);
+      acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
+      if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
+    }
+  }
+  const __m512 va = _mm512_set1_ps(alpha);
+  for (int j = 0; j < N; ++j) {
+    float* cj = c + j * ldc;
+    _mm512_mask_storeu_ps(cj, mask0, _mm512_fmadd_ps(va, acc0[j], _mm512_maskz_loadu_ps(mask0, cj)));
+    if constexpr (kTwo)
+      _mm512_mask_storeu_ps(cj + 16, mask1,
+                            _mm512_fmadd_ps(va, acc1[j], _mm512_maskz_loadu_ps(mask1, cj + 16)));
+  }
+}
+
+template <bool kTwo, bool kBRowMajor>
+inline void micro_n(Index n, Index kc, const float* ap, const float* b, Index ldb, float* c, Index ldc,
+                    float alpha, __mmask16 mask0, __mmask16 mask1) {
+  switch (n) {
+#define REMARL_SGEMM_CASE(N)                                                                   \
+  case N:                                                                                     \
+    micro<N, kTwo, kBRowMajor>(kc, ap, b, ldb, c, ldc, alpha, mask0, mask1);                  \
+    break;
+    REMARL_SGEMM_CASE(1) REMARL_SGEMM_CASE(2) REMARL_SGEMM_CASE(3) REMARL_SGEMM_CASE(4)
+    REMARL_SGEMM_CASE(5) REMARL_SGEMM_CASE(6) REMARL_SGEMM_CASE(7) REMARL_SGEMM_CASE(8)
+    REMARL_SGEMM_CASE(9) REMARL_SGEMM_CASE(10) REMARL_SGEMM_CASE(11) REMARL_SGEMM_CASE(12)
+#undef REMARL_SGEMM_CASE
+    default: break;
+  }
+}
+
+template <bool kBRowMajor>
+inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
+                Index ldb, float* c, Index ldc, float alpha, float* work) {
+  for (Index p0 = 0; p0 < k; p0 += kSgemmKc) {
+    const Index kc = std::min(kSgemmKc, k - p0);
+    const float* bp = kBRowMajor ? b + p0 * ldb : b + p0;
+    for (Index i0 = 0; i0 < m; i0 += kSgemmMc) {
+      const Index mc = std::min(kSgemmMc, m - i0);
+      pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
+      for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
+        const Index nr = std::min(kSgemmNr, n - j0);
+        const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
+        for (Index q = 0; q * kSgemmMr < mc; ++q) {
+          const Index r0 = q * kSgemmMr;
+          const Index rows = std::min(kSgemmMr, mc - r0);
+          float* cq = c + (i0 + r0) + j0 * ldc;
+          const float* ap = work + q * kSgemmMr * kc;
+          const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
+          if (rows > 16) {
+            const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF) : __mmask16((1u << (rows - 16)) - 1u);
+            if (nr == kSgemmNr)
+              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, ldb, cq, ldc, alpha, m0, m1);
+            else
+              micro_n<true, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, m1);
+          } else {
+            micro_n<false, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, 0);
+          }
+        }
+      }
+    }
+  }
+}
+
+}  // namespace sgemm_impl
+
+/// C += alpha · A · B (see the comment at kSgemmMr). `work` must hold sgemm_workspace(m, k)
+/// floats.
+inline void sgemm(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
+                  Index ldb, bool b_row_major, float* c, Index ldc, float alpha, float* work) {
+  if (m <= 0 || n <= 0 || k <= 0) return;
+  if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work);
+  else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work);
+}
+
+#endif  // REMARL_HAS_SGEMM_AVX512
+
+}  // namespace remarl::detail
+
+#endif  // REMARL_DETAIL_SGEMM_AVX512_HPP
