@@ -515,6 +515,17 @@ class PpoLearner {
     team_rewards_.setZero(cfg_.num_envs, cfg_.num_steps);
   }
 
+  static constexpr Index kPrefetchAhead = 8;
+  /// Software prefetch of n floats from p (a hint: no effect on results).
+  static void prefetch(const Scalar* p, Index n) noexcept {
+#if defined(__GNUC__)
+    for (Index i = 0; i < n; i += 64 / static_cast<Index>(sizeof(Scalar))) __builtin_prefetch(p + i);
+#else
+    (void)p;
+    (void)n;
+#endif
+  }
+
   /// GAE, permutations and the per-epoch minibatch layout (once per iteration).
   void prepare() {
     const RolloutBuffer& b = *batch_;
@@ -549,6 +560,13 @@ class PpoLearner {
           const Index Sc = blk.end - blk.begin;
           for (Index q = blk.begin; q < blk.end; ++q) {
             const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
+            // The gather is bound by the latency of its random reads: fetch a later sample's
+            // observations (and state) while this one is copied.
+            if (q + kPrefetchAhead < blk.end) {
+              const Index s2 = perm[static_cast<std::size_t>(mb * M + q + kPrefetchAhead)];
+              prefetch(b.observations.col(s2 * N).data(), N * cfg_.obs_dim);
+              if (!per_agent_values()) prefetch(b.states.col(s2).data(), b.states.rows());
+            }
             for (Index i = 0; i < N; ++i) {
               const Index src = s * N + i;  // buffer column of (sample s, agent i)
               const Index dst = mb * M * N + N * blk.begin + i * Sc + (q - blk.begin);

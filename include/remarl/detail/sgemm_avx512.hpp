@@ -89,12 +89,21 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
   }
 }
 
-/// C(0:rows, 0:N) += alpha · Apanel · B(0:kc, 0:N) for one 32-row A panel (packed, zero-padded)
-/// and N <= 12 columns of B read in place. `mask1` masks rows 16..31 of the tile (rows 0..15
-/// use mask0); a tile with rows <= 16 skips the second vector entirely (kTwo = false).
+/// How one micro tile is written back (pointers already offset to the tile).
+struct TileStore {
+  bool load_c;        ///< add the current C (accumulate) instead of overwriting it
+  const float* bias;  ///< per-row bias added, or null
+  bool relu;          ///< C = max(C, 0) after the bias (NaN propagates, as std::max(x, 0))
+  const float* gate;  ///< C = C where gate > 0 else 0 (ReLU backward), or null
+  Index ldgate;
+};
+
+/// C(0:rows, 0:N) (+)= alpha · Apanel · B(0:kc, 0:N) for one 32-row A panel (packed,
+/// zero-padded) and N <= 12 columns of B read in place. `mask1` masks rows 16..31 of the tile
+/// (rows 0..15 use mask0); a tile with rows <= 16 skips the second vector (kTwo = false).
 template <int N, bool kTwo, bool kBRowMajor>
-inline void micro(Index kc, const float* __restrict ap, const float* __restrict b, Index ldb, float* c,
-                  Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1) {
+inline void micro(Index kc, const float* __restrict ap, Index lda, const float* __restrict b, Index ldb, float* c,
+                  Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   __m512 acc0[N], acc1[N];
   for (int j = 0; j < N; ++j) {
     acc0[j] = _mm512_setzero_ps();
@@ -105,8 +114,10 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
   for (int j = 0; j < N; ++j) bc[j] = kBRowMajor ? b + j : b + j * ldb;
 #pragma GCC unroll 4
   for (Index p = 0; p < kc; ++p) {
-    const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
-    const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
+    // A is a packed panel (lda = 32) or read in place from a column-major A (lda = its leading
+    // dimension); masked loads never touch rows beyond m.
+    const __m512 a0 = _mm512_maskz_loadu_ps(mask0, ap + p * lda);
+    const __m512 a1 = kTwo ? _mm512_maskz_loadu_ps(mask1, ap + p * lda + 16) : _mm512_setzero_ps();
     const Index off = kBRowMajor ? p * ldb : p;
     for (int j = 0; j < N; ++j) {
       const __m512 bj = _mm512_set1_ps(bc[j][off]);
@@ -114,23 +125,32 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
       if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
     }
   }
-  const __m512 va = _mm512_set1_ps(alpha);
+  const __m512 va = _mm512_set1_ps(alpha), zero = _mm512_setzero_ps();
+  const __m512 bias0 = st.bias != nullptr ? _mm512_maskz_loadu_ps(mask0, st.bias) : zero;
+  const __m512 bias1 = kTwo && st.bias != nullptr ? _mm512_maskz_loadu_ps(mask1, st.bias + 16) : zero;
+  auto finish = [&](__m512 acc, __m512 bias, __mmask16 mask, float* cj, const float* gj) {
+    __m512 v = _mm512_mul_ps(va, acc);
+    if (st.load_c) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(mask, cj));
+    if (st.bias != nullptr) v = _mm512_add_ps(v, bias);
+    if (st.relu) v = _mm512_max_ps(zero, v);  // second operand returned for NaN: propagates
+    if (gj != nullptr) v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(_mm512_maskz_loadu_ps(mask, gj), zero, _CMP_GT_OQ), v);
+    _mm512_mask_storeu_ps(cj, mask, v);
+  };
   for (int j = 0; j < N; ++j) {
     float* cj = c + j * ldc;
-    _mm512_mask_storeu_ps(cj, mask0, _mm512_fmadd_ps(va, acc0[j], _mm512_maskz_loadu_ps(mask0, cj)));
-    if constexpr (kTwo)
-      _mm512_mask_storeu_ps(cj + 16, mask1,
-                            _mm512_fmadd_ps(va, acc1[j], _mm512_maskz_loadu_ps(mask1, cj + 16)));
+    const float* gj = st.gate != nullptr ? st.gate + j * st.ldgate : nullptr;
+    finish(acc0[j], bias0, mask0, cj, gj);
+    if constexpr (kTwo) finish(acc1[j], bias1, mask1, cj + 16, gj != nullptr ? gj + 16 : nullptr);
   }
 }
 
 template <bool kTwo, bool kBRowMajor>
-inline void micro_n(Index n, Index kc, const float* ap, const float* b, Index ldb, float* c, Index ldc,
-                    float alpha, __mmask16 mask0, __mmask16 mask1) {
+inline void micro_n(Index n, Index kc, const float* ap, Index lda, const float* b, Index ldb, float* c, Index ldc,
+                    float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   switch (n) {
 #define REMARL_SGEMM_CASE(N)                                                                   \
   case N:                                                                                     \
-    micro<N, kTwo, kBRowMajor>(kc, ap, b, ldb, c, ldc, alpha, mask0, mask1);                  \
+    micro<N, kTwo, kBRowMajor>(kc, ap, lda, b, ldb, c, ldc, alpha, mask0, mask1, st);         \
     break;
     REMARL_SGEMM_CASE(1) REMARL_SGEMM_CASE(2) REMARL_SGEMM_CASE(3) REMARL_SGEMM_CASE(4)
     REMARL_SGEMM_CASE(5) REMARL_SGEMM_CASE(6) REMARL_SGEMM_CASE(7) REMARL_SGEMM_CASE(8)
@@ -140,15 +160,35 @@ inline void micro_n(Index n, Index kc, const float* ap, const float* b, Index ld
   }
 }
 
+}  // namespace sgemm_impl
+
+/// What `sgemm` does with the product P = alpha · A · B when it writes C:
+/// C = (accumulate ? C : 0) + P + bias · 1ᵀ; then C = max(C, 0) if relu; then C = C where
+/// gate > 0, else 0 (gate: m × n, column-major, leading dimension ldgate). The default is plain
+/// C += P. Fusing the bias and ReLU (forward) or the ReLU mask (backward) into the store saves
+/// the separate passes over C and the zeroing of C (docs/nn.md#gemm-kernel).
+struct SgemmEpilogue {
+  bool accumulate = true;
+  const float* bias = nullptr;
+  bool relu = false;
+  const float* gate = nullptr;
+  Index ldgate = 0;
+};
+
+namespace sgemm_impl {
+
 template <bool kBRowMajor>
 inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
-                Index ldb, float* c, Index ldc, float alpha, float* work) {
+                Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep) {
   for (Index p0 = 0; p0 < k; p0 += kSgemmKc) {
     const Index kc = std::min(kSgemmKc, k - p0);
+    const bool first = p0 == 0, last = p0 + kc >= k;
     const float* bp = kBRowMajor ? b + p0 * ldb : b + p0;
     for (Index i0 = 0; i0 < m; i0 += kSgemmMc) {
       const Index mc = std::min(kSgemmMc, m - i0);
-      pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
+      // A column-major A is read in place (its 32-row panels are contiguous per depth step); a
+      // row-major A is packed into 32-row panels first.
+      if (a_row_major) pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
         const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
@@ -156,16 +196,22 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
           float* cq = c + (i0 + r0) + j0 * ldc;
-          const float* ap = work + q * kSgemmMr * kc;
+          const float* ap = a_row_major ? work + q * kSgemmMr * kc : a + (i0 + r0) + p0 * lda;
+          const Index ap_ld = a_row_major ? kSgemmMr : lda;
+          const TileStore st{.load_c = ep.accumulate || !first,
+                             .bias = first && ep.bias != nullptr ? ep.bias + i0 + r0 : nullptr,
+                             .relu = last && ep.relu,
+                             .gate = last && ep.gate != nullptr ? ep.gate + (i0 + r0) + j0 * ep.ldgate : nullptr,
+                             .ldgate = ep.ldgate};
           const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
           if (rows > 16) {
             const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF) : __mmask16((1u << (rows - 16)) - 1u);
             if (nr == kSgemmNr)
-              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, ldb, cq, ldc, alpha, m0, m1);
+              micro<kSgemmNr, true, kBRowMajor>(kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, m1, st);
             else
-              micro_n<true, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, m1);
+              micro_n<true, kBRowMajor>(nr, kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, m1, st);
           } else {
-            micro_n<false, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, 0);
+            micro_n<false, kBRowMajor>(nr, kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, 0, st);
           }
         }
       }
@@ -175,13 +221,25 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
 
 }  // namespace sgemm_impl
 
-/// C += alpha · A · B (see the comment at kSgemmMr). `work` must hold sgemm_workspace(m, k)
-/// floats.
+/// C (+)= alpha · A · B with the epilogue `ep` (see SgemmEpilogue and the comment at kSgemmMr).
+/// `work` must hold sgemm_workspace(m, k) floats.
 inline void sgemm(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
-                  Index ldb, bool b_row_major, float* c, Index ldc, float alpha, float* work) {
-  if (m <= 0 || n <= 0 || k <= 0) return;
-  if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work);
-  else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work);
+                  Index ldb, bool b_row_major, float* c, Index ldc, float alpha, float* work,
+                  const SgemmEpilogue& ep = {}) {
+  if (m <= 0 || n <= 0) return;
+  if (k <= 0) {  // empty product: the epilogue still applies to C
+    if (!ep.accumulate || ep.bias != nullptr || ep.relu || ep.gate != nullptr)
+      for (Index j = 0; j < n; ++j)
+        for (Index i = 0; i < m; ++i) {
+          float v = (ep.accumulate ? c[i + j * ldc] : 0.0f) + (ep.bias != nullptr ? ep.bias[i] : 0.0f);
+          if (ep.relu) v = v < 0.0f ? 0.0f : v;
+          if (ep.gate != nullptr && !(ep.gate[i + j * ep.ldgate] > 0.0f)) v = 0.0f;
+          c[i + j * ldc] = v;
+        }
+    return;
+  }
+  if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep);
+  else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep);
 }
 
 #endif  // REMARL_HAS_SGEMM_AVX512

@@ -109,6 +109,21 @@ void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ld
 #pragma GCC diagnostic pop
 #endif
 
+#if REMARL_NN_OWN_SGEMM
+/// C = epilogue(alpha · op(A) · op(B)) on remarl's AVX-512 kernel (remarl::detail::SgemmEpilogue:
+/// overwrite or accumulate, per-row bias, ReLU, ReLU-backward gate). Only for shapes with
+/// uses_own_sgemm<float>(m); `work_a` as for `gemm`.
+template <int LhsOrder, int RhsOrder>
+void gemm_fused(Index m, Index n, Index k, const float* a, Index lda, const float* b, Index ldb, float* c,
+                Index ldc, const remarl::detail::SgemmEpilogue& ep, float* work_a, Index size_a) {
+  REMARL_CHECK(uses_own_sgemm<float>(m) && remarl::detail::sgemm_workspace(m, k) <= size_a,
+               "remarl::nn::detail::gemm_fused: a ", m, " x ", n, " x ", k, " product with workspace ", size_a,
+               " cannot run fused. This is a remarl bug; please report it");
+  remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor, c, ldc,
+                        1.0f, work_a, ep);
+}
+#endif
+
 }  // namespace remarl::nn::detail
 
 #endif  // REMARL_NN_GEMM_HPP

@@ -7,6 +7,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -115,12 +116,25 @@ class BasicMlp {
       if (!((x0.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
         check_finite(x, "remarl::Mlp::forward", "input x");
       for (Index l = 0; l < num_layers(); ++l) {
-        // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
         auto a = cache.act[l + 1].middleCols(c0, nc);
+        const Scalar* a_prev = cache.act[l].data() + c0 * in(l);
+#if REMARL_NN_OWN_SGEMM
+        if constexpr (std::is_same_v<Scalar, float>) {
+          if (detail::uses_own_sgemm<float>(out(l)) && activation(l) != Activation::kTanh) {
+            // a_l = f(W_l a_{l-1} + b_l) in one pass: bias and ReLU fused into the kernel's store.
+            detail::gemm_fused<Eigen::ColMajor, Eigen::ColMajor>(
+                out(l), nc, in(l), theta.data() + offsets_[l], out(l), a_prev, in(l), a.data(), out(l),
+                {.accumulate = false, .bias = theta.data() + offsets_[l] + out(l) * in(l),
+                 .relu = activation(l) == Activation::kRelu},
+                cache.pack_a.data(), cache.pack_a.size());
+            continue;
+          }
+        }
+#endif
+        // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
         a.colwise() = bias(l, theta);
-        gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), nc, in(l), theta.data() + offsets_[l], out(l),
-                                               cache.act[l].data() + c0 * in(l), in(l), a.data(), out(l),
-                                               cache);
+        gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), nc, in(l), theta.data() + offsets_[l], out(l), a_prev,
+                                               in(l), a.data(), out(l), cache);
         detail::activate(a, activation(l));
       }
     }
@@ -148,6 +162,7 @@ class BasicMlp {
     const Index block = block_for(batch);
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
+      bool gated = false;  // grad[l] already holds ∂L/∂z_l (the ReLU mask was fused into the GEMM)
       for (Index l = last; l >= 0; --l) {
         // g_l = ∂L/∂z_l = (∂L/∂a_l) ⊙ f'(z_l), with ∂L/∂a_last = dy. An identity output layer
         // uses dy in place (no copy).
@@ -160,14 +175,30 @@ class BasicMlp {
           auto gl = cache.grad[l].leftCols(nc);  // block-sized workspace: stays in cache
           if (l == last) gl = dy.middleCols(c0, nc);
           const auto al = cache.act[l + 1].middleCols(c0, nc);
-          detail::activation_backward(gl, al, activation(l));
+          if (!gated) detail::activation_backward(gl, al, activation(l));
           g = gl.data();
+          gated = false;
         }
         const StridedMap gmap(g, out(l), nc, Eigen::OuterStride<>(ldg));
         accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, dtheta);
         // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
         if (l == 0 && dx == nullptr) continue;
         auto t = l > 0 ? cache.grad[l - 1].leftCols(nc) : dx->middleCols(c0, nc);
+#if REMARL_NN_OWN_SGEMM
+        if constexpr (std::is_same_v<Scalar, float>) {
+          if (detail::uses_own_sgemm<float>(in(l))) {
+            // Overwrites t (no zeroing); for a ReLU hidden layer also applies its mask, so the
+            // next iteration's g_{l-1} = (W_lᵀ g_l) ⊙ [a_{l-1} > 0] needs no separate pass.
+            const bool gate = l > 0 && hidden_ == Activation::kRelu;
+            detail::gemm_fused<Eigen::RowMajor, Eigen::ColMajor>(
+                in(l), nc, out(l), theta.data() + offsets_[l], out(l), g, ldg, t.data(), in(l),
+                {.accumulate = false, .gate = gate ? cache.act[l].data() + c0 * in(l) : nullptr, .ldgate = in(l)},
+                cache.pack_a.data(), cache.pack_a.size());
+            gated = gate;
+            continue;
+          }
+        }
+#endif
         t.setZero();
         gemm<Eigen::RowMajor, Eigen::ColMajor>(in(l), nc, out(l), theta.data() + offsets_[l], out(l), g,
                                                ldg, t.data(), in(l), cache);
