@@ -7,8 +7,10 @@
 #endif
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <vector>
 
+#include "remarl/detail/sgemm_avx512.hpp"
 #include "remarl/nn.hpp"
 
 namespace {
@@ -129,6 +131,51 @@ void BM_EigenGemmSquare(benchmark::State& state) {
   state.counters["GFLOP/s"] = benchmark::Counter(2.0 * n * n * n * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+/// One layer product of a 512-column block, on Eigen's kernel (kernel:0) or remarl's AVX-512
+/// kernel (kernel:1, when built for AVX-512; otherwise the case reports an error):
+/// shape:0 forward Y += W X (m = out, k = in), shape:1 input gradient dX += Wᵀ G (W row-major
+/// view), shape:2 weight gradient dW += G Xᵀ (k = columns). range(2) = out = in, range(3) = columns.
+void BM_LayerGemm(benchmark::State& state) {
+  const int shape = static_cast<int>(state.range(0));
+  const bool own = state.range(1) != 0;
+  const Index f = state.range(2), cols = state.range(3);
+  const Index m = f, n = shape == 2 ? f : cols, k = shape == 2 ? cols : f;
+  const Matrix w = Matrix::Random(f, f), x = Matrix::Random(f, cols);
+  Matrix y = Matrix::Zero(f, cols), dw = Matrix::Zero(f, f);
+  const auto [sa, sb] = nn::detail::eigen_gemm_workspace<float>(m, n, k);
+  Vector wa(std::max<Index>(sa, remarl::detail::sgemm_workspace(m, k))), wb(std::max<Index>(sb, 1));
+#if !REMARL_HAS_SGEMM_AVX512
+  if (own) {
+    state.SkipWithError("built without AVX-512: remarl's kernel is not compiled in");
+    return;
+  }
+#endif
+  for (auto _ : state) {
+    if (own) {
+#if REMARL_HAS_SGEMM_AVX512
+      if (shape == 0) remarl::detail::sgemm(m, n, k, w.data(), f, false, x.data(), f, false, y.data(), f, 1.f, wa.data());
+      if (shape == 1) remarl::detail::sgemm(m, n, k, w.data(), f, true, x.data(), f, false, y.data(), f, 1.f, wa.data());
+      if (shape == 2) remarl::detail::sgemm(m, n, k, y.data(), f, false, x.data(), f, true, dw.data(), f, 1.f, wa.data());
+#endif
+    } else {
+      using nn::detail::eigen_gemm;
+      if (shape == 0)
+        eigen_gemm<float, Eigen::ColMajor, Eigen::ColMajor>(m, n, k, w.data(), f, x.data(), f, y.data(), f, 1.f,
+                                                            wa.data(), wa.size(), wb.data(), wb.size());
+      if (shape == 1)
+        eigen_gemm<float, Eigen::RowMajor, Eigen::ColMajor>(m, n, k, w.data(), f, x.data(), f, y.data(), f, 1.f,
+                                                            wa.data(), wa.size(), wb.data(), wb.size());
+      if (shape == 2)
+        eigen_gemm<float, Eigen::ColMajor, Eigen::RowMajor>(m, n, k, y.data(), f, x.data(), f, dw.data(), f, 1.f,
+                                                            wa.data(), wa.size(), wb.data(), wb.size());
+    }
+    benchmark::DoNotOptimize(y.data());
+    benchmark::DoNotOptimize(dw.data());
+  }
+  state.counters["GFLOP/s"] =
+      benchmark::Counter(2.0 * static_cast<double>(m * n * k) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 /// Adam step on 50k parameters (items = parameters updated).
 void BM_Adam(benchmark::State& state) {
   const Index n = state.range(0);
@@ -179,5 +226,9 @@ BENCHMARK(BM_MlpForwardBackward)
 BENCHMARK(BM_MlpForwardBackwardDx)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PlainEigenGemm)->Arg(4096)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EigenGemmSquare)->Arg(512)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LayerGemm)
+    ->ArgNames({"shape", "kernel", "features", "cols"})
+    ->ArgsProduct({{0, 1, 2}, {0, 1}, {128}, {512}})
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Adam)->Arg(50000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CategoricalHead)->Arg(8192)->Unit(benchmark::kMillisecond);

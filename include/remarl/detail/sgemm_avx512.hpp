@@ -102,7 +102,7 @@ struct TileStore {
 /// zero-padded) and N <= 12 columns of B read in place. `mask1` masks rows 16..31 of the tile
 /// (rows 0..15 use mask0); a tile with rows <= 16 skips the second vector (kTwo = false).
 template <int N, bool kTwo, bool kBRowMajor>
-inline void micro(Index kc, const float* __restrict ap, Index lda, const float* __restrict b, Index ldb, float* c,
+inline void micro(Index kc, const float* __restrict ap, const float* __restrict b, Index ldb, float* c,
                   Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   __m512 acc0[N], acc1[N];
   for (int j = 0; j < N; ++j) {
@@ -114,10 +114,8 @@ inline void micro(Index kc, const float* __restrict ap, Index lda, const float* 
   for (int j = 0; j < N; ++j) bc[j] = kBRowMajor ? b + j : b + j * ldb;
 #pragma GCC unroll 4
   for (Index p = 0; p < kc; ++p) {
-    // A is a packed panel (lda = 32) or read in place from a column-major A (lda = its leading
-    // dimension); masked loads never touch rows beyond m.
-    const __m512 a0 = _mm512_maskz_loadu_ps(mask0, ap + p * lda);
-    const __m512 a1 = kTwo ? _mm512_maskz_loadu_ps(mask1, ap + p * lda + 16) : _mm512_setzero_ps();
+    const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
+    const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
     const Index off = kBRowMajor ? p * ldb : p;
     for (int j = 0; j < N; ++j) {
       const __m512 bj = _mm512_set1_ps(bc[j][off]);
@@ -145,12 +143,12 @@ inline void micro(Index kc, const float* __restrict ap, Index lda, const float* 
 }
 
 template <bool kTwo, bool kBRowMajor>
-inline void micro_n(Index n, Index kc, const float* ap, Index lda, const float* b, Index ldb, float* c, Index ldc,
+inline void micro_n(Index n, Index kc, const float* ap, const float* b, Index ldb, float* c, Index ldc,
                     float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   switch (n) {
 #define REMARL_SGEMM_CASE(N)                                                                   \
   case N:                                                                                     \
-    micro<N, kTwo, kBRowMajor>(kc, ap, lda, b, ldb, c, ldc, alpha, mask0, mask1, st);         \
+    micro<N, kTwo, kBRowMajor>(kc, ap, b, ldb, c, ldc, alpha, mask0, mask1, st);         \
     break;
     REMARL_SGEMM_CASE(1) REMARL_SGEMM_CASE(2) REMARL_SGEMM_CASE(3) REMARL_SGEMM_CASE(4)
     REMARL_SGEMM_CASE(5) REMARL_SGEMM_CASE(6) REMARL_SGEMM_CASE(7) REMARL_SGEMM_CASE(8)
@@ -180,24 +178,34 @@ namespace sgemm_impl {
 template <bool kBRowMajor>
 inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
                 Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep) {
+  alignas(64) float bpanel[kBRowMajor ? kSgemmKc * kSgemmNr + 16 : 1];
   for (Index p0 = 0; p0 < k; p0 += kSgemmKc) {
     const Index kc = std::min(kSgemmKc, k - p0);
     const bool first = p0 == 0, last = p0 + kc >= k;
     const float* bp = kBRowMajor ? b + p0 * ldb : b + p0;
     for (Index i0 = 0; i0 < m; i0 += kSgemmMc) {
       const Index mc = std::min(kSgemmMc, m - i0);
-      // A column-major A is read in place (its 32-row panels are contiguous per depth step); a
-      // row-major A is packed into 32-row panels first.
-      if (a_row_major) pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
+      // A is always packed: read in place, a column-major A's panel steps lda floats per depth
+      // step, and with lda = 128 its 256 cache lines fall into 8 L1 sets (measured 2x slower).
+      pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
         const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
+        Index bld = ldb;
+        if constexpr (kBRowMajor) {
+          // A row-major B's panel is nr floats per depth step, ldb apart: with ldb = 128 its lines
+          // fall into 8 L1 sets, so copy it into a contiguous kc × 12 panel (reused by every A panel).
+          const __mmask16 nmask = static_cast<__mmask16>((1u << nr) - 1u);
+          for (Index p = 0; p < kc; ++p)
+            _mm512_mask_storeu_ps(bpanel + p * kSgemmNr, nmask, _mm512_maskz_loadu_ps(nmask, bj + p * ldb));
+          bj = bpanel;
+          bld = kSgemmNr;
+        }
         for (Index q = 0; q * kSgemmMr < mc; ++q) {
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
           float* cq = c + (i0 + r0) + j0 * ldc;
-          const float* ap = a_row_major ? work + q * kSgemmMr * kc : a + (i0 + r0) + p0 * lda;
-          const Index ap_ld = a_row_major ? kSgemmMr : lda;
+          const float* ap = work + q * kSgemmMr * kc;
           const TileStore st{.load_c = ep.accumulate || !first,
                              .bias = first && ep.bias != nullptr ? ep.bias + i0 + r0 : nullptr,
                              .relu = last && ep.relu,
@@ -207,11 +215,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           if (rows > 16) {
             const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF) : __mmask16((1u << (rows - 16)) - 1u);
             if (nr == kSgemmNr)
-              micro<kSgemmNr, true, kBRowMajor>(kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, m1, st);
+              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, bld, cq, ldc, alpha, m0, m1, st);
             else
-              micro_n<true, kBRowMajor>(nr, kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, m1, st);
+              micro_n<true, kBRowMajor>(nr, kc, ap, bj, bld, cq, ldc, alpha, m0, m1, st);
           } else {
-            micro_n<false, kBRowMajor>(nr, kc, ap, ap_ld, bj, ldb, cq, ldc, alpha, m0, 0, st);
+            micro_n<false, kBRowMajor>(nr, kc, ap, bj, bld, cq, ldc, alpha, m0, 0, st);
           }
         }
       }

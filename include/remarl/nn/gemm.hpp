@@ -51,6 +51,14 @@ template <class T>
   return REMARL_NN_OWN_SGEMM && std::is_same_v<T, float> && m >= 16;
 }
 
+/// Workspace sizes needed by `eigen_gemm` for an m × n × k product: {A panel, B panel}.
+template <class T>
+[[nodiscard]] std::pair<Index, Index> eigen_gemm_workspace(Index m, Index n, Index k) {
+  if (m == 0 || n == 0 || k == 0) return {0, 0};
+  GemmBlocking<T> blocking(m, n, k);
+  return {blocking.size_a(), blocking.size_b()};
+}
+
 /// Workspace sizes needed by `gemm` for an m × n × k product: {A panel, B panel}.
 template <class T>
 [[nodiscard]] std::pair<Index, Index> gemm_workspace(Index m, Index n, Index k) {
@@ -58,8 +66,34 @@ template <class T>
 #if REMARL_NN_OWN_SGEMM
   if (uses_own_sgemm<T>(m)) return {remarl::detail::sgemm_workspace(m, k), 0};
 #endif
+  return eigen_gemm_workspace<T>(m, n, k);
+}
+
+// GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics
+// (_mm256_undefined_pd) when Eigen's double-precision packing is inlined here (GCC PR 105593).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+/// The same product on Eigen's kernel always (what `gemm` runs for double, m < 16 or without
+/// AVX-512); workspaces sized by `eigen_gemm_workspace`.
+template <class T, int LhsOrder, int RhsOrder>
+void eigen_gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
+                T alpha, T* work_a, Index size_a, T* work_b, Index size_b) {
+  if (m == 0 || n == 0 || k == 0) return;
   GemmBlocking<T> blocking(m, n, k);
-  return {blocking.size_a(), blocking.size_b()};
+  // Internal invariant (one comparison per product): the caller sized the workspaces with
+  // eigen_gemm_workspace (or gemm_workspace, for the shapes gemm sends here).
+  REMARL_CHECK(blocking.size_a() <= size_a && blocking.size_b() <= size_b,
+               "remarl::nn::detail::gemm: packing workspace too small (", size_a, ", ", size_b, " vs ",
+               blocking.size_a(), ", ", blocking.size_b(), ") for a ", m, " x ", n, " x ", k,
+               " product. This is a remarl bug; please report it");
+  blocking.set_buffers(work_a, work_b);
+  Eigen::internal::general_matrix_matrix_product<Index, T, LhsOrder, false, T, RhsOrder, false,
+                                                 Eigen::ColMajor, 1>::run(m, n, k, a, lda, b, ldb, c,
+                                                                          1, ldc, alpha, blocking,
+                                                                          nullptr);
 }
 
 /// C += alpha · op(A) · op(B), with C m × n column-major (leading dimension ldc), op(A) m × k and
@@ -68,13 +102,6 @@ template <class T>
 /// `gemm_workspace(m, n, k)` elements, aligned as Eigen's allocator aligns. Single-threaded.
 /// float products with m >= 16 run on remarl's AVX-512 kernel when the compiler targets AVX-512
 /// (remarl/detail/sgemm_avx512.hpp; docs/nn.md#gemm-kernel), everything else on Eigen's.
-// GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics
-// (_mm256_undefined_pd) when Eigen's double-precision packing is inlined here (GCC PR 105593).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#endif
 template <class T, int LhsOrder, int RhsOrder>
 void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
           T alpha, T* work_a, Index size_a, T* work_b, Index size_b) {
@@ -92,18 +119,7 @@ void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ld
     }
   }
 #endif
-  GemmBlocking<T> blocking(m, n, k);
-  // Internal invariant (one comparison per product): the caller sized the workspaces with
-  // gemm_workspace for this shape.
-  REMARL_CHECK(blocking.size_a() <= size_a && blocking.size_b() <= size_b,
-               "remarl::nn::detail::gemm: packing workspace too small (", size_a, ", ", size_b, " vs ",
-               blocking.size_a(), ", ", blocking.size_b(), ") for a ", m, " x ", n, " x ", k,
-               " product. This is a remarl bug; please report it");
-  blocking.set_buffers(work_a, work_b);
-  Eigen::internal::general_matrix_matrix_product<Index, T, LhsOrder, false, T, RhsOrder, false,
-                                                 Eigen::ColMajor, 1>::run(m, n, k, a, lda, b, ldb, c,
-                                                                          1, ldc, alpha, blocking,
-                                                                          nullptr);
+  eigen_gemm<T, LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc, alpha, work_a, size_a, work_b, size_b);
 }
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
