@@ -195,9 +195,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
         if constexpr (kBRowMajor) {
           // A row-major B's panel is nr floats per depth step, ldb apart: with ldb = 128 its lines
           // fall into 8 L1 sets, so copy it into a contiguous kc × 12 panel (reused by every A panel).
+          // (Full 16-float stores 12 apart: each overwrites the previous one's 4 padding floats;
+          // bpanel has 16 floats of slack.)
           const __mmask16 nmask = static_cast<__mmask16>((1u << nr) - 1u);
           for (Index p = 0; p < kc; ++p)
-            _mm512_mask_storeu_ps(bpanel + p * kSgemmNr, nmask, _mm512_maskz_loadu_ps(nmask, bj + p * ldb));
+            _mm512_storeu_ps(bpanel + p * kSgemmNr, _mm512_maskz_loadu_ps(nmask, bj + p * ldb));
           bj = bpanel;
           bld = kSgemmNr;
         }

@@ -44,11 +44,12 @@ class GemmBlocking : public Eigen::internal::level3_blocking<T, T> {
   }
 };
 
-/// True when `gemm` runs an m-row float product on remarl's AVX-512 kernel (rows >= 16: below
-/// that, a 32-row register tile would be mostly padding and Eigen's kernel is used).
+/// True when `gemm` runs an m-row float product on remarl's AVX-512 kernel. Below 8 rows a
+/// 16-row register tile is mostly padding and Eigen's kernel is faster (m = 1: 12 vs 6 GFLOP/s;
+/// m = 9: 50 vs 56, one run).
 template <class T>
 [[nodiscard]] constexpr bool uses_own_sgemm(Index m) noexcept {
-  return REMARL_NN_OWN_SGEMM && std::is_same_v<T, float> && m >= 16;
+  return REMARL_NN_OWN_SGEMM && std::is_same_v<T, float> && m >= 8;
 }
 
 /// Workspace sizes needed by `eigen_gemm` for an m × n × k product: {A panel, B panel}.
