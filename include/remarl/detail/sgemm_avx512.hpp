@@ -49,6 +49,33 @@ inline constexpr Index kSgemmMc = 256; ///< row block (A block 256 × 256 floats
 
 namespace sgemm_impl {
 
+/// In-register transpose of a 16 × 16 float block: on return r[j] holds what was column j.
+inline void transpose16(__m512 r[16]) {
+  // 1) 32-bit interleave of row pairs, 2) 64-bit interleave: x[4g + c] holds, in 128-bit lane L,
+  // column 4L + c of rows 4g..4g+3; 3) a 4 × 4 transpose of 128-bit lanes per c.
+  __m512 t[16], x[16];
+  for (int g = 0; g < 4; ++g) {
+    const __m512 lo01 = _mm512_unpacklo_ps(r[4 * g], r[4 * g + 1]), hi01 = _mm512_unpackhi_ps(r[4 * g], r[4 * g + 1]);
+    const __m512 lo23 = _mm512_unpacklo_ps(r[4 * g + 2], r[4 * g + 3]),
+                 hi23 = _mm512_unpackhi_ps(r[4 * g + 2], r[4 * g + 3]);
+    t[4 * g + 0] = _mm512_castpd_ps(_mm512_unpacklo_pd(_mm512_castps_pd(lo01), _mm512_castps_pd(lo23)));
+    t[4 * g + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(_mm512_castps_pd(lo01), _mm512_castps_pd(lo23)));
+    t[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(_mm512_castps_pd(hi01), _mm512_castps_pd(hi23)));
+    t[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(_mm512_castps_pd(hi01), _mm512_castps_pd(hi23)));
+  }
+  for (int c = 0; c < 4; ++c) {
+    const __m512 p0 = _mm512_shuffle_f32x4(t[c], t[4 + c], _MM_SHUFFLE(1, 0, 1, 0));
+    const __m512 p1 = _mm512_shuffle_f32x4(t[c], t[4 + c], _MM_SHUFFLE(3, 2, 3, 2));
+    const __m512 p2 = _mm512_shuffle_f32x4(t[8 + c], t[12 + c], _MM_SHUFFLE(1, 0, 1, 0));
+    const __m512 p3 = _mm512_shuffle_f32x4(t[8 + c], t[12 + c], _MM_SHUFFLE(3, 2, 3, 2));
+    x[c] = _mm512_shuffle_f32x4(p0, p2, _MM_SHUFFLE(2, 0, 2, 0));       // lane 0: column c
+    x[4 + c] = _mm512_shuffle_f32x4(p0, p2, _MM_SHUFFLE(3, 1, 3, 1));   // column 4 + c
+    x[8 + c] = _mm512_shuffle_f32x4(p1, p3, _MM_SHUFFLE(2, 0, 2, 0));   // column 8 + c
+    x[12 + c] = _mm512_shuffle_f32x4(p1, p3, _MM_SHUFFLE(3, 1, 3, 1));  // column 12 + c
+  }
+  for (int j = 0; j < 16; ++j) r[j] = x[j];
+}
+
 /// Packs rows [i0, i0 + mc) × depth [p0, p0 + kc) of A into panels of 32 rows: panel q holds
 /// dst[q·32·kc + p·32 + r] = A(i0 + 32q + r, p0 + p), rows beyond m are zero.
 inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0, Index mc, Index p0,
@@ -68,22 +95,19 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
         _mm512_storeu_ps(d + p * kSgemmMr + 16, _mm512_maskz_loadu_ps(m1, s + 16));
       }
     } else {
-      // Row-major A: one 16-lane gather per half panel and depth step (rows lda apart).
-      const __m512i idx = _mm512_mullo_epi32(
-          _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
-          _mm512_set1_epi32(static_cast<int>(lda)));
-      const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
-      const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF)
-                           : rows > 16 ? __mmask16((1u << (rows - 16)) - 1u)
-                                       : __mmask16(0);
-      const float* s0 = a + r0 * lda + p0;
-      const float* s1 = rows > 16 ? s0 + 16 * lda : s0;
-      for (Index p = 0; p < kc; ++p) {
-        _mm512_storeu_ps(d + p * kSgemmMr,
-                        _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m0, idx, s0 + p, 4));
-        _mm512_storeu_ps(d + p * kSgemmMr + 16,
-                        m1 ? _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m1, idx, s1 + p, 4)
-                           : _mm512_setzero_ps());
+      // Row-major A: 16 × 16 blocks (16 rows, 16 depth steps) loaded row by row and transposed in
+      // registers; rows beyond m load as zero.
+      for (Index h = 0; h < 2; ++h) {
+        const Index rh = std::min<Index>(16, std::max<Index>(0, rows - 16 * h));
+        for (Index pb = 0; pb < kc; pb += 16) {
+          const Index np = std::min<Index>(16, kc - pb);
+          const __mmask16 pm = np >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << np) - 1u);
+          __m512 r[16];
+          for (Index i = 0; i < 16; ++i)
+            r[i] = i < rh ? _mm512_maskz_loadu_ps(pm, a + (r0 + 16 * h + i) * lda + p0 + pb) : _mm512_setzero_ps();
+          transpose16(r);
+          for (Index j = 0; j < np; ++j) _mm512_storeu_ps(d + (pb + j) * kSgemmMr + 16 * h, r[j]);
+        }
       }
     }
   }

@@ -53,7 +53,6 @@ class BasicMlp {
     std::vector<Matrix> act;   ///< act[0] = copy of the input, act[l+1] = output of layer l
     std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l) of one column block
     Matrix dw_t;               ///< scratch for a transposed weight gradient (layers with out < in)
-    std::vector<Matrix> w_t;   ///< W_lᵀ of the last backward (column-major), for the ∂L/∂x GEMMs
     Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
     Index batch = -1;          ///< batch size of the last forward (-1: none yet)
     Index sized_for = -1;      ///< batch size the buffers are sized for
@@ -161,15 +160,6 @@ class BasicMlp {
     const Index batch = cache.batch;
     if (dx != nullptr && (dx->rows() != input_size() || dx->cols() != batch)) dx->resize(input_size(), batch);
     const Index block = block_for(batch);
-#if REMARL_NN_OWN_SGEMM
-    // The ∂L/∂x products read W_lᵀ: transposed once per call here instead of gathered by every
-    // column block's packing.
-    if constexpr (std::is_same_v<Scalar, float>) {
-      if (cache.w_t.size() != static_cast<std::size_t>(num_layers())) cache.w_t.assign(static_cast<std::size_t>(num_layers()), Matrix());
-      for (Index l = (dx != nullptr ? 0 : 1); l < num_layers(); ++l)
-        if (detail::uses_own_sgemm<float>(in(l))) cache.w_t[static_cast<std::size_t>(l)] = weight(l, theta).transpose();
-    }
-#endif
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
       bool gated = false;  // grad[l] already holds ∂L/∂z_l (the ReLU mask was fused into the GEMM)
@@ -200,8 +190,8 @@ class BasicMlp {
             // Overwrites t (no zeroing); for a ReLU hidden layer also applies its mask, so the
             // next iteration's g_{l-1} = (W_lᵀ g_l) ⊙ [a_{l-1} > 0] needs no separate pass.
             const bool gate = l > 0 && hidden_ == Activation::kRelu;
-            detail::gemm_fused<Eigen::ColMajor, Eigen::ColMajor>(
-                in(l), nc, out(l), cache.w_t[static_cast<std::size_t>(l)].data(), in(l), g, ldg, t.data(), in(l),
+            detail::gemm_fused<Eigen::RowMajor, Eigen::ColMajor>(
+                in(l), nc, out(l), theta.data() + offsets_[l], out(l), g, ldg, t.data(), in(l),
                 {.accumulate = false, .gate = gate ? cache.act[l].data() + c0 * in(l) : nullptr, .ldgate = in(l)},
                 cache.pack_a.data(), cache.pack_a.size());
             gated = gate;
