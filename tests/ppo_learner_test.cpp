@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include "alloc_counter.hpp"
@@ -394,4 +395,37 @@ TEST_CASE("ReMappo update allocates nothing after warm-up", "[unit][algo][no-mal
   algo.learner().set_batch(buf);
   algo.update();
   CHECK(scope.count() == 0);
+}
+
+TEST_CASE("set_critic_iteration puts a restored learner back on the critic's lr schedule", "[unit][algo]") {
+  // A runs 3 iterations; B is a fresh learner given A's State, critic parameters and critic Adam
+  // state. The critic's annealed lr depends on its update count, which State does not carry:
+  // only with set_critic_iteration(3) does B's next update equal A's.
+  remarl::Mappo a(small_config());
+  remarl::RolloutBuffer buf(a.learner().rollout_spec());
+  for (int it = 0; it < 3; ++it) {
+    collect(a.learner(), buf, -1, 20 + static_cast<std::uint64_t>(it));
+    a.learner().set_batch(buf);
+    a.update();
+  }
+  REQUIRE(a.learner().critic_iteration() == 3);
+  auto restored = [&](bool set) {
+    auto b = std::make_unique<remarl::Mappo>(small_config());
+    b->learner().restore(a.learner().state());
+    b->learner().critic_parameters() = a.learner().critic_parameters();
+    b->learner().critic_optimizer().restore(a.learner().critic_optimizer().state());
+    if (set) b->learner().set_critic_iteration(a.learner().critic_iteration());
+    return b;
+  };
+  auto with = restored(true), without = restored(false);
+  collect(a.learner(), buf, -1, 30);
+  for (remarl::Mappo* m : {&a, with.get(), without.get()}) {
+    m->learner().set_batch(buf);
+    m->update();
+  }
+  CHECK(same(with->learner().critic_parameters(), a.learner().critic_parameters()));
+  CHECK(same(with->learner().actor_parameters(), a.learner().actor_parameters()));
+  CHECK_FALSE(same(without->learner().critic_parameters(), a.learner().critic_parameters()));
+  CHECK_THROWS_WITH(a.learner().set_critic_iteration(-1),
+                    Catch::Contains("set_critic_iteration") && Catch::Contains(">= 0"));
 }

@@ -17,17 +17,6 @@ namespace {
 
 using remarl::Index;
 
-// Uses a `set_critic_iteration(n)` setter when the learner has one (dependent, so SFINAE-able).
-template <class L>
-bool try_set_critic_iteration(L& l, std::int64_t n) {
-  if constexpr (requires { l.set_critic_iteration(n); }) {
-    l.set_critic_iteration(n);
-    return true;
-  } else {
-    return false;
-  }
-}
-
 /// One seed of a PPO-family learner on batched SMAX copies.
 ///
 /// Resume: SMAX does not expose its copies' internal state, and OnPolicyRunner's per-copy
@@ -83,7 +72,6 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     const remarl::EpisodeStats ep = runner_->collect(ppo, *buffer_);
     ppo.set_batch(*buffer_);
     const auto& r = learner_->update();
-    ++critic_updates_;
     remarl::UpdateReport u;
     u.env_steps = ep.env_steps;
     // Actor: every level runs epochs x minibatches gradient steps; critic: once per iteration.
@@ -172,7 +160,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     w.put(p + "critic_adam_m", critic_opt.state().m);
     w.put(p + "critic_adam_v", critic_opt.state().v);
     w.put(p + "critic_adam_step", critic_opt.state().step);
-    w.put(p + "critic_iteration", critic_updates_);
+    w.put(p + "critic_iteration", learner_->learner().critic_iteration());
   }
 
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
@@ -203,23 +191,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
  private:
   using Learner = remarl::Recursion<remarl::Dynamic, remarl::PpoLearner>;
 
-  // PpoLearner keeps its critic's iteration counter (which drives the critic's lr annealing)
-  // private and only advances it in end_update(); a resumed learner reaches the checkpoint's
-  // count by running that many throw-away critic updates (their parameters are overwritten by
-  // the checkpoint right after). Without annealing the counter has no effect and is skipped.
-  void fast_forward_critic(std::int64_t n) {
-    auto& ppo = learner_->learner();
-    if (!try_set_critic_iteration(ppo, n)) {
-      if (ppo.config().anneal_lr) {
-        ppo.set_batch(*buffer_);
-        for (std::int64_t i = 0; i < n; ++i) {
-          ppo.begin_update();
-          (void)ppo.end_update();
-        }
-      }
-    }
-    critic_updates_ = n;
-  }
+  // The critic's update count (its lr annealing) lives outside PpoLearner::State.
+  void fast_forward_critic(std::int64_t n) { learner_->learner().set_critic_iteration(n); }
 
   remarl::ThreadPool pool_;
   std::string map_;
@@ -228,7 +201,6 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<remarl::RolloutBuffer> buffer_;
   std::unique_ptr<remarl::OnPolicyRunner<remarl::envs::Smax>> runner_;
   int levels_ = 1, epochs_ = 1, minibatches_ = 1;
-  std::int64_t critic_updates_ = 0;  // end_update() calls so far (mirrors the learner's counter)
 };
 
 std::vector<SettingSpec> ppo_settings() {

@@ -426,6 +426,14 @@ class PpoLearner {
   [[nodiscard]] Index num_actor_networks() const noexcept { return nets_; }
   /// Iterations completed (actor updates; restored per level).
   [[nodiscard]] std::int64_t iteration() const noexcept { return iteration_; }
+  /// Critic updates completed (one per `end_update`); drives the critic's lr annealing. Not part
+  /// of `State` (a recursion level never touches the critic), so a checkpoint stores it
+  /// separately and a resumed learner sets it back with `set_critic_iteration`.
+  [[nodiscard]] std::int64_t critic_iteration() const noexcept { return critic_iteration_; }
+  void set_critic_iteration(std::int64_t n) {
+    REMARL_CHECK(n >= 0, "remarl::PpoLearner::set_critic_iteration: n = ", n, ", expected >= 0");
+    critic_iteration_ = n;
+  }
   /// The sample permutation of epoch `ep` of the current iteration (valid after begin_update):
   /// minibatch mb holds samples perm[mb·M, (mb+1)·M), sample s = t·num_envs + e.
   [[nodiscard]] const std::vector<Index>& permutation(int ep) const { return perms_.at(static_cast<std::size_t>(ep)); }
