@@ -516,6 +516,7 @@ class PpoLearner {
     vold_perm_.assign(E, Vector::Zero(vcols));
     critic_active_.assign(E, Flags::Ones(vcols));
     mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    mb_flags_.assign(E, Flags::Zero(mb_samples() * N_));
     critic_mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
     logp_prev_.setZero(cols);
     logp_prev_buf_.setZero(cols);
@@ -537,7 +538,7 @@ class PpoLearner {
   /// GAE, permutations and the per-epoch minibatch layout (once per iteration).
   void prepare() {
     const RolloutBuffer& b = *batch_;
-    const Index T = cfg_.num_steps, E = cfg_.num_envs, N = N_, S = samples(), M = mb_samples();
+    const Index T = cfg_.num_steps, E = cfg_.num_envs, N = N_, S = samples();
     const GaeParams gp{.gamma = cfg_.gamma, .lambda = cfg_.gae_lambda};
     if (per_agent_values()) {
       compute_gae(b.rewards, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_, ret_);
@@ -552,15 +553,37 @@ class PpoLearner {
       compute_gae(team_rewards_, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_,
                   ret_);
     }
-    live_columns_ = 0;
-    critic_live_ = 0;
+    // The permutations draw from one RNG stream, in epoch order; each epoch's layout is then
+    // independent of the others and runs in parallel over epochs (same result for any thread count).
     for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
-      const auto uep = static_cast<std::size_t>(ep);
-      std::vector<Index>& perm = perms_[uep];
+      std::vector<Index>& perm = perms_[static_cast<std::size_t>(ep)];
       for (Index s = 0; s < S; ++s) perm[static_cast<std::size_t>(s)] = s;
       for (Index s = S - 1; s > 0; --s)  // Fisher-Yates
         std::swap(perm[static_cast<std::size_t>(s)],
                   perm[static_cast<std::size_t>(rng_.below(static_cast<std::uint64_t>(s + 1)))]);
+    }
+    parallel_for(pool_.get(), cfg_.num_epochs, [&](Index e0, Index e1) {
+      for (Index e = e0; e < e1; ++e) layout_epoch(static_cast<int>(e));
+    });
+    live_columns_ = 0;
+    critic_live_ = 0;
+    for (std::size_t i = 0; i < mb_live_.size(); ++i) {
+      live_columns_ += mb_live_[i];
+      critic_live_ += critic_mb_live_[i];
+    }
+    live_columns_ /= cfg_.num_epochs;
+    critic_live_ /= cfg_.num_epochs;
+    base_theta_ = theta_;
+    prepared_ = true;
+  }
+
+  /// The minibatch layout of epoch ep (gathered columns, advantages normalised per minibatch).
+  void layout_epoch(int ep) {
+    const RolloutBuffer& b = *batch_;
+    const Index E = cfg_.num_envs, N = N_, M = mb_samples();
+    const auto uep = static_cast<std::size_t>(ep);
+    const std::vector<Index>& perm = perms_[uep];
+    {
       for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
         Index live = 0, critic_live = 0;
         for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
@@ -618,19 +641,14 @@ class PpoLearner {
         const Index n_mb = M * N;
         Flags& act_flags = active_[uep];
         Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
-        mb_flags_ = act_flags.segment(mb * n_mb, n_mb);
-        normalize_advantages(adv_mb, &mb_flags_);
+        Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
+        mb_flags = act_flags.segment(mb * n_mb, n_mb);
+        normalize_advantages(adv_mb, &mb_flags);
         mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] = live;
         critic_mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] =
             critic_live;
-        live_columns_ += live;
-        critic_live_ += critic_live;
       }
     }
-    live_columns_ /= cfg_.num_epochs;
-    critic_live_ /= cfg_.num_epochs;
-    base_theta_ = theta_;
-    prepared_ = true;
   }
 
   /// log π^(k−1)(a_j|o_j) over the whole batch (epoch-0 layout), then the non-self log factor
@@ -858,7 +876,7 @@ class PpoLearner {
   std::vector<Vector> logp_old_, log_factor_, adv_perm_, ret_perm_, vold_perm_;
   std::vector<Flags> active_, critic_active_;
   std::vector<Index> mb_live_, critic_mb_live_;
-  Flags mb_flags_;
+  std::vector<Flags> mb_flags_;
   Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
   // Per-chunk workspaces.
   std::vector<nn::Mlp::Cache> chunk_cache_, critic_cache_;
