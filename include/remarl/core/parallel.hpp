@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <exception>
 #include <type_traits>
@@ -89,9 +90,19 @@ class ThreadPool {
   void worker_loop(int t) {
     std::uint64_t seen = 0;
     for (;;) {
-      // Spin a little on the generation counter (cheap wake-up), then block.
+      // Spin on the generation counter for up to kSpin before blocking: callers such as a PPO
+      // update issue a run every few hundred microseconds with serial work in between, and a
+      // blocked worker must be woken through the condition variable. (Measured on the 2-vCPU VM,
+      // noisy: 2-thread PPO update 43.8 ms with 200 us of spinning vs 45.0 ms with ~4000 loads,
+      // medians of 10; benchmarks/README.md#ppo.)
       std::uint64_t g = generation_.load(std::memory_order_acquire);
-      for (int spin = 0; g == seen && spin < 4000; ++spin) g = generation_.load(std::memory_order_acquire);
+      if (g == seen) {
+        const auto until = std::chrono::steady_clock::now() + kSpin;
+        for (int spin = 1; g == seen; ++spin) {
+          g = generation_.load(std::memory_order_acquire);
+          if (spin % 256 == 0 && std::chrono::steady_clock::now() > until) break;
+        }
+      }
       if (g == seen) {
         std::unique_lock<std::mutex> lock(mutex_);
         cv_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
@@ -104,6 +115,7 @@ class ThreadPool {
     }
   }
 
+  static constexpr std::chrono::microseconds kSpin{200};
   int num_threads_;
   std::vector<std::thread> workers_;
   std::mutex mutex_, run_mutex_, error_mutex_;
