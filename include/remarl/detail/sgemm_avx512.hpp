@@ -17,16 +17,18 @@
 
 namespace remarl::detail {
 
-/// Goto-style single-threaded float GEMM, C (col-major, m × n) += alpha · A · op(B), written
-/// for the shapes of a network layer on one column block (docs/nn.md#gemm-kernel):
-/// m = output features (>= 16), k = input features or samples, n = samples or features.
+/// Goto-style single-threaded float GEMM, C (col-major, m × n) (+)= alpha · A · B, written for
+/// the shapes of a network layer on one column block (docs/nn.md#gemm-kernel): m = output or
+/// input features (nn/gemm.hpp sends m >= 8 here), k = features or samples, n = samples or features.
 ///
 /// Why it exists: Eigen 3.4's AVX-512 kernel keeps a 48 × 4 tile of C in registers (12 of 32
-/// vector registers), which caps it near 70 % of the FMA peak on this project's 128-wide layers;
-/// this kernel keeps a 32 × 12 tile (24 accumulators) and reads B without packing it (a 12-column
-/// panel of B is at most kc × 12 floats and stays in L1 across the m-panels), so it removes
-/// Eigen's B-packing pass as well. A is packed into 32-row panels (zero-padded), so any m works.
-/// Measured against Eigen on the same shapes in benchmarks/nn (`BM_Gemm/*`).
+/// vector registers) and transposes B into packed panels for every product; on this project's
+/// 128-wide layers it runs at 120-140 GFLOP/s. This kernel keeps a 32 × 12 tile (24
+/// accumulators), reads a column-major B in place (a 12-column panel is kc × 12 contiguous floats
+/// and stays in L1 across the A panels) and copies a row-major B's panel contiguous (its rows are
+/// ldb apart, which with ldb = 128 would fall into 8 L1 sets). A is packed into 32-row panels
+/// (zero-padded), so any m works. Measured against Eigen on the same shapes by
+/// `remarl-bench-nn --benchmark_filter=LayerGemm` (benchmarks/README.md#nn).
 ///
 /// Layouts: A is column-major (`a_row_major` false: A(i, p) = a[i + p·lda]) or row-major
 /// (A(i, p) = a[i·lda + p]); B is column-major (B(p, j) = b[p + j·ldb]) or row-major

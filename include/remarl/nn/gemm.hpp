@@ -101,7 +101,7 @@ void eigen_gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, In
 /// op(B) k × n stored in `LhsOrder` / `RhsOrder` (Eigen::ColMajor or Eigen::RowMajor) with
 /// leading dimensions lda / ldb. `work_a` / `work_b` hold `size_a` / `size_b` >=
 /// `gemm_workspace(m, n, k)` elements, aligned as Eigen's allocator aligns. Single-threaded.
-/// float products with m >= 16 run on remarl's AVX-512 kernel when the compiler targets AVX-512
+/// float products with m >= 8 run on remarl's AVX-512 kernel when the compiler targets AVX-512
 /// (remarl/detail/sgemm_avx512.hpp; docs/nn.md#gemm-kernel), everything else on Eigen's.
 template <class T, int LhsOrder, int RhsOrder>
 void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
