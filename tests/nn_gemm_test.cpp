@@ -2,10 +2,6 @@
 // naive double triple loop, the fused epilogues against their definitions, and the float Mlp
 // (which runs on the AVX-512 kernel when the build targets it) against the double Mlp (Eigen).
 // SPDX-License-Identifier: MIT
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#endif
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -81,7 +77,7 @@ TEST_CASE("gemm matches a naive double product for every layout and edge shape",
   // tile, depths around its 256-deep block; 1 everywhere.
   for (Index m : {1, 9, 15, 16, 17, 31, 32, 33, 64, 128, 270})
     for (Index n : {1, 11, 12, 13, 40})
-      for (Index k : {1, 9, 35, 256, 300}) {
+      for (Index k : {0, 1, 9, 35, 256, 300}) {
         check_gemm<Eigen::ColMajor, Eigen::ColMajor>(m, n, k, rng);
         check_gemm<Eigen::RowMajor, Eigen::ColMajor>(m, n, k, rng);
         check_gemm<Eigen::ColMajor, Eigen::RowMajor>(m, n, k, rng);
@@ -94,7 +90,7 @@ TEST_CASE("sgemm epilogues: overwrite, bias, ReLU and the ReLU gate as defined",
   Rng rng(8);
   for (Index m : {16, 20, 33, 128})
     for (Index n : {7, 12, 30})
-      for (Index k : {5, 128, 260}) {
+      for (Index k : {0, 5, 128, 260}) {  // k = 0: the epilogue alone
         INFO("m = " << m << ", n = " << n << ", k = " << k);
         const Stored a(m, k, false, 1, rng), b(k, n, false, 0, rng), gate(m, n, false, 0, rng);
         std::vector<float> bias(static_cast<std::size_t>(m));

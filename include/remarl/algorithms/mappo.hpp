@@ -583,71 +583,69 @@ class PpoLearner {
     const Index E = cfg_.num_envs, N = N_, M = mb_samples();
     const auto uep = static_cast<std::size_t>(ep);
     const std::vector<Index>& perm = perms_[uep];
-    {
-      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
-        Index live = 0, critic_live = 0;
-        for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
-          const Block blk = chunk(c);
-          const Index Sc = blk.end - blk.begin;
-          for (Index q = blk.begin; q < blk.end; ++q) {
-            const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
-            // The gather is bound by the latency of its random reads: fetch a later sample's
-            // observations (and state) while this one is copied.
-            if (q + kPrefetchAhead < blk.end) {
-              const Index s2 = perm[static_cast<std::size_t>(mb * M + q + kPrefetchAhead)];
-              prefetch(b.observations.col(s2 * N).data(), N * cfg_.obs_dim);
-              if (!per_agent_values()) prefetch(b.states.col(s2).data(), b.states.rows());
+    for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+      Index live = 0, critic_live = 0;
+      for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
+        const Block blk = chunk(c);
+        const Index Sc = blk.end - blk.begin;
+        for (Index q = blk.begin; q < blk.end; ++q) {
+          const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
+          // The gather is bound by the latency of its random reads: fetch a later sample's
+          // observations (and state) while this one is copied.
+          if (q + kPrefetchAhead < blk.end) {
+            const Index s2 = perm[static_cast<std::size_t>(mb * M + q + kPrefetchAhead)];
+            prefetch(b.observations.col(s2 * N).data(), N * cfg_.obs_dim);
+            if (!per_agent_values()) prefetch(b.states.col(s2).data(), b.states.rows());
+          }
+          for (Index i = 0; i < N; ++i) {
+            const Index src = s * N + i;  // buffer column of (sample s, agent i)
+            const Index dst = mb * M * N + N * blk.begin + i * Sc + (q - blk.begin);
+            src_[uep][static_cast<std::size_t>(dst)] = src;
+            x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
+            if (cfg_.share_actor) {
+              x_[uep].col(dst).tail(N).setZero();
+              x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
             }
-            for (Index i = 0; i < N; ++i) {
-              const Index src = s * N + i;  // buffer column of (sample s, agent i)
-              const Index dst = mb * M * N + N * blk.begin + i * Sc + (q - blk.begin);
-              src_[uep][static_cast<std::size_t>(dst)] = src;
-              x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
-              if (cfg_.share_actor) {
-                x_[uep].col(dst).tail(N).setZero();
-                x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
-              }
-              if (discrete_) {
-                act_[uep](dst) = b.actions(src);
-                masks_[uep].col(dst) = b.action_masks.col(src);
-              } else {
-                act_cont_[uep].col(dst) = b.continuous_actions.col(src);
-              }
-              logp_old_[uep](dst) = b.log_probs(src);
-              active_[uep](dst) = b.active(src);
-              adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
-              live += b.active(src) ? 1 : 0;
-              if (per_agent_values()) {
-                critic_x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
-                critic_x_[uep].col(dst).tail(N).setZero();
-                critic_x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
-                ret_perm_[uep](dst) = ret_(e * N + i, t);
-                vold_perm_[uep](dst) = b.values(e * N + i, t);
-                critic_active_[uep](dst) = b.active(src);
-                critic_live += b.active(src) ? 1 : 0;
-              }
+            if (discrete_) {
+              act_[uep](dst) = b.actions(src);
+              masks_[uep].col(dst) = b.action_masks.col(src);
+            } else {
+              act_cont_[uep].col(dst) = b.continuous_actions.col(src);
             }
-            if (!per_agent_values()) {
-              const Index dst = mb * M + q;
-              critic_x_[uep].col(dst) = b.states.col(s);
-              ret_perm_[uep](dst) = ret_(e, t);
-              vold_perm_[uep](dst) = b.values(e, t);
-              critic_active_[uep](dst) = 1;
-              ++critic_live;
+            logp_old_[uep](dst) = b.log_probs(src);
+            active_[uep](dst) = b.active(src);
+            adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
+            live += b.active(src) ? 1 : 0;
+            if (per_agent_values()) {
+              critic_x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
+              critic_x_[uep].col(dst).tail(N).setZero();
+              critic_x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
+              ret_perm_[uep](dst) = ret_(e * N + i, t);
+              vold_perm_[uep](dst) = b.values(e * N + i, t);
+              critic_active_[uep](dst) = b.active(src);
+              critic_live += b.active(src) ? 1 : 0;
             }
           }
+          if (!per_agent_values()) {
+            const Index dst = mb * M + q;
+            critic_x_[uep].col(dst) = b.states.col(s);
+            ret_perm_[uep](dst) = ret_(e, t);
+            vold_perm_[uep](dst) = b.values(e, t);
+            critic_active_[uep](dst) = 1;
+            ++critic_live;
+          }
         }
-        // Per-minibatch advantage normalisation over its live agent columns.
-        const Index n_mb = M * N;
-        Flags& act_flags = active_[uep];
-        Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
-        Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
-        mb_flags = act_flags.segment(mb * n_mb, n_mb);
-        normalize_advantages(adv_mb, &mb_flags);
-        mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] = live;
-        critic_mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] =
-            critic_live;
       }
+      // Per-minibatch advantage normalisation over its live agent columns.
+      const Index n_mb = M * N;
+      Flags& act_flags = active_[uep];
+      Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
+      Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
+      mb_flags = act_flags.segment(mb * n_mb, n_mb);
+      normalize_advantages(adv_mb, &mb_flags);
+      mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] = live;
+      critic_mb_live_[uep * static_cast<std::size_t>(cfg_.num_minibatches) + static_cast<std::size_t>(mb)] =
+          critic_live;
     }
   }
 
@@ -665,7 +663,7 @@ class PpoLearner {
           for (Index k = 0; k < nets_; ++k) {
             const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
             const Index off0 = col0 + (cfg_.share_actor ? 0 : k * Sc);
-            const Index bs = column_block(n_cols);
+            const Index bs = column_block(actor_, n_cols);
             for (Index j0 = 0; j0 < n_cols; j0 += bs) {
               const Index nb = std::min(bs, n_cols - j0), off = off0 + j0;
               const Matrix& y = actor_.forward(prev.segment(k * net_params_, net_params_),
@@ -701,10 +699,10 @@ class PpoLearner {
   nn::Mlp::Cache& cache(Index c, Index k, bool tail) {
     return chunk_cache_[static_cast<std::size_t>(2 * (c * nets_ + k) + (tail ? 1 : 0))];
   }
-  /// Columns per fused forward → loss → backward step: the Mlp's column block, so a block's
+  /// Columns per fused forward → loss → backward step: the network's column block, so a block's
   /// activations are still in L2 when its backward runs (docs/algorithms/remappo.md#speed).
-  [[nodiscard]] Index column_block(Index n_cols) const noexcept {
-    const Index b = actor_.batch_block();
+  [[nodiscard]] static Index column_block(const nn::Mlp& net, Index n_cols) noexcept {
+    const Index b = net.batch_block();
     return b == 0 || b >= n_cols ? std::max<Index>(n_cols, 1) : b;
   }
 
@@ -729,7 +727,7 @@ class PpoLearner {
       float w_h_sum = 0.0f;
       // Forward, loss and backward one column block at a time (the block's activations stay in
       // cache); dθ accumulates block by block in column order, as one whole-chunk backward would.
-      const Index bs = column_block(n_cols);
+      const Index bs = column_block(actor_, n_cols);
       for (Index j0 = 0; j0 < n_cols; j0 += bs) {
         const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
         nn::Mlp::Cache& cc = cache(c, k, nb < bs);
@@ -804,8 +802,7 @@ class PpoLearner {
     grad.setZero();
     Matrix& dy_all = critic_dy_[uc];
     double loss = 0.0;
-    const Index bs = critic_.batch_block() == 0 || critic_.batch_block() >= n_cols ? std::max<Index>(n_cols, 1)
-                                                                                  : critic_.batch_block();
+    const Index bs = column_block(critic_, n_cols);
     for (Index j0 = 0; j0 < n_cols; j0 += bs) {  // fused per column block, as actor_chunk
       const Index nb = std::min(bs, n_cols - j0);
       nn::Mlp::Cache& cc = critic_cache_[2 * uc + (nb < bs ? 1 : 0)];

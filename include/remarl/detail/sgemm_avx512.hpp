@@ -51,6 +51,11 @@ inline constexpr Index kSgemmMc = 256; ///< row block (A block 256 × 256 floats
 
 namespace sgemm_impl {
 
+/// Mask of the first clamp(n, 0, 16) lanes of a 16-float vector.
+[[nodiscard]] inline __mmask16 lanes(Index n) noexcept {
+  return n >= 16 ? __mmask16(0xFFFF) : n <= 0 ? __mmask16(0) : static_cast<__mmask16>((1u << n) - 1u);
+}
+
 /// In-register transpose of a 16 × 16 float block: on return r[j] holds what was column j.
 inline void transpose16(__m512 r[16]) {
   // 1) 32-bit interleave of row pairs, 2) 64-bit interleave: x[4g + c] holds, in 128-bit lane L,
@@ -87,10 +92,7 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
     const Index rows = std::min(kSgemmMr, m - r0);
     float* d = dst + q * kSgemmMr * kc;
     if (!row_major) {
-      const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
-      const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF)
-                           : rows > 16 ? __mmask16((1u << (rows - 16)) - 1u)
-                                       : __mmask16(0);
+      const __mmask16 m0 = lanes(rows), m1 = lanes(rows - 16);
       for (Index p = 0; p < kc; ++p) {
         const float* s = a + r0 + (p0 + p) * lda;
         _mm512_storeu_ps(d + p * kSgemmMr, _mm512_maskz_loadu_ps(m0, s));
@@ -103,7 +105,7 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
         const Index rh = std::min<Index>(16, std::max<Index>(0, rows - 16 * h));
         for (Index pb = 0; pb < kc; pb += 16) {
           const Index np = std::min<Index>(16, kc - pb);
-          const __mmask16 pm = np >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << np) - 1u);
+          const __mmask16 pm = lanes(np);
           __m512 r[16];
           for (Index i = 0; i < 16; ++i)
             r[i] = i < rh ? _mm512_maskz_loadu_ps(pm, a + (r0 + 16 * h + i) * lda + p0 + pb) : _mm512_setzero_ps();
@@ -223,7 +225,7 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           // fall into 8 L1 sets, so copy it into a contiguous kc × 12 panel (reused by every A panel).
           // (Full 16-float stores 12 apart: each overwrites the previous one's 4 padding floats;
           // bpanel has 16 floats of slack.)
-          const __mmask16 nmask = static_cast<__mmask16>((1u << nr) - 1u);
+          const __mmask16 nmask = lanes(nr);
           for (Index p = 0; p < kc; ++p)
             _mm512_storeu_ps(bpanel + p * kSgemmNr, _mm512_maskz_loadu_ps(nmask, bj + p * ldb));
           bj = bpanel;
@@ -239,9 +241,9 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
                              .relu = last && ep.relu,
                              .gate = last && ep.gate != nullptr ? ep.gate + (i0 + r0) + j0 * ep.ldgate : nullptr,
                              .ldgate = ep.ldgate};
-          const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1u);
+          const __mmask16 m0 = lanes(rows);
           if (rows > 16) {
-            const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF) : __mmask16((1u << (rows - 16)) - 1u);
+            const __mmask16 m1 = lanes(rows - 16);
             if (nr == kSgemmNr)
               micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, bld, cq, ldc, alpha, m0, m1, st);
             else

@@ -77,7 +77,7 @@ template <class T>
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
-/// The same product on Eigen's kernel always (what `gemm` runs for double, m < 16 or without
+/// The same product on Eigen's kernel always (what `gemm` runs for double, m < 8 or without
 /// AVX-512); workspaces sized by `eigen_gemm_workspace`.
 template <class T, int LhsOrder, int RhsOrder>
 void eigen_gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
@@ -97,6 +97,22 @@ void eigen_gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, In
                                                                           nullptr);
 }
 
+#if REMARL_NN_OWN_SGEMM
+/// C = epilogue(alpha · op(A) · op(B)) on remarl's AVX-512 kernel (remarl::detail::SgemmEpilogue:
+/// overwrite or accumulate, per-row bias, ReLU, ReLU-backward gate). Only for shapes with
+/// uses_own_sgemm<float>(m); `work_a` as for `gemm`.
+template <int LhsOrder, int RhsOrder>
+void gemm_fused(Index m, Index n, Index k, const float* a, Index lda, const float* b, Index ldb, float* c,
+                Index ldc, const remarl::detail::SgemmEpilogue& ep, float* work_a, Index size_a,
+                float alpha = 1.0f) {
+  REMARL_CHECK(uses_own_sgemm<float>(m) && remarl::detail::sgemm_workspace(m, k) <= size_a,
+               "remarl::nn::detail::gemm_fused: a ", m, " x ", n, " x ", k, " product with workspace ", size_a,
+               " cannot run fused. This is a remarl bug; please report it");
+  remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor, c, ldc,
+                        alpha, work_a, ep);
+}
+#endif
+
 /// C += alpha · op(A) · op(B), with C m × n column-major (leading dimension ldc), op(A) m × k and
 /// op(B) k × n stored in `LhsOrder` / `RhsOrder` (Eigen::ColMajor or Eigen::RowMajor) with
 /// leading dimensions lda / ldb. `work_a` / `work_b` hold `size_a` / `size_b` >=
@@ -110,12 +126,7 @@ void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ld
 #if REMARL_NN_OWN_SGEMM
   if constexpr (std::is_same_v<T, float>) {
     if (uses_own_sgemm<T>(m)) {
-      REMARL_CHECK(remarl::detail::sgemm_workspace(m, k) <= size_a,
-                   "remarl::nn::detail::gemm: packing workspace too small (", size_a, " vs ",
-                   remarl::detail::sgemm_workspace(m, k), ") for a ", m, " x ", n, " x ", k,
-                   " product. This is a remarl bug; please report it");
-      remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor,
-                            c, ldc, alpha, work_a);
+      gemm_fused<LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc, {}, work_a, size_a, alpha);  // plain C +=
       return;
     }
   }
@@ -126,20 +137,6 @@ void gemm(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ld
 #pragma GCC diagnostic pop
 #endif
 
-#if REMARL_NN_OWN_SGEMM
-/// C = epilogue(alpha · op(A) · op(B)) on remarl's AVX-512 kernel (remarl::detail::SgemmEpilogue:
-/// overwrite or accumulate, per-row bias, ReLU, ReLU-backward gate). Only for shapes with
-/// uses_own_sgemm<float>(m); `work_a` as for `gemm`.
-template <int LhsOrder, int RhsOrder>
-void gemm_fused(Index m, Index n, Index k, const float* a, Index lda, const float* b, Index ldb, float* c,
-                Index ldc, const remarl::detail::SgemmEpilogue& ep, float* work_a, Index size_a) {
-  REMARL_CHECK(uses_own_sgemm<float>(m) && remarl::detail::sgemm_workspace(m, k) <= size_a,
-               "remarl::nn::detail::gemm_fused: a ", m, " x ", n, " x ", k, " product with workspace ", size_a,
-               " cannot run fused. This is a remarl bug; please report it");
-  remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor, c, ldc,
-                        1.0f, work_a, ep);
-}
-#endif
 
 }  // namespace remarl::nn::detail
 
