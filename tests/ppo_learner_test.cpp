@@ -429,3 +429,109 @@ TEST_CASE("set_critic_iteration puts a restored learner back on the critic's lr 
   CHECK_THROWS_WITH(a.learner().set_critic_iteration(-1),
                     Catch::Contains("set_critic_iteration") && Catch::Contains(">= 0"));
 }
+
+TEST_CASE("ValueNormStats is the debiased moving average of batch moments", "[unit][algo]") {
+  remarl::ValueNormStats s;
+  CHECK(s.mu() == 0.0);
+  CHECK(s.sigma() == 1.0);  // before any batch: the identity
+  const double beta = 0.9;
+  s.update(2.0, 5.0, beta);  // one batch: exactly its moments, var = 5 - 4 = 1
+  CHECK(s.mu() == Approx(2.0).epsilon(1e-12));
+  CHECK(s.sigma() == Approx(1.0).epsilon(1e-12));
+  s.update(4.0, 17.0, beta);  // weights beta(1-beta) and (1-beta), over 1 - beta^2
+  const double w1 = beta * (1 - beta), w2 = 1 - beta, d = 1 - beta * beta;
+  const double mu = (w1 * 2.0 + w2 * 4.0) / d, msq = (w1 * 5.0 + w2 * 17.0) / d;
+  CHECK(s.mu() == Approx(mu).epsilon(1e-12));
+  CHECK(s.sigma() == Approx(std::sqrt(msq - mu * mu)).epsilon(1e-12));
+  remarl::ValueNormStats flat;
+  flat.update(3.0, 9.0, beta);  // zero variance: MAPPO's floor 1e-2 on the variance
+  CHECK(flat.sigma() == Approx(0.1).epsilon(1e-12));
+}
+
+TEST_CASE("ValueNorm: values are de-standardised and the critic learns standardised returns", "[unit][algo]") {
+  // Two iterations of MAPPO with value_norm. Iteration 2's critic update is re-done by hand from
+  // the primitives: targets standardised with the statistics after both batches (computed here
+  // from the GAE returns of both buffers), old values with the statistics after batch 1 only.
+  PpoConfig cfg = small_config();
+  cfg.value_norm = true;
+  cfg.value_norm_beta = 0.9;
+  cfg.value_clip_eps = 0.02;  // small, so the clip (where the old values enter) is active
+  remarl::Mappo mappo(cfg);
+  PpoLearner& learner = mappo.learner();
+  const Index N = 2, E = 4, T = 8, S = E * T, M = S / 2;
+  auto team_returns = [&](const remarl::RolloutBuffer& b) {
+    Matrix team(E, T), adv, ret;
+    for (Index t = 0; t < T; ++t)
+      for (Index e = 0; e < E; ++e)
+        team(e, t) = static_cast<float>((double(b.rewards(e * N, t)) + b.rewards(e * N + 1, t)) / 2.0);
+    remarl::compute_gae(team, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated,
+                        {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+    return ret;
+  };
+  auto moments = [](const Matrix& r) {
+    const double m = r.cast<double>().mean();
+    return std::pair<double, double>{m, r.cast<double>().array().square().mean()};
+  };
+  remarl::RolloutBuffer b1(learner.rollout_spec()), b2(learner.rollout_spec());
+  collect(learner, b1, -1, 40);
+  learner.set_batch(b1);
+  mappo.update();
+  const auto [m1, q1] = moments(team_returns(b1));
+  const double mu1 = m1, sigma1 = std::sqrt(std::max(q1 - m1 * m1, 1e-2));
+  CHECK(learner.value_norm_stats().mu() == Approx(mu1).epsilon(1e-6));
+  CHECK(learner.value_norm_stats().sigma() == Approx(sigma1).epsilon(1e-6));
+
+  // values() = mu + sigma * critic(state).
+  remarl::nn::Mlp critic({cfg.state_dim, 16, 16, 1});
+  remarl::nn::Mlp::Cache cc;
+  CoordinationGame game(game_config());
+  game.reset(7);
+  Vector v;
+  learner.values(game.observations(), game.state(), v);
+  const Matrix& raw = critic.forward(learner.critic_parameters(), game.state(), cc);
+  for (Index e = 0; e < E; ++e) CHECK(v(e) == Approx(mu1 + sigma1 * raw(0, e)).epsilon(1e-5));
+
+  collect(learner, b2, -1, 41);
+  Vector phi = learner.critic_parameters();
+  const Vector phi0 = phi;
+  remarl::nn::Adam cadam(phi.size(), {.lr = cfg.critic_lr, .eps = cfg.adam_eps});
+  cadam.restore(learner.critic_optimizer().state());
+  learner.set_batch(b2);
+  mappo.update();
+  const Matrix ret2 = team_returns(b2);
+  const auto [m2, q2] = moments(ret2);
+  const double w1 = 0.9 * 0.1, w2 = 0.1, d = w1 + w2;
+  const double mu2 = (w1 * m1 + w2 * m2) / d, msq2 = (w1 * q1 + w2 * q2) / d;
+  const double sigma2 = std::sqrt(std::max(msq2 - mu2 * mu2, 1e-2));
+  CHECK(learner.value_norm_stats().mu() == Approx(mu2).epsilon(1e-6));
+  const auto clr =
+      static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.critic_lr, .end = 0.0, .total_steps = 10}.at(1));
+  for (int ep = 0; ep < 2; ++ep) {
+    const auto& perm = learner.permutation(ep);
+    for (int mb = 0; mb < 2; ++mb) {
+      Matrix xs(cfg.state_dim, M), dv(1, M);
+      for (Index q = 0; q < M; ++q) xs.col(q) = b2.states.col(perm[static_cast<std::size_t>(mb * M + q)]);
+      const Matrix& out = critic.forward(phi, xs, cc);
+      for (Index q = 0; q < M; ++q) {
+        const Index s = perm[static_cast<std::size_t>(mb * M + q)], e = s % E, t = s / E;
+        const auto vold = static_cast<float>((b2.values(e, t) - mu1) / sigma1);
+        const auto target = static_cast<float>((ret2(e, t) - mu2) / sigma2);
+        dv(0, q) = remarl::clipped_value_loss(out(0, q), vold, target, 0.02f).dloss_dv * (0.5f / static_cast<float>(M));
+      }
+      Vector cgrad = Vector::Zero(phi.size());
+      critic.backward(phi, cc, dv, cgrad);
+      remarl::nn::clip_grad_norm({cgrad}, 0.5);
+      cadam.step(phi, cgrad, clr);
+    }
+  }
+  // Float rounding of the standardisation may differ in the last bit from the learner's.
+  CHECK((learner.critic_parameters() - phi).cwiseAbs().maxCoeff() < 1e-5f);
+  // Not vacuous: the standardisation is far from the identity and the update moved the critic.
+  CHECK((std::abs(mu2) > 0.05 || std::abs(sigma2 - 1.0) > 0.05));
+  CHECK((learner.critic_parameters() - phi0).cwiseAbs().maxCoeff() > 1e-4f);
+  CHECK_THROWS_WITH(learner.set_value_norm_stats({.mean = 1.0, .mean_sq = -1.0, .debias = 0.5}),
+                    Catch::Contains("set_value_norm_stats") && Catch::Contains("mean_sq >= 0"));
+  PpoConfig bad = small_config();
+  bad.value_norm_beta = 1.0;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("value_norm_beta") && Catch::Contains("(0, 1)"));
+}

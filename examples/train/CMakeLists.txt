@@ -18,6 +18,11 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
             ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs)
   set_tests_properties(train:kill_resume_binary PROPERTIES LABELS unit TIMEOUT 300)
+  # The same with MAPPO's ValueNorm, whose running statistics must travel in the checkpoint.
+  add_test(NAME train:kill_resume_binary_value_norm
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+            ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_value_norm --value-norm true)
+  set_tests_properties(train:kill_resume_binary_value_norm PROPERTIES LABELS unit TIMEOUT 300)
 endif()
 
 # `tools/plot.py runs` on synthetic run directories (Debian's python3, which has matplotlib).

@@ -2,14 +2,16 @@
 # End-to-end check of `remarl-train --resume` on the real binary (MAPPO/ReMAPPO on smax:3m):
 # a run killed with SIGKILL between checkpoints and resumed must write the same metrics.csv rows
 # (every column except wall_seconds) and the same final learner state as an uninterrupted run.
-# Usage: kill_resume_test.sh path/to/remarl-train SCRATCH_DIR
+# Usage: kill_resume_test.sh path/to/remarl-train SCRATCH_DIR [EXTRA FLAGS...]
+# (extra flags reach every run, e.g. --value-norm true to cover the ValueNorm statistics).
 set -euo pipefail
 bin=$1
 dir=$2
+shift 2
 rm -rf "$dir"
 mkdir -p "$dir"
 args=(--algo remappo --k 2 --env smax:3m --steps 1.2e5 --num-envs 8 --rollout-length 64 --eval-every 5e3
-      --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none)
+      --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none "$@")
 run="smax-3m/remappo/seed-0"
 
 "$bin" "${args[@]}" --threads 1 --out "$dir/straight"
@@ -33,7 +35,7 @@ echo "kill_resume_test: killed after $(($(wc -l < "$dir/killed/$run/metrics.csv"
 
 "$bin" --resume "$dir/killed" --threads 1 --progress none
 
-python3 - "$dir/straight/$run" "$dir/killed/$run" <<'PY'
+python3 - "$dir/straight/$run" "$dir/killed/$run" "$*" <<'PY'
 import struct, sys
 def rows(path):
     lines = open(path + "/metrics.csv").read().splitlines()
@@ -61,6 +63,8 @@ if a != b:
 ea, eb = entries(sys.argv[1]), entries(sys.argv[2])
 keys = [k for k in ea if k.startswith("session/")]
 assert len(keys) >= 8, keys
+if "--value-norm true" in sys.argv[3]:
+    assert any("value_norm" in k for k in keys), keys  # the statistics are in the checkpoint
 bad = [k for k in keys if ea[k] != eb.get(k)]
 if bad:
     print("final learner state differs in", bad); sys.exit(1)

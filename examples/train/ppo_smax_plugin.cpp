@@ -51,6 +51,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.max_grad_norm = s.get_float("max_grad_norm");
     c.gamma = s.get_float("gamma");
     c.gae_lambda = s.get_float("gae_lambda");
+    c.value_norm = s.get_string("value_norm") == "true";
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"),
                                                                 per_update / std::max<std::int64_t>(1, c.num_minibatches)));
     c.num_threads = threads;
@@ -161,6 +162,12 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     w.put(p + "critic_adam_v", critic_opt.state().v);
     w.put(p + "critic_adam_step", critic_opt.state().step);
     w.put(p + "critic_iteration", learner_->learner().critic_iteration());
+    if (ppo.config().value_norm) {
+      const remarl::ValueNormStats& vn = ppo.value_norm_stats();
+      w.put(p + "value_norm_mean", vn.mean);
+      w.put(p + "value_norm_mean_sq", vn.mean_sq);
+      w.put(p + "value_norm_debias", vn.debias);
+    }
   }
 
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
@@ -186,6 +193,10 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
     cs.step = r.get<std::int64_t>(p + "critic_adam_step");
     ppo.critic_optimizer().restore(cs);
+    if (ppo.config().value_norm)
+      ppo.set_value_norm_stats({.mean = r.get<double>(p + "value_norm_mean"),
+                                .mean_sq = r.get<double>(p + "value_norm_mean_sq"),
+                                .debias = r.get<double>(p + "value_norm_debias")});
   }
 
  private:
@@ -222,6 +233,9 @@ std::vector<SettingSpec> ppo_settings() {
       make_spec("max_grad_norm", Kind::kFloat, 0.5, "global gradient-norm clip per network", {}, 1e-9, 1e9, g),
       make_spec("gamma", Kind::kFloat, 0.99, "discount", {}, 0, 1, g),
       make_spec("gae_lambda", Kind::kFloat, 0.95, "GAE lambda", {}, 0, 1, g),
+      make_spec("value_norm", Kind::kChoice, std::string("false"),
+                "critic learns returns standardised by running statistics (MAPPO's ValueNorm)", {"true", "false"}, -1,
+                1, g),
       make_spec("gradient_chunks", Kind::kInt, std::int64_t{4},
                 "column chunks per minibatch (fixed, so results never depend on --threads)", {}, 1, 4096, g),
   };

@@ -4,6 +4,7 @@
 #define REMARL_ALGORITHMS_MAPPO_HPP
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -70,6 +71,11 @@ struct PpoConfig {
   int num_minibatches = 2;   ///< minibatches per epoch; must divide num_envs · num_steps
   double clip_eps = 0.2;     ///< PPO clip ε on the (joint) ratio, eq. 5 / 8
   double value_clip_eps = 0.2;  ///< MAPPO's value clip; 0 disables it
+  /// MAPPO's ValueNorm (Yu et al. 2022, §4 "value normalisation"): the critic learns returns
+  /// standardised by running statistics, and `values()` returns them de-standardised. The
+  /// statistics are a debiased exponential moving average over iterations (value_norm_beta).
+  bool value_norm = false;
+  double value_norm_beta = 0.99999;  ///< EMA factor per iteration (MAPPO's default; ~ a running mean)
   double vf_coef = 0.5;      ///< value-loss coefficient
   double ent_coef = 0.0;     ///< entropy bonus coefficient
   double max_grad_norm = 0.5;  ///< global grad-norm clip, per network (actor; critic)
@@ -110,6 +116,8 @@ struct PpoConfig {
     REMARL_CHECK(std::isfinite(clip_eps) && clip_eps > 0, w, "clip_eps is ", clip_eps, ", expected > 0");
     REMARL_CHECK(std::isfinite(value_clip_eps) && value_clip_eps >= 0, w, "value_clip_eps is ", value_clip_eps,
                  ", expected >= 0 (0 disables value clipping)");
+    REMARL_CHECK(value_norm_beta > 0 && value_norm_beta < 1, w, "value_norm_beta is ", value_norm_beta,
+                 ", expected in (0, 1)");
     REMARL_CHECK(std::isfinite(vf_coef) && vf_coef >= 0, w, "vf_coef is ", vf_coef, ", expected >= 0");
     REMARL_CHECK(std::isfinite(ent_coef) && ent_coef >= 0, w, "ent_coef is ", ent_coef, ", expected >= 0");
     REMARL_CHECK(std::isfinite(max_grad_norm) && max_grad_norm > 0, w, "max_grad_norm is ", max_grad_norm,
@@ -132,6 +140,27 @@ struct PpoStats {
   double grad_norm = 0.0;       ///< mean pre-clip actor gradient norm
   double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| (0 at level 1)
   bool finite = true;           ///< false when a loss or gradient was not finite (divergence)
+};
+
+/// Running return statistics of PpoConfig::value_norm (MAPPO's ValueNorm): debiased
+/// exponential moving averages, updated once per iteration with the batch's GAE returns.
+struct ValueNormStats {
+  double mean = 0.0;     ///< EMA of the batch means of the returns
+  double mean_sq = 0.0;  ///< EMA of the batch means of the squared returns
+  double debias = 0.0;   ///< EMA of 1 (1 − β^n after n updates): divides the two above
+  /// μ and σ = sqrt(max(E[R²] − μ², 1e-2)) (MAPPO's variance floor); (0, 1) before any update.
+  [[nodiscard]] double mu() const noexcept { return debias > 0 ? mean / debias : 0.0; }
+  [[nodiscard]] double sigma() const noexcept {
+    if (!(debias > 0)) return 1.0;
+    const double m = mean / debias;
+    return std::sqrt(std::max(mean_sq / debias - m * m, 1e-2));
+  }
+  /// One update with a batch's mean return and mean squared return.
+  void update(double batch_mean, double batch_mean_sq, double beta) noexcept {
+    mean = beta * mean + (1.0 - beta) * batch_mean;
+    mean_sq = beta * mean_sq + (1.0 - beta) * batch_mean_sq;
+    debias = beta * debias + (1.0 - beta);
+  }
 };
 
 /// What the once-per-iteration critic update did.
@@ -262,6 +291,7 @@ class PpoLearner {
                  w.action_dim, "). Build the buffer with RolloutBuffer(learner.rollout_spec())");
     batch_ = &buffer;
     prepared_ = false;
+    value_norm_pending_ = cfg_.value_norm;
   }
 
   /// Once per iteration, before level 1: GAE with the stored (old-critic) values, the epochs'
@@ -367,6 +397,10 @@ class PpoLearner {
       check_shape(state, cfg_.state_dim, -1, "remarl::PpoLearner::values", "state", "state_dim rows");
       out = critic_.forward(critic_theta_, state, roll_critic_cache_).row(0).transpose();
     }
+    if (cfg_.value_norm) {  // the critic predicts standardised returns
+      const auto mu = static_cast<Scalar>(value_norm_.mu()), sigma = static_cast<Scalar>(value_norm_.sigma());
+      out = (out.array() * sigma + mu).matrix();
+    }
   }
 
   /// Samples discrete actions for a batch of agent columns (obs_dim × E·N), with their log-probs.
@@ -433,6 +467,16 @@ class PpoLearner {
   void set_critic_iteration(std::int64_t n) {
     REMARL_CHECK(n >= 0, "remarl::PpoLearner::set_critic_iteration: n = ", n, ", expected >= 0");
     critic_iteration_ = n;
+  }
+  /// The running return statistics of PpoConfig::value_norm (unused when it is off). Not part
+  /// of `State` (levels never touch the critic): a checkpoint stores them next to the critic.
+  [[nodiscard]] const ValueNormStats& value_norm_stats() const noexcept { return value_norm_; }
+  void set_value_norm_stats(const ValueNormStats& s) {
+    REMARL_CHECK(std::isfinite(s.mean) && std::isfinite(s.mean_sq) && std::isfinite(s.debias) && s.debias >= 0 &&
+                     s.debias <= 1 && s.mean_sq >= 0,
+                 "remarl::PpoLearner::set_value_norm_stats: (mean ", s.mean, ", mean_sq ", s.mean_sq, ", debias ",
+                 s.debias, ") are not running statistics (expected finite values, mean_sq >= 0, debias in [0, 1])");
+    value_norm_ = s;
   }
   /// The sample permutation of epoch `ep` of the current iteration (valid after begin_update):
   /// minibatch mb holds samples perm[mb·M, (mb+1)·M), sample s = t·num_envs + e.
@@ -553,6 +597,7 @@ class PpoLearner {
       compute_gae(team_rewards_, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_,
                   ret_);
     }
+    update_value_norm();
     // The permutations draw from one RNG stream, in epoch order; each epoch's layout is then
     // independent of the others and runs in parallel over epochs (same result for any thread count).
     for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
@@ -575,6 +620,35 @@ class PpoLearner {
     critic_live_ /= cfg_.num_epochs;
     base_theta_ = theta_;
     prepared_ = true;
+  }
+
+  /// ValueNorm: the critic's old outputs were standardised with the statistics before this
+  /// batch (vn_old_), its targets are standardised with the statistics after it (vn_new_).
+  void update_value_norm() {
+    if (!cfg_.value_norm) return;
+    if (value_norm_pending_) {
+      vn_old_ = {value_norm_.mu(), value_norm_.sigma()};
+      const RolloutBuffer& b = *batch_;
+      double sum = 0.0, sum_sq = 0.0, n = 0.0;
+      for (Index t = 0; t < ret_.cols(); ++t)
+        for (Index r = 0; r < ret_.rows(); ++r) {
+          // Per-agent values count live agents only (as the critic loss); V(s) counts every copy.
+          if (per_agent_values() && !b.active(t * ret_.rows() + r)) continue;
+          const double v = ret_(r, t);
+          sum += v;
+          sum_sq += v * v;
+          n += 1.0;
+        }
+      if (n > 0) value_norm_.update(sum / n, sum_sq / n, cfg_.value_norm_beta);
+      vn_new_ = {value_norm_.mu(), value_norm_.sigma()};
+      value_norm_pending_ = false;
+    }
+  }
+  [[nodiscard]] Scalar norm_target(Scalar ret) const noexcept {
+    return cfg_.value_norm ? static_cast<Scalar>((ret - vn_new_[0]) / vn_new_[1]) : ret;
+  }
+  [[nodiscard]] Scalar norm_old_value(Scalar v) const noexcept {
+    return cfg_.value_norm ? static_cast<Scalar>((v - vn_old_[0]) / vn_old_[1]) : v;
   }
 
   /// The minibatch layout of epoch ep (gathered columns, advantages normalised per minibatch).
@@ -620,8 +694,8 @@ class PpoLearner {
               critic_x_[uep].col(dst).head(cfg_.obs_dim) = b.observations.col(src);
               critic_x_[uep].col(dst).tail(N).setZero();
               critic_x_[uep](cfg_.obs_dim + i, dst) = Scalar(1);
-              ret_perm_[uep](dst) = ret_(e * N + i, t);
-              vold_perm_[uep](dst) = b.values(e * N + i, t);
+              ret_perm_[uep](dst) = norm_target(ret_(e * N + i, t));
+              vold_perm_[uep](dst) = norm_old_value(b.values(e * N + i, t));
               critic_active_[uep](dst) = b.active(src);
               critic_live += b.active(src) ? 1 : 0;
             }
@@ -629,8 +703,8 @@ class PpoLearner {
           if (!per_agent_values()) {
             const Index dst = mb * M + q;
             critic_x_[uep].col(dst) = b.states.col(s);
-            ret_perm_[uep](dst) = ret_(e, t);
-            vold_perm_[uep](dst) = b.values(e, t);
+            ret_perm_[uep](dst) = norm_target(ret_(e, t));
+            vold_perm_[uep](dst) = norm_old_value(b.values(e, t));
             critic_active_[uep](dst) = 1;
             ++critic_live;
           }
@@ -861,7 +935,9 @@ class PpoLearner {
   std::unique_ptr<ThreadPool> pool_;
 
   const RolloutBuffer* batch_ = nullptr;
-  bool prepared_ = false, factor_is_one_ = true;
+  bool prepared_ = false, factor_is_one_ = true, value_norm_pending_ = false;
+  ValueNormStats value_norm_;
+  std::array<double, 2> vn_old_{0.0, 1.0}, vn_new_{0.0, 1.0};  // (μ, σ) before / after this batch
   Vector base_theta_;
   Matrix team_rewards_, adv_, ret_;
   Index live_columns_ = 0, critic_live_ = 0;
