@@ -11,6 +11,7 @@
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/envs/smax.hpp"
+#include "remarl/envs/state_with_observations.hpp"
 
 using remarl::Index;
 using remarl::VectorI;
@@ -252,4 +253,43 @@ TEST_CASE("smax observation slots follow sight and health over random play", "[u
   }
   CHECK(visible > 1000);
   CHECK(hidden > 1000);
+}
+
+static_assert(remarl::DiscreteMultiAgentEnv<remarl::StateWithObservations<Smax>>,
+              "StateWithObservations<Smax> must stay a DiscreteMultiAgentEnv");
+
+TEST_CASE("StateWithObservations appends every agent's observation to the state, also at episode ends",
+          "[unit][env][smax]") {
+  // Reference: the unwrapped env stepped identically alongside; the wrapped state must be
+  // [state_e ; o_e0 ; o_e1 ; o_e2] element by element, and at an episode end the final state
+  // must be built from the final state and final observations.
+  Smax plain("3m", 4), inner("3m", 4);
+  remarl::StateWithObservations env(inner);
+  const Index S = plain.state_dim(), O = plain.obs_dim(), N = plain.num_agents();
+  REQUIRE(env.state_dim() == S + N * O);
+  REQUIRE(env.state_dim() == 72 + 3 * 75);
+  plain.reset(9);
+  env.reset(9);
+  remarl::Rng rng(4);
+  VectorI a = VectorI::Zero(4 * N);
+  int ended = 0;
+  auto check = [&](const remarl::Matrix& got, const remarl::Matrix& state, const remarl::Matrix& obs, Index e) {
+    for (Index r = 0; r < S; ++r) REQUIRE(got(r, e) == state(r, e));
+    for (Index i = 0; i < N; ++i)
+      for (Index r = 0; r < O; ++r) REQUIRE(got(S + i * O + r, e) == obs(r, e * N + i));
+  };
+  for (int t = 0; t < 300; ++t) {
+    for (Index e = 0; e < 4; ++e) check(env.state(), plain.state(), plain.observations(), e);
+    random_masked(plain, rng, a);
+    plain.step(a);
+    env.step(a);
+    for (Index e = 0; e < 4; ++e)
+      if (plain.terminated()(e) || plain.truncated()(e)) {
+        check(env.final_state(), plain.final_state(), plain.final_observations(), e);
+        ++ended;
+      }
+  }
+  CHECK(ended > 10);  // episode ends were exercised
+  CHECK(&env.observations() == &inner.observations());
+  CHECK(env.n_actions() == plain.n_actions());
 }

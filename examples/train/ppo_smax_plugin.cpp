@@ -10,6 +10,7 @@
 #include "registry.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/smax.hpp"
+#include "remarl/envs/state_with_observations.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 
 namespace remarl_train {
@@ -30,10 +31,13 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
       : pool_(threads), map_(map) {
     env_ = std::make_unique<remarl::envs::Smax>(map, s.get_int("num_envs"), remarl::envs::SmaxOptions{}, &pool_);
+    if (s.get_string("critic_state") == "state+obs") {
+      env_obs_ = std::make_unique<remarl::StateWithObservations<remarl::envs::Smax>>(*env_);
+    }
     remarl::PpoConfig c;
     c.num_agents = env_->num_agents();
     c.obs_dim = env_->obs_dim();
-    c.state_dim = env_->state_dim();
+    c.state_dim = env_obs_ ? env_obs_->state_dim() : env_->state_dim();
     c.n_actions = env_->n_actions();
     c.num_envs = env_->num_envs();
     c.num_steps = s.get_int("rollout_length");
@@ -70,7 +74,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
-    const remarl::EpisodeStats ep = runner_->collect(ppo, *buffer_);
+    const remarl::EpisodeStats ep = runner_ ? runner_->collect(ppo, *buffer_) : runner_obs_->collect(ppo, *buffer_);
     ppo.set_batch(*buffer_);
     const auto& r = learner_->update();
     remarl::UpdateReport u;
@@ -140,8 +144,13 @@ class PpoSmaxSession final : public remarl::TrainingSession {
 
   void reseed(std::uint64_t seed) override {
     runner_.reset();
-    runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, learner_->learner().config().num_steps,
-                                                                          seed);
+    runner_obs_.reset();
+    const Index T = learner_->learner().config().num_steps;
+    if (env_obs_)
+      runner_obs_ = std::make_unique<remarl::OnPolicyRunner<remarl::StateWithObservations<remarl::envs::Smax>>>(
+          *env_obs_, T, seed);
+    else
+      runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, T, seed);
   }
 
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
@@ -211,6 +220,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<Learner> learner_;
   std::unique_ptr<remarl::RolloutBuffer> buffer_;
   std::unique_ptr<remarl::OnPolicyRunner<remarl::envs::Smax>> runner_;
+  std::unique_ptr<remarl::StateWithObservations<remarl::envs::Smax>> env_obs_;
+  std::unique_ptr<remarl::OnPolicyRunner<remarl::StateWithObservations<remarl::envs::Smax>>> runner_obs_;
   int levels_ = 1, epochs_ = 1, minibatches_ = 1;
 };
 
@@ -233,6 +244,9 @@ std::vector<SettingSpec> ppo_settings() {
       make_spec("max_grad_norm", Kind::kFloat, 0.5, "global gradient-norm clip per network", {}, 1e-9, 1e9, g),
       make_spec("gamma", Kind::kFloat, 0.99, "discount", {}, 0, 1, g),
       make_spec("gae_lambda", Kind::kFloat, 0.95, "GAE lambda", {}, 0, 1, g),
+      make_spec("critic_state", Kind::kChoice, std::string("state"),
+                "what MAPPO's critic V(s) sees: the env state, or state+obs (the state and every agent's observation)",
+                {"state", "state+obs"}, -1, 1, g),
       make_spec("value_norm", Kind::kChoice, std::string("false"),
                 "critic learns returns standardised by running statistics (MAPPO's ValueNorm)", {"true", "false"}, -1,
                 1, g),
