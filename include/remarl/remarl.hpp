@@ -10,6 +10,7 @@
 #include "remarl/envs/meetup_learner.hpp"
 #include "remarl/envs/meetup_re.hpp"
 #include "remarl/envs/smax.hpp"
+#include "remarl/envs/state_with_observations.hpp"
 #include "remarl/recursion.hpp"
 #include "remarl/objectives.hpp"
 #include "remarl/train.hpp"
