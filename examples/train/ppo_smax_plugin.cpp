@@ -32,6 +32,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       : pool_(threads), map_(map) {
     env_ = std::make_unique<remarl::envs::Smax>(map, s.get_int("num_envs"), remarl::envs::SmaxOptions{}, &pool_);
     if (s.get_string("critic_state") == "state+obs") {
+      REMARL_CHECK(!ippo, "remarl-train: 'critic_state' = \"state+obs\" is invalid for algorithm 'ippo' (its critic "
+                   "V(o_i) sees observations, not the state); expected \"state\" or --algo mappo / remappo");
       env_obs_ = std::make_unique<remarl::StateWithObservations<remarl::envs::Smax>>(*env_);
     }
     remarl::PpoConfig c;
