@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # ReMAPPO (K = 2) vs MAPPO on smax:3m, 2 seeds each, then the comparison plot.
-# Budget: 5e5 env steps per run, about 5 minutes of training in total on 2 cores (see
-# docs/training.md#main-job for measured times). Output: remarl-out/smax/ (run directories,
+# Settings: the 2e6-step recipe (examples/train/smax3m_{remappo,mappo}.json: 4 epochs x 32
+# minibatches, lr 2e-3, no entropy bonus) cut to 5e5 env steps per run and 128 evaluation
+# episodes; about 1.5 minutes of training in total on 2 cores (docs/training.md#main-job).
+# Output: remarl-out/smax/ (run directories,
 # smax3m_win_rate.{png,svg,csv}, smax3m_win_rate_vs_gradients.{png,svg,csv}).
 # Override with STEPS=1e6 SEEDS=0-2 THREADS=2 bash scripts/main-job-smax.sh.
 set -euo pipefail
@@ -17,8 +19,8 @@ train=./build/release/examples/train/remarl-train
 rm -rf "$out"
 start=$(date +%s)
 for algo in mappo remappo; do
-  "$train" --algo "$algo" --env smax:3m --steps "$steps" --seeds "$seeds" --num-envs 64 \
-    --eval-episodes 32 --threads "$threads" --out "$out"
+  "$train" --config "examples/train/smax3m_$algo.json" --steps "$steps" --seeds "$seeds" \
+    --eval-episodes 128 --threads "$threads" --out "$out"
 done
 echo "remarl: trained 2 algorithms x seeds $seeds in $(( $(date +%s) - start )) s"
 # Debian's python3 carries matplotlib (a pyenv or venv python on PATH may not).
