@@ -535,3 +535,32 @@ TEST_CASE("ValueNorm: values are de-standardised and the critic learns standardi
   bad.value_norm_beta = 1.0;
   CHECK_THROWS_WITH(bad.validate(), Catch::Contains("value_norm_beta") && Catch::Contains("(0, 1)"));
 }
+
+TEST_CASE("ValueNorm with per-agent critics counts live agent columns only", "[unit][algo]") {
+  // IPPO, agent 1 dead in odd copies: after one batch μ and σ are the moments of the per-agent
+  // GAE returns over the live (agent, step) columns, computed here from the buffer.
+  PpoConfig cfg = remarl::ippo_config(small_config());
+  cfg.value_norm = true;
+  remarl::Mappo ippo(cfg);
+  remarl::RolloutBuffer buf(ippo.learner().rollout_spec());
+  collect(ippo.learner(), buf, 1, 50);
+  Matrix adv, ret;
+  remarl::compute_gae(buf.rewards, buf.values, buf.bootstrap_values, buf.last_values, buf.terminated, buf.truncated,
+                      {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+  double sum = 0, sq = 0, n = 0, all = 0;
+  for (Index t = 0; t < ret.cols(); ++t)
+    for (Index r = 0; r < ret.rows(); ++r) {
+      all += ret(r, t);
+      if (!buf.active(t * ret.rows() + r)) continue;
+      sum += ret(r, t);
+      sq += double(ret(r, t)) * ret(r, t);
+      n += 1;
+    }
+  REQUIRE(n < static_cast<double>(ret.size()));  // some columns are dead
+  ippo.learner().set_batch(buf);
+  ippo.update();
+  const double mu = sum / n;
+  CHECK(ippo.learner().value_norm_stats().mu() == Approx(mu).epsilon(1e-6));
+  CHECK(ippo.learner().value_norm_stats().sigma() == Approx(std::sqrt(std::max(sq / n - mu * mu, 1e-2))).epsilon(1e-6));
+  CHECK(std::abs(all / static_cast<double>(ret.size()) - mu) > 1e-4);  // counting dead columns would differ
+}

@@ -165,7 +165,7 @@ struct ValueNormStats {
 
 /// What the once-per-iteration critic update did.
 struct PpoCriticStats {
-  double value_loss = 0.0;  ///< mean (clipped) value loss, before vf_coef
+  double value_loss = 0.0;  ///< mean (clipped) value loss, before vf_coef (in standardised units with value_norm)
   double grad_norm = 0.0;   ///< mean pre-clip critic gradient norm
   bool finite = true;
 };
