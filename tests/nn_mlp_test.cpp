@@ -1,12 +1,6 @@
 // Tests of nn/mlp.hpp: hand-computed forward, finite-difference gradients (double), shapes,
 // errors, initialisers and the no-allocation guarantee.
 // SPDX-License-Identifier: MIT
-// GCC 12 + AVX-512: false -Wmaybe-uninitialized inside <immintrin.h> when Eigen kernels inline
-// (GCC PR 105593); harmless, silenced for this file.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#endif
 #include <catch2/catch.hpp>
 
 #include <cmath>

@@ -1,10 +1,6 @@
 // Tests of PpoLearner / Mappo / ReMappo: K = 1 against a hand-written plain MAPPO loop (bit for bit),
 // recursion levels, thread-count independence, dead agents, settings validation, no allocation.
 // SPDX-License-Identifier: MIT
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 PR 105593 (AVX-512 intrinsics)
-#pragma GCC diagnostic ignored "-Wuninitialized"  // the same false positive at -O1 (sanitizer build)
-#endif
 #include <catch2/catch.hpp>
 
 #include <cmath>

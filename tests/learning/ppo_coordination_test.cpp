@@ -1,9 +1,5 @@
 // Learning test: MAPPO and ReMAPPO reach the optimum of the bundled coordination game.
 // SPDX-License-Identifier: MIT
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 PR 105593 (AVX-512 intrinsics)
-#pragma GCC diagnostic ignored "-Wuninitialized"  // the same false positive at -O1 (sanitizer build)
-#endif
 #include <catch2/catch.hpp>
 
 #include <chrono>
