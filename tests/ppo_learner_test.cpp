@@ -52,6 +52,21 @@ PpoConfig small_config(int chunks = 1, int threads = 1) {
 
 bool same(const Vector& a, const Vector& b) { return a.size() == b.size() && (a.array() == b.array()).all(); }
 
+// GAE on the team reward (the mean over the agents) with the buffer's stored values: what a
+// centralised V(s) learns, written from compute_gae alone.
+void team_gae(const remarl::RolloutBuffer& b, const PpoConfig& cfg, Matrix& adv, Matrix& ret) {
+  const Index N = b.spec().num_agents, E = b.spec().num_envs, T = b.spec().num_steps;
+  Matrix team(E, T);
+  for (Index t = 0; t < T; ++t)
+    for (Index e = 0; e < E; ++e) {
+      double r = 0.0;
+      for (Index i = 0; i < N; ++i) r += b.rewards(e * N + i, t);
+      team(e, t) = static_cast<float>(r / static_cast<double>(N));
+    }
+  remarl::compute_gae(team, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated,
+                      {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+}
+
 // Collects one batch from the coordination game with the learner's own policy.
 void collect(PpoLearner& learner, remarl::RolloutBuffer& buf, Index dead = -1, std::uint64_t seed = 3) {
   CoordinationGame game(game_config(dead));
@@ -80,13 +95,8 @@ TEST_CASE("Mappo as Recursion K 1 equals a hand-written plain MAPPO loop bit for
   remarl::nn::Mlp actor({cfg.obs_dim + N, 16, 16, A}), critic({cfg.state_dim, 16, 16, 1});
   remarl::nn::Adam adam(theta.size(), {.lr = cfg.lr, .eps = cfg.adam_eps});
   remarl::nn::Adam cadam(phi.size(), {.lr = cfg.critic_lr, .eps = cfg.adam_eps});
-  // GAE on the team reward (mean over agents) with the stored values.
-  Matrix team(E, T), adv, ret;
-  for (Index t = 0; t < T; ++t)
-    for (Index e = 0; e < E; ++e)
-      team(e, t) = static_cast<float>((double(buf.rewards(e * N, t)) + buf.rewards(e * N + 1, t)) / 2.0);
-  remarl::compute_gae(team, buf.values, buf.bootstrap_values, buf.last_values, buf.terminated, buf.truncated,
-                      {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+  Matrix adv, ret;
+  team_gae(buf, cfg, adv, ret);
   const auto lr = static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.lr, .end = 0.0, .total_steps = 10}.at(0));
   const auto clr =
       static_cast<float>(remarl::nn::LinearSchedule{.start = cfg.critic_lr, .end = 0.0, .total_steps = 10}.at(0));
@@ -454,14 +464,10 @@ TEST_CASE("ValueNorm: values are de-standardised and the critic learns standardi
   cfg.value_clip_eps = 0.02;  // small, so the clip (where the old values enter) is active
   remarl::Mappo mappo(cfg);
   PpoLearner& learner = mappo.learner();
-  const Index N = 2, E = 4, T = 8, S = E * T, M = S / 2;
+  const Index E = 4, T = 8, S = E * T, M = S / 2;
   auto team_returns = [&](const remarl::RolloutBuffer& b) {
-    Matrix team(E, T), adv, ret;
-    for (Index t = 0; t < T; ++t)
-      for (Index e = 0; e < E; ++e)
-        team(e, t) = static_cast<float>((double(b.rewards(e * N, t)) + b.rewards(e * N + 1, t)) / 2.0);
-    remarl::compute_gae(team, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated,
-                        {.gamma = cfg.gamma, .lambda = cfg.gae_lambda}, adv, ret);
+    Matrix adv, ret;
+    team_gae(b, cfg, adv, ret);
     return ret;
   };
   auto moments = [](const Matrix& r) {
@@ -512,11 +518,12 @@ TEST_CASE("ValueNorm: values are de-standardised and the critic learns standardi
         const Index s = perm[static_cast<std::size_t>(mb * M + q)], e = s % E, t = s / E;
         const auto vold = static_cast<float>((b2.values(e, t) - mu1) / sigma1);
         const auto target = static_cast<float>((ret2(e, t) - mu2) / sigma2);
-        dv(0, q) = remarl::clipped_value_loss(out(0, q), vold, target, 0.02f).dloss_dv * (0.5f / static_cast<float>(M));
+        dv(0, q) = remarl::clipped_value_loss(out(0, q), vold, target, static_cast<float>(cfg.value_clip_eps)).dloss_dv *
+                  (static_cast<float>(cfg.vf_coef) / static_cast<float>(M));
       }
       Vector cgrad = Vector::Zero(phi.size());
       critic.backward(phi, cc, dv, cgrad);
-      remarl::nn::clip_grad_norm({cgrad}, 0.5);
+      remarl::nn::clip_grad_norm({cgrad}, cfg.max_grad_norm);
       cadam.step(phi, cgrad, clr);
     }
   }

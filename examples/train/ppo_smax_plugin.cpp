@@ -17,6 +17,8 @@ namespace remarl_train {
 namespace {
 
 using remarl::Index;
+/// SMAX whose state also carries every ally's observation (--critic-state state+obs).
+using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 
 /// One seed of a PPO-family learner on batched SMAX copies.
 ///
@@ -34,7 +36,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     if (s.get_string("critic_state") == "state+obs") {
       REMARL_CHECK(!ippo, "remarl-train: 'critic_state' = \"state+obs\" is invalid for algorithm 'ippo' (its critic "
                    "V(o_i) sees observations, not the state); expected \"state\" or --algo mappo / remappo");
-      env_obs_ = std::make_unique<remarl::StateWithObservations<remarl::envs::Smax>>(*env_);
+      env_obs_ = std::make_unique<ObsStateSmax>(*env_);
     }
     remarl::PpoConfig c;
     c.num_agents = env_->num_agents();
@@ -149,7 +151,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     runner_obs_.reset();
     const Index T = learner_->learner().config().num_steps;
     if (env_obs_)
-      runner_obs_ = std::make_unique<remarl::OnPolicyRunner<remarl::StateWithObservations<remarl::envs::Smax>>>(
+      runner_obs_ = std::make_unique<remarl::OnPolicyRunner<ObsStateSmax>>(
           *env_obs_, T, seed);
     else
       runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, T, seed);
@@ -222,8 +224,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<Learner> learner_;
   std::unique_ptr<remarl::RolloutBuffer> buffer_;
   std::unique_ptr<remarl::OnPolicyRunner<remarl::envs::Smax>> runner_;
-  std::unique_ptr<remarl::StateWithObservations<remarl::envs::Smax>> env_obs_;
-  std::unique_ptr<remarl::OnPolicyRunner<remarl::StateWithObservations<remarl::envs::Smax>>> runner_obs_;
+  std::unique_ptr<ObsStateSmax> env_obs_;
+  std::unique_ptr<remarl::OnPolicyRunner<ObsStateSmax>> runner_obs_;
   int levels_ = 1, epochs_ = 1, minibatches_ = 1;
 };
 

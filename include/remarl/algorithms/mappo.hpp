@@ -625,24 +625,22 @@ class PpoLearner {
   /// ValueNorm: the critic's old outputs were standardised with the statistics before this
   /// batch (vn_old_), its targets are standardised with the statistics after it (vn_new_).
   void update_value_norm() {
-    if (!cfg_.value_norm) return;
-    if (value_norm_pending_) {
-      vn_old_ = {value_norm_.mu(), value_norm_.sigma()};
-      const RolloutBuffer& b = *batch_;
-      double sum = 0.0, sum_sq = 0.0, n = 0.0;
-      for (Index t = 0; t < ret_.cols(); ++t)
-        for (Index r = 0; r < ret_.rows(); ++r) {
-          // Per-agent values count live agents only (as the critic loss); V(s) counts every copy.
-          if (per_agent_values() && !b.active(t * ret_.rows() + r)) continue;
-          const double v = ret_(r, t);
-          sum += v;
-          sum_sq += v * v;
-          n += 1.0;
-        }
-      if (n > 0) value_norm_.update(sum / n, sum_sq / n, cfg_.value_norm_beta);
-      vn_new_ = {value_norm_.mu(), value_norm_.sigma()};
-      value_norm_pending_ = false;
-    }
+    if (!value_norm_pending_) return;  // value_norm off, or this batch already counted
+    vn_old_ = {value_norm_.mu(), value_norm_.sigma()};
+    const RolloutBuffer& b = *batch_;
+    double sum = 0.0, sum_sq = 0.0, n = 0.0;
+    for (Index t = 0; t < ret_.cols(); ++t)
+      for (Index r = 0; r < ret_.rows(); ++r) {
+        // Per-agent values count live agents only (as the critic loss); V(s) counts every copy.
+        if (per_agent_values() && !b.active(t * ret_.rows() + r)) continue;
+        const double v = ret_(r, t);
+        sum += v;
+        sum_sq += v * v;
+        n += 1.0;
+      }
+    if (n > 0) value_norm_.update(sum / n, sum_sq / n, cfg_.value_norm_beta);
+    vn_new_ = {value_norm_.mu(), value_norm_.sigma()};
+    value_norm_pending_ = false;
   }
   [[nodiscard]] Scalar norm_target(Scalar ret) const noexcept {
     return cfg_.value_norm ? static_cast<Scalar>((ret - vn_new_[0]) / vn_new_[1]) : ret;
