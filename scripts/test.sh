@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The test job: installs what is missing, then builds and runs the whole test suite three times:
 #  1. Release (warnings as errors, every optional part on, header self-containment check);
-#  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer;
-#  3. Release configured without MuJoCo, which must still configure, build and pass.
+#  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
+#  3. Release configured without MuJoCo, which must still configure, build and pass: stage 1's
+#     build tree reconfigured, so only what differs without MuJoCo is rebuilt.
+# Build time is what CI pays for; docs/architecture.md#build-time says where it goes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
@@ -15,14 +17,14 @@ cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}"
 
 echo "== remarl tests: Debug + ASan/UBSan =="
-cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g -O1" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
-  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF
+# -g1: line tables are all a sanitizer's stack trace needs (full -g costs a quarter more to build).
+cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
+  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF -DREMARL_BUILD_LEARNING_TESTS=OFF
 cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE "package|learning"
 
 echo "== remarl tests: Release without MuJoCo =="
-cmake -S . -B build/ci-nomujoco -DCMAKE_BUILD_TYPE=Release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WERROR=ON \
-  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF
-cmake --build build/ci-nomujoco -j "$jobs"
-ctest --test-dir build/ci-nomujoco "${ctest_args[@]}" -LE 'learning'
+cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF
+cmake --build build/ci-release -j "$jobs"
+ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'

@@ -1,32 +1,72 @@
 find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 
-# Unit tests: every tests/*_test.cpp joins one binary (one TU per file, so builds parallelise).
+# ---- How the tests are compiled (CI time: docs/architecture.md#build-time) ----------------------
+# Catch2's runner (its whole implementation, ~25 s of CPU per compile) and the allocation counter
+# are compiled once and linked into every test binary.
+add_library(remarl_test_main OBJECT main.cpp alloc_counter.cpp)
+target_link_libraries(remarl_test_main PUBLIC remarl::remarl remarl_warnings Catch2::Catch2)
+target_include_directories(remarl_test_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The runner is the test framework's code, not remarl's: unoptimised (and, in the sanitizer build,
+# uninstrumented) it compiles in half the time; the tests themselves keep every flag.
+set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-O0;$<$<BOOL:${REMARL_SANITIZE}>:-fno-sanitize=all>")
+
+# One translation unit per test area (CMake unity groups): the heavy headers a test area shares
+# (the PPO learner, the MLP and its GEMM kernel, the remarl-train harness, Catch2's macros) are
+# parsed, instantiated and optimised once per area instead of once per file. A file joins the
+# first area whose pattern matches its name; a file that matches none compiles on its own.
+# -DREMARL_UNITY_TESTS=OFF compiles every file on its own (quicker rebuilds while editing one).
+option(REMARL_UNITY_TESTS "Compile each test area as one translation unit" ON)
+set(REMARL_TEST_AREAS
+  "nn:^nn_"
+  "train:^train_"
+  "learning:^(ppo_coordination|smax_statistics)_"
+  "smax:^smax_"
+  "mujoco:^(models|dynamics)_"
+  "ppo:^ppo_learner_"
+  "core:^(core|concepts|gae|importance_ratio|ppo_loss|meetup|recursion|runner|checkpoint|evaluate)_")
+function(remarl_test_binary target prefix label)
+  add_executable(${target} ${ARGN})
+  target_link_libraries(${target} PRIVATE remarl_test_main ${REMARL_TEST_LINK_${target}})
+  if(REMARL_UNITY_TESTS)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+    foreach(_src IN LISTS ARGN)
+      get_filename_component(_name ${_src} NAME)
+      foreach(_area IN LISTS REMARL_TEST_AREAS)
+        string(REPLACE ":" ";" _pair "${_area}")
+        list(GET _pair 0 _group)
+        list(GET _pair 1 _regex)
+        if(_name MATCHES "${_regex}")
+          set_source_files_properties(${_src} PROPERTIES UNITY_GROUP ${_group})
+          break()
+        endif()
+      endforeach()
+    endforeach()
+  endif()
+  catch_discover_tests(${target} TEST_PREFIX "${prefix}:" PROPERTIES LABELS ${label})
+endfunction()
+
+# Unit tests: every tests/*_test.cpp joins one binary.
 file(GLOB REMARL_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(remarl_tests main.cpp alloc_counter.cpp ${REMARL_UNIT_TESTS})
-target_link_libraries(remarl_tests PRIVATE remarl::remarl remarl_warnings Catch2::Catch2)
-target_include_directories(remarl_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+remarl_test_binary(remarl_tests unit unit ${REMARL_UNIT_TESTS})
 # Lets [no-malloc] tests forbid Eigen heap allocation with set_is_malloc_allowed(false); active
-# where eigen_assert is (the Debug/sanitizer build). Defined for the whole binary (ODR).
+# where eigen_assert is (the Debug/sanitizer build). Defined for the whole binary (ODR; the shared
+# runner objects use no Eigen function).
 target_compile_definitions(remarl_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-catch_discover_tests(remarl_tests TEST_PREFIX "unit:" PROPERTIES LABELS unit)
 
 # MuJoCo tests only when the optional part is on.
 file(GLOB REMARL_MUJOCO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mujoco/*_test.cpp)
 if(REMARL_HAVE_MUJOCO AND REMARL_MUJOCO_TESTS)
-  add_executable(remarl_mujoco_tests main.cpp alloc_counter.cpp ${REMARL_MUJOCO_TESTS})
-  target_link_libraries(remarl_mujoco_tests PRIVATE remarl::mujoco remarl_warnings Catch2::Catch2)
-  target_include_directories(remarl_mujoco_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  catch_discover_tests(remarl_mujoco_tests TEST_PREFIX "mujoco:" PROPERTIES LABELS mujoco)
+  set(REMARL_TEST_LINK_remarl_mujoco_tests remarl::mujoco)
+  remarl_test_binary(remarl_mujoco_tests mujoco mujoco ${REMARL_MUJOCO_TESTS})
 endif()
 
-# Short learning runs (seconds each, fixed seeds, generous thresholds): label "learning".
+# Short learning runs (seconds each, fixed seeds, generous thresholds): label "learning". The
+# sanitizer stage of scripts/test.sh does not run them, so it does not build them either.
+option(REMARL_BUILD_LEARNING_TESTS "Build the short learning runs (label learning)" ON)
 file(GLOB REMARL_LEARNING_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/learning/*_test.cpp)
-if(REMARL_LEARNING_TESTS)
-  add_executable(remarl_learning_tests main.cpp alloc_counter.cpp ${REMARL_LEARNING_TESTS})
-  target_link_libraries(remarl_learning_tests PRIVATE remarl::remarl remarl_warnings Catch2::Catch2)
-  target_include_directories(remarl_learning_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  catch_discover_tests(remarl_learning_tests TEST_PREFIX "learning:" PROPERTIES LABELS learning)
+if(REMARL_BUILD_LEARNING_TESTS AND REMARL_LEARNING_TESTS)
+  remarl_test_binary(remarl_learning_tests learning learning ${REMARL_LEARNING_TESTS})
 endif()
 
 # Every public header compiles on its own (one generated TU per header, as fmt's header-only test).
@@ -54,10 +94,15 @@ endif()
 # Package consumer: install remarl into a scratch prefix, then configure, build and run a tiny
 # project that uses find_package(remarl) (how users take the library in); and the same project
 # through add_subdirectory.
+# Every run starts from an empty scratch folder, so a build tree reconfigured with other options
+# (scripts/test.sh's third stage) never finds files of its earlier configuration there.
 set(_pkg_prefix ${CMAKE_CURRENT_BINARY_DIR}/package/prefix)
+add_test(NAME package:clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_CURRENT_BINARY_DIR}/package)
+set_tests_properties(package:clean PROPERTIES FIXTURES_SETUP remarl_package_clean LABELS package)
 add_test(NAME package:install
   COMMAND ${CMAKE_COMMAND} --install ${PROJECT_BINARY_DIR} --prefix ${_pkg_prefix})
-set_tests_properties(package:install PROPERTIES FIXTURES_SETUP remarl_installed LABELS package)
+set_tests_properties(package:install PROPERTIES FIXTURES_SETUP remarl_installed FIXTURES_REQUIRED remarl_package_clean
+                     LABELS package)
 add_test(NAME package:find_package
   COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
     ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer ${CMAKE_CURRENT_BINARY_DIR}/package/find_package
@@ -73,7 +118,7 @@ add_test(NAME package:add_subdirectory
     --build-options -DREMARL_CONSUMER_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DCMAKE_BUILD_TYPE=Release
                     -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
     --test-command remarl_consumer)
-set_tests_properties(package:add_subdirectory PROPERTIES LABELS package)
+set_tests_properties(package:add_subdirectory PROPERTIES FIXTURES_REQUIRED remarl_package_clean LABELS package)
 if(REMARL_HAVE_MUJOCO)
   add_test(NAME package:find_package_mujoco
     COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test

@@ -19,7 +19,7 @@ using remarl::nn::MlpD;
 
 namespace {
 
-Eigen::MatrixXd random_matrix(Index r, Index c, Rng& rng) {
+Eigen::MatrixXd uniform_matrix(Index r, Index c, Rng& rng) {
   Eigen::MatrixXd m(r, c);
   for (Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform(-1.0, 1.0);
   return m;
@@ -61,8 +61,8 @@ TEST_CASE("Mlp gradients match finite differences in double for every activation
         const Index batch = 6;
         Eigen::VectorXd theta = Eigen::VectorXd::Zero(net.num_parameters());
         net.init_uniform(theta, rng, 1.5);
-        const Eigen::MatrixXd x = random_matrix(net.input_size(), batch, rng);
-        const Eigen::MatrixXd r = random_matrix(net.output_size(), batch, rng);  // L = Σ r ⊙ y
+        const Eigen::MatrixXd x = uniform_matrix(net.input_size(), batch, rng);
+        const Eigen::MatrixXd r = uniform_matrix(net.output_size(), batch, rng);  // L = Σ r ⊙ y
         MlpD::Cache cache;
         auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx) {
           MlpD::Cache c;
@@ -100,7 +100,7 @@ TEST_CASE("Mlp column blocking changes nothing but rounding, including a partial
     blocked.set_batch_block(3);  // batch 10 = 3 + 3 + 3 + 1
     Eigen::VectorXd theta(whole.num_parameters());
     whole.init_uniform(theta, rng);
-    const Eigen::MatrixXd x = random_matrix(4, 10, rng), dy = random_matrix(3, 10, rng);
+    const Eigen::MatrixXd x = uniform_matrix(4, 10, rng), dy = uniform_matrix(3, 10, rng);
     MlpD::Cache c1, c2;
     const Eigen::MatrixXd y1 = whole.forward(theta, x, c1);
     const Eigen::MatrixXd y2 = blocked.forward(theta, x, c2);
@@ -126,7 +126,7 @@ TEST_CASE("Mlp backward accumulates into dtheta and leaves the cache reusable", 
   Rng rng(3);
   Eigen::VectorXd theta(net.num_parameters());
   net.init_orthogonal(theta, rng);
-  const Eigen::MatrixXd x = random_matrix(3, 5, rng), dy = random_matrix(2, 5, rng);
+  const Eigen::MatrixXd x = uniform_matrix(3, 5, rng), dy = uniform_matrix(2, 5, rng);
   MlpD::Cache cache;
   net.forward(theta, x, cache);
   Eigen::VectorXd once = Eigen::VectorXd::Zero(net.num_parameters());
@@ -143,7 +143,7 @@ TEST_CASE("Mlp float forward and backward agree with double", "[unit][nn]") {
   Rng rng(11);
   Eigen::VectorXd thd(netd.num_parameters());
   netd.init_orthogonal(thd, rng);
-  const Eigen::MatrixXd x = random_matrix(5, 33, rng), dy = random_matrix(3, 33, rng);
+  const Eigen::MatrixXd x = uniform_matrix(5, 33, rng), dy = uniform_matrix(3, 33, rng);
   MlpD::Cache cd;
   Mlp::Cache cf;
   const Eigen::MatrixXd yd = netd.forward(thd, x, cd);
@@ -162,7 +162,7 @@ TEST_CASE("Mlp binds a column block of the input without changing the result", "
   Rng rng(5);
   remarl::Vector theta(net.num_parameters());
   net.init_uniform(theta, rng);
-  const remarl::Matrix big = random_matrix(4, 20, rng).cast<float>();
+  const remarl::Matrix big = uniform_matrix(4, 20, rng).cast<float>();
   Mlp::Cache c1, c2;
   const remarl::Matrix block_copy = big.middleCols(5, 7);
   const remarl::Matrix y1 = net.forward(theta, big.middleCols(5, 7), c1);
@@ -261,8 +261,8 @@ TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn]
   Rng rng(9);
   remarl::Vector theta(net.num_parameters());
   net.init_orthogonal(theta, rng);
-  const remarl::Matrix x = random_matrix(32, 1500, rng).cast<float>();
-  const remarl::Matrix dy = random_matrix(9, 1500, rng).cast<float>();
+  const remarl::Matrix x = uniform_matrix(32, 1500, rng).cast<float>();
+  const remarl::Matrix dy = uniform_matrix(9, 1500, rng).cast<float>();
   remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
   remarl::Matrix dx;
   Mlp::Cache cache;

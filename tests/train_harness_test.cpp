@@ -15,10 +15,12 @@
 
 #include "../examples/train/harness.hpp"
 #include "../examples/train/toy_session.hpp"
+#include "test_files.hpp"
 
 namespace fs = std::filesystem;
 using remarl_train::Registry;
 using remarl_train::toy_registry;
+using remarl_test::slurp;
 
 namespace {
 
@@ -27,13 +29,6 @@ fs::path scratch(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 int cli(std::vector<std::string> args) {

@@ -11,15 +11,9 @@
 #include <sstream>
 
 #include "remarl/train/metrics.hpp"
+#include "test_files.hpp"
 
-namespace {
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-}  // namespace
+using remarl_test::slurp;
 
 TEST_CASE("metrics columns are the issue list plus one step size per recursion level", "[unit][train]") {
   const std::vector<std::string> plain = {"env_steps",    "wall_seconds", "gradient_evaluations", "eval_win_rate",
