@@ -3,9 +3,12 @@
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "coordination_game.hpp"
@@ -566,4 +569,177 @@ TEST_CASE("ValueNorm with per-agent critics counts live agent columns only", "[u
   CHECK(ippo.learner().value_norm_stats().mu() == Approx(mu).epsilon(1e-6));
   CHECK(ippo.learner().value_norm_stats().sigma() == Approx(std::sqrt(std::max(sq / n - mu * mu, 1e-2))).epsilon(1e-6));
   CHECK(std::abs(all / static_cast<double>(ret.size()) - mu) > 1e-4);  // counting dead columns would differ
+}
+
+// ---- An independent reference of ReMAPPO's level 2 (paper eq. 7-8) ------------------------------------
+
+namespace {
+
+using remarl::VectorD;
+
+// Masked log-softmax of one logit column, in double: log π(b) = z_b − log Σ_{avail} exp z.
+VectorD masked_log_softmax(const Matrix& logits, Index col, const FlagMatrix& masks, Index mask_col) {
+  const Index A = logits.rows();
+  double zmax = -std::numeric_limits<double>::infinity();
+  for (Index b = 0; b < A; ++b)
+    if (masks(b, mask_col)) zmax = std::max(zmax, static_cast<double>(logits(b, col)));
+  double sum = 0.0;
+  for (Index b = 0; b < A; ++b)
+    if (masks(b, mask_col)) sum += std::exp(static_cast<double>(logits(b, col)) - zmax);
+  VectorD out(A);
+  for (Index b = 0; b < A; ++b)
+    out(b) = masks(b, mask_col) ? static_cast<double>(logits(b, col)) - zmax - std::log(sum)
+                                : -std::numeric_limits<double>::infinity();
+  return out;
+}
+
+// log π_θ(a|o) of every buffer agent column (column s·N + i), from the shared actor on [o_i ; e_i].
+VectorD reference_log_probs(const remarl::nn::Mlp& actor, const Vector& theta, const remarl::RolloutBuffer& buf) {
+  const Index N = buf.spec().num_agents, cols = buf.observations.cols(), d = buf.spec().obs_dim;
+  Matrix x = Matrix::Zero(d + N, cols);
+  for (Index c = 0; c < cols; ++c) {
+    x.col(c).head(d) = buf.observations.col(c);
+    x(d + c % N, c) = 1.0f;
+  }
+  remarl::nn::Mlp::Cache cache;
+  const Matrix logits = actor.forward(theta, x, cache);
+  VectorD lp(cols);
+  for (Index c = 0; c < cols; ++c) lp(c) = masked_log_softmax(logits, c, buf.action_masks, c)(buf.actions(c));
+  return lp;
+}
+
+// The non-self log factor of eq. 8 per buffer column (s, i): Σ_{j≠i} log π^(1)_j(a_j|o_j) − log π_j(a_j|o_j).
+VectorD reference_log_factor(const VectorD& logp_prev, const remarl::RolloutBuffer& buf) {
+  const Index N = buf.spec().num_agents, S = logp_prev.size() / N;
+  VectorD f = VectorD::Zero(logp_prev.size());
+  for (Index s = 0; s < S; ++s)
+    for (Index i = 0; i < N; ++i)
+      for (Index j = 0; j < N; ++j)
+        if (j != i) f(s * N + i) += logp_prev(s * N + j) - static_cast<double>(buf.log_probs(s * N + j));
+  return f;
+}
+
+// One level of MAPPO's actor update (all epochs × minibatches) from theta0 with a fresh Adam, in
+// double wherever the production code is float: the joint ratio r = exp(log π − log π_old + log f),
+// the clipped surrogate, the entropy bonus and its gradient through the masked softmax, advantage
+// normalisation, the global norm clip and Adam are written out here. Only Mlp forward/backward are
+// the library's. The minibatches are perm[mb·M, (mb+1)·M) of each epoch, as the learner's layout.
+Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, const Matrix& adv,
+                       const std::vector<std::vector<Index>>& perms, const Vector& theta0, const VectorD& log_factor) {
+  const Index N = cfg.num_agents, E = cfg.num_envs, S = E * cfg.num_steps, M = S / cfg.num_minibatches;
+  const Index A = cfg.n_actions, d = cfg.obs_dim;
+  remarl::nn::Mlp actor({d + N, 16, 16, A});
+  VectorD theta = theta0.cast<double>(), m = VectorD::Zero(theta.size()), v = VectorD::Zero(theta.size());
+  int t = 0;
+  for (int ep = 0; ep < cfg.num_epochs; ++ep)
+    for (int mb = 0; mb < cfg.num_minibatches; ++mb) {
+      Matrix x = Matrix::Zero(d + N, N * M);
+      std::vector<Index> src(static_cast<std::size_t>(N * M));
+      VectorD a(N * M);
+      for (Index q = 0; q < M; ++q)
+        for (Index i = 0; i < N; ++i) {
+          const Index s = perms[static_cast<std::size_t>(ep)][static_cast<std::size_t>(mb * M + q)];
+          const Index j = q * N + i;
+          src[static_cast<std::size_t>(j)] = s * N + i;
+          x.col(j).head(d) = buf.observations.col(s * N + i);
+          x(d + i, j) = 1.0f;
+          a(j) = adv(s % E, s / E);
+        }
+      const double mean = a.mean(), sd = std::sqrt((a.array() - mean).square().mean());
+      a = ((a.array() - mean) / (sd + 1e-8)).matrix();
+      const Vector theta_f = theta.cast<float>();
+      remarl::nn::Mlp::Cache cache;
+      const Matrix logits = actor.forward(theta_f, x, cache);
+      Matrix dy = Matrix::Zero(A, N * M);
+      const double w = 1.0 / static_cast<double>(N * M), eps = cfg.clip_eps;
+      for (Index j = 0; j < N * M; ++j) {
+        const Index c = src[static_cast<std::size_t>(j)];
+        const VectorD lp = masked_log_softmax(logits, j, buf.action_masks, c);
+        VectorD p = lp.array().exp().matrix();
+        double h = 0.0;
+        for (Index b = 0; b < A; ++b)
+          if (p(b) > 0) h -= p(b) * lp(b);
+        const Index act = buf.actions(c);
+        const double r = std::exp(lp(act) - static_cast<double>(buf.log_probs(c)) + log_factor(c));
+        // −min(r A, clip(r, 1−ε, 1+ε) A): the gradient flows only through the unclipped branch.
+        const double dloss_dlogp = r * a(j) <= std::clamp(r, 1.0 - eps, 1.0 + eps) * a(j) ? -r * a(j) : 0.0;
+        for (Index b = 0; b < A; ++b) {
+          if (p(b) == 0) continue;
+          const double dlogp = (b == act ? 1.0 : 0.0) - p(b);  // ∂ log π(act) / ∂ z_b
+          const double dh = -p(b) * (lp(b) + h);                // ∂ H / ∂ z_b
+          dy(b, j) = static_cast<float>(w * (dloss_dlogp * dlogp - cfg.ent_coef * dh));
+        }
+      }
+      Vector g_f = Vector::Zero(theta.size());
+      actor.backward(theta_f, cache, dy, g_f);
+      VectorD g = g_f.cast<double>();
+      const double norm = g.norm(), coef = cfg.max_grad_norm / (norm + 1e-6);
+      if (coef < 1.0) g *= coef;
+      ++t;  // Adam (Kingma & Ba), bias-corrected, lr annealed: iteration 0 of total_iterations
+      const double lr = cfg.lr, b1 = 0.9, b2 = 0.999;
+      m = b1 * m + (1.0 - b1) * g;
+      v = b2 * v + (1.0 - b2) * g.cwiseAbs2();
+      const double step = lr / (1.0 - std::pow(b1, t)), bc2 = std::sqrt(1.0 - std::pow(b2, t));
+      theta.array() -= step * m.array() / (v.array().sqrt() / bc2 + cfg.adam_eps);
+    }
+  return theta.cast<float>();
+}
+
+}  // namespace
+
+TEST_CASE("ReMappo level 2 matches an independent reference of eq. 8, term by term and in its parameters",
+          "[unit][algo][recursion]") {
+  // 2 epochs x 2 minibatches with a shuffled layout (the permutations are read from the learner;
+  // the shuffle is not what is tested). The reference computes level 1 (MAPPO) and level 2 from
+  // θ0, the joint factor Π_{j≠i} π^(1)_j/π_j from the level-1 actor, in double, with its own
+  // layout arithmetic. A change that gathered every epoch's factor with epoch 0's index map, or
+  // flipped the factor's sign, fails here (checked by hand when the test was written).
+  const PpoConfig cfg = small_config();
+  REQUIRE(cfg.num_epochs == 2);
+  REQUIRE(cfg.num_minibatches == 2);
+  remarl::Mappo mappo(cfg);
+  remarl::ReMappo<2> remappo(cfg);
+  remarl::RolloutBuffer buf(remappo.learner().rollout_spec());
+  collect(remappo.learner(), buf);
+  const Vector theta0 = remappo.learner().actor_parameters();
+  mappo.learner().set_batch(buf);
+  remappo.learner().set_batch(buf);
+  mappo.update();
+  const auto& report = remappo.update();
+  REQUIRE(report.stats.size() == 2);
+  const PpoLearner& l = remappo.learner();
+  const Index N = 2, S = 32, M = S / 2;
+  std::vector<std::vector<Index>> perms{l.permutation(0), l.permutation(1)};
+  REQUIRE(perms[0] != perms[1]);  // the epochs' layouts differ: an index-map mix-up shows
+
+  Matrix adv, ret;
+  team_gae(buf, cfg, adv, ret);
+  // Level 1 of the reference is MAPPO (factor 1); it validates the reference itself.
+  const Vector ref1 = reference_level(cfg, buf, adv, perms, theta0, VectorD::Zero(S * N));
+  const Vector& theta1 = mappo.learner().actor_parameters();
+  CHECK((ref1 - theta1).cwiseAbs().maxCoeff() < 2e-6);
+
+  // The joint factor from the level-1 actor (MAPPO's result, which is level 1 bit for bit).
+  const VectorD log_f = reference_log_factor(reference_log_probs(mappo.learner().actor_network(), theta1, buf), buf);
+  REQUIRE(log_f.cwiseAbs().maxCoeff() > 1e-3);  // the level-1 actor moved: the factor is not 1
+  // Term by term, in each epoch's layout: chunk c = 0 (gradient_chunks = 1) holds agent i's
+  // sample q of minibatch mb at column mb·M·N + i·M + q; it is sample perm[mb·M + q].
+  double max_term_err = 0.0;
+  for (int ep = 0; ep < 2; ++ep)
+    for (int mb = 0; mb < 2; ++mb)
+      for (Index i = 0; i < N; ++i)
+        for (Index q = 0; q < M; ++q) {
+          const Index s = perms[static_cast<std::size_t>(ep)][static_cast<std::size_t>(mb * M + q)];
+          const double prod = l.log_factor(ep)(mb * M * N + i * M + q);
+          max_term_err = std::max(max_term_err, std::abs(prod - log_f(s * N + i)));
+        }
+  CHECK(max_term_err < 2e-6);
+  CHECK(report.stats[1].max_abs_log_factor == Approx(log_f.cwiseAbs().maxCoeff()).margin(1e-5));
+
+  // The resulting parameters: level 2 restarts from θ0 and the same Adam state.
+  const Vector ref2 = reference_level(cfg, buf, adv, perms, theta0, log_f);
+  // Measured: ~1.2e-7 for level 1, the factor terms and level 2 (float vs double rounding).
+  CHECK((ref2 - l.actor_parameters()).cwiseAbs().maxCoeff() < 2e-6);
+  // ... and level 2 is far from level 1 compared with that tolerance, so the check means something.
+  CHECK((ref2 - ref1).cwiseAbs().maxCoeff() > 1e-3);
 }

@@ -26,8 +26,7 @@ using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 /// episode tracker has no reset, so this session re-seeds at update boundaries instead:
 /// `reseed(s)` rebuilds the training env and the runner from seed `s` (the Experiment calls it
 /// at every checkpoint boundary in uninterrupted and resumed runs alike). The checkpoint holds
-/// the actor and its Adam moments, the critic and its Adam moments, the learner's iteration
-/// counters and shuffle RNG.
+/// the learner's whole state (remarl::save_learner).
 class PpoSmaxSession final : public remarl::TrainingSession {
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
@@ -157,66 +156,18 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, T, seed);
   }
 
+  // The learner's whole state (actor, critic, both Adams, counters, shuffle RNG, ValueNorm) is
+  // one library call; the keys are PpoLearner::save's.
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
-    const std::string p(prefix);
-    const auto& ppo = learner_->learner();
-    const auto& st = ppo.state();
-    w.put(p + "actor", st.actor);
-    w.put(p + "actor_adam_m", st.adam.m);
-    w.put(p + "actor_adam_v", st.adam.v);
-    w.put(p + "actor_adam_step", st.adam.step);
-    w.put(p + "iteration", st.iteration);
-    remarl::Rng rng;
-    rng.set_state(st.rng, st.rng_seed);
-    w.put(p + "shuffle_rng", rng);
-    w.put(p + "critic", ppo.critic_parameters());
-    auto& critic_opt = const_cast<remarl::PpoLearner&>(ppo).critic_optimizer();
-    w.put(p + "critic_adam_m", critic_opt.state().m);
-    w.put(p + "critic_adam_v", critic_opt.state().v);
-    w.put(p + "critic_adam_step", critic_opt.state().step);
-    w.put(p + "critic_iteration", learner_->learner().critic_iteration());
-    if (ppo.config().value_norm) {
-      const remarl::ValueNormStats& vn = ppo.value_norm_stats();
-      w.put(p + "value_norm_mean", vn.mean);
-      w.put(p + "value_norm_mean_sq", vn.mean_sq);
-      w.put(p + "value_norm_debias", vn.debias);
-    }
+    remarl::save_learner(w, prefix, *learner_);
   }
 
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
-    const std::string p(prefix);
-    auto& ppo = learner_->learner();
-    remarl::PpoLearner::State st = ppo.state();
-    r.get(p + "actor", st.actor, st.actor.size(), 1);
-    r.get(p + "actor_adam_m", st.adam.m, st.adam.m.size(), 1);
-    r.get(p + "actor_adam_v", st.adam.v, st.adam.v.size(), 1);
-    st.adam.step = r.get<std::int64_t>(p + "actor_adam_step");
-    st.iteration = r.get<std::int64_t>(p + "iteration");
-    const remarl::Rng rng = r.get_rng(p + "shuffle_rng");
-    st.rng = rng.state();
-    st.rng_seed = rng.seed();
-    const std::int64_t critic_iteration = r.get<std::int64_t>(p + "critic_iteration");
-    fast_forward_critic(critic_iteration);
-    ppo.restore(st);
-    remarl::Vector critic;
-    r.get(p + "critic", critic, ppo.critic_parameters().size(), 1);
-    ppo.critic_parameters() = critic;
-    auto cs = ppo.critic_optimizer().state();
-    r.get(p + "critic_adam_m", cs.m, cs.m.size(), 1);
-    r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
-    cs.step = r.get<std::int64_t>(p + "critic_adam_step");
-    ppo.critic_optimizer().restore(cs);
-    if (ppo.config().value_norm)
-      ppo.set_value_norm_stats({.mean = r.get<double>(p + "value_norm_mean"),
-                                .mean_sq = r.get<double>(p + "value_norm_mean_sq"),
-                                .debias = r.get<double>(p + "value_norm_debias")});
+    remarl::load_learner(r, prefix, *learner_);
   }
 
  private:
   using Learner = remarl::Recursion<remarl::Dynamic, remarl::PpoLearner>;
-
-  // The critic's update count (its lr annealing) lives outside PpoLearner::State.
-  void fast_forward_critic(std::int64_t n) { learner_->learner().set_critic_iteration(n); }
 
   remarl::ThreadPool pool_;
   std::string map_;

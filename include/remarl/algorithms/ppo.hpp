@@ -3,7 +3,7 @@
 #ifndef REMARL_ALGORITHMS_PPO_HPP
 #define REMARL_ALGORITHMS_PPO_HPP
 
-#include "remarl/algorithms/mappo.hpp"
+#include "remarl/algorithms/ppo_learner.hpp"
 #include "remarl/algorithms/re.hpp"
 
 #endif  // REMARL_ALGORITHMS_PPO_HPP

@@ -19,17 +19,19 @@ struct RolloutSpec {
   Index action_dim = 0;    ///< continuous action size (0 for discrete)
   bool per_agent_values = false;  ///< critic per agent column (IPPO, V(o_i)) or per copy (V(s))
 
-  /// Throws remarl::Error naming the first bad field.
-  void validate() const {
-    constexpr const char* w = "remarl::RolloutSpec";
-    REMARL_CHECK(num_steps >= 1, w, ": num_steps is ", num_steps, ", expected >= 1");
-    REMARL_CHECK(num_envs >= 1, w, ": num_envs is ", num_envs, ", expected >= 1");
-    REMARL_CHECK(num_agents >= 1, w, ": num_agents is ", num_agents, ", expected >= 1");
-    REMARL_CHECK(obs_dim >= 1, w, ": obs_dim is ", obs_dim, ", expected >= 1");
-    REMARL_CHECK(state_dim >= 1, w, ": state_dim is ", state_dim, ", expected >= 1");
-    REMARL_CHECK((n_actions > 0) != (action_dim > 0), w, ": n_actions is ", n_actions, " and action_dim is ",
-                 action_dim, ", expected exactly one of them > 0 (discrete or continuous actions)");
+  /// Throws remarl::Error naming the first bad field; `who` starts the message (a config that
+  /// holds these sizes passes its own name, so its users see where the setting came from).
+  void validate(const char* who = "remarl::RolloutSpec") const {
+    REMARL_CHECK(num_steps >= 1, who, ": num_steps is ", num_steps, ", expected >= 1");
+    REMARL_CHECK(num_envs >= 1, who, ": num_envs is ", num_envs, ", expected >= 1");
+    REMARL_CHECK(num_agents >= 1, who, ": num_agents is ", num_agents, ", expected >= 1");
+    REMARL_CHECK(obs_dim >= 1, who, ": obs_dim is ", obs_dim, ", expected >= 1");
+    REMARL_CHECK(state_dim >= 1, who, ": state_dim is ", state_dim, ", expected >= 1");
+    REMARL_CHECK(n_actions >= 0 && action_dim >= 0 && (n_actions > 0) != (action_dim > 0), who, ": n_actions is ",
+                 n_actions, " and action_dim is ", action_dim,
+                 ", expected exactly one > 0 (n_actions for discrete, action_dim for continuous actions)");
   }
+  friend bool operator==(const RolloutSpec&, const RolloutSpec&) = default;
   [[nodiscard]] bool discrete() const noexcept { return n_actions > 0; }
   /// Agent columns per step (E·N).
   [[nodiscard]] Index agent_columns() const noexcept { return num_envs * num_agents; }

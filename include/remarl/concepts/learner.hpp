@@ -22,8 +22,9 @@ namespace remarl {
 ///   const State& state() const;          // a copyable snapshot (a reference avoids a copy)
 ///   void restore(const State& s);        // state() == s afterwards, bit for bit
 ///   const Policies& policies() const;    // the current policies of all agents
-///   Stats update(const Policies& p);     // agent i steps against p's non-self part (eq. 1-2)
-///   // optional: void begin_update();  void end_update();   (called once per Recursion::update)
+///   Stats update(const Policies& p, int level);  // level k: agent i steps against p's non-self
+///                                        // part, theta^(k-1) (eq. 1-2); `update(p)` also works
+///   // optional: B begin_update();  E end_update();   (once per Recursion::update; results in the report)
 ///   // optional: double distance(const Policies& a, const Policies& b) const;
 /// };
 /// @endcode
@@ -54,18 +55,34 @@ concept HasPolicies = requires(const L& cl) {
   { cl.policies() } -> std::convertible_to<typename L::Policies>;
 };
 
-/// `update(p)` runs the algorithm's full update with every agent i responding to the non-self
-/// part of `p` (at level 1, `p` is the pre-update policies). It may return a stats value.
+/// The level-aware update `update(p, level)`: recursion level `level` (>= 1) of the algorithm's
+/// full update, every agent i responding to the non-self part of `p`, the level-(k-1) policies.
+/// At level 1 the others play the policies that produced the learner's data (p is then the
+/// pre-update policies): a PPO learner's non-self factor is exactly 1, an off-policy learner
+/// takes the others' actions from its replay buffer; at level k >= 2 they play `p`.
 template <class L>
-concept HasUpdate = requires(L& l, const typename L::Policies& p) {
+concept HasLevelUpdate = requires(L& l, const typename L::Policies& p, int level) {
+  l.update(p, level);
+};
+
+/// `update(p)` (level-unaware) runs the algorithm's full update with every agent i responding to
+/// the non-self part of `p` (at level 1, `p` is the pre-update policies).
+template <class L>
+concept HasPlainUpdate = requires(L& l, const typename L::Policies& p) {
   l.update(p);
 };
+
+/// A learner updates through `update(p, level)` (preferred: it is told its level) or `update(p)`.
+/// Either may return a stats value.
+template <class L>
+concept HasUpdate = HasLevelUpdate<L> || HasPlainUpdate<L>;
 
 /// The contract of Recursion<K, Learner> and gsppm (design.md). See the file comment above.
 template <class L>
 concept Learner = HasState<L> && HasRestore<L> && HasPolicies<L> && HasUpdate<L>;
 
-/// The optional hook `begin_update()`, called once before the first level.
+/// The optional hook `begin_update()`, called once before the first level. Its return value (if
+/// any) lands in the report's `begin_stats`.
 template <class L>
 concept HasBeginUpdate = requires(L& l) {
   l.begin_update();
@@ -77,6 +94,18 @@ template <class L>
 concept HasEndUpdate = requires(L& l) {
   l.end_update();
 };
+
+/// Runs level `level` of `l`'s update against `p`: `update(p, level)` when the learner is
+/// level-aware, else `update(p)`. Returns what the learner returns.
+template <class L>
+  requires HasUpdate<L>
+decltype(auto) update_at_level(L& l, const typename L::Policies& p, int level) {
+  if constexpr (HasLevelUpdate<L>) {
+    return l.update(p, level);
+  } else {
+    return l.update(p);
+  }
+}
 
 /// Customisation point 1 for the level step size: a member `distance(a, b)` returning
 /// `||a - b||` (as a double) between two `Policies` values.

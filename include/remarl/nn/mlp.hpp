@@ -399,6 +399,16 @@ using Mlp = BasicMlp<Scalar>;
 /// Double instantiation, for finite-difference gradient checks.
 using MlpD = BasicMlp<double>;
 
+/// The layer sizes `{in, hidden..., out}` of an Mlp with the given hidden layers.
+[[nodiscard]] inline std::vector<Index> layer_sizes(Index in, const std::vector<Index>& hidden, Index out) {
+  std::vector<Index> s;
+  s.reserve(hidden.size() + 2);
+  s.push_back(in);
+  for (Index h : hidden) s.push_back(h);
+  s.push_back(out);
+  return s;
+}
+
 }  // namespace remarl::nn
 
 #endif  // REMARL_NN_MLP_HPP

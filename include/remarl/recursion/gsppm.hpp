@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <optional>
+#include <variant>
 #include <vector>
 
 #include "remarl/concepts/learner.hpp"
@@ -45,31 +46,20 @@ GsppmResult gsppm(L& learner, double tol, int max_levels) {
                " vs >= 1). It bounds the number of recursion levels run.");
   GsppmResult result;
   result.step_sizes.reserve(static_cast<std::size_t>(max_levels));
-  detail::call_begin_update(learner);
+  std::monostate ignored;
+  detail::call_hook<false>(learner, ignored);
   using State = typename L::State;
   using Policies = typename L::Policies;
   const State s0 = learner.state();
   std::optional<Policies> prev;
   detail::assign_into(prev, learner.policies());
-  try {
-    for (int k = 1; k <= max_levels; ++k) {
-      if (k > 1) learner.restore(s0);
-      learner.update(*prev);  // responds to theta_-i^(k-1)
-      const auto& now = learner.policies();
-      const double step = policy_distance_of(learner, now, *prev);
-      result.step_sizes.push_back(step);
-      result.levels = k;
-      if (step < tol) {
-        result.converged = true;
-        break;
-      }
-      detail::assign_into(prev, now);
-    }
-  } catch (...) {
-    learner.restore(s0);
-    throw;
-  }
-  if constexpr (HasEndUpdate<L>) learner.end_update();
+  // Recursion's level loop, stopping at the first step below tol.
+  result.levels = detail::run_levels(learner, &s0, prev, 1, max_levels, [&](int, auto&&, double step) {
+    result.step_sizes.push_back(step);
+    result.converged = step < tol;
+    return result.converged;
+  });
+  detail::call_hook<true>(learner, ignored);
   return result;
 }
 

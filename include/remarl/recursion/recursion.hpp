@@ -44,18 +44,83 @@ struct EndUpdateResult<L, true> {
   using type = decltype(std::declval<L&>().end_update());
 };
 
-/// Calls the optional `begin_update()` hook.
+/// The return type of the optional `begin_update()` hook (void when absent).
+template <class L, bool = HasBeginUpdate<L>>
+struct BeginUpdateResult {
+  using type = void;
+};
 template <class L>
-void call_begin_update(L& learner) {
-  if constexpr (HasBeginUpdate<L>) learner.begin_update();
+struct BeginUpdateResult<L, true> {
+  using type = decltype(std::declval<L&>().begin_update());
+};
+
+/// What a level's update returns (void allowed).
+template <class L>
+using LevelUpdateResult =
+    decltype(update_at_level(std::declval<L&>(), std::declval<const typename L::Policies&>(), 1));
+
+/// Calls the optional hook `begin_update()` (`end_update()` when `End`), storing its result in
+/// `out` when it returns one that `out` can hold.
+template <bool End, class L, class Out>
+void call_hook(L& learner, Out& out) {
+  if constexpr (End ? HasEndUpdate<L> : HasBeginUpdate<L>) {
+    auto call = [&]() -> decltype(auto) {
+      if constexpr (End) {
+        return learner.end_update();
+      } else {
+        return learner.begin_update();
+      }
+    };
+    if constexpr (std::is_void_v<decltype(call())> || !std::is_assignable_v<Out&, decltype(call())>) {
+      call();  // no result, or the caller does not keep it (gsppm)
+    } else {
+      out = call();
+    }
+  }
+}
+
+/// The level loop of Recursion::update and gsppm (design.md): for k = first_level, first_level+1,
+/// ...: restore `*s0` (except before the first level run), `stats = update(prev, k)`,
+/// `step = ||policies() - prev||`, `stop = on_level(k, stats, step)` (stats is a
+/// `std::monostate` for a void update); then, unless stopping or at the last of `num_levels`
+/// levels, `prev = policies()`. If a level throws, the learner is restored to `*s0` (when
+/// given) and the exception propagates. Returns the number of levels run.
+template <class L, class OnLevel>
+int run_levels(L& learner, const typename L::State* s0, std::optional<typename L::Policies>& prev, int first_level,
+               int num_levels, OnLevel&& on_level) {
+  int run = 0;
+  try {
+    for (int n = 0; n < num_levels; ++n) {
+      const int k = first_level + n;
+      // Level k is one step from theta: same parameters and optimiser moments as the first level.
+      if (n > 0) learner.restore(*s0);
+      // theta_i^(k) = theta_i + eta * grad_i J_i(theta_i, theta_-i^(k-1))
+      bool stop = false;
+      if constexpr (std::is_void_v<LevelUpdateResult<L>>) {
+        update_at_level(learner, *prev, k);
+        stop = on_level(k, std::monostate{}, policy_distance_of(learner, learner.policies(), *prev));
+      } else {
+        auto stats = update_at_level(learner, *prev, k);
+        stop = on_level(k, std::move(stats), policy_distance_of(learner, learner.policies(), *prev));
+      }
+      run = n + 1;
+      if (stop) break;
+      if (n + 1 < num_levels) assign_into(prev, learner.policies());
+    }
+  } catch (...) {
+    if (s0 != nullptr) learner.restore(*s0);
+    throw;
+  }
+  return run;
 }
 
 }  // namespace detail
 
 /// What one `Recursion::update()` did, level by level.
-/// @tparam Stats     what the learner's `update` returns per level (`std::monostate` if void)
-/// @tparam EndStats  what the optional `end_update()` hook returns (`std::monostate` if void / absent)
-template <class Stats, class EndStats>
+/// @tparam Stats       what the learner's `update` returns per level (`std::monostate` if void)
+/// @tparam EndStats    what the optional `end_update()` hook returns (`std::monostate` if void / absent)
+/// @tparam BeginStats  what the optional `begin_update()` hook returns (`std::monostate` if void / absent)
+template <class Stats, class EndStats, class BeginStats = std::monostate>
 struct RecursionReport {
   /// Number of levels run (K).
   int levels = 0;
@@ -64,6 +129,8 @@ struct RecursionReport {
   std::vector<double> step_sizes;
   /// `stats[k-1]` is level k's return value; empty when the learner's update returns void.
   std::vector<Stats> stats;
+  /// The value returned by `begin_update()`, when that hook exists and returns one.
+  BeginStats begin_stats{};
   /// The value returned by `end_update()`, when that hook exists and returns one.
   EndStats end_stats{};
 };
@@ -76,11 +143,11 @@ struct RecursionReport {
 /// `theta_i^(k) = theta_i + eta * grad_i J_i(theta_i, theta_-i^(k-1))`. No new data is
 /// collected between levels. `update()` runs
 /// @code
-/// begin_update();                       // optional hook
+/// begin_update();                       // optional hook (result: report.begin_stats)
 /// s0 = state(); prev = policies();      // level 0
-/// for k in 1..K: restore(s0); stats_k = update(prev);
+/// for k in 1..K: restore(s0); stats_k = update(prev, k);    // or update(prev), level-unaware
 ///                step_k = ||policies() - prev||; prev = policies();
-/// end_update();                         // optional hook
+/// end_update();                         // optional hook (result: report.end_stats)
 /// @endcode
 /// (level 1 skips its restore, which is a no-op, and K == 1 takes no snapshot at all, so
 /// `Recursion<1, L>` is `L`'s own update, bit for bit). A Recursion is itself a Learner
@@ -109,16 +176,17 @@ class Recursion {
   using State = typename L::State;
   using Policies = typename L::Policies;
   /// What the learner's update returns per level (`std::monostate` when it returns void).
-  using LevelStats = detail::StatsSlot<decltype(std::declval<L&>().update(std::declval<const Policies&>()))>;
+  using LevelStats = detail::StatsSlot<detail::LevelUpdateResult<L>>;
   /// What the optional `end_update()` hook returns (`std::monostate` when void or absent).
   using EndStats = detail::StatsSlot<typename detail::EndUpdateResult<L>::type>;
-  using Report = RecursionReport<LevelStats, EndStats>;
+  /// What the optional `begin_update()` hook returns (`std::monostate` when void or absent).
+  using BeginStats = detail::StatsSlot<typename detail::BeginUpdateResult<L>::type>;
+  using Report = RecursionReport<LevelStats, EndStats, BeginStats>;
 
   /// True for `Recursion<remarl::Dynamic, Learner>`.
   static constexpr bool kDynamic = (K == Dynamic);
   /// True when the learner's update returns a value (collected in `Report::stats`).
-  static constexpr bool kHasLevelStats =
-      !std::is_void_v<decltype(std::declval<L&>().update(std::declval<const Policies&>()))>;
+  static constexpr bool kHasLevelStats = !std::is_void_v<detail::LevelUpdateResult<L>>;
 
   /// Builds the owned learner from `args` (compile-time K).
   // clang-format off
@@ -173,11 +241,19 @@ class Recursion {
   /// One update with `levels()` levels, level 1 responding to the current policies.
   /// @return the report, owned by this object and valid until the next update.
   /// When K >= 2 and a level throws, the learner is restored to its pre-update snapshot.
-  const Report& update() { return run(learner_.policies()); }
+  const Report& update() { return run(learner_.policies(), 1); }
 
-  /// As update(), but level 1 responds to `respond_to` instead of the current policies
-  /// (this makes a Recursion a Learner; `update()` is `update(policies())`).
-  const Report& update(const Policies& respond_to) { return run(respond_to); }
+  /// As update(), but the first level responds to `respond_to` instead of the current policies
+  /// and runs as level `first_level` (>= 1; the levels run are first_level .. first_level + K - 1).
+  /// This makes a Recursion a (level-aware) Learner. A level-aware learner's level 1 takes the
+  /// others' policies from its data (PPO's factor is 1, off-policy learners use the buffer's
+  /// actions), so to make the first level respond to other policies, pass first_level >= 2.
+  /// @throws remarl::Error when `first_level < 1`.
+  const Report& update(const Policies& respond_to, int first_level = 1) {
+    REMARL_CHECK(first_level >= 1, "remarl::Recursion::update: first_level is ", first_level,
+                 ", expected >= 1 (level 1 is the plain update)");
+    return run(respond_to, first_level);
+  }
 
   /// The report of the last update (empty before the first).
   [[nodiscard]] const Report& last_report() const noexcept { return report_; }
@@ -188,8 +264,8 @@ class Recursion {
     if constexpr (kHasLevelStats) report_.stats.reserve(static_cast<std::size_t>(k));
   }
 
-  const Report& run(const Policies& respond_to) {
-    detail::call_begin_update(learner_);
+  const Report& run(const Policies& respond_to, int first_level) {
+    detail::call_hook<false>(learner_, report_.begin_stats);
     const int k_max = levels();
     const bool snapshot = k_max > 1;
     if (snapshot) detail::assign_into(s0_, learner_.state());
@@ -197,31 +273,13 @@ class Recursion {
     report_.levels = k_max;
     report_.step_sizes.clear();
     report_.stats.clear();
-    try {
-      for (int k = 1; k <= k_max; ++k) {
-        // Level k is one step from theta: same parameters and optimiser moments as level 1.
-        if (k > 1) learner_.restore(*s0_);
-        // theta_i^(k) = theta_i + eta * grad_i J_i(theta_i, theta_-i^(k-1))
-        if constexpr (kHasLevelStats) {
-          report_.stats.push_back(learner_.update(*prev_));
-        } else {
-          learner_.update(*prev_);
-        }
-        const auto& now = learner_.policies();
-        report_.step_sizes.push_back(policy_distance_of(learner_, now, *prev_));
-        if (k < k_max) detail::assign_into(prev_, now);
-      }
-    } catch (...) {
-      if (snapshot) learner_.restore(*s0_);
-      throw;
-    }
-    if constexpr (HasEndUpdate<L>) {
-      if constexpr (std::is_void_v<decltype(learner_.end_update())>) {
-        learner_.end_update();
-      } else {
-        report_.end_stats = learner_.end_update();
-      }
-    }
+    detail::run_levels(learner_, snapshot ? &*s0_ : nullptr, prev_, first_level, k_max,
+                       [&](int, auto&& stats, double step) {
+                         if constexpr (kHasLevelStats) report_.stats.push_back(std::move(stats));
+                         report_.step_sizes.push_back(step);
+                         return false;
+                       });
+    detail::call_hook<true>(learner_, report_.end_stats);
     return report_;
   }
 

@@ -406,6 +406,44 @@ class CheckpointReader {
   std::map<std::string, Entry, std::less<>> entries_;
 };
 
+/// A learner whose whole state (every network, optimiser, counter, normalisation statistic and
+/// RNG its future updates depend on) writes itself under a key prefix: `save(writer, prefix)`
+/// and `load(reader, prefix)` (PpoLearner models it).
+template <class L>
+concept SavableLearner = requires(const L& cl, L& l, CheckpointWriter& w, const CheckpointReader& r,
+                                  std::string_view prefix) {
+  cl.save(w, prefix);
+  l.load(r, prefix);
+};
+
+/// Writes a learner's whole state under `prefix`. A Recursion (or an algorithm built on one,
+/// such as ReMappo) saves its owned learner: the levels keep no state between updates.
+template <class L>
+void save_learner(CheckpointWriter& w, std::string_view prefix, const L& learner) {
+  if constexpr (SavableLearner<L>) {
+    learner.save(w, prefix);
+  } else {
+    static_assert(requires { learner.learner(); } && SavableLearner<std::decay_t<decltype(learner.learner())>>,
+                  "remarl::save_learner: the learner has no `save(CheckpointWriter&, std::string_view) const` "
+                  "and `load(const CheckpointReader&, std::string_view)`; add them (see PpoLearner), or pass a "
+                  "Recursion over such a learner.");
+    learner.learner().save(w, prefix);
+  }
+}
+
+/// Loads what save_learner wrote under `prefix` into a learner built with the same config
+/// (every key, type and shape is checked; a mismatch throws remarl::Error naming the key).
+template <class L>
+void load_learner(const CheckpointReader& r, std::string_view prefix, L& learner) {
+  if constexpr (SavableLearner<L>) {
+    learner.load(r, prefix);
+  } else {
+    static_assert(requires { learner.learner(); } && SavableLearner<std::decay_t<decltype(learner.learner())>>,
+                  "remarl::load_learner: the learner has no `save` / `load` pair; see save_learner.");
+    learner.learner().load(r, prefix);
+  }
+}
+
 }  // namespace remarl
 
 #endif  // REMARL_TRAIN_CHECKPOINT_HPP

@@ -1,0 +1,67 @@
+// remarl/algorithms/chunked_gradient.hpp — one deterministic optimiser step from chunked gradients.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_CHUNKED_GRADIENT_HPP
+#define REMARL_ALGORITHMS_CHUNKED_GRADIENT_HPP
+
+#include <cstddef>
+#include <vector>
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+
+namespace remarl {
+
+/// The deterministic gradient step every learner takes (actor or critic, PPO or off-policy):
+/// a minibatch is split into a fixed number of chunks; chunk c's gradient goes to its own
+/// zeroed buffer (chunks run in parallel over a ThreadPool), the buffers are summed in chunk
+/// order, the sum is clipped to a global norm, and one Adam step is taken. The chunk count is
+/// fixed by the caller's config and never by the thread count, so the step is bit-identical
+/// for any number of threads (and, summed in a fixed order, for any rank count later).
+class ChunkedGradient {
+ public:
+  ChunkedGradient() = default;
+  /// @throws remarl::Error when `chunks < 1` or `num_parameters < 0`.
+  ChunkedGradient(Index num_parameters, int chunks) {
+    REMARL_CHECK(chunks >= 1 && num_parameters >= 0, "remarl::ChunkedGradient: ", chunks, " chunks of ",
+                 num_parameters, " parameters, expected chunks >= 1");
+    chunk_grads_.assign(static_cast<std::size_t>(chunks), Vector::Zero(num_parameters));
+    grad_.setZero(num_parameters);
+  }
+
+  [[nodiscard]] int chunks() const noexcept { return static_cast<int>(chunk_grads_.size()); }
+  /// The last step's summed gradient, after clipping.
+  [[nodiscard]] const Vector& gradient() const noexcept { return grad_; }
+
+  /// One step: `chunk_gradient(c, g)` adds chunk c's gradient into the zeroed `g` (a `Vector&`)
+  /// for every chunk (in parallel on `pool`, or the calling thread when null); then
+  /// `g = Σ_c g_c` in chunk order, clipped to `max_grad_norm`, and `optimizer.step(theta, g, lr)`.
+  /// @return the pre-clip gradient norm (not finite when the gradient diverged).
+  template <class ChunkFn>
+  double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::Adam& optimizer, Scalar lr,
+              double max_grad_norm) {
+    const auto n = static_cast<Index>(chunk_grads_.size());
+    parallel_for(pool, n, [&](Index begin, Index end) {
+      for (Index c = begin; c < end; ++c) {
+        Vector& g = chunk_grads_[static_cast<std::size_t>(c)];
+        g.setZero();
+        chunk_gradient(c, g);
+      }
+    });
+    grad_ = chunk_grads_[0];
+    for (Index c = 1; c < n; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
+    const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
+    optimizer.step(theta, grad_, lr);
+    return norm;
+  }
+
+ private:
+  std::vector<Vector> chunk_grads_;
+  Vector grad_;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_CHUNKED_GRADIENT_HPP

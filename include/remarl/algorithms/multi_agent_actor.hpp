@@ -1,0 +1,171 @@
+// remarl/algorithms/multi_agent_actor.hpp — N agents' actors: one shared network or one per agent, one flat θ.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_MULTI_AGENT_ACTOR_HPP
+#define REMARL_ALGORITHMS_MULTI_AGENT_ACTOR_HPP
+
+#include <cmath>
+#include <vector>
+
+#include "remarl/algorithms/agent_input.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/categorical.hpp"
+#include "remarl/nn/gaussian.hpp"
+#include "remarl/nn/mlp.hpp"
+
+namespace remarl {
+
+/// Shape of a MultiAgentActor.
+struct MultiAgentActorSpec {
+  Index num_agents = 1;          ///< N
+  Index obs_dim = 1;             ///< rows of an agent's observation
+  std::vector<Index> hidden;     ///< hidden layer sizes (ReLU)
+  Index n_actions = 0;           ///< discrete actions (logits out); 0 for continuous
+  Index action_dim = 0;          ///< continuous action size (Gaussian mean out, plus log σ); 0 for discrete
+  bool shared = true;            ///< one network on [o_i ; one-hot i], or one network per agent
+};
+
+/// The actors of N agents as a pure function of one flat parameter vector θ (the learner owns
+/// θ; design.md "Parameter sharing"). Shared: one Mlp on `[o_i ; one-hot i]` (agent_input.hpp);
+/// unshared: N Mlps on `o_i`, network k's parameters at `θ.segment(k·P, P)`. Continuous actions
+/// add a state-independent log σ per network at the end of θ (`log_std(θ, k)`).
+///
+/// Rollout columns are agent columns `e·N + i` (the environments' order); `forward` returns the
+/// network output (logits or Gaussian means) in that order, and `sample` / `greedy` draw from it.
+/// Holds only the architecture and its rollout workspaces (so it is not thread-safe).
+class MultiAgentActor {
+ public:
+  explicit MultiAgentActor(const MultiAgentActorSpec& spec)
+      : spec_(spec),
+        nets_(spec.shared ? 1 : spec.num_agents),
+        out_dim_(spec.n_actions > 0 ? spec.n_actions : spec.action_dim),
+        net_(nn::layer_sizes(spec.obs_dim + (spec.shared ? spec.num_agents : 0), spec.hidden, out_dim_)),
+        net_params_(net_.num_parameters()) {
+    REMARL_CHECK(spec.num_agents >= 1 && spec.obs_dim >= 1 && (spec.n_actions > 0) != (spec.action_dim > 0),
+                 "remarl::MultiAgentActor: num_agents ", spec.num_agents, ", obs_dim ", spec.obs_dim, ", n_actions ",
+                 spec.n_actions, ", action_dim ", spec.action_dim,
+                 ", expected num_agents, obs_dim >= 1 and exactly one of n_actions, action_dim > 0");
+  }
+
+  [[nodiscard]] const MultiAgentActorSpec& spec() const noexcept { return spec_; }
+  [[nodiscard]] bool discrete() const noexcept { return spec_.n_actions > 0; }
+  [[nodiscard]] bool shared() const noexcept { return spec_.shared; }
+  [[nodiscard]] Index num_agents() const noexcept { return spec_.num_agents; }
+  /// 1 when shared, N otherwise.
+  [[nodiscard]] Index num_networks() const noexcept { return nets_; }
+  /// The (one) network architecture; every agent's network has it.
+  [[nodiscard]] const nn::Mlp& network() const noexcept { return net_; }
+  [[nodiscard]] Index input_dim() const noexcept { return net_.input_size(); }
+  [[nodiscard]] Index output_dim() const noexcept { return out_dim_; }
+  /// Parameters of one network (P).
+  [[nodiscard]] Index network_parameters() const noexcept { return net_params_; }
+  /// Size of θ: the networks, then one log σ block per network for continuous actions.
+  [[nodiscard]] Index num_parameters() const noexcept {
+    return nets_ * net_params_ + (discrete() ? 0 : nets_ * spec_.action_dim);
+  }
+  /// Offset of network k's log σ in θ (continuous actions).
+  [[nodiscard]] Index log_std_offset(Index k) const noexcept { return nets_ * net_params_ + k * spec_.action_dim; }
+  /// The network that acts for agent i.
+  [[nodiscard]] Index network_of(Index agent) const noexcept { return spec_.shared ? 0 : agent; }
+
+  /// Network k's parameters within θ.
+  template <class V>
+  [[nodiscard]] auto parameters(V& theta, Index k) const {
+    return theta.segment(k * net_params_, net_params_);
+  }
+  /// Network k's log σ within θ (empty for discrete actions).
+  template <class V>
+  [[nodiscard]] auto log_std(V& theta, Index k) const {
+    return theta.segment(log_std_offset(k), discrete() ? 0 : spec_.action_dim);
+  }
+
+  /// PPO's initialisation: orthogonal, hidden gain √2, output gain `head_gain` (0.01 for a
+  /// policy head), log σ = `init_log_std`. Draws from `init` network by network.
+  void init(Vector& theta, Rng& init, float head_gain, double init_log_std) const {
+    theta.setZero(num_parameters());
+    for (Index k = 0; k < nets_; ++k) net_.init_orthogonal(parameters(theta, k), init, std::sqrt(2.0f), head_gain);
+    if (!discrete()) theta.tail(nets_ * spec_.action_dim).setConstant(static_cast<Scalar>(init_log_std));
+  }
+
+  /// Writes the input column of agent i's network for observation `obs` into `dst`.
+  template <class Dst, class Obs>
+  void write_input(Dst&& dst, const Obs& obs, Index agent) const {
+    if (spec_.shared) {
+      write_agent_input(dst, obs, agent, spec_.num_agents);
+    } else {
+      dst = obs;
+    }
+  }
+
+  /// Network outputs for rollout columns (`obs_dim × E·N`), in the same column order. An
+  /// unshared actor runs one forward per agent on a gathered copy.
+  const Matrix& forward(const Vector& theta, const Matrix& obs) {
+    check_shape(obs, spec_.obs_dim, -1, "remarl::MultiAgentActor::forward", "obs", "obs_dim rows");
+    const Index N = spec_.num_agents, cols = obs.cols();
+    REMARL_CHECK(cols % N == 0, "remarl::MultiAgentActor::forward: ", cols,
+                 " observation columns are not a multiple of ", N, " agents");
+    if (spec_.shared) {
+      agent_inputs(obs, N, x_);
+      return net_.forward(theta.head(net_params_), x_, cache_);
+    }
+    const Index E = cols / N;
+    x_.resize(input_dim(), E);
+    y_.resize(out_dim_, cols);
+    for (Index k = 0; k < nets_; ++k) {
+      for (Index e = 0; e < E; ++e) x_.col(e) = obs.col(e * N + k);
+      const Matrix& y = net_.forward(parameters(theta, k), x_, cache_);
+      for (Index e = 0; e < E; ++e) y_.col(e * N + k) = y.col(e);
+    }
+    return y_;
+  }
+
+  /// Samples discrete actions (masked categorical) for rollout columns, with their log-probs.
+  void sample(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions,
+              Vector& log_probs) {
+    cat_.compute(forward(theta, obs), masks);
+    actions.resize(obs.cols());
+    log_probs.resize(obs.cols());
+    cat_.sample(rng, actions);
+    cat_.log_prob(actions, log_probs);
+  }
+  /// The most probable available discrete action per column.
+  void greedy(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    cat_.compute(forward(theta, obs), masks);
+    actions.resize(obs.cols());
+    cat_.greedy(actions);
+  }
+  /// Samples raw Gaussian actions (`action_dim × E·N`, unclipped) and their log-densities.
+  void sample(const Vector& theta, const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+    const Matrix& mean = forward(theta, obs);
+    actions.resize(spec_.action_dim, obs.cols());
+    log_probs.resize(obs.cols());
+    if (spec_.shared) {
+      const auto ls = log_std(theta, 0);
+      nn::Gaussian::sample(mean, ls, rng, actions);
+      nn::Gaussian::log_prob(mean, ls, actions, log_probs);
+      return;
+    }
+    for (Index c = 0; c < obs.cols(); ++c) {  // one log σ per agent
+      const auto ls = log_std(theta, c % spec_.num_agents);
+      nn::Gaussian::sample(mean.col(c), ls, rng, actions.col(c));
+      nn::Gaussian::log_prob(mean.col(c), ls, actions.col(c), log_probs.segment(c, 1));
+    }
+  }
+  /// The Gaussian means (greedy continuous actions).
+  void greedy(const Vector& theta, const Matrix& obs, Matrix& actions) { actions = forward(theta, obs); }
+
+ private:
+  MultiAgentActorSpec spec_;
+  Index nets_, out_dim_;
+  nn::Mlp net_;
+  Index net_params_;
+  // Rollout workspaces.
+  Matrix x_, y_;
+  nn::Mlp::Cache cache_;
+  nn::Categorical cat_;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_MULTI_AGENT_ACTOR_HPP

@@ -1,0 +1,906 @@
+// remarl/algorithms/ppo_learner.hpp — PpoLearner and PpoConfig: the learner behind MAPPO, IPPO, ReMAPPO (§4.1).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_PPO_LEARNER_HPP
+#define REMARL_ALGORITHMS_PPO_LEARNER_HPP
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "remarl/algorithms/chunked_gradient.hpp"
+#include "remarl/algorithms/minibatch_layout.hpp"
+#include "remarl/algorithms/multi_agent_actor.hpp"
+#include "remarl/algorithms/value_critic.hpp"
+#include "remarl/buffers/rollout.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/categorical.hpp"
+#include "remarl/nn/gaussian.hpp"
+#include "remarl/nn/linear_schedule.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/gae.hpp"
+#include "remarl/objectives/importance_ratio.hpp"
+#include "remarl/objectives/ppo_loss.hpp"
+
+// GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 intrinsics when Eigen's
+// packet code is inlined into the learner (GCC PR 105593, as nn/gemm.hpp notes).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+namespace remarl {
+
+/// Settings of PpoLearner. Defaults are the paper's on-policy settings (section 5.1): Adam with
+/// lr 4e-3 annealed linearly to 0, hidden 128 ReLU (two layers), 2 minibatches, 2 epochs, max
+/// grad norm 0.5, GAE λ 0.95, clip 0.2, value coefficient 0.5, no entropy bonus, γ 0.99,
+/// 64 envs x 128 steps. Build with designated initializers:
+/// `PpoConfig{.num_agents = 3, .obs_dim = 32, .state_dim = 64, .n_actions = 9}`.
+struct PpoConfig {
+  // ---- problem (no defaults that could be right: set them from the environment) ----
+  Index num_agents = 1;   ///< N agents per copy
+  Index obs_dim = 1;      ///< rows of an agent's observation
+  Index state_dim = 1;    ///< rows of the global state (the MAPPO critic's input)
+  Index n_actions = 0;    ///< discrete actions (masked categorical); 0 for continuous
+  Index action_dim = 0;   ///< continuous action size (diagonal Gaussian); 0 for discrete
+  // ---- data ----
+  Index num_envs = 64;    ///< copies per rollout
+  Index num_steps = 128;  ///< steps per copy per iteration
+  // ---- architecture ----
+  std::vector<Index> hidden = {128, 128};  ///< hidden layer sizes of actor and critic (ReLU)
+  bool share_actor = true;  ///< one actor on [o_i ; one-hot i] for all agents, or one per agent
+  CriticInput critic_input = CriticInput::kState;  ///< kState: MAPPO; kObservation: IPPO
+  double init_log_std = 0.0;  ///< initial state-independent log σ (continuous actions)
+  // ---- optimisation ----
+  double lr = 4e-3;          ///< actor learning rate (Adam)
+  double critic_lr = 4e-3;   ///< critic learning rate (its own Adam)
+  bool anneal_lr = true;     ///< lr · (1 − iteration / total_iterations), to 0 at the end
+  std::int64_t total_iterations = 1220;  ///< 1e7 env steps / (64 · 128), paper §5.1
+  double adam_eps = 1e-5;    ///< Adam ε (as JaxMARL / CleanRL PPO)
+  int num_epochs = 2;        ///< passes over the batch per update
+  int num_minibatches = 2;   ///< minibatches per epoch; must divide num_envs · num_steps
+  double clip_eps = 0.2;     ///< PPO clip ε on the (joint) ratio, eq. 5 / 8
+  double value_clip_eps = 0.2;  ///< MAPPO's value clip; 0 disables it
+  /// MAPPO's ValueNorm (Yu et al. 2022, §4 "value normalisation"): the critic learns returns
+  /// standardised by running statistics, and `values()` returns them de-standardised. The
+  /// statistics are a debiased exponential moving average over iterations (value_norm_beta).
+  bool value_norm = false;
+  double value_norm_beta = 0.99999;  ///< EMA factor per iteration (MAPPO's default; ~ a running mean)
+  double vf_coef = 0.5;      ///< value-loss coefficient
+  double ent_coef = 0.0;     ///< entropy bonus coefficient
+  double max_grad_norm = 0.5;  ///< global grad-norm clip, per network (actor; critic)
+  double gamma = 0.99;       ///< discount
+  double gae_lambda = 0.95;  ///< GAE λ
+  // ---- execution ----
+  int gradient_chunks = 4;   ///< fixed column chunks per minibatch (results never depend on threads)
+  int num_threads = 1;       ///< threads for the chunked gradients (1 = the calling thread only)
+  std::uint64_t seed = 0;    ///< initialisation and minibatch shuffling
+
+  /// The rollout this config trains on: its problem and data sizes, and the critic's value
+  /// columns. These fields are validated by RolloutSpec::validate (one set of checks).
+  [[nodiscard]] RolloutSpec rollout_spec() const {
+    return {.num_steps = num_steps, .num_envs = num_envs, .num_agents = num_agents, .obs_dim = obs_dim,
+            .state_dim = state_dim, .n_actions = n_actions, .action_dim = action_dim,
+            .per_agent_values = critic_input == CriticInput::kObservation};
+  }
+
+  /// Throws remarl::Error naming the first invalid setting, its value and what is expected.
+  void validate() const {
+    constexpr const char* w = "remarl::PpoConfig: ";
+    rollout_spec().validate("remarl::PpoConfig");
+    REMARL_CHECK(n_actions != 1, w, "n_actions is 1, expected >= 2 (a single action leaves nothing to learn)");
+    REMARL_CHECK(!hidden.empty(), w, "hidden is empty, expected at least one hidden layer size");
+    for (std::size_t l = 0; l < hidden.size(); ++l)
+      REMARL_CHECK(hidden[l] >= 1, w, "hidden[", l, "] is ", hidden[l], ", expected >= 1");
+    REMARL_CHECK(std::isfinite(init_log_std), w, "init_log_std is ", init_log_std, ", expected finite");
+    REMARL_CHECK(std::isfinite(lr) && lr >= 0, w, "lr is ", lr, ", expected a finite value >= 0");
+    REMARL_CHECK(std::isfinite(critic_lr) && critic_lr >= 0, w, "critic_lr is ", critic_lr,
+                 ", expected a finite value >= 0");
+    REMARL_CHECK(total_iterations >= 1, w, "total_iterations is ", total_iterations,
+                 ", expected >= 1 (the learning rate anneals to 0 over it)");
+    REMARL_CHECK(std::isfinite(adam_eps) && adam_eps > 0, w, "adam_eps is ", adam_eps, ", expected > 0");
+    REMARL_CHECK(num_epochs >= 1, w, "num_epochs is ", num_epochs, ", expected >= 1");
+    REMARL_CHECK(num_minibatches >= 1, w, "num_minibatches is ", num_minibatches, ", expected >= 1");
+    REMARL_CHECK((num_envs * num_steps) % num_minibatches == 0, w, "num_minibatches (", num_minibatches,
+                 ") does not divide the batch of num_envs * num_steps = ", num_envs * num_steps,
+                 " samples. Choose a divisor so every minibatch has the same size");
+    REMARL_CHECK(std::isfinite(clip_eps) && clip_eps > 0, w, "clip_eps is ", clip_eps, ", expected > 0");
+    REMARL_CHECK(std::isfinite(value_clip_eps) && value_clip_eps >= 0, w, "value_clip_eps is ", value_clip_eps,
+                 ", expected >= 0 (0 disables value clipping)");
+    REMARL_CHECK(value_norm_beta > 0 && value_norm_beta < 1, w, "value_norm_beta is ", value_norm_beta,
+                 ", expected in (0, 1)");
+    REMARL_CHECK(std::isfinite(vf_coef) && vf_coef >= 0, w, "vf_coef is ", vf_coef, ", expected >= 0");
+    REMARL_CHECK(std::isfinite(ent_coef) && ent_coef >= 0, w, "ent_coef is ", ent_coef, ", expected >= 0");
+    REMARL_CHECK(std::isfinite(max_grad_norm) && max_grad_norm > 0, w, "max_grad_norm is ", max_grad_norm,
+                 ", expected > 0");
+    REMARL_CHECK(gamma >= 0 && gamma <= 1, w, "gamma is ", gamma, ", expected in [0, 1]");
+    REMARL_CHECK(gae_lambda >= 0 && gae_lambda <= 1, w, "gae_lambda is ", gae_lambda, ", expected in [0, 1]");
+    REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= num_envs * num_steps / num_minibatches, w,
+                 "gradient_chunks is ", gradient_chunks, ", expected in [1, samples per minibatch = ",
+                 num_envs * num_steps / num_minibatches, "]");
+    REMARL_CHECK(num_threads >= 1, w, "num_threads is ", num_threads, ", expected >= 1");
+  }
+};
+
+/// What one level's actor update did (averages over all minibatch steps).
+struct PpoStats {
+  double policy_loss = 0.0;     ///< mean clipped-surrogate loss (eq. 5 / 8, as a loss)
+  double entropy = 0.0;         ///< mean policy entropy
+  double approx_kl = 0.0;       ///< mean (r − 1) − log r of the self ratio
+  double clip_fraction = 0.0;   ///< fraction of live columns with |r' − 1| > ε
+  double grad_norm = 0.0;       ///< mean pre-clip actor gradient norm
+  double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| (0 at level 1)
+  bool finite = true;           ///< false when a loss or gradient was not finite (divergence)
+};
+
+/// What `begin_update()` prepared for this iteration (reaches Recursion's `report.begin_stats`).
+struct PpoBatchStats {
+  Index live_columns = 0;         ///< live agent columns of the batch (the actor loss's samples)
+  Index critic_columns = 0;       ///< live value columns (the critic loss's samples)
+  double value_norm_mu = 0.0;     ///< ValueNorm's μ after this batch (0 when value_norm is off)
+  double value_norm_sigma = 1.0;  ///< ValueNorm's σ after this batch (1 when value_norm is off)
+};
+
+/// What the once-per-iteration critic update did.
+struct PpoCriticStats {
+  double value_loss = 0.0;  ///< mean (clipped) value loss, before vf_coef (in standardised units with value_norm)
+  double grad_norm = 0.0;   ///< mean pre-clip critic gradient norm
+  bool finite = true;
+};
+
+/// PPO learner for N agents (MAPPO with a centralised V(s), IPPO with V(o_i)), satisfying
+/// remarl::Learner so that `Recursion<K, PpoLearner>` is ReMAPPO (algorithms/re.hpp).
+///
+/// A composition of the toolkit's pieces: the agents' actors (MultiAgentActor, shared or per
+/// agent), the value critic and ValueNorm (value_critic.hpp), the epochs' minibatch layout
+/// (MinibatchLayout) and the deterministic chunked gradient step (ChunkedGradient), once for the
+/// actor and once for the critic. What is PPO's own lives here: GAE, the gather of the batch into
+/// the layout, the clipped surrogate with ImportanceRatio's joint ratio, and the clipped value loss.
+///
+/// **Data.** `set_batch(buffer)` hands it one iteration of on-policy data (collected with the
+/// current actor by OnPolicyRunner; the learner is a DiscreteRolloutPolicy /
+/// ContinuousRolloutPolicy). `begin_update()` then computes GAE once with the old critic's
+/// stored values, draws the epochs' minibatch permutations, and lays the batch out in
+/// minibatch order (once per iteration; all levels reuse it).
+///
+/// **One level = `update(respond_to, level)`.** Every agent i takes num_epochs × num_minibatches
+/// Adam steps on the clipped surrogate of eq. 8, with ImportanceRatio's joint ratio
+/// r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j, where π^(k−1) is the actor `respond_to` (one forward
+/// pass over the batch per level, held constant). At level 1 the others play the policy that
+/// collected the data, π^(0) = π, so the factor is exactly 1: no forward pass is made and the loss
+/// is MAPPO's eq. 5 bit for bit (`respond_to` is not read). Entropy bonus, per-minibatch
+/// advantage normalisation, global grad-norm clip, linear lr annealing as configured.
+///
+/// **Critic.** Trained once per iteration in `end_update()` (after the last level), on the same
+/// minibatches, with MAPPO's clipped value loss and its own Adam. This is the only asymmetry
+/// between levels; since the actor's loss does not depend on the critic's parameters (the
+/// advantages are computed before any step), training it after the actor epochs gives exactly
+/// the parameters of the interleaved actor/critic minibatch loop of plain MAPPO.
+///
+/// **State** (what a level restores) = actor parameters + actor Adam moments + iteration counter
+/// + shuffle RNG; **Policies** = the actor's flat parameter vector (all agents' actors when not
+/// shared; the Gaussian's log σ at the end for continuous actions). The whole learner (State plus
+/// the critic, its Adam, its counter and the ValueNorm statistics) saves and loads with
+/// `save(writer, prefix)` / `load(reader, prefix)` (train/checkpoint.hpp: `save_learner`).
+///
+/// **Threads.** Each minibatch is split into `gradient_chunks` column chunks (a number fixed by
+/// the config, never by the thread count); each chunk's gradient goes to its own buffer
+/// (parallel over a ThreadPool) and the buffers are summed in chunk order. Results are
+/// therefore bit-identical for any `num_threads`.
+///
+/// **Allocation.** All workspaces are sized by the constructor and `set_batch`; `update()` and
+/// `end_update()` allocate nothing.
+class PpoLearner {
+ public:
+  using Policies = Vector;
+  /// The snapshot Recursion restores before each level.
+  struct State {
+    Vector actor;
+    nn::Adam::State adam;
+    std::int64_t iteration = 0;
+    Rng::State rng{};
+    std::uint64_t rng_seed = 0;
+  };
+
+  // Capability flags (BenchMARL-style), for runners that dispatch on them.
+  static constexpr bool kOnPolicy = true;           ///< trains on fresh rollouts (RolloutBuffer)
+  static constexpr bool kDiscreteActions = true;    ///< masked categorical (n_actions > 0)
+  static constexpr bool kContinuousActions = true;  ///< diagonal Gaussian (action_dim > 0)
+  static constexpr bool kLevelAware = true;         ///< update(respond_to, level)
+
+  explicit PpoLearner(const PpoConfig& config)
+      : cfg_((config.validate(), config)),
+        discrete_(config.n_actions > 0),
+        N_(config.num_agents),
+        actor_(MultiAgentActorSpec{.num_agents = config.num_agents,
+                                   .obs_dim = config.obs_dim,
+                                   .hidden = config.hidden,
+                                   .n_actions = config.n_actions,
+                                   .action_dim = config.action_dim,
+                                   .shared = config.share_actor}),
+        critic_(ValueCriticSpec{.input = config.critic_input,
+                                .num_agents = config.num_agents,
+                                .obs_dim = config.obs_dim,
+                                .state_dim = config.state_dim,
+                                .hidden = config.hidden}),
+        value_norm_(config.value_norm, config.value_norm_beta),
+        adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
+        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
+        rng_(Rng::stream(config.seed, 0xB0B)),
+        layout_(config.num_steps * config.num_envs, config.num_agents, config.num_minibatches,
+                config.gradient_chunks, config.num_epochs),
+        actor_step_(actor_.num_parameters(), config.gradient_chunks),
+        critic_step_(critic_.num_parameters(), config.gradient_chunks) {
+    // Orthogonal init as PPO implementations: hidden gain √2, policy head 0.01, value head 1.
+    Rng init = Rng::stream(config.seed, 0x1417);
+    actor_.init(theta_, init, 0.01f, cfg_.init_log_std);
+    critic_.init(critic_theta_, init);
+    if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
+    allocate_workspaces();
+  }
+
+  PpoLearner(PpoLearner&&) = default;
+  PpoLearner& operator=(PpoLearner&&) = default;
+
+  [[nodiscard]] const PpoConfig& config() const noexcept { return cfg_; }
+  /// The buffer layout this learner trains on (RolloutBuffer(learner.rollout_spec())).
+  [[nodiscard]] RolloutSpec rollout_spec() const { return cfg_.rollout_spec(); }
+
+  // ---- Learner contract ------------------------------------------------------------------
+
+  /// Snapshot: actor parameters, actor Adam state, iteration counter, shuffle RNG.
+  [[nodiscard]] const State& state() const {
+    snapshot_.actor = theta_;
+    const auto& a = adam_.state();
+    snapshot_.adam.m = a.m;
+    snapshot_.adam.v = a.v;
+    snapshot_.adam.step = a.step;
+    snapshot_.iteration = iteration_;
+    snapshot_.rng = rng_.state();
+    snapshot_.rng_seed = rng_.seed();
+    return snapshot_;
+  }
+  void restore(const State& s) {
+    check_shape(s.actor, theta_.size(), 1, "remarl::PpoLearner::restore", "state.actor", "the actor's size");
+    theta_ = s.actor;
+    adam_.restore(s.adam);
+    iteration_ = s.iteration;
+    rng_.set_state(s.rng, s.rng_seed);
+  }
+  /// The actor's flat parameters (what the other agents respond to).
+  [[nodiscard]] const Policies& policies() const noexcept { return theta_; }
+
+  /// Hands the learner one iteration of data (kept by pointer until the next set_batch).
+  void set_batch(const RolloutBuffer& buffer) {
+    const RolloutSpec& s = buffer.spec();
+    const RolloutSpec w = rollout_spec();
+    REMARL_CHECK(s == w, "remarl::PpoLearner::set_batch: the buffer's spec (T ", s.num_steps, ", E ", s.num_envs,
+                 ", N ", s.num_agents, ", obs ", s.obs_dim, ", state ", s.state_dim, ", actions ", s.n_actions, "/",
+                 s.action_dim, ", per-agent values ", s.per_agent_values,
+                 ") does not match the learner's config (T ", w.num_steps, ", E ", w.num_envs, ", N ", w.num_agents,
+                 ", obs ", w.obs_dim, ", state ", w.state_dim, ", actions ", w.n_actions, "/", w.action_dim,
+                 ", per-agent values ", w.per_agent_values, "). Build the buffer with RolloutBuffer(learner.rollout_spec())");
+    batch_ = &buffer;
+    prepared_ = false;
+    value_norm_.new_batch();
+  }
+
+  /// Once per iteration, before level 1: GAE with the stored (old-critic) values, the epochs'
+  /// minibatch permutations, and the batch laid out in minibatch order.
+  PpoBatchStats begin_update() {
+    REMARL_CHECK(batch_ != nullptr, "remarl::PpoLearner: no data. Call set_batch(buffer) before updating");
+    prepare();
+    return {.live_columns = live_columns_,
+            .critic_columns = critic_live_,
+            .value_norm_mu = cfg_.value_norm ? value_norm_.stats().mu() : 0.0,
+            .value_norm_sigma = cfg_.value_norm ? value_norm_.stats().sigma() : 1.0};
+  }
+
+  /// Recursion level `level` (>= 1): the actor's epochs × minibatches against `respond_to`,
+  /// the level-(k−1) actor (see the class comment; at level 1 the factor is exactly 1).
+  /// @throws remarl::Error without data, when `level < 1` or `respond_to` has the wrong size.
+  PpoStats update(const Policies& respond_to, int level) {
+    REMARL_CHECK(batch_ != nullptr, "remarl::PpoLearner::update: no data. Call set_batch(buffer) first");
+    REMARL_CHECK(level >= 1, "remarl::PpoLearner::update: level is ", level,
+                 ", expected >= 1 (1 = plain MAPPO, k >= 2 responds to the level-(k-1) actor)");
+    check_shape(respond_to, theta_.size(), 1, "remarl::PpoLearner::update", "respond_to",
+                "the actor's parameter count");
+    if (!prepared_) prepare();
+    PpoStats stats;
+    // Non-self factor Π_{j≠i} π^(k−1)_j / π_j, once per level (eq. 7-8). At level 1 π^(0) = π.
+    factor_is_one_ = (level == 1);
+    if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to);
+    const auto lr = static_cast<Scalar>(schedule(cfg_.lr, iteration_));
+    double grad_norm_sum = 0.0;
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        const double norm = actor_step_.step(
+            pool_.get(), [&](Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr,
+            cfg_.max_grad_norm);
+        stats.finite &= std::isfinite(norm);
+        grad_norm_sum += norm;
+        for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
+          const ChunkStats& cs = chunk_stats_[static_cast<std::size_t>(c)];
+          stats.policy_loss += cs.loss;
+          stats.entropy += cs.entropy;
+          stats.approx_kl += cs.kl;
+          stats.clip_fraction += cs.clipped;
+        }
+      }
+    }
+    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
+    const double live = std::max<double>(1.0, static_cast<double>(live_columns_) * cfg_.num_epochs);
+    stats.policy_loss /= live;
+    stats.entropy /= live;
+    stats.approx_kl /= live;
+    stats.clip_fraction /= live;
+    stats.grad_norm = grad_norm_sum / steps;
+    stats.finite &= std::isfinite(stats.policy_loss);
+    ++iteration_;
+    return stats;
+  }
+
+  /// Once per iteration, after the last level: the critic's epochs × minibatches.
+  PpoCriticStats end_update() {
+    REMARL_CHECK(batch_ != nullptr && prepared_, "remarl::PpoLearner::end_update: no prepared batch. Call "
+                 "set_batch(buffer) and begin_update() (Recursion::update does) first");
+    PpoCriticStats stats;
+    const auto lr = static_cast<Scalar>(schedule(cfg_.critic_lr, critic_iteration_));
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        const double norm = critic_step_.step(
+            pool_.get(), [&](Index c, Vector& g) { critic_chunk(ep, mb, c, g); }, critic_theta_, critic_adam_, lr,
+            cfg_.max_grad_norm);
+        stats.finite &= std::isfinite(norm);
+        stats.grad_norm += norm;
+        for (Index c = 0; c < cfg_.gradient_chunks; ++c) stats.value_loss += chunk_stats_[static_cast<std::size_t>(c)].loss;
+      }
+    }
+    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
+    stats.grad_norm /= steps;
+    stats.value_loss /= std::max<double>(1.0, static_cast<double>(critic_live_) * cfg_.num_epochs);
+    stats.finite &= std::isfinite(stats.value_loss);
+    ++critic_iteration_;
+    prepared_ = false;
+    return stats;
+  }
+
+  // ---- Whole state (checkpoints) ----------------------------------------------------------
+
+  /// Writes everything the learner's future updates depend on under `prefix`: the actor, its
+  /// Adam moments and step, the iteration counter, the shuffle RNG, the critic, its Adam moments
+  /// and step, the critic's update counter and (with value_norm) the ValueNorm statistics.
+  /// `Writer` is duck-typed: `put(key, Vector)`, `put(key, std::int64_t)`, `put(key, double)`,
+  /// `put(key, const Rng&)` — train/checkpoint.hpp's CheckpointWriter (use `save_learner`).
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix) const {
+    const std::string p(prefix);
+    const nn::Adam::State& a = adam_.state();
+    w.put(p + "actor", theta_);
+    w.put(p + "actor_adam_m", a.m);
+    w.put(p + "actor_adam_v", a.v);
+    w.put(p + "actor_adam_step", a.step);
+    w.put(p + "iteration", iteration_);
+    w.put(p + "shuffle_rng", rng_);
+    const nn::Adam::State& c = critic_adam_.state();
+    w.put(p + "critic", critic_theta_);
+    w.put(p + "critic_adam_m", c.m);
+    w.put(p + "critic_adam_v", c.v);
+    w.put(p + "critic_adam_step", c.step);
+    w.put(p + "critic_iteration", critic_iteration_);
+    if (cfg_.value_norm) {
+      const ValueNormStats& vn = value_norm_.stats();
+      w.put(p + "value_norm_mean", vn.mean);
+      w.put(p + "value_norm_mean_sq", vn.mean_sq);
+      w.put(p + "value_norm_debias", vn.debias);
+    }
+  }
+
+  /// Reads what `save` wrote under `prefix` (shapes are checked against this learner's config:
+  /// load into a learner built with the same PpoConfig). `Reader` is duck-typed:
+  /// `get(key, Vector&, rows, cols)`, `get<T>(key)`, `get_rng(key)` (train/checkpoint.hpp's
+  /// CheckpointReader; use `load_learner`).
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    const std::string p(prefix);
+    State st = state();
+    r.get(p + "actor", st.actor, st.actor.size(), 1);
+    r.get(p + "actor_adam_m", st.adam.m, st.adam.m.size(), 1);
+    r.get(p + "actor_adam_v", st.adam.v, st.adam.v.size(), 1);
+    st.adam.step = r.template get<std::int64_t>(p + "actor_adam_step");
+    st.iteration = r.template get<std::int64_t>(p + "iteration");
+    const Rng rng = r.get_rng(p + "shuffle_rng");
+    st.rng = rng.state();
+    st.rng_seed = rng.seed();
+    Vector critic = critic_theta_;
+    nn::Adam::State cs = critic_adam_.state();
+    r.get(p + "critic", critic, critic.size(), 1);
+    r.get(p + "critic_adam_m", cs.m, cs.m.size(), 1);
+    r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
+    cs.step = r.template get<std::int64_t>(p + "critic_adam_step");
+    const auto critic_iteration = r.template get<std::int64_t>(p + "critic_iteration");
+    ValueNormStats vn = value_norm_.stats();
+    if (cfg_.value_norm)
+      vn = {.mean = r.template get<double>(p + "value_norm_mean"),
+            .mean_sq = r.template get<double>(p + "value_norm_mean_sq"),
+            .debias = r.template get<double>(p + "value_norm_debias")};
+    // Everything was read and checked: only now change the learner.
+    set_critic_iteration(critic_iteration);
+    set_value_norm_stats(vn);
+    restore(st);
+    critic_theta_ = critic;
+    critic_adam_.restore(cs);
+  }
+
+  // ---- Rollout policy (train/rollout_policy.hpp) -------------------------------------------
+
+  /// True for IPPO's V(o_i) (one value per agent column), false for MAPPO's V(s).
+  [[nodiscard]] bool per_agent_values() const noexcept { return cfg_.critic_input == CriticInput::kObservation; }
+
+  /// The critic's values of a batch: `state` (state_dim × E) for V(s), or `obs` (obs_dim × E·N).
+  void values(const Matrix& obs, const Matrix& state, Vector& out) {
+    critic_.values(critic_theta_, obs, state, out);
+    value_norm_.denormalize(out);  // the critic predicts standardised returns
+  }
+
+  /// Samples discrete actions for a batch of agent columns (obs_dim × E·N), with their log-probs.
+  void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
+    REMARL_CHECK(discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
+                 "act(obs, rng, actions, log_probs)");
+    actor_.sample(theta_, obs, masks, rng, actions, log_probs);
+  }
+
+  /// Greedy discrete actions: the most probable available action.
+  void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    REMARL_CHECK(discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
+    actor_.greedy(theta_, obs, masks, actions);
+  }
+
+  /// Samples raw Gaussian actions (action_dim × E·N, before clipping to [-1, 1]) and log-probs.
+  void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+    REMARL_CHECK(!discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
+    actor_.sample(theta_, obs, rng, actions, log_probs);
+  }
+
+  /// Greedy continuous actions: the Gaussian mean.
+  void act_greedy(const Matrix& obs, Matrix& actions) {
+    REMARL_CHECK(!discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
+    actor_.greedy(theta_, obs, actions);
+  }
+
+  // ---- Access ---------------------------------------------------------------------------
+
+  [[nodiscard]] const MultiAgentActor& actor() const noexcept { return actor_; }
+  [[nodiscard]] const ValueCritic& critic() const noexcept { return critic_; }
+  [[nodiscard]] const nn::Mlp& actor_network() const noexcept { return actor_.network(); }
+  [[nodiscard]] const nn::Mlp& critic_network() const noexcept { return critic_.network(); }
+  /// Actor parameters (writable, e.g. to load a checkpoint; Policies = this vector).
+  [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
+  [[nodiscard]] const Vector& actor_parameters() const noexcept { return theta_; }
+  [[nodiscard]] Vector& critic_parameters() noexcept { return critic_theta_; }
+  [[nodiscard]] const Vector& critic_parameters() const noexcept { return critic_theta_; }
+  [[nodiscard]] nn::Adam& critic_optimizer() noexcept { return critic_adam_; }
+  [[nodiscard]] const nn::Adam& critic_optimizer() const noexcept { return critic_adam_; }
+  /// Number of actor parameter blocks: 1 when shared, num_agents otherwise.
+  [[nodiscard]] Index num_actor_networks() const noexcept { return actor_.num_networks(); }
+  /// Iterations completed (actor updates; restored per level).
+  [[nodiscard]] std::int64_t iteration() const noexcept { return iteration_; }
+  /// Critic updates completed (one per `end_update`); drives the critic's lr annealing. Not part
+  /// of `State` (a recursion level never touches the critic); `save` / `load` carry it, and
+  /// `set_critic_iteration` sets it by hand.
+  [[nodiscard]] std::int64_t critic_iteration() const noexcept { return critic_iteration_; }
+  void set_critic_iteration(std::int64_t n) {
+    REMARL_CHECK(n >= 0, "remarl::PpoLearner::set_critic_iteration: n = ", n, ", expected >= 0");
+    critic_iteration_ = n;
+  }
+  /// The running return statistics of PpoConfig::value_norm (unused when it is off). Not part
+  /// of `State` (levels never touch the critic); `save` / `load` carry them.
+  [[nodiscard]] const ValueNormStats& value_norm_stats() const noexcept { return value_norm_.stats(); }
+  void set_value_norm_stats(const ValueNormStats& s) {
+    value_norm_.set_stats(s, "remarl::PpoLearner::set_value_norm_stats");
+  }
+  /// The minibatch layout of the current iteration (valid after begin_update).
+  [[nodiscard]] const MinibatchLayout& layout() const noexcept { return layout_; }
+  /// The sample permutation of epoch `ep` of the current iteration (valid after begin_update):
+  /// minibatch mb holds samples perm[mb·M, (mb+1)·M), sample s = t·num_envs + e.
+  [[nodiscard]] const std::vector<Index>& permutation(int ep) const { return layout_.permutation(ep); }
+  /// The non-self log factor `log Π_{j≠i} π^(k−1)_j/π_j` the last level ≥ 2 used, per layout agent
+  /// column of epoch `ep` (`layout().source(ep)[j]` is column j's buffer agent column). All zeros
+  /// before the first level ≥ 2; level 1 does not touch it.
+  [[nodiscard]] const Vector& log_factor(int ep) const { return log_factor_.at(static_cast<std::size_t>(ep)); }
+  /// GAE advantages / returns of the current batch (value_columns × T; valid after begin_update).
+  [[nodiscard]] const Matrix& advantages() const noexcept { return adv_; }
+  [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
+
+ private:
+  struct ChunkStats {
+    double loss = 0, entropy = 0, kl = 0, clipped = 0;
+  };
+  /// One chunk's distribution and loss workspaces (each chunk owns its own: chunks run in parallel).
+  struct ChunkWork {
+    nn::Categorical cat, cat_tail;  ///< for full column blocks / the shorter last block
+    Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
+    Vector logp, entropy, w_logp, w_entropy;
+  };
+
+  static nn::AdamConfig adam_config(double lr, double eps) {
+    return {.lr = lr > 0 ? lr : 1.0, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};  // lr is passed per step
+  }
+  [[nodiscard]] double schedule(double lr, std::int64_t it) const {
+    if (!cfg_.anneal_lr) return lr;
+    return nn::LinearSchedule{.start = lr, .end = 0.0, .total_steps = cfg_.total_iterations}.at(it);
+  }
+  [[nodiscard]] Index nets() const noexcept { return actor_.num_networks(); }
+  [[nodiscard]] Index out_dim() const noexcept { return actor_.output_dim(); }
+  [[nodiscard]] Index samples() const noexcept { return cfg_.num_steps * cfg_.num_envs; }
+  [[nodiscard]] Index mb_samples() const noexcept { return layout_.minibatch_samples(); }
+  [[nodiscard]] Block chunk(Index c) const noexcept { return layout_.chunk(c); }
+  [[nodiscard]] std::size_t mb_index(int ep, int mb) const noexcept {
+    return static_cast<std::size_t>(ep) * static_cast<std::size_t>(cfg_.num_minibatches) +
+           static_cast<std::size_t>(mb);
+  }
+
+  void allocate_workspaces() {
+    const auto C = static_cast<std::size_t>(cfg_.gradient_chunks);
+    chunk_cache_.assign(2 * C * static_cast<std::size_t>(nets()), nn::Mlp::Cache{});
+    critic_cache_.assign(2 * C, nn::Mlp::Cache{});
+    work_.assign(C, ChunkWork{});
+    critic_dy_.assign(C, Matrix());
+    chunk_stats_.assign(C, ChunkStats{});
+    for (std::size_t c = 0; c < C; ++c) {
+      const Index S = chunk(static_cast<Index>(c)).end - chunk(static_cast<Index>(c)).begin;
+      work_[c].dy.setZero(out_dim(), N_ * S);
+      work_[c].logp.setZero(N_ * S);
+      work_[c].entropy.setZero(N_ * S);
+      work_[c].w_logp.setZero(N_ * S);
+      work_[c].w_entropy.setZero(N_ * S);
+      critic_dy_[c].setZero(1, per_agent_values() ? N_ * S : S);
+    }
+    const auto E = static_cast<std::size_t>(cfg_.num_epochs);
+    const Index cols = samples() * N_, vcols = per_agent_values() ? cols : samples();
+    x_.assign(E, Matrix::Zero(actor_.input_dim(), cols));
+    if (discrete_) {
+      act_.assign(E, VectorI::Zero(cols));
+      masks_.assign(E, FlagMatrix::Ones(cfg_.n_actions, cols));
+    } else {
+      act_cont_.assign(E, Matrix::Zero(cfg_.action_dim, cols));
+    }
+    logp_old_.assign(E, Vector::Zero(cols));
+    log_factor_.assign(E, Vector::Zero(cols));
+    adv_perm_.assign(E, Vector::Zero(cols));
+    active_.assign(E, Flags::Ones(cols));
+    critic_x_.assign(E, Matrix::Zero(critic_.input_dim(), vcols));
+    ret_perm_.assign(E, Vector::Zero(vcols));
+    vold_perm_.assign(E, Vector::Zero(vcols));
+    critic_active_.assign(E, Flags::Ones(vcols));
+    mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    mb_flags_.assign(E, Flags::Zero(mb_samples() * N_));
+    critic_mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    logp_prev_.setZero(cols);
+    logp_prev_buf_.setZero(cols);
+    log_factor_buf_.setZero(cols);
+    team_rewards_.setZero(cfg_.num_envs, cfg_.num_steps);
+  }
+
+  static constexpr Index kPrefetchAhead = 8;
+  /// Software prefetch of n floats from p (a hint: no effect on results).
+  static void prefetch(const Scalar* p, Index n) noexcept {
+#if defined(__GNUC__)
+    for (Index i = 0; i < n; i += 64 / static_cast<Index>(sizeof(Scalar))) __builtin_prefetch(p + i);
+#else
+    (void)p;
+    (void)n;
+#endif
+  }
+
+  /// GAE, permutations and the per-epoch minibatch layout (once per iteration).
+  void prepare() {
+    const RolloutBuffer& b = *batch_;
+    const Index T = cfg_.num_steps, E = cfg_.num_envs, N = N_;
+    const GaeParams gp{.gamma = cfg_.gamma, .lambda = cfg_.gae_lambda};
+    if (per_agent_values()) {
+      compute_gae(b.rewards, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_, ret_);
+    } else {
+      // A centralised V(s) learns the team return: the mean of the agents' rewards per copy.
+      for (Index t = 0; t < T; ++t)
+        for (Index e = 0; e < E; ++e) {
+          double r = 0.0;
+          for (Index i = 0; i < N; ++i) r += b.rewards(e * N + i, t);
+          team_rewards_(e, t) = static_cast<Scalar>(r / static_cast<double>(N));
+        }
+      compute_gae(team_rewards_, b.values, b.bootstrap_values, b.last_values, b.terminated, b.truncated, gp, adv_,
+                  ret_);
+    }
+    // ValueNorm counts live agents only for per-agent values (as the critic loss); V(s) every copy.
+    value_norm_.observe(ret_, per_agent_values() ? &b.active : nullptr);
+    // The permutations draw from one RNG stream, in epoch order; each epoch's layout is then
+    // independent of the others and runs in parallel over epochs (same result for any thread count).
+    layout_.shuffle(rng_);
+    parallel_for(pool_.get(), cfg_.num_epochs, [&](Index e0, Index e1) {
+      for (Index e = e0; e < e1; ++e) gather_epoch(static_cast<int>(e));
+    });
+    live_columns_ = 0;
+    critic_live_ = 0;
+    for (std::size_t i = 0; i < mb_live_.size(); ++i) {
+      live_columns_ += mb_live_[i];
+      critic_live_ += critic_mb_live_[i];
+    }
+    live_columns_ /= cfg_.num_epochs;
+    critic_live_ /= cfg_.num_epochs;
+    prepared_ = true;
+  }
+
+  /// Gathers the batch into epoch ep's minibatch layout (advantages normalised per minibatch).
+  void gather_epoch(int ep) {
+    const RolloutBuffer& b = *batch_;
+    const Index E = cfg_.num_envs, N = N_, M = mb_samples();
+    const auto uep = static_cast<std::size_t>(ep);
+    for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+      Index live = 0, critic_live = 0;
+      layout_.for_each_sample(ep, mb, kPrefetchAhead, [&](const MinibatchLayout::Slot& slot) {
+        const Index s = slot.sample, t = s / E, e = s % E;
+        // The gather is bound by the latency of its random reads: fetch a later sample's
+        // observations (and state) while this one is copied.
+        if (slot.ahead >= 0) {
+          prefetch(b.observations.col(slot.ahead * N).data(), N * cfg_.obs_dim);
+          if (!per_agent_values()) prefetch(b.states.col(slot.ahead).data(), b.states.rows());
+        }
+        for (Index i = 0; i < N; ++i) {
+          const Index src = s * N + i;  // buffer column of (sample s, agent i)
+          const Index dst = slot.agent_column + i * slot.agent_stride;
+          actor_.write_input(x_[uep].col(dst), b.observations.col(src), i);
+          if (discrete_) {
+            act_[uep](dst) = b.actions(src);
+            masks_[uep].col(dst) = b.action_masks.col(src);
+          } else {
+            act_cont_[uep].col(dst) = b.continuous_actions.col(src);
+          }
+          logp_old_[uep](dst) = b.log_probs(src);
+          active_[uep](dst) = b.active(src);
+          adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
+          live += b.active(src) ? 1 : 0;
+          if (per_agent_values()) {
+            write_agent_input(critic_x_[uep].col(dst), b.observations.col(src), i, N);
+            ret_perm_[uep](dst) = value_norm_.target(ret_(e * N + i, t));
+            vold_perm_[uep](dst) = value_norm_.old_value(b.values(e * N + i, t));
+            critic_active_[uep](dst) = b.active(src);
+            critic_live += b.active(src) ? 1 : 0;
+          }
+        }
+        if (!per_agent_values()) {
+          const Index dst = slot.sample_column;
+          critic_x_[uep].col(dst) = b.states.col(s);
+          ret_perm_[uep](dst) = value_norm_.target(ret_(e, t));
+          vold_perm_[uep](dst) = value_norm_.old_value(b.values(e, t));
+          critic_active_[uep](dst) = 1;
+          ++critic_live;
+        }
+      });
+      // Per-minibatch advantage normalisation over its live agent columns.
+      const Index n_mb = M * N;
+      Flags& act_flags = active_[uep];
+      Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
+      Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
+      mb_flags = act_flags.segment(mb * n_mb, n_mb);
+      normalize_advantages(adv_mb, &mb_flags);
+      mb_live_[mb_index(ep, mb)] = live;
+      critic_mb_live_[mb_index(ep, mb)] = critic_live;
+    }
+  }
+
+  /// log π^(k−1)(a_j|o_j) over the whole batch (epoch-0 layout), then the non-self log factor
+  /// in buffer order, then gathered into every epoch's layout. Returns max |log factor|.
+  double compute_log_factor(const Vector& prev) {
+    const Index chunks = cfg_.gradient_chunks, N = N_;
+    const nn::Mlp& net = actor_.network();
+    parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
+      for (Index c = begin; c < end; ++c) {
+        const Block blk = chunk(c);
+        const Index Sc = blk.end - blk.begin;
+        ChunkWork& wk = work_[static_cast<std::size_t>(c)];
+        for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+          const Index col0 = layout_.chunk_column(mb, c);
+          for (Index k = 0; k < nets(); ++k) {
+            const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
+            const Index off0 = col0 + (cfg_.share_actor ? 0 : k * Sc);
+            const Index bs = column_block(net, n_cols);
+            for (Index j0 = 0; j0 < n_cols; j0 += bs) {
+              const Index nb = std::min(bs, n_cols - j0), off = off0 + j0;
+              const Matrix& y = net.forward(actor_.parameters(prev, k), x_[0].middleCols(off, nb), cache(c, k, nb < bs));
+              if (discrete_) {
+                nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
+                cat.compute(y, masks_[0].middleCols(off, nb));
+                cat.log_prob(act_[0].segment(off, nb), logp_prev_.segment(off, nb));
+              } else {
+                nn::Gaussian::log_prob(y, actor_.log_std(prev, k), act_cont_[0].middleCols(off, nb),
+                                       logp_prev_.segment(off, nb));
+              }
+            }
+          }
+        }
+      }
+    });
+    layout_.scatter(0, logp_prev_, logp_prev_buf_);
+    ImportanceRatio::non_self_log_factor(logp_prev_buf_, batch_->log_probs, &batch_->active, N, log_factor_buf_);
+    double max_abs = 0.0;
+    for (Index j = 0; j < log_factor_buf_.size(); ++j)
+      max_abs = std::max(max_abs, std::abs(static_cast<double>(log_factor_buf_(j))));
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) layout_.gather(ep, log_factor_buf_, log_factor_[static_cast<std::size_t>(ep)]);
+    return max_abs;
+  }
+
+  /// Actor cache of chunk c, net k: one for full column blocks, one for the shorter last block
+  /// (an Mlp cache reallocates when its batch size changes).
+  nn::Mlp::Cache& cache(Index c, Index k, bool tail) {
+    return chunk_cache_[static_cast<std::size_t>(2 * (c * nets() + k) + (tail ? 1 : 0))];
+  }
+  /// Columns per fused forward → loss → backward step: the network's column block, so a block's
+  /// activations are still in L2 when its backward runs (docs/algorithms/remappo.md#speed).
+  [[nodiscard]] static Index column_block(const nn::Mlp& net, Index n_cols) noexcept {
+    const Index b = net.batch_block();
+    return b == 0 || b >= n_cols ? std::max<Index>(n_cols, 1) : b;
+  }
+
+  /// Gradient of chunk c of minibatch mb (epoch ep) into the zeroed g.
+  void actor_chunk(int ep, int mb, Index c, Vector& g) {
+    const auto uc = static_cast<std::size_t>(c), uep = static_cast<std::size_t>(ep);
+    const Block blk = chunk(c);
+    const Index Sc = blk.end - blk.begin, N = N_;
+    const Index col0 = layout_.chunk_column(mb, c);
+    const Index live = mb_live_[mb_index(ep, mb)];
+    const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
+    const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
+    const nn::Mlp& net = actor_.network();
+    ChunkWork& wk = work_[uc];
+    ChunkStats st;
+    for (Index k = 0; k < nets(); ++k) {
+      const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
+      const Index local0 = cfg_.share_actor ? 0 : k * Sc;
+      const auto theta_k = actor_.parameters(theta_, k);
+      const auto log_std = actor_.log_std(theta_, k);
+      float w_h_sum = 0.0f;
+      // Forward, loss and backward one column block at a time (the block's activations stay in
+      // cache); dθ accumulates block by block in column order, as one whole-chunk backward would.
+      const Index bs = column_block(net, n_cols);
+      for (Index j0 = 0; j0 < n_cols; j0 += bs) {
+        const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
+        nn::Mlp::Cache& cc = cache(c, k, nb < bs);
+        const Matrix& y = net.forward(theta_k, x_[uep].middleCols(off, nb), cc);
+        auto lp = wk.logp.segment(local0 + j0, nb);
+        auto h = wk.entropy.segment(local0 + j0, nb);
+        auto w_lp = wk.w_logp.segment(local0 + j0, nb);
+        auto w_h = wk.w_entropy.segment(local0 + j0, nb);
+        auto dy = wk.dy.middleCols(local0 + j0, nb);
+        dy.setZero();
+        nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
+        if (discrete_) {
+          cat.compute(y, masks_[uep].middleCols(off, nb));
+          cat.log_prob(act_[uep].segment(off, nb), lp);
+          cat.entropy(h);
+        } else {
+          nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, nb), lp);
+          h.setConstant(nn::Gaussian::entropy(log_std));
+        }
+        for (Index j = 0; j < nb; ++j) {
+          const Index col = off + j;
+          if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
+            w_lp(j) = 0.0f;
+            w_h(j) = 0.0f;
+            continue;
+          }
+          const float lo = logp_old_[uep](col);
+          const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
+          // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product.
+          const float r = ImportanceRatio::ratio(lp(j), lo, lf);
+          const SurrogateTerm<float> term = clipped_surrogate(r, adv_perm_[uep](col), eps);
+          w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
+          w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
+          w_h_sum += w_h(j);
+          accumulate_stats(st, term, r, lp(j), lo, h(j), eps);
+        }
+        if (discrete_) {
+          cat.log_prob_grad(act_[uep].segment(off, nb), w_lp, dy);
+          if (ent != 0.0f) cat.entropy_grad(w_h, dy);
+        } else {
+          auto dlog_std = g.segment(actor_.log_std_offset(k), cfg_.action_dim);
+          nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, nb), w_lp, dy, dlog_std);
+        }
+        net.backward(theta_k, cc, dy, actor_.parameters(g, k));
+      }
+      if (!discrete_ && ent != 0.0f)
+        nn::Gaussian::entropy_grad(log_std, w_h_sum, g.segment(actor_.log_std_offset(k), cfg_.action_dim));
+    }
+    chunk_stats_[uc] = st;
+  }
+
+  static void accumulate_stats(ChunkStats& st, const SurrogateTerm<float>& term, float r, float logp, float lo,
+                               float h, float eps) {
+    st.loss += term.loss;
+    st.entropy += h;
+    const double log_self = static_cast<double>(logp) - lo;
+    st.kl += std::expm1(log_self) - log_self;
+    st.clipped += std::abs(r - 1.0f) > eps ? 1.0 : 0.0;
+  }
+
+  /// Critic gradient of chunk c of minibatch mb (epoch ep) into the zeroed grad.
+  void critic_chunk(int ep, int mb, Index c, Vector& grad) {
+    const auto uc = static_cast<std::size_t>(c), uep = static_cast<std::size_t>(ep);
+    const Block blk = chunk(c);
+    const Index Sc = blk.end - blk.begin, M = mb_samples(), g = per_agent_values() ? N_ : 1;
+    const Index off = (mb * M + blk.begin) * g, n_cols = Sc * g;
+    const Index live = critic_mb_live_[mb_index(ep, mb)];
+    const float w = live > 0 ? static_cast<float>(cfg_.vf_coef) / static_cast<float>(live) : 0.0f;
+    const auto eps = static_cast<float>(cfg_.value_clip_eps);
+    const nn::Mlp& net = critic_.network();
+    Matrix& dy_all = critic_dy_[uc];
+    double loss = 0.0;
+    const Index bs = column_block(net, n_cols);
+    for (Index j0 = 0; j0 < n_cols; j0 += bs) {  // fused per column block, as actor_chunk
+      const Index nb = std::min(bs, n_cols - j0);
+      nn::Mlp::Cache& cc = critic_cache_[2 * uc + (nb < bs ? 1 : 0)];
+      const Matrix& v = net.forward(critic_theta_, critic_x_[uep].middleCols(off + j0, nb), cc);
+      auto dy = dy_all.middleCols(j0, nb);
+      for (Index j = 0; j < nb; ++j) {
+        const Index col = off + j0 + j;
+        if (!critic_active_[uep](col)) {
+          dy(0, j) = 0.0f;
+          continue;
+        }
+        const ValueTerm<float> term = clipped_value_loss(v(0, j), vold_perm_[uep](col), ret_perm_[uep](col), eps);
+        dy(0, j) = term.dloss_dv * w;
+        loss += term.loss;
+      }
+      net.backward(critic_theta_, cc, dy, grad);
+    }
+    chunk_stats_[uc].loss = loss;
+  }
+
+  PpoConfig cfg_;
+  bool discrete_;
+  Index N_;
+  MultiAgentActor actor_;
+  ValueCritic critic_;
+  ValueNorm value_norm_;
+  Vector theta_, critic_theta_;
+  nn::Adam adam_, critic_adam_;
+  Rng rng_;
+  std::int64_t iteration_ = 0, critic_iteration_ = 0;
+  mutable State snapshot_;
+  std::unique_ptr<ThreadPool> pool_;
+  MinibatchLayout layout_;
+  ChunkedGradient actor_step_, critic_step_;
+
+  const RolloutBuffer* batch_ = nullptr;
+  bool prepared_ = false, factor_is_one_ = true;
+  Matrix team_rewards_, adv_, ret_;
+  Index live_columns_ = 0, critic_live_ = 0;
+  // Per-epoch gathered batch, in the layout's column order (minibatch, chunk, agent, sample).
+  std::vector<Matrix> x_, act_cont_, critic_x_;
+  std::vector<VectorI> act_;
+  std::vector<FlagMatrix> masks_;
+  std::vector<Vector> logp_old_, log_factor_, adv_perm_, ret_perm_, vold_perm_;
+  std::vector<Flags> active_, critic_active_;
+  std::vector<Index> mb_live_, critic_mb_live_;
+  std::vector<Flags> mb_flags_;
+  Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
+  // Per-chunk workspaces.
+  std::vector<nn::Mlp::Cache> chunk_cache_, critic_cache_;
+  std::vector<ChunkWork> work_;
+  std::vector<Matrix> critic_dy_;
+  std::vector<ChunkStats> chunk_stats_;
+};
+
+}  // namespace remarl
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+#endif  // REMARL_ALGORITHMS_PPO_LEARNER_HPP
