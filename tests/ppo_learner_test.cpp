@@ -8,6 +8,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -742,4 +743,47 @@ TEST_CASE("ReMappo level 2 matches an independent reference of eq. 8, term by te
   CHECK((ref2 - l.actor_parameters()).cwiseAbs().maxCoeff() < 2e-6);
   // ... and level 2 is far from level 1 compared with that tolerance, so the check means something.
   CHECK((ref2 - ref1).cwiseAbs().maxCoeff() > 1e-3);
+}
+
+TEST_CASE("save_learner / load_learner carry the whole PPO state, and the PPO types are distinct", "[unit][algo]") {
+  PpoConfig cfg = small_config();
+  cfg.value_norm = true;  // its statistics must travel too
+  remarl::ReMappo<2> a(cfg);
+  remarl::RolloutBuffer buf(a.learner().rollout_spec());
+  for (int it = 0; it < 2; ++it) {
+    collect(a.learner(), buf, -1, 40 + static_cast<std::uint64_t>(it));
+    a.learner().set_batch(buf);
+    a.update();
+  }
+  remarl::CheckpointWriter w;
+  remarl::save_learner(w, "ppo/", a);
+  const remarl::CheckpointReader r(w.bytes(), "memory");
+  remarl::ReMappo<2> b(cfg);  // a fresh learner: differs in everything but the config
+  remarl::load_learner(r, "ppo/", b);
+  CHECK(b.learner().critic_iteration() == 2);
+  CHECK(b.learner().value_norm_stats().debias == a.learner().value_norm_stats().debias);
+  collect(a.learner(), buf, -1, 50);
+  for (remarl::ReMappo<2>* m : {&a, &b}) {
+    m->learner().set_batch(buf);
+    m->update();
+  }
+  CHECK(same(a.learner().actor_parameters(), b.learner().actor_parameters()));
+  CHECK(same(a.learner().critic_parameters(), b.learner().critic_parameters()));
+  CHECK(a.learner().state().adam.step == b.learner().state().adam.step);
+  // A learner of another shape is refused, naming the key; it is left unchanged.
+  PpoConfig wide = small_config();
+  wide.hidden = {8, 8};
+  remarl::ReMappo<2> c(wide);
+  const Vector before = c.learner().actor_parameters();
+  CHECK_THROWS_WITH(remarl::load_learner(r, "ppo/", c), Catch::Contains("ppo/actor"));
+  CHECK(same(c.learner().actor_parameters(), before));
+
+  static_assert(!std::is_same_v<remarl::Mappo, remarl::ReMappo<1>> && !std::is_same_v<remarl::Mappo, remarl::Ippo>);
+  static_assert(remarl::Mappo::kCentralizedCritic && !remarl::Ippo::kCentralizedCritic);
+  static_assert(!remarl::Mappo::kRecursive && !remarl::ReMappo<1>::kRecursive && remarl::ReMappo<2>::kRecursive);
+  static_assert(remarl::ReMappo<3>::kLevels == 3 && remarl::ReMappo<remarl::Dynamic>::kRecursive);
+  static_assert(remarl::Mappo::kOnPolicy && remarl::Mappo::kDiscreteActions && remarl::Mappo::kContinuousActions);
+  static_assert(remarl::HasLevelUpdate<PpoLearner> && remarl::SavableLearner<PpoLearner>);
+  remarl::Ippo ippo(small_config());  // Ippo applies ippo_config itself
+  CHECK(ippo.learner().per_agent_values());
 }

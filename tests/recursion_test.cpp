@@ -411,3 +411,57 @@ TEST_CASE("Recursion::update allocates nothing after the first update", "[unit][
   CHECK(scope.count() == 0);
   CHECK(flat.learner().s.step == 11);
 }
+
+// ---- The level-aware contract ----------------------------------------------------------------------
+
+namespace {
+// Records the level each update is told, and counts begin_update calls (its result is reported).
+struct LevelAware {
+  using Policies = double;
+  using State = double;
+  double theta = 1.0;
+  std::vector<int>* levels = nullptr;
+  int begins = 0;
+  const State& state() const { return theta; }
+  void restore(const State& s) { theta = s; }
+  const Policies& policies() const { return theta; }
+  int update(const Policies& others, int level) {
+    levels->push_back(level);
+    theta = 1.0 + 0.5 * others;  // contraction to the fixed point 2
+    return level * 10;
+  }
+  int begin_update() { return ++begins; }
+};
+static_assert(remarl::HasLevelUpdate<LevelAware> && !remarl::HasPlainUpdate<LevelAware>);
+static_assert(remarl::Learner<LevelAware>);
+}  // namespace
+
+TEST_CASE("A level-aware learner is told its level by Recursion and gsppm; begin_update's result is reported",
+          "[unit][recursion]") {
+  std::vector<int> levels;
+  remarl::Recursion<3, LevelAware> re;
+  re.learner().levels = &levels;
+  const auto& r = re.update();
+  CHECK(levels == std::vector<int>{1, 2, 3});
+  CHECK(r.stats == std::vector<int>{10, 20, 30});
+  CHECK(r.begin_stats == 1);
+  // theta^(k) = 1 + theta^(k-1) / 2 from theta^(0) = 1: 1.5, 1.75, 1.875.
+  CHECK(re.policies() == 1.875);
+  CHECK(r.step_sizes == std::vector<double>{0.5, 0.25, 0.125});
+
+  levels.clear();
+  re.restore(1.0);
+  const auto& r2 = re.update(1.0, 2);  // as a Learner: the first level run is level 2
+  CHECK(levels == std::vector<int>{2, 3, 4});
+  CHECK(r2.begin_stats == 2);
+  CHECK_THROWS_WITH(re.update(1.0, 0), Catch::Contains("first_level"));
+
+  levels.clear();
+  LevelAware l;
+  l.levels = &levels;
+  const remarl::GsppmResult g = remarl::gsppm(l, 1e-3, 100);
+  REQUIRE(g.converged);
+  CHECK(g.levels == 10);  // step k is 2^-k: the first below 1e-3 is 2^-10
+  for (int k = 1; k <= g.levels; ++k) CHECK(levels[static_cast<std::size_t>(k - 1)] == k);
+  CHECK(l.begins == 1);
+}

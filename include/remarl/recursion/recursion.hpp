@@ -152,7 +152,7 @@ struct RecursionReport {
 /// (level 1 skips its restore, which is a no-op, and K == 1 takes no snapshot at all, so
 /// `Recursion<1, L>` is `L`'s own update, bit for bit). A Recursion is itself a Learner
 /// (same State and Policies), so the paper's names read as aliases:
-/// `using Mappo = Recursion<1, PpoLearner>; using ReMappo = Recursion<2, PpoLearner>;`.
+/// `class Mappo : public Recursion<1, PpoLearner>`, `ReMappo<K> : Recursion<K, PpoLearner>` (re.hpp).
 ///
 /// @tparam K        levels at compile time (>= 1), or `remarl::Dynamic` for a run-time count
 ///                  given first to the constructor
