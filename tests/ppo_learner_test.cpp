@@ -20,6 +20,7 @@
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/train.hpp"
+#include "remarl/train/checkpoint.hpp"
 
 using remarl::FlagMatrix;
 using remarl::Flags;

@@ -131,7 +131,8 @@ def plot_meetup(args):
 # ---- runs: remarl-train learning curves -------------------------------------------------------
 
 RUN_X = {"env_steps": "environment steps", "wall_seconds": "wall time (s)",
-         "gradient_evaluations": "gradient evaluations (actor + critic minibatches)"}
+         "gradient_evaluations": "gradient evaluations (actor + critic minibatches)",
+         "update_flops": "update FLOPs (dense layers: all levels, factor passes, critic)"}
 ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO"}
 
 

@@ -67,22 +67,8 @@ void fill(remarl::PpoLearner& learner, remarl::RolloutBuffer& b) {
   b.last_values = b.values.col(0);
 }
 
-// Dense-layer FLOPs of one full update (forward 2·MACs; backward 2·MACs for the weight gradients
-// plus 2·MACs for the input gradients of every layer but the first).
-double update_flops(const remarl::PpoLearner& l, int k) {
-  const auto& c = l.config();
-  const auto fb = [](const remarl::nn::Mlp& net) {
-    const auto& s = net.layer_sizes();
-    return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
-  };
-  const double cols = static_cast<double>(c.num_envs * c.num_steps * c.num_agents);
-  const double vcols = static_cast<double>(c.num_envs * c.num_steps) *
-                       (c.critic_input == remarl::CriticInput::kState ? 1.0 : static_cast<double>(c.num_agents));
-  const double actor = k * c.num_epochs * fb(l.actor_network()) * cols +
-                       (k - 1) * 2.0 * static_cast<double>(l.actor_network().multiply_adds()) * cols;
-  const double critic = c.num_epochs * fb(l.critic_network()) * vcols;
-  return actor + critic;
-}
+// Dense-layer FLOPs of one full update (PpoLearner::update_flops documents what is counted).
+double update_flops(const remarl::PpoLearner& l, int k) { return l.update_flops(k); }
 
 void run_update(benchmark::State& state, Index agents, int k, int threads) {
   remarl::Recursion<remarl::Dynamic, remarl::PpoLearner> algo(k, workload(agents, threads));

@@ -74,6 +74,11 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+  /// update_flops: the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
+  /// all levels, the level-(k-1) factor forward passes, the critic), a compute-fair x axis.
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
+    return {{"update_flops", remarl::MetricSpec::Kind::kTotal}};
+  }
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
@@ -90,6 +95,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     u.approx_kl = last.approx_kl;
     u.critic_loss = r.end_stats.value_loss;
     if (levels_ > 1) u.level_steps = r.step_sizes;
+    u.metrics = {ppo.update_flops(levels_)};
     u.train_episodes = ep.episodes;
     u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
     REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",
@@ -97,52 +103,17 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     return u;
   }
 
-  // Greedy decentralised actions (each agent from its own observation) on separate copies.
-  // Exactly one episode per copy, in batches of the eval env's copies: counting episodes in the
-  // order they end would over-sample short episodes (quick wins and quick losses).
+  // Greedy decentralised actions on separate copies, exactly one episode per copy
+  // (remarl::evaluate_episodes). A lost episode: no ally alive and an enemy alive at its end.
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
-    auto& ppo = learner_->learner();
-    auto& env = *eval_env_;
-    const Index E = env.num_envs(), na = env.n_allies(), n = env.n_units();
-    remarl::VectorI actions = remarl::VectorI::Zero(E * na);
-    std::vector<double> running(static_cast<std::size_t>(E));
-    std::vector<char> ended(static_cast<std::size_t>(E));
-    remarl::EvalReport rep;
-    std::int64_t done = 0;
-    for (std::uint64_t batch = 0; done < episodes; ++batch) {
-      const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
-      env.reset(remarl::Rng::stream(seed, batch)());
-      std::fill(running.begin(), running.end(), 0.0);
-      std::fill(ended.begin(), ended.end(), 0);
-      Index open = need;
-      for (Index step = 0; open > 0 && step < 100000; ++step) {
-        ppo.act_greedy(env.observations(), env.action_masks(), actions);
-        env.step(actions);
-        for (Index e = 0; e < need; ++e) {
-          const auto ue = static_cast<std::size_t>(e);
-          if (ended[ue]) continue;
-          running[ue] += env.rewards().col(e).cast<double>().mean();
-          if (!(env.terminated()(e) || env.truncated()(e))) continue;
-          const bool won = env.success()(e) != 0;
-          // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
-          bool allies_alive = false, enemies_alive = false;
-          for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
-          const bool lost = !won && !allies_alive && enemies_alive;
-          rep.win_rate += won ? 1.0 : 0.0;
-          rep.draw_rate += (!won && !lost) ? 1.0 : 0.0;
-          rep.mean_return += running[ue];
-          ended[ue] = 1;
-          --open;
-        }
-      }
-      done += need;
-    }
-    rep.episodes = done;
-    const double d = static_cast<double>(std::max<std::int64_t>(1, done));
-    rep.win_rate /= d;
-    rep.draw_rate /= d;
-    rep.mean_return /= d;
-    return rep;
+    const auto lost = [](const remarl::envs::Smax& env, Index e, bool) {
+      // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
+      const Index na = env.n_allies(), n = env.n_units();
+      bool allies_alive = false, enemies_alive = false;
+      for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
+      return !allies_alive && enemies_alive;
+    };
+    return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, lost);
   }
 
   void reseed(std::uint64_t seed) override {

@@ -475,6 +475,29 @@ class PpoLearner {
     actor_.greedy(theta_, obs, actions);
   }
 
+  // ---- Cost --------------------------------------------------------------------------------
+
+  /// Dense-layer FLOPs of one update with `levels` recursion levels (a compute-fair axis): per
+  /// level, num_epochs forward + backward passes of the actor over every agent column (forward
+  /// 2·MACs; backward 2·MACs for the weight gradients plus 2·MACs for the input gradients of every
+  /// layer but the first); per level k >= 2, one more actor forward over the batch (the non-self
+  /// factor of eq. 8); and the critic's num_epochs forward + backward passes over its value columns,
+  /// once. Losses, softmax, Adam and the gather are not counted (they are O(parameters + columns)).
+  /// @throws remarl::Error when `levels < 1`.
+  [[nodiscard]] double update_flops(int levels) const {
+    REMARL_CHECK(levels >= 1, "remarl::PpoLearner::update_flops: levels is ", levels, ", expected >= 1");
+    const auto forward_backward = [](const nn::Mlp& net) {
+      const auto& s = net.layer_sizes();
+      return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
+    };
+    const double cols = static_cast<double>(samples() * N_);
+    const double vcols = static_cast<double>(per_agent_values() ? samples() * N_ : samples());
+    const double k = levels;
+    const double actor = k * cfg_.num_epochs * forward_backward(actor_.network()) * cols +
+                         (k - 1) * 2.0 * static_cast<double>(actor_.network().multiply_adds()) * cols;
+    return actor + cfg_.num_epochs * forward_backward(critic_.network()) * vcols;
+  }
+
   // ---- Access ---------------------------------------------------------------------------
 
   [[nodiscard]] const MultiAgentActor& actor() const noexcept { return actor_; }

@@ -3,10 +3,14 @@
 #ifndef REMARL_TRAIN_EVALUATE_HPP
 #define REMARL_TRAIN_EVALUATE_HPP
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 #include "remarl/train/rollout_policy.hpp"
@@ -51,6 +55,94 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
     }
   }
   return tracker.stats(steps * env.num_envs());
+}
+
+/// Result of a greedy evaluation (paper §7: greedy decentralised actions on separate env copies).
+struct EvalReport {
+  double win_rate = 0.0;
+  double draw_rate = 0.0;
+  double mean_return = 0.0;
+  std::int64_t episodes = 0;
+};
+
+/// The default loss test of evaluate_episodes: an episode that did not succeed is lost (no draws).
+struct LostUnlessWon {
+  template <class Env>
+  bool operator()(const Env&, Index, bool won) const noexcept {
+    return !won;
+  }
+};
+
+/// Greedy decentralised evaluation that plays **exactly one episode per env copy**, in batches
+/// of the env's copies: batch b resets every copy from `Rng::stream(seed, b)()`, runs until each
+/// of its first `min(num_envs, episodes left)` copies has ended one episode, and counts each of
+/// those episodes once. Counting episodes in the order they end instead (evaluate_greedy) over-
+/// samples short episodes (quick wins and quick losses). An episode's return is Σ_t of the mean
+/// over agents of the copy's rewards; it is won when `success()` is set at its end, lost when
+/// `lost(env, copy, won)` says so (default: not won), a draw otherwise. Continuous actions are
+/// the Gaussian means clipped to [-1, 1]. `max_steps` is a safeguard against environments
+/// without a time limit: copies still running after it count as episodes that were neither won
+/// nor drawn, with return 0.
+/// @throws remarl::Error when `episodes < 1` or `max_steps < 1`.
+template <MultiAgentEnv Env, class Policy, class Lost = LostUnlessWon>
+EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, std::uint64_t seed, Lost lost = {},
+                             Index max_steps = 100000) {
+  REMARL_CHECK(episodes >= 1, "remarl::evaluate_episodes: episodes is ", episodes, ", expected >= 1");
+  REMARL_CHECK(max_steps >= 1, "remarl::evaluate_episodes: max_steps is ", max_steps, ", expected >= 1");
+  const Index E = env.num_envs(), cols = E * env.num_agents();
+  std::vector<double> running(static_cast<std::size_t>(E));
+  std::vector<char> ended(static_cast<std::size_t>(E));
+  VectorI actions;
+  Matrix raw, clipped;
+  if constexpr (DiscreteMultiAgentEnv<Env>) {
+    static_assert(DiscreteRolloutPolicy<Policy>, "remarl::evaluate_episodes: discrete env needs a DiscreteRolloutPolicy");
+    actions = VectorI::Zero(cols);
+  } else {
+    static_assert(ContinuousMultiAgentEnv<Env>, "remarl::evaluate_episodes: Env must have discrete or continuous actions");
+    static_assert(ContinuousRolloutPolicy<Policy>,
+                  "remarl::evaluate_episodes: continuous env needs a ContinuousRolloutPolicy");
+    raw = Matrix::Zero(env.action_dim(), cols);
+    clipped = raw;
+  }
+  EvalReport rep;
+  std::int64_t done = 0;
+  for (std::uint64_t batch = 0; done < episodes; ++batch) {
+    const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
+    env.reset(Rng::stream(seed, batch)());
+    std::fill(running.begin(), running.end(), 0.0);
+    std::fill(ended.begin(), ended.end(), 0);
+    Index open = need;
+    for (Index step = 0; open > 0 && step < max_steps; ++step) {
+      if constexpr (DiscreteMultiAgentEnv<Env>) {
+        policy.act_greedy(env.observations(), env.action_masks(), actions);
+        env.step(actions);
+      } else {
+        policy.act_greedy(env.observations(), raw);
+        clipped = raw.cwiseMax(Scalar(-1)).cwiseMin(Scalar(1));
+        env.step(clipped);
+      }
+      for (Index e = 0; e < need; ++e) {
+        const auto ue = static_cast<std::size_t>(e);
+        if (ended[ue]) continue;
+        running[ue] += env.rewards().col(e).template cast<double>().mean();
+        if (!(env.terminated()(e) || env.truncated()(e))) continue;
+        const bool won = env.success()(e) != 0;
+        const bool is_lost = !won && lost(env, e, won);
+        rep.win_rate += won ? 1.0 : 0.0;
+        rep.draw_rate += (!won && !is_lost) ? 1.0 : 0.0;
+        rep.mean_return += running[ue];
+        ended[ue] = 1;
+        --open;
+      }
+    }
+    done += need;
+  }
+  rep.episodes = done;
+  const double d = static_cast<double>(std::max<std::int64_t>(1, done));
+  rep.win_rate /= d;
+  rep.draw_rate /= d;
+  rep.mean_return /= d;
+  return rep;
 }
 
 }  // namespace remarl

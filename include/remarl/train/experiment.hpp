@@ -16,9 +16,20 @@
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/train/checkpoint.hpp"
+#include "remarl/train/evaluate.hpp"  // EvalReport
 #include "remarl/train/metrics.hpp"
 
 namespace remarl {
+
+/// A metric a session reports beyond the base columns (each learner says which, by name).
+struct MetricSpec {
+  enum class Kind {
+    kTotal,  ///< summed over the whole run (a cost axis, like gradient_evaluations)
+    kMean,   ///< averaged over the updates since the last evaluation (like the losses)
+  };
+  std::string name;  ///< the metrics.csv column
+  Kind kind = Kind::kMean;
+};
 
 /// What one training update (one rollout + the algorithm's update on it) reports.
 struct UpdateReport {
@@ -35,14 +46,8 @@ struct UpdateReport {
   /// Sum of the team returns of the training episodes that ended during this update, and their count.
   double train_return_sum = 0.0;
   std::int64_t train_episodes = 0;
-};
-
-/// Result of a greedy evaluation (paper §7: greedy decentralised actions on separate env copies).
-struct EvalReport {
-  double win_rate = 0.0;
-  double draw_rate = 0.0;
-  double mean_return = 0.0;
-  std::int64_t episodes = 0;
+  /// This update's value of each of the session's `metrics()`, in that order.
+  std::vector<double> metrics;
 };
 
 /// A type-erased algorithm × environment pair: the plug-in point of the harness. An
@@ -59,6 +64,8 @@ class TrainingSession {
   virtual ~TrainingSession() = default;
   /// Number of `level_step_k` columns (K for recursive algorithms, 0 otherwise).
   [[nodiscard]] virtual int recursion_levels() const = 0;
+  /// The session's own metrics, logged after the level_step columns (none by default).
+  [[nodiscard]] virtual std::vector<MetricSpec> metrics() const { return {}; }
   /// Collects one rollout and runs one update on it.
   virtual UpdateReport update() = 0;
   /// Greedy evaluation for `episodes` episodes on env copies seeded from `seed` (no effect on training).
@@ -109,7 +116,17 @@ class Experiment {
                  ", expected > 0");
     REMARL_CHECK(opt_.checkpoint_every > 0, "remarl::Experiment: checkpoint_every is ", opt_.checkpoint_every,
                  ", expected > 0");
-    table_ = MetricsTable(metrics_columns(session_.recursion_levels()));
+    std::vector<std::string> columns = metrics_columns(session_.recursion_levels());
+    metrics_ = session_.metrics();
+    for (const MetricSpec& m : metrics_) {
+      REMARL_CHECK(std::find(columns.begin(), columns.end(), m.name) == columns.end(),
+                   "remarl::Experiment: the session's metric '", m.name,
+                   "' repeats a metrics column; give it another name");
+      columns.push_back(m.name);
+    }
+    metric_totals_.assign(metrics_.size(), 0.0);
+    acc_metrics_.assign(metrics_.size(), 0.0);
+    table_ = MetricsTable(std::move(columns));
   }
 
   /// Path of the checkpoint a run keeps (the latest one).
@@ -183,6 +200,12 @@ class Experiment {
     for (std::size_t k = 0; k < levels; ++k) acc_levels_[k] += u.level_steps[k];
     acc_return_ += u.train_return_sum;
     acc_episodes_ += u.train_episodes;
+    REMARL_CHECK(u.metrics.size() == metrics_.size(), "remarl::Experiment: update reported ", u.metrics.size(),
+                 " metric values vs ", metrics_.size(), " metrics the session declares");
+    for (std::size_t m = 0; m < metrics_.size(); ++m) {
+      if (metrics_[m].kind == MetricSpec::Kind::kTotal) metric_totals_[m] += u.metrics[m];
+      acc_metrics_[m] += u.metrics[m];
+    }
   }
 
   void evaluate_and_log(const MetricsCsvWriter& csv) {
@@ -205,6 +228,8 @@ class Experiment {
                                mean(acc_kl_)};
     const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
     for (std::size_t k = 0; k < levels; ++k) row.push_back(acc_updates_ > 0 ? acc_levels_[k] / n : nan);
+    for (std::size_t m = 0; m < metrics_.size(); ++m)
+      row.push_back(metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m]));
     table_.add_row(std::move(row));
     csv.append_last(table_);
     last_win_ = e.win_rate;
@@ -213,6 +238,7 @@ class Experiment {
     acc_updates_ = acc_episodes_ = 0;
     acc_actor_ = acc_critic_ = acc_entropy_ = acc_kl_ = acc_return_ = 0.0;
     std::fill(acc_levels_.begin(), acc_levels_.end(), 0.0);
+    std::fill(acc_metrics_.begin(), acc_metrics_.end(), 0.0);
     report(true, false);
   }
 
@@ -246,6 +272,10 @@ class Experiment {
     w.put("experiment/acc_episodes", acc_episodes_);
     w.put("experiment/acc", std::vector<double>{acc_actor_, acc_critic_, acc_entropy_, acc_kl_, acc_return_});
     w.put("experiment/acc_levels", acc_levels_);
+    if (!metrics_.empty()) {
+      w.put("experiment/metric_totals", metric_totals_);
+      w.put("experiment/acc_metrics", acc_metrics_);
+    }
     w.put("metrics/num_columns", static_cast<std::int64_t>(table_.columns().size()));
     std::vector<double> flat;
     for (const auto& r : table_.rows()) flat.insert(flat.end(), r.begin(), r.end());
@@ -285,6 +315,13 @@ class Experiment {
     acc_kl_ = acc[3];
     acc_return_ = acc[4];
     acc_levels_ = r.get_vector<double>("experiment/acc_levels");
+    if (!metrics_.empty()) {
+      metric_totals_ = r.get_vector<double>("experiment/metric_totals");
+      acc_metrics_ = r.get_vector<double>("experiment/acc_metrics");
+      REMARL_CHECK(metric_totals_.size() == metrics_.size() && acc_metrics_.size() == metrics_.size(),
+                   "remarl::Experiment: checkpoint '", path.string(), "' has ", metric_totals_.size(),
+                   " session metrics vs ", metrics_.size());
+    }
     const auto ncol = static_cast<std::size_t>(r.get<std::int64_t>("metrics/num_columns"));
     REMARL_CHECK(ncol == table_.columns().size(), "remarl::Experiment: checkpoint '", path.string(), "' has ",
                  ncol, " metrics columns vs ", table_.columns().size());
@@ -310,6 +347,8 @@ class Experiment {
   std::int64_t acc_updates_ = 0, acc_episodes_ = 0;
   double acc_actor_ = 0, acc_critic_ = 0, acc_entropy_ = 0, acc_kl_ = 0, acc_return_ = 0;
   std::vector<double> acc_levels_;
+  std::vector<MetricSpec> metrics_;                 // the session's own metrics
+  std::vector<double> metric_totals_, acc_metrics_;  // run totals (kTotal), sums since the last evaluation
 };
 
 }  // namespace remarl
