@@ -57,6 +57,18 @@ class ChunkedGradient {
     return norm;
   }
 
+  /// The learner's epoch loop: for every epoch, every minibatch in order, one `step` with
+  /// `chunk_gradient(ep, mb, c, g)` as its chunk gradient, then `on_step(norm)` (the pre-clip
+  /// norm; read the chunks' statistics there).
+  template <class ChunkFn, class OnStep>
+  void run_epochs(ThreadPool* pool, int epochs, int minibatches, ChunkFn&& chunk_gradient, Vector& theta,
+                  nn::Adam& optimizer, Scalar lr, double max_grad_norm, OnStep&& on_step) {
+    for (int ep = 0; ep < epochs; ++ep)
+      for (int mb = 0; mb < minibatches; ++mb)
+        on_step(step(
+            pool, [&](Index c, Vector& g) { chunk_gradient(ep, mb, c, g); }, theta, optimizer, lr, max_grad_norm));
+  }
+
  private:
   std::vector<Vector> chunk_grads_;
   Vector grad_;

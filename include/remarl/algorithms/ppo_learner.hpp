@@ -319,22 +319,19 @@ class PpoLearner {
     if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to);
     const auto lr = static_cast<Scalar>(schedule(cfg_.lr, iteration_));
     double grad_norm_sum = 0.0;
-    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
-      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
-        const double norm = actor_step_.step(
-            pool_.get(), [&](Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr,
-            cfg_.max_grad_norm);
-        stats.finite &= std::isfinite(norm);
-        grad_norm_sum += norm;
-        for (Index c = 0; c < cfg_.gradient_chunks; ++c) {
-          const ChunkStats& cs = chunk_stats_[static_cast<std::size_t>(c)];
-          stats.policy_loss += cs.loss;
-          stats.entropy += cs.entropy;
-          stats.approx_kl += cs.kl;
-          stats.clip_fraction += cs.clipped;
-        }
-      }
-    }
+    actor_step_.run_epochs(
+        pool_.get(), cfg_.num_epochs, cfg_.num_minibatches,
+        [&](int ep, int mb, Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr, cfg_.max_grad_norm,
+        [&](double norm) {
+          stats.finite &= std::isfinite(norm);
+          grad_norm_sum += norm;
+          for (const ChunkStats& cs : chunk_stats_) {
+            stats.policy_loss += cs.loss;
+            stats.entropy += cs.entropy;
+            stats.approx_kl += cs.kl;
+            stats.clip_fraction += cs.clipped;
+          }
+        });
     const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
     const double live = std::max<double>(1.0, static_cast<double>(live_columns_) * cfg_.num_epochs);
     stats.policy_loss /= live;
@@ -353,16 +350,14 @@ class PpoLearner {
                  "set_batch(buffer) and begin_update() (Recursion::update does) first");
     PpoCriticStats stats;
     const auto lr = static_cast<Scalar>(schedule(cfg_.critic_lr, critic_iteration_));
-    for (int ep = 0; ep < cfg_.num_epochs; ++ep) {
-      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
-        const double norm = critic_step_.step(
-            pool_.get(), [&](Index c, Vector& g) { critic_chunk(ep, mb, c, g); }, critic_theta_, critic_adam_, lr,
-            cfg_.max_grad_norm);
-        stats.finite &= std::isfinite(norm);
-        stats.grad_norm += norm;
-        for (Index c = 0; c < cfg_.gradient_chunks; ++c) stats.value_loss += chunk_stats_[static_cast<std::size_t>(c)].loss;
-      }
-    }
+    critic_step_.run_epochs(
+        pool_.get(), cfg_.num_epochs, cfg_.num_minibatches,
+        [&](int ep, int mb, Index c, Vector& g) { critic_chunk(ep, mb, c, g); }, critic_theta_, critic_adam_, lr,
+        cfg_.max_grad_norm, [&](double norm) {
+          stats.finite &= std::isfinite(norm);
+          stats.grad_norm += norm;
+          for (const ChunkStats& cs : chunk_stats_) stats.value_loss += cs.loss;
+        });
     const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
     stats.grad_norm /= steps;
     stats.value_loss /= std::max<double>(1.0, static_cast<double>(critic_live_) * cfg_.num_epochs);
@@ -382,18 +377,10 @@ class PpoLearner {
   template <class Writer>
   void save(Writer& w, std::string_view prefix) const {
     const std::string p(prefix);
-    const nn::Adam::State& a = adam_.state();
-    w.put(p + "actor", theta_);
-    w.put(p + "actor_adam_m", a.m);
-    w.put(p + "actor_adam_v", a.v);
-    w.put(p + "actor_adam_step", a.step);
+    put_network(w, p + "actor", theta_, adam_.state());
     w.put(p + "iteration", iteration_);
     w.put(p + "shuffle_rng", rng_);
-    const nn::Adam::State& c = critic_adam_.state();
-    w.put(p + "critic", critic_theta_);
-    w.put(p + "critic_adam_m", c.m);
-    w.put(p + "critic_adam_v", c.v);
-    w.put(p + "critic_adam_step", c.step);
+    put_network(w, p + "critic", critic_theta_, critic_adam_.state());
     w.put(p + "critic_iteration", critic_iteration_);
     if (cfg_.value_norm) {
       const ValueNormStats& vn = value_norm_.stats();
@@ -411,20 +398,14 @@ class PpoLearner {
   void load(const Reader& r, std::string_view prefix) {
     const std::string p(prefix);
     State st = state();
-    r.get(p + "actor", st.actor, st.actor.size(), 1);
-    r.get(p + "actor_adam_m", st.adam.m, st.adam.m.size(), 1);
-    r.get(p + "actor_adam_v", st.adam.v, st.adam.v.size(), 1);
-    st.adam.step = r.template get<std::int64_t>(p + "actor_adam_step");
+    get_network(r, p + "actor", st.actor, st.adam);
     st.iteration = r.template get<std::int64_t>(p + "iteration");
     const Rng rng = r.get_rng(p + "shuffle_rng");
     st.rng = rng.state();
     st.rng_seed = rng.seed();
     Vector critic = critic_theta_;
     nn::Adam::State cs = critic_adam_.state();
-    r.get(p + "critic", critic, critic.size(), 1);
-    r.get(p + "critic_adam_m", cs.m, cs.m.size(), 1);
-    r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
-    cs.step = r.template get<std::int64_t>(p + "critic_adam_step");
+    get_network(r, p + "critic", critic, cs);
     const auto critic_iteration = r.template get<std::int64_t>(p + "critic_iteration");
     ValueNormStats vn = value_norm_.stats();
     if (cfg_.value_norm)
@@ -552,6 +533,23 @@ class PpoLearner {
     Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
     Vector logp, entropy, w_logp, w_entropy;
   };
+
+  /// One network's parameters and Adam state under `key`, `key_adam_m`, `key_adam_v`, `key_adam_step`.
+  template <class Writer>
+  static void put_network(Writer& w, const std::string& key, const Vector& theta, const nn::Adam::State& adam) {
+    w.put(key, theta);
+    w.put(key + "_adam_m", adam.m);
+    w.put(key + "_adam_v", adam.v);
+    w.put(key + "_adam_step", adam.step);
+  }
+  /// Reads what put_network wrote, checking the sizes against `theta` and `adam` as they are.
+  template <class Reader>
+  static void get_network(const Reader& r, const std::string& key, Vector& theta, nn::Adam::State& adam) {
+    r.get(key, theta, theta.size(), 1);
+    r.get(key + "_adam_m", adam.m, adam.m.size(), 1);
+    r.get(key + "_adam_v", adam.v, adam.v.size(), 1);
+    adam.step = r.template get<std::int64_t>(key + "_adam_step");
+  }
 
   static nn::AdamConfig adam_config(double lr, double eps) {
     return {.lr = lr > 0 ? lr : 1.0, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};  // lr is passed per step

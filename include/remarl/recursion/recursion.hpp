@@ -34,25 +34,20 @@ void assign_into(std::optional<T>& slot, const U& value) {
   slot.emplace(value);
 }
 
-/// The return type of the optional `end_update()` hook (void when absent).
-template <class L, bool = HasEndUpdate<L>>
-struct EndUpdateResult {
-  using type = void;
-};
-template <class L>
-struct EndUpdateResult<L, true> {
-  using type = decltype(std::declval<L&>().end_update());
-};
+/// Calls the optional hook `begin_update()` (`end_update()` when `End`) and returns its result;
+/// void when the learner has no such hook.
+template <bool End, class L>
+decltype(auto) invoke_hook(L& learner) {
+  if constexpr (End) {
+    if constexpr (HasEndUpdate<L>) return learner.end_update();
+  } else {
+    if constexpr (HasBeginUpdate<L>) return learner.begin_update();
+  }
+}
 
-/// The return type of the optional `begin_update()` hook (void when absent).
-template <class L, bool = HasBeginUpdate<L>>
-struct BeginUpdateResult {
-  using type = void;
-};
-template <class L>
-struct BeginUpdateResult<L, true> {
-  using type = decltype(std::declval<L&>().begin_update());
-};
+/// The return type of the optional hook (void when it returns nothing or is absent).
+template <bool End, class L>
+using HookResult = decltype(invoke_hook<End>(std::declval<L&>()));
 
 /// What a level's update returns (void allowed).
 template <class L>
@@ -63,19 +58,11 @@ using LevelUpdateResult =
 /// `out` when it returns one that `out` can hold.
 template <bool End, class L, class Out>
 void call_hook(L& learner, Out& out) {
-  if constexpr (End ? HasEndUpdate<L> : HasBeginUpdate<L>) {
-    auto call = [&]() -> decltype(auto) {
-      if constexpr (End) {
-        return learner.end_update();
-      } else {
-        return learner.begin_update();
-      }
-    };
-    if constexpr (std::is_void_v<decltype(call())> || !std::is_assignable_v<Out&, decltype(call())>) {
-      call();  // no result, or the caller does not keep it (gsppm)
-    } else {
-      out = call();
-    }
+  using R = HookResult<End, L>;
+  if constexpr (std::is_void_v<R> || !std::is_assignable_v<Out&, R>) {
+    invoke_hook<End>(learner);  // no result, or the caller does not keep it (gsppm)
+  } else {
+    out = invoke_hook<End>(learner);
   }
 }
 
@@ -178,9 +165,9 @@ class Recursion {
   /// What the learner's update returns per level (`std::monostate` when it returns void).
   using LevelStats = detail::StatsSlot<detail::LevelUpdateResult<L>>;
   /// What the optional `end_update()` hook returns (`std::monostate` when void or absent).
-  using EndStats = detail::StatsSlot<typename detail::EndUpdateResult<L>::type>;
+  using EndStats = detail::StatsSlot<detail::HookResult<true, L>>;
   /// What the optional `begin_update()` hook returns (`std::monostate` when void or absent).
-  using BeginStats = detail::StatsSlot<typename detail::BeginUpdateResult<L>::type>;
+  using BeginStats = detail::StatsSlot<detail::HookResult<false, L>>;
   using Report = RecursionReport<LevelStats, EndStats, BeginStats>;
 
   /// True for `Recursion<remarl::Dynamic, Learner>`.
