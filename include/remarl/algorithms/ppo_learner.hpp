@@ -213,7 +213,6 @@ class PpoLearner {
   static constexpr bool kOnPolicy = true;           ///< trains on fresh rollouts (RolloutBuffer)
   static constexpr bool kDiscreteActions = true;    ///< masked categorical (n_actions > 0)
   static constexpr bool kContinuousActions = true;  ///< diagonal Gaussian (action_dim > 0)
-  static constexpr bool kLevelAware = true;         ///< update(respond_to, level)
 
   explicit PpoLearner(const PpoConfig& config)
       : cfg_((config.validate(), config)),
