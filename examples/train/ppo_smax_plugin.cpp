@@ -26,8 +26,7 @@ using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 /// episode tracker has no reset, so this session re-seeds at update boundaries instead:
 /// `reseed(s)` rebuilds the training env and the runner from seed `s` (the Experiment calls it
 /// at every checkpoint boundary in uninterrupted and resumed runs alike). The checkpoint holds
-/// the actor and its Adam moments, the critic and its Adam moments, the learner's iteration
-/// counters and shuffle RNG.
+/// the learner's whole state (remarl::save_learner).
 class PpoSmaxSession final : public remarl::TrainingSession {
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
@@ -75,6 +74,11 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+  /// update_flops: the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
+  /// all levels, the level-(k-1) factor forward passes, the critic), a compute-fair x axis.
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
+    return {{"update_flops", remarl::MetricSpec::Kind::kTotal}};
+  }
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
@@ -91,6 +95,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     u.approx_kl = last.approx_kl;
     u.critic_loss = r.end_stats.value_loss;
     if (levels_ > 1) u.level_steps = r.step_sizes;
+    u.metrics = {ppo.update_flops(levels_)};
     u.train_episodes = ep.episodes;
     u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
     REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",
@@ -98,52 +103,17 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     return u;
   }
 
-  // Greedy decentralised actions (each agent from its own observation) on separate copies.
-  // Exactly one episode per copy, in batches of the eval env's copies: counting episodes in the
-  // order they end would over-sample short episodes (quick wins and quick losses).
+  // Greedy decentralised actions on separate copies, exactly one episode per copy
+  // (remarl::evaluate_episodes). A lost episode: no ally alive and an enemy alive at its end.
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
-    auto& ppo = learner_->learner();
-    auto& env = *eval_env_;
-    const Index E = env.num_envs(), na = env.n_allies(), n = env.n_units();
-    remarl::VectorI actions = remarl::VectorI::Zero(E * na);
-    std::vector<double> running(static_cast<std::size_t>(E));
-    std::vector<char> ended(static_cast<std::size_t>(E));
-    remarl::EvalReport rep;
-    std::int64_t done = 0;
-    for (std::uint64_t batch = 0; done < episodes; ++batch) {
-      const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
-      env.reset(remarl::Rng::stream(seed, batch)());
-      std::fill(running.begin(), running.end(), 0.0);
-      std::fill(ended.begin(), ended.end(), 0);
-      Index open = need;
-      for (Index step = 0; open > 0 && step < 100000; ++step) {
-        ppo.act_greedy(env.observations(), env.action_masks(), actions);
-        env.step(actions);
-        for (Index e = 0; e < need; ++e) {
-          const auto ue = static_cast<std::size_t>(e);
-          if (ended[ue]) continue;
-          running[ue] += env.rewards().col(e).cast<double>().mean();
-          if (!(env.terminated()(e) || env.truncated()(e))) continue;
-          const bool won = env.success()(e) != 0;
-          // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
-          bool allies_alive = false, enemies_alive = false;
-          for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
-          const bool lost = !won && !allies_alive && enemies_alive;
-          rep.win_rate += won ? 1.0 : 0.0;
-          rep.draw_rate += (!won && !lost) ? 1.0 : 0.0;
-          rep.mean_return += running[ue];
-          ended[ue] = 1;
-          --open;
-        }
-      }
-      done += need;
-    }
-    rep.episodes = done;
-    const double d = static_cast<double>(std::max<std::int64_t>(1, done));
-    rep.win_rate /= d;
-    rep.draw_rate /= d;
-    rep.mean_return /= d;
-    return rep;
+    const auto lost = [](const remarl::envs::Smax& env, Index e, bool) {
+      // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
+      const Index na = env.n_allies(), n = env.n_units();
+      bool allies_alive = false, enemies_alive = false;
+      for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
+      return !allies_alive && enemies_alive;
+    };
+    return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, lost);
   }
 
   void reseed(std::uint64_t seed) override {
@@ -157,66 +127,18 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, T, seed);
   }
 
+  // The learner's whole state (actor, critic, both Adams, counters, shuffle RNG, ValueNorm) is
+  // one library call; the keys are PpoLearner::save's.
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
-    const std::string p(prefix);
-    const auto& ppo = learner_->learner();
-    const auto& st = ppo.state();
-    w.put(p + "actor", st.actor);
-    w.put(p + "actor_adam_m", st.adam.m);
-    w.put(p + "actor_adam_v", st.adam.v);
-    w.put(p + "actor_adam_step", st.adam.step);
-    w.put(p + "iteration", st.iteration);
-    remarl::Rng rng;
-    rng.set_state(st.rng, st.rng_seed);
-    w.put(p + "shuffle_rng", rng);
-    w.put(p + "critic", ppo.critic_parameters());
-    auto& critic_opt = const_cast<remarl::PpoLearner&>(ppo).critic_optimizer();
-    w.put(p + "critic_adam_m", critic_opt.state().m);
-    w.put(p + "critic_adam_v", critic_opt.state().v);
-    w.put(p + "critic_adam_step", critic_opt.state().step);
-    w.put(p + "critic_iteration", learner_->learner().critic_iteration());
-    if (ppo.config().value_norm) {
-      const remarl::ValueNormStats& vn = ppo.value_norm_stats();
-      w.put(p + "value_norm_mean", vn.mean);
-      w.put(p + "value_norm_mean_sq", vn.mean_sq);
-      w.put(p + "value_norm_debias", vn.debias);
-    }
+    remarl::save_learner(w, prefix, *learner_);
   }
 
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
-    const std::string p(prefix);
-    auto& ppo = learner_->learner();
-    remarl::PpoLearner::State st = ppo.state();
-    r.get(p + "actor", st.actor, st.actor.size(), 1);
-    r.get(p + "actor_adam_m", st.adam.m, st.adam.m.size(), 1);
-    r.get(p + "actor_adam_v", st.adam.v, st.adam.v.size(), 1);
-    st.adam.step = r.get<std::int64_t>(p + "actor_adam_step");
-    st.iteration = r.get<std::int64_t>(p + "iteration");
-    const remarl::Rng rng = r.get_rng(p + "shuffle_rng");
-    st.rng = rng.state();
-    st.rng_seed = rng.seed();
-    const std::int64_t critic_iteration = r.get<std::int64_t>(p + "critic_iteration");
-    fast_forward_critic(critic_iteration);
-    ppo.restore(st);
-    remarl::Vector critic;
-    r.get(p + "critic", critic, ppo.critic_parameters().size(), 1);
-    ppo.critic_parameters() = critic;
-    auto cs = ppo.critic_optimizer().state();
-    r.get(p + "critic_adam_m", cs.m, cs.m.size(), 1);
-    r.get(p + "critic_adam_v", cs.v, cs.v.size(), 1);
-    cs.step = r.get<std::int64_t>(p + "critic_adam_step");
-    ppo.critic_optimizer().restore(cs);
-    if (ppo.config().value_norm)
-      ppo.set_value_norm_stats({.mean = r.get<double>(p + "value_norm_mean"),
-                                .mean_sq = r.get<double>(p + "value_norm_mean_sq"),
-                                .debias = r.get<double>(p + "value_norm_debias")});
+    remarl::load_learner(r, prefix, *learner_);
   }
 
  private:
   using Learner = remarl::Recursion<remarl::Dynamic, remarl::PpoLearner>;
-
-  // The critic's update count (its lr annealing) lives outside PpoLearner::State.
-  void fast_forward_critic(std::int64_t n) { learner_->learner().set_critic_iteration(n); }
 
   remarl::ThreadPool pool_;
   std::string map_;
