@@ -12,6 +12,7 @@
 
 #include "remarl/detail/sgemm_avx512.hpp"
 #include "remarl/nn.hpp"
+#include "../common/fma_peak.hpp"
 
 namespace {
 
@@ -41,6 +42,7 @@ double gemm_flops(const std::vector<Index>& sizes, Index batch, bool forward_onl
 void set_counters(benchmark::State& state, Index batch, double flops) {
   state.SetItemsProcessed(state.iterations() * batch);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  remarl_bench::add_peak_fraction(state, flops);
 }
 
 struct MlpFixture {
@@ -129,6 +131,7 @@ void BM_EigenGemmSquare(benchmark::State& state) {
     benchmark::DoNotOptimize(c.data());
   }
   state.counters["GFLOP/s"] = benchmark::Counter(2.0 * n * n * n * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  remarl_bench::add_peak_fraction(state, 2.0 * n * n * n);
 }
 
 /// One layer product of a 512-column block, on Eigen's kernel (kernel:0) or remarl's AVX-512
@@ -174,6 +177,7 @@ void BM_LayerGemm(benchmark::State& state) {
   }
   state.counters["GFLOP/s"] =
       benchmark::Counter(2.0 * static_cast<double>(m * n * k) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  remarl_bench::add_peak_fraction(state, 2.0 * static_cast<double>(m * n * k));
 }
 
 /// Adam step on 50k parameters (items = parameters updated).
@@ -213,6 +217,8 @@ void BM_CategoricalHead(benchmark::State& state) {
 
 }  // namespace
 
+// The yardstick: one core's float FMA peak, measured in the same run (benchmarks/common/fma_peak.hpp).
+BENCHMARK(remarl_bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlpForward)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlpForwardBackward)
     ->ArgNames({"batch", "block"})

@@ -14,6 +14,7 @@
 
 #include "remarl/algorithms/ppo.hpp"
 #include "remarl/buffers/rollout.hpp"
+#include "../common/fma_peak.hpp"
 
 namespace {
 
@@ -86,7 +87,11 @@ void run_update(benchmark::State& state, Index agents, int k, int threads) {
       benchmark::Counter(static_cast<double>(c.num_envs * c.num_steps), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["GFLOP/update"] = flops * 1e-9;
+  remarl_bench::add_peak_fraction(state, flops);
 }
+
+// The yardstick: one core's float FMA peak, measured in the same run (benchmarks/common/fma_peak.hpp).
+BENCHMARK(remarl_bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
 
 void BM_PpoUpdate(benchmark::State& state) {
   run_update(state, state.range(0), static_cast<int>(state.range(1)), 1);
