@@ -85,6 +85,19 @@ TEST_CASE("gemm matches a naive double product for every layout and edge shape",
       }
 }
 
+TEST_CASE("sgemm blocking follows the cache sizes", "[unit][nn]") {
+  using remarl::detail::sgemm_blocking_for;
+  // kc: largest multiple of 16 with (32 + 12) * 4 * kc <= 15/16 of L1, clamped to [64, 256];
+  // mc: largest multiple of 32 with 4 * kc * mc <= L2 / 2, clamped to [32, 1024].
+  CHECK(sgemm_blocking_for(48 * 1024, 2048 * 1024).kc == 256);   // 46080 / 176 = 261.8
+  CHECK(sgemm_blocking_for(48 * 1024, 2048 * 1024).mc == 1024);  // 1048576 / 1024 = 1024
+  CHECK(sgemm_blocking_for(32 * 1024, 1024 * 1024).kc == 160);   // 30720 / 176 = 174.5
+  CHECK(sgemm_blocking_for(32 * 1024, 1024 * 1024).mc == 800);   // 524288 / 640 = 819.2
+  CHECK(sgemm_blocking_for(8 * 1024, 64 * 1024).kc == 64);       // 43.6, clamped up
+  CHECK(sgemm_blocking_for(8 * 1024, 64 * 1024).mc == 128);      // 32768 / 256 = 128
+  CHECK(sgemm_blocking_for(8 * 1024, 8 * 1024).mc == 32);         // 16, clamped up
+}
+
 #if REMARL_HAS_SGEMM_AVX512
 TEST_CASE("sgemm epilogues: overwrite, bias, ReLU and the ReLU gate as defined", "[unit][nn]") {
   Rng rng(8);
@@ -138,6 +151,38 @@ TEST_CASE("sgemm ReLU propagates NaN instead of hiding it", "[unit][nn]") {
     CHECK(c[static_cast<std::size_t>(4 + j * m)] == 0.0f);  // -4 clipped to 0
   }
 }
+TEST_CASE("sgemm with other blockings (several depth and row blocks) matches a naive double product",
+          "[unit][nn]") {
+  Rng rng(11);
+  for (const remarl::detail::SgemmBlocking bl : {remarl::detail::SgemmBlocking{160, 64},
+                                                 remarl::detail::SgemmBlocking{64, 32}})
+    for (Index m : {33, 100, 270})
+      for (Index n : {13, 40})
+        for (Index k : {65, 300})
+          for (int layout = 0; layout < 4; ++layout) {
+            const bool a_rm = (layout & 1) != 0, b_rm = (layout & 2) != 0;
+            const Stored a(m, k, a_rm, 3, rng), b(k, n, b_rm, 2, rng);
+            Stored c(m, n, false, 1, rng);
+            std::vector<double> want(static_cast<std::size_t>(m * n));
+            for (Index i = 0; i < m; ++i)
+              for (Index j = 0; j < n; ++j) {
+                double sum = c.get(i, j);
+                for (Index p = 0; p < k; ++p) sum += 0.5 * static_cast<double>(a.get(i, p)) * b.get(p, j);
+                want[static_cast<std::size_t>(i + j * m)] = sum;
+              }
+            Eigen::VectorXf work(remarl::detail::sgemm_workspace(m, k, bl));
+            remarl::detail::sgemm(m, n, k, a.data.data(), a.ld, a_rm, b.data.data(), b.ld, b_rm, c.data.data(), c.ld,
+                                  0.5f, work.data(), {}, bl);
+            INFO("kc = " << bl.kc << ", mc = " << bl.mc << ", m = " << m << ", n = " << n << ", k = " << k
+                         << ", layout " << layout);
+            double worst = 0.0;
+            for (Index i = 0; i < m; ++i)
+              for (Index j = 0; j < n; ++j)
+                worst = std::max(worst, std::abs(c.get(i, j) - want[static_cast<std::size_t>(i + j * m)]));
+            CHECK(worst < 1e-4 * static_cast<double>(k));
+          }
+}
+
 #endif
 
 TEST_CASE("float Mlp on the fused kernel agrees with the double Mlp on wide layers", "[unit][nn]") {

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cstdint>
 
+#include <unistd.h>
+
 #include "remarl/core/types.hpp"
 
 #if defined(__AVX512F__)
@@ -33,17 +35,53 @@ namespace remarl::detail {
 /// Layouts: A is column-major (`a_row_major` false: A(i, p) = a[i + p·lda]) or row-major
 /// (A(i, p) = a[i·lda + p]); B is column-major (B(p, j) = b[p + j·ldb]) or row-major
 /// (B(p, j) = b[p·ldb + j]). `work` holds `sgemm_workspace(m, k)` floats (any alignment).
-/// Summation order is fixed by the shape (k is summed in order within each kc block), so
-/// results are deterministic and independent of the data pointers' alignment.
-inline constexpr Index kSgemmMr = 32;  ///< rows of the register tile (two 16-float vectors)
-inline constexpr Index kSgemmNr = 12;  ///< columns of the register tile
-inline constexpr Index kSgemmKc = 256; ///< depth block (A panel 32 × 256 floats = 32 KiB)
-inline constexpr Index kSgemmMc = 256; ///< row block (A block 256 × 256 floats = 256 KiB, in L2)
+/// Summation order is fixed by the shape and the blocking (k is summed in order within each kc
+/// block; kc follows the machine's L1, see sgemm_blocking), so results are deterministic on one
+/// machine kind and independent of the data pointers' alignment.
+inline constexpr Index kSgemmMr = 32;     ///< rows of the register tile (two 16-float vectors)
+inline constexpr Index kSgemmNr = 12;     ///< columns of the register tile
+inline constexpr Index kSgemmKcMax = 256; ///< largest depth block (sizes the row-major B panel)
 
-/// Floats of packing workspace `sgemm` needs for an m × k A operand.
-[[nodiscard]] inline Index sgemm_workspace(Index m, Index k) noexcept {
-  const Index mc = std::min(m, kSgemmMc);
-  const Index kc = std::min(k, kSgemmKc);
+/// Cache blocking of `sgemm`: depth block kc (a 32 × kc A panel streams through L1 past the
+/// kc × 12 B panel that stays there) and row block mc (the mc × kc packed A block stays in L2).
+struct SgemmBlocking {
+  Index kc = kSgemmKcMax;
+  Index mc = 256;
+};
+
+/// Blocking for a core with an L1 data cache of `l1_bytes` and an L2 of `l2_bytes`: the
+/// largest kc (a multiple of 16, 64..256) whose A micro-panel and B panel, (32 + 12) · kc
+/// floats, fill at most 15/16 of L1, and the largest mc (a multiple of 32, 32..1024) whose
+/// packed A block fills at most half of L2. 48 KiB L1 (Zen 4/5, Sapphire Rapids): kc = 256;
+/// 32 KiB L1 (Skylake-SP, Ice Lake client): kc = 160, where 256 would evict the B panel on
+/// every pass of an A panel (docs/nn.md#gemm-kernel).
+[[nodiscard]] constexpr SgemmBlocking sgemm_blocking_for(Index l1_bytes, Index l2_bytes) noexcept {
+  const Index per_depth = (kSgemmMr + kSgemmNr) * static_cast<Index>(sizeof(float));
+  Index kc = (l1_bytes * 15 / 16) / per_depth / 16 * 16;
+  kc = std::clamp<Index>(kc, 64, kSgemmKcMax);
+  Index mc = (l2_bytes / 2) / (kc * static_cast<Index>(sizeof(float))) / kSgemmMr * kSgemmMr;
+  mc = std::clamp<Index>(mc, kSgemmMr, 1024);
+  return {kc, mc};
+}
+
+/// The blocking of this machine, from the cache sizes the C library reports (sysconf), read
+/// once per process; 32 KiB L1 and 1 MiB L2 where they are not reported.
+[[nodiscard]] inline SgemmBlocking sgemm_blocking() noexcept {
+  static const SgemmBlocking b = [] {
+    long l1 = -1, l2 = -1;
+#if defined(_SC_LEVEL1_DCACHE_SIZE) && defined(_SC_LEVEL2_CACHE_SIZE)
+    l1 = ::sysconf(_SC_LEVEL1_DCACHE_SIZE);
+    l2 = ::sysconf(_SC_LEVEL2_CACHE_SIZE);
+#endif
+    return sgemm_blocking_for(l1 > 0 ? l1 : 32 * 1024, l2 > 0 ? l2 : 1024 * 1024);
+  }();
+  return b;
+}
+
+/// Floats of packing workspace `sgemm` needs for an m × k A operand with blocking `bl`.
+[[nodiscard]] inline Index sgemm_workspace(Index m, Index k, const SgemmBlocking& bl = sgemm_blocking()) noexcept {
+  const Index mc = std::min(m, bl.mc);
+  const Index kc = std::min(k, bl.kc);
   return ((mc + kSgemmMr - 1) / kSgemmMr) * kSgemmMr * kc;
 }
 
@@ -92,6 +130,14 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
     const Index rows = std::min(kSgemmMr, m - r0);
     float* d = dst + q * kSgemmMr * kc;
     if (!row_major) {
+      if (rows == kSgemmMr) {  // full panel: plain loads
+        for (Index p = 0; p < kc; ++p) {
+          const float* s = a + r0 + (p0 + p) * lda;
+          _mm512_storeu_ps(d + p * kSgemmMr, _mm512_loadu_ps(s));
+          _mm512_storeu_ps(d + p * kSgemmMr + 16, _mm512_loadu_ps(s + 16));
+        }
+        continue;
+      }
       const __mmask16 m0 = lanes(rows), m1 = lanes(rows - 16);
       for (Index p = 0; p < kc; ++p) {
         const float* s = a + r0 + (p0 + p) * lda;
@@ -205,14 +251,15 @@ namespace sgemm_impl {
 
 template <bool kBRowMajor>
 inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
-                Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep) {
-  alignas(64) float bpanel[kBRowMajor ? kSgemmKc * kSgemmNr + 16 : 1];
-  for (Index p0 = 0; p0 < k; p0 += kSgemmKc) {
-    const Index kc = std::min(kSgemmKc, k - p0);
+                Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep,
+                const SgemmBlocking& bl) {
+  alignas(64) float bpanel[kBRowMajor ? kSgemmKcMax * kSgemmNr + 16 : 1];
+  for (Index p0 = 0; p0 < k; p0 += bl.kc) {
+    const Index kc = std::min(bl.kc, k - p0);
     const bool first = p0 == 0, last = p0 + kc >= k;
     const float* bp = kBRowMajor ? b + p0 * ldb : b + p0;
-    for (Index i0 = 0; i0 < m; i0 += kSgemmMc) {
-      const Index mc = std::min(kSgemmMc, m - i0);
+    for (Index i0 = 0; i0 < m; i0 += bl.mc) {
+      const Index mc = std::min(bl.mc, m - i0);
       // A is always packed: read in place, a column-major A's panel steps lda floats per depth
       // step, and with lda = 128 its 256 cache lines fall into 8 L1 sets (measured 2x slower).
       pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
@@ -260,10 +307,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
 }  // namespace sgemm_impl
 
 /// C (+)= alpha · A · B with the epilogue `ep` (see SgemmEpilogue and the comment at kSgemmMr).
-/// `work` must hold sgemm_workspace(m, k) floats.
+/// `work` must hold sgemm_workspace(m, k, bl) floats; `bl` (1 <= kc <= kSgemmKcMax, mc >= 1)
+/// defaults to this machine's blocking, other values are for tests.
 inline void sgemm(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
                   Index ldb, bool b_row_major, float* c, Index ldc, float alpha, float* work,
-                  const SgemmEpilogue& ep = {}) {
+                  const SgemmEpilogue& ep = {}, const SgemmBlocking& bl = sgemm_blocking()) {
   if (m <= 0 || n <= 0) return;
   if (k <= 0) {  // empty product: the epilogue still applies to C
     if (!ep.accumulate || ep.bias != nullptr || ep.relu || ep.gate != nullptr)
@@ -276,8 +324,8 @@ inline void sgemm(Index m, Index n, Index k, const float* a, Index lda, bool a_r
         }
     return;
   }
-  if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep);
-  else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep);
+  if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep, bl);
+  else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep, bl);
 }
 
 #endif  // REMARL_HAS_SGEMM_AVX512
