@@ -17,8 +17,9 @@ cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}"
 
 echo "== remarl tests: Debug + ASan/UBSan =="
-# -g1: line tables are all a sanitizer's stack trace needs (full -g costs a quarter more to build).
-cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O1" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
+# -g1: line tables are all a sanitizer's stack trace needs (full -g costs a third more to build);
+# -O0: the instrumented build compiles in 40 % of -O1's CPU time and its tests run in about a minute.
+cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O0" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
   -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF -DREMARL_BUILD_LEARNING_TESTS=OFF
 cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <concepts>
 #include <type_traits>
+#include <utility>
 
 namespace remarl {
 
@@ -95,11 +96,26 @@ concept HasEndUpdate = requires(L& l) {
   l.end_update();
 };
 
+namespace detail {
+/// What `update_at_level(l, p, level)` returns: the learner's level-aware `update(p, level)`'s
+/// result, else `update(p)`'s. Spelled out (not `decltype(auto)`) so that naming the type never
+/// instantiates the function body (a learner may only declare its members, as concept tests do).
+template <class L>
+struct LevelUpdateResultOf {
+  using type = decltype(std::declval<L&>().update(std::declval<const typename L::Policies&>()));
+};
+template <class L>
+  requires HasLevelUpdate<L>
+struct LevelUpdateResultOf<L> {
+  using type = decltype(std::declval<L&>().update(std::declval<const typename L::Policies&>(), 1));
+};
+}  // namespace detail
+
 /// Runs level `level` of `l`'s update against `p`: `update(p, level)` when the learner is
 /// level-aware, else `update(p)`. Returns what the learner returns.
 template <class L>
   requires HasUpdate<L>
-decltype(auto) update_at_level(L& l, const typename L::Policies& p, int level) {
+typename detail::LevelUpdateResultOf<L>::type update_at_level(L& l, const typename L::Policies& p, int level) {
   if constexpr (HasLevelUpdate<L>) {
     return l.update(p, level);
   } else {

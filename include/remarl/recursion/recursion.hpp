@@ -34,10 +34,29 @@ void assign_into(std::optional<T>& slot, const U& value) {
   slot.emplace(value);
 }
 
+/// The return type of the optional hook `begin_update()` (`end_update()` when `End`); void when
+/// it returns nothing or is absent. A trait, so naming it instantiates no function body.
+template <bool End, class L>
+struct HookResultOf {
+  using type = void;
+};
+template <class L>
+  requires HasEndUpdate<L>
+struct HookResultOf<true, L> {
+  using type = decltype(std::declval<L&>().end_update());
+};
+template <class L>
+  requires HasBeginUpdate<L>
+struct HookResultOf<false, L> {
+  using type = decltype(std::declval<L&>().begin_update());
+};
+template <bool End, class L>
+using HookResult = typename HookResultOf<End, L>::type;
+
 /// Calls the optional hook `begin_update()` (`end_update()` when `End`) and returns its result;
 /// void when the learner has no such hook.
 template <bool End, class L>
-decltype(auto) invoke_hook(L& learner) {
+HookResult<End, L> invoke_hook(L& learner) {
   if constexpr (End) {
     if constexpr (HasEndUpdate<L>) return learner.end_update();
   } else {
@@ -45,14 +64,9 @@ decltype(auto) invoke_hook(L& learner) {
   }
 }
 
-/// The return type of the optional hook (void when it returns nothing or is absent).
-template <bool End, class L>
-using HookResult = decltype(invoke_hook<End>(std::declval<L&>()));
-
 /// What a level's update returns (void allowed).
 template <class L>
-using LevelUpdateResult =
-    decltype(update_at_level(std::declval<L&>(), std::declval<const typename L::Policies&>(), 1));
+using LevelUpdateResult = typename LevelUpdateResultOf<L>::type;
 
 /// Calls the optional hook `begin_update()` (`end_update()` when `End`), storing its result in
 /// `out` when it returns one that `out` can hold.
