@@ -1,0 +1,187 @@
+// remarl/algorithms/joint_q_critic.hpp — MADDPG's centralised Q(s, a) and FACMAC's mixed utilities, as JointActionCritics.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
+#define REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
+
+#include <utility>
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/deterministic_joint_critic.hpp"
+#include "remarl/objectives/mixer.hpp"
+
+namespace remarl {
+
+namespace detail {
+/// Checks a JointActionBatch against a critic's sizes (one message per wrong operand).
+template <class T>
+void check_joint_batch(const JointActionBatch<T>& batch, Index num_agents, Index action_dim, Index state_dim,
+                       Index obs_dim, const char* where) {
+  const Index B = batch.states.cols();
+  REMARL_CHECK(batch.replicas >= 1, where, ": replicas is ", batch.replicas, ", expected >= 1");
+  check_shape(batch.states, state_dim, -1, where, "states", "state_dim x B");
+  check_shape(batch.joint_actions, num_agents * action_dim, B * batch.replicas, where, "joint actions",
+              "num_agents*action_dim x B*replicas");
+  if (obs_dim > 0)
+    check_shape(batch.observations, obs_dim, B * num_agents, where, "observations", "obs_dim x B*num_agents");
+}
+}  // namespace detail
+
+/// MADDPG's centralised critic as FACMAC's MADDPG baseline builds it: ONE network
+/// Q(s, a_1, …, a_N) with input [s; a_1; …; a_N] (cooperative: one team value), here an MLP with
+/// one output. Observations are not used. Models JointActionCritic.
+/// @tparam T float for training, double for gradient checks.
+template <class T = Scalar>
+class CentralQCritic {
+ public:
+  using Scalar = T;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using Network = nn::BasicMlp<T>;
+  struct Workspace {
+    Matrix input;  ///< (state_dim + N·action_dim) × J
+    typename Network::Cache cache;
+    Matrix dx;
+    Vector q;
+  };
+
+  /// @param net input size must be state_dim + num_agents·action_dim, output size 1.
+  CentralQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
+      : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
+    REMARL_CHECK(num_agents >= 1 && state_dim >= 1 && action_dim >= 1, "remarl::CentralQCritic: num_agents ",
+                 num_agents, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
+    REMARL_CHECK(net_.input_size() == state_dim + num_agents * action_dim && net_.output_size() == 1,
+                 "remarl::CentralQCritic: network maps ", net_.input_size(), " -> ", net_.output_size(),
+                 " vs expected ", state_dim + num_agents * action_dim,
+                 " -> 1 (state_dim + num_agents*action_dim inputs, one value)");
+  }
+
+  [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
+  [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
+  [[nodiscard]] Index state_dim() const noexcept { return state_dim_; }
+  [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters(); }
+  [[nodiscard]] const Network& network() const noexcept { return net_; }
+
+  /// Q(s_b, joint action c) for every joint sample c (transition b = c / replicas).
+  const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
+    detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, 0, "remarl::CentralQCritic::q");
+    const Index J = batch.num_joint(), R = batch.replicas;
+    if (ws.input.rows() != net_.input_size() || ws.input.cols() != J) ws.input.resize(net_.input_size(), J);
+    for (Index c = 0; c < J; ++c) ws.input.col(c).head(state_dim_) = batch.states.col(c / R);
+    ws.input.bottomRows(num_agents_ * action_dim_) = batch.joint_actions;
+    ws.q = net_.forward(theta, ws.input, ws.cache).transpose();
+    return ws.q;
+  }
+
+  /// dθ += Σ_c dq(c) ∂Q(c)/∂θ; dq_da = dq(c) ∂Q(c)/∂[a_1; …; a_N] (N·action_dim × J).
+  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
+    net_.backward(theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), dtheta, &ws.dx);
+    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
+  }
+
+ private:
+  Network net_;
+  Index num_agents_, state_dim_, action_dim_;
+};
+
+/// FACMAC's critic: one utility network shared by all agents, Q_j = U(o_j, a_j) with input
+/// [o_j; a_j] (no agent id, FACMAC's MAMuJoCo setting), mixed by a state-conditioned Mixer:
+/// Q_tot = F(s, Q_1, …, Q_N). θ = [θ_U ; θ_F]. Models JointActionCritic.
+///
+/// Every joint sample evaluates its N utilities, so the actor step runs N·B·N utility columns
+/// (the j ≠ i ones repeat across i; deduplicating them to 2·N·B is a possible optimisation).
+/// @tparam MixerT a Mixer (VdnMixer<T>, or a QMIX-style monotonic mixer).
+template <Mixer MixerT>
+class FactoredQCritic {
+ public:
+  using Scalar = typename MixerT::Scalar;
+  using T = Scalar;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using Network = nn::BasicMlp<T>;
+  struct Workspace {
+    Matrix input;   ///< (obs_dim + action_dim) × J·N, column c·N + j = [o_{b(c),j}; a_j of c]
+    typename Network::Cache cache;
+    Matrix utilities;  ///< N × J
+    Matrix states;     ///< state_dim × J (the states repeated per joint sample, for the mixer)
+    typename MixerT::Workspace mixer;
+    Matrix dutil;      ///< N × J
+    Matrix dx;
+    Vector q;
+  };
+
+  /// @param utility input obs_dim + action_dim, output 1.
+  FactoredQCritic(Network utility, MixerT mixer, Index num_agents, Index obs_dim, Index state_dim, Index action_dim)
+      : net_(std::move(utility)), mixer_(std::move(mixer)), num_agents_(num_agents), obs_dim_(obs_dim),
+        state_dim_(state_dim), action_dim_(action_dim) {
+    REMARL_CHECK(num_agents >= 1 && obs_dim >= 1 && state_dim >= 1 && action_dim >= 1,
+                 "remarl::FactoredQCritic: num_agents ", num_agents, ", obs_dim ", obs_dim, ", state_dim ", state_dim,
+                 ", action_dim ", action_dim, ", expected all >= 1");
+    REMARL_CHECK(net_.input_size() == obs_dim + action_dim && net_.output_size() == 1,
+                 "remarl::FactoredQCritic: utility network maps ", net_.input_size(), " -> ", net_.output_size(),
+                 " vs expected ", obs_dim + action_dim, " -> 1 (obs_dim + action_dim inputs, one utility)");
+  }
+
+  [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
+  [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
+  [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters() + mixer_.num_parameters(); }
+  [[nodiscard]] const Network& utility() const noexcept { return net_; }
+  [[nodiscard]] const MixerT& mixer() const noexcept { return mixer_; }
+
+  const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
+    detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, obs_dim_, "remarl::FactoredQCritic::q");
+    check_theta(theta, "q");
+    const Index J = batch.num_joint(), R = batch.replicas, N = num_agents_, A = action_dim_;
+    if (ws.input.cols() != J * N) {
+      ws.input.resize(obs_dim_ + A, J * N);
+      ws.states.resize(state_dim_, J);
+    }
+    for (Index c = 0; c < J; ++c) {
+      const Index b = c / R;
+      ws.states.col(c) = batch.states.col(b);
+      for (Index j = 0; j < N; ++j) {
+        ws.input.col(c * N + j).head(obs_dim_) = batch.observations.col(b * N + j);
+        ws.input.col(c * N + j).tail(A) = batch.joint_actions.col(c).segment(j * A, A);
+      }
+    }
+    const Matrix& u = net_.forward(theta.head(net_.num_parameters()), ws.input, ws.cache);  // 1 × J·N
+    ws.utilities = Eigen::Map<const Matrix>(u.data(), N, J);
+    ws.q = mixer_.forward(theta.tail(mixer_.num_parameters()), ws.states, ws.utilities, ws.mixer);
+    return ws.q;
+  }
+
+  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
+    check_theta(theta, "backward");
+    const Index P = net_.num_parameters(), N = num_agents_, A = action_dim_, J = dq.size();
+    mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, dtheta.tail(mixer_.num_parameters()),
+                    ws.dutil);
+    // ∂L/∂Q_j of joint sample c is utility column c·N + j (the N × J matrix read as 1 × J·N).
+    net_.backward(theta.head(P), ws.cache, Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), dtheta.head(P),
+                  &ws.dx);
+    if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
+    for (Index c = 0; c < J; ++c)
+      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+  }
+
+ private:
+  void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
+    REMARL_CHECK(theta.size() == num_parameters(), "remarl::FactoredQCritic::", where, ": theta has ", theta.size(),
+                 " entries vs expected ", num_parameters(), " (utility ", net_.num_parameters(), " + mixer ",
+                 mixer_.num_parameters(), ")");
+  }
+
+  Network net_;
+  MixerT mixer_;
+  Index num_agents_, obs_dim_, state_dim_, action_dim_;
+};
+
+static_assert(JointActionCritic<CentralQCritic<float>> && JointActionCritic<CentralQCritic<double>>);
+static_assert(JointActionCritic<FactoredQCritic<VdnMixer<float>>> &&
+              JointActionCritic<FactoredQCritic<VdnMixer<double>>>);
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
