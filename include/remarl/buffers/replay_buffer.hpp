@@ -135,10 +135,6 @@ class ReplayBuffer : public TransitionColumns {
     spec_.validate();
     allocate(spec_, spec_.capacity);
   }
-    rewards.setZero(C);
-    terminated.setZero(C);
-    truncated.setZero(C);
-  }
 
   [[nodiscard]] const ReplaySpec& spec() const noexcept { return spec_; }
   [[nodiscard]] Index capacity() const noexcept { return spec_.capacity; }
@@ -161,20 +157,20 @@ class ReplayBuffer : public TransitionColumns {
 
   /// Stores one batched continuous env step: E transitions.
   /// @param obs obs_dim × E·N (column e·N + i), @param state state_dim × E,
-  /// @param actions action_dim × E·N, @param rewards E team rewards,
-  /// @param terminated, @param truncated E flags each,
+  /// @param actions_in action_dim × E·N, @param team_rewards E team rewards,
+  /// @param terminated_flags, @param truncated_flags E flags each,
   /// @param next_obs obs_dim × E·N, @param next_state state_dim × E.
   void add(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& state,
-           const Eigen::Ref<const Matrix>& actions, const Eigen::Ref<const Vector>& rewards,
+           const Eigen::Ref<const Matrix>& actions_in, const Eigen::Ref<const Vector>& team_rewards,
            const Eigen::Ref<const Flags>& terminated_flags, const Eigen::Ref<const Flags>& truncated_flags,
            const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_state) {
     REMARL_CHECK(!spec_.discrete(), "remarl::ReplayBuffer::add: this buffer holds discrete actions (n_actions = ",
                  spec_.n_actions, "); pass integer actions and the two action masks");
-    check_shape(actions, spec_.action_dim, spec_.num_envs * spec_.num_agents, "remarl::ReplayBuffer::add",
+    check_shape(actions_in, spec_.action_dim, spec_.num_envs * spec_.num_agents, "remarl::ReplayBuffer::add",
                 "actions", "action_dim x num_envs*num_agents");
-    check_common(obs, state, rewards, terminated_flags, truncated_flags, next_obs, next_state);
-    write(obs, state, rewards, terminated_flags, truncated_flags, next_obs, next_state, [&](Index dst, Index src) {
-      continuous_actions.col(dst) = actions.col(src);
+    check_common(obs, state, team_rewards, terminated_flags, truncated_flags, next_obs, next_state);
+    write(obs, state, team_rewards, terminated_flags, truncated_flags, next_obs, next_state, [&](Index dst, Index src) {
+      continuous_actions.col(dst) = actions_in.col(src);
     });
   }
 
@@ -183,7 +179,7 @@ class ReplayBuffer : public TransitionColumns {
   /// continuous `add`.
   void add(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& state,
            const Eigen::Ref<const VectorI>& actions_in, const Eigen::Ref<const FlagMatrix>& masks,
-           const Eigen::Ref<const Vector>& rewards, const Eigen::Ref<const Flags>& terminated_flags,
+           const Eigen::Ref<const Vector>& team_rewards, const Eigen::Ref<const Flags>& terminated_flags,
            const Eigen::Ref<const Flags>& truncated_flags, const Eigen::Ref<const Matrix>& next_obs,
            const Eigen::Ref<const Matrix>& next_state, const Eigen::Ref<const FlagMatrix>& next_masks) {
     REMARL_CHECK(spec_.discrete(), "remarl::ReplayBuffer::add: this buffer holds continuous actions (action_dim = ",
@@ -194,8 +190,8 @@ class ReplayBuffer : public TransitionColumns {
                 "n_actions x num_envs*num_agents");
     check_shape(next_masks, spec_.n_actions, agent_cols, "remarl::ReplayBuffer::add", "next action masks",
                 "n_actions x num_envs*num_agents");
-    check_common(obs, state, rewards, terminated_flags, truncated_flags, next_obs, next_state);
-    write(obs, state, rewards, terminated_flags, truncated_flags, next_obs, next_state, [&](Index dst, Index src) {
+    check_common(obs, state, team_rewards, terminated_flags, truncated_flags, next_obs, next_state);
+    write(obs, state, team_rewards, terminated_flags, truncated_flags, next_obs, next_state, [&](Index dst, Index src) {
       actions(dst) = actions_in(src);
       action_masks.col(dst) = masks.col(src);
       next_action_masks.col(dst) = next_masks.col(src);
