@@ -1,10 +1,12 @@
-// remarl/objectives.hpp — the objectives layer: GAE, PPO losses, ImportanceRatio.
+// remarl/objectives.hpp — the objectives layer: GAE, PPO losses, ImportanceRatio, DeterministicJointCritic, mixers.
 // SPDX-License-Identifier: MIT
 #ifndef REMARL_OBJECTIVES_HPP
 #define REMARL_OBJECTIVES_HPP
 
+#include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/gae.hpp"
 #include "remarl/objectives/importance_ratio.hpp"
+#include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
 
 #endif  // REMARL_OBJECTIVES_HPP

@@ -5,6 +5,7 @@
 
 #include "remarl/core.hpp"
 #include "remarl/nn.hpp"
+#include "remarl/buffers.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/envs/meetup.hpp"
 #include "remarl/envs/meetup_learner.hpp"
@@ -15,5 +16,6 @@
 #include "remarl/objectives.hpp"
 #include "remarl/train.hpp"
 #include "remarl/algorithms/ppo.hpp"
+#include "remarl/algorithms/joint_q_critic.hpp"
 
 #endif  // REMARL_REMARL_HPP
