@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "remarl/buffers/rollout.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -29,15 +30,12 @@ struct ReplaySpec {
   /// message (a learner config that holds these sizes passes its own name).
   void validate(const char* who = "remarl::ReplaySpec") const {
     REMARL_CHECK(capacity >= 1, who, ": capacity is ", capacity, ", expected >= 1 (transitions held)");
-    REMARL_CHECK(num_envs >= 1, who, ": num_envs is ", num_envs, ", expected >= 1");
+    // The per-step sizes mean what they mean in a rollout: the same checks, the same messages.
+    RolloutSpec{.num_steps = 1, .num_envs = num_envs, .num_agents = num_agents, .obs_dim = obs_dim,
+                .state_dim = state_dim, .n_actions = n_actions, .action_dim = action_dim}
+        .validate(who);
     REMARL_CHECK(num_envs <= capacity, who, ": num_envs is ", num_envs, " but capacity is ", capacity,
                  ", expected num_envs <= capacity (one add writes num_envs transitions)");
-    REMARL_CHECK(num_agents >= 1, who, ": num_agents is ", num_agents, ", expected >= 1");
-    REMARL_CHECK(obs_dim >= 1, who, ": obs_dim is ", obs_dim, ", expected >= 1");
-    REMARL_CHECK(state_dim >= 1, who, ": state_dim is ", state_dim, ", expected >= 1");
-    REMARL_CHECK(n_actions >= 0 && action_dim >= 0 && (n_actions > 0) != (action_dim > 0), who, ": n_actions is ",
-                 n_actions, " and action_dim is ", action_dim,
-                 ", expected exactly one > 0 (n_actions for discrete, action_dim for continuous actions)");
   }
   friend bool operator==(const ReplaySpec&, const ReplaySpec&) = default;
   [[nodiscard]] bool discrete() const noexcept { return n_actions > 0; }
