@@ -11,12 +11,14 @@
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
+#include "remarl/objectives/qmix_mixer.hpp"
 
 using remarl::CentralQCritic;
 using remarl::DeterministicJointCritic;
 using remarl::FactoredQCritic;
 using remarl::Index;
 using remarl::JointActionBatch;
+using remarl::QmixMixer;
 using remarl::VdnMixer;
 using remarl::nn::Activation;
 using remarl::nn::MlpD;
@@ -40,6 +42,11 @@ CentralQCritic<double> djc_central() {
 FactoredQCritic<VdnMixer<double>> djc_factored() {
   return FactoredQCritic<VdnMixer<double>>(MlpD({kO + kA, 8, 1}, Activation::kTanh), VdnMixer<double>{}, kN, kO, kS,
                                            kA);
+}
+
+FactoredQCritic<QmixMixer<double>> djc_factored_qmix() {
+  return FactoredQCritic<QmixMixer<double>>(MlpD({kO + kA, 8, 1}, Activation::kTanh), QmixMixer<double>(kN, kS, 5, 6),
+                                            kN, kO, kS, kA);
 }
 
 /// The joint action of transition b with agent `mine`'s action from `own` and the others' from
@@ -115,10 +122,12 @@ TEST_CASE("DeterministicJointCritic with linear utilities and a VDN mixer, worke
 }
 
 TEMPLATE_TEST_CASE("DeterministicJointCritic dQ/da_i matches central finite differences (double)",
-                   "[unit][offpolicy]", CentralQCritic<double>, FactoredQCritic<VdnMixer<double>>) {
+                   "[unit][offpolicy]", CentralQCritic<double>, FactoredQCritic<VdnMixer<double>>,
+                   FactoredQCritic<QmixMixer<double>>) {
   const TestType critic = [] {
     if constexpr (std::is_same_v<TestType, CentralQCritic<double>>) return djc_central();
-    else return djc_factored();
+    else if constexpr (std::is_same_v<TestType, FactoredQCritic<VdnMixer<double>>>) return djc_factored();
+    else return djc_factored_qmix();
   }();
   remarl::Rng rng(77);
   const VecD theta = djc_uniform(critic.num_parameters(), 1, rng);

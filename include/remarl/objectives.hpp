@@ -8,5 +8,6 @@
 #include "remarl/objectives/importance_ratio.hpp"
 #include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
+#include "remarl/objectives/qmix_mixer.hpp"
 
 #endif  // REMARL_OBJECTIVES_HPP

@@ -37,9 +37,8 @@ concept HasMixBackward = HasMixerParameters<M> &&
 };
 
 /// A state-conditioned mixing function F(s, Q_1..Q_N) (FACMAC's mixer), a pure function of its
-/// flat parameters θ_F like every network here. Models: VdnMixer (Σ_j Q_j, no parameters); a
-/// QMIX-style monotonic mixer (|W_1(s)|, |W_2(s)| from hypernetworks over s) models the same
-/// three members and is the next one to add (specs/offpolicy.md, "Mixer").
+/// flat parameters θ_F like every network here. Models: VdnMixer (Σ_j Q_j, no parameters) and
+/// QmixMixer (objectives/qmix_mixer.hpp: |W_1(s)|, |W_2(s)| from hypernetworks over s).
 template <class M>
 concept Mixer = HasMix<M> && HasMixBackward<M>;
 
