@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "alloc_counter.hpp"
 #include "remarl/algorithms/joint_q_critic.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -235,4 +236,30 @@ TEST_CASE("DeterministicJointCritic runs in float with the training MLP", "[unit
   df.evaluate(theta.cast<float>(), states.cast<float>(), obs.cast<float>(), own.cast<float>(), others.cast<float>());
   CHECK((df.q().cast<double>() - dd.q()).cwiseAbs().maxCoeff() < 1e-5);
   CHECK((df.action_gradient().cast<double>() - dd.action_gradient()).cwiseAbs().maxCoeff() < 1e-5);
+}
+
+TEST_CASE("DeterministicJointCritic evaluate allocates nothing after the first batch", "[unit][offpolicy][no-malloc]") {
+  using remarl::Matrix;
+  using remarl::Vector;
+  remarl::Rng rng(8);
+  const Matrix states = djc_uniform(kS, kB, rng).cast<float>(), obs = djc_uniform(kO, kB * kN, rng).cast<float>();
+  const Matrix own = djc_uniform(kA, kB * kN, rng).cast<float>(), others = djc_uniform(kA, kB * kN, rng).cast<float>();
+  auto run = [&](auto critic) {
+    const Vector theta = VecD(djc_uniform(critic.num_parameters(), 1, rng)).cast<float>();
+    DeterministicJointCritic<decltype(critic)> djc(critic, kB);
+    djc.evaluate(theta, states, obs, own, others);  // warm-up: the critic's workspaces size themselves
+    remarl_test::AllocationScope scope;
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(false);
+#endif
+    djc.evaluate(theta, states, obs, own, others);
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
+    CHECK(scope.count() == 0);
+  };
+  run(CentralQCritic<float>(remarl::nn::Mlp({kS + kN * kA, 8, 1}), kN, kS, kA));
+  run(FactoredQCritic<VdnMixer<float>>(remarl::nn::Mlp({kO + kA, 8, 1}), VdnMixer<float>{}, kN, kO, kS, kA));
+  run(FactoredQCritic<QmixMixer<float>>(remarl::nn::Mlp({kO + kA, 8, 1}), QmixMixer<float>(kN, kS, 5, 6), kN, kO, kS,
+                                        kA));
 }
