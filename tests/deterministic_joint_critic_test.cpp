@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "alloc_counter.hpp"
+#include "random_matrix.hpp"
 #include "remarl/algorithms/joint_q_critic.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -27,12 +28,6 @@ using MatD = Eigen::MatrixXd;
 using VecD = Eigen::VectorXd;
 
 namespace {
-
-MatD djc_uniform(Index rows, Index cols, remarl::Rng& rng) {
-  MatD m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform(-1.0, 1.0);
-  return m;
-}
 
 // Sizes of the nonlinear checks: N = 3 agents, action 2, state 4, observation 3, B = 4.
 constexpr Index kN = 3, kA = 2, kS = 4, kO = 3, kB = 4;
@@ -131,9 +126,9 @@ TEMPLATE_TEST_CASE("DeterministicJointCritic dQ/da_i matches central finite diff
     else return djc_factored_qmix();
   }();
   remarl::Rng rng(77);
-  const VecD theta = djc_uniform(critic.num_parameters(), 1, rng);
-  const MatD states = djc_uniform(kS, kB, rng), obs = djc_uniform(kO, kB * kN, rng);
-  const MatD own = djc_uniform(kA, kB * kN, rng), others = djc_uniform(kA, kB * kN, rng);
+  const VecD theta = remarl_test::random_uniform(critic.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD own = remarl_test::random_uniform(kA, kB * kN, rng), others = remarl_test::random_uniform(kA, kB * kN, rng);
   DeterministicJointCritic<TestType> djc(critic, kB);
   djc.evaluate(theta, states, obs, own, others);
   const VecD q = djc.q();
@@ -166,9 +161,9 @@ TEMPLATE_TEST_CASE("DeterministicJointCritic dQ/da_i matches central finite diff
 TEST_CASE("DeterministicJointCritic level 1 with buffer actions is MADDPG's actor gradient", "[unit][offpolicy]") {
   const CentralQCritic<double> critic = djc_central();
   remarl::Rng rng(3);
-  const VecD theta = djc_uniform(critic.num_parameters(), 1, rng);
-  const MatD states = djc_uniform(kS, kB, rng), obs = djc_uniform(kO, kB * kN, rng);
-  const MatD mu = djc_uniform(kA, kB * kN, rng), buffer = djc_uniform(kA, kB * kN, rng);
+  const VecD theta = remarl_test::random_uniform(critic.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD mu = remarl_test::random_uniform(kA, kB * kN, rng), buffer = remarl_test::random_uniform(kA, kB * kN, rng);
   DeterministicJointCritic<CentralQCritic<double>> djc(critic, kB);
   djc.evaluate(theta, states, obs, mu, buffer);
   for (Index i = 0; i < kN; ++i) {
@@ -188,9 +183,9 @@ TEST_CASE("DeterministicJointCritic level 1 with the current actors' actions is 
           "[unit][offpolicy]") {
   const FactoredQCritic<VdnMixer<double>> critic = djc_factored();
   remarl::Rng rng(4);
-  const VecD theta = djc_uniform(critic.num_parameters(), 1, rng);
-  const MatD states = djc_uniform(kS, kB, rng), obs = djc_uniform(kO, kB * kN, rng);
-  const MatD mu = djc_uniform(kA, kB * kN, rng);
+  const VecD theta = remarl_test::random_uniform(critic.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD mu = remarl_test::random_uniform(kA, kB * kN, rng);
   DeterministicJointCritic<FactoredQCritic<VdnMixer<double>>> djc(critic, kB);
   djc.evaluate(theta, states, obs, mu, mu);
   // FACMAC: one evaluation of Q_tot at u = μ(o) for all agents, back-propagated into every a_i.
@@ -209,9 +204,9 @@ TEST_CASE("DeterministicJointCritic and the critics name wrong shapes", "[unit][
   using Catch::Matchers::Contains;
   const CentralQCritic<double> critic = djc_central();
   remarl::Rng rng(5);
-  const VecD theta = djc_uniform(critic.num_parameters(), 1, rng);
-  const MatD states = djc_uniform(kS, kB, rng), obs = djc_uniform(kO, kB * kN, rng);
-  const MatD own = djc_uniform(kA, kB * kN, rng);
+  const VecD theta = remarl_test::random_uniform(critic.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD own = remarl_test::random_uniform(kA, kB * kN, rng);
   DeterministicJointCritic<CentralQCritic<double>> djc(critic);
   REQUIRE_THROWS_WITH(djc.evaluate(theta, states, obs, own, own.leftCols(kB * kN - 1)),
                       Contains("others' actions has shape 2 x 11, expected 2 x 12"));
@@ -227,9 +222,9 @@ TEST_CASE("DeterministicJointCritic runs in float with the training MLP", "[unit
   const CentralQCritic<double> cd = djc_central();
   const CentralQCritic<float> cf(remarl::nn::Mlp({kS + kN * kA, 8, 8, 1}, Activation::kTanh), kN, kS, kA);
   remarl::Rng rng(6);
-  const VecD theta = djc_uniform(cd.num_parameters(), 1, rng);
-  const MatD states = djc_uniform(kS, kB, rng), obs = djc_uniform(kO, kB * kN, rng);
-  const MatD own = djc_uniform(kA, kB * kN, rng), others = djc_uniform(kA, kB * kN, rng);
+  const VecD theta = remarl_test::random_uniform(cd.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD own = remarl_test::random_uniform(kA, kB * kN, rng), others = remarl_test::random_uniform(kA, kB * kN, rng);
   DeterministicJointCritic<CentralQCritic<double>> dd(cd);
   DeterministicJointCritic<CentralQCritic<float>> df(cf);
   dd.evaluate(theta, states, obs, own, others);
@@ -242,10 +237,10 @@ TEST_CASE("DeterministicJointCritic evaluate allocates nothing after the first b
   using remarl::Matrix;
   using remarl::Vector;
   remarl::Rng rng(8);
-  const Matrix states = djc_uniform(kS, kB, rng).cast<float>(), obs = djc_uniform(kO, kB * kN, rng).cast<float>();
-  const Matrix own = djc_uniform(kA, kB * kN, rng).cast<float>(), others = djc_uniform(kA, kB * kN, rng).cast<float>();
+  const Matrix states = remarl_test::random_uniform(kS, kB, rng).cast<float>(), obs = remarl_test::random_uniform(kO, kB * kN, rng).cast<float>();
+  const Matrix own = remarl_test::random_uniform(kA, kB * kN, rng).cast<float>(), others = remarl_test::random_uniform(kA, kB * kN, rng).cast<float>();
   auto run = [&](auto critic) {
-    const Vector theta = VecD(djc_uniform(critic.num_parameters(), 1, rng)).cast<float>();
+    const Vector theta = VecD(remarl_test::random_uniform(critic.num_parameters(), 1, rng)).cast<float>();
     DeterministicJointCritic<decltype(critic)> djc(critic, kB);
     djc.evaluate(theta, states, obs, own, others);  // warm-up: the critic's workspaces size themselves
     remarl_test::AllocationScope scope;

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "gradient_check.hpp"
+#include "random_matrix.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/mixer.hpp"
@@ -18,12 +19,6 @@ using MatD = Eigen::MatrixXd;
 using VecD = Eigen::VectorXd;
 
 namespace {
-
-MatD mixer_uniform(Index rows, Index cols, remarl::Rng& rng) {
-  MatD m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform(-1.0, 1.0);
-  return m;
-}
 
 /// θ of a QmixMixer(N = 2, S = 1, E = 2, H = 1) whose hypernetworks output constants: every
 /// weight 0, so each network's output is its last bias (the last entries of its block of θ).
@@ -90,9 +85,9 @@ TEST_CASE("QmixMixer gradients in q and θ match central finite differences (dou
     const Index N = 3, S = 4, J = 3;
     const QmixMixer<double> mix(N, S, 5, 6, monotonic);
     remarl::Rng rng(monotonic ? 21 : 22);
-    const VecD theta = mixer_uniform(mix.num_parameters(), 1, rng);
-    const MatD states = mixer_uniform(S, J, rng), q = mixer_uniform(N, J, rng);
-    const VecD w = mixer_uniform(J, 1, rng);  // L = Σ_c w_c Q_tot(c)
+    const VecD theta = remarl_test::random_uniform(mix.num_parameters(), 1, rng);
+    const MatD states = remarl_test::random_uniform(S, J, rng), q = remarl_test::random_uniform(N, J, rng);
+    const VecD w = remarl_test::random_uniform(J, 1, rng);  // L = Σ_c w_c Q_tot(c)
     QmixMixer<double>::Workspace ws;
     auto loss = [&](const VecD& th, const MatD& qq) { return w.dot(mix.forward(th, states, qq, ws)); };
     mix.forward(theta, states, q, ws);
