@@ -71,8 +71,9 @@ concept JointActionCritic = HasJointQ<C> && HasJointQBackward<C>;
 /// action_dim = n_actions.
 ///
 /// Layout: agent column b·N + i throughout, as the actors' batches: `own`, `others` and
-/// `action_gradient()` are action_dim × B·N, `q()` is B·N. Nothing is allocated once a batch
-/// size has been seen (construct with it to allocate up front).
+/// `action_gradient()` are action_dim × B·N, `q()` is B·N. The constructor's `batch_size`
+/// sizes this object's matrices; the first `evaluate` of a batch size sizes the critic's
+/// workspaces, and later ones allocate nothing.
 ///
 /// @tparam Critic a JointActionCritic (its Scalar fixes float or double).
 template <JointActionCritic Critic>
