@@ -16,3 +16,9 @@ if(REMARL_HAVE_MUJOCO AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mujoco_family.cpp)
 endif()
 target_compile_definitions(remarl-env PRIVATE ${_defs})
 install(TARGETS remarl-env)
+
+if(REMARL_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/smax_family.cpp)
+  add_test(NAME example:remarl-env:cli_errors
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors_test.sh $<TARGET_FILE:remarl-env>)
+  set_tests_properties(example:remarl-env:cli_errors PROPERTIES LABELS unit TIMEOUT 60)
+endif()

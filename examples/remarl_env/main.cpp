@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -33,6 +34,19 @@ void list_known(const std::vector<remarl_env::Family>& fams, const std::string& 
   }
 }
 
+/// Parses a flag's text as a whole number in [lo, hi]; anything else is a remarl::Error naming the
+/// flag, the text and the expected range (CLI11's own validators print raw texts and odd codes).
+template <class Int>
+Int parse_whole(const std::string& flag, const std::string& text, Int lo, Int hi) {
+  Int v{};
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (ec != std::errc() || ptr != end || v < lo || v > hi)
+    remarl::detail::fail("remarl-env: ", flag, " = \"", text, "\" is invalid; expected a whole number in [", lo,
+                         ", ", hi, "]");
+  return v;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -41,16 +55,34 @@ int main(int argc, char** argv) {
   remarl_env::Options opt;
   app.add_option("task", spec, "FAMILY:TASK, e.g. smax:3m or mujoco:HalfCheetah-2x3")->required();
   app.add_flag("--info", opt.info, "print one JSON object with the task's sizes");
-  app.add_option("--random-episodes", opt.random_episodes,
+  // Numbers are taken as text and checked below, as remarl-train does (clear errors, exit 2).
+  std::string episodes_text = "0", seed_text = "0", threads_text = "1", num_envs_text = "64";
+  app.add_option("--random-episodes", episodes_text,
                  "run N episodes of a uniformly random (masked) policy and print statistics")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--seed", opt.seed, "seed of the run")->capture_default_str();
+      ->type_name("N");
+  app.add_option("--seed", seed_text, "seed of the run")->default_str("0")->type_name("SEED");
   app.add_option("--record", opt.record, "record one random episode to this JSON Lines file");
-  app.add_option("--threads", opt.threads, "worker threads")->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--num-envs", opt.num_envs, "copies stepped together by --random-episodes")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  CLI11_PARSE(app, argc, argv);
+  app.add_option("--threads", threads_text, "worker threads")->default_str("1")->type_name("T");
+  app.add_option("--num-envs", num_envs_text, "copies stepped together by --random-episodes")
+      ->default_str("64")
+      ->type_name("E");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "remarl-env: %s; see remarl-env --help\n", e.what());
+    return 2;
+  }
+  try {
+    opt.random_episodes = parse_whole<long>("--random-episodes", episodes_text, 0, 1'000'000'000);
+    opt.seed = parse_whole<std::uint64_t>("--seed", seed_text, 0, ~std::uint64_t{0});
+    opt.threads = parse_whole<int>("--threads", threads_text, 1, 256);
+    opt.num_envs = parse_whole<long>("--num-envs", num_envs_text, 1, 65536);
+  } catch (const remarl::Error& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  }
 
   const auto fams = families();
   const auto colon = spec.find(':');

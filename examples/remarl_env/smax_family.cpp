@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/smax_replay.hpp"
 #include "family.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
@@ -96,43 +97,6 @@ int random_episodes(const std::string& map, const Options& opt) {
   return 0;
 }
 
-nlohmann::json frame(const Smax& env, const std::string& map, long step, bool with_outcome) {
-  nlohmann::json units = nlohmann::json::array();
-  for (Index u = 0; u < env.n_units(); ++u) {
-    const auto s = env.unit(0, u);
-    const auto& t = remarl::envs::kSmaxUnitTypes[static_cast<std::size_t>(s.type)];
-    units.push_back({{"id", u},
-                     {"team", u < env.n_allies() ? 0 : 1},
-                     {"type", s.type},
-                     {"type_name", std::string(t.name)},
-                     {"x", s.x},
-                     {"y", s.y},
-                     {"health", std::max(s.health, 0.0f)},
-                     {"max_health", t.health},
-                     {"radius", t.radius},
-                     {"attack_range", t.attack_range},
-                     {"cooldown", s.cooldown}});
-  }
-  nlohmann::json attacks = nlohmann::json::array();
-  if (step > 0)
-    for (Index u = 0; u < env.n_units(); ++u)
-      if (const int t = env.fired_target(0, u); t >= 0) attacks.push_back({{"from", u}, {"to", t}});
-  nlohmann::json j{{"step", step},
-                   {"map", map},
-                   {"width", env.scenario().width},
-                   {"height", env.scenario().height},
-                   {"n_allies", env.n_allies()},
-                   {"units", units},
-                   {"attacks", attacks}};
-  if (with_outcome) {
-    j["reward"] = env.rewards()(0, 0);
-    j["terminated"] = env.terminated()[0] != 0;
-    j["truncated"] = env.truncated()[0] != 0;
-    j["won"] = env.success()[0] != 0;
-  }
-  return j;
-}
-
 /// Records one random episode: one JSON object per line, the reset state first, then one per
 /// env step (positions, health, types, teams, the shots fired during that step).
 int record(const std::string& map, const Options& opt) {
@@ -147,13 +111,13 @@ int record(const std::string& map, const Options& opt) {
     std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
     return 1;
   }
-  out << frame(env, map, 0, false).dump() << '\n';
+  out << remarl_examples::smax_frame(env, map, 0).dump() << '\n';
   long step = 0;
   for (;;) {
     random_masked(env, rng, actions);
     env.step(actions);
     ++step;
-    out << frame(env, map, step, true).dump() << '\n';
+    out << remarl_examples::smax_frame(env, map, step).dump() << '\n';
     if (env.terminated()[0] || env.truncated()[0]) break;
   }
   std::fprintf(stderr, "remarl-env: recorded %ld steps of smax:%s to %s (%s)\n", step, map.c_str(),

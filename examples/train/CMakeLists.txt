@@ -1,5 +1,5 @@
 # remarl-train: the experiment harness. Every plug-in source (an algorithm x env family pair
-# registering itself, e.g. ppo_smax.cpp) is picked up by the glob below.
+# registering itself, e.g. ppo_smax_plugin.cpp) is picked up by the glob below.
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 file(GLOB _train_plugins CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_plugin.cpp)
@@ -29,6 +29,13 @@ endif()
 find_program(REMARL_PLOT_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT REMARL_PLOT_PYTHON)
   find_program(REMARL_PLOT_PYTHON python3)
+endif()
+if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON AND _train_plugins)
+  # Unwritable --out, corrupt latest checkpoint (--resume-previous), --play / --record.
+  add_test(NAME train:cli_binary
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:remarl-train> ${CMAKE_CURRENT_BINARY_DIR}/cli_runs
+            ${PROJECT_SOURCE_DIR}/tools/render_smax.py ${REMARL_PLOT_PYTHON})
+  set_tests_properties(train:cli_binary PROPERTIES LABELS unit TIMEOUT 300)
 endif()
 if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
   add_test(NAME train:plot_runs

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -105,13 +107,23 @@ inline std::string fingerprint(const Settings& s, std::uint64_t seed) {
   return j.dump();
 }
 
+/// Creates `dir` (and its checkpoints/ folder) or throws a remarl::Error naming it: called for
+/// every seed's run directory before any training starts.
+inline void create_run_directory(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir / "checkpoints", ec);
+  REMARL_CHECK(!ec, "remarl-train: cannot create the run directory '", dir.string(), "' (", ec.message(),
+               "); expected --out to name a directory that can be created and written");
+}
+
 /// Trains (or resumes) one seed in `dir`. Returns 0 on success.
-inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir, bool resume) {
+inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir, bool resume,
+                   bool resume_previous = false) {
   const auto [family, task] = reg.parse_env(s.get_string("env"));
   const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads"))};
   auto session = reg.factory(s.get_string("algo"), family)(req);
   if (!resume) {
-    fs::create_directories(dir / "checkpoints");
+    create_run_directory(dir);
     std::ofstream(dir / "config.json") << run_config(s, reg, seed).dump(2) << "\n";
   }
   remarl::ExperimentOptions opt;
@@ -122,6 +134,7 @@ inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, c
   opt.seed = seed;
   opt.run_dir = dir;
   opt.fingerprint = fingerprint(s, seed);
+  opt.resume_previous = resume_previous;
   remarl::Experiment ex(*session, opt);
   ProgressReporter progress(s.get_string("progress"), run_label(s, reg) + " seed " + std::to_string(seed));
   ex.on_progress([&](const remarl::ExperimentProgress& p) { progress(p); });
@@ -154,11 +167,34 @@ inline constexpr const char* kAbout =
 /// The CLI11 application: one option per setting (help shows its default and allowed values),
 /// plus --config and --resume. `raw` receives each flag's text, `options` maps keys to options.
 struct Cli {
+  explicit Cli(const std::string& about) : app(about) {}
   CLI::App app;
   std::map<std::string, std::string> raw;
   std::vector<std::pair<std::string, CLI::Option*>> options;
-  std::string config_file, resume_dir;
+  std::string config_file, resume_dir, play_dir, record_file, episodes_text = "100";
+  bool resume_previous = false;
 };
+
+/// The resolved settings and the seed of the run in `d` (its config.json); the flags given on
+/// the command line (only --threads and --progress are allowed with --resume / --play) override.
+inline std::pair<Settings, std::uint64_t> load_run_settings(const fs::path& d, const Registry& reg, Cli& cli) {
+  Settings s(reg.all_settings(harness_settings(reg)));
+  const fs::path file = d / "config.json";
+  std::ifstream in(file);
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    remarl::detail::fail("remarl-train: '", file.string(), "' is not valid JSON: ", e.what());
+  }
+  REMARL_CHECK(j.contains("seed") && j["seed"].is_number_unsigned(), "remarl-train: '", file.string(),
+               "' has no 'seed'");
+  s.load_json(j, "'" + file.string() + "':", {"seed", "library_version", "run_label"});
+  for (const auto& [key, o] : cli.options)
+    if (o->count() > 0) s.set_text(key, cli.raw[key], "flag " + flag_name(key) + ":");
+  resolve(s, reg);
+  return {std::move(s), j["seed"].get<std::uint64_t>()};
+}
 
 inline void build_cli(Cli& cli, const Settings& settings) {
   auto& app = cli.app;
@@ -179,12 +215,67 @@ inline void build_cli(Cli& cli, const Settings& settings) {
                  "continue the killed run(s) in DIR (a run directory or a parent of run directories); "
                  "settings come from DIR's config.json, only --threads and --progress may be given too")
       ->type_name("DIR");
+  app.add_option("--play", cli.play_dir,
+                 "load the latest checkpoint of the run directory DIR and play greedy episodes: prints one JSON "
+                 "object with the win rate and mean return and their standard errors (see --episodes, --record)")
+      ->type_name("DIR");
+  app.add_option("--episodes", cli.episodes_text, "with --play: greedy episodes to score")
+      ->default_str("100")
+      ->type_name("N");
+  app.add_option("--record", cli.record_file,
+                 "with --play: also record one greedy episode to FILE (JSON Lines, read by tools/render_smax.py)")
+      ->type_name("FILE");
+  app.add_flag("--resume-previous", cli.resume_previous,
+               "with --resume: continue from each run's previous checkpoint (checkpoints/previous.ckpt) instead "
+               "of the latest, e.g. when the latest fails its checksum");
+}
+
+
+/// `--play DIR`: rebuilds the run's session from its config.json, loads its latest checkpoint
+/// (the learner through remarl::load_learner) and scores `episodes` greedy episodes on fresh env
+/// copies seeded from the run seed (the same every call, never a training or evaluation stream).
+inline int play(const fs::path& dir, const Registry& reg, Cli& cli) {
+  REMARL_CHECK(fs::exists(dir / "config.json"), "remarl-train: --play '", dir.string(),
+               "' is not a run directory (no config.json); expected e.g. runs/smax-3m/remappo/seed-0");
+  const std::string& text = cli.episodes_text;
+  std::int64_t episodes = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), episodes);
+  REMARL_CHECK(ec == std::errc() && ptr == text.data() + text.size() && episodes >= 1 && episodes <= 10'000'000,
+               "remarl-train: --episodes = \"", text, "\" is invalid; expected a whole number in [1, 10000000]");
+  const auto [s, seed] = load_run_settings(dir, reg, cli);
+  const auto [family, task] = reg.parse_env(s.get_string("env"));
+  auto session = reg.factory(s.get_string("algo"), family)(
+      SessionRequest{s, task, seed, static_cast<int>(s.get_int("threads"))});
+  const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
+  REMARL_CHECK(fs::exists(ckpt), "remarl-train: --play '", dir.string(), "' has no checkpoint at '", ckpt.string(),
+               "' yet");
+  const auto r = remarl::CheckpointReader::read_file(ckpt);
+  REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
+               ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
+  session->load(r, "session/");
+  const std::uint64_t play_seed = remarl::Rng::stream(seed, 0x9A7ULL)();
+  const remarl::EvalReport e = session->evaluate(episodes, play_seed);
+  nlohmann::json j{{"run", dir.string()},
+                   {"updates", r.get<std::int64_t>("experiment/updates")},
+                   {"env_steps", r.get<std::int64_t>("experiment/env_steps")},
+                   {"episodes", e.episodes},
+                   {"win_rate", e.win_rate},
+                   {"win_rate_sem", std::isnan(e.win_rate_sem) ? nlohmann::json() : nlohmann::json(e.win_rate_sem)},
+                   {"draw_rate", e.draw_rate},
+                   {"mean_return", e.mean_return},
+                   {"mean_return_sem", std::isnan(e.return_sem) ? nlohmann::json() : nlohmann::json(e.return_sem)}};
+  std::printf("%s\n", j.dump().c_str());
+  if (!cli.record_file.empty()) {
+    session->record_episode(cli.record_file, play_seed);
+    std::fprintf(stderr, "remarl-train: recorded one greedy episode to %s\n", cli.record_file.c_str());
+  }
+  return 0;
 }
 
 /// The --help text.
 inline std::string help_text(const Registry& reg) {
   Settings settings(reg.all_settings(harness_settings(reg)));
-  Cli cli{CLI::App{kAbout}, {}, {}, {}, {}};
+  Cli cli(kAbout);
   build_cli(cli, settings);
   return cli.app.help();
 }
@@ -192,7 +283,7 @@ inline std::string help_text(const Registry& reg) {
 /// The whole command line. Returns the process exit code (0 ok, 2 bad settings or files).
 inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
   Settings settings(reg.all_settings(harness_settings(reg)));
-  Cli cli{CLI::App{kAbout}, {}, {}, {}, {}};
+  Cli cli(kAbout);
   build_cli(cli, settings);
   auto& app = cli.app;
   auto& raw = cli.raw;
@@ -205,6 +296,17 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
     return app.exit(e);
   }
   try {
+    if (!cli.play_dir.empty()) {
+      for (const auto& [key, o] : options)
+        if (o->count() > 0 && key != "threads" && key != "progress")
+          remarl::detail::fail("remarl-train: ", flag_name(key),
+                               " cannot be combined with --play: the run's settings come from its config.json");
+      REMARL_CHECK(config_file.empty() && resume_dir.empty() && !cli.resume_previous,
+                   "remarl-train: --play cannot be combined with --config, --resume or --resume-previous");
+      return play(cli.play_dir, reg, cli);
+    }
+    REMARL_CHECK(cli.record_file.empty() && cli.episodes_text == "100",
+                 "remarl-train: --episodes and --record need --play DIR");
     if (!resume_dir.empty()) {
       for (const auto& [key, o] : options)
         if (o->count() > 0 && key != "threads" && key != "progress")
@@ -220,25 +322,13 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
       };
       std::vector<Job> jobs;
       for (const auto& d : dirs) {  // validate every run before resuming any
-        Settings s(reg.all_settings(harness_settings(reg)));
-        std::ifstream in(d / "config.json");
-        nlohmann::json j;
-        try {
-          in >> j;
-        } catch (const nlohmann::json::exception& e) {
-          remarl::detail::fail("remarl-train: '", (d / "config.json").string(), "' is not valid JSON: ", e.what());
-        }
-        REMARL_CHECK(j.contains("seed") && j["seed"].is_number_unsigned(), "remarl-train: '",
-                     (d / "config.json").string(), "' has no 'seed'");
-        s.load_json(j, "'" + (d / "config.json").string() + "':", {"seed", "library_version", "run_label"});
-        for (const auto& [key, o] : options)
-          if (o->count() > 0) s.set_text(key, raw[key], "flag " + flag_name(key) + ":");
-        resolve(s, reg);
-        jobs.push_back({std::move(s), j["seed"].get<std::uint64_t>(), d});
+        auto [s, seed] = load_run_settings(d, reg, cli);
+        jobs.push_back({std::move(s), seed, d});
       }
-      for (const auto& job : jobs) run_one(job.s, reg, job.seed, job.dir, true);
+      for (const auto& job : jobs) run_one(job.s, reg, job.seed, job.dir, true, cli.resume_previous);
       return 0;
     }
+    REMARL_CHECK(!cli.resume_previous, "remarl-train: --resume-previous needs --resume DIR");
     if (!config_file.empty()) settings.load_json_file(config_file);
     for (const auto& [key, o] : options)
       if (o->count() > 0) settings.set_text(key, raw[key], "flag " + flag_name(key) + ":");
@@ -246,14 +336,19 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
     const auto& seeds = settings.get_seeds("seeds");
     for (auto seed : seeds) {
       const fs::path dir = run_directory(settings, reg, seed);
-      REMARL_CHECK(!fs::exists(dir / "config.json"), "remarl-train: run directory '", dir.string(),
+      std::error_code ec;
+      REMARL_CHECK(!fs::exists(dir / "config.json", ec), "remarl-train: run directory '", dir.string(),
                    "' already holds a run; continue it with --resume ", dir.string(),
                    " or choose another --out");
     }
+    for (auto seed : seeds) create_run_directory(run_directory(settings, reg, seed));  // before any work
     for (auto seed : seeds) run_one(settings, reg, seed, run_directory(settings, reg, seed), false);
     return 0;
   } catch (const remarl::Error& e) {
     std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  } catch (const fs::filesystem_error& e) {  // a file-system failure the checks above did not foresee
+    std::fprintf(stderr, "remarl-train: %s\n", e.what());
     return 2;
   }
 }

@@ -3,7 +3,7 @@
 #include "harness.hpp"
 
 // Algorithms and environment families register themselves into Registry::global() from their
-// own source files (ppo_smax.cpp, ...): this file never changes when one is added.
+// own source files (ppo_smax_plugin.cpp, ...): this file never changes when one is added.
 int main(int argc, char** argv) {
   return remarl_train::run_cli(argc, argv, remarl_train::Registry::global());
 }

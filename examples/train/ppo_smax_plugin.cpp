@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <fstream>
+
+#include "../common/smax_replay.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/smax.hpp"
@@ -114,6 +117,24 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       return !allies_alive && enemies_alive;
     };
     return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, lost);
+  }
+
+  // One greedy episode on a single copy that keeps its final frame, one JSON Lines frame per step.
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
+    remarl::envs::SmaxOptions so;
+    so.auto_reset = false;
+    remarl::envs::Smax env(map_, 1, so);
+    env.reset(seed);
+    std::ofstream out(file);
+    REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
+    remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
+    out << remarl_examples::smax_frame(env, map_, 0).dump() << '\n';
+    for (long step = 1; !(env.terminated()[0] || env.truncated()[0]); ++step) {
+      learner_->learner().act_greedy(env.observations(), env.action_masks(), actions);
+      env.step(actions);
+      out << remarl_examples::smax_frame(env, map_, step).dump() << '\n';
+    }
+    REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
   }
 
   void reseed(std::uint64_t seed) override {

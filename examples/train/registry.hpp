@@ -43,7 +43,7 @@ struct SessionRequest {
 using SessionFactory = std::function<std::unique_ptr<remarl::TrainingSession>(const SessionRequest&)>;
 
 /// Algorithms, env families and the (algorithm, family) factories that build sessions. A new
-/// algorithm or env family is one source file that registers itself (see ppo_smax.cpp), the
+/// algorithm or env family is one source file that registers itself (see ppo_smax_plugin.cpp), the
 /// CLI code reads only this registry.
 class Registry {
  public:

@@ -47,7 +47,8 @@ concept HasRestore = requires(L& l, const typename L::State& s) {
 };
 
 /// `L::Policies` exists and `policies()` (const) returns what the other agents respond to
-/// (for PPO: the actor's flat parameter vector). Recursion keeps one copy per level.
+/// (for PPO: the actor's flat parameter vector). Recursion keeps one copy, the level-(k-1)
+/// policies, and reuses its storage across levels and updates.
 template <class L>
 concept HasPolicies = requires(const L& cl) {
   typename L::Policies;

@@ -62,7 +62,7 @@ concept HasBatchOutputs = requires(const E& e) {
   { e.final_state() } -> std::convertible_to<const Matrix&>;
 };
 
-/// Any batched multi-agent environment (the on- and off-policy runners need only this).
+/// Any batched multi-agent environment (OnPolicyRunner and evaluate_episodes need only this).
 template <class E>
 concept MultiAgentEnv = HasBatchShape<E> && HasBatchReset<E> && HasBatchStep<E> && HasBatchOutputs<E>;
 

@@ -4,8 +4,10 @@
 #define REMARL_TRAIN_EVALUATE_HPP
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "remarl/concepts/multi_agent_env.hpp"
@@ -63,6 +65,10 @@ struct EvalReport {
   double draw_rate = 0.0;
   double mean_return = 0.0;
   std::int64_t episodes = 0;
+  /// Standard errors of win_rate and mean_return: the sample standard deviation over the
+  /// episodes (divisor episodes − 1) over sqrt(episodes); NaN for fewer than 2 episodes.
+  double win_rate_sem = std::numeric_limits<double>::quiet_NaN();
+  double return_sem = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The default loss test of evaluate_episodes: an episode that did not succeed is lost (no draws).
@@ -105,6 +111,7 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
     clipped = raw;
   }
   EvalReport rep;
+  double return_sq = 0.0;  // Σ return², for return_sem
   std::int64_t done = 0;
   for (std::uint64_t batch = 0; done < episodes; ++batch) {
     const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
@@ -131,6 +138,7 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
         rep.win_rate += won ? 1.0 : 0.0;
         rep.draw_rate += (!won && !is_lost) ? 1.0 : 0.0;
         rep.mean_return += running[ue];
+        return_sq += running[ue] * running[ue];
         ended[ue] = 1;
         --open;
       }
@@ -142,6 +150,14 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
   rep.win_rate /= d;
   rep.draw_rate /= d;
   rep.mean_return /= d;
+  if (done >= 2) {
+    // s² = (Σx² − n·mean²) / (n − 1); a win is x ∈ {0, 1}, so Σx² = n·win_rate.
+    const auto sem = [&](double sum_sq, double mean) {
+      return std::sqrt(std::max(0.0, (sum_sq - d * mean * mean) / (d - 1.0)) / d);
+    };
+    rep.win_rate_sem = sem(d * rep.win_rate, rep.win_rate);
+    rep.return_sem = sem(return_sq, rep.mean_return);
+  }
   return rep;
 }
 

@@ -74,6 +74,14 @@ class TrainingSession {
   virtual void reseed(std::uint64_t seed) = 0;
   virtual void save(CheckpointWriter& w, std::string_view prefix) const = 0;
   virtual void load(const CheckpointReader& r, std::string_view prefix) = 0;
+  /// Plays one greedy episode from a reset seeded with `seed` and writes its replay to `file` in
+  /// the environment family's replay format (remarl-train --play DIR --record FILE). Sessions
+  /// whose environments have no replay format keep this default, which throws.
+  virtual void record_episode(const std::filesystem::path& file, std::uint64_t seed) {
+    (void)seed;
+    detail::fail("remarl::TrainingSession: this session cannot record episodes (asked to write '", file.string(),
+                 "'); its environment family has no replay format");
+  }
 };
 
 /// Settings of one seed's run that the Experiment itself reads.
@@ -85,6 +93,9 @@ struct ExperimentOptions {
   std::uint64_t seed = 0;                 ///< the run seed
   std::filesystem::path run_dir;          ///< holds metrics.csv and checkpoints/
   std::string fingerprint;                ///< resolved settings; a resume must present the same
+  /// Resume from `previous.ckpt` (the checkpoint before the latest) instead of `latest.ckpt`,
+  /// e.g. when the latest fails its checksum (remarl-train --resume-previous).
+  bool resume_previous = false;
 };
 
 /// What progress callbacks see.
@@ -98,7 +109,9 @@ struct ExperimentProgress {
 };
 
 /// Runs one seed of a training session to completion, logging metrics.csv and checkpoints, or
-/// continues it from `run_dir/checkpoints/latest.ckpt`.
+/// continues it from `run_dir/checkpoints/latest.ckpt`. Before each checkpoint is written, the
+/// one it replaces becomes `previous.ckpt` (both renames are atomic), so a corrupt latest
+/// checkpoint still leaves an intact earlier one to resume from (`resume_previous`).
 ///
 /// Schedule: an evaluation at 0 steps, then whenever env steps cross a multiple of
 /// `eval_every`, and at the end; a checkpoint at 0 updates, every `checkpoint_every` updates
@@ -129,9 +142,13 @@ class Experiment {
     table_ = MetricsTable(std::move(columns));
   }
 
-  /// Path of the checkpoint a run keeps (the latest one).
+  /// Path of the latest checkpoint of a run.
   [[nodiscard]] static std::filesystem::path checkpoint_path(const std::filesystem::path& run_dir) {
     return run_dir / "checkpoints" / "latest.ckpt";
+  }
+  /// Path of the checkpoint written before the latest one (absent until the second checkpoint).
+  [[nodiscard]] static std::filesystem::path previous_checkpoint_path(const std::filesystem::path& run_dir) {
+    return run_dir / "checkpoints" / "previous.ckpt";
   }
   [[nodiscard]] std::filesystem::path metrics_path() const { return opt_.run_dir / "metrics.csv"; }
   [[nodiscard]] const MetricsTable& metrics() const noexcept { return table_; }
@@ -281,16 +298,63 @@ class Experiment {
     for (const auto& r : table_.rows()) flat.insert(flat.end(), r.begin(), r.end());
     w.put("metrics/rows", flat);
     session_.save(w, "session/");
+    keep_previous_checkpoint();
     w.write_file(checkpoint_path(opt_.run_dir));
+  }
+
+  // latest.ckpt becomes previous.ckpt (a hard link renamed into place, so latest.ckpt never
+  // disappears and previous.ckpt is always a whole file); a kill anywhere leaves both usable.
+  void keep_previous_checkpoint() const {
+    namespace fs = std::filesystem;
+    const fs::path latest = checkpoint_path(opt_.run_dir), previous = previous_checkpoint_path(opt_.run_dir);
+    std::error_code ec;
+    if (!fs::exists(latest, ec)) return;
+    const fs::path tmp = previous.string() + ".tmp";
+    fs::remove(tmp, ec);
+    fs::create_hard_link(latest, tmp, ec);
+    if (ec) {  // file systems without hard links: a copy
+      ec.clear();
+      fs::copy_file(latest, tmp, fs::copy_options::overwrite_existing, ec);
+    }
+    REMARL_CHECK(!ec, "remarl::Experiment: cannot keep '", latest.string(), "' as '", previous.string(),
+                 "': ", ec.message());
+    fs::rename(tmp, previous, ec);
+    REMARL_CHECK(!ec, "remarl::Experiment: cannot rename '", tmp.string(), "' to '", previous.string(), "': ",
+                 ec.message());
+  }
+
+  // Reads the checkpoint to resume from: the latest, or the previous one with resume_previous.
+  // A latest checkpoint that cannot be read names the intact previous one and the flag to use it.
+  [[nodiscard]] CheckpointReader read_resume_checkpoint() const {
+    const auto latest = checkpoint_path(opt_.run_dir), previous = previous_checkpoint_path(opt_.run_dir);
+    if (opt_.resume_previous) {
+      REMARL_CHECK(std::filesystem::exists(previous), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
+                   "' from its previous checkpoint: there is none at '", previous.string(),
+                   "' (a run keeps one once it has written two checkpoints)");
+      return CheckpointReader::read_file(previous);
+    }
+    REMARL_CHECK(std::filesystem::exists(latest), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
+                 "': no checkpoint at '", latest.string(), "' (the run was killed before its first checkpoint; "
+                 "start it again without --resume)");
+    try {
+      return CheckpointReader::read_file(latest);
+    } catch (const Error& e) {
+      std::string offer = " No previous checkpoint exists; start the run again.";
+      try {
+        const CheckpointReader p = CheckpointReader::read_file(previous);
+        offer = " The previous checkpoint '" + previous.string() + "' (" +
+                std::to_string(p.get<std::int64_t>("experiment/updates")) +
+                " updates) is intact: resume from it with --resume-previous (ExperimentOptions::resume_previous).";
+      } catch (const Error&) {
+      }
+      detail::fail(e.what(), ".", offer);
+    }
   }
 
   // Returns true when the checkpoint marks the run complete.
   bool load_checkpoint() {
-    const auto path = checkpoint_path(opt_.run_dir);
-    REMARL_CHECK(std::filesystem::exists(path), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
-                 "': no checkpoint at '", path.string(), "' (the run was killed before its first checkpoint; "
-                 "start it again without --resume)");
-    const CheckpointReader r = CheckpointReader::read_file(path);
+    const auto path = opt_.resume_previous ? previous_checkpoint_path(opt_.run_dir) : checkpoint_path(opt_.run_dir);
+    const CheckpointReader r = read_resume_checkpoint();
     const std::string fp = r.get_string("experiment/fingerprint");
     REMARL_CHECK(fp == opt_.fingerprint, "remarl::Experiment: checkpoint '", path.string(),
                  "' was written with other settings (", fp, " vs ", opt_.fingerprint,

@@ -3,7 +3,7 @@
 #ifndef REMARL_ENVS_MUJOCO_MULTI_AGENT_MUJOCO_HPP
 #define REMARL_ENVS_MUJOCO_MULTI_AGENT_MUJOCO_HPP
 
-#include "remarl/mujoco.hpp"  // <mujoco/mujoco.h>, load_model, ModelPtr/DataPtr (include guard: either order)
+#include "remarl/envs/mujoco/mujoco_model.hpp"  // <mujoco/mujoco.h>, load_model, ModelPtr/DataPtr
 
 #include <algorithm>
 #include <cmath>

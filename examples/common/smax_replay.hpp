@@ -1,0 +1,59 @@
+// examples/common/smax_replay.hpp — one SMAX frame as the JSON object tools/render_smax.py reads.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_EXAMPLES_COMMON_SMAX_REPLAY_HPP
+#define REMARL_EXAMPLES_COMMON_SMAX_REPLAY_HPP
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <string>
+
+#include "remarl/envs/smax.hpp"
+
+namespace remarl_examples {
+
+/// Copy 0 of `env` as one replay frame (one JSON Lines record): positions, health, types, teams
+/// and, after step 0, the shots fired during the step and the step's outcome. Shared by
+/// `remarl-env smax:MAP --record` (a random policy) and `remarl-train --play DIR --record` (a
+/// trained one), so both write what tools/render_smax.py reads.
+inline nlohmann::json smax_frame(const remarl::envs::Smax& env, const std::string& map, long step) {
+  using remarl::Index;
+  nlohmann::json units = nlohmann::json::array();
+  for (Index u = 0; u < env.n_units(); ++u) {
+    const auto s = env.unit(0, u);
+    const auto& t = remarl::envs::kSmaxUnitTypes[static_cast<std::size_t>(s.type)];
+    units.push_back({{"id", u},
+                     {"team", u < env.n_allies() ? 0 : 1},
+                     {"type", s.type},
+                     {"type_name", std::string(t.name)},
+                     {"x", s.x},
+                     {"y", s.y},
+                     {"health", std::max(s.health, 0.0f)},
+                     {"max_health", t.health},
+                     {"radius", t.radius},
+                     {"attack_range", t.attack_range},
+                     {"cooldown", s.cooldown}});
+  }
+  nlohmann::json attacks = nlohmann::json::array();
+  if (step > 0)
+    for (Index u = 0; u < env.n_units(); ++u)
+      if (const int t = env.fired_target(0, u); t >= 0) attacks.push_back({{"from", u}, {"to", t}});
+  nlohmann::json j{{"step", step},
+                   {"map", map},
+                   {"width", env.scenario().width},
+                   {"height", env.scenario().height},
+                   {"n_allies", env.n_allies()},
+                   {"units", units},
+                   {"attacks", attacks}};
+  if (step > 0) {
+    j["reward"] = env.rewards()(0, 0);
+    j["terminated"] = env.terminated()[0] != 0;
+    j["truncated"] = env.truncated()[0] != 0;
+    j["won"] = env.success()[0] != 0;
+  }
+  return j;
+}
+
+}  // namespace remarl_examples
+
+#endif  // REMARL_EXAMPLES_COMMON_SMAX_REPLAY_HPP

@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# End-to-end checks of remarl-train's loose ends on the real binary (a tiny ReMAPPO run on smax:3m):
+# an output directory that cannot be created, a corrupt latest checkpoint (the previous one is
+# offered, and --resume-previous continues from it to the same metrics), and --play DIR scoring
+# and recording greedy episodes in the format tools/render_smax.py reads.
+# Usage: cli_test.sh path/to/remarl-train SCRATCH_DIR path/to/render_smax.py PYTHON
+set -euo pipefail
+bin=$1
+dir=$2
+render=$3
+py=$4
+rm -rf "$dir"
+mkdir -p "$dir"
+args=(--algo remappo --env smax:3m --steps 4e3 --num-envs 8 --rollout-length 32 --hidden 16 --eval-episodes 4
+      --checkpoint-every 4 --progress none)
+run="smax-3m/remappo/seed-0"
+fail() { echo "cli_test: $*" >&2; exit 1; }
+
+# 1. --out below a regular file: a remarl error naming the directory, exit 2, nothing written.
+touch "$dir/a-file"
+set +e
+"$bin" "${args[@]}" --out "$dir/a-file/runs" 2> "$dir/out.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "unwritable --out exited $rc, expected 2"
+grep -q "cannot create the run directory '$dir/a-file/runs/$run'" "$dir/out.err" || fail "message: $(cat "$dir/out.err")"
+
+# 2. A finished run, then a copy whose latest checkpoint has one flipped byte.
+"$bin" "${args[@]}" --out "$dir/runs"
+[ -f "$dir/runs/$run/checkpoints/previous.ckpt" ] || fail "no previous.ckpt kept"
+cp -r "$dir/runs" "$dir/corrupt"
+"$py" - "$dir/corrupt/$run/checkpoints/latest.ckpt" <<'PY'
+import sys
+p = sys.argv[1]
+b = bytearray(open(p, "rb").read())
+b[len(b) // 2] ^= 0x40
+open(p, "wb").write(b)
+PY
+set +e
+"$bin" --resume "$dir/corrupt" --progress none 2> "$dir/corrupt.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "resume of a corrupt checkpoint exited $rc, expected 2"
+grep -q "latest.ckpt' is corrupt (checksum mismatch)" "$dir/corrupt.err" || fail "message: $(cat "$dir/corrupt.err")"
+grep -q "previous.ckpt' (12 updates) is intact: resume from it with --resume-previous" "$dir/corrupt.err" ||
+  fail "no offer of the previous checkpoint: $(cat "$dir/corrupt.err")"
+# The previous checkpoint (12 of 16 updates) replays the last 4 updates to the same rows.
+"$bin" --resume "$dir/corrupt" --resume-previous --progress none
+"$py" - "$dir/runs/$run/metrics.csv" "$dir/corrupt/$run/metrics.csv" <<'PY'
+import sys
+def rows(path):
+    lines = open(path).read().splitlines()
+    w = lines[0].split(",").index("wall_seconds")
+    return [[f for i, f in enumerate(l.split(",")) if i != w] for l in lines]
+a, b = rows(sys.argv[1]), rows(sys.argv[2])
+assert len(a) == 18, len(a)  # header + evaluations at 0, 256, ..., 4096 steps
+assert a == b, "metrics differ after --resume-previous"
+PY
+
+# 3. --play: JSON with the win rate and mean return and their standard errors; --record writes frames.
+"$bin" --play "$dir/runs/$run" --episodes 20 --record "$dir/replay.jsonl" > "$dir/play.json"
+"$py" - "$dir/play.json" "$dir/replay.jsonl" <<'PY'
+import json, math, sys
+j = json.load(open(sys.argv[1]))
+n = j["episodes"]
+assert n == 20 and j["updates"] == 16 and j["env_steps"] == 4096, j
+p = j["win_rate"]
+assert abs(p * n - round(p * n)) < 1e-9, j  # a fraction of 20 episodes
+# Standard error of a 0/1 mean with the n - 1 sample variance: sqrt(p (1 - p) / (n - 1)).
+assert abs(j["win_rate_sem"] - math.sqrt(p * (1 - p) / (n - 1))) < 1e-12, j
+assert j["mean_return_sem"] >= 0, j
+frames = [json.loads(l) for l in open(sys.argv[2])]
+assert [f["step"] for f in frames] == list(range(len(frames))), "steps are not 0, 1, 2, ..."
+assert all(len(f["units"]) == 6 and f["n_allies"] == 3 for f in frames)
+last = frames[-1]
+assert last["terminated"] or last["truncated"], last
+assert not any(f.get("terminated") or f.get("truncated") for f in frames[:-1])
+if last["won"]:
+    assert all(u["health"] == 0 for u in last["units"] if u["team"] == 1), "won with an enemy alive"
+PY
+"$py" "$render" "$dir/replay.jsonl" --png "$dir/frame.png" --frame 1
+[ -s "$dir/frame.png" ] || fail "render_smax.py wrote no frame"
+
+# 4. Flags that need --play or --resume.
+set +e
+"$bin" --episodes 5 2> "$dir/flag.err"; rc1=$?
+"$bin" --resume-previous 2>> "$dir/flag.err"; rc2=$?
+set -e
+[ "$rc1" -eq 2 ] && [ "$rc2" -eq 2 ] || fail "--episodes / --resume-previous alone exited $rc1 / $rc2, expected 2"
+grep -q "need --play DIR" "$dir/flag.err" && grep -q "needs --resume DIR" "$dir/flag.err" || fail "$(cat "$dir/flag.err")"
+echo "cli_test: unwritable --out, corrupt latest + --resume-previous, --play and --record all as documented"

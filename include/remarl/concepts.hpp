@@ -1,0 +1,9 @@
+// remarl/concepts.hpp — umbrella header of the concepts the templates require.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_CONCEPTS_HPP
+#define REMARL_CONCEPTS_HPP
+
+#include "remarl/concepts/learner.hpp"
+#include "remarl/concepts/multi_agent_env.hpp"
+
+#endif  // REMARL_CONCEPTS_HPP
