@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "remarl/algorithms/agent_input.hpp"
+#include "remarl/concepts/network.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -34,18 +35,32 @@ struct MultiAgentActorSpec {
 /// Rollout columns are agent columns `e·N + i` (the environments' order); `forward` returns the
 /// network output (logits or Gaussian means) in that order, and `sample` / `greedy` draw from it.
 /// Holds only the architecture and its rollout workspaces (so it is not thread-safe).
-class MultiAgentActor {
+///
+/// @tparam Net the network of each agent (concepts/network.hpp); `MultiAgentActor` is
+/// `BasicMultiAgentActor<nn::Mlp>`, whose networks are built from `spec.hidden`.
+template <Network Net>
+class BasicMultiAgentActor {
  public:
-  explicit MultiAgentActor(const MultiAgentActorSpec& spec)
-      : spec_(spec),
+  /// Networks built from `spec.hidden` (Net constructible from the layer sizes, as nn::Mlp is).
+  explicit BasicMultiAgentActor(const MultiAgentActorSpec& spec)
+    requires std::constructible_from<Net, std::vector<Index>>
+      : BasicMultiAgentActor(spec, Net((check_spec(spec), nn::layer_sizes(input_dim_of(spec), spec.hidden,
+                                                                          output_dim_of(spec))))) {}
+
+  /// A user-supplied network (its input `obs_dim` (+ N for a shared actor: the one-hot), its
+  /// output `n_actions` or `action_dim`; `spec.hidden` is not read).
+  /// @throws remarl::Error when the spec is invalid or the network's sizes do not fit it.
+  BasicMultiAgentActor(const MultiAgentActorSpec& spec, Net net)
+      : spec_((check_spec(spec), spec)),
         nets_(spec.shared ? 1 : spec.num_agents),
-        out_dim_(spec.n_actions > 0 ? spec.n_actions : spec.action_dim),
-        net_(nn::layer_sizes(spec.obs_dim + (spec.shared ? spec.num_agents : 0), spec.hidden, out_dim_)),
+        out_dim_(output_dim_of(spec)),
+        net_(std::move(net)),
         net_params_(net_.num_parameters()) {
-    REMARL_CHECK(spec.num_agents >= 1 && spec.obs_dim >= 1 && (spec.n_actions > 0) != (spec.action_dim > 0),
-                 "remarl::MultiAgentActor: num_agents ", spec.num_agents, ", obs_dim ", spec.obs_dim, ", n_actions ",
-                 spec.n_actions, ", action_dim ", spec.action_dim,
-                 ", expected num_agents, obs_dim >= 1 and exactly one of n_actions, action_dim > 0");
+    REMARL_CHECK(net_.input_size() == input_dim_of(spec) && net_.output_size() == out_dim_,
+                 "remarl::MultiAgentActor: the network maps ", net_.input_size(), " -> ", net_.output_size(),
+                 " vs the actor's ", input_dim_of(spec), " -> ", out_dim_, " (obs_dim ", spec.obs_dim,
+                 spec.shared ? " + one-hot of N agents" : "", " -> ", spec.n_actions > 0 ? "n_actions" : "action_dim",
+                 "); build the network with those sizes");
   }
 
   [[nodiscard]] const MultiAgentActorSpec& spec() const noexcept { return spec_; }
@@ -55,8 +70,8 @@ class MultiAgentActor {
   /// 1 when shared, N otherwise.
   [[nodiscard]] Index num_networks() const noexcept { return nets_; }
   /// The (one) network architecture; every agent's network has it.
-  [[nodiscard]] const nn::Mlp& network() const noexcept { return net_; }
-  [[nodiscard]] Index input_dim() const noexcept { return net_.input_size(); }
+  [[nodiscard]] const Net& network() const noexcept { return net_; }
+  [[nodiscard]] Index input_dim() const noexcept { return static_cast<Index>(net_.input_size()); }
   [[nodiscard]] Index output_dim() const noexcept { return out_dim_; }
   /// Parameters of one network (P).
   [[nodiscard]] Index network_parameters() const noexcept { return net_params_; }
@@ -84,7 +99,7 @@ class MultiAgentActor {
   /// policy head), log σ = `init_log_std`. Draws from `init` network by network.
   void init(Vector& theta, Rng& init, float head_gain, double init_log_std) const {
     theta.setZero(num_parameters());
-    for (Index k = 0; k < nets_; ++k) net_.init_orthogonal(parameters(theta, k), init, std::sqrt(2.0f), head_gain);
+    for (Index k = 0; k < nets_; ++k) net_.init(parameters(theta, k), init, head_gain);
     if (!discrete()) theta.tail(nets_ * spec_.action_dim).setConstant(static_cast<Scalar>(init_log_std));
   }
 
@@ -156,15 +171,29 @@ class MultiAgentActor {
   void greedy(const Vector& theta, const Matrix& obs, Matrix& actions) { actions = forward(theta, obs); }
 
  private:
+  static Index input_dim_of(const MultiAgentActorSpec& s) noexcept { return s.obs_dim + (s.shared ? s.num_agents : 0); }
+  static Index output_dim_of(const MultiAgentActorSpec& s) noexcept {
+    return s.n_actions > 0 ? s.n_actions : s.action_dim;
+  }
+  static void check_spec(const MultiAgentActorSpec& spec) {
+    REMARL_CHECK(spec.num_agents >= 1 && spec.obs_dim >= 1 && (spec.n_actions > 0) != (spec.action_dim > 0),
+                 "remarl::MultiAgentActor: num_agents ", spec.num_agents, ", obs_dim ", spec.obs_dim, ", n_actions ",
+                 spec.n_actions, ", action_dim ", spec.action_dim,
+                 ", expected num_agents, obs_dim >= 1 and exactly one of n_actions, action_dim > 0");
+  }
+
   MultiAgentActorSpec spec_;
   Index nets_, out_dim_;
-  nn::Mlp net_;
+  Net net_;
   Index net_params_;
   // Rollout workspaces.
   Matrix x_, y_;
-  nn::Mlp::Cache cache_;
+  typename Net::Cache cache_;
   nn::Categorical cat_;
 };
+
+/// The actors on remarl's MLP (the default network).
+using MultiAgentActor = BasicMultiAgentActor<nn::Mlp>;
 
 }  // namespace remarl
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -155,6 +156,33 @@ struct PpoCriticStats {
   bool finite = true;
 };
 
+namespace detail {
+
+/// Dense-layer FLOPs of one forward pass per sample (2·multiply-adds) of a network that reports
+/// `multiply_adds()`; NaN for networks that do not (update_flops is then NaN).
+template <class Net>
+[[nodiscard]] double forward_flops(const Net& net) {
+  if constexpr (requires { net.multiply_adds(); }) {
+    return 2.0 * static_cast<double>(net.multiply_adds());
+  } else {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+/// Forward + backward FLOPs per sample: forward 2·MACs, weight gradients 2·MACs, input gradients
+/// 2·MACs of every layer but the first (`layer_sizes()` gives the first layer's size).
+template <class Net>
+[[nodiscard]] double forward_backward_flops(const Net& net) {
+  if constexpr (requires { net.multiply_adds(); net.layer_sizes(); }) {
+    const auto& s = net.layer_sizes();
+    return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
+  } else {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+}  // namespace detail
+
 /// PPO learner for N agents (MAPPO with a centralised V(s), IPPO with V(o_i)), satisfying
 /// remarl::Learner so that `Recursion<K, PpoLearner>` is ReMAPPO (algorithms/re.hpp).
 ///
@@ -196,8 +224,18 @@ struct PpoCriticStats {
 /// therefore bit-identical for any `num_threads`.
 ///
 /// **Allocation.** All workspaces are sized by the constructor and `set_batch`; `update()` and
-/// `end_update()` allocate nothing.
-class PpoLearner {
+/// `end_update()` allocate nothing (as long as the networks' forward / backward do not).
+///
+/// **Networks.** `PpoLearner` is `BasicPpoLearner<nn::Mlp>`: actor and critic MLPs built from
+/// `config.hidden`. Any remarl::Network (concepts/network.hpp) can take their place:
+/// `BasicPpoLearner<MyNet>(config, actor_net, critic_net)`, with the actor network mapping
+/// obs_dim (+ N for the shared actor's one-hot) to n_actions or action_dim and the critic network
+/// mapping state_dim (V(s)) or obs_dim + N (V(o_i)) to 1 (docs/algorithms/remappo.md#networks).
+///
+/// @tparam ActorNet  each agent's policy network
+/// @tparam CriticNet the value network (defaults to ActorNet)
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+class BasicPpoLearner {
  public:
   using Policies = Vector;
   /// The snapshot Recursion restores before each level.
@@ -214,39 +252,26 @@ class PpoLearner {
   static constexpr bool kDiscreteActions = true;    ///< masked categorical (n_actions > 0)
   static constexpr bool kContinuousActions = true;  ///< diagonal Gaussian (action_dim > 0)
 
-  explicit PpoLearner(const PpoConfig& config)
-      : cfg_((config.validate(), config)),
-        discrete_(config.n_actions > 0),
-        N_(config.num_agents),
-        actor_(MultiAgentActorSpec{.num_agents = config.num_agents,
-                                   .obs_dim = config.obs_dim,
-                                   .hidden = config.hidden,
-                                   .n_actions = config.n_actions,
-                                   .action_dim = config.action_dim,
-                                   .shared = config.share_actor}),
-        critic_(ValueCriticSpec{.input = config.critic_input,
-                                .num_agents = config.num_agents,
-                                .obs_dim = config.obs_dim,
-                                .state_dim = config.state_dim,
-                                .hidden = config.hidden}),
-        value_norm_(config.value_norm, config.value_norm_beta),
-        adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
-        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
-        rng_(Rng::stream(config.seed, 0xB0B)),
-        layout_(config.num_steps * config.num_envs, config.num_agents, config.num_minibatches,
-                config.gradient_chunks, config.num_epochs),
-        actor_step_(actor_.num_parameters(), config.gradient_chunks),
-        critic_step_(critic_.num_parameters(), config.gradient_chunks) {
-    // Orthogonal init as PPO implementations: hidden gain √2, policy head 0.01, value head 1.
-    Rng init = Rng::stream(config.seed, 0x1417);
-    actor_.init(theta_, init, 0.01f, cfg_.init_log_std);
-    critic_.init(critic_theta_, init);
-    if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
-    allocate_workspaces();
-  }
+  /// The actor pieces this learner is built from (their networks are ActorNet / CriticNet).
+  using Actor = BasicMultiAgentActor<ActorNet>;
+  using Critic = BasicValueCritic<CriticNet>;
 
-  PpoLearner(PpoLearner&&) = default;
-  PpoLearner& operator=(PpoLearner&&) = default;
+  /// Actor and critic networks built from `config.hidden` (networks constructible from their
+  /// layer sizes, as nn::Mlp is).
+  explicit BasicPpoLearner(const PpoConfig& config)
+    requires(std::constructible_from<ActorNet, std::vector<Index>> &&
+             std::constructible_from<CriticNet, std::vector<Index>>)
+      : BasicPpoLearner(FromPieces{}, config, [&] { return Actor(actor_spec(config)); },
+                        [&] { return Critic(critic_spec(config)); }) {}
+
+  /// User-supplied networks (`config.hidden` is not read). Their sizes are checked against the
+  /// config (remarl::Error naming the expected sizes).
+  BasicPpoLearner(const PpoConfig& config, ActorNet actor_net, CriticNet critic_net)
+      : BasicPpoLearner(FromPieces{}, config, [&] { return Actor(actor_spec(config), std::move(actor_net)); },
+                        [&] { return Critic(critic_spec(config), std::move(critic_net)); }) {}
+
+  BasicPpoLearner(BasicPpoLearner&&) = default;
+  BasicPpoLearner& operator=(BasicPpoLearner&&) = default;
 
   [[nodiscard]] const PpoConfig& config() const noexcept { return cfg_; }
   /// The buffer layout this learner trains on (RolloutBuffer(learner.rollout_spec())).
@@ -466,24 +491,21 @@ class PpoLearner {
   /// @throws remarl::Error when `levels < 1`.
   [[nodiscard]] double update_flops(int levels) const {
     REMARL_CHECK(levels >= 1, "remarl::PpoLearner::update_flops: levels is ", levels, ", expected >= 1");
-    const auto forward_backward = [](const nn::Mlp& net) {
-      const auto& s = net.layer_sizes();
-      return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
-    };
+    const auto forward_backward = [](const auto& net) { return detail::forward_backward_flops(net); };
     const double cols = static_cast<double>(samples() * N_);
     const double vcols = static_cast<double>(per_agent_values() ? samples() * N_ : samples());
     const double k = levels;
     const double actor = k * cfg_.num_epochs * forward_backward(actor_.network()) * cols +
-                         (k - 1) * 2.0 * static_cast<double>(actor_.network().multiply_adds()) * cols;
+                         (k - 1) * detail::forward_flops(actor_.network()) * cols;
     return actor + cfg_.num_epochs * forward_backward(critic_.network()) * vcols;
   }
 
   // ---- Access ---------------------------------------------------------------------------
 
-  [[nodiscard]] const MultiAgentActor& actor() const noexcept { return actor_; }
-  [[nodiscard]] const ValueCritic& critic() const noexcept { return critic_; }
-  [[nodiscard]] const nn::Mlp& actor_network() const noexcept { return actor_.network(); }
-  [[nodiscard]] const nn::Mlp& critic_network() const noexcept { return critic_.network(); }
+  [[nodiscard]] const Actor& actor() const noexcept { return actor_; }
+  [[nodiscard]] const Critic& critic() const noexcept { return critic_; }
+  [[nodiscard]] const ActorNet& actor_network() const noexcept { return actor_.network(); }
+  [[nodiscard]] const CriticNet& critic_network() const noexcept { return critic_.network(); }
   /// Actor parameters (writable, e.g. to load a checkpoint; Policies = this vector).
   [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
   [[nodiscard]] const Vector& actor_parameters() const noexcept { return theta_; }
@@ -523,6 +545,46 @@ class PpoLearner {
   [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
 
  private:
+  struct FromPieces {};
+  static MultiAgentActorSpec actor_spec(const PpoConfig& config) {
+    return {.num_agents = config.num_agents,
+            .obs_dim = config.obs_dim,
+            .hidden = config.hidden,
+            .n_actions = config.n_actions,
+            .action_dim = config.action_dim,
+            .shared = config.share_actor};
+  }
+  static ValueCriticSpec critic_spec(const PpoConfig& config) {
+    return {.input = config.critic_input,
+            .num_agents = config.num_agents,
+            .obs_dim = config.obs_dim,
+            .state_dim = config.state_dim,
+            .hidden = config.hidden};
+  }
+  // The config is validated before either piece is built (make_actor / make_critic build them).
+  template <class MakeActor, class MakeCritic>
+  BasicPpoLearner(FromPieces, const PpoConfig& config, MakeActor&& make_actor, MakeCritic&& make_critic)
+      : cfg_((config.validate(), config)),
+        discrete_(config.n_actions > 0),
+        N_(config.num_agents),
+        actor_(make_actor()),
+        critic_(make_critic()),
+        value_norm_(config.value_norm, config.value_norm_beta),
+        adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
+        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
+        rng_(Rng::stream(config.seed, 0xB0B)),
+        layout_(config.num_steps * config.num_envs, config.num_agents, config.num_minibatches,
+                config.gradient_chunks, config.num_epochs),
+        actor_step_(actor_.num_parameters(), config.gradient_chunks),
+        critic_step_(critic_.num_parameters(), config.gradient_chunks) {
+    // Orthogonal init as PPO implementations: hidden gain √2, policy head 0.01, value head 1.
+    Rng init = Rng::stream(config.seed, 0x1417);
+    actor_.init(theta_, init, 0.01f, cfg_.init_log_std);
+    critic_.init(critic_theta_, init);
+    if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
+    allocate_workspaces();
+  }
+
   struct ChunkStats {
     double loss = 0, entropy = 0, kl = 0, clipped = 0;
   };
@@ -569,8 +631,8 @@ class PpoLearner {
 
   void allocate_workspaces() {
     const auto C = static_cast<std::size_t>(cfg_.gradient_chunks);
-    chunk_cache_.assign(2 * C * static_cast<std::size_t>(nets()), nn::Mlp::Cache{});
-    critic_cache_.assign(2 * C, nn::Mlp::Cache{});
+    chunk_cache_.assign(2 * C * static_cast<std::size_t>(nets()), typename ActorNet::Cache{});
+    critic_cache_.assign(2 * C, typename CriticNet::Cache{});
     work_.assign(C, ChunkWork{});
     critic_dy_.assign(C, Matrix());
     chunk_stats_.assign(C, ChunkStats{});
@@ -719,7 +781,7 @@ class PpoLearner {
   /// in buffer order, then gathered into every epoch's layout. Returns max |log factor|.
   double compute_log_factor(const Vector& prev) {
     const Index chunks = cfg_.gradient_chunks, N = N_;
-    const nn::Mlp& net = actor_.network();
+    const ActorNet& net = actor_.network();
     parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
       for (Index c = begin; c < end; ++c) {
         const Block blk = chunk(c);
@@ -758,13 +820,15 @@ class PpoLearner {
 
   /// Actor cache of chunk c, net k: one for full column blocks, one for the shorter last block
   /// (an Mlp cache reallocates when its batch size changes).
-  nn::Mlp::Cache& cache(Index c, Index k, bool tail) {
+  typename ActorNet::Cache& cache(Index c, Index k, bool tail) {
     return chunk_cache_[static_cast<std::size_t>(2 * (c * nets() + k) + (tail ? 1 : 0))];
   }
   /// Columns per fused forward → loss → backward step: the network's column block, so a block's
   /// activations are still in L2 when its backward runs (docs/algorithms/remappo.md#speed).
-  [[nodiscard]] static Index column_block(const nn::Mlp& net, Index n_cols) noexcept {
-    const Index b = net.batch_block();
+  template <class Net>
+  [[nodiscard]] static Index column_block(const Net& net, Index n_cols) noexcept {
+    Index b = 0;  // a network without batch_block(): the whole batch at once
+    if constexpr (requires { net.batch_block(); }) b = static_cast<Index>(net.batch_block());
     return b == 0 || b >= n_cols ? std::max<Index>(n_cols, 1) : b;
   }
 
@@ -777,7 +841,7 @@ class PpoLearner {
     const Index live = mb_live_[mb_index(ep, mb)];
     const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
     const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
-    const nn::Mlp& net = actor_.network();
+    const ActorNet& net = actor_.network();
     ChunkWork& wk = work_[uc];
     ChunkStats st;
     for (Index k = 0; k < nets(); ++k) {
@@ -791,7 +855,7 @@ class PpoLearner {
       const Index bs = column_block(net, n_cols);
       for (Index j0 = 0; j0 < n_cols; j0 += bs) {
         const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
-        nn::Mlp::Cache& cc = cache(c, k, nb < bs);
+        typename ActorNet::Cache& cc = cache(c, k, nb < bs);
         const Matrix& y = net.forward(theta_k, x_[uep].middleCols(off, nb), cc);
         auto lp = wk.logp.segment(local0 + j0, nb);
         auto h = wk.entropy.segment(local0 + j0, nb);
@@ -832,7 +896,7 @@ class PpoLearner {
           auto dlog_std = g.segment(actor_.log_std_offset(k), cfg_.action_dim);
           nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, nb), w_lp, dy, dlog_std);
         }
-        net.backward(theta_k, cc, dy, actor_.parameters(g, k));
+        net.backward(theta_k, cc, dy, actor_.parameters(g, k), nullptr);
       }
       if (!discrete_ && ent != 0.0f)
         nn::Gaussian::entropy_grad(log_std, w_h_sum, g.segment(actor_.log_std_offset(k), cfg_.action_dim));
@@ -858,13 +922,13 @@ class PpoLearner {
     const Index live = critic_mb_live_[mb_index(ep, mb)];
     const float w = live > 0 ? static_cast<float>(cfg_.vf_coef) / static_cast<float>(live) : 0.0f;
     const auto eps = static_cast<float>(cfg_.value_clip_eps);
-    const nn::Mlp& net = critic_.network();
+    const CriticNet& net = critic_.network();
     Matrix& dy_all = critic_dy_[uc];
     double loss = 0.0;
     const Index bs = column_block(net, n_cols);
     for (Index j0 = 0; j0 < n_cols; j0 += bs) {  // fused per column block, as actor_chunk
       const Index nb = std::min(bs, n_cols - j0);
-      nn::Mlp::Cache& cc = critic_cache_[2 * uc + (nb < bs ? 1 : 0)];
+      typename CriticNet::Cache& cc = critic_cache_[2 * uc + (nb < bs ? 1 : 0)];
       const Matrix& v = net.forward(critic_theta_, critic_x_[uep].middleCols(off + j0, nb), cc);
       auto dy = dy_all.middleCols(j0, nb);
       for (Index j = 0; j < nb; ++j) {
@@ -877,7 +941,7 @@ class PpoLearner {
         dy(0, j) = term.dloss_dv * w;
         loss += term.loss;
       }
-      net.backward(critic_theta_, cc, dy, grad);
+      net.backward(critic_theta_, cc, dy, grad, nullptr);
     }
     chunk_stats_[uc].loss = loss;
   }
@@ -885,8 +949,8 @@ class PpoLearner {
   PpoConfig cfg_;
   bool discrete_;
   Index N_;
-  MultiAgentActor actor_;
-  ValueCritic critic_;
+  Actor actor_;
+  Critic critic_;
   ValueNorm value_norm_;
   Vector theta_, critic_theta_;
   nn::Adam adam_, critic_adam_;
@@ -911,11 +975,15 @@ class PpoLearner {
   std::vector<Flags> mb_flags_;
   Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
   // Per-chunk workspaces.
-  std::vector<nn::Mlp::Cache> chunk_cache_, critic_cache_;
+  std::vector<typename ActorNet::Cache> chunk_cache_;
+  std::vector<typename CriticNet::Cache> critic_cache_;
   std::vector<ChunkWork> work_;
   std::vector<Matrix> critic_dy_;
   std::vector<ChunkStats> chunk_stats_;
 };
+
+/// The PPO learner on remarl's MLPs (actor and critic built from `PpoConfig::hidden`).
+using PpoLearner = BasicPpoLearner<nn::Mlp>;
 
 }  // namespace remarl
 

@@ -33,20 +33,25 @@ struct PpoFamilyFlags {
 /// MAPPO (paper eq. 5): the plain PPO update, one level. Bit for bit PpoLearner's own update.
 /// (For compatibility it accepts any PpoConfig, including an IPPO critic; build Ippo for IPPO,
 /// so that the type's flags say what it is.)
-class Mappo : public Recursion<1, PpoLearner>, public PpoFamilyFlags<1, true> {
+/// `BasicMappo<ActorNet, CriticNet>` runs it on user networks (concepts/network.hpp), built as
+/// `BasicMappo<MyNet>(config, actor_net, critic_net)`; `Mappo` is the MLP default.
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+class BasicMappo : public Recursion<1, BasicPpoLearner<ActorNet, CriticNet>>, public PpoFamilyFlags<1, true> {
  public:
-  using Recursion<1, PpoLearner>::Recursion;
+  using Recursion<1, BasicPpoLearner<ActorNet, CriticNet>>::Recursion;
 };
+using Mappo = BasicMappo<>;
 
 /// ReMAPPO (paper eq. 8): K levels of recursive reasoning over the PPO learner; K = 2 is the
 /// paper's ReMAPPO, K >= 3 higher recursion (§6.3), `ReMappo<Dynamic>(k, cfg)` takes K at run
 /// time. No special case inside the learner: level k hands it the level-(k−1) actor, which it
 /// consumes through ImportanceRatio. `ReMappo<1>` runs MAPPO's update bit for bit but is its own
 /// type (flagged kRecursive = false by K, a distinct type for dispatch and logging).
-template <int K = 2>
-class ReMappo : public Recursion<K, PpoLearner>, public PpoFamilyFlags<K, true> {
+/// `ReMappo<K, MyNet>(config, actor_net, critic_net)` runs it on user networks.
+template <int K = 2, Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+class ReMappo : public Recursion<K, BasicPpoLearner<ActorNet, CriticNet>>, public PpoFamilyFlags<K, true> {
  public:
-  using Recursion<K, PpoLearner>::Recursion;
+  using Recursion<K, BasicPpoLearner<ActorNet, CriticNet>>::Recursion;
 };
 
 /// IPPO: the PPO learner with a decentralised critic V(o_i) (the constructor applies

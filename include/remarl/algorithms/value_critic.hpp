@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "remarl/algorithms/agent_input.hpp"
+#include "remarl/concepts/network.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -118,24 +119,38 @@ struct ValueCriticSpec {
 /// A value critic as a pure function of its flat parameters φ (the learner owns φ): MAPPO's
 /// centralised V(s) on a copy's state (one value per copy), or IPPO's V(o_i) on
 /// `[o_i ; one-hot i]` (one value per agent column `e·N + i`).
-class ValueCritic {
+///
+/// @tparam Net the value network (concepts/network.hpp), one output; `ValueCritic` is
+/// `BasicValueCritic<nn::Mlp>`, built from `spec.hidden`.
+template <Network Net>
+class BasicValueCritic {
  public:
-  explicit ValueCritic(const ValueCriticSpec& spec)
-      : spec_(spec),
-        net_(nn::layer_sizes(spec.input == CriticInput::kState ? spec.state_dim : spec.obs_dim + spec.num_agents,
-                        spec.hidden, 1)) {}
+  /// The network built from `spec.hidden` (Net constructible from the layer sizes, as nn::Mlp is).
+  explicit BasicValueCritic(const ValueCriticSpec& spec)
+    requires std::constructible_from<Net, std::vector<Index>>
+      : BasicValueCritic(spec, Net(nn::layer_sizes(input_dim_of(spec), spec.hidden, 1))) {}
+
+  /// A user-supplied value network: input state_dim (V(s)) or obs_dim + N (V(o_i) with the
+  /// one-hot), one output; `spec.hidden` is not read.
+  /// @throws remarl::Error when the network's sizes do not fit the spec.
+  BasicValueCritic(const ValueCriticSpec& spec, Net net) : spec_(spec), net_(std::move(net)) {
+    REMARL_CHECK(net_.input_size() == input_dim_of(spec) && net_.output_size() == 1,
+                 "remarl::ValueCritic: the network maps ", net_.input_size(), " -> ", net_.output_size(), " vs ",
+                 input_dim_of(spec), " -> 1 (", spec.input == CriticInput::kState ? "state_dim" : "obs_dim + N agents",
+                 " -> one value); build the network with those sizes");
+  }
 
   [[nodiscard]] const ValueCriticSpec& spec() const noexcept { return spec_; }
   /// True for V(o_i) (one value per agent column), false for V(s).
   [[nodiscard]] bool per_agent() const noexcept { return spec_.input == CriticInput::kObservation; }
-  [[nodiscard]] const nn::Mlp& network() const noexcept { return net_; }
-  [[nodiscard]] Index input_dim() const noexcept { return net_.input_size(); }
-  [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters(); }
+  [[nodiscard]] const Net& network() const noexcept { return net_; }
+  [[nodiscard]] Index input_dim() const noexcept { return static_cast<Index>(net_.input_size()); }
+  [[nodiscard]] Index num_parameters() const noexcept { return static_cast<Index>(net_.num_parameters()); }
 
   /// PPO's initialisation: orthogonal, hidden gain √2, value head 1.
   void init(Vector& phi, Rng& init) const {
     phi.setZero(num_parameters());
-    net_.init_orthogonal(phi, init, std::sqrt(2.0f), 1.0f);
+    net_.init(phi, init, 1.0f);
   }
 
   /// Raw critic outputs of a batch: `state` (state_dim × E) for V(s), or `obs` (obs_dim × E·N).
@@ -151,11 +166,18 @@ class ValueCritic {
   }
 
  private:
+  static Index input_dim_of(const ValueCriticSpec& s) noexcept {
+    return s.input == CriticInput::kState ? s.state_dim : s.obs_dim + s.num_agents;
+  }
+
   ValueCriticSpec spec_;
-  nn::Mlp net_;
+  Net net_;
   Matrix x_;
-  nn::Mlp::Cache cache_;
+  typename Net::Cache cache_;
 };
+
+/// The value critic on remarl's MLP (the default network).
+using ValueCritic = BasicValueCritic<nn::Mlp>;
 
 }  // namespace remarl
 

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/concepts/network.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -216,6 +217,12 @@ class BasicMlp {
   [[nodiscard]] Index batch_block() const noexcept { return block_; }
   static constexpr Index kDefaultBatchBlock = 512;
 
+  /// The Network contract's init (concepts/network.hpp): orthogonal with hidden gain √2 and
+  /// `output_gain` for the last layer, as PPO implementations initialise (init_orthogonal).
+  void init(Eigen::Ref<Vector> theta, Rng& rng, Scalar output_gain) const {
+    init_orthogonal(theta, rng, std::sqrt(Scalar(2)), output_gain);
+  }
+
   /// Orthogonal init (Saxe et al. 2014), as PPO implementations use: each W_l is `gain` times a
   /// matrix with orthonormal rows or columns (W Wᵀ = gain² I if out <= in, else Wᵀ W = gain² I),
   /// `hidden_gain` for all but the last layer, `output_gain` for the last; biases are 0.
@@ -398,6 +405,8 @@ class BasicMlp {
 using Mlp = BasicMlp<Scalar>;
 /// Double instantiation, for finite-difference gradient checks.
 using MlpD = BasicMlp<double>;
+
+static_assert(Network<Mlp>, "remarl::nn::Mlp must model remarl::Network (concepts/network.hpp)");
 
 /// The layer sizes `{in, hidden..., out}` of an Mlp with the given hidden layers.
 [[nodiscard]] inline std::vector<Index> layer_sizes(Index in, const std::vector<Index>& hidden, Index out) {

@@ -1,0 +1,78 @@
+// remarl/concepts/network.hpp — the Network contract: a pure function of flat parameters (θ, x).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_CONCEPTS_NETWORK_HPP
+#define REMARL_CONCEPTS_NETWORK_HPP
+
+#include <Eigen/Core>
+#include <concepts>
+
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+
+namespace remarl {
+
+/// @file
+/// A *network* is a pure function of a flat parameter vector θ and a batch x (one column a
+/// sample), Flax's `apply` in C++ (design.md "Core contracts"): the object holds only the
+/// architecture, activations live in an explicit `Cache`, `forward` is `const`, and the learner
+/// owns θ. The PPO pieces (MultiAgentActor, ValueCritic, PpoLearner) are templates over it, with
+/// `nn::Mlp` (nn/mlp.hpp) as the default. Skeleton (one comment per member):
+/// @code
+/// struct MyNet {
+///   struct Cache { ... };                 // activations of the last forward (default-constructible)
+///   Index num_parameters() const;         // length of θ
+///   Index input_size() const;             // rows of x
+///   Index output_size() const;            // rows of y
+///   // θ from rng; output_gain scales the last layer (PPO: 0.01 policy head, 1 value head)
+///   void init(Eigen::Ref<Vector> theta, Rng& rng, Scalar output_gain) const;
+///   // y = f(θ, x), output_size × batch, held in `cache` until its next forward
+///   const Matrix& forward(Eigen::Ref<const Vector> theta, const Eigen::Ref<const Matrix>& x, Cache& cache) const;
+///   // dθ += ∂L/∂θ for dy = ∂L/∂y of the last forward on `cache`; and, if dx is not null, *dx = ∂L/∂x
+///   void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+///                 Eigen::Ref<Vector> dtheta, Matrix* dx) const;
+/// };
+/// @endcode
+/// Optional members the PPO learner uses when present: `batch_block()` (columns per fused
+/// forward → loss → backward step, 0 = the whole batch) and `layer_sizes()` + `multiply_adds()`
+/// (dense-layer FLOP counts for `update_flops`, NaN without them).
+/// Each requirement is its own named concept, so a compiler names the one that is missing.
+
+/// `num_parameters()`, `input_size()` and `output_size()` give the sizes of θ, x and y.
+template <class N>
+concept HasNetworkSizes = requires(const N& n) {
+  { n.num_parameters() } -> std::convertible_to<Index>;
+  { n.input_size() } -> std::convertible_to<Index>;
+  { n.output_size() } -> std::convertible_to<Index>;
+};
+
+/// `init(theta, rng, output_gain)` fills θ from `rng` alone (deterministic per stream).
+template <class N>
+concept HasNetworkInit = requires(const N& n, Eigen::Ref<Vector> theta, Rng& rng, Scalar gain) {
+  n.init(theta, rng, gain);
+};
+
+/// `N::Cache` (default-constructible) and `forward(theta, x, cache)` returning y by reference.
+template <class N>
+concept HasNetworkForward = requires(const N& n, Eigen::Ref<const Vector> theta, const Eigen::Ref<const Matrix>& x,
+                                     typename N::Cache& cache) {
+  requires std::default_initializable<typename N::Cache>;
+  { n.forward(theta, x, cache) } -> std::convertible_to<const Matrix&>;
+};
+
+/// `backward(theta, cache, dy, dtheta, dx)`: adds ∂L/∂θ into dtheta and writes ∂L/∂x to `*dx`
+/// unless dx is null.
+template <class N>
+concept HasNetworkBackward = requires(const N& n, Eigen::Ref<const Vector> theta, typename N::Cache& cache,
+                                      const Eigen::Ref<const Matrix>& dy, Eigen::Ref<Vector> dtheta, Matrix* dx) {
+  n.backward(theta, cache, dy, dtheta, dx);
+};
+
+/// A float network over flat parameters that the PPO pieces can train (copyable: a learner
+/// keeps its own copy of the architecture).
+template <class N>
+concept Network = std::copy_constructible<N> && HasNetworkSizes<N> && HasNetworkInit<N> && HasNetworkForward<N> &&
+                  HasNetworkBackward<N>;
+
+}  // namespace remarl
+
+#endif  // REMARL_CONCEPTS_NETWORK_HPP
