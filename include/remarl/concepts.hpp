@@ -5,5 +5,6 @@
 
 #include "remarl/concepts/learner.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/concepts/network.hpp"
 
 #endif  // REMARL_CONCEPTS_HPP
