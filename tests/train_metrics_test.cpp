@@ -16,18 +16,35 @@
 using remarl_test::slurp;
 
 TEST_CASE("metrics columns are the issue list plus one step size per recursion level", "[unit][train]") {
+  // The PPO statistics are the learner's named metrics now (logged before the level steps).
+  std::vector<remarl::MetricSpec> ppo;
+  for (const char* name : {"actor_loss", "critic_loss", "entropy", "approx_kl"})
+    ppo.push_back({name, remarl::MetricSpec::Kind::kMean, true});
   const std::vector<std::string> plain = {"env_steps",    "wall_seconds", "gradient_evaluations", "eval_win_rate",
                                           "eval_draw_rate", "eval_return", "train_return", "actor_loss",
                                           "critic_loss",  "entropy",      "approx_kl"};
-  CHECK(remarl::metrics_columns(0) == plain);
+  CHECK(remarl::metrics_columns(0, ppo) == plain);
   auto re = plain;
   re.push_back("level_step_1");
   re.push_back("level_step_2");
-  CHECK(remarl::metrics_columns(2) == re);
-  remarl::MetricsTable t(remarl::metrics_columns(0));
+  CHECK(remarl::metrics_columns(2, ppo) == re);
+  remarl::MetricsTable t(remarl::metrics_columns(0, ppo));
   CHECK(t.header_line() ==
         "env_steps,wall_seconds,gradient_evaluations,eval_win_rate,eval_draw_rate,eval_return,train_return,"
         "actor_loss,critic_loss,entropy,approx_kl\n");
+}
+
+TEST_CASE("session metrics go before or after the level steps, each group in the session's order",
+          "[unit][train]") {
+  using Kind = remarl::MetricSpec::Kind;
+  const std::vector<remarl::MetricSpec> m = {
+      {"cost", Kind::kTotal, false}, {"loss", Kind::kMean, true}, {"other_cost", Kind::kMean, false},
+      {"kl", Kind::kMean, true}};
+  const std::vector<std::string> want = {"env_steps",    "wall_seconds", "gradient_evaluations", "eval_win_rate",
+                                         "eval_draw_rate", "eval_return", "train_return", "loss",
+                                         "kl",           "level_step_1", "cost",         "other_cost"};
+  CHECK(remarl::metrics_columns(1, m) == want);
+  CHECK(remarl::metric_order(m) == std::vector<std::size_t>{1, 3, 0, 2});
 }
 
 TEST_CASE("metrics values format deterministically and NaN is an empty field", "[unit][train]") {

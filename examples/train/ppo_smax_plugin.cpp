@@ -23,6 +23,16 @@ using remarl::Index;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
 using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 
+/// The PPO family's metrics.csv columns beyond the base ones, in the order they always had.
+std::vector<remarl::MetricSpec> ppo_metrics() {
+  using Kind = remarl::MetricSpec::Kind;
+  return {{"actor_loss", Kind::kMean, true},
+          {"critic_loss", Kind::kMean, true},
+          {"entropy", Kind::kMean, true},
+          {"approx_kl", Kind::kMean, true},
+          {"update_flops", Kind::kTotal, false}};
+}
+
 /// One seed of a PPO-family learner on batched SMAX copies.
 ///
 /// Resume: SMAX does not expose its copies' internal state, and OnPolicyRunner's per-copy
@@ -77,11 +87,11 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
-  /// update_flops: the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
+  /// The PPO family's statistics, averaged between evaluations (logged before the level steps):
+  /// the last level's surrogate loss, entropy and approximate KL, the critic's value loss; then
+  /// update_flops, the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
   /// all levels, the level-(k-1) factor forward passes, the critic), a compute-fair x axis.
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
-    return {{"update_flops", remarl::MetricSpec::Kind::kTotal}};
-  }
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return ppo_metrics(); }
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
@@ -93,12 +103,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     // Actor: every level runs epochs x minibatches gradient steps; critic: once per iteration.
     u.gradient_evaluations = static_cast<std::int64_t>(levels_ + 1) * epochs_ * minibatches_;
     const remarl::PpoStats& last = r.stats.back();
-    u.actor_loss = last.policy_loss;
-    u.entropy = last.entropy;
-    u.approx_kl = last.approx_kl;
-    u.critic_loss = r.end_stats.value_loss;
     if (levels_ > 1) u.level_steps = r.step_sizes;
-    u.metrics = {ppo.update_flops(levels_)};
+    u.metrics = {last.policy_loss, r.end_stats.value_loss, last.entropy, last.approx_kl, ppo.update_flops(levels_)};
     u.train_episodes = ep.episodes;
     u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
     REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",

@@ -34,6 +34,13 @@ class ToySession final : public remarl::TrainingSession {
         learner_rng_(remarl::Rng::stream(seed, 1)), copies_(static_cast<std::size_t>(num_envs)) {}
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+  /// The PPO family's statistic columns (the toy's policy-gradient analogues of them).
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
+    std::vector<remarl::MetricSpec> m;
+    for (const char* name : {"actor_loss", "critic_loss", "entropy", "approx_kl"})
+      m.push_back({name, remarl::MetricSpec::Kind::kMean, true});
+    return m;
+  }
 
   remarl::UpdateReport update() override {
     if (delay_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms_));
@@ -84,10 +91,7 @@ class ToySession final : public remarl::TrainingSession {
     double entropy = 0.0;
     for (int st = 0; st < kStates; ++st)
       for (int a = 0; a < kActions; ++a) entropy -= prob(theta_, st, a) * std::log(prob(theta_, st, a)) / kStates;
-    rep.actor_loss = actor_loss / n;
-    rep.critic_loss = critic_loss / n;
-    rep.entropy = entropy;
-    rep.approx_kl = squared_distance(theta_, base);
+    rep.metrics = {actor_loss / n, critic_loss / n, entropy, squared_distance(theta_, base)};
     rep.gradient_evaluations = levels_ + 1;
     for (auto& copy : copies_) {
       rep.train_return_sum += copy.finished_return_sum;

@@ -21,32 +21,19 @@
 
 namespace remarl {
 
-/// A metric a session reports beyond the base columns (each learner says which, by name).
-struct MetricSpec {
-  enum class Kind {
-    kTotal,  ///< summed over the whole run (a cost axis, like gradient_evaluations)
-    kMean,   ///< averaged over the updates since the last evaluation (like the losses)
-  };
-  std::string name;  ///< the metrics.csv column
-  Kind kind = Kind::kMean;
-};
-
 /// What one training update (one rollout + the algorithm's update on it) reports.
 struct UpdateReport {
   /// Environment steps collected by this update (copies × rollout length).
   std::int64_t env_steps = 0;
   /// Actor + critic minibatch gradient computations done by this update (all levels).
   std::int64_t gradient_evaluations = 0;
-  double actor_loss = std::numeric_limits<double>::quiet_NaN();
-  double critic_loss = std::numeric_limits<double>::quiet_NaN();
-  double entropy = std::numeric_limits<double>::quiet_NaN();
-  double approx_kl = std::numeric_limits<double>::quiet_NaN();
   /// `level_steps[k-1] = ||theta^(k) - theta^(k-1)||` for recursive algorithms, else empty.
   std::vector<double> level_steps;
   /// Sum of the team returns of the training episodes that ended during this update, and their count.
   double train_return_sum = 0.0;
   std::int64_t train_episodes = 0;
-  /// This update's value of each of the session's `metrics()`, in that order.
+  /// This update's value of each of the session's `metrics()`, in that order (its losses and
+  /// statistics, e.g. PPO's actor_loss, are among them: the Experiment knows no algorithm).
   std::vector<double> metrics;
 };
 
@@ -64,7 +51,8 @@ class TrainingSession {
   virtual ~TrainingSession() = default;
   /// Number of `level_step_k` columns (K for recursive algorithms, 0 otherwise).
   [[nodiscard]] virtual int recursion_levels() const = 0;
-  /// The session's own metrics, logged after the level_step columns (none by default).
+  /// The session's own metrics (none by default): those `before_level_steps` logged before the
+  /// level_step columns, the others after them (metrics_columns).
   [[nodiscard]] virtual std::vector<MetricSpec> metrics() const { return {}; }
   /// Collects one rollout and runs one update on it.
   virtual UpdateReport update() = 0;
@@ -129,14 +117,17 @@ class Experiment {
                  ", expected > 0");
     REMARL_CHECK(opt_.checkpoint_every > 0, "remarl::Experiment: checkpoint_every is ", opt_.checkpoint_every,
                  ", expected > 0");
-    std::vector<std::string> columns = metrics_columns(session_.recursion_levels());
     metrics_ = session_.metrics();
-    for (const MetricSpec& m : metrics_) {
-      REMARL_CHECK(std::find(columns.begin(), columns.end(), m.name) == columns.end(),
-                   "remarl::Experiment: the session's metric '", m.name,
+    const std::vector<std::string> plain = metrics_columns(session_.recursion_levels());
+    for (std::size_t m = 0; m < metrics_.size(); ++m) {
+      const bool repeated = std::find(plain.begin(), plain.end(), metrics_[m].name) != plain.end() ||
+                            std::any_of(metrics_.begin(), metrics_.begin() + static_cast<std::ptrdiff_t>(m),
+                                        [&](const MetricSpec& o) { return o.name == metrics_[m].name; });
+      REMARL_CHECK(!repeated, "remarl::Experiment: the session's metric '", metrics_[m].name,
                    "' repeats a metrics column; give it another name");
-      columns.push_back(m.name);
     }
+    order_ = metric_order(metrics_);
+    std::vector<std::string> columns = metrics_columns(session_.recursion_levels(), metrics_);
     metric_totals_.assign(metrics_.size(), 0.0);
     acc_metrics_.assign(metrics_.size(), 0.0);
     table_ = MetricsTable(std::move(columns));
@@ -206,10 +197,6 @@ class Experiment {
 
   void accumulate(const UpdateReport& u) {
     acc_updates_ += 1;
-    acc_actor_ += u.actor_loss;
-    acc_critic_ += u.critic_loss;
-    acc_entropy_ += u.entropy;
-    acc_kl_ += u.approx_kl;
     const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
     REMARL_CHECK(u.level_steps.size() == levels, "remarl::Experiment: update reported ", u.level_steps.size(),
                  " level steps vs ", levels, " recursion levels");
@@ -238,22 +225,22 @@ class Experiment {
                                e.win_rate,
                                e.draw_rate,
                                e.mean_return,
-                               acc_episodes_ > 0 ? acc_return_ / static_cast<double>(acc_episodes_) : nan,
-                               mean(acc_actor_),
-                               mean(acc_critic_),
-                               mean(acc_entropy_),
-                               mean(acc_kl_)};
+                               acc_episodes_ > 0 ? acc_return_ / static_cast<double>(acc_episodes_) : nan};
+    auto metric = [&](std::size_t m) {
+      return metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m]);
+    };
+    std::size_t next = 0;  // the session's metrics in file order (metrics_columns)
+    for (; next < order_.size() && metrics_[order_[next]].before_level_steps; ++next) row.push_back(metric(order_[next]));
     const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
     for (std::size_t k = 0; k < levels; ++k) row.push_back(acc_updates_ > 0 ? acc_levels_[k] / n : nan);
-    for (std::size_t m = 0; m < metrics_.size(); ++m)
-      row.push_back(metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m]));
+    for (; next < order_.size(); ++next) row.push_back(metric(order_[next]));
     table_.add_row(std::move(row));
     csv.append_last(table_);
     last_win_ = e.win_rate;
     last_return_ = e.mean_return;
     next_eval_ = (env_steps_ / opt_.eval_every + 1) * opt_.eval_every;
     acc_updates_ = acc_episodes_ = 0;
-    acc_actor_ = acc_critic_ = acc_entropy_ = acc_kl_ = acc_return_ = 0.0;
+    acc_return_ = 0.0;
     std::fill(acc_levels_.begin(), acc_levels_.end(), 0.0);
     std::fill(acc_metrics_.begin(), acc_metrics_.end(), 0.0);
     report(true, false);
@@ -287,7 +274,7 @@ class Experiment {
     w.put("experiment/last_return", last_return_);
     w.put("experiment/acc_updates", acc_updates_);
     w.put("experiment/acc_episodes", acc_episodes_);
-    w.put("experiment/acc", std::vector<double>{acc_actor_, acc_critic_, acc_entropy_, acc_kl_, acc_return_});
+    w.put("experiment/acc_return", acc_return_);
     w.put("experiment/acc_levels", acc_levels_);
     if (!metrics_.empty()) {
       w.put("experiment/metric_totals", metric_totals_);
@@ -370,14 +357,10 @@ class Experiment {
     last_return_ = r.get<double>("experiment/last_return");
     acc_updates_ = r.get<std::int64_t>("experiment/acc_updates");
     acc_episodes_ = r.get<std::int64_t>("experiment/acc_episodes");
-    const auto acc = r.get_vector<double>("experiment/acc");
-    REMARL_CHECK(acc.size() == 5, "remarl::Experiment: checkpoint '", path.string(), "' has ", acc.size(),
-                 " accumulators vs 5");
-    acc_actor_ = acc[0];
-    acc_critic_ = acc[1];
-    acc_entropy_ = acc[2];
-    acc_kl_ = acc[3];
-    acc_return_ = acc[4];
+    REMARL_CHECK(r.has("experiment/acc_return"), "remarl::Experiment: checkpoint '", path.string(),
+                 "' has no 'experiment/acc_return' (it was written by a remarl-train older than the "
+                 "learner-named metrics; finish that run with the build that started it)");
+    acc_return_ = r.get<double>("experiment/acc_return");
     acc_levels_ = r.get_vector<double>("experiment/acc_levels");
     if (!metrics_.empty()) {
       metric_totals_ = r.get_vector<double>("experiment/metric_totals");
@@ -409,9 +392,10 @@ class Experiment {
   double last_win_ = std::numeric_limits<double>::quiet_NaN();
   double last_return_ = std::numeric_limits<double>::quiet_NaN();
   std::int64_t acc_updates_ = 0, acc_episodes_ = 0;
-  double acc_actor_ = 0, acc_critic_ = 0, acc_entropy_ = 0, acc_kl_ = 0, acc_return_ = 0;
+  double acc_return_ = 0;
   std::vector<double> acc_levels_;
   std::vector<MetricSpec> metrics_;                 // the session's own metrics
+  std::vector<std::size_t> order_;                  // their file order (metric_order)
   std::vector<double> metric_totals_, acc_metrics_;  // run totals (kTotal), sums since the last evaluation
 };
 

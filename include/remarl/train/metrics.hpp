@@ -17,21 +17,49 @@
 
 namespace remarl {
 
-/// The columns every training run logs, in file order (docs/training.md#metrics). Recursive
-/// algorithms append `level_step_1 .. level_step_K` (see `metrics_columns`).
+/// A metric a training session reports beyond the base columns: each learner names its own
+/// (the PPO family: actor_loss, critic_loss, entropy, approx_kl before the level steps,
+/// update_flops after them), so the training layer knows no algorithm.
+struct MetricSpec {
+  enum class Kind {
+    kTotal,  ///< summed over the whole run (a cost axis, like gradient_evaluations)
+    kMean,   ///< averaged over the updates since the last evaluation (like a loss)
+  };
+  std::string name;  ///< the metrics.csv column
+  Kind kind = Kind::kMean;
+  /// Logged before the `level_step_k` columns (a learner's statistics) instead of after them.
+  bool before_level_steps = false;
+};
+
+/// The columns every training run logs first, in file order (docs/training.md#metrics): the
+/// schedule, the cost counter, the greedy evaluation and the training return.
 inline const std::vector<std::string>& base_metrics_columns() {
-  static const std::vector<std::string> columns = {
-      "env_steps",      "wall_seconds", "gradient_evaluations", "eval_win_rate", "eval_draw_rate",
-      "eval_return",    "train_return", "actor_loss",           "critic_loss",   "entropy",
-      "approx_kl"};
+  static const std::vector<std::string> columns = {"env_steps",      "wall_seconds", "gradient_evaluations",
+                                                   "eval_win_rate",  "eval_draw_rate", "eval_return",
+                                                   "train_return"};
   return columns;
 }
 
-/// The base columns plus one `level_step_<k>` column per recursion level k = 1..levels
-/// (`levels` = 0 for algorithms that do not recurse).
-inline std::vector<std::string> metrics_columns(int levels) {
+/// The order of the session's metrics in the file: those `before_level_steps` first, then the
+/// others, each group in the session's order. Returns indices into `session`.
+inline std::vector<std::size_t> metric_order(const std::vector<MetricSpec>& session) {
+  std::vector<std::size_t> order;
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t m = 0; m < session.size(); ++m)
+      if (session[m].before_level_steps == (pass == 0)) order.push_back(m);
+  return order;
+}
+
+/// The base columns, the session's metrics `before_level_steps`, one `level_step_<k>` column
+/// per recursion level k = 1..levels (`levels` = 0 for algorithms that do not recurse), then
+/// the session's other metrics.
+inline std::vector<std::string> metrics_columns(int levels, const std::vector<MetricSpec>& session = {}) {
   std::vector<std::string> c = base_metrics_columns();
+  const std::vector<std::size_t> order = metric_order(session);
+  std::size_t next = 0;
+  for (; next < order.size() && session[order[next]].before_level_steps; ++next) c.push_back(session[order[next]].name);
   for (int k = 1; k <= levels; ++k) c.push_back("level_step_" + std::to_string(k));
+  for (; next < order.size(); ++next) c.push_back(session[order[next]].name);
   return c;
 }
 
