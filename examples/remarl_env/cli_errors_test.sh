@@ -11,8 +11,8 @@ check() {  # check EXPECTED_TEXT ARGS...
   rc=$?
   [ "$rc" -eq 2 ] || { echo "remarl-env $*: exit $rc, expected 2 ($err)" >&2; exit 1; }
   [[ "$err" == *"$want"* ]] || { echo "remarl-env $*: '$err' lacks '$want'" >&2; exit 1; }
-  local first=${err%%$'\n'*}  # the error line (a list of known tasks may follow)
-  [ "${#first}" -lt 200 ] || { echo "remarl-env $*: message of ${#first} characters" >&2; exit 1; }
+  # No raw validator text (CLI11 printed a 300-digit range bound for --random-episodes -1).
+  if [[ "$err" =~ [0-9]{30} ]]; then echo "remarl-env $*: raw range text: $err" >&2; exit 1; fi
 }
 check 'remarl-env: --random-episodes = "-1" is invalid; expected a whole number in [0, 1000000000]' \
   smax:3m --random-episodes -1
@@ -20,6 +20,9 @@ check 'remarl-env: --num-envs = "0" is invalid; expected a whole number in [1, 6
 check 'remarl-env: --threads = "two" is invalid' smax:3m --info --threads two
 check 'remarl-env: --seed = "-3" is invalid' smax:3m --info --seed -3
 check 'remarl-env: The following argument was not expected: --bogus; see remarl-env --help' smax:3m --bogus
-check "remarl-env: unknown environment family 'nope'" nope:3m --info
+# Families and tasks come from examples/common/env_families.hpp (shared with remarl-train).
+check "remarl-env: \"nope:3m\" names an unknown environment family 'nope'; expected FAMILY:TASK with FAMILY one of: smax:TASK" \
+  nope:3m --info
+check 'remarl-env: "smax:99m" names an unknown smax task; expected one of: smax:' smax:99m --info
 check "remarl-env: nothing to do" smax:3m
 echo "cli_errors_test: every bad argument gave a clear message and exit 2"

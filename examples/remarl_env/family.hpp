@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "../common/env_families.hpp"
+
 namespace remarl_env {
 
 /// Parsed command line, shared by every family.
@@ -19,11 +21,11 @@ struct Options {
   long num_envs = 64;             ///< --num-envs: batch size used by --random-episodes
 };
 
-/// One family ("smax", "mujoco"): its task names and its entry point. `run` returns the exit code;
-/// it is only called with a task name from `tasks()`.
+/// One family ("smax", "mujoco"): its declaration (prefix, description, task names; shared with
+/// remarl-train, examples/common/env_families.hpp) and remarl-env's entry point. `run` returns
+/// the exit code; it is only called with a task name from `info.tasks()`.
 struct Family {
-  std::string prefix;
-  std::vector<std::string> (*tasks)();
+  remarl_examples::EnvFamily info;
   int (*run)(const std::string& task, const Options& options);
 };
 

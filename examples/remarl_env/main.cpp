@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <exception>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "family.hpp"
@@ -23,15 +24,6 @@ std::vector<remarl_env::Family> families() {
   out.push_back(remarl_env::mujoco_family());
 #endif
   return out;
-}
-
-void list_known(const std::vector<remarl_env::Family>& fams, const std::string& only_prefix) {
-  for (const auto& f : fams) {
-    if (!only_prefix.empty() && f.prefix != only_prefix) continue;
-    std::fprintf(stderr, "known %s tasks:", f.prefix.c_str());
-    for (const auto& t : f.tasks()) std::fprintf(stderr, " %s:%s", f.prefix.c_str(), t.c_str());
-    std::fprintf(stderr, "\n");
-  }
 }
 
 /// Parses a flag's text as a whole number in [lo, hi]; anything else is a remarl::Error naming the
@@ -85,21 +77,16 @@ int main(int argc, char** argv) {
   }
 
   const auto fams = families();
-  const auto colon = spec.find(':');
-  const std::string prefix = colon == std::string::npos ? spec : spec.substr(0, colon);
-  const std::string task = colon == std::string::npos ? std::string() : spec.substr(colon + 1);
-  const auto fam = std::find_if(fams.begin(), fams.end(), [&](const auto& f) { return f.prefix == prefix; });
-  if (fam == fams.end()) {
-    std::fprintf(stderr, "remarl-env: unknown environment family '%s' in '%s'\n", prefix.c_str(), spec.c_str());
-    list_known(fams, "");
+  std::vector<remarl_examples::EnvFamily> infos;
+  for (const auto& f : fams) infos.push_back(f.info);
+  std::string prefix, task;
+  try {
+    std::tie(prefix, task) = remarl_examples::parse_env_spec(infos, spec, "remarl-env", "\"" + spec + "\"");
+  } catch (const remarl::Error& e) {
+    std::fprintf(stderr, "%s\n", e.what());
     return 2;
   }
-  const auto tasks = fam->tasks();
-  if (std::find(tasks.begin(), tasks.end(), task) == tasks.end()) {
-    std::fprintf(stderr, "remarl-env: unknown %s task '%s'\n", prefix.c_str(), task.c_str());
-    list_known(fams, prefix);
-    return 2;
-  }
+  const auto fam = std::find_if(fams.begin(), fams.end(), [&](const auto& f) { return f.info.prefix == prefix; });
   if (!opt.info && opt.random_episodes == 0 && opt.record.empty()) {
     std::fprintf(stderr, "remarl-env: nothing to do; pass --info, --random-episodes N or --record FILE\n");
     return 2;

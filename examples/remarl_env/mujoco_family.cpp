@@ -21,8 +21,6 @@ using remarl::Index;
 using remarl::Matrix;
 using remarl::envs::MultiAgentMujoco;
 
-std::vector<std::string> mujoco_tasks() { return remarl::envs::mujoco::known_tasks(); }
-
 void fill_uniform(Matrix& a, remarl::Rng& rng) {
   for (Index k = 0; k < a.size(); ++k) a.data()[k] = static_cast<float>(rng.uniform(-1.0, 1.0));
 }
@@ -164,6 +162,6 @@ int run(const std::string& task, const Options& opt) {
 
 }  // namespace
 
-Family mujoco_family() { return {"mujoco", &mujoco_tasks, &run}; }
+Family mujoco_family() { return {remarl_examples::mujoco_env_family(), &run}; }
 
 }  // namespace remarl_env

@@ -126,8 +126,6 @@ int record(const std::string& map, const Options& opt) {
   return 0;
 }
 
-std::vector<std::string> tasks() { return remarl::envs::smax_scenario_names(); }
-
 int run(const std::string& map, const Options& opt) {
   int rc = 0;
   if (opt.info) rc = info(map);
@@ -138,6 +136,6 @@ int run(const std::string& map, const Options& opt) {
 
 }  // namespace
 
-Family smax_family() { return {"smax", &tasks, &run}; }
+Family smax_family() { return {remarl_examples::smax_env_family(), &run}; }
 
 }  // namespace remarl_env

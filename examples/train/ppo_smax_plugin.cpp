@@ -215,8 +215,7 @@ struct Registrar {
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
                        ppo_settings()});
     reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings()});
-    reg.add_family({"smax", "SMAX-style StarCraft micromanagement (heuristic enemy)",
-                    [] { return remarl::envs::smax_scenario_names(); }});
+    reg.add_family(remarl_examples::smax_env_family());
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
         return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);

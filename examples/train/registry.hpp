@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "../common/env_families.hpp"
 #include "remarl/train/experiment.hpp"
 #include "settings.hpp"
 
@@ -26,12 +27,9 @@ struct AlgorithmInfo {
   std::vector<SettingSpec> settings;
 };
 
-/// An environment family: the prefix before ':' in --env and its tasks.
-struct EnvFamilyInfo {
-  std::string prefix;
-  std::string description;
-  std::function<std::vector<std::string>()> tasks;
-};
+/// An environment family: the prefix before ':' in --env and its tasks. The bundled families are
+/// declared once, in examples/common/env_families.hpp, for remarl-train and remarl-env alike.
+using EnvFamilyInfo = remarl_examples::EnvFamily;
 
 /// What a factory receives: resolved settings, the task after ':', the seed and thread count.
 struct SessionRequest {
@@ -86,26 +84,9 @@ class Registry {
 
   /// Splits and checks FAMILY:TASK; errors list the known families or the family's tasks.
   [[nodiscard]] std::pair<std::string, std::string> parse_env(const std::string& spec) const {
-    const auto colon = spec.find(':');
-    const std::string prefix = colon == std::string::npos ? spec : spec.substr(0, colon);
-    const std::string task = colon == std::string::npos ? std::string() : spec.substr(colon + 1);
-    const auto it = families_.find(prefix);
-    if (it == families_.end()) {
-      std::string known;
-      for (const auto& [p, f] : families_) known += (known.empty() ? "" : ", ") + p + ":TASK";
-      remarl::detail::fail("remarl-train: 'env' = \"", spec, "\" names an unknown environment family '", prefix,
-                           "'; expected FAMILY:TASK with FAMILY one of: ", known.empty() ? "(none built)" : known);
-    }
-    const auto tasks = it->second.tasks();
-    bool ok = false;
-    for (const auto& t : tasks) ok = ok || t == task;
-    if (!ok) {
-      std::string known;
-      for (const auto& t : tasks) known += (known.empty() ? "" : ", ") + prefix + ":" + t;
-      remarl::detail::fail("remarl-train: 'env' = \"", spec, "\" names an unknown ", prefix,
-                           " task; expected one of: ", known);
-    }
-    return {prefix, task};
+    std::vector<EnvFamilyInfo> families;
+    for (const auto& [p, f] : families_) families.push_back(f);
+    return remarl_examples::parse_env_spec(families, spec, "remarl-train", "'env' = \"" + spec + "\"");
   }
 
   /// Every setting: the harness's own, then each algorithm's (first declaration of a key wins).
