@@ -93,6 +93,14 @@ class EpisodeTracker {
 /// constructor). Sampling draws from one RNG stream, serially: results depend only on the seed.
 /// No allocation per step after construction.
 ///
+/// **The critic it assumes.** The runner records a *state-value* critic's values (RolloutCritic:
+/// V(s) per copy or V(o_i) per agent column), because the buffer it fills is what GAE reads
+/// (values, truncation bootstraps, last values). That is the whole on-policy family here (MAPPO,
+/// IPPO, ReMAPPO). An on-policy learner without a V critic can still use it: model RolloutCritic
+/// with `values()` writing zeros, and GAE(γ, λ) over the buffer becomes the λ-discounted return
+/// Σ_l (γλ)^l r_{t+l} (λ = 1: REINFORCE's return). Learners with action-value critics Q(s, a)
+/// (MADDPG, FACMAC) are off-policy and need a replay buffer, not this runner.
+///
 /// @tparam Env a MultiAgentEnv with discrete (`Actions = VectorI`) or continuous actions
 template <MultiAgentEnv Env>
 class OnPolicyRunner {
