@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include <fstream>
+
+#include "../common/smax_replay.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/smax.hpp"
@@ -19,6 +22,16 @@ namespace {
 using remarl::Index;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
 using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
+
+/// The PPO family's metrics.csv columns beyond the base ones, in the order they always had.
+std::vector<remarl::MetricSpec> ppo_metrics() {
+  using Kind = remarl::MetricSpec::Kind;
+  return {{"actor_loss", Kind::kMean, true},
+          {"critic_loss", Kind::kMean, true},
+          {"entropy", Kind::kMean, true},
+          {"approx_kl", Kind::kMean, true},
+          {"update_flops", Kind::kTotal, false}};
+}
 
 /// One seed of a PPO-family learner on batched SMAX copies.
 ///
@@ -74,11 +87,11 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
-  /// update_flops: the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
+  /// The PPO family's statistics, averaged between evaluations (logged before the level steps):
+  /// the last level's surrogate loss, entropy and approximate KL, the critic's value loss; then
+  /// update_flops, the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
   /// all levels, the level-(k-1) factor forward passes, the critic), a compute-fair x axis.
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
-    return {{"update_flops", remarl::MetricSpec::Kind::kTotal}};
-  }
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return ppo_metrics(); }
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
@@ -90,12 +103,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     // Actor: every level runs epochs x minibatches gradient steps; critic: once per iteration.
     u.gradient_evaluations = static_cast<std::int64_t>(levels_ + 1) * epochs_ * minibatches_;
     const remarl::PpoStats& last = r.stats.back();
-    u.actor_loss = last.policy_loss;
-    u.entropy = last.entropy;
-    u.approx_kl = last.approx_kl;
-    u.critic_loss = r.end_stats.value_loss;
     if (levels_ > 1) u.level_steps = r.step_sizes;
-    u.metrics = {ppo.update_flops(levels_)};
+    u.metrics = {last.policy_loss, r.end_stats.value_loss, last.entropy, last.approx_kl, ppo.update_flops(levels_)};
     u.train_episodes = ep.episodes;
     u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
     REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",
@@ -114,6 +123,24 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       return !allies_alive && enemies_alive;
     };
     return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, lost);
+  }
+
+  // One greedy episode on a single copy that keeps its final frame, one JSON Lines frame per step.
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
+    remarl::envs::SmaxOptions so;
+    so.auto_reset = false;
+    remarl::envs::Smax env(map_, 1, so);
+    env.reset(seed);
+    std::ofstream out(file);
+    REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
+    remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
+    out << remarl_examples::smax_frame(env, map_, 0).dump() << '\n';
+    for (long step = 1; !(env.terminated()[0] || env.truncated()[0]); ++step) {
+      learner_->learner().act_greedy(env.observations(), env.action_masks(), actions);
+      env.step(actions);
+      out << remarl_examples::smax_frame(env, map_, step).dump() << '\n';
+    }
+    REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
   }
 
   void reseed(std::uint64_t seed) override {
@@ -188,8 +215,7 @@ struct Registrar {
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
                        ppo_settings()});
     reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings()});
-    reg.add_family({"smax", "SMAX-style StarCraft micromanagement (heuristic enemy)",
-                    [] { return remarl::envs::smax_scenario_names(); }});
+    reg.add_family(remarl_examples::smax_env_family());
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
         return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);
