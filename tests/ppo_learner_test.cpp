@@ -13,6 +13,7 @@
 
 #include "alloc_counter.hpp"
 #include "coordination_game.hpp"
+#include "coordination_ppo.hpp"
 #include "remarl/algorithms/ppo.hpp"
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/categorical.hpp"
@@ -33,27 +34,9 @@ using remarl_test::CoordinationGame;
 
 namespace {
 
-CoordinationGame::Config game_config(Index dead = -1) {
-  return {.num_envs = 4, .num_agents = 2, .contexts = 3, .n_actions = 4, .horizon = 3, .dead_agent = dead};
-}
+CoordinationGame::Config game_config(Index dead = -1) { return remarl_test::small_game_config(dead); }
 
-PpoConfig small_config(int chunks = 1, int threads = 1) {
-  CoordinationGame g(game_config());
-  return PpoConfig{.num_agents = 2,
-                   .obs_dim = g.obs_dim(),
-                   .state_dim = g.state_dim(),
-                   .n_actions = 4,
-                   .num_envs = 4,
-                   .num_steps = 8,
-                   .hidden = {16, 16},
-                   .lr = 1e-2,
-                   .critic_lr = 5e-3,
-                   .total_iterations = 10,
-                   .ent_coef = 0.01,
-                   .gradient_chunks = chunks,
-                   .num_threads = threads,
-                   .seed = 5};
-}
+PpoConfig small_config(int chunks = 1, int threads = 1) { return remarl_test::small_ppo_config(5, chunks, threads); }
 
 bool same(const Vector& a, const Vector& b) { return a.size() == b.size() && (a.array() == b.array()).all(); }
 

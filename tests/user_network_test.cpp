@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "coordination_game.hpp"
+#include "coordination_ppo.hpp"
 #include "remarl/algorithms/ppo.hpp"
 #include "remarl/concepts/network.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -89,24 +90,8 @@ static_assert(!remarl::Network<NoBackward> && !remarl::HasNetworkBackward<NoBack
 
 using remarl_test::CoordinationGame;
 
-CoordinationGame::Config user_net_game() {
-  return {.num_envs = 4, .num_agents = 2, .contexts = 3, .n_actions = 4, .horizon = 3, .dead_agent = -1};
-}
-
-PpoConfig user_net_config() {
-  CoordinationGame g(user_net_game());
-  return PpoConfig{.num_agents = 2,
-                   .obs_dim = g.obs_dim(),
-                   .state_dim = g.state_dim(),
-                   .n_actions = 4,
-                   .num_envs = 4,
-                   .num_steps = 8,
-                   .lr = 1e-2,
-                   .critic_lr = 5e-3,
-                   .total_iterations = 10,
-                   .ent_coef = 0.01,
-                   .seed = 9};
-}
+// The PPO unit tests' game and settings (`hidden` is not read: the networks are TanhNets).
+PpoConfig user_net_config() { return remarl_test::small_ppo_config(9); }
 
 constexpr Index kHidden = 12;
 TanhNet user_actor(const PpoConfig& c) { return {c.obs_dim + c.num_agents, kHidden, c.n_actions}; }
@@ -114,7 +99,7 @@ TanhNet user_critic(const PpoConfig& c) { return {c.state_dim, kHidden, 1}; }
 
 template <class Learner>
 void collect_batch(Learner& learner, remarl::RolloutBuffer& buf) {
-  CoordinationGame game(user_net_game());
+  CoordinationGame game(remarl_test::small_game_config());
   remarl::OnPolicyRunner runner(game, learner.config().num_steps, 4);
   runner.collect(learner, buf);
 }
