@@ -28,7 +28,7 @@ set(REMARL_TEST_AREAS
   "core:^(core|concepts|gae|importance_ratio|ppo_loss|meetup|recursion|runner|checkpoint|evaluate)_")
 function(remarl_test_binary target prefix label)
   add_executable(${target} ${ARGN})
-  target_link_libraries(${target} PRIVATE remarl_test_main ${REMARL_TEST_LINK_${target}})
+  target_link_libraries(${target} PRIVATE remarl_test_main)
   if(REMARL_UNITY_TESTS)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
     foreach(_src IN LISTS ARGN)
@@ -58,8 +58,8 @@ target_compile_definitions(remarl_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 # MuJoCo tests only when the optional part is on.
 file(GLOB REMARL_MUJOCO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mujoco/*_test.cpp)
 if(REMARL_HAVE_MUJOCO AND REMARL_MUJOCO_TESTS)
-  set(REMARL_TEST_LINK_remarl_mujoco_tests remarl::mujoco)
   remarl_test_binary(remarl_mujoco_tests mujoco mujoco ${REMARL_MUJOCO_TESTS})
+  target_link_libraries(remarl_mujoco_tests PRIVATE remarl::mujoco)
 endif()
 
 # Short learning runs (seconds each, fixed seeds, generous thresholds): label "learning". The

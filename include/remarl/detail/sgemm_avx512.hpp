@@ -130,14 +130,6 @@ inline void pack_a(const float* a, Index lda, bool row_major, Index m, Index i0,
     const Index rows = std::min(kSgemmMr, m - r0);
     float* d = dst + q * kSgemmMr * kc;
     if (!row_major) {
-      if (rows == kSgemmMr) {  // full panel: plain loads
-        for (Index p = 0; p < kc; ++p) {
-          const float* s = a + r0 + (p0 + p) * lda;
-          _mm512_storeu_ps(d + p * kSgemmMr, _mm512_loadu_ps(s));
-          _mm512_storeu_ps(d + p * kSgemmMr + 16, _mm512_loadu_ps(s + 16));
-        }
-        continue;
-      }
       const __mmask16 m0 = lanes(rows), m1 = lanes(rows - 16);
       for (Index p = 0; p < kc; ++p) {
         const float* s = a + r0 + (p0 + p) * lda;
