@@ -11,9 +11,11 @@
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/qmix_mixer.hpp"
+#include "remarl/objectives/vdn_state_mixer.hpp"
 
 using remarl::Index;
 using remarl::QmixMixer;
+using remarl::Rng;
 using remarl::VdnMixer;
 using MatD = Eigen::MatrixXd;
 using VecD = Eigen::VectorXd;
@@ -116,4 +118,35 @@ TEST_CASE("QmixMixer names wrong shapes", "[unit][offpolicy]") {
   REQUIRE_THROWS_WITH(mix.forward(theta.head(5), MatD::Zero(4, 2), MatD::Zero(3, 2), ws),
                       Contains("theta has shape 5 x 1"));
   REQUIRE_THROWS_WITH(QmixMixer<double>(3, 0), Contains("must be >= 1"));
+}
+
+TEST_CASE("VdnStateMixer is the utilities' sum plus V(s); its gradients match finite differences", "[unit][offpolicy]") {
+  constexpr Index N = 3, S = 4, E = 5, J = 6;
+  const remarl::VdnStateMixer<double> mixer(N, S, E);
+  Rng rng(17);
+  VecD theta(mixer.num_parameters());
+  mixer.init(theta, rng);
+  MatD states(S, J), q(N, J);
+  for (Index i = 0; i < states.size(); ++i) states.data()[i] = rng.uniform(-1, 1);
+  for (Index i = 0; i < q.size(); ++i) q.data()[i] = rng.uniform(-2, 2);
+  remarl::VdnStateMixer<double>::Workspace ws;
+  const VecD q_tot = mixer.forward(theta, states, q, ws);
+  // V(s) = Linear(S, E) → ReLU → Linear(E, 1), evaluated here on its own network.
+  const remarl::nn::MlpD v({S, E, 1});
+  remarl::nn::MlpD::Cache vc;
+  const MatD vs = v.forward(theta, states, vc);
+  for (Index c = 0; c < J; ++c) CHECK(q_tot(c) == Approx(q.col(c).sum() + vs(0, c)).epsilon(1e-12));
+  VecD dq_tot(J);
+  for (Index c = 0; c < J; ++c) dq_tot(c) = 0.5 + 0.25 * static_cast<double>(c);
+  VecD dtheta = VecD::Zero(theta.size());
+  MatD dq;
+  mixer.backward(theta, ws, dq_tot, dtheta, dq);
+  for (Index c = 0; c < J; ++c) CHECK((dq.col(c).array() == dq_tot(c)).all());
+  const VecD fd = remarl_test::numerical_gradient(
+      [&](const VecD& th) {
+        remarl::VdnStateMixer<double>::Workspace w;
+        return mixer.forward(th, states, q, w).dot(dq_tot);
+      },
+      theta);
+  CHECK(remarl_test::relative_error(dtheta, fd) < 1e-7);
 }

@@ -137,6 +137,38 @@ TEST_CASE("Mlp backward accumulates into dtheta and leaves the cache reusable", 
   CHECK(remarl_test::relative_error(twice, 2.0 * once) < 1e-14);
 }
 
+TEST_CASE("Mlp backward_input gives the input gradient alone (finite differences, and backward's dx)", "[unit][nn]") {
+  // Double: ∂(Σ dy ⊙ net(x))/∂x against central differences, ReLU hidden and tanh output.
+  MlpD net({3, 6, 5, 2}, Activation::kRelu, Activation::kTanh);
+  Rng rng(5);
+  Eigen::VectorXd theta(net.num_parameters());
+  net.init_uniform(theta, rng);
+  const Eigen::MatrixXd x = uniform_matrix(3, 4, rng), dy = uniform_matrix(2, 4, rng);
+  MlpD::Cache cache;
+  net.forward(theta, x, cache);
+  Eigen::MatrixXd dx;
+  net.backward_input(theta, cache, dy, dx);
+  const Eigen::MatrixXd fd = remarl_test::numerical_gradient_matrix(
+      [&](const Eigen::MatrixXd& xx) {
+        MlpD::Cache c;
+        return net.forward(theta, xx, c).cwiseProduct(dy).sum();
+      },
+      x, 1e-6);
+  CHECK(remarl_test::relative_error(dx, fd) < 1e-7);
+  // Float at widths that take the fused AVX-512 kernels: the same dx as backward's, bit for bit.
+  Mlp wide({20, 160, 130, 3}, Activation::kRelu, Activation::kTanh);
+  Eigen::VectorXf tf(wide.num_parameters());
+  wide.init_uniform(tf, rng);
+  const Eigen::MatrixXf xf = uniform_matrix(20, 37, rng).cast<float>(), dyf = uniform_matrix(3, 37, rng).cast<float>();
+  Mlp::Cache cf;
+  wide.forward(tf, xf, cf);
+  Eigen::MatrixXf dx_only, dx_full;
+  wide.backward_input(tf, cf, dyf, dx_only);
+  Eigen::VectorXf g = Eigen::VectorXf::Zero(wide.num_parameters());
+  wide.backward(tf, cf, dyf, g, &dx_full);
+  CHECK(dx_only == dx_full);
+}
+
 TEST_CASE("Mlp float forward and backward agree with double", "[unit][nn]") {
   MlpD netd({5, 16, 16, 3});
   Mlp netf({5, 16, 16, 3});

@@ -7,6 +7,8 @@
 
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/nn/flops.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
@@ -81,6 +83,24 @@ class CentralQCritic {
     dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
   }
 
+  /// As backward, for dq_da alone (no parameter gradient: an actor step's critic pass).
+  void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                        Matrix& dq_da) const {
+    net_.backward_input(theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), ws.dx);
+    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
+  }
+
+  /// PyTorch's default Linear init (FACMAC's MADDPGCritic): U(±1/√fan_in) for weights and biases.
+  void init(Eigen::Ref<Vector> theta, Rng& rng) const { net_.init_uniform(theta, rng); }
+
+  /// Dense-layer FLOPs of one joint sample's forward (nn/flops.hpp's rule).
+  [[nodiscard]] double forward_flops() const { return detail::forward_flops(net_); }
+  /// FLOPs of one joint sample's forward + backward with parameter gradients (the TD step).
+  /// (forward, weight gradients, input gradients: 3 forwards; the TD step asks for dq_da too).
+  [[nodiscard]] double train_flops() const { return 3.0 * forward_flops(); }
+  /// FLOPs of one joint sample's forward + action-gradient backward (the actor step).
+  [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
+
  private:
   Network net_;
   Index num_agents_, state_dim_, action_dim_;
@@ -110,6 +130,7 @@ class FactoredQCritic {
     Matrix dutil;      ///< N × J
     Matrix dx;
     Vector q;
+    Vector mixer_scratch;  ///< the mixer's discarded parameter gradient in backward_actions
   };
 
   /// @param utility input obs_dim + action_dim, output 1.
@@ -165,6 +186,40 @@ class FactoredQCritic {
     for (Index c = 0; c < J; ++c)
       for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
   }
+
+  /// As backward, for dq_da alone: the utilities' parameter gradient is skipped (the mixer's,
+  /// cheap, goes to a scratch vector in `ws`). An actor step's critic pass.
+  void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                        Matrix& dq_da) const {
+    check_theta(theta, "backward_actions");
+    const Index N = num_agents_, A = action_dim_, J = dq.size();
+    ws.mixer_scratch.setZero(mixer_.num_parameters());
+    mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.mixer_scratch, ws.dutil);
+    net_.backward_input(theta.head(net_.num_parameters()), ws.cache,
+                        Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), ws.dx);
+    if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
+    for (Index c = 0; c < J; ++c)
+      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+  }
+
+  /// PyTorch's default Linear init for the utility network (FACMACCritic), then the mixer's own
+  /// init when it has parameters (QmixMixer, VdnStateMixer).
+  void init(Eigen::Ref<Vector> theta, Rng& rng) const {
+    check_theta(theta, "init");
+    net_.init_uniform(theta.head(net_.num_parameters()), rng);
+    if constexpr (requires(Eigen::Ref<Vector> t) { mixer_.init(t, rng); }) {
+      if (mixer_.num_parameters() > 0) mixer_.init(theta.tail(mixer_.num_parameters()), rng);
+    }
+  }
+
+  /// Dense-layer FLOPs of one joint sample's forward: N utilities (the mixer's small
+  /// hypernetworks, O(state_dim·64) per sample, are not counted; nn/flops.hpp).
+  [[nodiscard]] double forward_flops() const { return static_cast<double>(num_agents_) * detail::forward_flops(net_); }
+  /// FLOPs of one joint sample's forward + backward with parameter gradients (the TD step).
+  /// (forward, weight gradients, input gradients: 3 forwards; the TD step asks for dq_da too).
+  [[nodiscard]] double train_flops() const { return 3.0 * forward_flops(); }
+  /// FLOPs of one joint sample's forward + action-gradient backward (the actor step).
+  [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
   void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {

@@ -25,6 +25,13 @@ struct MultiAgentActorSpec {
   Index n_actions = 0;           ///< discrete actions (logits out); 0 for continuous
   Index action_dim = 0;          ///< continuous action size (Gaussian mean out, plus log σ); 0 for discrete
   bool shared = true;            ///< one network on [o_i ; one-hot i], or one network per agent
+  /// A shared network sees the agent-id one-hot (`[o_i ; one-hot i]`); false: it sees `o_i` alone
+  /// (FACMAC's MAMuJoCo actor, `obs_agent_id: False`). Not read when `shared` is false.
+  bool agent_id = true;
+  /// Continuous actions: a state-independent log σ per network follows the networks in θ (a
+  /// Gaussian policy, PPO); false for a deterministic policy μ(o) (the DDPG family), which
+  /// then has no `sample`. Not read for discrete actions.
+  bool log_std = true;
 };
 
 /// The actors of N agents as a pure function of one flat parameter vector θ (the learner owns
@@ -59,7 +66,7 @@ class BasicMultiAgentActor {
     REMARL_CHECK(net_.input_size() == input_dim_of(spec) && net_.output_size() == out_dim_,
                  "remarl::MultiAgentActor: the network maps ", net_.input_size(), " -> ", net_.output_size(),
                  " vs the actor's ", input_dim_of(spec), " -> ", out_dim_, " (obs_dim ", spec.obs_dim,
-                 spec.shared ? " + one-hot of N agents" : "", " -> ", spec.n_actions > 0 ? "n_actions" : "action_dim",
+                 spec.shared && spec.agent_id ? " + one-hot of N agents" : "", " -> ", spec.n_actions > 0 ? "n_actions" : "action_dim",
                  "); build the network with those sizes");
   }
 
@@ -77,8 +84,12 @@ class BasicMultiAgentActor {
   [[nodiscard]] Index network_parameters() const noexcept { return net_params_; }
   /// Size of θ: the networks, then one log σ block per network for continuous actions.
   [[nodiscard]] Index num_parameters() const noexcept {
-    return nets_ * net_params_ + (discrete() ? 0 : nets_ * spec_.action_dim);
+    return nets_ * net_params_ + (has_log_std() ? nets_ * spec_.action_dim : 0);
   }
+  /// True for continuous actions with a log σ block in θ (a Gaussian policy).
+  [[nodiscard]] bool has_log_std() const noexcept { return !discrete() && spec_.log_std; }
+  /// True when a shared network's input carries the agent-id one-hot.
+  [[nodiscard]] bool one_hot() const noexcept { return spec_.shared && spec_.agent_id; }
   /// Offset of network k's log σ in θ (continuous actions).
   [[nodiscard]] Index log_std_offset(Index k) const noexcept { return nets_ * net_params_ + k * spec_.action_dim; }
   /// The network that acts for agent i.
@@ -92,7 +103,7 @@ class BasicMultiAgentActor {
   /// Network k's log σ within θ (empty for discrete actions).
   template <class V>
   [[nodiscard]] auto log_std(V& theta, Index k) const {
-    return theta.segment(log_std_offset(k), discrete() ? 0 : spec_.action_dim);
+    return theta.segment(log_std_offset(k), has_log_std() ? spec_.action_dim : 0);
   }
 
   /// PPO's initialisation: orthogonal, hidden gain √2, output gain `head_gain` (0.01 for a
@@ -100,13 +111,13 @@ class BasicMultiAgentActor {
   void init(Vector& theta, Rng& init, float head_gain, double init_log_std) const {
     theta.setZero(num_parameters());
     for (Index k = 0; k < nets_; ++k) net_.init(parameters(theta, k), init, head_gain);
-    if (!discrete()) theta.tail(nets_ * spec_.action_dim).setConstant(static_cast<Scalar>(init_log_std));
+    if (has_log_std()) theta.tail(nets_ * spec_.action_dim).setConstant(static_cast<Scalar>(init_log_std));
   }
 
   /// Writes the input column of agent i's network for observation `obs` into `dst`.
   template <class Dst, class Obs>
   void write_input(Dst&& dst, const Obs& obs, Index agent) const {
-    if (spec_.shared) {
+    if (one_hot()) {
       write_agent_input(dst, obs, agent, spec_.num_agents);
     } else {
       dst = obs;
@@ -121,6 +132,7 @@ class BasicMultiAgentActor {
     REMARL_CHECK(cols % N == 0, "remarl::MultiAgentActor::forward: ", cols,
                  " observation columns are not a multiple of ", N, " agents");
     if (spec_.shared) {
+      if (!one_hot()) return net_.forward(theta.head(net_params_), obs, cache_);
       agent_inputs(obs, N, x_);
       return net_.forward(theta.head(net_params_), x_, cache_);
     }
@@ -152,6 +164,8 @@ class BasicMultiAgentActor {
   }
   /// Samples raw Gaussian actions (`action_dim × E·N`, unclipped) and their log-densities.
   void sample(const Vector& theta, const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+    REMARL_CHECK(has_log_std(), "remarl::MultiAgentActor::sample: this actor is deterministic (spec.log_std = "
+                 "false) and has no Gaussian to sample; add exploration noise to forward()'s actions instead");
     const Matrix& mean = forward(theta, obs);
     actions.resize(spec_.action_dim, obs.cols());
     log_probs.resize(obs.cols());
@@ -171,7 +185,9 @@ class BasicMultiAgentActor {
   void greedy(const Vector& theta, const Matrix& obs, Matrix& actions) { actions = forward(theta, obs); }
 
  private:
-  static Index input_dim_of(const MultiAgentActorSpec& s) noexcept { return s.obs_dim + (s.shared ? s.num_agents : 0); }
+  static Index input_dim_of(const MultiAgentActorSpec& s) noexcept {
+    return s.obs_dim + (s.shared && s.agent_id ? s.num_agents : 0);
+  }
   static Index output_dim_of(const MultiAgentActorSpec& s) noexcept {
     return s.n_actions > 0 ? s.n_actions : s.action_dim;
   }

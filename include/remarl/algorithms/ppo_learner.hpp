@@ -25,6 +25,7 @@
 #include "remarl/nn/categorical.hpp"
 #include "remarl/nn/gaussian.hpp"
 #include "remarl/nn/linear_schedule.hpp"
+#include "remarl/nn/flops.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/gae.hpp"
 #include "remarl/objectives/importance_ratio.hpp"
@@ -155,33 +156,6 @@ struct PpoCriticStats {
   double grad_norm = 0.0;   ///< mean pre-clip critic gradient norm
   bool finite = true;
 };
-
-namespace detail {
-
-/// Dense-layer FLOPs of one forward pass per sample (2·multiply-adds) of a network that reports
-/// `multiply_adds()`; NaN for networks that do not (update_flops is then NaN).
-template <class Net>
-[[nodiscard]] double forward_flops(const Net& net) {
-  if constexpr (requires { net.multiply_adds(); }) {
-    return 2.0 * static_cast<double>(net.multiply_adds());
-  } else {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-}
-
-/// Forward + backward FLOPs per sample: forward 2·MACs, weight gradients 2·MACs, input gradients
-/// 2·MACs of every layer but the first (`layer_sizes()` gives the first layer's size).
-template <class Net>
-[[nodiscard]] double forward_backward_flops(const Net& net) {
-  if constexpr (requires { net.multiply_adds(); net.layer_sizes(); }) {
-    const auto& s = net.layer_sizes();
-    return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
-  } else {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-}
-
-}  // namespace detail
 
 /// PPO learner for N agents (MAPPO with a centralised V(s), IPPO with V(o_i)), satisfying
 /// remarl::Learner so that `Recursion<K, PpoLearner>` is ReMAPPO (algorithms/re.hpp).
@@ -401,10 +375,10 @@ class BasicPpoLearner {
   template <class Writer>
   void save(Writer& w, std::string_view prefix) const {
     const std::string p(prefix);
-    put_network(w, p + "actor", theta_, adam_.state());
+    nn::put_adam_network(w, p + "actor", theta_, adam_.state());
     w.put(p + "iteration", iteration_);
     w.put(p + "shuffle_rng", rng_);
-    put_network(w, p + "critic", critic_theta_, critic_adam_.state());
+    nn::put_adam_network(w, p + "critic", critic_theta_, critic_adam_.state());
     w.put(p + "critic_iteration", critic_iteration_);
     if (cfg_.value_norm) {
       const ValueNormStats& vn = value_norm_.stats();
@@ -422,14 +396,14 @@ class BasicPpoLearner {
   void load(const Reader& r, std::string_view prefix) {
     const std::string p(prefix);
     State st = state();
-    get_network(r, p + "actor", st.actor, st.adam);
+    nn::get_adam_network(r, p + "actor", st.actor, st.adam);
     st.iteration = r.template get<std::int64_t>(p + "iteration");
     const Rng rng = r.get_rng(p + "shuffle_rng");
     st.rng = rng.state();
     st.rng_seed = rng.seed();
     Vector critic = critic_theta_;
     nn::Adam::State cs = critic_adam_.state();
-    get_network(r, p + "critic", critic, cs);
+    nn::get_adam_network(r, p + "critic", critic, cs);
     const auto critic_iteration = r.template get<std::int64_t>(p + "critic_iteration");
     ValueNormStats vn = value_norm_.stats();
     if (cfg_.value_norm)
@@ -594,23 +568,6 @@ class BasicPpoLearner {
     Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
     Vector logp, entropy, w_logp, w_entropy;
   };
-
-  /// One network's parameters and Adam state under `key`, `key_adam_m`, `key_adam_v`, `key_adam_step`.
-  template <class Writer>
-  static void put_network(Writer& w, const std::string& key, const Vector& theta, const nn::Adam::State& adam) {
-    w.put(key, theta);
-    w.put(key + "_adam_m", adam.m);
-    w.put(key + "_adam_v", adam.v);
-    w.put(key + "_adam_step", adam.step);
-  }
-  /// Reads what put_network wrote, checking the sizes against `theta` and `adam` as they are.
-  template <class Reader>
-  static void get_network(const Reader& r, const std::string& key, Vector& theta, nn::Adam::State& adam) {
-    r.get(key, theta, theta.size(), 1);
-    r.get(key + "_adam_m", adam.m, adam.m.size(), 1);
-    r.get(key + "_adam_v", adam.v, adam.v.size(), 1);
-    adam.step = r.template get<std::int64_t>(key + "_adam_step");
-  }
 
   static nn::AdamConfig adam_config(double lr, double eps) {
     return {.lr = lr > 0 ? lr : 1.0, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};  // lr is passed per step

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <string>
 #include <cstdint>
 
 #include "remarl/core/error.hpp"
@@ -108,6 +109,27 @@ class BasicAdam {
 
 /// Adam on float parameters.
 using Adam = BasicAdam<Scalar>;
+
+/// Writes a network's parameters and its Adam state under `key`, `key_adam_m`, `key_adam_v`,
+/// `key_adam_step`. `Writer` is duck-typed: `put(key, vector)`, `put(key, std::int64_t)`
+/// (train/checkpoint.hpp's CheckpointWriter). Every learner's `save` uses this one layout.
+template <class Writer, class Vec, class AdamState>
+void put_adam_network(Writer& w, const std::string& key, const Vec& theta, const AdamState& adam) {
+  w.put(key, theta);
+  w.put(key + "_adam_m", adam.m);
+  w.put(key + "_adam_v", adam.v);
+  w.put(key + "_adam_step", adam.step);
+}
+
+/// Reads what put_adam_network wrote, checking the sizes against `theta` and `adam` as they are.
+/// `Reader` is duck-typed: `get(key, vector&, rows, cols)`, `get<std::int64_t>(key)`.
+template <class Reader, class Vec, class AdamState>
+void get_adam_network(const Reader& r, const std::string& key, Vec& theta, AdamState& adam) {
+  r.get(key, theta, theta.size(), 1);
+  r.get(key + "_adam_m", adam.m, adam.m.size(), 1);
+  r.get(key + "_adam_v", adam.v, adam.v.size(), 1);
+  adam.step = r.template get<std::int64_t>(key + "_adam_step");
+}
 
 }  // namespace remarl::nn
 

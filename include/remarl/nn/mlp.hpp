@@ -149,14 +149,37 @@ class BasicMlp {
   /// The cache is left intact, so backward may be called again for another `dy`.
   void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
                 Eigen::Ref<Vector> dtheta, Matrix* dx = nullptr) const {
+    check_shape(dtheta, num_parameters(), 1, "remarl::Mlp::backward", "dtheta",
+                "num_parameters() x 1");
+    backward_impl(theta, cache, dy, &dtheta, dx);
+  }
+
+  /// Back-propagates `dy` through the last forward on `cache` for the input gradient alone:
+  /// writes ∂L/∂x (input_size × batch) to `dx` and computes no parameter gradient (a critic's
+  /// action gradient in a DDPG-style actor step costs one forward's FLOPs instead of two).
+  void backward_input(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                      Matrix& dx) const {
+    backward_impl(theta, cache, dy, nullptr, &dx);
+  }
+
+  /// Samples per column block in forward/backward (0 = the whole batch at once). The default,
+  /// kDefaultBatchBlock, was measured best for 128-wide layers (docs/nn.md). Changing it changes
+  /// the summation order of dθ (not its value beyond rounding).
+  void set_batch_block(Index block) {
+    REMARL_CHECK(block >= 0, "remarl::Mlp::set_batch_block: block = ", block, ", expected >= 0");
+    block_ = block;
+  }
+
+ private:
+  /// backward and backward_input: parameter gradients into `*dtheta` unless it is null.
+  void backward_impl(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                     Eigen::Ref<Vector>* dtheta, Matrix* dx) const {
     check_theta(theta, "backward");
     REMARL_CHECK(holds_forward(cache),
                  "remarl::Mlp::backward: the cache holds no forward pass of this network. Call "
                  "forward(theta, x, cache) first");
     check_shape(dy, output_size(), cache.batch, "remarl::Mlp::backward", "dy",
                 "output_size x batch of the last forward");
-    check_shape(dtheta, num_parameters(), 1, "remarl::Mlp::backward", "dtheta",
-                "num_parameters() x 1");
     const Index last = num_layers() - 1;
     const Index batch = cache.batch;
     if (dx != nullptr && (dx->rows() != input_size() || dx->cols() != batch)) dx->resize(input_size(), batch);
@@ -181,7 +204,7 @@ class BasicMlp {
           gated = false;
         }
         const StridedMap gmap(g, out(l), nc, Eigen::OuterStride<>(ldg));
-        accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, dtheta);
+        if (dtheta != nullptr) accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, *dtheta);
         // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
         if (l == 0 && dx == nullptr) continue;
         auto t = l > 0 ? cache.grad[l - 1].leftCols(nc) : dx->middleCols(c0, nc);
@@ -207,13 +230,7 @@ class BasicMlp {
     }
   }
 
-  /// Samples per column block in forward/backward (0 = the whole batch at once). The default,
-  /// kDefaultBatchBlock, was measured best for 128-wide layers (docs/nn.md). Changing it changes
-  /// the summation order of dθ (not its value beyond rounding).
-  void set_batch_block(Index block) {
-    REMARL_CHECK(block >= 0, "remarl::Mlp::set_batch_block: block = ", block, ", expected >= 0");
-    block_ = block;
-  }
+ public:
   [[nodiscard]] Index batch_block() const noexcept { return block_; }
   static constexpr Index kDefaultBatchBlock = 512;
 

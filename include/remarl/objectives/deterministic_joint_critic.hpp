@@ -119,9 +119,14 @@ class DeterministicJointCritic {
     }
     const JointActionBatch<Scalar> batch{states, observations, joint_, N};
     q_ = critic_.q(theta, batch, ws_);
-    // ∂Q(c)/∂(joint action c) with a unit seed per joint sample; θ's gradient is discarded.
-    dtheta_.setZero();
-    critic_.backward(theta, ws_, ones_, dtheta_, dq_da_);
+    // ∂Q(c)/∂(joint action c) with a unit seed per joint sample; θ's gradient is not needed
+    // (a critic with `backward_actions` skips it, otherwise it is computed and discarded).
+    if constexpr (requires { critic_.backward_actions(theta, ws_, ones_, dq_da_); }) {
+      critic_.backward_actions(theta, ws_, ones_, dq_da_);
+    } else {
+      dtheta_.setZero();
+      critic_.backward(theta, ws_, ones_, dtheta_, dq_da_);
+    }
     for (Index c = 0; c < B * N; ++c) grad_.col(c) = dq_da_.col(c).segment((c % N) * A, A);
   }
 

@@ -36,7 +36,7 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
   tracker.reset(env.num_envs());
   Index steps = 0;
   if constexpr (DiscreteMultiAgentEnv<Env>) {
-    static_assert(DiscreteRolloutPolicy<Policy>, "remarl::evaluate_greedy: discrete env needs a DiscreteRolloutPolicy");
+    static_assert(GreedyDiscretePolicy<Policy>, "remarl::evaluate_greedy: a discrete env needs a policy with act_greedy(obs, masks, actions) (GreedyDiscretePolicy)");
     VectorI actions = VectorI::Zero(cols);
     while (tracker.episodes() < num_episodes && steps < max_steps) {
       policy.act_greedy(env.observations(), env.action_masks(), actions);
@@ -46,7 +46,7 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
     }
   } else {
     static_assert(ContinuousMultiAgentEnv<Env>, "remarl::evaluate_greedy: Env must have discrete or continuous actions");
-    static_assert(ContinuousRolloutPolicy<Policy>, "remarl::evaluate_greedy: continuous env needs a ContinuousRolloutPolicy");
+    static_assert(GreedyContinuousPolicy<Policy>, "remarl::evaluate_greedy: a continuous env needs a policy with act_greedy(obs, actions) (GreedyContinuousPolicy)");
     Matrix raw = Matrix::Zero(env.action_dim(), cols), actions = raw;
     while (tracker.episodes() < num_episodes && steps < max_steps) {
       policy.act_greedy(env.observations(), raw);
@@ -101,12 +101,13 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
   VectorI actions;
   Matrix raw, clipped;
   if constexpr (DiscreteMultiAgentEnv<Env>) {
-    static_assert(DiscreteRolloutPolicy<Policy>, "remarl::evaluate_episodes: discrete env needs a DiscreteRolloutPolicy");
+    static_assert(GreedyDiscretePolicy<Policy>, "remarl::evaluate_episodes: a discrete env needs a policy with act_greedy(obs, masks, actions) (GreedyDiscretePolicy)");
     actions = VectorI::Zero(cols);
   } else {
     static_assert(ContinuousMultiAgentEnv<Env>, "remarl::evaluate_episodes: Env must have discrete or continuous actions");
-    static_assert(ContinuousRolloutPolicy<Policy>,
-                  "remarl::evaluate_episodes: continuous env needs a ContinuousRolloutPolicy");
+    static_assert(GreedyContinuousPolicy<Policy>,
+                  "remarl::evaluate_episodes: a continuous env needs a policy with act_greedy(obs, actions) "
+                  "(GreedyContinuousPolicy)");
     raw = Matrix::Zero(env.action_dim(), cols);
     clipped = raw;
   }

@@ -50,6 +50,19 @@ concept ContinuousRolloutPolicy =
       p.act_greedy(obs, a);
     };
 
+/// What an evaluation needs of a discrete policy: greedy actions under masks (no critic).
+template <class P>
+concept GreedyDiscretePolicy = requires(P& p, const Matrix& obs, const FlagMatrix& masks, VectorI& a) {
+  p.act_greedy(obs, masks, a);
+};
+
+/// What an evaluation needs of a continuous policy: its noise-free action (the Gaussian mean, or
+/// a deterministic policy's μ(o)), action_dim × columns. Off-policy learners model this.
+template <class P>
+concept GreedyContinuousPolicy = requires(P& p, const Matrix& obs, Matrix& a) {
+  p.act_greedy(obs, a);
+};
+
 }  // namespace remarl
 
 #endif  // REMARL_TRAIN_ROLLOUT_POLICY_HPP

@@ -1,0 +1,529 @@
+// remarl/algorithms/off_policy_learner.hpp — MADDPG and FACMAC as one level-aware learner over any JointActionCritic.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_OFF_POLICY_LEARNER_HPP
+#define REMARL_ALGORITHMS_OFF_POLICY_LEARNER_HPP
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "remarl/algorithms/chunked_gradient.hpp"
+#include "remarl/algorithms/multi_agent_actor.hpp"
+#include "remarl/buffers/replay_buffer.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/flops.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/deterministic_joint_critic.hpp"
+
+namespace remarl {
+
+/// Which off-policy actor step a learner takes (paper §4.2; specs/offpolicy.md).
+enum class OffPolicyStyle {
+  /// MADDPG (FACMAC's cooperative baseline): agent i's term is Q(s, a_i = μ_i(o_i), a_-i) with
+  /// the others' actions from the **buffer** at level 1 (eq. 11 with k = 1); the actor loss
+  /// averages over the N·B (agent, transition) terms.
+  kMaddpg,
+  /// FACMAC: level 1 evaluates Q_tot(s, μ_1(o_1), …, μ_N(o_N)) with every agent's **current**
+  /// action at once (the centralised policy gradient); the loss averages over the B transitions.
+  kFacmac,
+};
+
+/// Settings of an OffPolicyLearner. Defaults are the paper's MAMuJoCo settings (§5.2: 400-300
+/// MLPs) on FACMAC's facmac_mamujoco.yaml (specs/offpolicy.md).
+struct OffPolicyConfig {
+  // Sizes (from the environment).
+  Index num_agents = 1;  ///< N
+  Index obs_dim = 1;     ///< rows of an agent's observation
+  Index state_dim = 1;   ///< rows of the global state (the critic's / mixer's input)
+  Index action_dim = 1;  ///< continuous action rows per agent, in [-1, 1] (tanh actor)
+  // Networks.
+  std::vector<Index> actor_hidden{400, 300};   ///< the actor's hidden layers (ReLU), tanh output
+  std::vector<Index> critic_hidden{400, 300};  ///< the critic's (or per-agent utility's) hidden layers
+  bool shared_actor = true;  ///< one actor network for all agents (FACMAC), or one per agent
+  bool agent_id = false;     ///< a shared actor also sees the agent-id one-hot (FACMAC's MAMuJoCo: no)
+  OffPolicyStyle style = OffPolicyStyle::kFacmac;
+  // Optimisation.
+  Index batch_size = 100;      ///< transitions per iteration
+  double gamma = 0.99;         ///< discount
+  double tau = 0.001;          ///< Polyak rate of every target network, after each iteration
+  double lr = 1e-3;            ///< actor learning rate (Adam)
+  double critic_lr = 1e-3;     ///< critic (and mixer) learning rate (Adam)
+  double adam_eps = 0.01;      ///< Adam's eps (FACMAC's optimizer_epsilon)
+  double max_grad_norm = 0.5;  ///< global L2 gradient clip, per optimiser
+  double action_reg = 1e-3;    ///< actor loss += action_reg · mean(μ²)
+  // Exploration and schedule (read by the runner, train/off_policy_runner.hpp).
+  std::int64_t start_steps = 10000;     ///< uniform random actions for the first env steps
+  double noise = 0.1;                   ///< Gaussian exploration noise σ, then clamped to [-1, 1]
+  std::int64_t learning_starts = 1000;  ///< train once the buffer holds more transitions than this
+  Index buffer_capacity = 1000000;      ///< replay buffer size (transitions)
+  int gradient_chunks = 1;              ///< transition chunks per step (fixed: results never depend on threads)
+  int num_threads = 1;                  ///< threads for the chunks (1 = the calling thread)
+  std::uint64_t seed = 0;               ///< initialisation seed
+
+  /// Throws remarl::Error naming the first bad field and what is expected.
+  void validate() const {
+    constexpr const char* w = "remarl::OffPolicyConfig: ";
+    REMARL_CHECK(num_agents >= 1 && obs_dim >= 1 && state_dim >= 1 && action_dim >= 1, w, "num_agents ", num_agents,
+                 ", obs_dim ", obs_dim, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
+    for (Index h : actor_hidden) REMARL_CHECK(h >= 1, w, "actor_hidden has a layer of ", h, " units, expected >= 1");
+    for (Index h : critic_hidden) REMARL_CHECK(h >= 1, w, "critic_hidden has a layer of ", h, " units, expected >= 1");
+    REMARL_CHECK(batch_size >= 1, w, "batch_size is ", batch_size, ", expected >= 1");
+    REMARL_CHECK(gamma >= 0 && gamma <= 1, w, "gamma is ", gamma, ", expected in [0, 1]");
+    REMARL_CHECK(tau > 0 && tau <= 1, w, "tau is ", tau, ", expected in (0, 1] (1 = copy the online networks)");
+    REMARL_CHECK(std::isfinite(lr) && lr > 0, w, "lr is ", lr, ", expected > 0");
+    REMARL_CHECK(std::isfinite(critic_lr) && critic_lr > 0, w, "critic_lr is ", critic_lr, ", expected > 0");
+    REMARL_CHECK(std::isfinite(adam_eps) && adam_eps > 0, w, "adam_eps is ", adam_eps, ", expected > 0");
+    REMARL_CHECK(max_grad_norm > 0, w, "max_grad_norm is ", max_grad_norm, ", expected > 0");
+    REMARL_CHECK(std::isfinite(action_reg) && action_reg >= 0, w, "action_reg is ", action_reg, ", expected >= 0");
+    REMARL_CHECK(start_steps >= 0, w, "start_steps is ", start_steps, ", expected >= 0");
+    REMARL_CHECK(std::isfinite(noise) && noise >= 0, w, "noise is ", noise, ", expected >= 0");
+    REMARL_CHECK(learning_starts >= 0, w, "learning_starts is ", learning_starts, ", expected >= 0");
+    REMARL_CHECK(buffer_capacity >= 1, w, "buffer_capacity is ", buffer_capacity, ", expected >= 1");
+    REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= batch_size, w, "gradient_chunks is ", gradient_chunks,
+                 ", expected in [1, batch_size = ", batch_size, "]");
+    REMARL_CHECK(num_threads >= 1, w, "num_threads is ", num_threads, ", expected >= 1");
+  }
+};
+
+/// What the critic step (begin_update) reports.
+struct OffPolicyCriticStats {
+  double critic_loss = 0.0;  ///< mean (Q(s, a) − y)² over the batch
+  double mean_q = 0.0;       ///< mean Q(s, a) of the buffer's actions
+  double mean_target = 0.0;  ///< mean TD target y
+  double grad_norm = 0.0;    ///< pre-clip gradient norm
+  bool finite = true;
+};
+
+/// What one actor level (update) reports.
+struct OffPolicyActorStats {
+  double actor_loss = 0.0;  ///< −weighted mean Q + action_reg · mean(μ²)
+  double mean_q = 0.0;      ///< mean Q of the joint actions this level evaluated
+  double grad_norm = 0.0;   ///< pre-clip gradient norm
+  bool finite = true;
+};
+
+/// The off-policy learner of the DDPG family for N agents: deterministic actors μ(o) (tanh,
+/// shared or per agent), a JointActionCritic (MADDPG's CentralQCritic or FACMAC's
+/// FactoredQCritic<Mixer>, or a user's), target copies of both with Polyak averaging, one Adam
+/// each. It models remarl::Learner, so `Recursion<K, OffPolicyLearner<C>>` is ReMADDPG /
+/// ReFACMAC (algorithms/maddpg.hpp, facmac.hpp; paper eq. 11-12).
+///
+/// One training iteration on a ReplayBatch handed over by `set_batch` is Recursion's update:
+/// @code
+/// begin_update();        // the critic's TD step, once per iteration (not recursed)
+/// update(p, k) k = 1..K  // actor level k from the same θ_μ and Adam moments; others from p
+/// end_update();          // Polyak: θ' ← (1 − τ) θ' + τ θ for actor and critic
+/// @endcode
+/// Level 1 (MADDPG): a_-i from the buffer; (FACMAC): every action μ(o) at once. Level k >= 2:
+/// a_-i = μ_{θ^(k-1)}(o_-i), the others' level-(k−1) actions, through DeterministicJointCritic.
+/// The critic and targets are untouched by the levels, so the level snapshot (`State`) is the
+/// actor's parameters, its Adam moments and its step count alone.
+///
+/// Layout: agent columns `b·N + i` as the replay batch holds them. Allocation: everything is
+/// sized at construction for `batch_size`; an iteration allocates nothing.
+/// @tparam Critic a JointActionCritic over float with `init(θ, rng)` (both bundled critics).
+template <JointActionCritic Critic>
+class OffPolicyLearner {
+ public:
+  using Net = nn::Mlp;
+  using Actor = BasicMultiAgentActor<Net>;
+  /// What the other agents respond to: the actors' flat parameters θ_μ.
+  using Policies = Vector;
+  /// The level snapshot: what a level changes.
+  struct State {
+    Vector actor;
+    nn::Adam::State adam;
+    std::int64_t actor_steps = 0;
+  };
+
+  /// @throws remarl::Error when the config is invalid or the critic's sizes do not fit it.
+  OffPolicyLearner(const OffPolicyConfig& config, Critic critic)
+      : cfg_((config.validate(), config)),
+        actor_(actor_spec(config), Net(nn::layer_sizes(actor_input(config), config.actor_hidden, config.action_dim),
+                                       nn::Activation::kRelu, nn::Activation::kTanh)),
+        critic_(std::move(critic)),
+        pool_(config.num_threads),
+        adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
+        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
+        actor_step_(actor_.num_parameters(), config.gradient_chunks),
+        critic_step_(critic_.num_parameters(), config.gradient_chunks) {
+    REMARL_CHECK(critic_.num_agents() == cfg_.num_agents && critic_.action_dim() == cfg_.action_dim,
+                 "remarl::OffPolicyLearner: the critic is for ", critic_.num_agents(), " agents of action_dim ",
+                 critic_.action_dim(), " vs the config's ", cfg_.num_agents, " agents of action_dim ", cfg_.action_dim);
+    Rng init(cfg_.seed);
+    theta_.setZero(actor_.num_parameters());
+    for (Index k = 0; k < actor_.num_networks(); ++k) actor_.network().init_uniform(actor_.parameters(theta_, k), init);
+    critic_theta_.setZero(critic_.num_parameters());
+    critic_.init(critic_theta_, init);
+    target_theta_ = theta_;
+    target_critic_theta_ = critic_theta_;
+    const int C = cfg_.gradient_chunks;
+    chunks_.resize(static_cast<std::size_t>(C));
+    for (int c = 0; c < C; ++c) {
+      const Index n = chunk_end(c) - chunk_begin(c);
+      Chunk& w = chunks_[static_cast<std::size_t>(c)];
+      w.djc.emplace(critic_, n);
+      w.own.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
+      w.prev.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
+      w.target.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
+    }
+  }
+
+  [[nodiscard]] const OffPolicyConfig& config() const noexcept { return cfg_; }
+  [[nodiscard]] const Actor& actor() const noexcept { return actor_; }
+  [[nodiscard]] const Critic& critic() const noexcept { return critic_; }
+  /// The replay layout this learner trains on (for the runner's ReplayBuffer).
+  [[nodiscard]] ReplaySpec replay_spec(Index num_envs) const {
+    return {.capacity = cfg_.buffer_capacity, .num_envs = num_envs, .num_agents = cfg_.num_agents,
+            .obs_dim = cfg_.obs_dim, .state_dim = cfg_.state_dim, .n_actions = 0, .action_dim = cfg_.action_dim};
+  }
+
+  // ---- parameters ----------------------------------------------------------------------------
+  [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
+  [[nodiscard]] const Vector& actor_parameters() const noexcept { return theta_; }
+  [[nodiscard]] Vector& critic_parameters() noexcept { return critic_theta_; }
+  [[nodiscard]] const Vector& critic_parameters() const noexcept { return critic_theta_; }
+  [[nodiscard]] Vector& target_actor_parameters() noexcept { return target_theta_; }
+  [[nodiscard]] const Vector& target_actor_parameters() const noexcept { return target_theta_; }
+  [[nodiscard]] Vector& target_critic_parameters() noexcept { return target_critic_theta_; }
+  [[nodiscard]] const Vector& target_critic_parameters() const noexcept { return target_critic_theta_; }
+  /// The last critic step's summed gradient (after clipping) and the last actor level's.
+  [[nodiscard]] const Vector& critic_gradient() const noexcept { return critic_step_.gradient(); }
+  [[nodiscard]] const Vector& actor_gradient() const noexcept { return actor_step_.gradient(); }
+  /// Completed iterations (end_update calls).
+  [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
+
+  // ---- Learner contract ----------------------------------------------------------------------
+  [[nodiscard]] State state() const { return {theta_, adam_.state(), actor_steps_}; }
+  void restore(const State& s) {
+    REMARL_CHECK(s.actor.size() == theta_.size(), "remarl::OffPolicyLearner::restore: the snapshot holds ",
+                 s.actor.size(), " actor parameters vs expected ", theta_.size());
+    theta_ = s.actor;
+    adam_.restore(s.adam);
+    actor_steps_ = s.actor_steps;
+  }
+  [[nodiscard]] const Policies& policies() const noexcept { return theta_; }
+
+  /// The batch the next iteration trains on (kept by pointer: it must outlive the iteration).
+  /// @throws remarl::Error when its spec or batch size does not fit this learner.
+  void set_batch(const ReplayBatch& batch) {
+    const ReplaySpec& s = batch.spec();
+    REMARL_CHECK(!s.discrete() && s.num_agents == cfg_.num_agents && s.obs_dim == cfg_.obs_dim &&
+                     s.state_dim == cfg_.state_dim && s.action_dim == cfg_.action_dim,
+                 "remarl::OffPolicyLearner::set_batch: the batch holds ", s.num_agents, " agents, obs_dim ", s.obs_dim,
+                 ", state_dim ", s.state_dim, ", action_dim ", s.action_dim, s.discrete() ? " (discrete)" : "",
+                 " vs the learner's ", cfg_.num_agents, ", ", cfg_.obs_dim, ", ", cfg_.state_dim, ", ", cfg_.action_dim,
+                 " (continuous)");
+    REMARL_CHECK(batch.batch_size() == cfg_.batch_size, "remarl::OffPolicyLearner::set_batch: the batch has ",
+                 batch.batch_size(), " transitions vs the config's batch_size ", cfg_.batch_size);
+    batch_ = &batch;
+  }
+
+  /// The critic's TD step (once per iteration, before the actor levels):
+  /// y = r + γ(1 − terminated) Q'(s', μ'(o')), L = mean_b (Q(s, a) − y)², one clipped Adam step.
+  OffPolicyCriticStats begin_update() {
+    const ReplayBatch& b = checked_batch("begin_update");
+    const Index N = cfg_.num_agents, A = cfg_.action_dim, B = cfg_.batch_size;
+    const Scalar gamma = static_cast<Scalar>(cfg_.gamma), scale = Scalar(2) / static_cast<Scalar>(B);
+    const double norm = critic_step_.step(
+        pool(),
+        [&](Index c, Vector& g) {
+          Chunk& w = chunks_[static_cast<std::size_t>(c)];
+          const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
+          // Target: the target actors' noise-free actions at o', the target critic at (s', o', a').
+          actor_forward(target_theta_, b.next_observations.middleCols(b0 * N, n * N), w.target);
+          const JointActionBatch<Scalar> next{b.next_states.middleCols(b0, n),
+                                              b.next_observations.middleCols(b0 * N, n * N),
+                                              joint_view(w.target.y), 1};
+          const Vector& q_next = critic_.q(target_critic_theta_, next, w.critic);
+          w.y = b.rewards.segment(b0, n).array() +
+                gamma * (Scalar(1) - b.terminated.segment(b0, n).template cast<Scalar>().array()) * q_next.array();
+          const JointActionBatch<Scalar> now{b.states.middleCols(b0, n), b.observations.middleCols(b0 * N, n * N),
+                                             Eigen::Map<const Matrix>(b.continuous_actions.data() + b0 * N * A, N * A, n),
+                                             1};
+          const Vector& q = critic_.q(critic_theta_, now, w.critic);
+          w.dq = scale * (q - w.y);
+          w.stats = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
+          critic_.backward(critic_theta_, w.critic, w.dq, g, w.dq_da);
+        },
+        critic_theta_, critic_adam_, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
+    OffPolicyCriticStats s;
+    for (const Chunk& w : chunks_) {
+      s.critic_loss += w.stats[0];
+      s.mean_q += w.stats[1];
+      s.mean_target += w.stats[2];
+    }
+    s.critic_loss /= static_cast<double>(B);
+    s.mean_q /= static_cast<double>(B);
+    s.mean_target /= static_cast<double>(B);
+    s.grad_norm = norm;
+    s.finite = std::isfinite(norm) && std::isfinite(s.critic_loss);
+    ++critic_steps_;
+    return s;
+  }
+
+  /// Actor level `level` (>= 1) against `others`, the level-(k−1) actor parameters (not read at
+  /// level 1, where the others' actions are the buffer's (MADDPG) or the current ones (FACMAC)).
+  /// One clipped Adam step on −(weighted mean of Q) + action_reg · mean(μ²).
+  /// @throws remarl::Error when level < 1 or `others` has the wrong size.
+  OffPolicyActorStats update(const Policies& others, int level) {
+    const ReplayBatch& b = checked_batch("update");
+    REMARL_CHECK(level >= 1, "remarl::OffPolicyLearner::update: level is ", level, ", expected >= 1");
+    REMARL_CHECK(level == 1 || others.size() == theta_.size(), "remarl::OffPolicyLearner::update: the level-",
+                 level - 1, " policies hold ", others.size(), " parameters vs expected ", theta_.size());
+    const Index N = cfg_.num_agents, A = cfg_.action_dim, B = cfg_.batch_size;
+    const bool centralised = level == 1 && cfg_.style == OffPolicyStyle::kFacmac;
+    // FACMAC's loss is a mean over transitions (each transition's Q_tot carries all N actions),
+    // MADDPG's over the N·B per-agent terms.
+    const Scalar weight = cfg_.style == OffPolicyStyle::kFacmac ? Scalar(1) / static_cast<Scalar>(B)
+                                                                : Scalar(1) / static_cast<Scalar>(B * N);
+    const Scalar reg = static_cast<Scalar>(2.0 * cfg_.action_reg / static_cast<double>(B * N * A));
+    const double norm = actor_step_.step(
+        pool(),
+        [&](Index c, Vector& g) {
+          Chunk& w = chunks_[static_cast<std::size_t>(c)];
+          const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
+          const auto obs = b.observations.middleCols(b0 * N, n * N);
+          const auto states = b.states.middleCols(b0, n);
+          actor_forward(theta_, obs, w.own);
+          double q_sum = 0.0;
+          if (centralised) {
+            const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
+            const Vector& q = critic_.q(critic_theta_, joint, w.critic);
+            q_sum = q.sum();
+            w.dq.setConstant(n, -weight);
+            critic_action_gradient(w, w.dq);
+            w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
+          } else {
+            if (level == 1) {
+              w.djc->evaluate(critic_theta_, states, obs, w.own.y,
+                              b.continuous_actions.middleCols(b0 * N, n * N));
+            } else {
+              actor_forward(others, obs, w.prev);
+              w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
+            }
+            q_sum = w.djc->q().sum();
+            w.da = -weight * w.djc->action_gradient();
+          }
+          w.da += reg * w.own.y;
+          w.stats = {-static_cast<double>(weight) * q_sum, q_sum, w.own.y.squaredNorm()};
+          actor_backward(theta_, w.own, w.da, g);
+        },
+        theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
+    OffPolicyActorStats s;
+    double q_sum = 0.0, mu_sq = 0.0;
+    for (const Chunk& w : chunks_) {
+      s.actor_loss += w.stats[0];
+      q_sum += w.stats[1];
+      mu_sq += w.stats[2];
+    }
+    s.actor_loss += cfg_.action_reg * mu_sq / static_cast<double>(B * N * A);
+    s.mean_q = q_sum / static_cast<double>(centralised ? B : B * N);
+    s.grad_norm = norm;
+    s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
+    ++actor_steps_;
+    return s;
+  }
+
+  /// After the last level: Polyak averaging of the target actor and critic, θ' ← (1 − τ)θ' + τθ.
+  void end_update() {
+    const Scalar tau = static_cast<Scalar>(cfg_.tau);
+    target_theta_ = (Scalar(1) - tau) * target_theta_ + tau * theta_;
+    target_critic_theta_ = (Scalar(1) - tau) * target_critic_theta_ + tau * critic_theta_;
+    ++iterations_;
+  }
+
+  // ---- acting (train/off_policy_runner.hpp) -------------------------------------------------
+  /// Noise-free actions μ(o) (action_dim × columns, in [-1, 1]): test episodes and evaluation.
+  void act_greedy(const Matrix& obs, Matrix& actions) { actions = actor_.forward(theta_, obs); }
+  /// Exploration: μ(o) + N(0, noise²) per entry, clamped to [-1, 1] (FACMAC's cqmix controller).
+  void act(const Matrix& obs, Rng& rng, Matrix& actions) {
+    actions = actor_.forward(theta_, obs);
+    const double sigma = cfg_.noise;
+    for (Index c = 0; c < actions.cols(); ++c)
+      for (Index r = 0; r < actions.rows(); ++r)
+        actions(r, c) = std::clamp(actions(r, c) + static_cast<Scalar>(sigma * rng.normal()), Scalar(-1), Scalar(1));
+  }
+  /// Uniform random actions in [-1, 1] (the first start_steps env steps); `columns` agent columns.
+  void act_uniform(Index columns, Rng& rng, Matrix& actions) const {
+    actions.resize(cfg_.action_dim, columns);
+    for (Index c = 0; c < columns; ++c)
+      for (Index r = 0; r < cfg_.action_dim; ++r) actions(r, c) = static_cast<Scalar>(rng.uniform(-1.0, 1.0));
+  }
+
+  // ---- cost ------------------------------------------------------------------------------------
+  /// Dense-layer FLOPs of one iteration with `levels` actor levels (nn/flops.hpp's rule): the
+  /// critic step (target actor forward, target critic forward, critic forward + backward), each
+  /// level's actor forward + backward and critic action-gradient pass (N·B joint samples, or B for
+  /// FACMAC's level 1), and the level-(k−1) actor forward of levels k >= 2.
+  [[nodiscard]] double iteration_flops(int levels) const {
+    const double B = static_cast<double>(cfg_.batch_size), N = static_cast<double>(cfg_.num_agents);
+    const Net& net = actor_.network();
+    const double actor_fwd = detail::forward_flops(net) * B * N;
+    const double actor_train = detail::forward_backward_flops(net) * B * N;
+    double total = actor_fwd + critic_.forward_flops() * B + critic_.train_flops() * B;
+    for (int k = 1; k <= levels; ++k) {
+      const bool centralised = k == 1 && cfg_.style == OffPolicyStyle::kFacmac;
+      total += actor_train + critic_.action_gradient_flops() * (centralised ? B : B * N);
+      if (k >= 2) total += actor_fwd;
+    }
+    return total;
+  }
+
+  // ---- checkpoints ---------------------------------------------------------------------------
+  /// Writes everything an iteration depends on under `prefix`: actor and critic with their Adam
+  /// states, both targets, the counters. `Writer` as PpoLearner::save's (use save_learner).
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix) const {
+    const std::string p(prefix);
+    nn::put_adam_network(w, p + "actor", theta_, adam_.state());
+    nn::put_adam_network(w, p + "critic", critic_theta_, critic_adam_.state());
+    w.put(p + "target_actor", target_theta_);
+    w.put(p + "target_critic", target_critic_theta_);
+    w.put(p + "iterations", iterations_);
+    w.put(p + "actor_steps", actor_steps_);
+    w.put(p + "critic_steps", critic_steps_);
+  }
+
+  /// Reads what `save` wrote (every key and shape is checked before the learner changes).
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    const std::string p(prefix);
+    State st = state();
+    nn::get_adam_network(r, p + "actor", st.actor, st.adam);
+    Vector critic = critic_theta_, target = target_theta_, target_critic = target_critic_theta_;
+    nn::Adam::State cs = critic_adam_.state();
+    nn::get_adam_network(r, p + "critic", critic, cs);
+    r.get(p + "target_actor", target, target.size(), 1);
+    r.get(p + "target_critic", target_critic, target_critic.size(), 1);
+    const auto iterations = r.template get<std::int64_t>(p + "iterations");
+    st.actor_steps = r.template get<std::int64_t>(p + "actor_steps");
+    const auto critic_steps = r.template get<std::int64_t>(p + "critic_steps");
+    restore(st);
+    critic_theta_ = critic;
+    critic_adam_.restore(cs);
+    target_theta_ = target;
+    target_critic_theta_ = target_critic;
+    iterations_ = iterations;
+    critic_steps_ = critic_steps;
+  }
+
+ private:
+  /// One actor pass over agent columns: inputs, a cache per network, outputs A × columns.
+  struct ActorPass {
+    Matrix x;
+    std::vector<typename Net::Cache> caches;
+    Matrix y;
+    Matrix dy;  ///< one network's output gradient (per-agent actors)
+  };
+  /// Per-chunk workspaces (chunk c handles transitions chunk_begin(c) … chunk_end(c) − 1).
+  struct Chunk {
+    ActorPass own, prev, target;
+    typename Critic::Workspace critic;
+    std::optional<DeterministicJointCritic<Critic>> djc;
+    Vector y, dq, scratch;
+    Matrix dq_da, da;
+    std::array<double, 3> stats{};
+  };
+
+  static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
+    return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = 0,
+            .action_dim = c.action_dim, .shared = c.shared_actor, .agent_id = c.agent_id, .log_std = false};
+  }
+  static Index actor_input(const OffPolicyConfig& c) {
+    return c.obs_dim + (c.shared_actor && c.agent_id ? c.num_agents : 0);
+  }
+  static nn::AdamConfig adam_config(double lr, double eps) {
+    return {.lr = lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};
+  }
+  [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
+  [[nodiscard]] Index chunk_begin(int c) const noexcept { return cfg_.batch_size * c / cfg_.gradient_chunks; }
+  [[nodiscard]] Index chunk_end(int c) const noexcept { return cfg_.batch_size * (c + 1) / cfg_.gradient_chunks; }
+
+  const ReplayBatch& checked_batch(const char* where) const {
+    REMARL_CHECK(batch_ != nullptr, "remarl::OffPolicyLearner::", where,
+                 ": no batch; call set_batch(batch) with a ReplayBatch sampled from the replay buffer first");
+    return *batch_;
+  }
+
+  /// An action_dim × n·N agent-column matrix read as the N·action_dim × n joint actions.
+  [[nodiscard]] Eigen::Map<const Matrix> joint_view(const Matrix& agent_columns) const {
+    return {agent_columns.data(), cfg_.num_agents * cfg_.action_dim, agent_columns.cols() / cfg_.num_agents};
+  }
+
+  /// y = μ_θ(o) for agent columns `obs` (obs_dim × n·N), kept in `p` for a backward.
+  template <class Obs>
+  void actor_forward(const Vector& theta, const Obs& obs, ActorPass& p) const {
+    const Net& net = actor_.network();
+    const Index N = cfg_.num_agents, cols = obs.cols();
+    if (actor_.shared()) {
+      if (!actor_.one_hot()) {
+        p.y = net.forward(actor_.parameters(theta, 0), obs, p.caches[0]);
+        return;
+      }
+      p.x.resize(actor_.input_dim(), cols);
+      for (Index c = 0; c < cols; ++c) actor_.write_input(p.x.col(c), obs.col(c), c % N);
+      p.y = net.forward(actor_.parameters(theta, 0), p.x, p.caches[0]);
+      return;
+    }
+    const Index n = cols / N;
+    p.x.resize(actor_.input_dim(), n);
+    p.y.resize(cfg_.action_dim, cols);
+    for (Index k = 0; k < N; ++k) {
+      for (Index t = 0; t < n; ++t) p.x.col(t) = obs.col(t * N + k);
+      const Matrix& y = net.forward(actor_.parameters(theta, k), p.x, p.caches[static_cast<std::size_t>(k)]);
+      for (Index t = 0; t < n; ++t) p.y.col(t * N + k) = y.col(t);
+    }
+  }
+
+  /// g += ∂/∂θ of Σ dy ⊙ μ_θ(o) through the last actor_forward on `p`.
+  void actor_backward(const Vector& theta, ActorPass& p, const Matrix& dy, Vector& g) const {
+    const Net& net = actor_.network();
+    if (actor_.shared()) {
+      net.backward(actor_.parameters(theta, 0), p.caches[0], dy, actor_.parameters(g, 0), nullptr);
+      return;
+    }
+    const Index N = cfg_.num_agents, n = dy.cols() / N;
+    p.dy.resize(cfg_.action_dim, n);
+    for (Index k = 0; k < N; ++k) {
+      for (Index t = 0; t < n; ++t) p.dy.col(t) = dy.col(t * N + k);
+      net.backward(actor_.parameters(theta, k), p.caches[static_cast<std::size_t>(k)], p.dy, actor_.parameters(g, k),
+                   nullptr);
+    }
+  }
+
+  /// w.dq_da = ∂(Σ dq ⊙ Q)/∂(joint actions) through the last critic forward on w.critic.
+  void critic_action_gradient(Chunk& w, const Vector& dq) const {
+    if constexpr (requires { critic_.backward_actions(critic_theta_, w.critic, dq, w.dq_da); }) {
+      critic_.backward_actions(critic_theta_, w.critic, dq, w.dq_da);
+    } else {
+      w.scratch.setZero(critic_.num_parameters());
+      critic_.backward(critic_theta_, w.critic, dq, w.scratch, w.dq_da);
+    }
+  }
+
+  OffPolicyConfig cfg_;
+  Actor actor_;
+  Critic critic_;
+  ThreadPool pool_;
+  Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
+  nn::Adam adam_, critic_adam_;
+  ChunkedGradient actor_step_, critic_step_;
+  std::vector<Chunk> chunks_;
+  const ReplayBatch* batch_ = nullptr;
+  std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_OFF_POLICY_LEARNER_HPP

@@ -1,0 +1,74 @@
+// remarl/objectives/vdn_state_mixer.hpp — VDN-S: Σ_j Q_j + V(s), FACMAC's `vdn-s` mixer, a Mixer.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_OBJECTIVES_VDN_STATE_MIXER_HPP
+#define REMARL_OBJECTIVES_VDN_STATE_MIXER_HPP
+
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/mixer.hpp"
+
+namespace remarl {
+
+/// VDN with a state value (FACMAC's `VDNState`, specs/offpolicy.md "Other mixers"):
+/// Q_tot = Σ_j Q_j + V(s), V = Linear(S, E) → ReLU → Linear(E, 1). ∂Q_tot/∂Q_j = 1, so it is
+/// monotonic like VDN; θ_F is V's parameters. Models Mixer.
+/// @tparam T float for training, double for gradient checks.
+template <class T = Scalar>
+class VdnStateMixer {
+ public:
+  using Scalar = T;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using Network = nn::BasicMlp<T>;
+  struct Workspace {
+    typename Network::Cache v;  ///< V(s)'s forward pass
+    Vector q_tot;               ///< J: the last forward's Q_tot
+    Matrix dv;                  ///< 1 × J seed of V's backward
+    Index num_agents = -1;
+  };
+
+  /// @param embed E, V's hidden width (FACMAC's mixing_embed_dim: 64 on MAMuJoCo).
+  VdnStateMixer(Index num_agents, Index state_dim, Index embed = 64) : n_(num_agents), v_({state_dim, embed, 1}) {
+    REMARL_CHECK(num_agents >= 1, "remarl::VdnStateMixer: num_agents is ", num_agents, ", expected >= 1");
+  }
+
+  [[nodiscard]] Index num_parameters() const noexcept { return v_.num_parameters(); }
+  [[nodiscard]] Index num_agents() const noexcept { return n_; }
+
+  /// PyTorch's default Linear init for V.
+  void init(Eigen::Ref<Vector> theta, Rng& rng) const { v_.init_uniform(theta, rng); }
+
+  /// @param states state_dim × J; @param q N × J utilities.
+  const Vector& forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& states,
+                        const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
+    check_shape(q, n_, states.cols(), "remarl::VdnStateMixer::forward", "utilities q", "num_agents x J (J = states.cols())");
+    const Matrix& v = v_.forward(theta, states, ws.v);
+    ws.q_tot.noalias() = (q.colwise().sum() + v).transpose();
+    ws.num_agents = q.rows();
+    return ws.q_tot;
+  }
+
+  /// dθ += V's gradient; dq(j, c) = dq_tot(c).
+  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
+                Eigen::Ref<Vector> dtheta, Matrix& dq) const {
+    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnStateMixer::backward: dq_tot has ",
+                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
+                 " (the columns of the last forward); call forward first");
+    ws.dv = dq_tot.transpose();
+    v_.backward(theta, ws.v, ws.dv, dtheta);
+    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
+    dq.rowwise() = dq_tot.transpose();
+  }
+
+ private:
+  Index n_;
+  Network v_;
+};
+
+static_assert(Mixer<VdnStateMixer<float>> && Mixer<VdnStateMixer<double>>);
+
+}  // namespace remarl
+
+#endif  // REMARL_OBJECTIVES_VDN_STATE_MIXER_HPP

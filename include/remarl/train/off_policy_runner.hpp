@@ -1,0 +1,197 @@
+// remarl/train/off_policy_runner.hpp — steps a batched env into a replay buffer and trains an off-policy learner.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_TRAIN_OFF_POLICY_RUNNER_HPP
+#define REMARL_TRAIN_OFF_POLICY_RUNNER_HPP
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "remarl/buffers/replay_buffer.hpp"
+#include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
+
+namespace remarl {
+
+/// What one `OffPolicyRunner::run` did: the training episodes that ended and the mean of the
+/// learner's statistics over its iterations (NaN when no iteration ran yet).
+struct OffPolicyRunStats {
+  EpisodeStats episodes;
+  std::int64_t iterations = 0;  ///< training iterations (critic step + K actor levels + Polyak)
+  double critic_loss = std::numeric_limits<double>::quiet_NaN();
+  double mean_q = std::numeric_limits<double>::quiet_NaN();       ///< mean Q(s, a) of the buffer's actions
+  double actor_loss = std::numeric_limits<double>::quiet_NaN();   ///< the last level's actor loss
+  bool finite = true;  ///< every iteration's losses and gradient norms were finite
+  /// Mean over the iterations of each level's step ||θ^(k) − θ^(k−1)|| (Recursion's report).
+  std::vector<double> level_steps;
+};
+
+/// The off-policy loop of FACMAC's `runner_scope: transition` (specs/offpolicy.md): every env
+/// step writes one transition per copy into the replay buffer, then, once the buffer holds more
+/// than `learning_starts` transitions, `train_ratio` training iterations run per transition
+/// collected (1: FACMAC's one update per env step). Actions: uniform in [-1, 1] for the first
+/// `start_steps` env steps, then μ(o) + N(0, σ²) clamped (the learner's `act`).
+///
+/// Works with any Recursion over an off-policy learner that has `act`, `act_uniform`,
+/// `set_batch`, `replay_spec` and `config()` (OffPolicyLearner), through `algo.learner()`.
+/// A finished copy's transition stores its final observation and state as the next ones
+/// (terminated and truncated kept apart, so a time limit bootstraps and a fall does not).
+/// Randomness: one stream for exploration, one for sampling batches, both saved by `save`.
+/// @tparam Env a ContinuousMultiAgentEnv (MultiAgentMujoco)
+template <ContinuousMultiAgentEnv Env>
+class OffPolicyRunner {
+ public:
+  /// Resets `env` with `seed`; allocates the buffer (capacity from the learner's config) and
+  /// the batch once.
+  template <class Learner>
+  OffPolicyRunner(Env& env, const Learner& learner, std::uint64_t seed)
+      : env_(env),
+        buffer_(learner.replay_spec(env.num_envs())),
+        batch_(buffer_.spec(), learner.config().batch_size),
+        explore_(Rng::stream(seed, 0xE4B1)),
+        sampler_(Rng::stream(seed, 0x5A3B)) {
+    REMARL_CHECK(env.num_agents() == learner.config().num_agents && env.obs_dim() == learner.config().obs_dim &&
+                     env.state_dim() == learner.config().state_dim && env.action_dim() == learner.config().action_dim,
+                 "remarl::OffPolicyRunner: the env has ", env.num_agents(), " agents, obs_dim ", env.obs_dim(),
+                 ", state_dim ", env.state_dim(), ", action_dim ", env.action_dim(), " vs the learner's ",
+                 learner.config().num_agents, ", ", learner.config().obs_dim, ", ", learner.config().state_dim, ", ",
+                 learner.config().action_dim);
+    const Index cols = env.num_envs() * env.num_agents();
+    obs_.setZero(env.obs_dim(), cols);
+    next_obs_.setZero(env.obs_dim(), cols);
+    state_.setZero(env.state_dim(), env.num_envs());
+    next_state_.setZero(env.state_dim(), env.num_envs());
+    actions_.setZero(env.action_dim(), cols);
+    team_rewards_.setZero(env.num_envs());
+    reseed(seed);
+  }
+
+  /// Restarts every env copy from `seed` and forgets in-flight episodes (TrainingSession's
+  /// resume contract). The buffer, the counters and the RNG streams are kept.
+  void reseed(std::uint64_t seed) {
+    env_.reset(seed);
+    tracker_.reset(env_.num_envs());
+  }
+
+  [[nodiscard]] const ReplayBuffer& buffer() const noexcept { return buffer_; }
+  /// Env steps (transitions) collected so far, over every copy.
+  [[nodiscard]] std::int64_t env_steps() const noexcept { return env_steps_; }
+
+  /// Collects `steps` batched env steps (steps · num_envs transitions), training as it goes.
+  /// @param train_ratio iterations per transition collected (1 = one per env step)
+  template <class Algo>
+  OffPolicyRunStats run(Algo& algo, std::int64_t steps, double train_ratio = 1.0) {
+    REMARL_CHECK(steps >= 1, "remarl::OffPolicyRunner::run: steps is ", steps, ", expected >= 1");
+    REMARL_CHECK(std::isfinite(train_ratio) && train_ratio > 0, "remarl::OffPolicyRunner::run: train_ratio is ",
+                 train_ratio, ", expected > 0");
+    auto& learner = algo.learner();
+    const auto& cfg = learner.config();
+    const Index E = env_.num_envs(), N = env_.num_agents(), cols = E * N;
+    OffPolicyRunStats out;
+    double critic = 0, q = 0, actor = 0;
+    tracker_.begin();
+    for (std::int64_t t = 0; t < steps; ++t) {
+      obs_ = env_.observations();
+      state_ = env_.state();
+      if (env_steps_ < cfg.start_steps) {
+        learner.act_uniform(cols, explore_, actions_);
+      } else {
+        learner.act(obs_, explore_, actions_);
+      }
+      env_.step(actions_);
+      tracker_.add(env_);
+      const Flags& term = env_.terminated();
+      const Flags& trunc = env_.truncated();
+      next_obs_ = env_.observations();
+      next_state_ = env_.state();
+      for (Index e = 0; e < E; ++e) {
+        team_rewards_(e) = env_.rewards()(0, e);
+        if (term(e) || trunc(e)) {  // the copy auto-reset: its next observation is the final one
+          next_obs_.middleCols(e * N, N) = env_.final_observations().middleCols(e * N, N);
+          next_state_.col(e) = env_.final_state().col(e);
+        }
+      }
+      buffer_.add(obs_, state_, actions_, team_rewards_, term, trunc, next_obs_, next_state_);
+      env_steps_ += E;
+      if (buffer_.size() <= cfg.learning_starts) continue;
+      credit_ += train_ratio * static_cast<double>(E);
+      while (credit_ >= 1.0) {
+        credit_ -= 1.0;
+        buffer_.sample(sampler_, batch_);
+        learner.set_batch(batch_);
+        const auto& report = algo.update();
+        const auto& c = report.begin_stats;
+        const auto& a = report.stats.back();
+        critic += c.critic_loss;
+        q += c.mean_q;
+        actor += a.actor_loss;
+        if (out.level_steps.size() != report.step_sizes.size()) out.level_steps.assign(report.step_sizes.size(), 0.0);
+        for (std::size_t k = 0; k < report.step_sizes.size(); ++k) out.level_steps[k] += report.step_sizes[k];
+        out.finite = out.finite && c.finite && a.finite;
+        ++out.iterations;
+      }
+    }
+    out.episodes = tracker_.stats(steps * E);
+    if (out.iterations > 0) {
+      const double n = static_cast<double>(out.iterations);
+      out.critic_loss = critic / n;
+      out.mean_q = q / n;
+      out.actor_loss = actor / n;
+      for (double& v : out.level_steps) v /= n;
+    }
+    return out;
+  }
+
+  /// Writes the counters and RNG streams under `prefix`, and the buffer's contents when
+  /// `with_buffer` (a resume is then bit-exact; without it the resumed run refills an empty
+  /// buffer, docs/training.md#off-policy). `Writer` as CheckpointWriter.
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix, bool with_buffer) const {
+    const std::string p(prefix);
+    w.put(p + "env_steps", env_steps_);
+    w.put(p + "credit", credit_);
+    w.put(p + "explore_rng", explore_);
+    w.put(p + "sample_rng", sampler_);
+    w.put(p + "with_buffer", static_cast<std::int64_t>(with_buffer ? 1 : 0));
+    if (with_buffer) buffer_.save(w, p + "buffer/");
+  }
+
+  /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty.
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    const std::string p(prefix);
+    const auto env_steps = r.template get<std::int64_t>(p + "env_steps");
+    const auto credit = r.template get<double>(p + "credit");
+    const Rng explore = r.get_rng(p + "explore_rng"), sampler = r.get_rng(p + "sample_rng");
+    if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
+      buffer_.load(r, p + "buffer/");
+    } else {
+      buffer_.clear();
+    }
+    env_steps_ = env_steps;
+    credit_ = credit;
+    explore_ = explore;
+    sampler_ = sampler;
+  }
+
+ private:
+  Env& env_;
+  ReplayBuffer buffer_;
+  ReplayBatch batch_;
+  Rng explore_, sampler_;
+  detail::EpisodeTracker tracker_;
+  Matrix obs_, next_obs_, state_, next_state_, actions_;
+  Vector team_rewards_;
+  std::int64_t env_steps_ = 0;
+  double credit_ = 0.0;  ///< training iterations owed (fractional train_ratio)
+};
+
+}  // namespace remarl
+
+#endif  // REMARL_TRAIN_OFF_POLICY_RUNNER_HPP

@@ -1,0 +1,412 @@
+// Tests of remarl/algorithms/off_policy_learner.hpp (FACMAC, MADDPG and their Re- variants):
+// the critic's TD gradient and every actor level's gradient against central finite differences
+// in double of losses written here from the definitions (FACMAC's and MADDPG's code, paper
+// eq. 11-12), Polyak averaging by hand, K = 1 bit-identity, level snapshots, save/load, errors.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "gradient_check.hpp"
+#include "remarl/algorithms/facmac.hpp"
+#include "remarl/algorithms/maddpg.hpp"
+#include "remarl/buffers/replay_buffer.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/train/checkpoint.hpp"
+
+using remarl::Index;
+using remarl::Matrix;
+using remarl::OffPolicyConfig;
+using remarl::OffPolicyStyle;
+using remarl::ReplayBatch;
+using remarl::ReplaySpec;
+using remarl::Rng;
+using remarl::Vector;
+using remarl::nn::Activation;
+using remarl::nn::MlpD;
+using MatD = Eigen::MatrixXd;
+using VecD = Eigen::VectorXd;
+
+namespace {
+
+constexpr Index kOplN = 2, kOplO = 3, kOplS = 4, kOplA = 2, kOplB = 6;
+constexpr Index kOplEmbed = 3, kOplHyper = 4;
+
+OffPolicyConfig opl_config(OffPolicyStyle style, bool shared = true) {
+  OffPolicyConfig c;
+  c.num_agents = kOplN;
+  c.obs_dim = kOplO;
+  c.state_dim = kOplS;
+  c.action_dim = kOplA;
+  c.actor_hidden = {6, 5};
+  c.critic_hidden = {7, 5};
+  c.shared_actor = shared;
+  c.style = style;
+  c.batch_size = kOplB;
+  c.max_grad_norm = 1e9;  // the gradients compared are the unclipped ones
+  c.action_reg = 0.05;    // large enough for its term to matter in the comparison
+  c.gamma = 0.9;
+  c.tau = 0.25;
+  c.seed = 7;
+  return c;
+}
+
+/// A batch of random transitions (half of them terminated), from the batch's own layout.
+ReplayBatch opl_batch(std::uint64_t seed) {
+  const ReplaySpec spec{.capacity = 100, .num_envs = 1, .num_agents = kOplN, .obs_dim = kOplO, .state_dim = kOplS,
+                        .n_actions = 0, .action_dim = kOplA};
+  ReplayBatch b(spec, kOplB);
+  Rng rng(seed);
+  auto fill = [&](Matrix& m, double lo, double hi) {
+    for (Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.uniform(lo, hi));
+  };
+  fill(b.observations, -1, 1);
+  fill(b.next_observations, -1, 1);
+  fill(b.states, -1, 1);
+  fill(b.next_states, -1, 1);
+  fill(b.continuous_actions, -1, 1);
+  for (Index t = 0; t < kOplB; ++t) {
+    b.rewards(t) = static_cast<float>(rng.uniform(-2, 2));
+    b.terminated(t) = t % 2 == 0 ? 1 : 0;
+  }
+  return b;
+}
+
+/// The learner's networks in double: the tanh actor and the critic, built from the config here.
+struct OplReference {
+  const OffPolicyConfig& cfg;
+  MlpD actor;
+  remarl::FactoredQCritic<remarl::QmixMixer<double>> facmac;
+  remarl::CentralQCritic<double> maddpg;
+  explicit OplReference(const OffPolicyConfig& c)
+      : cfg(c),
+        actor(remarl::nn::layer_sizes(c.obs_dim, c.actor_hidden, c.action_dim), Activation::kRelu, Activation::kTanh),
+        facmac(MlpD(remarl::nn::layer_sizes(c.obs_dim + c.action_dim, c.critic_hidden, 1)),
+               remarl::QmixMixer<double>(c.num_agents, c.state_dim, kOplEmbed, kOplHyper), c.num_agents, c.obs_dim,
+               c.state_dim, c.action_dim),
+        maddpg(MlpD(remarl::nn::layer_sizes(c.state_dim + c.num_agents * c.action_dim, c.critic_hidden, 1)),
+               c.num_agents, c.state_dim, c.action_dim) {}
+
+  /// μ_θ(o) for agent columns b·N + i: one shared network, or network i at θ.segment(i·P, P).
+  MatD act(const VecD& theta, const MatD& obs) const {
+    MlpD::Cache cache;
+    if (cfg.shared_actor) return actor.forward(theta, obs, cache);
+    const Index P = actor.num_parameters(), N = cfg.num_agents;
+    MatD y(cfg.action_dim, obs.cols());
+    for (Index c = 0; c < obs.cols(); ++c)
+      y.col(c) = actor.forward(theta.segment((c % N) * P, P), obs.col(c), cache).col(0);
+    return y;
+  }
+
+  /// Q of B joint samples (column b: [a_1; …; a_N] of transition b) or of N·B (replicas N).
+  VecD q(const VecD& theta, const MatD& states, const MatD& obs, const MatD& joint, Index replicas) const {
+    const remarl::JointActionBatch<double> batch{states, obs, joint, replicas};
+    if (cfg.style == OffPolicyStyle::kFacmac) {
+      typename decltype(facmac)::Workspace ws;
+      return facmac.q(theta, batch, ws);
+    }
+    typename decltype(maddpg)::Workspace ws;
+    return maddpg.q(theta, batch, ws);
+  }
+};
+
+MatD opl_d(const Matrix& m) { return m.cast<double>(); }
+VecD opl_d(const Vector& v) { return v.cast<double>(); }
+
+/// The TD loss of the critic at θ_Q, from FACMAC's learner: y = r + γ(1 − term) Q'(s', μ'(o')).
+double opl_critic_loss(const OplReference& ref, const ReplayBatch& b, const VecD& theta_q, const VecD& target_actor,
+                       const VecD& target_critic) {
+  const Index N = kOplN, A = kOplA, B = kOplB;
+  const MatD next_actions = ref.act(target_actor, opl_d(b.next_observations));
+  const MatD next_joint = Eigen::Map<const MatD>(next_actions.data(), N * A, B);
+  const VecD q_next = ref.q(target_critic, opl_d(b.next_states), opl_d(b.next_observations), next_joint, 1);
+  const MatD joint = Eigen::Map<const MatD>(opl_d(b.continuous_actions).data(), N * A, B);
+  const VecD q = ref.q(theta_q, opl_d(b.states), opl_d(b.observations), joint, 1);
+  double loss = 0;
+  for (Index t = 0; t < B; ++t) {
+    const double y = b.rewards(t) + ref.cfg.gamma * (1.0 - b.terminated(t)) * q_next(t);
+    loss += (q(t) - y) * (q(t) - y);
+  }
+  return loss / static_cast<double>(B);
+}
+
+/// The actor loss at θ_μ of level 1 (`prev` null) or of a level whose others play `prev`:
+/// FACMAC level 1: −mean_b Q_tot(s, μ(o)); otherwise −w Σ_{b,i} Q(s, a_i = μ_i(o_i), a_-i) with
+/// a_-i from the buffer (MADDPG level 1) or μ_prev(o) (level >= 2), w = 1/B (FACMAC) or 1/(N·B);
+/// plus action_reg · mean(μ²).
+double opl_actor_loss(const OplReference& ref, const ReplayBatch& b, const VecD& theta, const VecD& theta_q,
+                      const VecD* prev) {
+  const Index N = kOplN, A = kOplA, B = kOplB;
+  const MatD obs = opl_d(b.observations), states = opl_d(b.states);
+  const MatD mu = ref.act(theta, obs);
+  const double reg = ref.cfg.action_reg * mu.squaredNorm() / static_cast<double>(mu.size());
+  const bool facmac = ref.cfg.style == OffPolicyStyle::kFacmac;
+  if (facmac && prev == nullptr) {
+    const VecD q = ref.q(theta_q, states, obs, Eigen::Map<const MatD>(mu.data(), N * A, B), 1);
+    return -q.mean() + reg;
+  }
+  const MatD others = prev == nullptr ? opl_d(b.continuous_actions) : ref.act(*prev, obs);
+  MatD joint(N * A, B * N);  // column b·N + i: transition b with agent i's own action
+  for (Index t = 0; t < B; ++t)
+    for (Index i = 0; i < N; ++i)
+      for (Index j = 0; j < N; ++j) joint.col(t * N + i).segment(j * A, A) = (j == i ? mu : others).col(t * N + j);
+  const VecD q = ref.q(theta_q, states, obs, joint, N);
+  const double w = facmac ? 1.0 / B : 1.0 / (B * N);
+  return -w * q.sum() + reg;
+}
+
+template <class Learner>
+void opl_check_gradients(Learner& learner, const OffPolicyConfig& cfg) {
+  const ReplayBatch b = opl_batch(11);
+  learner.set_batch(b);
+  const OplReference ref(cfg);
+  const VecD target_actor = opl_d(learner.target_actor_parameters());
+  const VecD target_critic = opl_d(learner.target_critic_parameters());
+  const VecD critic0 = opl_d(learner.critic_parameters());
+
+  // Critic: the TD gradient before the Adam step.
+  const auto cs = learner.begin_update();
+  const VecD fd_critic = remarl_test::numerical_gradient(
+      [&](const VecD& th) { return opl_critic_loss(ref, b, th, target_actor, target_critic); }, critic0, 1e-6);
+  CHECK(remarl_test::relative_error(learner.critic_gradient(), fd_critic) < 2e-3);
+  CHECK(cs.critic_loss == Approx(opl_critic_loss(ref, b, critic0, target_actor, target_critic)).epsilon(1e-4));
+  CHECK(cs.finite);
+
+  // Level 1 at the updated critic, from θ_μ.
+  const VecD theta_q = opl_d(learner.critic_parameters());
+  const auto s0 = learner.state();
+  const VecD theta0 = opl_d(learner.actor_parameters());
+  const auto a1 = learner.update(learner.policies(), 1);
+  const VecD fd1 = remarl_test::numerical_gradient(
+      [&](const VecD& th) { return opl_actor_loss(ref, b, th, theta_q, nullptr); }, theta0, 1e-6);
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), fd1) < 2e-3);
+  CHECK(a1.actor_loss == Approx(opl_actor_loss(ref, b, theta0, theta_q, nullptr)).epsilon(1e-4));
+
+  // Level 2: restart from θ_μ, the others play the level-1 actor θ^(1).
+  const Vector theta1 = learner.policies();
+  learner.restore(s0);
+  CHECK(learner.actor_parameters() == s0.actor);
+  const VecD prev = opl_d(theta1);
+  learner.update(theta1, 2);
+  const VecD fd2 = remarl_test::numerical_gradient(
+      [&](const VecD& th) { return opl_actor_loss(ref, b, th, theta_q, &prev); }, theta0, 1e-6);
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), fd2) < 2e-3);
+  // MADDPG's level 2 responds to other actions than the buffer's, so its gradient differs.
+  // (FACMAC's level 1 already uses the current actions, and θ^(1) is one small Adam step away;
+  // with QMIX the others reach ∂Q_tot/∂q_i only through the mixer's ELU, see the VDN test.)
+  if (cfg.style == OffPolicyStyle::kMaddpg) CHECK(remarl_test::relative_error(fd1, fd2) > 1e-3);
+}
+
+}  // namespace
+
+TEST_CASE("FACMAC learner: critic TD gradient and levels 1-2 actor gradients match finite differences",
+          "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  opl_check_gradients(learner, cfg);
+}
+
+TEST_CASE("MADDPG learner (per-agent actors): critic and levels 1-2 actor gradients match finite differences",
+          "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kMaddpg, /*shared=*/false);
+  remarl::MaddpgLearner learner(cfg, remarl::make_maddpg_critic(cfg));
+  REQUIRE(learner.actor().num_networks() == kOplN);
+  opl_check_gradients(learner, cfg);
+}
+
+TEST_CASE("FACMAC's level 1 equals the joint-critic form with every agent's current action as the others'",
+          "[unit][offpolicy]") {
+  // Level 1's centralised pass (B joint samples) and DeterministicJointCritic's per-agent form
+  // with others = the current actions (N·B joint samples) are the same gradient (eq. 12, k = 1).
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  const ReplayBatch b = opl_batch(5);
+  learner.set_batch(b);
+  learner.begin_update();
+  const auto s0 = learner.state();
+  const Vector theta0 = learner.policies();
+  learner.update(theta0, 1);
+  const Vector g1 = learner.actor_gradient();
+  learner.restore(s0);
+  learner.update(theta0, 2);  // level 2 against θ itself: a_-i = μ_θ(o_-i) = the current actions
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), g1) < 1e-5);
+}
+
+TEST_CASE("ReFACMAC with a VDN mixer: every level's actor gradient is level 1's (Q_tot is linear in the utilities)",
+          "[unit][offpolicy]") {
+  // Q_tot = Σ_j U(o_j, a_j), so ∂Q_tot/∂a_i = ∂U(o_i, a_i)/∂a_i whatever the others play: the
+  // recursion cannot change FACMAC's step under VDN (docs/algorithms/refacmac.md).
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<remarl::VdnMixer<float>> learner(cfg, remarl::make_facmac_critic(cfg, remarl::VdnMixer<float>{}));
+  const ReplayBatch b = opl_batch(21);
+  learner.set_batch(b);
+  learner.begin_update();
+  const auto s0 = learner.state();
+  learner.update(learner.policies(), 1);
+  const Vector g1 = learner.actor_gradient();
+  learner.restore(s0);
+  Vector far = learner.policies();
+  far.setConstant(0.3f);  // others far from the current actors
+  learner.update(far, 2);
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), g1) < 1e-5);
+}
+
+TEST_CASE("Off-policy end_update is Polyak averaging with tau, by hand", "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  // Targets start as copies of the online networks.
+  CHECK(learner.target_actor_parameters() == learner.actor_parameters());
+  CHECK(learner.target_critic_parameters() == learner.critic_parameters());
+  learner.actor_parameters().setConstant(2.0f);
+  learner.critic_parameters().setConstant(-4.0f);
+  learner.target_actor_parameters().setConstant(1.0f);
+  learner.target_critic_parameters().setConstant(0.0f);
+  learner.end_update();  // τ = 0.25: 0.75·1 + 0.25·2 = 1.25; 0.75·0 + 0.25·(−4) = −1
+  CHECK((learner.target_actor_parameters().array() == 1.25f).all());
+  CHECK((learner.target_critic_parameters().array() == -1.0f).all());
+  CHECK(learner.iterations() == 1);
+}
+
+TEST_CASE("ReFACMAC<1>, ReFACMAC<Dynamic>(1) and FACMAC run the same iterations bit for bit", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.max_grad_norm = 0.5;
+  remarl::BasicFacmac<> plain(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  remarl::ReFacmac<1> re1(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  remarl::ReFacmac<remarl::Dynamic> dyn(1, cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  // A hand-sequenced iteration of the bare learner: what one level of Recursion must be.
+  remarl::FacmacLearner<> bare(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  static_assert(!remarl::Facmac::kRecursive && !remarl::ReFacmac<1>::kRecursive && remarl::ReFacmac<2>::kRecursive);
+  for (std::uint64_t it = 0; it < 4; ++it) {
+    const ReplayBatch b = opl_batch(100 + it);
+    for (auto* l : {&plain.learner(), &re1.learner(), &dyn.learner(), &bare}) l->set_batch(b);
+    plain.update();
+    re1.update();
+    dyn.update();
+    bare.begin_update();
+    bare.update(bare.policies(), 1);
+    bare.end_update();
+  }
+  for (const auto* l : {&plain.learner(), &re1.learner(), &dyn.learner()}) {
+    CHECK(l->actor_parameters() == bare.actor_parameters());
+    CHECK(l->critic_parameters() == bare.critic_parameters());
+    CHECK(l->target_actor_parameters() == bare.target_actor_parameters());
+    CHECK(l->target_critic_parameters() == bare.target_critic_parameters());
+  }
+}
+
+TEST_CASE("ReMADDPG<2> trains the critic once and recurses the actor from one snapshot", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kMaddpg);
+  cfg.max_grad_norm = 0.5;
+  remarl::ReMaddpg<2> re(cfg);
+  remarl::MaddpgLearner bare(cfg, remarl::make_maddpg_critic(cfg));
+  const ReplayBatch b = opl_batch(3);
+  re.learner().set_batch(b);
+  bare.set_batch(b);
+  const auto& report = re.update();
+  REQUIRE(report.levels == 2);
+  CHECK(report.begin_stats.finite);
+  // The same by hand: critic step, snapshot, level 1, restore, level 2 against θ^(1), Polyak.
+  bare.begin_update();
+  const auto s0 = bare.state();
+  bare.update(bare.policies(), 1);
+  const Vector theta1 = bare.policies();
+  bare.restore(s0);
+  bare.update(theta1, 2);
+  bare.end_update();
+  CHECK(re.learner().actor_parameters() == bare.actor_parameters());
+  CHECK(re.learner().critic_parameters() == bare.critic_parameters());
+  CHECK(re.learner().target_actor_parameters() == bare.target_actor_parameters());
+  // One critic step and one Adam step of the actor (level 2 restarted from the snapshot).
+  CHECK(re.learner().state().adam.step == 1);
+  CHECK(re.learner().state().actor_steps == 1);
+}
+
+TEST_CASE("Off-policy learner results do not depend on the thread count", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.gradient_chunks = 3;
+  OffPolicyConfig cfg2 = cfg;
+  cfg2.num_threads = 2;
+  remarl::ReFacmac<2> a(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  remarl::ReFacmac<2> c(cfg2, remarl::make_facmac_critic(cfg2, kOplEmbed, kOplHyper));
+  for (std::uint64_t it = 0; it < 3; ++it) {
+    const ReplayBatch b = opl_batch(40 + it);
+    a.learner().set_batch(b);
+    c.learner().set_batch(b);
+    a.update();
+    c.update();
+  }
+  CHECK(a.learner().actor_parameters() == c.learner().actor_parameters());
+  CHECK(a.learner().critic_parameters() == c.learner().critic_parameters());
+}
+
+TEST_CASE("Off-policy learner save/load restores every network, Adam state and counter", "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::ReFacmac<2> a(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  const ReplayBatch b0 = opl_batch(1), b1 = opl_batch(2);
+  a.learner().set_batch(b0);
+  a.update();
+  remarl::CheckpointWriter w;
+  remarl::save_learner(w, "learner/", a);
+  OffPolicyConfig other = cfg;
+  other.seed = 99;  // different initial parameters, overwritten by load
+  remarl::ReFacmac<2> c(other, remarl::make_facmac_critic(other, kOplEmbed, kOplHyper));
+  const remarl::CheckpointReader r(w.bytes(), "in-memory checkpoint");
+  remarl::load_learner(r, "learner/", c);
+  CHECK(c.learner().iterations() == 1);
+  a.learner().set_batch(b1);
+  c.learner().set_batch(b1);
+  a.update();
+  c.update();
+  CHECK(a.learner().actor_parameters() == c.learner().actor_parameters());
+  CHECK(a.learner().critic_parameters() == c.learner().critic_parameters());
+  CHECK(a.learner().target_critic_parameters() == c.learner().target_critic_parameters());
+  // A learner of another size refuses the checkpoint, naming the key.
+  OffPolicyConfig wide = cfg;
+  wide.actor_hidden = {9, 5};
+  remarl::ReFacmac<2> z(wide, remarl::make_facmac_critic(wide, kOplEmbed, kOplHyper));
+  CHECK_THROWS_WITH(remarl::load_learner(r, "learner/", z), Catch::Contains("learner/actor"));
+}
+
+TEST_CASE("Off-policy learner errors name what was wrong", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.tau = 0;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("tau is 0"));
+  cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.gradient_chunks = 50;
+  CHECK_THROWS_WITH(cfg.validate(), Catch::Contains("gradient_chunks is 50"));
+  cfg = opl_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  CHECK_THROWS_WITH(learner.begin_update(), Catch::Contains("no batch"));
+  const ReplaySpec spec{.capacity = 10, .num_envs = 1, .num_agents = kOplN, .obs_dim = kOplO, .state_dim = kOplS,
+                        .n_actions = 0, .action_dim = kOplA};
+  const ReplayBatch small(spec, 3);
+  CHECK_THROWS_WITH(learner.set_batch(small), Catch::Contains("batch_size 6"));
+  const ReplayBatch b = opl_batch(1);
+  learner.set_batch(b);
+  CHECK_THROWS_WITH(learner.update(Vector::Zero(3), 2), Catch::Contains("hold 3 parameters"));
+  OffPolicyConfig three = opl_config(OffPolicyStyle::kFacmac);
+  three.num_agents = 3;
+  CHECK_THROWS_WITH(remarl::FacmacLearner<>(three, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper)),
+                    Catch::Contains("critic is for 2 agents"));
+}
+
+TEST_CASE("Off-policy acting: greedy is mu(o), exploration stays in [-1, 1], uniform covers it", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.noise = 0.5;
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  const ReplayBatch b = opl_batch(9);
+  Matrix greedy, noisy, uniform;
+  learner.act_greedy(b.observations, greedy);
+  const OplReference ref(cfg);
+  CHECK(remarl_test::relative_error(greedy, ref.act(opl_d(learner.actor_parameters()), opl_d(b.observations))) < 1e-5);
+  Rng rng(3);
+  learner.act(b.observations, rng, noisy);
+  CHECK(noisy.cwiseAbs().maxCoeff() <= 1.0f);
+  CHECK((noisy - greedy).norm() > 0.1f);
+  learner.act_uniform(1000, rng, uniform);
+  CHECK(uniform.cols() == 1000);
+  CHECK(uniform.maxCoeff() <= 1.0f);
+  CHECK(uniform.minCoeff() >= -1.0f);
+  CHECK(std::abs(uniform.mean()) < 0.05f);
+}
