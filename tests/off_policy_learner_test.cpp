@@ -410,3 +410,72 @@ TEST_CASE("Off-policy acting: greedy is mu(o), exploration stays in [-1, 1], uni
   CHECK(uniform.minCoeff() >= -1.0f);
   CHECK(std::abs(uniform.mean()) < 0.05f);
 }
+
+// ---- The user-written critic of docs/algorithms/refacmac.md (keep the two in sync) ----------
+namespace {
+// A user's critic: Q(s, a) = wᵀ[s; a_1; …; a_N] + b, one JointActionCritic (no remarl network).
+struct LinearQ {
+  using Scalar = float;
+  using Vector = Eigen::VectorXf;
+  using Matrix = Eigen::MatrixXf;
+  struct Workspace { Matrix x; Vector q; };
+  Index n, s, a;  // agents, state size, action size
+  Index num_agents() const { return n; }
+  Index action_dim() const { return a; }
+  Index num_parameters() const { return s + n * a + 1; }
+  void init(Eigen::Ref<Vector> th, remarl::Rng& rng) const {
+    for (Index k = 0; k < th.size(); ++k) th(k) = static_cast<float>(rng.uniform(-0.5, 0.5));
+  }
+  const Vector& q(const Eigen::Ref<const Vector>& th, const remarl::JointActionBatch<float>& b, Workspace& w) const {
+    w.x.resize(s + n * a, b.num_joint());
+    for (Index c = 0; c < b.num_joint(); ++c) w.x.col(c) << b.states.col(c / b.replicas), b.joint_actions.col(c);
+    w.q = (w.x.transpose() * th.head(s + n * a)).array() + th(s + n * a);
+    return w.q;
+  }
+  void backward(const Eigen::Ref<const Vector>& th, Workspace& w, const Eigen::Ref<const Vector>& dq,
+                Eigen::Ref<Vector> dth, Matrix& dq_da) const {
+    dth.head(s + n * a) += w.x * dq;
+    dth(s + n * a) += dq.sum();
+    dq_da = th.segment(s, n * a) * dq.transpose();
+  }
+};
+}  // namespace
+
+TEST_CASE("A user-written linear critic trains in ReMADDPG<2>: its TD gradient worked by hand", "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kMaddpg);
+  static_assert(remarl::JointActionCritic<LinearQ>);
+  remarl::Recursion<2, remarl::OffPolicyLearner<LinearQ>> re_maddpg(remarl::maddpg_config(cfg),
+                                                                    LinearQ{kOplN, kOplS, kOplA});
+  auto& l = re_maddpg.learner();
+  const ReplayBatch b = opl_batch(8);
+  l.set_batch(b);
+  // By hand: x_b = [s_b; a_b], y_b = r_b + γ(1 − term_b)(wᵀ[s'_b; μ'(o'_b)] + c), with the target
+  // actor's actions read from act_greedy at the target parameters (equal to the online ones now).
+  const VecD w = opl_d(l.critic_parameters());
+  Matrix next_mu;
+  l.act_greedy(b.next_observations, next_mu);
+  VecD expected = VecD::Zero(w.size());
+  for (Index t = 0; t < kOplB; ++t) {
+    VecD x(kOplS + kOplN * kOplA), x2(kOplS + kOplN * kOplA);
+    for (Index r = 0; r < kOplS; ++r) {
+      x(r) = b.states(r, t);
+      x2(r) = b.next_states(r, t);
+    }
+    for (Index j = 0; j < kOplN; ++j)
+      for (Index r = 0; r < kOplA; ++r) {
+        x(kOplS + j * kOplA + r) = b.continuous_actions(r, t * kOplN + j);
+        x2(kOplS + j * kOplA + r) = next_mu(r, t * kOplN + j);
+      }
+    const double q = w.head(x.size()).dot(x) + w(x.size());
+    const double y = b.rewards(t) + cfg.gamma * (1.0 - b.terminated(t)) * (w.head(x.size()).dot(x2) + w(x.size()));
+    expected.head(x.size()) += (2.0 / kOplB) * (q - y) * x;
+    expected(x.size()) += (2.0 / kOplB) * (q - y);
+  }
+  const auto& report = re_maddpg.update();
+  CHECK(remarl_test::relative_error(l.critic_gradient(), expected) < 1e-5);
+  // Q is linear in the actions, so ∂Q/∂a_i is the same whatever the others play: levels 1 and 2
+  // take the same step from the same snapshot: θ^(2) = θ^(1), a zero level-2 step.
+  REQUIRE(report.step_sizes.size() == 2);
+  CHECK(report.step_sizes[0] > 0);
+  CHECK(report.step_sizes[1] == 0.0);
+}

@@ -2,9 +2,16 @@
 # registering itself, e.g. ppo_smax_plugin.cpp) is picked up by the glob below.
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# Plug-ins named *_mujoco_plugin.cpp need the optional MuJoCo component.
 file(GLOB _train_plugins CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_plugin.cpp)
+if(NOT REMARL_HAVE_MUJOCO)
+  list(FILTER _train_plugins EXCLUDE REGEX "_mujoco_plugin\\.cpp$")
+endif()
 add_executable(remarl-train main.cpp ${_train_plugins})
 target_link_libraries(remarl-train PRIVATE remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(REMARL_HAVE_MUJOCO)
+  target_link_libraries(remarl-train PRIVATE remarl::mujoco)
+endif()
 # GCC 12 reports false "may be used uninitialized" warnings inside its own AVX-512 intrinsics
 # (avx512fintrin.h) when Eigen kernels of the nn layer are inlined here under -march=native.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -23,6 +30,14 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
             ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_value_norm --value-norm true)
   set_tests_properties(train:kill_resume_binary_value_norm PROPERTIES LABELS unit TIMEOUT 300)
+  # ReFACMAC on multi-agent MuJoCo: learner, targets, runner RNGs and the replay buffer resume.
+  if(REMARL_HAVE_MUJOCO)
+    add_test(NAME train:kill_resume_binary_refacmac
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+              ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_refacmac --checkpoint-buffer true)
+    set_tests_properties(train:kill_resume_binary_refacmac PROPERTIES LABELS unit TIMEOUT 300
+      ENVIRONMENT "KILL_RESUME_ARGS=--algo refacmac --k 2 --env mujoco:HalfCheetah-2x3 --steps 8000 --num-envs 1 --actor-hidden 32,32 --critic-hidden 32,32 --batch-size 32 --start-steps 500 --learning-starts 300 --collect-steps 250 --eval-every 1000 --eval-episodes 2 --checkpoint-every 4;KILL_RESUME_RUN=mujoco-HalfCheetah-2x3/refacmac/seed-0")
+  endif()
 endif()
 
 # `tools/plot.py runs` on synthetic run directories (Debian's python3, which has matplotlib).

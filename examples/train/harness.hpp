@@ -62,6 +62,8 @@ inline bool is_cosmetic(const std::string& key) {
 /// Fills derived defaults and checks cross-setting rules (k range per algorithm, env spec).
 inline void resolve(Settings& s, const Registry& reg) {
   const AlgorithmInfo& a = reg.algorithm(s.get_string("algo"));
+  for (const auto& [key, value] : a.defaults)
+    if (!s.is_set(key)) s.put(key, value);
   std::int64_t k = s.get_int("k");
   if (k == 0) k = a.default_k;
   if (k < a.min_k || k > a.max_k)
@@ -196,8 +198,25 @@ inline std::pair<Settings, std::uint64_t> load_run_settings(const fs::path& d, c
   return {std::move(s), j["seed"].get<std::uint64_t>()};
 }
 
-inline void build_cli(Cli& cli, const Settings& settings) {
+/// The --help footer: every algorithm, its K range and the shared settings it defaults otherwise.
+inline std::string algorithms_footer(const Registry& reg) {
+  std::string f = "Algorithms (--algo):\n";
+  for (const auto& [name, a] : reg.algorithms()) {
+    f += "  " + name + ": " + a.description + " (K " + std::to_string(a.min_k) +
+         (a.max_k > a.min_k ? "-" + std::to_string(a.max_k) : std::string()) + ", default " +
+         std::to_string(a.default_k) + ")";
+    if (!a.defaults.empty()) {
+      f += "; its defaults:";
+      for (const auto& [key, value] : a.defaults) f += " " + flag_name(key) + " " + value_text(value);
+    }
+    f += "\n";
+  }
+  return f;
+}
+
+inline void build_cli(Cli& cli, const Settings& settings, const Registry& reg) {
   auto& app = cli.app;
+  app.footer(algorithms_footer(reg));
   auto& raw = cli.raw;
   auto& options = cli.options;
   app.get_formatter()->column_width(34);
@@ -276,7 +295,7 @@ inline int play(const fs::path& dir, const Registry& reg, Cli& cli) {
 inline std::string help_text(const Registry& reg) {
   Settings settings(reg.all_settings(harness_settings(reg)));
   Cli cli(kAbout);
-  build_cli(cli, settings);
+  build_cli(cli, settings, reg);
   return cli.app.help();
 }
 
@@ -284,7 +303,7 @@ inline std::string help_text(const Registry& reg) {
 inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
   Settings settings(reg.all_settings(harness_settings(reg)));
   Cli cli(kAbout);
-  build_cli(cli, settings);
+  build_cli(cli, settings, reg);
   auto& app = cli.app;
   auto& raw = cli.raw;
   auto& options = cli.options;

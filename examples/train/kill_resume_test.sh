@@ -4,15 +4,22 @@
 # (every column except wall_seconds) and the same final learner state as an uninterrupted run.
 # Usage: kill_resume_test.sh path/to/remarl-train SCRATCH_DIR [EXTRA FLAGS...]
 # (extra flags reach every run, e.g. --value-norm true to cover the ValueNorm statistics).
+# KILL_RESUME_ARGS (the run's flags, replacing the ReMAPPO ones) and KILL_RESUME_RUN (its run
+# directory below --out) select another algorithm, e.g. ReFACMAC on mujoco:HalfCheetah-2x3.
 set -euo pipefail
 bin=$1
 dir=$2
 shift 2
 rm -rf "$dir"
 mkdir -p "$dir"
-args=(--algo remappo --k 2 --env smax:3m --steps 1.2e5 --num-envs 8 --rollout-length 64 --eval-every 5e3
-      --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none "$@")
-run="smax-3m/remappo/seed-0"
+if [ -n "${KILL_RESUME_ARGS:-}" ]; then
+  read -r -a args <<< "$KILL_RESUME_ARGS"
+  args+=(--progress none "$@")
+else
+  args=(--algo remappo --k 2 --env smax:3m --steps 1.2e5 --num-envs 8 --rollout-length 64 --eval-every 5e3
+        --eval-episodes 8 --checkpoint-every 4 --hidden 32 --progress none "$@")
+fi
+run="${KILL_RESUME_RUN:-smax-3m/remappo/seed-0}"
 
 "$bin" "${args[@]}" --threads 1 --out "$dir/straight"
 
@@ -63,6 +70,8 @@ if a != b:
 ea, eb = entries(sys.argv[1]), entries(sys.argv[2])
 keys = [k for k in ea if k.startswith("session/")]
 assert len(keys) >= 8, keys
+if "--checkpoint-buffer true" in sys.argv[3]:
+    assert any("runner/buffer/" in k for k in keys), keys  # the replay buffer is in the checkpoint
 if "--value-norm true" in sys.argv[3]:
     assert any("value_norm" in k for k in keys), keys  # the statistics are in the checkpoint
 bad = [k for k in keys if ea[k] != eb.get(k)]

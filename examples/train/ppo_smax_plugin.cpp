@@ -211,10 +211,10 @@ std::vector<SettingSpec> ppo_settings() {
 struct Registrar {
   Registrar() {
     Registry& reg = Registry::global();
-    reg.add_algorithm({"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings()});
+    reg.add_algorithm({"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings(), {}});
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
-                       ppo_settings()});
-    reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings()});
+                       ppo_settings(), {}});
+    reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(), {}});
     reg.add_family(remarl_examples::smax_env_family());
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {

@@ -25,6 +25,9 @@ struct AlgorithmInfo {
   int default_k = 1;  ///< K used when --k is 0 (the default)
   int min_k = 1, max_k = 1;
   std::vector<SettingSpec> settings;
+  /// Shared settings whose default differs for this algorithm (e.g. the off-policy family's lr
+  /// 1e-3 and num_envs 1); applied by `resolve` where neither a flag nor a config file set them.
+  std::vector<std::pair<std::string, Value>> defaults;
 };
 
 /// An environment family: the prefix before ':' in --env and its tasks. The bundled families are

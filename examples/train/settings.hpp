@@ -177,6 +177,7 @@ class Settings {
       REMARL_CHECK(index_.emplace(specs_[i].key, i).second, "remarl-train: setting '", specs_[i].key,
                    "' is declared twice");
       values_.push_back(specs_[i].default_value);
+      set_.push_back(0);
     }
   }
 
@@ -188,6 +189,7 @@ class Settings {
   void set_text(const std::string& key, const std::string& text, const std::string& where) {
     const std::size_t i = find(key, where);
     values_[i] = parse(specs_[i], text, where);
+    set_[i] = 1;
   }
 
   /// Sets `key` from a JSON value (a config file entry).
@@ -216,6 +218,7 @@ class Settings {
                            allowed_text(s));
     }
     values_[i] = parse(s, text, where);
+    set_[i] = 1;
   }
 
   /// Reads a JSON object of settings from `file`; unknown keys are errors listing the known ones.
@@ -249,6 +252,8 @@ class Settings {
   [[nodiscard]] const Value& value(const std::string& key) const { return values_[find(key, "")]; }
   /// Overrides a value without parsing (for resolved defaults, e.g. k = 0 -> the algorithm's K).
   void put(const std::string& key, Value v) { values_[find(key, "")] = std::move(v); }
+  /// True when a flag or a config file gave `key` (not a default, not `put`).
+  [[nodiscard]] bool is_set(const std::string& key) const { return set_[find(key, "")] != 0; }
 
   /// Every setting as a JSON object (numbers as numbers, seeds as an array).
   [[nodiscard]] nlohmann::json to_json() const {
@@ -306,6 +311,7 @@ class Settings {
 
   std::vector<SettingSpec> specs_;
   std::vector<Value> values_;
+  std::vector<char> set_;  ///< 1 where a flag or config file gave the value
   std::map<std::string, std::size_t> index_;
 };
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -130,6 +131,7 @@ class Experiment {
     std::vector<std::string> columns = metrics_columns(session_.recursion_levels(), metrics_);
     metric_totals_.assign(metrics_.size(), 0.0);
     acc_metrics_.assign(metrics_.size(), 0.0);
+    acc_metric_counts_.assign(metrics_.size(), 0.0);
     table_ = MetricsTable(std::move(columns));
   }
 
@@ -201,14 +203,24 @@ class Experiment {
     REMARL_CHECK(u.level_steps.size() == levels, "remarl::Experiment: update reported ", u.level_steps.size(),
                  " level steps vs ", levels, " recursion levels");
     acc_levels_.resize(levels, 0.0);
-    for (std::size_t k = 0; k < levels; ++k) acc_levels_[k] += u.level_steps[k];
+    acc_level_counts_.resize(levels, 0.0);
+    // A NaN value is "none this update" (an off-policy session before its first iteration): it
+    // is left out of the mean rather than making the whole row NaN.
+    for (std::size_t k = 0; k < levels; ++k)
+      if (!std::isnan(u.level_steps[k])) {
+        acc_levels_[k] += u.level_steps[k];
+        acc_level_counts_[k] += 1.0;
+      }
     acc_return_ += u.train_return_sum;
     acc_episodes_ += u.train_episodes;
     REMARL_CHECK(u.metrics.size() == metrics_.size(), "remarl::Experiment: update reported ", u.metrics.size(),
                  " metric values vs ", metrics_.size(), " metrics the session declares");
     for (std::size_t m = 0; m < metrics_.size(); ++m) {
       if (metrics_[m].kind == MetricSpec::Kind::kTotal) metric_totals_[m] += u.metrics[m];
-      acc_metrics_[m] += u.metrics[m];
+      if (!std::isnan(u.metrics[m])) {
+        acc_metrics_[m] += u.metrics[m];
+        acc_metric_counts_[m] += 1.0;
+      }
     }
   }
 
@@ -217,8 +229,7 @@ class Experiment {
     // Evaluation copies are seeded per evaluation index: independent of the training streams.
     const auto eval_index = static_cast<std::uint64_t>(table_.num_rows());
     const EvalReport e = session_.evaluate(opt_.eval_episodes, Rng::stream(opt_.seed, 0xE7A1ULL + eval_index)());
-    const double n = static_cast<double>(acc_updates_);
-    auto mean = [&](double s) { return acc_updates_ > 0 ? s / n : nan; };
+    auto mean = [&](double s, double count) { return count > 0 ? s / count : nan; };
     std::vector<double> row = {static_cast<double>(env_steps_),
                                wall(),
                                static_cast<double>(gradient_evaluations_),
@@ -227,12 +238,14 @@ class Experiment {
                                e.mean_return,
                                acc_episodes_ > 0 ? acc_return_ / static_cast<double>(acc_episodes_) : nan};
     auto metric = [&](std::size_t m) {
-      return metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m]);
+      return metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m], acc_metric_counts_[m]);
     };
     std::size_t next = 0;  // the session's metrics in file order (metrics_columns)
     for (; next < order_.size() && metrics_[order_[next]].before_level_steps; ++next) row.push_back(metric(order_[next]));
     const std::size_t levels = static_cast<std::size_t>(session_.recursion_levels());
-    for (std::size_t k = 0; k < levels; ++k) row.push_back(acc_updates_ > 0 ? acc_levels_[k] / n : nan);
+    acc_levels_.resize(levels, 0.0);
+    acc_level_counts_.resize(levels, 0.0);
+    for (std::size_t k = 0; k < levels; ++k) row.push_back(mean(acc_levels_[k], acc_level_counts_[k]));
     for (; next < order_.size(); ++next) row.push_back(metric(order_[next]));
     table_.add_row(std::move(row));
     csv.append_last(table_);
@@ -242,7 +255,9 @@ class Experiment {
     acc_updates_ = acc_episodes_ = 0;
     acc_return_ = 0.0;
     std::fill(acc_levels_.begin(), acc_levels_.end(), 0.0);
+    std::fill(acc_level_counts_.begin(), acc_level_counts_.end(), 0.0);
     std::fill(acc_metrics_.begin(), acc_metrics_.end(), 0.0);
+    std::fill(acc_metric_counts_.begin(), acc_metric_counts_.end(), 0.0);
     report(true, false);
   }
 
@@ -276,9 +291,11 @@ class Experiment {
     w.put("experiment/acc_episodes", acc_episodes_);
     w.put("experiment/acc_return", acc_return_);
     w.put("experiment/acc_levels", acc_levels_);
+    w.put("experiment/acc_level_counts", acc_level_counts_);
     if (!metrics_.empty()) {
       w.put("experiment/metric_totals", metric_totals_);
       w.put("experiment/acc_metrics", acc_metrics_);
+      w.put("experiment/acc_metric_counts", acc_metric_counts_);
     }
     w.put("metrics/num_columns", static_cast<std::int64_t>(table_.columns().size()));
     std::vector<double> flat;
@@ -362,10 +379,16 @@ class Experiment {
                  "learner-named metrics; finish that run with the build that started it)");
     acc_return_ = r.get<double>("experiment/acc_return");
     acc_levels_ = r.get_vector<double>("experiment/acc_levels");
+    REMARL_CHECK(r.has("experiment/acc_level_counts"), "remarl::Experiment: checkpoint '", path.string(),
+                 "' has no 'experiment/acc_level_counts' (it was written by an older remarl-train; finish that "
+                 "run with the build that started it)");
+    acc_level_counts_ = r.get_vector<double>("experiment/acc_level_counts");
     if (!metrics_.empty()) {
       metric_totals_ = r.get_vector<double>("experiment/metric_totals");
       acc_metrics_ = r.get_vector<double>("experiment/acc_metrics");
-      REMARL_CHECK(metric_totals_.size() == metrics_.size() && acc_metrics_.size() == metrics_.size(),
+      acc_metric_counts_ = r.get_vector<double>("experiment/acc_metric_counts");
+      REMARL_CHECK(metric_totals_.size() == metrics_.size() && acc_metrics_.size() == metrics_.size() &&
+                       acc_metric_counts_.size() == metrics_.size(),
                    "remarl::Experiment: checkpoint '", path.string(), "' has ", metric_totals_.size(),
                    " session metrics vs ", metrics_.size());
     }
@@ -393,10 +416,10 @@ class Experiment {
   double last_return_ = std::numeric_limits<double>::quiet_NaN();
   std::int64_t acc_updates_ = 0, acc_episodes_ = 0;
   double acc_return_ = 0;
-  std::vector<double> acc_levels_;
+  std::vector<double> acc_levels_, acc_level_counts_;  // sums and counts of non-NaN level steps
   std::vector<MetricSpec> metrics_;                 // the session's own metrics
   std::vector<std::size_t> order_;                  // their file order (metric_order)
-  std::vector<double> metric_totals_, acc_metrics_;  // run totals (kTotal), sums since the last evaluation
+  std::vector<double> metric_totals_, acc_metrics_, acc_metric_counts_;  // run totals (kTotal), sums since the last evaluation
 };
 
 }  // namespace remarl

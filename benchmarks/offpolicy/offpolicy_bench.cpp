@@ -1,0 +1,124 @@
+// remarl-bench-offpolicy — milliseconds per off-policy training iteration (sample a batch, the
+// critic's TD step, K actor levels, Polyak) for FACMAC / ReFACMAC and MADDPG / ReMADDPG, and one
+// exploration act call, on HalfCheetah-2x3 sizes with the paper's 400-300 networks.
+// SPDX-License-Identifier: MIT
+// GCC 12 false positive inside its AVX-512 intrinsics when Eigen packets are inlined (PR 105593).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+
+#include "../common/fma_peak.hpp"
+#include "remarl/algorithms/facmac.hpp"
+#include "remarl/algorithms/maddpg.hpp"
+#include "remarl/buffers/replay_buffer.hpp"
+
+namespace {
+
+using remarl::Index;
+
+// The workload (issue 14 item 5): 2 agents, observation 12, state 17, action 3, batch 100,
+// 400-300 ReLU networks (actor tanh out; FACMAC utility [o_i; a_i]; MADDPG critic [s; a_1; a_2]),
+// QMIX mixer embed 64 / hypernet 64, a replay buffer of 100k random transitions.
+constexpr Index kAgents = 2, kObs = 12, kState = 17, kAction = 3, kBatch = 100, kReplay = 100000;
+
+remarl::OffPolicyConfig workload() {
+  remarl::OffPolicyConfig c;
+  c.num_agents = kAgents;
+  c.obs_dim = kObs;
+  c.state_dim = kState;
+  c.action_dim = kAction;
+  c.batch_size = kBatch;
+  c.buffer_capacity = kReplay;
+  c.seed = 42;
+  return c;
+}
+
+/// A full buffer of random transitions (fixed seed): observations and states N(0, 1), actions
+/// U[-1, 1], rewards U[0, 1], 1 in 1000 terminated.
+remarl::ReplayBuffer filled_buffer(const remarl::OffPolicyConfig& c) {
+  const remarl::ReplaySpec spec{.capacity = kReplay, .num_envs = 1, .num_agents = c.num_agents,
+                                .obs_dim = c.obs_dim, .state_dim = c.state_dim, .n_actions = 0,
+                                .action_dim = c.action_dim};
+  remarl::ReplayBuffer buffer(spec);
+  remarl::Rng rng(1234);
+  remarl::Matrix o(c.obs_dim, c.num_agents), o2 = o, a(c.action_dim, c.num_agents);
+  remarl::Matrix s(c.state_dim, 1), s2 = s;
+  remarl::Vector r(1);
+  remarl::Flags term(1), trunc = remarl::Flags::Zero(1);
+  auto normal = [&](remarl::Matrix& m) {
+    for (Index j = 0; j < m.size(); ++j) m.data()[j] = static_cast<float>(rng.normal());
+  };
+  for (Index t = 0; t < kReplay; ++t) {
+    normal(o);
+    normal(o2);
+    normal(s);
+    normal(s2);
+    for (Index j = 0; j < a.size(); ++j) a.data()[j] = static_cast<float>(rng.uniform(-1, 1));
+    r(0) = static_cast<float>(rng.uniform());
+    term(0) = rng.below(1000) == 0 ? 1 : 0;
+    buffer.add(o, s, a, r, term, trunc, o2, s2);
+  }
+  return buffer;
+}
+
+template <class Algo>
+void run_iteration(benchmark::State& state, Algo& algo) {
+  const remarl::OffPolicyConfig& c = algo.learner().config();
+  const remarl::ReplayBuffer buffer = filled_buffer(c);
+  remarl::ReplayBatch batch(buffer.spec(), c.batch_size);
+  remarl::Rng rng(7);
+  for (int w = 0; w < 3; ++w) {  // warm-up: sizes every workspace
+    buffer.sample(rng, batch);
+    algo.learner().set_batch(batch);
+    algo.update();
+  }
+  for (auto _ : state) {
+    buffer.sample(rng, batch);
+    algo.learner().set_batch(batch);
+    benchmark::DoNotOptimize(algo.update().step_sizes.data());
+  }
+  const double flops = algo.learner().iteration_flops(algo.levels());
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["MFLOP/iter"] = flops * 1e-6;
+  state.counters["bytes/transition"] = static_cast<double>(buffer.spec().bytes_per_transition());
+  remarl_bench::add_peak_fraction(state, flops);
+}
+
+BENCHMARK(remarl_bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
+
+void BM_FacmacIteration(benchmark::State& state) {
+  remarl::ReFacmac<remarl::Dynamic> algo(static_cast<int>(state.range(0)), workload());
+  run_iteration(state, algo);
+}
+BENCHMARK(BM_FacmacIteration)->ArgName("k")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+void BM_MaddpgIteration(benchmark::State& state) {
+  remarl::ReMaddpg<remarl::Dynamic> algo(static_cast<int>(state.range(0)), workload());
+  run_iteration(state, algo);
+}
+BENCHMARK(BM_MaddpgIteration)->ArgName("k")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// One exploration step for 64 env copies x 2 agents: μ(o) forward, N(0, 0.1²) noise, clamp.
+void BM_OffPolicyAct(benchmark::State& state) {
+  remarl::Facmac algo(workload());
+  auto& learner = algo.learner();
+  constexpr Index kCopies = 64;
+  remarl::Rng rng(3);
+  remarl::Matrix obs(kObs, kCopies * kAgents), actions;
+  for (Index j = 0; j < obs.size(); ++j) obs.data()[j] = static_cast<float>(rng.normal());
+  learner.act(obs, rng, actions);
+  for (auto _ : state) {
+    learner.act(obs, rng, actions);
+    benchmark::DoNotOptimize(actions.data());
+  }
+  const double flops = remarl::detail::forward_flops(learner.actor().network()) * kCopies * kAgents;
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  remarl_bench::add_peak_fraction(state, flops);
+}
+BENCHMARK(BM_OffPolicyAct)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
