@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/mujoco_replay.hpp"
 #include "family.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
@@ -67,47 +68,6 @@ int random_episodes(const std::string& task, const Options& opt) {
   return 0;
 }
 
-/// The geometry the renderer needs: bodies and geoms (type, size, owning body).
-nlohmann::json model_header(const MultiAgentMujoco& env) {
-  const mjModel* m = env.model();
-  nlohmann::json bodies = nlohmann::json::array(), geoms = nlohmann::json::array(), joints = nlohmann::json::array();
-  for (int b = 0; b < m->nbody; ++b) {
-    const char* name = mj_id2name(m, mjOBJ_BODY, b);
-    bodies.push_back({{"name", name ? name : ""}, {"parent", m->body_parentid[b]}});
-  }
-  for (int g = 0; g < m->ngeom; ++g) {
-    const char* name = mj_id2name(m, mjOBJ_GEOM, g);
-    const int type = m->geom_type[g];
-    const char* kind = type == mjGEOM_PLANE ? "plane" : type == mjGEOM_SPHERE ? "sphere" : type == mjGEOM_CAPSULE ? "capsule" : "other";
-    geoms.push_back({{"name", name ? name : ""},
-                     {"body", m->geom_bodyid[g]},
-                     {"type", kind},
-                     {"size", {m->geom_size[3 * g], m->geom_size[3 * g + 1], m->geom_size[3 * g + 2]}}});
-  }
-  for (int j = 0; j < m->njnt; ++j) {
-    const char* name = mj_id2name(m, mjOBJ_JOINT, j);
-    joints.push_back({{"name", name ? name : ""}, {"qposadr", m->jnt_qposadr[j]}});
-  }
-  return {{"type", "model"},  {"task", env.task().name}, {"robot", std::string(env.task().robot.name)},
-          {"dt", env.dt()},   {"nq", m->nq},             {"bodies", bodies},
-          {"geoms", geoms},   {"joints", joints}};
-}
-
-/// One frame: qpos, plus every geom's world centre and axis (capsule direction) computed from
-/// that qpos by mj_kinematics on a scratch mjData.
-nlohmann::json frame(const mjModel* m, mjData* scratch, const double* qpos, long t, double reward, bool last) {
-  std::copy(qpos, qpos + m->nq, scratch->qpos);
-  mj_kinematics(m, scratch);
-  nlohmann::json g = nlohmann::json::array();
-  for (int k = 0; k < m->ngeom; ++k) {
-    const double* p = scratch->geom_xpos + 3 * k;
-    const double* r = scratch->geom_xmat + 9 * k;  // row-major; the geom's z axis is column 2
-    g.push_back({p[0], p[1], p[2], r[2], r[5], r[8]});
-  }
-  return {{"type", "frame"}, {"t", t},         {"qpos", std::vector<double>(qpos, qpos + m->nq)},
-          {"reward", reward}, {"done", last}, {"geoms", g}};
-}
-
 /// Records one episode of copy 0 under a uniform random policy as JSON Lines: a model line,
 /// then one frame per step from the reset state to the terminal (or truncated) state.
 int record(const std::string& task, const Options& opt) {
@@ -121,8 +81,8 @@ int record(const std::string& task, const Options& opt) {
     std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
     return 1;
   }
-  out << model_header(env).dump() << '\n';
-  out << frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
+  out << remarl_examples::mujoco_model_header(env).dump() << '\n';
+  out << remarl_examples::mujoco_frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
   Matrix actions(env.action_dim(), env.num_agents());
   double total = 0.0;
   long t = 0;
@@ -134,7 +94,7 @@ int record(const std::string& task, const Options& opt) {
     total += r;
     const bool last = env.terminated()[0] || env.truncated()[0];
     const double* q = last ? env.final_qpos().col(0).data() : env.data(0)->qpos;
-    out << frame(m, scratch.get(), q, t, r, last).dump() << '\n';
+    out << remarl_examples::mujoco_frame(m, scratch.get(), q, t, r, last).dump() << '\n';
     if (last) break;
   }
   nlohmann::json summary = {{"task", task}, {"record", opt.record}, {"frames", t + 1}, {"return", total},

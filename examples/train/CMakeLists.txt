@@ -51,6 +51,13 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON AND _train_plugins)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:remarl-train> ${CMAKE_CURRENT_BINARY_DIR}/cli_runs
             ${PROJECT_SOURCE_DIR}/tools/render_smax.py ${REMARL_PLOT_PYTHON})
   set_tests_properties(train:cli_binary PROPERTIES LABELS unit TIMEOUT 300)
+  if(REMARL_HAVE_MUJOCO)
+    # FACMAC on mujoco:HalfCheetah-2x3: train, --play --episodes, --record a MuJoCo replay.
+    add_test(NAME train:offpolicy_play_binary
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/offpolicy_play_test.sh $<TARGET_FILE:remarl-train>
+              ${CMAKE_CURRENT_BINARY_DIR}/offpolicy_play_runs ${REMARL_PLOT_PYTHON})
+    set_tests_properties(train:offpolicy_play_binary PROPERTIES LABELS unit TIMEOUT 300)
+  endif()
 endif()
 if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
   add_test(NAME train:plot_runs

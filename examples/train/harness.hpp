@@ -242,7 +242,7 @@ inline void build_cli(Cli& cli, const Settings& settings, const Registry& reg) {
       ->default_str("100")
       ->type_name("N");
   app.add_option("--record", cli.record_file,
-                 "with --play: also record one greedy episode to FILE (JSON Lines, read by tools/render_smax.py)")
+                 "with --play: also record one greedy episode to FILE (JSON Lines, read by tools/render_smax.py or tools/render_mujoco.py)")
       ->type_name("FILE");
   app.add_flag("--resume-previous", cli.resume_previous,
                "with --resume: continue from each run's previous checkpoint (checkpoints/previous.ckpt) instead "

@@ -8,6 +8,9 @@
 #include <limits>
 #include <vector>
 
+#include <fstream>
+
+#include "../common/mujoco_replay.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
@@ -100,7 +103,7 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo {
 class OffPolicyMujocoSession final : public remarl::TrainingSession {
  public:
   OffPolicyMujocoSession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg)
-      : pool_(threads) {
+      : pool_(threads), task_(task) {
     env_ = std::make_unique<Env>(task, s.get_int("num_envs"), remarl::envs::MujocoOptions{}, threads > 1 ? &pool_ : nullptr);
     remarl::OffPolicyConfig c;
     c.num_agents = env_->num_agents();
@@ -188,6 +191,29 @@ class OffPolicyMujocoSession final : public remarl::TrainingSession {
     return algo_->evaluate(*eval_env_, episodes, seed);
   }
 
+  /// One noise-free episode on a single copy, as tools/render_mujoco.py's JSON Lines (the same
+  /// format as `remarl-env mujoco:TASK --record`, there with a random policy).
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
+    Env env(task_, 1);
+    env.reset(seed);
+    const mjModel* m = env.model();
+    remarl::envs::mujoco::DataPtr scratch = remarl::envs::mujoco::make_data(m);
+    std::ofstream out(file);
+    REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
+    out << remarl_examples::mujoco_model_header(env).dump() << '\n';
+    out << remarl_examples::mujoco_frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
+    remarl::Matrix actions;
+    for (long t = 1;; ++t) {
+      algo_->act_greedy(env.observations(), actions);
+      env.step(actions);
+      const bool last = env.terminated()[0] || env.truncated()[0];
+      const double* q = last ? env.final_qpos().col(0).data() : env.data(0)->qpos;
+      out << remarl_examples::mujoco_frame(m, scratch.get(), q, t, env.rewards()(0, 0), last).dump() << '\n';
+      if (last) break;
+    }
+    REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
+  }
+
   void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
 
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
@@ -201,6 +227,7 @@ class OffPolicyMujocoSession final : public remarl::TrainingSession {
 
  private:
   remarl::ThreadPool pool_;
+  std::string task_;
   std::unique_ptr<Env> env_, eval_env_;
   std::unique_ptr<OffPolicyAlgo> algo_;
   std::unique_ptr<remarl::OffPolicyRunner<Env>> runner_;
