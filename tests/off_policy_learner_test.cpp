@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "gradient_check.hpp"
@@ -478,4 +479,172 @@ TEST_CASE("A user-written linear critic trains in ReMADDPG<2>: its TD gradient w
   REQUIRE(report.step_sizes.size() == 2);
   CHECK(report.step_sizes[0] > 0);
   CHECK(report.step_sizes[1] == 0.0);
+}
+
+// ---- Discrete actions (SMAX): one-hot critic inputs, straight-through Gumbel-softmax actors ----
+namespace {
+constexpr Index kOplActions = 4;
+
+OffPolicyConfig opl_discrete_config(OffPolicyStyle style) {
+  OffPolicyConfig c = opl_config(style);
+  c.action_dim = 0;
+  c.n_actions = kOplActions;
+  c.gumbel_tau = 0.7;
+  return c;
+}
+
+/// A discrete batch: random actions among the available ones (action 0 always available).
+ReplayBatch opl_discrete_batch(std::uint64_t seed) {
+  const ReplaySpec spec{.capacity = 100, .num_envs = 1, .num_agents = kOplN, .obs_dim = kOplO, .state_dim = kOplS,
+                        .n_actions = kOplActions, .action_dim = 0};
+  ReplayBatch b(spec, kOplB);
+  Rng rng(seed);
+  for (Matrix* m : {&b.observations, &b.next_observations, &b.states, &b.next_states})
+    for (Index i = 0; i < m->size(); ++i) m->data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Index c = 0; c < kOplB * kOplN; ++c) {
+    for (Index j = 0; j < kOplActions; ++j) {
+      b.action_masks(j, c) = (j == 0 || rng.below(2) == 0) ? 1 : 0;
+      b.next_action_masks(j, c) = (j == 0 || rng.below(2) == 0) ? 1 : 0;
+    }
+    int a = 0;
+    do a = static_cast<int>(rng.below(kOplActions)); while (b.action_masks(a, c) == 0);
+    b.actions(c) = a;
+  }
+  for (Index t = 0; t < kOplB; ++t) {
+    b.rewards(t) = static_cast<float>(rng.uniform(-2, 2));
+    b.terminated(t) = t % 3 == 0 ? 1 : 0;
+  }
+  return b;
+}
+
+/// The masked log-softmax of z per column (−inf where masked), written out here.
+MatD opl_masked_log_softmax(const MatD& z, const remarl::FlagMatrix& mask) {
+  MatD out(z.rows(), z.cols());
+  for (Index c = 0; c < z.cols(); ++c) {
+    double mx = -1e300;
+    for (Index j = 0; j < z.rows(); ++j)
+      if (mask(j, c)) mx = std::max(mx, z(j, c));
+    double sum = 0;
+    for (Index j = 0; j < z.rows(); ++j)
+      if (mask(j, c)) sum += std::exp(z(j, c) - mx);
+    for (Index j = 0; j < z.rows(); ++j)
+      out(j, c) = mask(j, c) ? z(j, c) - mx - std::log(sum) : -std::numeric_limits<double>::infinity();
+  }
+  return out;
+}
+
+MatD opl_one_hot_argmax(const MatD& scores) {
+  MatD y = MatD::Zero(scores.rows(), scores.cols());
+  for (Index c = 0; c < scores.cols(); ++c) {
+    Index j = 0;
+    scores.col(c).maxCoeff(&j);
+    y(j, c) = 1;
+  }
+  return y;
+}
+}  // namespace
+
+TEST_CASE("Discrete FACMAC: one-hot TD gradient and the straight-through actor gradient match finite differences",
+          "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_discrete_config(OffPolicyStyle::kFacmac);
+  remarl::FacmacLearner<> learner(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  const ReplayBatch b = opl_discrete_batch(4);
+  learner.set_batch(b);
+  const Index N = kOplN, n = kOplActions, B = kOplB;
+  // The reference networks in double: logits actor (identity output) and FACMAC's critic.
+  const MlpD actor(remarl::nn::layer_sizes(kOplO, cfg.actor_hidden, n));
+  const remarl::FactoredQCritic<remarl::QmixMixer<double>> critic(
+      MlpD(remarl::nn::layer_sizes(kOplO + n, cfg.critic_hidden, 1)), remarl::QmixMixer<double>(N, kOplS, kOplEmbed, kOplHyper),
+      N, kOplO, kOplS, n);
+  auto q_of = [&](const VecD& th, const MatD& states, const MatD& obs, const MatD& agent_actions) {
+    decltype(critic)::Workspace ws;
+    const MatD joint = Eigen::Map<const MatD>(agent_actions.data(), N * n, agent_actions.cols() / N);
+    return VecD(critic.q(th, remarl::JointActionBatch<double>{states, obs, joint, 1}, ws));
+  };
+  // TD: buffer actions one-hot; the target actor's greedy (masked argmax) actions at o'.
+  MatD buffer_one_hot = MatD::Zero(n, B * N);
+  for (Index c = 0; c < B * N; ++c) buffer_one_hot(b.actions(c), c) = 1;
+  MlpD::Cache cache;
+  const MatD next_logits = actor.forward(opl_d(learner.target_actor_parameters()), opl_d(b.next_observations), cache);
+  const MatD next_actions = opl_one_hot_argmax(opl_masked_log_softmax(next_logits, b.next_action_masks));
+  const VecD q_next = q_of(opl_d(learner.target_critic_parameters()), opl_d(b.next_states), opl_d(b.next_observations),
+                           next_actions);
+  auto td_loss = [&](const VecD& th) {
+    const VecD q = q_of(th, opl_d(b.states), opl_d(b.observations), buffer_one_hot);
+    double l = 0;
+    for (Index t = 0; t < B; ++t) {
+      const double y = b.rewards(t) + cfg.gamma * (1.0 - b.terminated(t)) * q_next(t);
+      l += (q(t) - y) * (q(t) - y);
+    }
+    return l / B;
+  };
+  const VecD critic0 = opl_d(learner.critic_parameters());
+  learner.begin_update();
+  CHECK(remarl_test::relative_error(learner.critic_gradient(), remarl_test::numerical_gradient(td_loss, critic0, 1e-6)) <
+        2e-3);
+  // Actor level 1: the hard Gumbel sample h = onehot(argmax(logits + g)) feeds Q_tot; the
+  // straight-through gradient is the exact gradient of θ ↦ Σ_c ⟨∂L/∂h_c, softmax((logits_c + g_c)/τ)⟩
+  // with ∂L/∂h = −(1/B) ∂Q_tot/∂h held at h. Noise from the learner's documented stream.
+  Rng stream = learner.gumbel_stream(0);
+  MatD g(n, B * N);
+  for (Index i = 0; i < g.size(); ++i) g.data()[i] = stream.gumbel();
+  const VecD theta0 = opl_d(learner.actor_parameters());
+  const VecD theta_q = opl_d(learner.critic_parameters());
+  const MatD logits0 = actor.forward(theta0, opl_d(b.observations), cache);
+  const MatD hard = opl_one_hot_argmax(opl_masked_log_softmax(logits0 + g, b.action_masks));
+  // ∂Q_tot/∂h by central differences of the critic in each one-hot entry.
+  const MatD dq_dh = remarl_test::numerical_gradient_matrix(
+      [&](const MatD& h) { return q_of(theta_q, opl_d(b.states), opl_d(b.observations), h).sum(); }, hard, 1e-6);
+  const MatD dl_dh = -dq_dh / static_cast<double>(B);
+  auto surrogate = [&](const VecD& th) {
+    MlpD::Cache c2;
+    const MatD soft = opl_masked_log_softmax((actor.forward(th, opl_d(b.observations), c2) + g) / cfg.gumbel_tau,
+                                             b.action_masks)
+                          .array()
+                          .exp()
+                          .matrix();
+    return dl_dh.cwiseProduct(soft).sum();
+  };
+  const auto stats = learner.update(learner.policies(), 1);
+  CHECK(stats.finite);
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), remarl_test::numerical_gradient(surrogate, theta0, 1e-6)) <
+        2e-3);
+  CHECK(stats.mean_q == Approx(q_of(theta_q, opl_d(b.states), opl_d(b.observations), hard).mean()).epsilon(1e-4));
+}
+
+TEST_CASE("Discrete off-policy acting never picks an unavailable action (greedy, epsilon-mixed, uniform)",
+          "[unit][offpolicy]") {
+  OffPolicyConfig cfg = opl_discrete_config(OffPolicyStyle::kMaddpg);
+  // Wider critic layers than the gradient tests': with {7, 5} and this seed every ReLU of the
+  // last hidden layer starts dead, Q is constant and the actor gradient exactly 0.
+  cfg.critic_hidden = {16, 16};
+  remarl::ReMaddpg<2> algo(cfg);
+  auto& l = algo.learner();
+  Rng rng(12);
+  Matrix obs(kOplO, 200);
+  remarl::FlagMatrix masks(kOplActions, 200);
+  for (Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Index c = 0; c < 200; ++c)
+    for (Index j = 0; j < kOplActions; ++j) masks(j, c) = (j == c % kOplActions || rng.below(3) == 0) ? 1 : 0;
+  remarl::VectorI a;
+  std::vector<int> counts(kOplActions, 0);
+  for (int rep = 0; rep < 20; ++rep) {
+    l.act(obs, masks, rep % 2 == 0 ? 1.0 : 0.3, rng, a);
+    for (Index c = 0; c < 200; ++c) REQUIRE(masks(a(c), c) == 1);
+    l.act_uniform(masks, rng, a);
+    for (Index c = 0; c < 200; ++c) {
+      REQUIRE(masks(a(c), c) == 1);
+      ++counts[static_cast<std::size_t>(a(c))];
+    }
+  }
+  for (int k : counts) CHECK(k > 400);  // every action is drawn where available
+  l.act_greedy(obs, masks, a);
+  for (Index c = 0; c < 200; ++c) CHECK(masks(a(c), c) == 1);
+  // A discrete ReMADDPG<2> iteration runs on a discrete batch and changes the actor.
+  const ReplayBatch b = opl_discrete_batch(6);
+  const Vector before = l.actor_parameters();
+  l.set_batch(b);
+  const auto& report = algo.update();
+  CHECK(report.begin_stats.finite);
+  CHECK((l.actor_parameters() - before).norm() > 0);
 }

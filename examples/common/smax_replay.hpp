@@ -54,6 +54,18 @@ inline nlohmann::json smax_frame(const remarl::envs::Smax& env, const std::strin
   return j;
 }
 
+/// The loss test of a SMAX evaluation (remarl::evaluate_episodes): an episode is lost when at its
+/// end no ally is alive and an enemy is (a timeout with both sides alive is a draw). Reads the
+/// final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
+struct SmaxLost {
+  bool operator()(const remarl::envs::Smax& env, remarl::Index e, bool /*won*/) const {
+    const remarl::Index na = env.n_allies(), n = env.n_units();
+    bool allies_alive = false, enemies_alive = false;
+    for (remarl::Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
+    return !allies_alive && enemies_alive;
+  }
+};
+
 }  // namespace remarl_examples
 
 #endif  // REMARL_EXAMPLES_COMMON_SMAX_REPLAY_HPP

@@ -115,14 +115,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   // Greedy decentralised actions on separate copies, exactly one episode per copy
   // (remarl::evaluate_episodes). A lost episode: no ally alive and an enemy alive at its end.
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
-    const auto lost = [](const remarl::envs::Smax& env, Index e, bool) {
-      // Final state: unit u's health fraction is row 10·u (layout in envs/smax/smax.hpp).
-      const Index na = env.n_allies(), n = env.n_units();
-      bool allies_alive = false, enemies_alive = false;
-      for (Index u = 0; u < n; ++u) (u < na ? allies_alive : enemies_alive) |= env.final_state()(10 * u, e) > 0;
-      return !allies_alive && enemies_alive;
-    };
-    return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, lost);
+    return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, remarl_examples::SmaxLost{});
   }
 
   // One greedy episode on a single copy that keeps its final frame, one JSON Lines frame per step.

@@ -17,7 +17,7 @@ namespace remarl {
 template <int K, bool Factored>
 struct OffPolicyFamilyFlags {
   static constexpr bool kOnPolicy = false;          ///< trains from a replay buffer
-  static constexpr bool kDiscreteActions = false;   ///< (Gumbel-softmax actions: not yet)
+  static constexpr bool kDiscreteActions = true;    ///< straight-through Gumbel-softmax, masked
   static constexpr bool kContinuousActions = true;  ///< deterministic tanh actors
   static constexpr bool kCentralizedCritic = true;  ///< Q(s, a) or mixed Q_i(o_i, a_i)
   static constexpr bool kFactoredCritic = Factored; ///< FACMAC's mixed utilities
@@ -35,8 +35,9 @@ struct OffPolicyFamilyFlags {
 /// agents, mixed by `mixer`.
 template <Mixer M>
 [[nodiscard]] FactoredQCritic<M> make_facmac_critic(const OffPolicyConfig& config, M mixer) {
-  return FactoredQCritic<M>(nn::Mlp(nn::layer_sizes(config.obs_dim + config.action_dim, config.critic_hidden, 1)),
-                            std::move(mixer), config.num_agents, config.obs_dim, config.state_dim, config.action_dim);
+  return FactoredQCritic<M>(nn::Mlp(nn::layer_sizes(config.obs_dim + config.action_width(), config.critic_hidden, 1)),
+                            std::move(mixer), config.num_agents, config.obs_dim, config.state_dim,
+                            config.action_width());
 }
 
 /// FACMAC's default critic: QMIX mixer (embed 64, hypernet hidden 64; `monotonic = false` is

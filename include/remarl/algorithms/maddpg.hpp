@@ -21,8 +21,8 @@ namespace remarl {
 /// [s; a_1; …; a_N] → critic_hidden → 1.
 [[nodiscard]] inline CentralQCritic<Scalar> make_maddpg_critic(const OffPolicyConfig& config) {
   return CentralQCritic<Scalar>(
-      nn::Mlp(nn::layer_sizes(config.state_dim + config.num_agents * config.action_dim, config.critic_hidden, 1)),
-      config.num_agents, config.state_dim, config.action_dim);
+      nn::Mlp(nn::layer_sizes(config.state_dim + config.num_agents * config.action_width(), config.critic_hidden, 1)),
+      config.num_agents, config.state_dim, config.action_width());
 }
 
 using MaddpgLearner = OffPolicyLearner<CentralQCritic<Scalar>>;

@@ -21,7 +21,9 @@
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
+#include "remarl/nn/categorical.hpp"
 #include "remarl/nn/flops.hpp"
+#include "remarl/nn/gumbel_softmax.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 
@@ -45,7 +47,15 @@ struct OffPolicyConfig {
   Index num_agents = 1;  ///< N
   Index obs_dim = 1;     ///< rows of an agent's observation
   Index state_dim = 1;   ///< rows of the global state (the critic's / mixer's input)
-  Index action_dim = 1;  ///< continuous action rows per agent, in [-1, 1] (tanh actor)
+  Index action_dim = 1;  ///< continuous action rows per agent, in [-1, 1] (tanh actor); 0 when discrete
+  /// Discrete actions (SMAX): > 0 with action_dim = 0. The actor outputs logits; the critic sees
+  /// one-hot actions, the actor step straight-through Gumbel-softmax samples (nn/gumbel_softmax.hpp)
+  /// under the action masks, the TD target the target actors' greedy (masked argmax) actions.
+  Index n_actions = 0;
+  double gumbel_tau = 1.0;             ///< Gumbel-softmax temperature (discrete)
+  double epsilon_start = 0.5;          ///< behaviour: ε-mixed softmax sampling, ε from this ...
+  double epsilon_end = 0.05;           ///< ... to this ...
+  std::int64_t epsilon_anneal_steps = 50000;  ///< ... linearly over these env steps (FACMAC's SMAC settings)
   // Networks.
   std::vector<Index> actor_hidden{400, 300};   ///< the actor's hidden layers (ReLU), tanh output
   std::vector<Index> critic_hidden{400, 300};  ///< the critic's (or per-agent utility's) hidden layers
@@ -60,7 +70,7 @@ struct OffPolicyConfig {
   double critic_lr = 1e-3;     ///< critic (and mixer) learning rate (Adam)
   double adam_eps = 0.01;      ///< Adam's eps (FACMAC's optimizer_epsilon)
   double max_grad_norm = 0.5;  ///< global L2 gradient clip, per optimiser
-  double action_reg = 1e-3;    ///< actor loss += action_reg · mean(μ²)
+  double action_reg = 1e-3;    ///< actor loss += action_reg · mean(μ²) (continuous actions only)
   // Exploration and schedule (read by the runner, train/off_policy_runner.hpp).
   std::int64_t start_steps = 10000;     ///< uniform random actions for the first env steps
   double noise = 0.1;                   ///< Gaussian exploration noise σ, then clamped to [-1, 1]
@@ -73,8 +83,15 @@ struct OffPolicyConfig {
   /// Throws remarl::Error naming the first bad field and what is expected.
   void validate() const {
     constexpr const char* w = "remarl::OffPolicyConfig: ";
-    REMARL_CHECK(num_agents >= 1 && obs_dim >= 1 && state_dim >= 1 && action_dim >= 1, w, "num_agents ", num_agents,
-                 ", obs_dim ", obs_dim, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
+    REMARL_CHECK(num_agents >= 1 && obs_dim >= 1 && state_dim >= 1, w, "num_agents ", num_agents, ", obs_dim ",
+                 obs_dim, ", state_dim ", state_dim, ", expected all >= 1");
+    REMARL_CHECK((action_dim > 0) != (n_actions > 0) && action_dim >= 0 && n_actions >= 0, w, "action_dim ",
+                 action_dim, ", n_actions ", n_actions,
+                 ", expected exactly one > 0 (action_dim: continuous actions, n_actions: discrete)");
+    REMARL_CHECK(std::isfinite(gumbel_tau) && gumbel_tau > 0, w, "gumbel_tau is ", gumbel_tau, ", expected > 0");
+    REMARL_CHECK(epsilon_start >= 0 && epsilon_start <= 1 && epsilon_end >= 0 && epsilon_end <= 1, w,
+                 "epsilon_start ", epsilon_start, ", epsilon_end ", epsilon_end, ", expected both in [0, 1]");
+    REMARL_CHECK(epsilon_anneal_steps >= 0, w, "epsilon_anneal_steps is ", epsilon_anneal_steps, ", expected >= 0");
     for (Index h : actor_hidden) REMARL_CHECK(h >= 1, w, "actor_hidden has a layer of ", h, " units, expected >= 1");
     for (Index h : critic_hidden) REMARL_CHECK(h >= 1, w, "critic_hidden has a layer of ", h, " units, expected >= 1");
     REMARL_CHECK(batch_size >= 1, w, "batch_size is ", batch_size, ", expected >= 1");
@@ -92,6 +109,15 @@ struct OffPolicyConfig {
     REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= batch_size, w, "gradient_chunks is ", gradient_chunks,
                  ", expected in [1, batch_size = ", batch_size, "]");
     REMARL_CHECK(num_threads >= 1, w, "num_threads is ", num_threads, ", expected >= 1");
+  }
+  [[nodiscard]] bool discrete() const noexcept { return n_actions > 0; }
+  /// Rows of one agent's action as the critic sees it: action_dim, or the one-hot's n_actions.
+  [[nodiscard]] Index action_width() const noexcept { return discrete() ? n_actions : action_dim; }
+  /// The behaviour policy's ε after `env_steps` environment steps (discrete actions).
+  [[nodiscard]] double epsilon(std::int64_t env_steps) const noexcept {
+    if (epsilon_anneal_steps <= 0) return epsilon_end;
+    const double f = std::min(1.0, static_cast<double>(env_steps) / static_cast<double>(epsilon_anneal_steps));
+    return epsilon_start + (epsilon_end - epsilon_start) * f;
   }
 };
 
@@ -149,17 +175,19 @@ class OffPolicyLearner {
   /// @throws remarl::Error when the config is invalid or the critic's sizes do not fit it.
   OffPolicyLearner(const OffPolicyConfig& config, Critic critic)
       : cfg_((config.validate(), config)),
-        actor_(actor_spec(config), Net(nn::layer_sizes(actor_input(config), config.actor_hidden, config.action_dim),
-                                       nn::Activation::kRelu, nn::Activation::kTanh)),
+        actor_(actor_spec(config),
+               Net(nn::layer_sizes(actor_input(config), config.actor_hidden, config.action_width()),
+                   nn::Activation::kRelu, config.discrete() ? nn::Activation::kIdentity : nn::Activation::kTanh)),
         critic_(std::move(critic)),
         pool_(config.num_threads),
         adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
         critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
         actor_step_(actor_.num_parameters(), config.gradient_chunks),
         critic_step_(critic_.num_parameters(), config.gradient_chunks) {
-    REMARL_CHECK(critic_.num_agents() == cfg_.num_agents && critic_.action_dim() == cfg_.action_dim,
+    REMARL_CHECK(critic_.num_agents() == cfg_.num_agents && critic_.action_dim() == cfg_.action_width(),
                  "remarl::OffPolicyLearner: the critic is for ", critic_.num_agents(), " agents of action_dim ",
-                 critic_.action_dim(), " vs the config's ", cfg_.num_agents, " agents of action_dim ", cfg_.action_dim);
+                 critic_.action_dim(), " vs the config's ", cfg_.num_agents, " agents of action_dim ",
+                 cfg_.action_width(), cfg_.discrete() ? " (n_actions: the critic sees one-hot actions)" : "");
     Rng init(cfg_.seed);
     theta_.setZero(actor_.num_parameters());
     for (Index k = 0; k < actor_.num_networks(); ++k) actor_.network().init_uniform(actor_.parameters(theta_, k), init);
@@ -173,6 +201,8 @@ class OffPolicyLearner {
       const Index n = chunk_end(c) - chunk_begin(c);
       Chunk& w = chunks_[static_cast<std::size_t>(c)];
       w.djc.emplace(critic_, n);
+      if (cfg_.discrete())
+        for (ActorPass* p : {&w.own, &w.prev, &w.target}) p->gs = nn::GumbelSoftmax(static_cast<Scalar>(cfg_.gumbel_tau));
       w.own.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
       w.prev.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
       w.target.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
@@ -185,7 +215,8 @@ class OffPolicyLearner {
   /// The replay layout this learner trains on (for the runner's ReplayBuffer).
   [[nodiscard]] ReplaySpec replay_spec(Index num_envs) const {
     return {.capacity = cfg_.buffer_capacity, .num_envs = num_envs, .num_agents = cfg_.num_agents,
-            .obs_dim = cfg_.obs_dim, .state_dim = cfg_.state_dim, .n_actions = 0, .action_dim = cfg_.action_dim};
+            .obs_dim = cfg_.obs_dim, .state_dim = cfg_.state_dim, .n_actions = cfg_.n_actions,
+            .action_dim = cfg_.action_dim};
   }
 
   // ---- parameters ----------------------------------------------------------------------------
@@ -218,12 +249,12 @@ class OffPolicyLearner {
   /// @throws remarl::Error when its spec or batch size does not fit this learner.
   void set_batch(const ReplayBatch& batch) {
     const ReplaySpec& s = batch.spec();
-    REMARL_CHECK(!s.discrete() && s.num_agents == cfg_.num_agents && s.obs_dim == cfg_.obs_dim &&
-                     s.state_dim == cfg_.state_dim && s.action_dim == cfg_.action_dim,
+    REMARL_CHECK(s.num_agents == cfg_.num_agents && s.obs_dim == cfg_.obs_dim && s.state_dim == cfg_.state_dim &&
+                     s.action_dim == cfg_.action_dim && s.n_actions == cfg_.n_actions,
                  "remarl::OffPolicyLearner::set_batch: the batch holds ", s.num_agents, " agents, obs_dim ", s.obs_dim,
-                 ", state_dim ", s.state_dim, ", action_dim ", s.action_dim, s.discrete() ? " (discrete)" : "",
+                 ", state_dim ", s.state_dim, ", action_dim ", s.action_dim, ", n_actions ", s.n_actions,
                  " vs the learner's ", cfg_.num_agents, ", ", cfg_.obs_dim, ", ", cfg_.state_dim, ", ", cfg_.action_dim,
-                 " (continuous)");
+                 ", ", cfg_.n_actions);
     REMARL_CHECK(batch.batch_size() == cfg_.batch_size, "remarl::OffPolicyLearner::set_batch: the batch has ",
                  batch.batch_size(), " transitions vs the config's batch_size ", cfg_.batch_size);
     batch_ = &batch;
@@ -233,7 +264,7 @@ class OffPolicyLearner {
   /// y = r + γ(1 − terminated) Q'(s', μ'(o')), L = mean_b (Q(s, a) − y)², one clipped Adam step.
   OffPolicyCriticStats begin_update() {
     const ReplayBatch& b = checked_batch("begin_update");
-    const Index N = cfg_.num_agents, A = cfg_.action_dim, B = cfg_.batch_size;
+    const Index N = cfg_.num_agents, B = cfg_.batch_size;
     const Scalar gamma = static_cast<Scalar>(cfg_.gamma), scale = Scalar(2) / static_cast<Scalar>(B);
     const double norm = critic_step_.step(
         pool(),
@@ -241,7 +272,8 @@ class OffPolicyLearner {
           Chunk& w = chunks_[static_cast<std::size_t>(c)];
           const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
           // Target: the target actors' noise-free actions at o', the target critic at (s', o', a').
-          actor_forward(target_theta_, b.next_observations.middleCols(b0 * N, n * N), w.target);
+          actor_forward(target_theta_, b.next_observations.middleCols(b0 * N, n * N), w.target,
+                        masks_of(b.next_action_masks, b0, n), nullptr);
           const JointActionBatch<Scalar> next{b.next_states.middleCols(b0, n),
                                               b.next_observations.middleCols(b0 * N, n * N),
                                               joint_view(w.target.y), 1};
@@ -249,8 +281,7 @@ class OffPolicyLearner {
           w.y = b.rewards.segment(b0, n).array() +
                 gamma * (Scalar(1) - b.terminated.segment(b0, n).template cast<Scalar>().array()) * q_next.array();
           const JointActionBatch<Scalar> now{b.states.middleCols(b0, n), b.observations.middleCols(b0 * N, n * N),
-                                             Eigen::Map<const Matrix>(b.continuous_actions.data() + b0 * N * A, N * A, n),
-                                             1};
+                                             joint_view(buffer_actions(b, b0, n, w)), 1};
           const Vector& q = critic_.q(critic_theta_, now, w.critic);
           w.dq = scale * (q - w.y);
           w.stats = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
@@ -281,13 +312,14 @@ class OffPolicyLearner {
     REMARL_CHECK(level >= 1, "remarl::OffPolicyLearner::update: level is ", level, ", expected >= 1");
     REMARL_CHECK(level == 1 || others.size() == theta_.size(), "remarl::OffPolicyLearner::update: the level-",
                  level - 1, " policies hold ", others.size(), " parameters vs expected ", theta_.size());
-    const Index N = cfg_.num_agents, A = cfg_.action_dim, B = cfg_.batch_size;
+    const Index N = cfg_.num_agents, A = cfg_.action_width(), B = cfg_.batch_size;
     const bool centralised = level == 1 && cfg_.style == OffPolicyStyle::kFacmac;
     // FACMAC's loss is a mean over transitions (each transition's Q_tot carries all N actions),
     // MADDPG's over the N·B per-agent terms.
     const Scalar weight = cfg_.style == OffPolicyStyle::kFacmac ? Scalar(1) / static_cast<Scalar>(B)
                                                                 : Scalar(1) / static_cast<Scalar>(B * N);
-    const Scalar reg = static_cast<Scalar>(2.0 * cfg_.action_reg / static_cast<double>(B * N * A));
+    const double action_reg = cfg_.discrete() ? 0.0 : cfg_.action_reg;
+    const Scalar reg = static_cast<Scalar>(2.0 * action_reg / static_cast<double>(B * N * A));
     const double norm = actor_step_.step(
         pool(),
         [&](Index c, Vector& g) {
@@ -295,7 +327,10 @@ class OffPolicyLearner {
           const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
           const auto obs = b.observations.middleCols(b0 * N, n * N);
           const auto states = b.states.middleCols(b0, n);
-          actor_forward(theta_, obs, w.own);
+          // Discrete: every level draws the same Gumbel noise (one stream per iteration and chunk).
+          const auto masks = masks_of(b.action_masks, b0, n);
+          Rng noise = gumbel_stream(c);
+          actor_forward(theta_, obs, w.own, masks, &noise);
           double q_sum = 0.0;
           if (centralised) {
             const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
@@ -306,16 +341,16 @@ class OffPolicyLearner {
             w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
           } else {
             if (level == 1) {
-              w.djc->evaluate(critic_theta_, states, obs, w.own.y,
-                              b.continuous_actions.middleCols(b0 * N, n * N));
+              w.djc->evaluate(critic_theta_, states, obs, w.own.y, buffer_actions(b, b0, n, w));
             } else {
-              actor_forward(others, obs, w.prev);
+              Rng same = gumbel_stream(c);
+              actor_forward(others, obs, w.prev, masks, &same);
               w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
             }
             q_sum = w.djc->q().sum();
             w.da = -weight * w.djc->action_gradient();
           }
-          w.da += reg * w.own.y;
+          if (!cfg_.discrete()) w.da += reg * w.own.y;
           w.stats = {-static_cast<double>(weight) * q_sum, q_sum, w.own.y.squaredNorm()};
           actor_backward(theta_, w.own, w.da, g);
         },
@@ -327,7 +362,7 @@ class OffPolicyLearner {
       q_sum += w.stats[1];
       mu_sq += w.stats[2];
     }
-    s.actor_loss += cfg_.action_reg * mu_sq / static_cast<double>(B * N * A);
+    s.actor_loss += action_reg * mu_sq / static_cast<double>(B * N * A);
     s.mean_q = q_sum / static_cast<double>(centralised ? B : B * N);
     s.grad_norm = norm;
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
@@ -354,11 +389,41 @@ class OffPolicyLearner {
       for (Index r = 0; r < actions.rows(); ++r)
         actions(r, c) = std::clamp(actions(r, c) + static_cast<Scalar>(sigma * rng.normal()), Scalar(-1), Scalar(1));
   }
+  /// Discrete behaviour: with probability ε a uniform available action, otherwise a sample of
+  /// the masked softmax of the logits (FACMAC's ε-mixed softmax sampling on SMAC).
+  void act(const Matrix& obs, const FlagMatrix& masks, double epsilon, Rng& rng, VectorI& actions) {
+    cat_.compute(actor_.forward(theta_, obs), masks);
+    actions.resize(obs.cols());
+    cat_.sample(rng, actions);
+    for (Index c = 0; c < actions.size(); ++c)
+      if (rng.uniform() < epsilon) actions(c) = uniform_available(masks, c, rng);
+  }
+  /// Discrete evaluation: the masked argmax of the logits (an unavailable action is never chosen).
+  void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    cat_.compute(actor_.forward(theta_, obs), masks);
+    actions.resize(obs.cols());
+    cat_.greedy(actions);
+  }
+  /// Discrete: a uniform available action per column.
+  void act_uniform(const FlagMatrix& masks, Rng& rng, VectorI& actions) const {
+    actions.resize(masks.cols());
+    for (Index c = 0; c < masks.cols(); ++c) actions(c) = uniform_available(masks, c, rng);
+  }
   /// Uniform random actions in [-1, 1] (the first start_steps env steps); `columns` agent columns.
   void act_uniform(Index columns, Rng& rng, Matrix& actions) const {
     actions.resize(cfg_.action_dim, columns);
     for (Index c = 0; c < columns; ++c)
       for (Index r = 0; r < cfg_.action_dim; ++r) actions(r, c) = static_cast<Scalar>(rng.uniform(-1.0, 1.0));
+  }
+
+  /// Discrete actions: the stream chunk c's Gumbel noise is drawn from in the next actor level
+  /// (entry by entry, column-major over its n_actions × chunk-columns logits, nn::GumbelSoftmax):
+  /// the same for every level of an iteration (levels restore the actor, not this stream),
+  /// different across iterations.
+  [[nodiscard]] Rng gumbel_stream(Index c) const {
+    return Rng::stream(cfg_.seed ^ 0x6B3D5EULL,
+                       static_cast<std::uint64_t>(iterations_) * static_cast<std::uint64_t>(cfg_.gradient_chunks) +
+                           static_cast<std::uint64_t>(c));
   }
 
   // ---- cost ------------------------------------------------------------------------------------
@@ -368,6 +433,7 @@ class OffPolicyLearner {
   /// FACMAC's level 1), and the level-(k−1) actor forward of levels k >= 2.
   [[nodiscard]] double iteration_flops(int levels) const {
     const double B = static_cast<double>(cfg_.batch_size), N = static_cast<double>(cfg_.num_agents);
+    // (The Gumbel-softmax and one-hot work of discrete actions is O(n_actions) per column: not counted.)
     const Net& net = actor_.network();
     const double actor_fwd = detail::forward_flops(net) * B * N;
     const double actor_train = detail::forward_backward_flops(net) * B * N;
@@ -423,8 +489,11 @@ class OffPolicyLearner {
   struct ActorPass {
     Matrix x;
     std::vector<typename Net::Cache> caches;
-    Matrix y;
+    Matrix y;   ///< the actions: tanh outputs, or (discrete) one-hot samples of the logits below
     Matrix dy;  ///< one network's output gradient (per-agent actors)
+    Matrix logits, dlogits;  ///< discrete: the network outputs and their gradient
+    nn::GumbelSoftmax gs;    ///< discrete: the straight-through sample of the last forward
+    nn::Categorical cat;     ///< discrete: the masked argmax of test-mode (target) actions
   };
   /// Per-chunk workspaces (chunk c handles transitions chunk_begin(c) … chunk_end(c) − 1).
   struct Chunk {
@@ -433,11 +502,12 @@ class OffPolicyLearner {
     std::optional<DeterministicJointCritic<Critic>> djc;
     Vector y, dq, scratch;
     Matrix dq_da, da;
+    Matrix one_hot;  ///< discrete: the buffer's actions as one-hot columns
     std::array<double, 3> stats{};
   };
 
   static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
-    return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = 0,
+    return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = c.n_actions,
             .action_dim = c.action_dim, .shared = c.shared_actor, .agent_id = c.agent_id, .log_std = false};
   }
   static Index actor_input(const OffPolicyConfig& c) {
@@ -456,14 +526,62 @@ class OffPolicyLearner {
     return *batch_;
   }
 
-  /// An action_dim × n·N agent-column matrix read as the N·action_dim × n joint actions.
-  [[nodiscard]] Eigen::Map<const Matrix> joint_view(const Matrix& agent_columns) const {
-    return {agent_columns.data(), cfg_.num_agents * cfg_.action_dim, agent_columns.cols() / cfg_.num_agents};
+  /// An action_width × n·N agent-column matrix read as the N·action_width × n joint actions.
+  template <class M>
+  [[nodiscard]] Eigen::Map<const Matrix> joint_view(const M& agent_columns) const {
+    return {agent_columns.data(), cfg_.num_agents * cfg_.action_width(), agent_columns.cols() / cfg_.num_agents};
   }
 
-  /// y = μ_θ(o) for agent columns `obs` (obs_dim × n·N), kept in `p` for a backward.
+  /// The buffer's actions of transitions b0 … b0+n−1 as the critic reads them: the continuous
+  /// columns, or one-hot columns of the discrete actions (written into w.one_hot).
+  Eigen::Map<const Matrix> buffer_actions(const ReplayBatch& b, Index b0, Index n, Chunk& w) const {
+    const Index N = cfg_.num_agents, A = cfg_.action_width();
+    if (!cfg_.discrete()) return {b.continuous_actions.data() + b0 * N * A, A, n * N};
+    w.one_hot.setZero(A, n * N);
+    for (Index c = 0; c < n * N; ++c) w.one_hot(b.actions(b0 * N + c), c) = Scalar(1);
+    return {w.one_hot.data(), A, n * N};
+  }
+
+  /// The action masks of transitions b0 … b0+n−1 (discrete), or null.
+  std::optional<Eigen::Ref<const FlagMatrix>> masks_of(const FlagMatrix& m, Index b0, Index n) const {
+    if (!cfg_.discrete()) return std::nullopt;
+    return Eigen::Ref<const FlagMatrix>(m.middleCols(b0 * cfg_.num_agents, n * cfg_.num_agents));
+  }
+
+  static int uniform_available(const FlagMatrix& masks, Index c, Rng& rng) {
+    Index available = 0;
+    for (Index j = 0; j < masks.rows(); ++j) available += masks(j, c) != 0 ? 1 : 0;
+    REMARL_CHECK(available > 0, "remarl::OffPolicyLearner: agent column ", c, " has no available action");
+    auto pick = static_cast<Index>(rng.below(static_cast<std::uint64_t>(available)));
+    for (Index j = 0; j < masks.rows(); ++j)
+      if (masks(j, c) != 0 && pick-- == 0) return static_cast<int>(j);
+    return 0;
+  }
+
+  /// y = μ_θ(o) for agent columns `obs` (obs_dim × n·N), kept in `p` for a backward. Discrete:
+  /// `noise` given: y = the straight-through Gumbel-softmax one-hot sample under `masks`;
+  /// `noise` null: y = the one-hot of the masked argmax (the target actors' test-mode actions).
   template <class Obs>
-  void actor_forward(const Vector& theta, const Obs& obs, ActorPass& p) const {
+  void actor_forward(const Vector& theta, const Obs& obs, ActorPass& p,
+                     const std::optional<Eigen::Ref<const FlagMatrix>>& masks = std::nullopt, Rng* noise = nullptr) const {
+    network_forward(theta, obs, p);
+    if (!cfg_.discrete()) return;
+    p.logits.swap(p.y);
+    if (noise != nullptr) {
+      p.y = p.gs.sample(p.logits, *masks, *noise);
+      return;
+    }
+    p.cat.compute(p.logits, *masks);
+    p.y.setZero(p.logits.rows(), p.logits.cols());
+    for (Index c = 0; c < p.logits.cols(); ++c) {
+      Index j = 0;
+      p.cat.log_probs().col(c).maxCoeff(&j);  // masked entries are −inf: never chosen
+      p.y(j, c) = Scalar(1);
+    }
+  }
+
+  template <class Obs>
+  void network_forward(const Vector& theta, const Obs& obs, ActorPass& p) const {
     const Net& net = actor_.network();
     const Index N = cfg_.num_agents, cols = obs.cols();
     if (actor_.shared()) {
@@ -478,7 +596,7 @@ class OffPolicyLearner {
     }
     const Index n = cols / N;
     p.x.resize(actor_.input_dim(), n);
-    p.y.resize(cfg_.action_dim, cols);
+    p.y.resize(cfg_.action_width(), cols);
     for (Index k = 0; k < N; ++k) {
       for (Index t = 0; t < n; ++t) p.x.col(t) = obs.col(t * N + k);
       const Matrix& y = net.forward(actor_.parameters(theta, k), p.x, p.caches[static_cast<std::size_t>(k)]);
@@ -486,15 +604,26 @@ class OffPolicyLearner {
     }
   }
 
-  /// g += ∂/∂θ of Σ dy ⊙ μ_θ(o) through the last actor_forward on `p`.
+  /// g += ∂/∂θ of Σ dy ⊙ μ_θ(o) through the last actor_forward on `p` (discrete: through the
+  /// straight-through estimator, dlogits = (1/τ) s ⊙ (dy − ⟨dy, s⟩)).
   void actor_backward(const Vector& theta, ActorPass& p, const Matrix& dy, Vector& g) const {
+    if (cfg_.discrete()) {
+      p.dlogits.setZero(dy.rows(), dy.cols());
+      p.gs.backward(dy, p.dlogits);
+      network_backward(theta, p, p.dlogits, g);
+      return;
+    }
+    network_backward(theta, p, dy, g);
+  }
+
+  void network_backward(const Vector& theta, ActorPass& p, const Matrix& dy, Vector& g) const {
     const Net& net = actor_.network();
     if (actor_.shared()) {
       net.backward(actor_.parameters(theta, 0), p.caches[0], dy, actor_.parameters(g, 0), nullptr);
       return;
     }
     const Index N = cfg_.num_agents, n = dy.cols() / N;
-    p.dy.resize(cfg_.action_dim, n);
+    p.dy.resize(cfg_.action_width(), n);
     for (Index k = 0; k < N; ++k) {
       for (Index t = 0; t < n; ++t) p.dy.col(t) = dy.col(t * N + k);
       net.backward(actor_.parameters(theta, k), p.caches[static_cast<std::size_t>(k)], p.dy, actor_.parameters(g, k),
@@ -521,6 +650,7 @@ class OffPolicyLearner {
   ChunkedGradient actor_step_, critic_step_;
   std::vector<Chunk> chunks_;
   const ReplayBatch* batch_ = nullptr;
+  nn::Categorical cat_;  ///< discrete acting
   std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
 };
 

@@ -42,11 +42,20 @@ struct OffPolicyRunStats {
 /// `set_batch`, `replay_spec` and `config()` (OffPolicyLearner), through `algo.learner()`.
 /// A finished copy's transition stores its final observation and state as the next ones
 /// (terminated and truncated kept apart, so a time limit bootstraps and a fall does not).
+/// Discrete envs (SMAX): the actions are the learner's ε-mixed softmax samples under the action
+/// masks (ε annealed by env steps, OffPolicyConfig::epsilon), uniform available actions before
+/// `start_steps`; the buffer keeps the masks of o and o'. A finished copy's o' masks are not
+/// exposed by the env after its auto-reset, so they are stored as all-available (they only
+/// enter a truncated transition's greedy target action).
 /// Randomness: one stream for exploration, one for sampling batches, both saved by `save`.
-/// @tparam Env a ContinuousMultiAgentEnv (MultiAgentMujoco)
-template <ContinuousMultiAgentEnv Env>
+/// @tparam Env a ContinuousMultiAgentEnv (MultiAgentMujoco) or DiscreteMultiAgentEnv (Smax)
+template <MultiAgentEnv Env>
 class OffPolicyRunner {
  public:
+  static constexpr bool kDiscrete = DiscreteMultiAgentEnv<Env>;
+  static_assert(DiscreteMultiAgentEnv<Env> || ContinuousMultiAgentEnv<Env>,
+                "remarl::OffPolicyRunner<Env>: Env must model DiscreteMultiAgentEnv or ContinuousMultiAgentEnv");
+
   /// Resets `env` with `seed`; allocates the buffer (capacity from the learner's config) and
   /// the batch once.
   template <class Learner>
@@ -56,18 +65,33 @@ class OffPolicyRunner {
         batch_(buffer_.spec(), learner.config().batch_size),
         explore_(Rng::stream(seed, 0xE4B1)),
         sampler_(Rng::stream(seed, 0x5A3B)) {
-    REMARL_CHECK(env.num_agents() == learner.config().num_agents && env.obs_dim() == learner.config().obs_dim &&
-                     env.state_dim() == learner.config().state_dim && env.action_dim() == learner.config().action_dim,
+    const auto& c = learner.config();
+    Index width = 0;
+    if constexpr (kDiscrete) {
+      width = env.n_actions();
+      REMARL_CHECK(c.n_actions == width, "remarl::OffPolicyRunner: the env has ", width,
+                   " discrete actions vs the learner's n_actions ", c.n_actions);
+    } else {
+      width = env.action_dim();
+      REMARL_CHECK(c.action_dim == width, "remarl::OffPolicyRunner: the env has action_dim ", width,
+                   " vs the learner's ", c.action_dim);
+    }
+    REMARL_CHECK(env.num_agents() == c.num_agents && env.obs_dim() == c.obs_dim && env.state_dim() == c.state_dim,
                  "remarl::OffPolicyRunner: the env has ", env.num_agents(), " agents, obs_dim ", env.obs_dim(),
-                 ", state_dim ", env.state_dim(), ", action_dim ", env.action_dim(), " vs the learner's ",
-                 learner.config().num_agents, ", ", learner.config().obs_dim, ", ", learner.config().state_dim, ", ",
-                 learner.config().action_dim);
+                 ", state_dim ", env.state_dim(), " vs the learner's ", c.num_agents, ", ", c.obs_dim, ", ",
+                 c.state_dim);
     const Index cols = env.num_envs() * env.num_agents();
     obs_.setZero(env.obs_dim(), cols);
     next_obs_.setZero(env.obs_dim(), cols);
     state_.setZero(env.state_dim(), env.num_envs());
     next_state_.setZero(env.state_dim(), env.num_envs());
-    actions_.setZero(env.action_dim(), cols);
+    if constexpr (kDiscrete) {
+      discrete_actions_.setZero(cols);
+      masks_.setOnes(width, cols);
+      next_masks_.setOnes(width, cols);
+    } else {
+      actions_.setZero(width, cols);
+    }
     team_rewards_.setZero(env.num_envs());
     reseed(seed);
   }
@@ -99,25 +123,42 @@ class OffPolicyRunner {
     for (std::int64_t t = 0; t < steps; ++t) {
       obs_ = env_.observations();
       state_ = env_.state();
-      if (env_steps_ < cfg.start_steps) {
-        learner.act_uniform(cols, explore_, actions_);
+      if constexpr (kDiscrete) {
+        masks_ = env_.action_masks();
+        if (env_steps_ < cfg.start_steps) {
+          learner.act_uniform(masks_, explore_, discrete_actions_);
+        } else {
+          learner.act(obs_, masks_, cfg.epsilon(env_steps_), explore_, discrete_actions_);
+        }
+        env_.step(discrete_actions_);
       } else {
-        learner.act(obs_, explore_, actions_);
+        if (env_steps_ < cfg.start_steps) {
+          learner.act_uniform(cols, explore_, actions_);
+        } else {
+          learner.act(obs_, explore_, actions_);
+        }
+        env_.step(actions_);
       }
-      env_.step(actions_);
       tracker_.add(env_);
       const Flags& term = env_.terminated();
       const Flags& trunc = env_.truncated();
       next_obs_ = env_.observations();
       next_state_ = env_.state();
+      if constexpr (kDiscrete) next_masks_ = env_.action_masks();
       for (Index e = 0; e < E; ++e) {
         team_rewards_(e) = env_.rewards()(0, e);
         if (term(e) || trunc(e)) {  // the copy auto-reset: its next observation is the final one
           next_obs_.middleCols(e * N, N) = env_.final_observations().middleCols(e * N, N);
           next_state_.col(e) = env_.final_state().col(e);
+          if constexpr (kDiscrete) next_masks_.middleCols(e * N, N).setOnes();
         }
       }
-      buffer_.add(obs_, state_, actions_, team_rewards_, term, trunc, next_obs_, next_state_);
+      if constexpr (kDiscrete) {
+        buffer_.add(obs_, state_, discrete_actions_, masks_, team_rewards_, term, trunc, next_obs_, next_state_,
+                    next_masks_);
+      } else {
+        buffer_.add(obs_, state_, actions_, team_rewards_, term, trunc, next_obs_, next_state_);
+      }
       env_steps_ += E;
       if (buffer_.size() <= cfg.learning_starts) continue;
       credit_ += train_ratio * static_cast<double>(E);
@@ -187,6 +228,8 @@ class OffPolicyRunner {
   Rng explore_, sampler_;
   detail::EpisodeTracker tracker_;
   Matrix obs_, next_obs_, state_, next_state_, actions_;
+  VectorI discrete_actions_;
+  FlagMatrix masks_, next_masks_;
   Vector team_rewards_;
   std::int64_t env_steps_ = 0;
   double credit_ = 0.0;  ///< training iterations owed (fractional train_ratio)

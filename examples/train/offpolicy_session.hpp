@@ -1,0 +1,310 @@
+// remarl-train: the off-policy session (MADDPG, ReMADDPG, FACMAC, ReFACMAC = Recursion<K, OffPolicyLearner>)
+// over any env family, its settings and its registration; the family plug-ins supply OffPolicyEnvTraits<Env>.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_EXAMPLES_TRAIN_OFFPOLICY_SESSION_HPP
+#define REMARL_EXAMPLES_TRAIN_OFFPOLICY_SESSION_HPP
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <limits>
+#include <vector>
+
+#include "registry.hpp"
+#include "remarl/algorithms/facmac.hpp"
+#include "remarl/algorithms/maddpg.hpp"
+#include "remarl/train/evaluate.hpp"
+#include "remarl/train/off_policy_runner.hpp"
+
+namespace remarl_train {
+
+/// What the off-policy session needs of an env family (specialised by each plug-in):
+/// @code
+/// template <> struct OffPolicyEnvTraits<MyEnv> {
+///   static std::unique_ptr<MyEnv> make(const std::string& task, Index copies, remarl::ThreadPool* pool);
+///   static void sizes(const MyEnv& env, remarl::OffPolicyConfig& c);   // agents, obs, state, actions
+///   static remarl::EvalReport evaluate(MyEnv& env, Policy& learner, std::int64_t episodes, std::uint64_t seed);
+///   static void record(const std::string& task, Policy& learner, const std::filesystem::path& file, std::uint64_t seed);
+/// };
+/// @endcode
+template <class Env>
+struct OffPolicyEnvTraits;
+
+namespace offpolicy_detail {
+
+using remarl::Index;
+
+/// "400,300" -> {400, 300}; errors name the setting.
+inline std::vector<Index> parse_layers(const std::string& key, const std::string& text) {
+  std::vector<Index> out;
+  std::stringstream ss(text);
+  std::string part;
+  while (std::getline(ss, part, ',')) {
+    char* end = nullptr;
+    const long v = std::strtol(part.c_str(), &end, 10);
+    REMARL_CHECK(!part.empty() && end != nullptr && *end == '\0' && v >= 1 && v <= 65536, "remarl-train: '", key,
+                 "' = \"", text, "\" is invalid; expected comma-separated layer widths in [1, 65536], e.g. \"400,300\"");
+    out.push_back(static_cast<Index>(v));
+  }
+  REMARL_CHECK(!out.empty(), "remarl-train: '", key, "' is empty; expected layer widths such as \"400,300\"");
+  return out;
+}
+
+/// The off-policy family's metrics.csv columns beyond the base ones.
+inline std::vector<remarl::MetricSpec> offpolicy_metrics() {
+  using Kind = remarl::MetricSpec::Kind;
+  return {{"critic_loss", Kind::kMean, true},
+          {"mean_q", Kind::kMean, true},
+          {"actor_loss", Kind::kMean, true},
+          {"iterations", Kind::kTotal, false},
+          {"update_flops", Kind::kTotal, false}};
+}
+
+/// Type-erased over the algorithm (its critic and mixer types) so one session serves them all.
+template <class Env>
+class OffPolicyAlgo {
+ public:
+  virtual ~OffPolicyAlgo() = default;
+  virtual remarl::OffPolicyRunStats run(remarl::OffPolicyRunner<Env>& runner, std::int64_t steps, double ratio) = 0;
+  virtual remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) = 0;
+  virtual void record(const std::string& task, const std::filesystem::path& file, std::uint64_t seed) = 0;
+  [[nodiscard]] virtual double iteration_flops() const = 0;
+  virtual std::unique_ptr<remarl::OffPolicyRunner<Env>> make_runner(Env& env, std::uint64_t seed) = 0;
+  virtual void save(remarl::CheckpointWriter& w, std::string_view prefix) const = 0;
+  virtual void load(const remarl::CheckpointReader& r, std::string_view prefix) = 0;
+};
+
+template <class Env, class Rec>
+class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
+ public:
+  template <class... Args>
+  explicit OffPolicyAlgoOf(Args&&... args) : rec_(std::forward<Args>(args)...) {}
+  remarl::OffPolicyRunStats run(remarl::OffPolicyRunner<Env>& runner, std::int64_t steps, double ratio) override {
+    return runner.run(rec_, steps, ratio);
+  }
+  remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) override {
+    return OffPolicyEnvTraits<Env>::evaluate(env, rec_.learner(), episodes, seed);
+  }
+  void record(const std::string& task, const std::filesystem::path& file, std::uint64_t seed) override {
+    OffPolicyEnvTraits<Env>::record(task, rec_.learner(), file, seed);
+  }
+  [[nodiscard]] double iteration_flops() const override { return rec_.learner().iteration_flops(rec_.levels()); }
+  std::unique_ptr<remarl::OffPolicyRunner<Env>> make_runner(Env& env, std::uint64_t seed) override {
+    return std::make_unique<remarl::OffPolicyRunner<Env>>(env, rec_.learner(), seed);
+  }
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    remarl::save_learner(w, prefix, rec_);
+  }
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    remarl::load_learner(r, prefix, rec_);
+  }
+
+ private:
+  Rec rec_;
+};
+
+/// One seed of an off-policy learner on an env family's copies. A session update collects
+/// `collect_steps` env steps (one transition per copy per step) and trains `train_ratio`
+/// iterations per transition once the buffer holds `learning_starts` transitions.
+///
+/// Resume: the checkpoint holds the learner's whole state (remarl::save_learner), the runner's
+/// counters and RNG streams, and the replay buffer unless --checkpoint-buffer false. The
+/// Experiment re-seeds the env copies at checkpoint boundaries (the buffer's transitions stay
+/// valid: each stores its own next observation), in the killed and the resumed run alike.
+template <class Env>
+class OffPolicySession final : public remarl::TrainingSession {
+  using Traits = OffPolicyEnvTraits<Env>;
+
+ public:
+  OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg)
+      : pool_(threads), task_(task) {
+    env_ = Traits::make(task, s.get_int("num_envs"), threads > 1 ? &pool_ : nullptr);
+    remarl::OffPolicyConfig c;
+    Traits::sizes(*env_, c);
+    c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
+    c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
+    c.shared_actor = s.get_string("shared_actor") == "true";
+    c.agent_id = s.get_string("agent_id") == "true";
+    c.batch_size = s.get_int("batch_size");
+    c.gamma = s.get_float("gamma");
+    c.tau = s.get_float("tau");
+    c.lr = s.get_float("lr");
+    c.critic_lr = s.get_float("critic_lr");
+    c.adam_eps = s.get_float("adam_eps");
+    c.max_grad_norm = s.get_float("max_grad_norm");
+    c.action_reg = s.get_float("action_reg");
+    c.start_steps = s.get_int("start_steps");
+    c.epsilon_start = s.get_float("epsilon_start");
+    c.epsilon_end = s.get_float("epsilon_end");
+    c.epsilon_anneal_steps = s.get_int("epsilon_anneal_steps");
+    c.noise = s.get_float("noise");
+    c.learning_starts = s.get_int("learning_starts");
+    c.buffer_capacity = s.get_int("buffer_size");
+    c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
+    c.num_threads = threads;
+    c.seed = seed;
+    levels_ = static_cast<int>(s.get_int("k"));
+    collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / env_->num_envs());
+    train_ratio_ = s.get_float("train_ratio");
+    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    if (maddpg) {
+      algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::MaddpgLearner>>>(
+          levels_, remarl::maddpg_config(c), remarl::make_maddpg_critic(c));
+    } else {
+      const std::string mixer = s.get_string("mixer");
+      const Index embed = s.get_int("mixer_embed");
+      const remarl::OffPolicyConfig f = remarl::facmac_config(c);
+      if (mixer == "qmix" || mixer == "qmix-nonmonotonic") {
+        algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::FacmacLearner<>>>>(
+            levels_, f, remarl::make_facmac_critic(f, embed, 64, mixer == "qmix"));
+      } else if (mixer == "vdn") {
+        using M = remarl::VdnMixer<remarl::Scalar>;
+        algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::FacmacLearner<M>>>>(
+            levels_, f, remarl::make_facmac_critic(f, M{}));
+      } else {
+        using M = remarl::VdnStateMixer<remarl::Scalar>;
+        algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::FacmacLearner<M>>>>(
+            levels_, f, remarl::make_facmac_critic(f, M(c.num_agents, c.state_dim, embed)));
+      }
+    }
+    runner_ = algo_->make_runner(*env_, seed);
+    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
+    eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
+  }
+
+  [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+  /// The critic's TD loss and mean Q of the buffer's actions, the last level's actor loss
+  /// (means over the iterations since the last evaluation), the training iterations run and
+  /// their dense-layer FLOPs (OffPolicyLearner::iteration_flops: critic step, all K actor
+  /// levels, the level-(k−1) forward passes), a compute-fair x axis.
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_metrics(); }
+
+  remarl::UpdateReport update() override {
+    const remarl::OffPolicyRunStats st = algo_->run(*runner_, collect_steps_, train_ratio_);
+    REMARL_CHECK(st.finite, "remarl-train: the off-policy update diverged (critic loss ", st.critic_loss,
+                 ", actor loss ", st.actor_loss, "); try a smaller --lr or --critic-lr");
+    remarl::UpdateReport u;
+    u.env_steps = st.episodes.env_steps;
+    // Per iteration: one critic step and K actor steps.
+    u.gradient_evaluations = st.iterations * (levels_ + 1);
+    if (levels_ > 1) {
+      u.level_steps = st.level_steps;
+      if (u.level_steps.empty()) u.level_steps.assign(static_cast<std::size_t>(levels_), std::numeric_limits<double>::quiet_NaN());
+    }
+    u.train_episodes = st.episodes.episodes;
+    u.train_return_sum = st.episodes.mean_return * static_cast<double>(st.episodes.episodes);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const bool trained = st.iterations > 0;
+    u.metrics = {trained ? st.critic_loss : nan, trained ? st.mean_q : nan, trained ? st.actor_loss : nan,
+                 static_cast<double>(st.iterations), static_cast<double>(st.iterations) * algo_->iteration_flops()};
+    return u;
+  }
+
+  /// Noise-free actions on separate copies, exactly one episode per copy (remarl::evaluate_episodes).
+  remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
+    return algo_->evaluate(*eval_env_, episodes, seed);
+  }
+
+  /// One greedy episode on a single copy in the family's replay format (Traits::record).
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
+    algo_->record(task_, file, seed);
+  }
+
+  void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
+
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    algo_->save(w, std::string(prefix) + "learner/");
+    runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    algo_->load(r, std::string(prefix) + "learner/");
+    runner_->load(r, std::string(prefix) + "runner/");
+  }
+
+ private:
+  remarl::ThreadPool pool_;
+  std::string task_;
+  std::unique_ptr<Env> env_, eval_env_;
+  std::unique_ptr<OffPolicyAlgo<Env>> algo_;
+  std::unique_ptr<remarl::OffPolicyRunner<Env>> runner_;
+  int levels_ = 1;
+  std::int64_t collect_steps_ = 1000;
+  double train_ratio_ = 1.0;
+  bool with_buffer_ = true;
+};
+
+inline std::vector<SettingSpec> offpolicy_settings() {
+  const std::string g = "offpolicy";
+  return {
+      make_spec("actor_hidden", Kind::kString, std::string("400,300"), "actor hidden layers (ReLU), tanh output", {}, -1,
+                1, g),
+      make_spec("critic_hidden", Kind::kString, std::string("400,300"),
+                "critic (MADDPG) or per-agent utility (FACMAC) hidden layers", {}, -1, 1, g),
+      make_spec("mixer", Kind::kChoice, std::string("qmix"), "FACMAC's mixer of the per-agent utilities",
+                {"qmix", "qmix-nonmonotonic", "vdn", "vdn-s"}, -1, 1, g),
+      make_spec("mixer_embed", Kind::kInt, std::int64_t{64}, "QMIX / VDN-S embedding width", {}, 1, 4096, g),
+      make_spec("shared_actor", Kind::kChoice, std::string("true"), "one actor network for all agents",
+                {"true", "false"}, -1, 1, g),
+      make_spec("agent_id", Kind::kChoice, std::string("false"), "a shared actor also sees the agent-id one-hot",
+                {"true", "false"}, -1, 1, g),
+      make_spec("batch_size", Kind::kInt, std::int64_t{100}, "transitions per training iteration", {}, 1, 1e6, g),
+      make_spec("buffer_size", Kind::kInt, std::int64_t{1'000'000}, "replay buffer capacity (transitions)", {}, 1, 1e9,
+                g),
+      make_spec("tau", Kind::kFloat, 0.001, "Polyak rate of the target networks per iteration", {}, 1e-9, 1, g),
+      make_spec("adam_eps", Kind::kFloat, 0.01, "Adam's eps (FACMAC: 0.01)", {}, 1e-12, 1, g),
+      make_spec("action_reg", Kind::kFloat, 1e-3, "actor loss += action_reg * mean(mu^2)", {}, 0, 100, g),
+      make_spec("start_steps", Kind::kInt, std::int64_t{10000}, "uniform random actions for the first env steps", {}, 0,
+                1e12, g),
+      make_spec("epsilon_start", Kind::kFloat, 0.5, "discrete actions: epsilon-mixed softmax sampling, start epsilon",
+                {}, 0, 1, g),
+      make_spec("epsilon_end", Kind::kFloat, 0.05, "discrete actions: final epsilon", {}, 0, 1, g),
+      make_spec("epsilon_anneal_steps", Kind::kInt, std::int64_t{50000}, "discrete actions: env steps of the linear decay",
+                {}, 0, 1e12, g),
+      make_spec("noise", Kind::kFloat, 0.1, "Gaussian exploration noise sigma (clamped to [-1, 1])", {}, 0, 10, g),
+      make_spec("learning_starts", Kind::kInt, std::int64_t{1000}, "train once the buffer holds more transitions", {},
+                0, 1e12, g),
+      make_spec("train_ratio", Kind::kFloat, 1.0, "training iterations per transition collected", {}, 1e-6, 1e3, g),
+      make_spec("collect_steps", Kind::kInt, std::int64_t{1000},
+                "env steps per session update (the unit of metrics rows and checkpoint_every)", {}, 1, 1e9, g),
+      make_spec("checkpoint_buffer", Kind::kChoice, std::string("true"),
+                "store the replay buffer in checkpoints (false: smaller files, a resume refills an empty buffer)",
+                {"true", "false"}, -1, 1, g),
+  };
+}
+
+/// Shared settings whose FACMAC default differs from the PPO family's (specs/offpolicy.md).
+inline std::vector<std::pair<std::string, Value>> offpolicy_defaults() {
+  return {{"lr", 1e-3}, {"critic_lr", 1e-3}, {"num_envs", std::int64_t{1}}, {"gradient_chunks", std::int64_t{1}},
+          {"eval_episodes", std::int64_t{10}}, {"anneal_lr", std::string("false")}};
+}
+
+/// Registers the four off-policy algorithms (idempotent: every family plug-in calls it) and their
+/// factories on `family`.
+template <class Env>
+void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family) {
+  const auto add = [&](const std::string& name, const std::string& what, int def_k, int max_k) {
+    AlgorithmInfo a{name, what, def_k, 1, max_k, offpolicy_settings(), {}};
+    a.defaults = offpolicy_defaults();
+    reg.add_algorithm(std::move(a));
+  };
+  add("facmac", "FACMAC: factored QMIX critic, centralised policy gradient (paper eq. 10)", 1, 1);
+  add("refacmac", "ReFACMAC: K levels of recursive reasoning over FACMAC (paper eq. 12)", 2, 16);
+  add("maddpg", "MADDPG: one centralised critic Q(s, a), others' actions from the buffer (paper eq. 9)", 1, 1);
+  add("remaddpg", "ReMADDPG: K levels of recursive reasoning over MADDPG (paper eq. 11)", 2, 16);
+  reg.add_family(family);
+  for (const char* algo : {"facmac", "refacmac", "maddpg", "remaddpg"}) {
+    const bool maddpg = std::string(algo).find("maddpg") != std::string::npos;
+    reg.add_factory(algo, family.prefix, [maddpg](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      return std::make_unique<OffPolicySession<Env>>(r.settings, r.task, r.seed, r.threads, maddpg);
+    });
+  }
+}
+
+}  // namespace offpolicy_detail
+
+using offpolicy_detail::register_offpolicy;
+
+}  // namespace remarl_train
+
+#endif  // REMARL_EXAMPLES_TRAIN_OFFPOLICY_SESSION_HPP

@@ -1,0 +1,60 @@
+// remarl-train plug-in: MADDPG, ReMADDPG, FACMAC and ReFACMAC on SMAX maps with discrete actions
+// (straight-through Gumbel-softmax actors, one-hot critic inputs; offpolicy_session.hpp).
+// SPDX-License-Identifier: MIT
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "../common/smax_replay.hpp"
+#include "offpolicy_session.hpp"
+#include "remarl/envs/smax.hpp"
+
+namespace remarl_train {
+
+using remarl::envs::Smax;
+
+template <>
+struct OffPolicyEnvTraits<Smax> {
+  static std::unique_ptr<Smax> make(const std::string& map, remarl::Index copies, remarl::ThreadPool* pool) {
+    return std::make_unique<Smax>(map, copies, remarl::envs::SmaxOptions{}, pool);
+  }
+  static void sizes(const Smax& env, remarl::OffPolicyConfig& c) {
+    c.num_agents = env.num_agents();
+    c.obs_dim = env.obs_dim();
+    c.state_dim = env.state_dim();
+    c.action_dim = 0;
+    c.n_actions = env.n_actions();
+  }
+  /// Greedy (masked argmax) actions, exactly one episode per copy; lost = SmaxLost.
+  template <class Policy>
+  static remarl::EvalReport evaluate(Smax& env, Policy& policy, std::int64_t episodes, std::uint64_t seed) {
+    return remarl::evaluate_episodes(env, policy, episodes, seed, remarl_examples::SmaxLost{});
+  }
+  /// One greedy episode on a single copy that keeps its final frame (tools/render_smax.py).
+  template <class Policy>
+  static void record(const std::string& map, Policy& policy, const std::filesystem::path& file, std::uint64_t seed) {
+    remarl::envs::SmaxOptions so;
+    so.auto_reset = false;
+    Smax env(map, 1, so);
+    env.reset(seed);
+    std::ofstream out(file);
+    REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
+    remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
+    out << remarl_examples::smax_frame(env, map, 0).dump() << '\n';
+    for (long step = 1; !(env.terminated()[0] || env.truncated()[0]); ++step) {
+      policy.act_greedy(env.observations(), env.action_masks(), actions);
+      env.step(actions);
+      out << remarl_examples::smax_frame(env, map, step).dump() << '\n';
+    }
+    REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
+  }
+};
+
+namespace {
+struct Registrar {
+  Registrar() { register_offpolicy<Smax>(Registry::global(), remarl_examples::smax_env_family()); }
+};
+const Registrar registrar;
+}  // namespace
+
+}  // namespace remarl_train
