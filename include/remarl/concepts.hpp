@@ -6,5 +6,6 @@
 #include "remarl/concepts/learner.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/concepts/network.hpp"
+#include "remarl/concepts/sequence_network.hpp"
 
 #endif  // REMARL_CONCEPTS_HPP

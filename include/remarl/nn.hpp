@@ -1,4 +1,4 @@
-// remarl/nn.hpp — the neural-network layer: flat-parameter MLP, Adam, clipping, schedules, distributions.
+// remarl/nn.hpp — the neural-network layer: flat-parameter MLP and GRU, Adam, clipping, schedules, distributions.
 // SPDX-License-Identifier: MIT
 #ifndef REMARL_NN_HPP
 #define REMARL_NN_HPP
@@ -8,6 +8,7 @@
 #include "remarl/nn/categorical.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
 #include "remarl/nn/gaussian.hpp"
+#include "remarl/nn/gru.hpp"
 #include "remarl/nn/gumbel_softmax.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
