@@ -27,13 +27,13 @@ static_assert(!remarl::SequenceNetwork<remarl::nn::Mlp>);
 
 namespace {
 
-Eigen::MatrixXd uniform_matrix(Index r, Index c, Rng& rng, double scale = 1.0) {
+Eigen::MatrixXd gru_uniform(Index r, Index c, Rng& rng, double scale = 1.0) {
   Eigen::MatrixXd m(r, c);
   for (Index i = 0; i < m.size(); ++i) m.data()[i] = rng.uniform(-scale, scale);
   return m;
 }
 
-double sigmoid(double v) { return 1.0 / (1.0 + std::exp(-v)); }
+double gru_sigmoid(double v) { return 1.0 / (1.0 + std::exp(-v)); }
 
 }  // namespace
 
@@ -63,8 +63,8 @@ TEST_CASE("Gru one unit, one step matches the closed form, with and without a re
   };
   auto cell = [&](double xv, double hv) {
     Closed c{};
-    c.r = sigmoid(w_ir * xv + b_ir + w_hr * hv + b_hr);
-    c.z = sigmoid(w_iz * xv + b_iz + w_hz * hv + b_hz);
+    c.r = gru_sigmoid(w_ir * xv + b_ir + w_hr * hv + b_hr);
+    c.z = gru_sigmoid(w_iz * xv + b_iz + w_hz * hv + b_hz);
     c.hn = w_hn * hv + b_hn;
     c.n = std::tanh(w_in * xv + b_in + c.r * c.hn);
     c.h = (1 - c.z) * c.n + c.z * hv;
@@ -112,13 +112,13 @@ TEST_CASE("Gru backprop through time matches finite differences, across resets",
   Eigen::VectorXd theta(net.num_parameters());
   net.init_uniform(theta, rng);
   theta *= 2.5;  // gates away from 0.5, tanh away from linear
-  const Eigen::MatrixXd x = uniform_matrix(in, batch * steps, rng, 1.5);
-  const Eigen::MatrixXd h0 = uniform_matrix(hid, batch, rng, 0.9);
+  const Eigen::MatrixXd x = gru_uniform(in, batch * steps, rng, 1.5);
+  const Eigen::MatrixXd h0 = gru_uniform(hid, batch, rng, 0.9);
   FlagMatrix resets = FlagMatrix::Zero(batch, steps);
   resets(0, 2) = 1;
   resets(1, 0) = 1;
   resets(1, 4) = 1;
-  Eigen::MatrixXd r = uniform_matrix(hid, batch * steps, rng);  // L = Σ r ⊙ y
+  Eigen::MatrixXd r = gru_uniform(hid, batch * steps, rng);  // L = Σ r ⊙ y
   for (const bool last_only : {false, true}) {
     INFO((last_only ? "loss on the last step only" : "loss on every step"));
     if (last_only) r.leftCols(batch * (steps - 1)).setZero();
@@ -160,10 +160,10 @@ TEST_CASE("Gru without resets: the overload, and gradients against finite differ
   Rng rng(5);
   Eigen::VectorXd theta(net.num_parameters());
   net.init_orthogonal(theta, rng, 1.3, 1.1);
-  theta.segment(net.offset_b_ih(), 9) = uniform_matrix(9, 1, rng, 0.5);
-  theta.segment(net.offset_b_hh(), 9) = uniform_matrix(9, 1, rng, 0.5);
-  const Eigen::MatrixXd x = uniform_matrix(2, 2 * 4, rng), h0 = uniform_matrix(3, 2, rng);
-  const Eigen::MatrixXd r = uniform_matrix(3, 2 * 4, rng);
+  theta.segment(net.offset_b_ih(), 9) = gru_uniform(9, 1, rng, 0.5);
+  theta.segment(net.offset_b_hh(), 9) = gru_uniform(9, 1, rng, 0.5);
+  const Eigen::MatrixXd x = gru_uniform(2, 2 * 4, rng), h0 = gru_uniform(3, 2, rng);
+  const Eigen::MatrixXd r = gru_uniform(3, 2 * 4, rng);
   GruD::Cache c1, c2;
   const Eigen::MatrixXd y1 = net.forward(theta, x, h0, c1);
   const Eigen::MatrixXd y2 = net.forward(theta, x, h0, FlagMatrix::Zero(2, 4), c2);
@@ -189,8 +189,8 @@ TEST_CASE("Gru window equals step-by-step calls, and a reset equals a fresh star
   Rng rng(23);
   Eigen::VectorXd theta(net.num_parameters());
   net.init_uniform(theta, rng);
-  const Eigen::MatrixXd x = uniform_matrix(in, batch * steps, rng);
-  const Eigen::MatrixXd h0 = uniform_matrix(hid, batch, rng);
+  const Eigen::MatrixXd x = gru_uniform(in, batch * steps, rng);
+  const Eigen::MatrixXd h0 = gru_uniform(hid, batch, rng);
   FlagMatrix resets = FlagMatrix::Zero(batch, steps);
   resets(2, 3) = 1;
   GruD::Cache window;
@@ -222,8 +222,8 @@ TEST_CASE("Gru float agrees with double, on the kernel path (3H >= 8) and below 
     Rng rng(31);
     Eigen::VectorXd thd(netd.num_parameters());
     netd.init_orthogonal(thd, rng);
-    const Eigen::MatrixXd x = uniform_matrix(in, batch * steps, rng), h0 = uniform_matrix(hid, batch, rng);
-    const Eigen::MatrixXd dy = uniform_matrix(hid, batch * steps, rng);
+    const Eigen::MatrixXd x = gru_uniform(in, batch * steps, rng), h0 = gru_uniform(hid, batch, rng);
+    const Eigen::MatrixXd dy = gru_uniform(hid, batch * steps, rng);
     FlagMatrix resets = FlagMatrix::Zero(batch, steps);
     resets(3, 2) = 1;
     GruD::Cache cd;
@@ -249,8 +249,8 @@ TEST_CASE("Gru backward accumulates into dtheta and leaves the cache reusable", 
   Rng rng(3);
   Eigen::VectorXd theta(net.num_parameters());
   net.init_uniform(theta, rng);
-  const Eigen::MatrixXd x = uniform_matrix(3, 2 * 3, rng), h0 = uniform_matrix(4, 2, rng);
-  const Eigen::MatrixXd dy = uniform_matrix(4, 2 * 3, rng);
+  const Eigen::MatrixXd x = gru_uniform(3, 2 * 3, rng), h0 = gru_uniform(4, 2, rng);
+  const Eigen::MatrixXd dy = gru_uniform(4, 2 * 3, rng);
   GruD::Cache cache;
   net.forward(theta, x, h0, cache);
   Eigen::VectorXd once = Eigen::VectorXd::Zero(net.num_parameters());
@@ -342,9 +342,9 @@ TEST_CASE("Gru forward and backward allocate nothing after warm-up", "[unit][nn]
   Rng rng(9);
   remarl::Vector theta(net.num_parameters());
   net.init(theta, rng);
-  const remarl::Matrix x = uniform_matrix(32, batch * steps, rng).cast<float>();
-  const remarl::Matrix h0 = uniform_matrix(64, batch, rng).cast<float>();
-  const remarl::Matrix dy = uniform_matrix(64, batch * steps, rng).cast<float>();
+  const remarl::Matrix x = gru_uniform(32, batch * steps, rng).cast<float>();
+  const remarl::Matrix h0 = gru_uniform(64, batch, rng).cast<float>();
+  const remarl::Matrix dy = gru_uniform(64, batch * steps, rng).cast<float>();
   FlagMatrix resets = FlagMatrix::Zero(batch, steps);
   resets(5, 3) = 1;
   remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());

@@ -1,5 +1,5 @@
-// remarl-bench-nn: MLP forward+backward against plain Eigen GEMMs of the same shapes, Adam, and
-// the categorical head. See benchmarks/README.md ("nn") for how to read the output.
+// remarl-bench-nn: MLP forward+backward against plain Eigen GEMMs of the same shapes, the GRU over
+// a window, Adam, and the categorical head. See benchmarks/README.md ("nn") for how to read the output.
 // SPDX-License-Identifier: MIT
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -180,6 +180,62 @@ void BM_LayerGemm(benchmark::State& state) {
   remarl_bench::add_peak_fraction(state, 2.0 * static_cast<double>(m * n * k));
 }
 
+/// nn::Gru in JaxMARL's recurrent-actor shape: input 128 (the embedding Dense's output) -> hidden
+/// 128, a batch of B sequences (64 environment copies x 3 agents = 192) over a window of T steps,
+/// with a few resets inside the window. Forward, then backward through time into dθ and dx (the
+/// Dense layer below needs dx) and dh0: what a recurrent PPO minibatch costs.
+/// FLOPs count the GEMMs (2 per multiply-add): 2·T·B·(3H(I + H) + 3H(2I + 2H)).
+struct GruFixture {
+  static constexpr Index kIn = 128, kHidden = 128;
+  nn::Gru net{kIn, kHidden};
+  Vector theta, dtheta;
+  Matrix x, h0, dy, dx, dh0;
+  remarl::FlagMatrix resets;
+  nn::Gru::Cache cache;
+  GruFixture(Index batch, Index steps)
+      : theta(net.num_parameters()), dtheta(Vector::Zero(net.num_parameters())), x(Matrix::Random(kIn, batch * steps)),
+        h0(Matrix::Random(kHidden, batch)), dy(Matrix::Random(kHidden, batch * steps)),
+        resets(remarl::FlagMatrix::Zero(batch, steps)) {
+    remarl::Rng rng(1);
+    net.init(theta, rng);
+    for (Index b = 0; b < batch; b += 7) resets(b, (b * 13) % steps) = 1;  // episode starts inside the window
+    net.forward(theta, x, h0, resets, cache);  // warm-up: sizes the cache
+    net.backward(theta, cache, dy, dtheta, &dx, &dh0);
+  }
+  [[nodiscard]] double flops(Index batch, Index steps, bool backward) const {
+    const double macs = static_cast<double>(net.multiply_adds() + (backward ? net.backward_multiply_adds(true) : 0));
+    return 2.0 * macs * static_cast<double>(batch * steps);
+  }
+};
+
+void BM_GruForwardBackward(benchmark::State& state) {
+  const Index batch = state.range(0), steps = state.range(1);
+  GruFixture f(batch, steps);
+  for (auto _ : state) {
+    f.net.forward(f.theta, f.x, f.h0, f.resets, f.cache);
+    f.dtheta.setZero();
+    f.net.backward(f.theta, f.cache, f.dy, f.dtheta, &f.dx, &f.dh0);
+    benchmark::DoNotOptimize(f.dtheta.data());
+  }
+  set_counters(state, batch * steps, f.flops(batch, steps, true));
+}
+
+/// Forward only over the window (evaluation, or recomputing log-probabilities).
+void BM_GruForward(benchmark::State& state) {
+  const Index batch = state.range(0), steps = state.range(1);
+  GruFixture f(batch, steps);
+  for (auto _ : state) benchmark::DoNotOptimize(f.net.forward(f.theta, f.x, f.h0, f.resets, f.cache).data());
+  set_counters(state, batch * steps, f.flops(batch, steps, false));
+}
+
+/// One rollout step: T = 1 from the carried state (the rollout calls this once per env step).
+void BM_GruStep(benchmark::State& state) {
+  const Index batch = state.range(0);
+  GruFixture f(batch, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(f.net.forward(f.theta, f.x, f.h0, f.resets, f.cache).data());
+  set_counters(state, batch, f.flops(batch, 1, false));
+}
+
 /// Adam step on 50k parameters (items = parameters updated).
 void BM_Adam(benchmark::State& state) {
   const Index n = state.range(0);
@@ -236,5 +292,13 @@ BENCHMARK(BM_LayerGemm)
     ->ArgNames({"shape", "kernel", "features", "cols"})
     ->ArgsProduct({{0, 1, 2}, {0, 1}, {128}, {512}})
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GruForwardBackward)
+    ->ArgNames({"batch", "steps"})
+    ->Args({192, 128})
+    ->Args({64, 128})
+    ->Args({192, 16})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_GruForward)->ArgNames({"batch", "steps"})->Args({192, 128})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_GruStep)->ArgNames({"batch"})->Arg(192)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Adam)->Arg(50000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_CategoricalHead)->Arg(8192)->Unit(benchmark::kMillisecond);
