@@ -229,29 +229,11 @@ class BasicGru {
     cache.carry.setZero();
     for (Index t = steps - 1; t >= 0; --t) {
       const Index c0 = t * batch;
-      // ∂L/∂h_t: this step's own loss plus what flows back from step t + 1.
-      cache.dh = dy.middleCols(c0, batch) + cache.carry;
-      const auto r = gate_block(cache.gates, 0, c0, batch), z = gate_block(cache.gates, 1, c0, batch),
-                 n = gate_block(cache.gates, 2, c0, batch);
-      const auto hn = cache.hn.middleCols(c0, batch).array();
-      const auto hp = cache.hprev.middleCols(c0, batch).array();
-      const auto dh = cache.dh.array();
-      auto dgi_r = gate_block(cache.dgi, 0, c0, batch), dgi_z = gate_block(cache.dgi, 1, c0, batch),
-           dgi_n = gate_block(cache.dgi, 2, c0, batch);
-      auto dgh_r = gate_block(cache.dgh, 0, c0, batch), dgh_z = gate_block(cache.dgh, 1, c0, batch),
-           dgh_n = gate_block(cache.dgh, 2, c0, batch);
-      // h = (1 − z) n + z h':  ∂/∂(pre-tanh n) = dh (1 − z)(1 − n²); ∂/∂(pre-σ z) = dh (h' − n) z (1 − z).
-      dgi_n = dh * (T(1) - z) * (T(1) - n.square());
-      dgi_z = dh * (hp - n) * z * (T(1) - z);
-      // n's pre-activation holds r ⊙ hn: ∂/∂hn = ∂n · r, ∂/∂(pre-σ r) = ∂n · hn · r (1 − r).
-      dgh_n = dgi_n * r;
-      dgi_r = dgi_n * hn * r * (T(1) - r);
-      dgh_r = dgi_r;
-      dgh_z = dgi_z;
-      db_ih.noalias() += cache.dgi.middleCols(c0, batch).rowwise().sum();
-      db_hh.noalias() += cache.dgh.middleCols(c0, batch).rowwise().sum();
+      // The gate derivatives column by column (one column's 3H gates stay in L1), with the bias
+      // gradients summed on the way and ∂L/∂h' started as dh ⊙ z (the direct path through z h').
+      for (Index b = 0; b < batch; ++b)
+        gate_backward(dy.data() + (c0 + b) * dy.outerStride(), cache, c0 + b, b, db_ih.data(), db_hh.data());
       // ∂L/∂h' = dh ⊙ z + W_hhᵀ dgh (W_hhᵀ read as a row-major view of W_hh).
-      cache.carry.array() = dh * z;
       product<Eigen::RowMajor, Eigen::ColMajor>(hid_, batch, h3, w_hh_p, h3, cache.dgh.data() + c0 * h3, h3,
                                                 cache.carry.data(), hid_, nullptr, true, cache);
       // h' = 0 where the state was reset: nothing flows back into h_{t-1} (or h0).
@@ -298,11 +280,6 @@ class BasicGru {
  private:
   using StridedMap = Eigen::Map<Matrix, 0, Eigen::OuterStride<>>;
 
-  /// Gate g's rows (H × n columns from column c0) of a 3H-row matrix, as an array view.
-  [[nodiscard]] auto gate_block(Matrix& m, Index g, Index c0, Index n) const {
-    return StridedMap(m.data() + c0 * 3 * hid_ + g * hid_, hid_, n, Eigen::OuterStride<>(3 * hid_)).array();
-  }
-
   const Matrix& run_forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& x,
                             const Eigen::Ref<const Matrix>& h0, const Eigen::Ref<const FlagMatrix>* resets,
                             Cache& cache) const {
@@ -340,26 +317,66 @@ class BasicGru {
       // gh = W_hh h' + b_hh (3H × B), the one product per step.
       product<Eigen::ColMajor, Eigen::ColMajor>(h3, batch, hid_, w_hh_p, h3, cache.hprev.data() + c0 * hid_, hid_,
                                                 cache.gh.data(), h3, b_hh_p, false, cache);
-      auto r = gate_block(cache.gates, 0, c0, batch), z = gate_block(cache.gates, 1, c0, batch),
-           n = gate_block(cache.gates, 2, c0, batch);
-      const auto gh_r = gate_block(cache.gh, 0, 0, batch), gh_z = gate_block(cache.gh, 1, 0, batch),
-                 gh_n = gate_block(cache.gh, 2, 0, batch);
-      auto hn = cache.hn.middleCols(c0, batch).array();
-      const auto hp = cache.hprev.middleCols(c0, batch).array();
-      auto h = cache.h.middleCols(c0, batch).array();
-      r = (r + gh_r).logistic();
-      z = (z + gh_z).logistic();
-      hn = gh_n;
-      n = (n + r * hn).tanh();
-      h = n + z * (hp - n);  // = (1 − z) n + z h'
-      if (t + 1 < steps) {
-        cache.hprev.middleCols(c0 + batch, batch) = cache.h.middleCols(c0, batch);
-        zero_reset_columns(cache.hprev.middleCols(c0 + batch, batch), cache.resets, t + 1);
+      // The gates column by column; the next step's h' is written on the way.
+      for (Index b = 0; b < batch; ++b) {
+        const int next = t + 1 == steps ? -1 : cache.resets(b, t + 1) != 0 ? 0 : 1;
+        gate_forward(cache, c0 + b, b, batch, next);
       }
     }
     cache.batch = batch;
     cache.steps = steps;
     return cache.h;
+  }
+
+  using ArrayMap = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
+  using ConstArrayMap = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;
+
+  /// Forward gates of column `col` (step scratch column `b` of cache.gh; `batch` columns a step): gates holds W_ih x + b_ih
+  /// and becomes r, z, n; writes hn and h. `next` = 1: copy h to the next step's h'; 0: zero it
+  /// (a reset); -1: last step.
+  void gate_forward(Cache& cache, Index col, Index b, Index batch, int next) const {
+    const Index hd = hid_, h3 = 3 * hid_;
+    T* g = cache.gates.data() + col * h3;
+    const T* q = cache.gh.data() + b * h3;
+    ArrayMap r(g, hd), z(g + hd, hd), n(g + 2 * hd, hd), hn(cache.hn.data() + col * hd, hd),
+        h(cache.h.data() + col * hd, hd);
+    const ConstArrayMap qr(q, hd), qz(q + hd, hd), qn(q + 2 * hd, hd), hp(cache.hprev.data() + col * hd, hd);
+    r = (r + qr).logistic();
+    z = (z + qz).logistic();
+    hn = qn;
+    n = (n + r * qn).tanh();
+    h = n + z * (hp - n);  // = (1 − z) n + z h'
+    if (next < 0) return;
+    ArrayMap hnext(cache.hprev.data() + (col + batch) * hd, hd);
+    if (next > 0) hnext = h;
+    else hnext.setZero();
+  }
+
+  /// Backward gates of column `col` (step scratch column `b`): dh = dy + carry into cache.dh,
+  /// then dgi, dgh, the bias gradients, and carry = dh ⊙ z.
+  void gate_backward(const T* dy, Cache& cache, Index col, Index b, T* db_ih, T* db_hh) const {
+    const Index hd = hid_, h3 = 3 * hid_;
+    const T* g = cache.gates.data() + col * h3;
+    const ConstArrayMap r(g, hd), z(g + hd, hd), n(g + 2 * hd, hd), hn(cache.hn.data() + col * hd, hd),
+        hp(cache.hprev.data() + col * hd, hd);
+    ArrayMap dh(cache.dh.data() + b * hd, hd), carry(cache.carry.data() + b * hd, hd);
+    T* gi = cache.dgi.data() + col * h3;
+    T* gh = cache.dgh.data() + col * h3;
+    ArrayMap gi_r(gi, hd), gi_z(gi + hd, hd), gi_n(gi + 2 * hd, hd), gh_r(gh, hd), gh_z(gh + hd, hd),
+        gh_n(gh + 2 * hd, hd);
+    // ∂L/∂h_t: this step's own loss plus what flows back from step t + 1.
+    dh = ConstArrayMap(dy, hd) + carry;
+    // h = (1 − z) n + z h':  ∂/∂(pre-tanh n) = dh (1 − z)(1 − n²); ∂/∂(pre-σ z) = dh (h' − n) z (1 − z).
+    gi_n = dh * (T(1) - z) * (T(1) - n.square());
+    gi_z = dh * (hp - n) * z * (T(1) - z);
+    // n's pre-activation holds r ⊙ hn: ∂/∂hn = ∂n · r, ∂/∂(pre-σ r) = ∂n · hn · r (1 − r).
+    gh_n = gi_n * r;
+    gi_r = gi_n * hn * r * (T(1) - r);
+    gh_r = gi_r;
+    gh_z = gi_z;
+    ArrayMap(db_ih, h3) += ConstArrayMap(gi, h3);
+    ArrayMap(db_hh, h3) += ConstArrayMap(gh, h3);
+    carry = dh * z;
   }
 
   template <class Block>
