@@ -118,9 +118,13 @@ TEST_CASE("Gru backprop through time matches finite differences, across resets",
   resets(0, 2) = 1;
   resets(1, 0) = 1;
   resets(1, 4) = 1;
-  Eigen::MatrixXd r = gru_uniform(hid, batch * steps, rng);  // L = Σ r ⊙ y
+  const Eigen::MatrixXd r_all = gru_uniform(hid, batch * steps, rng);  // L = Σ r ⊙ y
+  // Backward chunks: the whole window, one step at a time, and 2 + 2 + 1 steps.
+  for (const Index chunk : {Index{0}, batch, 2 * batch})
   for (const bool last_only : {false, true}) {
-    INFO((last_only ? "loss on the last step only" : "loss on every step"));
+    INFO((last_only ? "loss on the last step only" : "loss on every step") << ", backward chunk " << chunk);
+    net.set_backward_chunk(chunk);
+    Eigen::MatrixXd r = r_all;
     if (last_only) r.leftCols(batch * (steps - 1)).setZero();
     auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx, const Eigen::MatrixXd& hh) {
       GruD::Cache c;
@@ -181,6 +185,36 @@ TEST_CASE("Gru without resets: the overload, and gradients against finite differ
   CHECK(remarl_test::relative_error(
             dh0, remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& hh) { return loss(theta, hh); },
                                                         h0)) < 1e-7);
+}
+
+TEST_CASE("Gru backward chunks change nothing but rounding", "[unit][nn][gru][gradient]") {
+  const Index in = 4, hid = 5, batch = 3, steps = 7;
+  GruD whole(in, hid), chunked = whole;
+  whole.set_backward_chunk(0);
+  chunked.set_backward_chunk(2 * batch + 1);  // 2 steps a chunk: 2 + 2 + 2 + 1
+  REQUIRE(chunked.backward_chunk_steps(batch, steps) == 2);
+  REQUIRE(GruD(in, hid).backward_chunk() == GruD::kDefaultBackwardChunk);
+  Rng rng(41);
+  Eigen::VectorXd theta(whole.num_parameters());
+  whole.init_uniform(theta, rng);
+  const Eigen::MatrixXd x = gru_uniform(in, batch * steps, rng), h0 = gru_uniform(hid, batch, rng);
+  const Eigen::MatrixXd dy = gru_uniform(hid, batch * steps, rng);
+  FlagMatrix resets = FlagMatrix::Zero(batch, steps);
+  resets(1, 3) = 1;
+  GruD::Cache c1, c2;
+  whole.forward(theta, x, h0, resets, c1);
+  chunked.forward(theta, x, h0, resets, c2);
+  Eigen::VectorXd g1 = Eigen::VectorXd::Zero(theta.size()), g2 = g1;
+  Eigen::MatrixXd dx1, dx2, dh1, dh2;
+  whole.backward(theta, c1, dy, g1, &dx1, &dh1);
+  chunked.backward(theta, c2, dy, g2, &dx2, &dh2);
+  CHECK(remarl_test::relative_error(g1, g2) < 1e-14);
+  CHECK(dx1 == dx2);  // per-column products: the same sums in the same order
+  CHECK(dh1 == dh2);
+  // A network with another chunk reuses a cache sized by this one (the workspaces follow).
+  Eigen::VectorXd g3 = Eigen::VectorXd::Zero(theta.size());
+  whole.backward(theta, c2, dy, g3);
+  CHECK(remarl_test::relative_error(g1, g3) < 1e-14);
 }
 
 TEST_CASE("Gru window equals step-by-step calls, and a reset equals a fresh start", "[unit][nn][gru]") {
@@ -296,6 +330,7 @@ TEST_CASE("Gru shape errors name what was wrong", "[unit][nn][gru][errors]") {
   CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 8), small),
                     Catch::Contains("dtheta has shape 3 x 1, expected 42 x 1"));
   CHECK_THROWS_WITH(Gru(0, 2), Catch::Contains("input_size = 0"));
+  CHECK_THROWS_WITH(net.set_backward_chunk(-1), Catch::Contains("columns = -1"));
   CHECK_THROWS_WITH(Gru(3, -1), Catch::Contains("hidden_size = -1"));
   // Non-finite data raise where they enter.
   remarl::Matrix bad_x = x;
@@ -350,6 +385,7 @@ TEST_CASE("Gru forward and backward allocate nothing after warm-up", "[unit][nn]
   remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
   remarl::Matrix dx, dh0;
   Gru::Cache cache;
+  net.set_backward_chunk(2 * batch);  // backward in chunks of 2 + 2 + 2 + 1 steps
   net.forward(theta, x, h0, resets, cache);
   net.backward(theta, cache, dy, dtheta, &dx, &dh0);
   const std::vector<const void*> buffers = {cache.x.data(), cache.gates.data(), cache.h.data(), cache.dgi.data(),

@@ -93,13 +93,13 @@ class BasicGru {
     Matrix h;            ///< the outputs h_t, H × (T·B)
     FlagMatrix resets;   ///< copy of the reset flags, B × T (zeros when none were given)
     Matrix gh;           ///< forward step scratch: W_hh h' + b_hh, 3H × B
-    Matrix dgi, dgh;     ///< backward: ∂L/∂(W_ih x + b_ih) and ∂L/∂(W_hh h' + b_hh), 3H × (T·B)
+    Matrix dgi, dgh;     ///< backward: ∂L/∂(W_ih x + b_ih) and ∂L/∂(W_hh h' + b_hh) of one chunk of steps, 3H × (chunk·B)
     Matrix dh, carry;    ///< backward step scratch: ∂L/∂h_t and ∂L/∂h_{t-1}, H × B
     Vector pack_a, pack_b;  ///< GEMM packing workspaces (nn/gemm.hpp)
     Index batch = -1;    ///< B of the last forward (-1: none yet)
     Index steps = -1;    ///< T of the last forward
     Index sized_batch = -1, sized_steps = -1;  ///< shape the forward buffers are sized for
-    bool backward_sized = false;               ///< backward's buffers fit (sized_batch, sized_steps)
+    Index sized_chunk = -1;                    ///< backward chunk (steps) the workspaces are sized for
   };
 
   /// @param input_size I >= 1 (rows of x); @param hidden_size H >= 1 (rows of the state).
@@ -227,29 +227,52 @@ class BasicGru {
     T* dw_hh = dtheta.data() + offset_w_hh();
     Eigen::Map<Vector> db_ih(dtheta.data() + offset_b_ih(), h3), db_hh(dtheta.data() + offset_b_hh(), h3);
     cache.carry.setZero();
-    for (Index t = steps - 1; t >= 0; --t) {
-      const Index c0 = t * batch;
-      // The gate derivatives column by column (one column's 3H gates stay in L1), with the bias
-      // gradients summed on the way and ∂L/∂h' started as dh ⊙ z (the direct path through z h').
-      for (Index b = 0; b < batch; ++b)
-        gate_backward(dy.data() + (c0 + b) * dy.outerStride(), cache, c0 + b, b, db_ih.data(), db_hh.data());
-      // ∂L/∂h' = dh ⊙ z + W_hhᵀ dgh (W_hhᵀ read as a row-major view of W_hh).
-      product<Eigen::RowMajor, Eigen::ColMajor>(hid_, batch, h3, w_hh_p, h3, cache.dgh.data() + c0 * h3, h3,
-                                                cache.carry.data(), hid_, nullptr, true, cache);
-      // h' = 0 where the state was reset: nothing flows back into h_{t-1} (or h0).
-      zero_reset_columns(cache.carry, cache.resets, t);
+    // Backward runs in chunks of `chunk` steps, latest first: the per-step recurrent part, then
+    // the chunk's weight and input gradients as GEMMs over its chunk·B columns, while ∂gi and
+    // ∂gh are still in cache (and so they need only chunk·B columns of workspace).
+    const Index chunk = cache.sized_chunk;  // = backward_chunk_steps(batch, steps), set by prepare_backward
+    for (Index t1 = steps; t1 > 0; t1 -= chunk) {
+      const Index t0 = std::max<Index>(t1 - chunk, 0), n0 = t0 * batch, nc = (t1 - t0) * batch;
+      for (Index t = t1 - 1; t >= t0; --t) {
+        const Index c0 = t * batch, l0 = c0 - n0;  // first column of step t: global, and in the chunk
+        // The gate derivatives column by column (one column's 3H gates stay in L1), with the bias
+        // gradients summed on the way and ∂L/∂h' started as dh ⊙ z (the direct path through z h').
+        for (Index b = 0; b < batch; ++b)
+          gate_backward(dy.data() + (c0 + b) * dy.outerStride(), cache, c0 + b, l0 + b, b, db_ih.data(),
+                        db_hh.data());
+        // ∂L/∂h' = dh ⊙ z + W_hhᵀ dgh (W_hhᵀ read as a row-major view of W_hh).
+        product<Eigen::RowMajor, Eigen::ColMajor>(hid_, batch, h3, w_hh_p, h3, cache.dgh.data() + l0 * h3, h3,
+                                                  cache.carry.data(), hid_, nullptr, true, cache);
+        // h' = 0 where the state was reset: nothing flows back into h_{t-1} (or h0).
+        zero_reset_columns(cache.carry, cache.resets, t);
+      }
+      // dW_ih += dgi xᵀ, dW_hh += dgh h'ᵀ over the chunk (the row-major views of x and h' are
+      // their transposes), and dx = W_ihᵀ dgi.
+      product<Eigen::ColMajor, Eigen::RowMajor>(h3, in_, nc, cache.dgi.data(), h3, cache.x.data() + n0 * in_, in_,
+                                                dw_ih, h3, nullptr, true, cache);
+      product<Eigen::ColMajor, Eigen::RowMajor>(h3, hid_, nc, cache.dgh.data(), h3, cache.hprev.data() + n0 * hid_,
+                                                hid_, dw_hh, h3, nullptr, true, cache);
+      if (dx != nullptr)
+        product<Eigen::RowMajor, Eigen::ColMajor>(in_, nc, h3, theta.data() + offset_w_ih(), h3, cache.dgi.data(), h3,
+                                                  dx->data() + n0 * in_, in_, nullptr, false, cache);
     }
     if (dh0 != nullptr) *dh0 = cache.carry;
-    // The parameter gradients over the whole window, one GEMM each (k = T·B):
-    // dW_ih += dgi xᵀ, dW_hh += dgh h'ᵀ (the row-major views of x and h' are their transposes).
-    product<Eigen::ColMajor, Eigen::RowMajor>(h3, in_, cols, cache.dgi.data(), h3, cache.x.data(), in_, dw_ih, h3,
-                                              nullptr, true, cache);
-    product<Eigen::ColMajor, Eigen::RowMajor>(h3, hid_, cols, cache.dgh.data(), h3, cache.hprev.data(), hid_, dw_hh,
-                                              h3, nullptr, true, cache);
-    // dx = W_ihᵀ dgi for every step at once.
-    if (dx != nullptr)
-      product<Eigen::RowMajor, Eigen::ColMajor>(in_, cols, h3, theta.data() + offset_w_ih(), h3, cache.dgi.data(),
-                                                h3, dx->data(), in_, nullptr, false, cache);
+  }
+
+  /// Columns per backward chunk (0 = the whole window): backward runs whole steps of the window
+  /// in chunks of about this many columns (at least one step), latest first. The default,
+  /// kDefaultBackwardChunk, keeps a chunk's ∂gi and ∂gh (3H × chunk floats each) in L2 for
+  /// 128-unit layers. Changing it changes the summation order of dθ (not its value beyond rounding).
+  void set_backward_chunk(Index columns) {
+    REMARL_CHECK(columns >= 0, "remarl::Gru::set_backward_chunk: columns = ", columns, ", expected >= 0");
+    chunk_cols_ = columns;
+  }
+  [[nodiscard]] Index backward_chunk() const noexcept { return chunk_cols_; }
+  static constexpr Index kDefaultBackwardChunk = 512;
+  /// Steps per backward chunk for a (batch, steps) window.
+  [[nodiscard]] Index backward_chunk_steps(Index batch, Index steps) const noexcept {
+    if (chunk_cols_ == 0) return std::max<Index>(steps, 1);
+    return std::clamp<Index>(chunk_cols_ / std::max<Index>(batch, 1), 1, std::max<Index>(steps, 1));
   }
 
   /// The SequenceNetwork contract's init: `init_orthogonal` with gains 1.
@@ -352,16 +375,17 @@ class BasicGru {
     else hnext.setZero();
   }
 
-  /// Backward gates of column `col` (step scratch column `b`): dh = dy + carry into cache.dh,
+  /// Backward gates of column `col` (column `local` of the chunk's dgi/dgh, column `b` of the step
+  /// scratch): dh = dy + carry into cache.dh,
   /// then dgi, dgh, the bias gradients, and carry = dh ⊙ z.
-  void gate_backward(const T* dy, Cache& cache, Index col, Index b, T* db_ih, T* db_hh) const {
+  void gate_backward(const T* dy, Cache& cache, Index col, Index local, Index b, T* db_ih, T* db_hh) const {
     const Index hd = hid_, h3 = 3 * hid_;
     const T* g = cache.gates.data() + col * h3;
     const ConstArrayMap r(g, hd), z(g + hd, hd), n(g + 2 * hd, hd), hn(cache.hn.data() + col * hd, hd),
         hp(cache.hprev.data() + col * hd, hd);
     ArrayMap dh(cache.dh.data() + b * hd, hd), carry(cache.carry.data() + b * hd, hd);
-    T* gi = cache.dgi.data() + col * h3;
-    T* gh = cache.dgh.data() + col * h3;
+    T* gi = cache.dgi.data() + local * h3;
+    T* gh = cache.dgh.data() + local * h3;
     ArrayMap gi_r(gi, hd), gi_z(gi + hd, hd), gi_n(gi + 2 * hd, hd), gh_r(gh, hd), gh_z(gh + hd, hd),
         gh_n(gh + 2 * hd, hd);
     // ∂L/∂h_t: this step's own loss plus what flows back from step t + 1.
@@ -396,45 +420,59 @@ class BasicGru {
            cache.gates.rows() == 3 * hid_ && cache.gates.cols() == cache.h.cols();
   }
 
-  /// Sizes the forward buffers and the GEMM workspaces of forward and backward for (B, T).
+  /// Sizes the forward buffers for (B, T) and the GEMM workspaces of forward and backward.
   void prepare(Cache& cache, Index batch, Index steps) const {
     const Index cols = batch * steps, h3 = 3 * hid_;
-    if (cache.sized_batch == batch && cache.sized_steps == steps && cache.x.rows() == in_ && cache.h.rows() == hid_)
-      return;
-    cache.x.resize(in_, cols);
-    cache.gates.resize(h3, cols);
-    cache.hn.resize(hid_, cols);
-    cache.hprev.resize(hid_, cols);
-    cache.h.resize(hid_, cols);
-    cache.resets.resize(batch, steps);
-    cache.gh.resize(h3, batch);
+    if (cache.sized_batch != batch || cache.sized_steps != steps || cache.x.rows() != in_ || cache.h.rows() != hid_) {
+      cache.x.resize(in_, cols);
+      cache.gates.resize(h3, cols);
+      cache.hn.resize(hid_, cols);
+      cache.hprev.resize(hid_, cols);
+      cache.h.resize(hid_, cols);
+      cache.resets.resize(batch, steps);
+      cache.gh.resize(h3, batch);
+      cache.sized_batch = batch;
+      cache.sized_steps = steps;
+      cache.sized_chunk = -1;
+    }
+    size_workspaces(cache);
+  }
+
+  /// GEMM workspaces for the cache's (B, T) and this network's backward chunk (no-op when sized).
+  void size_workspaces(Cache& cache) const {
+    const Index batch = cache.sized_batch, steps = cache.sized_steps, h3 = 3 * hid_;
+    const Index chunk = backward_chunk_steps(batch, steps);
+    if (cache.sized_chunk == chunk) return;
     Index need_a = 0, need_b = 0;
     auto need = [&](Index m, Index n, Index k) {
       const auto [a, b] = nn::detail::gemm_workspace<Scalar>(m, n, k);
       need_a = std::max(need_a, a);
       need_b = std::max(need_b, b);
     };
-    need(h3, cols, in_);     // input projection
-    need(h3, batch, hid_);   // recurrent product
-    need(hid_, batch, h3);   // backward: ∂L/∂h'
-    need(h3, hid_, cols);    // dW_hh
-    need(h3, in_, cols);     // dW_ih
-    need(in_, cols, h3);     // dx
+    need(h3, batch * steps, in_);  // input projection
+    need(h3, batch, hid_);         // recurrent product
+    need(hid_, batch, h3);         // backward: ∂L/∂h'
+    // Backward's chunk GEMMs: full chunks and the shorter earliest one.
+    for (const Index w : {chunk * batch, (steps % chunk) * batch}) {
+      if (w == 0) continue;
+      need(h3, hid_, w);  // dW_hh
+      need(h3, in_, w);   // dW_ih
+      need(in_, w, h3);   // dx
+    }
     cache.pack_a.resize(need_a);
     cache.pack_b.resize(need_b);
-    cache.sized_batch = batch;
-    cache.sized_steps = steps;
-    cache.backward_sized = false;
+    cache.sized_chunk = chunk;
   }
 
+  /// Backward's buffers: ∂gi and ∂gh of one chunk, and the step scratch.
   void prepare_backward(Cache& cache) const {
-    if (cache.backward_sized) return;
-    const Index cols = cache.sized_batch * cache.sized_steps;
-    cache.dgi.resize(3 * hid_, cols);
-    cache.dgh.resize(3 * hid_, cols);
-    cache.dh.resize(hid_, cache.sized_batch);
-    cache.carry.resize(hid_, cache.sized_batch);
-    cache.backward_sized = true;
+    size_workspaces(cache);
+    const Index cols = cache.sized_batch * cache.sized_chunk, h3 = 3 * hid_;
+    if (cache.dgi.rows() != h3 || cache.dgi.cols() != cols) cache.dgi.resize(h3, cols);
+    if (cache.dgh.rows() != h3 || cache.dgh.cols() != cols) cache.dgh.resize(h3, cols);
+    if (cache.dh.rows() != hid_ || cache.dh.cols() != cache.sized_batch) cache.dh.resize(hid_, cache.sized_batch);
+    if (cache.carry.rows() != hid_ || cache.carry.cols() != cache.sized_batch)
+      cache.carry.resize(hid_, cache.sized_batch);
   }
 
   /// C = [accumulate ? C : 0] + bias·1ᵀ + op(A) op(B) (bias: m entries or null), on remarl's
@@ -465,6 +503,7 @@ class BasicGru {
 
   Index in_;
   Index hid_;
+  Index chunk_cols_ = kDefaultBackwardChunk;
 };
 
 /// The float GRU used for training.
