@@ -209,8 +209,8 @@ TEST_CASE("Gru backward chunks change nothing but rounding", "[unit][nn][gru][gr
   whole.backward(theta, c1, dy, g1, &dx1, &dh1);
   chunked.backward(theta, c2, dy, g2, &dx2, &dh2);
   CHECK(remarl_test::relative_error(g1, g2) < 1e-14);
-  CHECK(dx1 == dx2);  // per-column products: the same sums in the same order
-  CHECK(dh1 == dh2);
+  CHECK(remarl_test::relative_error(dx1, dx2) < 1e-14);
+  CHECK(remarl_test::relative_error(dh1, dh2) < 1e-14);
   // A network with another chunk reuses a cache sized by this one (the workspaces follow).
   Eigen::VectorXd g3 = Eigen::VectorXd::Zero(theta.size());
   whole.backward(theta, c2, dy, g3);

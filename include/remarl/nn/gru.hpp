@@ -68,8 +68,8 @@ void fill_orthogonal(Dst&& w, Rng& rng, double gain) {
 ///
 /// **Cost** (multiply-adds per sample and step): forward 3H(I + H) — one input-projection GEMM
 /// for all T steps, then one 3H × B × H recurrent GEMM per step; backward 3H(I + 2H), plus 3HI
-/// for dx — one recurrent 3H-deep GEMM per step, then one GEMM each for dW_ih, dW_hh and dx over
-/// all T·B columns.
+/// for dx — one recurrent 3H-deep GEMM per step, and GEMMs for dW_ih, dW_hh and dx over chunks of
+/// whole steps (~512 columns, `set_backward_chunk`).
 ///
 /// **Errors** as BasicMlp: wrong shapes of θ, x, h0, resets, dy, dθ raise `remarl::Error` naming
 /// both shapes; non-finite x or h0 raise. **Allocation**: none in forward/backward once a Cache
