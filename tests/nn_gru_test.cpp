@@ -3,7 +3,6 @@
 // the no-allocation guarantee.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -81,13 +80,13 @@ TEST_CASE("Gru one unit, one step matches the closed form, with and without a re
   net.backward(theta, cache, Eigen::MatrixXd::Ones(1, 2), dtheta, &dx, &dh0);
   Eigen::VectorXd expect = Eigen::VectorXd::Zero(12);
   auto add = [&](const Closed& c, double xv, double hv, double& dxv, double& dhv) {
-    const double an = (1 - c.z) * (1 - c.n * c.n);       // ∂h/∂(pre-tanh n)
-    const double az = (hv - c.n) * c.z * (1 - c.z);      // ∂h/∂(pre-σ z)
-    const double ar = an * c.hn * c.r * (1 - c.r);       // ∂h/∂(pre-σ r)
-    expect(0) += ar * xv;  expect(1) += az * xv;  expect(2) += an * xv;          // W_ih
-    expect(3) += ar;       expect(4) += az;       expect(5) += an;               // b_ih
-    expect(6) += ar * hv;  expect(7) += az * hv;  expect(8) += an * c.r * hv;    // W_hh
-    expect(9) += ar;       expect(10) += az;      expect(11) += an * c.r;        // b_hh
+    const double an = (1 - c.z) * (1 - c.n * c.n);   // ∂h/∂(pre-tanh n)
+    const double az = (hv - c.n) * c.z * (1 - c.z);  // ∂h/∂(pre-σ z)
+    const double ar = an * c.hn * c.r * (1 - c.r);   // ∂h/∂(pre-σ r)
+    // W_ih (r, z, n), b_ih, W_hh, b_hh: the hidden side of n carries the factor r.
+    const double per_entry[12] = {ar * xv, az * xv, an * xv,       ar, az, an,
+                                  ar * hv, az * hv, an * c.r * hv, ar, az, an * c.r};
+    for (Index i = 0; i < 12; ++i) expect(i) += per_entry[i];
     dxv = w_ir * ar + w_iz * az + w_in * an;
     dhv = c.z + w_hr * ar + w_hz * az + w_hn * c.r * an;
   };
@@ -104,7 +103,8 @@ TEST_CASE("Gru one unit, one step matches the closed form, with and without a re
   CHECK(dh0(0, 1) == 0.0);  // reset before step 0: h0 of column 1 does not matter
 }
 
-TEST_CASE("Gru backprop through time matches finite differences, across resets", "[unit][nn][gru][gradient]") {
+TEST_CASE("Gru backprop through time matches finite differences, across resets",
+          "[unit][nn][gru][gradient]") {
   // I = 3, H = 4, B = 3, T = 5. Column 0 is reset at step 2, column 1 at steps 0 and 4, column 2 never.
   const Index in = 3, hid = 4, batch = 3, steps = 5;
   GruD net(in, hid);
@@ -120,46 +120,50 @@ TEST_CASE("Gru backprop through time matches finite differences, across resets",
   resets(1, 4) = 1;
   const Eigen::MatrixXd r_all = gru_uniform(hid, batch * steps, rng);  // L = Σ r ⊙ y
   // Backward chunks: the whole window, one step at a time, and 2 + 2 + 1 steps.
-  for (const Index chunk : {Index{0}, batch, 2 * batch})
-  for (const bool last_only : {false, true}) {
-    INFO((last_only ? "loss on the last step only" : "loss on every step") << ", backward chunk " << chunk);
-    net.set_backward_chunk(chunk);
-    Eigen::MatrixXd r = r_all;
-    if (last_only) r.leftCols(batch * (steps - 1)).setZero();
-    auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx, const Eigen::MatrixXd& hh) {
-      GruD::Cache c;
-      return net.forward(th, xx, hh, resets, c).cwiseProduct(r).sum();
-    };
-    GruD::Cache cache;
-    net.forward(theta, x, h0, resets, cache);
-    Eigen::VectorXd dtheta = Eigen::VectorXd::Zero(net.num_parameters());
-    Eigen::MatrixXd dx, dh0;
-    net.backward(theta, cache, r, dtheta, &dx, &dh0);
-    const Eigen::VectorXd fd_theta =
-        remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, x, h0); }, theta);
-    const Eigen::MatrixXd fd_x =
-        remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& xx) { return loss(theta, xx, h0); }, x);
-    const Eigen::MatrixXd fd_h0 =
-        remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& hh) { return loss(theta, x, hh); }, h0);
-    CHECK(remarl_test::relative_error(dtheta, fd_theta) < 1e-7);
-    REQUIRE(dx.rows() == in);
-    REQUIRE(dx.cols() == batch * steps);
-    CHECK(remarl_test::relative_error(dx, fd_x) < 1e-7);
-    REQUIRE(dh0.rows() == hid);
-    REQUIRE(dh0.cols() == batch);
-    CHECK(remarl_test::relative_error(dh0, fd_h0) < 1e-7);
-    // Column 1 is reset at step 0: exactly no gradient reaches its h0. Column 0's h0 reaches the
-    // loss through steps 0-1 only (when the loss is on every step) and not at all from step 4.
-    CHECK(dh0.col(1).cwiseAbs().maxCoeff() == 0.0);
-    CHECK(dh0.col(2).cwiseAbs().maxCoeff() > 0.0);
-    if (last_only) CHECK(dh0.col(0).cwiseAbs().maxCoeff() == 0.0);
-    else CHECK(dh0.col(0).cwiseAbs().maxCoeff() > 0.0);
-    // Inputs before column 1's reset at step 4 do not affect its last-step loss.
-    if (last_only) CHECK(dx.col(3 * batch + 1).cwiseAbs().maxCoeff() == 0.0);
+  for (const Index chunk : {Index{0}, batch, 2 * batch}) {
+    for (const bool last_only : {false, true}) {
+      INFO((last_only ? "loss on the last step only" : "loss on every step") << ", backward chunk " << chunk);
+      net.set_backward_chunk(chunk);
+      Eigen::MatrixXd r = r_all;
+      if (last_only) r.leftCols(batch * (steps - 1)).setZero();
+      auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx, const Eigen::MatrixXd& hh) {
+        GruD::Cache c;
+        return net.forward(th, xx, hh, resets, c).cwiseProduct(r).sum();
+      };
+      GruD::Cache cache;
+      net.forward(theta, x, h0, resets, cache);
+      Eigen::VectorXd dtheta = Eigen::VectorXd::Zero(net.num_parameters());
+      Eigen::MatrixXd dx, dh0;
+      net.backward(theta, cache, r, dtheta, &dx, &dh0);
+      const Eigen::VectorXd fd_theta =
+          remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, x, h0); }, theta);
+      const Eigen::MatrixXd fd_x = remarl_test::numerical_gradient_matrix(
+          [&](const Eigen::MatrixXd& xx) { return loss(theta, xx, h0); }, x);
+      const Eigen::MatrixXd fd_h0 = remarl_test::numerical_gradient_matrix(
+          [&](const Eigen::MatrixXd& hh) { return loss(theta, x, hh); }, h0);
+      CHECK(remarl_test::relative_error(dtheta, fd_theta) < 1e-7);
+      REQUIRE(dx.rows() == in);
+      REQUIRE(dx.cols() == batch * steps);
+      CHECK(remarl_test::relative_error(dx, fd_x) < 1e-7);
+      REQUIRE(dh0.rows() == hid);
+      REQUIRE(dh0.cols() == batch);
+      CHECK(remarl_test::relative_error(dh0, fd_h0) < 1e-7);
+      // Column 1 is reset at step 0: exactly no gradient reaches its h0. Column 0's h0 reaches the
+      // loss through steps 0-1 only (when the loss is on every step) and not at all from step 4.
+      CHECK(dh0.col(1).cwiseAbs().maxCoeff() == 0.0);
+      CHECK(dh0.col(2).cwiseAbs().maxCoeff() > 0.0);
+      if (last_only)
+        CHECK(dh0.col(0).cwiseAbs().maxCoeff() == 0.0);
+      else
+        CHECK(dh0.col(0).cwiseAbs().maxCoeff() > 0.0);
+      // Inputs before column 1's reset at step 4 do not affect its last-step loss.
+      if (last_only) CHECK(dx.col(3 * batch + 1).cwiseAbs().maxCoeff() == 0.0);
+    }
   }
 }
 
-TEST_CASE("Gru without resets: the overload, and gradients against finite differences", "[unit][nn][gru][gradient]") {
+TEST_CASE("Gru without resets: the overload, and gradients against finite differences",
+          "[unit][nn][gru][gradient]") {
   GruD net(2, 3);
   Rng rng(5);
   Eigen::VectorXd theta(net.num_parameters());
@@ -180,11 +184,11 @@ TEST_CASE("Gru without resets: the overload, and gradients against finite differ
     return net.forward(th, x, hh, c).cwiseProduct(r).sum();
   };
   CHECK(remarl_test::relative_error(
-            dtheta, remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, h0); }, theta)) <
-        1e-7);
+            dtheta, remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, h0); },
+                                                    theta)) < 1e-7);
   CHECK(remarl_test::relative_error(
-            dh0, remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& hh) { return loss(theta, hh); },
-                                                        h0)) < 1e-7);
+            dh0, remarl_test::numerical_gradient_matrix(
+                     [&](const Eigen::MatrixXd& hh) { return loss(theta, hh); }, h0)) < 1e-7);
 }
 
 TEST_CASE("Gru backward chunks change nothing but rounding", "[unit][nn][gru][gradient]") {
@@ -244,7 +248,8 @@ TEST_CASE("Gru window equals step-by-step calls, and a reset equals a fresh star
   for (Index t = 3; t < steps; ++t) x2.col(t - 3) = x.col(t * batch + 2);
   GruD::Cache fresh;
   const Eigen::MatrixXd y2 = net.forward(theta, x2, Eigen::MatrixXd::Zero(hid, 1), fresh);
-  for (Index t = 3; t < steps; ++t) CHECK(remarl_test::relative_error(y2.col(t - 3), y.col(t * batch + 2)) < 1e-14);
+  for (Index t = 3; t < steps; ++t)
+    CHECK(remarl_test::relative_error(y2.col(t - 3), y.col(t * batch + 2)) < 1e-14);
 }
 
 TEST_CASE("Gru float agrees with double, on the kernel path (3H >= 8) and below it", "[unit][nn][gru]") {
@@ -338,12 +343,15 @@ TEST_CASE("Gru shape errors name what was wrong", "[unit][nn][gru][errors]") {
   CHECK_THROWS_WITH(net.forward(theta, bad_x, h0, cache), Catch::Contains("input x holds 1 non-finite"));
   remarl::Matrix bad_h = h0;
   bad_h(0, 0) = std::numeric_limits<float>::infinity();
-  CHECK_THROWS_WITH(net.forward(theta, x, bad_h, cache), Catch::Contains("initial state h0 holds 1 non-finite"));
+  CHECK_THROWS_WITH(net.forward(theta, x, bad_h, cache),
+                    Catch::Contains("initial state h0 holds 1 non-finite"));
   // A failed forward leaves no forward behind.
-  CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 8), dtheta), Catch::Contains("no forward pass"));
+  CHECK_THROWS_WITH(net.backward(theta, cache, remarl::Matrix::Zero(2, 8), dtheta),
+                    Catch::Contains("no forward pass"));
 }
 
-TEST_CASE("Gru init: orthogonal gate blocks with zero biases; PyTorch's uniform bound", "[unit][nn][gru][init]") {
+TEST_CASE("Gru init: orthogonal gate blocks with zero biases; PyTorch's uniform bound",
+          "[unit][nn][gru][init]") {
   Gru net(6, 8);
   Rng rng(42);
   remarl::Vector theta = remarl::Vector::Constant(net.num_parameters(), 7.0f);
@@ -388,8 +396,9 @@ TEST_CASE("Gru forward and backward allocate nothing after warm-up", "[unit][nn]
   net.set_backward_chunk(2 * batch);  // backward in chunks of 2 + 2 + 2 + 1 steps
   net.forward(theta, x, h0, resets, cache);
   net.backward(theta, cache, dy, dtheta, &dx, &dh0);
-  const std::vector<const void*> buffers = {cache.x.data(), cache.gates.data(), cache.h.data(), cache.dgi.data(),
-                                            cache.dgh.data(), cache.pack_a.data(), dx.data(), dh0.data()};
+  const std::vector<const void*> buffers = {cache.x.data(),   cache.gates.data(), cache.h.data(),
+                                            cache.dgi.data(), cache.dgh.data(),   cache.pack_a.data(),
+                                            dx.data(),        dh0.data()};
   remarl_test::AllocationScope scope;
 #ifdef EIGEN_RUNTIME_NO_MALLOC
   Eigen::internal::set_is_malloc_allowed(false);
@@ -404,7 +413,8 @@ TEST_CASE("Gru forward and backward allocate nothing after warm-up", "[unit][nn]
   Eigen::internal::set_is_malloc_allowed(true);
 #endif
   CHECK(scope.count() == 0);
-  const std::vector<const void*> after = {cache.x.data(), cache.gates.data(), cache.h.data(), cache.dgi.data(),
-                                          cache.dgh.data(), cache.pack_a.data(), dx.data(), dh0.data()};
+  const std::vector<const void*> after = {cache.x.data(),   cache.gates.data(), cache.h.data(),
+                                          cache.dgi.data(), cache.dgh.data(),   cache.pack_a.data(),
+                                          dx.data(),        dh0.data()};
   CHECK(after == buffers);
 }

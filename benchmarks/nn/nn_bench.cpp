@@ -193,9 +193,9 @@ struct GruFixture {
   remarl::FlagMatrix resets;
   nn::Gru::Cache cache;
   GruFixture(Index batch, Index steps)
-      : theta(net.num_parameters()), dtheta(Vector::Zero(net.num_parameters())), x(Matrix::Random(kIn, batch * steps)),
-        h0(Matrix::Random(kHidden, batch)), dy(Matrix::Random(kHidden, batch * steps)),
-        resets(remarl::FlagMatrix::Zero(batch, steps)) {
+      : theta(net.num_parameters()), dtheta(Vector::Zero(net.num_parameters())),
+        x(Matrix::Random(kIn, batch * steps)), h0(Matrix::Random(kHidden, batch)),
+        dy(Matrix::Random(kHidden, batch * steps)), resets(remarl::FlagMatrix::Zero(batch, steps)) {
     remarl::Rng rng(1);
     net.init(theta, rng);
     for (Index b = 0; b < batch; b += 7) resets(b, (b * 13) % steps) = 1;  // episode starts inside the window
@@ -203,7 +203,8 @@ struct GruFixture {
     net.backward(theta, cache, dy, dtheta, &dx, &dh0);
   }
   [[nodiscard]] double flops(Index batch, Index steps, bool backward) const {
-    const double macs = static_cast<double>(net.multiply_adds() + (backward ? net.backward_multiply_adds(true) : 0));
+    const Index backward_macs = backward ? net.backward_multiply_adds(true) : 0;
+    const double macs = static_cast<double>(net.multiply_adds() + backward_macs);
     return 2.0 * macs * static_cast<double>(batch * steps);
   }
 };

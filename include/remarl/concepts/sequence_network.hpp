@@ -56,28 +56,32 @@ concept HasHiddenSize = requires(const N& n) {
 
 /// `init(theta, rng)` fills θ from `rng` alone (deterministic per stream).
 template <class N>
-concept HasSequenceInit = requires(const N& n, Eigen::Ref<Vector> theta, Rng& rng) { n.init(theta, rng); };
+concept HasSequenceInit = requires(const N& n, Eigen::Ref<Vector> theta, Rng& rng) {
+  n.init(theta, rng);
+};
 
 /// `N::Cache` (default-constructible) and `forward(theta, x, h0, resets, cache)` returning y by reference.
 template <class N>
-concept HasSequenceForward =
-    requires(const N& n, Eigen::Ref<const Vector> theta, const Eigen::Ref<const Matrix>& x,
-             const Eigen::Ref<const Matrix>& h0, const Eigen::Ref<const FlagMatrix>& resets, typename N::Cache& cache) {
-      requires std::default_initializable<typename N::Cache>;
-      { n.forward(theta, x, h0, resets, cache) } -> std::convertible_to<const Matrix&>;
-    };
+concept HasSequenceForward = requires(const N& n, Eigen::Ref<const Vector> theta,
+                                      const Eigen::Ref<const Matrix>& x, const Eigen::Ref<const Matrix>& h0,
+                                      const Eigen::Ref<const FlagMatrix>& resets, typename N::Cache& cache) {
+  requires std::default_initializable<typename N::Cache>;
+  { n.forward(theta, x, h0, resets, cache) } -> std::convertible_to<const Matrix&>;
+};
 
 /// `backward(theta, cache, dy, dtheta, dx, dh0)`: adds ∂L/∂θ into dtheta, writes ∂L/∂x to `*dx`
 /// and ∂L/∂h0 to `*dh0` unless they are null.
 template <class N>
 concept HasSequenceBackward = requires(const N& n, Eigen::Ref<const Vector> theta, typename N::Cache& cache,
-                                       const Eigen::Ref<const Matrix>& dy, Eigen::Ref<Vector> dtheta, Matrix* dx,
-                                       Matrix* dh0) { n.backward(theta, cache, dy, dtheta, dx, dh0); };
+                                       const Eigen::Ref<const Matrix>& dy, Eigen::Ref<Vector> dtheta,
+                                       Matrix* dx, Matrix* dh0) {
+  n.backward(theta, cache, dy, dtheta, dx, dh0);
+};
 
 /// A float recurrent network over flat parameters (copyable, like `Network`).
 template <class N>
 concept SequenceNetwork = std::copy_constructible<N> && HasNetworkSizes<N> && HasHiddenSize<N> &&
-                          HasSequenceInit<N> && HasSequenceForward<N> && HasSequenceBackward<N>;
+    HasSequenceInit<N> && HasSequenceForward<N> && HasSequenceBackward<N>;
 
 }  // namespace remarl
 

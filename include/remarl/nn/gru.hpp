@@ -35,8 +35,10 @@ void fill_orthogonal(Dst&& w, Rng& rng, double gain) {
   const auto r = qr.matrixQR().diagonal();
   for (Index j = 0; j < small; ++j)
     if (r(j) < 0) q.col(j) = -q.col(j);
-  if (rows >= cols) w = (gain * q).template cast<T>();
-  else w = (gain * q.transpose()).template cast<T>();
+  if (rows >= cols)
+    w = (gain * q).template cast<T>();
+  else
+    w = (gain * q.transpose()).template cast<T>();
 }
 
 }  // namespace detail
@@ -86,18 +88,19 @@ class BasicGru {
   /// Activations of the last forward window and the workspaces of backward. Reused across calls;
   /// allocation happens only when (B, T) changes. Read-only for users (public for tests).
   struct Cache {
-    Matrix x;            ///< copy of the inputs, I × (T·B)
-    Matrix gates;        ///< r, z, n of every step (rows [0, H), [H, 2H), [2H, 3H)), 3H × (T·B)
-    Matrix hn;           ///< W_hn h' + b_hn of every step, H × (T·B)
-    Matrix hprev;        ///< h' (the previous state after the reset) of every step, H × (T·B)
-    Matrix h;            ///< the outputs h_t, H × (T·B)
-    FlagMatrix resets;   ///< copy of the reset flags, B × T (zeros when none were given)
-    Matrix gh;           ///< forward step scratch: W_hh h' + b_hh, 3H × B
-    Matrix dgi, dgh;     ///< backward: ∂L/∂(W_ih x + b_ih) and ∂L/∂(W_hh h' + b_hh) of one chunk of steps, 3H × (chunk·B)
-    Matrix dh, carry;    ///< backward step scratch: ∂L/∂h_t and ∂L/∂h_{t-1}, H × B
+    Matrix x;           ///< copy of the inputs, I × (T·B)
+    Matrix gates;       ///< r, z, n of every step (rows [0, H), [H, 2H), [2H, 3H)), 3H × (T·B)
+    Matrix hn;          ///< W_hn h' + b_hn of every step, H × (T·B)
+    Matrix hprev;       ///< h' (the previous state after the reset) of every step, H × (T·B)
+    Matrix h;           ///< the outputs h_t, H × (T·B)
+    FlagMatrix resets;  ///< copy of the reset flags, B × T (zeros when none were given)
+    Matrix gh;          ///< forward step scratch: W_hh h' + b_hh, 3H × B
+    /// backward, one chunk of c steps: ∂L/∂(W_ih x + b_ih) and ∂L/∂(W_hh h' + b_hh), 3H × (c·B)
+    Matrix dgi, dgh;
+    Matrix dh, carry;       ///< backward step scratch: ∂L/∂h_t and ∂L/∂h_{t-1}, H × B
     Vector pack_a, pack_b;  ///< GEMM packing workspaces (nn/gemm.hpp)
-    Index batch = -1;    ///< B of the last forward (-1: none yet)
-    Index steps = -1;    ///< T of the last forward
+    Index batch = -1;       ///< B of the last forward (-1: none yet)
+    Index steps = -1;       ///< T of the last forward
     Index sized_batch = -1, sized_steps = -1;  ///< shape the forward buffers are sized for
     Index sized_chunk = -1;                    ///< backward chunk (steps) the workspaces are sized for
   };
@@ -199,8 +202,9 @@ class BasicGru {
 
   /// h_T of the last forward (hidden_size × B), a view into `cache`: copy it to start the next window.
   [[nodiscard]] auto final_state(const Cache& cache) const {
-    REMARL_CHECK(holds_forward(cache), "remarl::Gru::final_state: the cache holds no forward pass of this "
-                                       "network. Call forward(theta, x, h0, resets, cache) first");
+    REMARL_CHECK(holds_forward(cache),
+                 "remarl::Gru::final_state: the cache holds no forward pass of this "
+                 "network. Call forward(theta, x, h0, resets, cache) first");
     return cache.h.middleCols((cache.steps - 1) * cache.batch, cache.batch);
   }
 
@@ -213,8 +217,9 @@ class BasicGru {
   void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
                 Eigen::Ref<Vector> dtheta, Matrix* dx = nullptr, Matrix* dh0 = nullptr) const {
     check_theta(theta, "backward");
-    REMARL_CHECK(holds_forward(cache), "remarl::Gru::backward: the cache holds no forward pass of this "
-                                       "network. Call forward(theta, x, h0, resets, cache) first");
+    REMARL_CHECK(holds_forward(cache),
+                 "remarl::Gru::backward: the cache holds no forward pass of this "
+                 "network. Call forward(theta, x, h0, resets, cache) first");
     const Index batch = cache.batch, steps = cache.steps, cols = batch * steps, h3 = 3 * hid_;
     check_shape(dy, hid_, cols, "remarl::Gru::backward", "dy",
                 "hidden_size x (steps * batch) of the last forward");
@@ -248,13 +253,15 @@ class BasicGru {
       }
       // dW_ih += dgi xᵀ, dW_hh += dgh h'ᵀ over the chunk (the row-major views of x and h' are
       // their transposes), and dx = W_ihᵀ dgi.
-      product<Eigen::ColMajor, Eigen::RowMajor>(h3, in_, nc, cache.dgi.data(), h3, cache.x.data() + n0 * in_, in_,
-                                                dw_ih, h3, nullptr, true, cache);
-      product<Eigen::ColMajor, Eigen::RowMajor>(h3, hid_, nc, cache.dgh.data(), h3, cache.hprev.data() + n0 * hid_,
-                                                hid_, dw_hh, h3, nullptr, true, cache);
+      product<Eigen::ColMajor, Eigen::RowMajor>(h3, in_, nc, cache.dgi.data(), h3, cache.x.data() + n0 * in_,
+                                                in_, dw_ih, h3, nullptr, true, cache);
+      product<Eigen::ColMajor, Eigen::RowMajor>(h3, hid_, nc, cache.dgh.data(), h3,
+                                                cache.hprev.data() + n0 * hid_, hid_, dw_hh, h3, nullptr,
+                                                true, cache);
       if (dx != nullptr)
-        product<Eigen::RowMajor, Eigen::ColMajor>(in_, nc, h3, theta.data() + offset_w_ih(), h3, cache.dgi.data(), h3,
-                                                  dx->data() + n0 * in_, in_, nullptr, false, cache);
+        product<Eigen::RowMajor, Eigen::ColMajor>(in_, nc, h3, theta.data() + offset_w_ih(), h3,
+                                                  cache.dgi.data(), h3, dx->data() + n0 * in_, in_, nullptr,
+                                                  false, cache);
     }
     if (dh0 != nullptr) *dh0 = cache.carry;
   }
@@ -310,10 +317,11 @@ class BasicGru {
     check_shape(x, in_, -1, "remarl::Gru::forward", "input x", "rows = the network's input size");
     check_shape(h0, hid_, -1, "remarl::Gru::forward", "initial state h0", "rows = hidden_size()");
     const Index batch = h0.cols();
-    REMARL_CHECK(batch >= 1 && x.cols() >= batch && x.cols() % batch == 0, "remarl::Gru::forward: input x has ",
-                 x.cols(), " columns for a batch of ", batch,
-                 " (h0's columns), expected a positive multiple of the batch: T steps of B columns, step t in "
-                 "columns [t*B, (t+1)*B). See docs/nn.md#gru");
+    REMARL_CHECK(
+        batch >= 1 && x.cols() >= batch && x.cols() % batch == 0, "remarl::Gru::forward: input x has ",
+        x.cols(), " columns for a batch of ", batch,
+        " (h0's columns), expected a positive multiple of the batch: T steps of B columns, step t in "
+        "columns [t*B, (t+1)*B). See docs/nn.md#gru");
     const Index steps = x.cols() / batch, cols = x.cols(), h3 = 3 * hid_;
     if (resets != nullptr)
       check_shape(*resets, batch, steps, "remarl::Gru::forward", "resets",
@@ -326,11 +334,14 @@ class BasicGru {
       check_finite(x, "remarl::Gru::forward", "input x");
     if (!((h0.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
       check_finite(h0, "remarl::Gru::forward", "initial state h0");
-    if (resets != nullptr) cache.resets = *resets;
-    else cache.resets.setZero();
+    if (resets != nullptr)
+      cache.resets = *resets;
+    else
+      cache.resets.setZero();
     // The input projection of every step in one product: gates = W_ih x + b_ih (3H × T·B).
-    product<Eigen::ColMajor, Eigen::ColMajor>(h3, cols, in_, theta.data() + offset_w_ih(), h3, cache.x.data(), in_,
-                                              cache.gates.data(), h3, theta.data() + offset_b_ih(), false, cache);
+    product<Eigen::ColMajor, Eigen::ColMajor>(h3, cols, in_, theta.data() + offset_w_ih(), h3, cache.x.data(),
+                                              in_, cache.gates.data(), h3, theta.data() + offset_b_ih(),
+                                              false, cache);
     cache.hprev.leftCols(batch) = h0;
     zero_reset_columns(cache.hprev.leftCols(batch), cache.resets, 0);
     const T* w_hh_p = theta.data() + offset_w_hh();
@@ -338,8 +349,8 @@ class BasicGru {
     for (Index t = 0; t < steps; ++t) {
       const Index c0 = t * batch;
       // gh = W_hh h' + b_hh (3H × B), the one product per step.
-      product<Eigen::ColMajor, Eigen::ColMajor>(h3, batch, hid_, w_hh_p, h3, cache.hprev.data() + c0 * hid_, hid_,
-                                                cache.gh.data(), h3, b_hh_p, false, cache);
+      product<Eigen::ColMajor, Eigen::ColMajor>(h3, batch, hid_, w_hh_p, h3, cache.hprev.data() + c0 * hid_,
+                                                hid_, cache.gh.data(), h3, b_hh_p, false, cache);
       // The gates column by column; the next step's h' is written on the way.
       for (Index b = 0; b < batch; ++b) {
         const int next = t + 1 == steps ? -1 : cache.resets(b, t + 1) != 0 ? 0 : 1;
@@ -354,8 +365,8 @@ class BasicGru {
   using ArrayMap = Eigen::Map<Eigen::Array<T, Eigen::Dynamic, 1>>;
   using ConstArrayMap = Eigen::Map<const Eigen::Array<T, Eigen::Dynamic, 1>>;
 
-  /// Forward gates of column `col` (step scratch column `b` of cache.gh; `batch` columns a step): gates holds W_ih x + b_ih
-  /// and becomes r, z, n; writes hn and h. `next` = 1: copy h to the next step's h'; 0: zero it
+  /// Forward gates of column `col` (step scratch column `b` of cache.gh; `batch` columns a step): gates holds
+  /// W_ih x + b_ih and becomes r, z, n; writes hn and h. `next` = 1: copy h to the next step's h'; 0: zero it
   /// (a reset); -1: last step.
   void gate_forward(Cache& cache, Index col, Index b, Index batch, int next) const {
     const Index hd = hid_, h3 = 3 * hid_;
@@ -371,8 +382,10 @@ class BasicGru {
     h = n + z * (hp - n);  // = (1 − z) n + z h'
     if (next < 0) return;
     ArrayMap hnext(cache.hprev.data() + (col + batch) * hd, hd);
-    if (next > 0) hnext = h;
-    else hnext.setZero();
+    if (next > 0)
+      hnext = h;
+    else
+      hnext.setZero();
   }
 
   /// Backward gates of column `col` (column `local` of the chunk's dgi/dgh, column `b` of the step
@@ -411,7 +424,8 @@ class BasicGru {
 
   void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
     REMARL_CHECK(theta.size() == num_parameters(), "remarl::Gru::", where, ": theta has shape ", theta.size(),
-                 " x 1, expected ", num_parameters(), " x 1 (num_parameters() = 3 * hidden * (input + hidden + 2))");
+                 " x 1, expected ", num_parameters(),
+                 " x 1 (num_parameters() = 3 * hidden * (input + hidden + 2))");
   }
 
   [[nodiscard]] bool holds_forward(const Cache& cache) const {
@@ -423,7 +437,8 @@ class BasicGru {
   /// Sizes the forward buffers for (B, T) and the GEMM workspaces of forward and backward.
   void prepare(Cache& cache, Index batch, Index steps) const {
     const Index cols = batch * steps, h3 = 3 * hid_;
-    if (cache.sized_batch != batch || cache.sized_steps != steps || cache.x.rows() != in_ || cache.h.rows() != hid_) {
+    if (cache.sized_batch != batch || cache.sized_steps != steps || cache.x.rows() != in_ ||
+        cache.h.rows() != hid_) {
       cache.x.resize(in_, cols);
       cache.gates.resize(h3, cols);
       cache.hn.resize(hid_, cols);
@@ -470,7 +485,8 @@ class BasicGru {
     const Index cols = cache.sized_batch * cache.sized_chunk, h3 = 3 * hid_;
     if (cache.dgi.rows() != h3 || cache.dgi.cols() != cols) cache.dgi.resize(h3, cols);
     if (cache.dgh.rows() != h3 || cache.dgh.cols() != cols) cache.dgh.resize(h3, cols);
-    if (cache.dh.rows() != hid_ || cache.dh.cols() != cache.sized_batch) cache.dh.resize(hid_, cache.sized_batch);
+    if (cache.dh.rows() != hid_ || cache.dh.cols() != cache.sized_batch)
+      cache.dh.resize(hid_, cache.sized_batch);
     if (cache.carry.rows() != hid_ || cache.carry.cols() != cache.sized_batch)
       cache.carry.resize(hid_, cache.sized_batch);
   }
@@ -478,22 +494,24 @@ class BasicGru {
   /// C = [accumulate ? C : 0] + bias·1ᵀ + op(A) op(B) (bias: m entries or null), on remarl's
   /// AVX-512 kernel with the bias fused into the store where it runs, else on Eigen's.
   template <int LhsOrder, int RhsOrder>
-  static void product(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c, Index ldc,
-                      const T* bias, bool accumulate, Cache& cache) {
+  static void product(Index m, Index n, Index k, const T* a, Index lda, const T* b, Index ldb, T* c,
+                      Index ldc, const T* bias, bool accumulate, Cache& cache) {
 #if REMARL_NN_OWN_SGEMM
     if constexpr (std::is_same_v<T, float>) {
       if (nn::detail::uses_own_sgemm<float>(m)) {
         nn::detail::gemm_fused<LhsOrder, RhsOrder>(m, n, k, a, lda, b, ldb, c, ldc,
-                                                   {.accumulate = accumulate, .bias = bias}, cache.pack_a.data(),
-                                                   cache.pack_a.size());
+                                                   {.accumulate = accumulate, .bias = bias},
+                                                   cache.pack_a.data(), cache.pack_a.size());
         return;
       }
     }
 #endif
     StridedMap cm(c, m, n, Eigen::OuterStride<>(ldc));
     if (!accumulate) {
-      if (bias != nullptr) cm.colwise() = Eigen::Map<const Vector>(bias, m);
-      else cm.setZero();
+      if (bias != nullptr)
+        cm.colwise() = Eigen::Map<const Vector>(bias, m);
+      else
+        cm.setZero();
     } else if (bias != nullptr) {
       cm.colwise() += Eigen::Map<const Vector>(bias, m);
     }
@@ -511,7 +529,8 @@ using Gru = BasicGru<Scalar>;
 /// Double instantiation, for finite-difference gradient checks.
 using GruD = BasicGru<double>;
 
-static_assert(SequenceNetwork<Gru>, "remarl::nn::Gru must model remarl::SequenceNetwork (concepts/sequence_network.hpp)");
+static_assert(SequenceNetwork<Gru>,
+              "remarl::nn::Gru must model remarl::SequenceNetwork (concepts/sequence_network.hpp)");
 
 }  // namespace remarl::nn
 
