@@ -9,5 +9,6 @@
 #include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
 #include "remarl/objectives/qmix_mixer.hpp"
+#include "remarl/objectives/vdn_state_mixer.hpp"
 
 #endif  // REMARL_OBJECTIVES_HPP

@@ -8,6 +8,7 @@
 #include "remarl/train/evaluate.hpp"
 #include "remarl/train/experiment.hpp"
 #include "remarl/train/metrics.hpp"
+#include "remarl/train/off_policy_runner.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 #include "remarl/train/rollout_policy.hpp"
 
