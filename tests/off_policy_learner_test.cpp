@@ -648,3 +648,86 @@ TEST_CASE("Discrete off-policy acting never picks an unavailable action (greedy,
   CHECK(report.begin_stats.finite);
   CHECK((l.actor_parameters() - before).norm() > 0);
 }
+
+// ---- MADDPG's original per-agent critics --------------------------------------------------
+TEST_CASE("PerAgentQCritic scores joint sample b*N+i with critic i; its gradients match finite differences",
+          "[unit][offpolicy]") {
+  const remarl::PerAgentQCritic<double> critic(MlpD({kOplS + kOplN * kOplA, 6, 1}, Activation::kTanh), kOplN, kOplS,
+                                               kOplA);
+  Rng rng(31);
+  VecD theta(critic.num_parameters());
+  critic.init(theta, rng);
+  MatD states(kOplS, 3), obs(kOplO, 3 * kOplN), joint(kOplN * kOplA, 3 * kOplN);
+  for (MatD* m : {&states, &obs, &joint})
+    for (Index i = 0; i < m->size(); ++i) m->data()[i] = rng.uniform(-1, 1);
+  auto q_of = [&](const VecD& th, const MatD& j) {
+    decltype(critic)::Workspace ws;
+    return VecD(critic.q(th, remarl::JointActionBatch<double>{states, obs, j, kOplN}, ws));
+  };
+  const VecD q = q_of(theta, joint);
+  const MlpD net({kOplS + kOplN * kOplA, 6, 1}, Activation::kTanh);
+  const Index P = net.num_parameters();
+  for (Index b = 0; b < 3; ++b)
+    for (Index i = 0; i < kOplN; ++i) {
+      VecD x(kOplS + kOplN * kOplA);
+      x << states.col(b), joint.col(b * kOplN + i);
+      MlpD::Cache c;
+      CHECK(q(b * kOplN + i) == Approx(net.forward(theta.segment(i * P, P), x, c)(0, 0)).epsilon(1e-12));
+    }
+  VecD dq(q.size());
+  for (Index c = 0; c < dq.size(); ++c) dq(c) = 0.3 + 0.1 * static_cast<double>(c);
+  decltype(critic)::Workspace ws;
+  critic.q(theta, remarl::JointActionBatch<double>{states, obs, joint, kOplN}, ws);
+  VecD dtheta = VecD::Zero(theta.size());
+  MatD dq_da, dq_da_only;
+  critic.backward(theta, ws, dq, dtheta, dq_da);
+  critic.backward_actions(theta, ws, dq, dq_da_only);
+  CHECK(dq_da_only == dq_da);
+  CHECK(remarl_test::relative_error(dtheta, remarl_test::numerical_gradient(
+                                                [&](const VecD& th) { return q_of(th, joint).dot(dq); }, theta)) <
+        1e-7);
+  CHECK(remarl_test::relative_error(dq_da, remarl_test::numerical_gradient_matrix(
+                                               [&](const MatD& j) { return q_of(theta, j).dot(dq); }, joint)) < 1e-7);
+  CHECK_THROWS_WITH(q_of(theta, joint.leftCols(3)), Catch::Contains("replicas"));
+}
+
+TEST_CASE("MADDPG with per-agent critics: each critic fits its own TD target (finite differences)", "[unit][offpolicy]") {
+  const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kMaddpg);
+  remarl::Recursion<2, remarl::PerAgentMaddpgLearner> re(remarl::maddpg_config(cfg),
+                                                         remarl::make_maddpg_per_agent_critic(cfg));
+  auto& l = re.learner();
+  const ReplayBatch b = opl_batch(13);
+  l.set_batch(b);
+  const remarl::PerAgentQCritic<double> critic(MlpD(remarl::nn::layer_sizes(kOplS + kOplN * kOplA, cfg.critic_hidden, 1)),
+                                               kOplN, kOplS, kOplA);
+  const OplReference ref(cfg);
+  const MatD next_mu = ref.act(opl_d(l.target_actor_parameters()), opl_d(b.next_observations));
+  // Transition t, critic i: joint sample t*N + i of a batch whose joint actions repeat per critic.
+  auto replicate = [&](const MatD& agent_actions) {
+    const MatD joint = Eigen::Map<const MatD>(agent_actions.data(), kOplN * kOplA, kOplB);
+    MatD out(kOplN * kOplA, kOplB * kOplN);
+    for (Index t = 0; t < kOplB; ++t)
+      for (Index i = 0; i < kOplN; ++i) out.col(t * kOplN + i) = joint.col(t);
+    return out;
+  };
+  const VecD target_critic = opl_d(l.target_critic_parameters());
+  auto loss = [&](const VecD& th) {
+    decltype(critic)::Workspace w1, w2;
+    const VecD q_next = critic.q(target_critic, {opl_d(b.next_states), opl_d(b.next_observations),
+                                                 replicate(next_mu), kOplN}, w1);
+    const VecD q = critic.q(th, {opl_d(b.states), opl_d(b.observations), replicate(opl_d(b.continuous_actions)), kOplN},
+                            w2);
+    double sum = 0;  // Σ_i mean_t (Q_i − y_i)²
+    for (Index t = 0; t < kOplB; ++t)
+      for (Index i = 0; i < kOplN; ++i) {
+        const double y = b.rewards(t) + cfg.gamma * (1.0 - b.terminated(t)) * q_next(t * kOplN + i);
+        sum += (q(t * kOplN + i) - y) * (q(t * kOplN + i) - y);
+      }
+    return sum / kOplB;
+  };
+  const VecD critic0 = opl_d(l.critic_parameters());
+  const auto& report = re.update();
+  CHECK(remarl_test::relative_error(l.critic_gradient(), remarl_test::numerical_gradient(loss, critic0, 1e-6)) < 2e-3);
+  CHECK(report.begin_stats.critic_loss == Approx(loss(critic0) / kOplN).epsilon(1e-4));
+  CHECK(report.stats.size() == 2);
+}

@@ -148,7 +148,10 @@ class OffPolicySession final : public remarl::TrainingSession {
     collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / env_->num_envs());
     train_ratio_ = s.get_float("train_ratio");
     with_buffer_ = s.get_string("checkpoint_buffer") == "true";
-    if (maddpg) {
+    if (maddpg && s.get_string("maddpg_critic") == "per-agent") {
+      algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::PerAgentMaddpgLearner>>>(
+          levels_, remarl::maddpg_config(c), remarl::make_maddpg_per_agent_critic(c));
+    } else if (maddpg) {
       algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::MaddpgLearner>>>(
           levels_, remarl::maddpg_config(c), remarl::make_maddpg_critic(c));
     } else {
@@ -243,6 +246,9 @@ inline std::vector<SettingSpec> offpolicy_settings() {
                 "critic (MADDPG) or per-agent utility (FACMAC) hidden layers", {}, -1, 1, g),
       make_spec("mixer", Kind::kChoice, std::string("qmix"), "FACMAC's mixer of the per-agent utilities",
                 {"qmix", "qmix-nonmonotonic", "vdn", "vdn-s"}, -1, 1, g),
+      make_spec("maddpg_critic", Kind::kChoice, std::string("shared"),
+                "MADDPG's critic: one team Q(s, a) (FACMAC's baseline) or one Q_i(s, a) per agent (Lowe et al.)",
+                {"shared", "per-agent"}, -1, 1, g),
       make_spec("mixer_embed", Kind::kInt, std::int64_t{64}, "QMIX / VDN-S embedding width", {}, 1, 4096, g),
       make_spec("shared_actor", Kind::kChoice, std::string("true"), "one actor network for all agents",
                 {"true", "false"}, -1, 1, g),

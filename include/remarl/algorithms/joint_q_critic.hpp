@@ -4,6 +4,7 @@
 #define REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
 
 #include <utility>
+#include <vector>
 
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
@@ -102,6 +103,127 @@ class CentralQCritic {
   [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
+  Network net_;
+  Index num_agents_, state_dim_, action_dim_;
+};
+
+/// Original MADDPG's critics (Lowe et al. 2017): agent i has its OWN centralised critic
+/// Q_i(s, a_1, …, a_N), N networks of one architecture, θ = [θ_1; …; θ_N]. Joint samples are
+/// read as agent-replicated: with `replicas = N`, joint sample c = b·N + i is scored by Q_i (the
+/// DeterministicJointCritic layout, so actor i's step uses its own critic). The TD step needs
+/// every critic trained, so `td_replicas()` = N asks the learner to replicate each transition N
+/// times there (OffPolicyLearner does), each critic then fitting its own target
+/// y_i = r + γ(1 − term) Q_i'(s', μ'(o')). Models JointActionCritic.
+/// @tparam T float for training, double for gradient checks.
+template <class T = Scalar>
+class PerAgentQCritic {
+ public:
+  using Scalar = T;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using Network = nn::BasicMlp<T>;
+  struct Workspace {
+    std::vector<Matrix> input;  ///< per critic: (state_dim + N·action_dim) × its joint samples
+    std::vector<typename Network::Cache> cache;
+    std::vector<Matrix> dx;
+    Matrix dq_i;                ///< 1 × a critic's joint samples
+    Vector q;
+    Index joint = 0;
+  };
+
+  /// @param net one critic's architecture: input state_dim + num_agents·action_dim, output 1.
+  PerAgentQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
+      : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
+    REMARL_CHECK(num_agents >= 1 && state_dim >= 1 && action_dim >= 1, "remarl::PerAgentQCritic: num_agents ",
+                 num_agents, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
+    REMARL_CHECK(net_.input_size() == state_dim + num_agents * action_dim && net_.output_size() == 1,
+                 "remarl::PerAgentQCritic: network maps ", net_.input_size(), " -> ", net_.output_size(),
+                 " vs expected ", state_dim + num_agents * action_dim,
+                 " -> 1 (state_dim + num_agents*action_dim inputs, one value)");
+  }
+
+  [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
+  [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
+  [[nodiscard]] Index state_dim() const noexcept { return state_dim_; }
+  [[nodiscard]] Index num_parameters() const noexcept { return num_agents_ * net_.num_parameters(); }
+  /// The TD step replicates each transition once per critic.
+  [[nodiscard]] Index td_replicas() const noexcept { return num_agents_; }
+  [[nodiscard]] const Network& network() const noexcept { return net_; }
+
+  /// Q_{c mod N}(s_b, joint action c) for every joint sample c; `replicas` must be N.
+  const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
+    constexpr const char* where = "remarl::PerAgentQCritic::q";
+    detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, 0, where);
+    REMARL_CHECK(batch.replicas == num_agents_, where, ": replicas is ", batch.replicas, " vs expected ", num_agents_,
+                 " (joint sample b*N + i is scored by agent i's critic)");
+    check_theta(theta, where);
+    const Index J = batch.num_joint(), N = num_agents_, n = J / N, P = net_.num_parameters();
+    ws.input.resize(static_cast<std::size_t>(N));
+    ws.cache.resize(static_cast<std::size_t>(N));
+    ws.dx.resize(static_cast<std::size_t>(N));
+    ws.q.resize(J);
+    ws.joint = J;
+    for (Index i = 0; i < N; ++i) {
+      Matrix& x = ws.input[static_cast<std::size_t>(i)];
+      x.resize(net_.input_size(), n);
+      for (Index b = 0; b < n; ++b) {
+        x.col(b).head(state_dim_) = batch.states.col(b);
+        x.col(b).tail(N * action_dim_) = batch.joint_actions.col(b * N + i);
+      }
+      const Matrix& y = net_.forward(theta.segment(i * P, P), x, ws.cache[static_cast<std::size_t>(i)]);
+      for (Index b = 0; b < n; ++b) ws.q(b * N + i) = y(0, b);
+    }
+    return ws.q;
+  }
+
+  /// dθ_i += Σ_{c: c mod N = i} dq(c) ∂Q_i(c)/∂θ_i; dq_da = dq(c) ∂Q_{c mod N}(c)/∂[a_1; …; a_N].
+  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
+    run_backward(theta, ws, dq, &dtheta, dq_da);
+  }
+  /// As backward, for dq_da alone.
+  void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                        Matrix& dq_da) const {
+    run_backward(theta, ws, dq, nullptr, dq_da);
+  }
+
+  /// PyTorch's default Linear init for each critic.
+  void init(Eigen::Ref<Vector> theta, Rng& rng) const {
+    check_theta(theta, "remarl::PerAgentQCritic::init");
+    const Index P = net_.num_parameters();
+    for (Index i = 0; i < num_agents_; ++i) net_.init_uniform(theta.segment(i * P, P), rng);
+  }
+
+  /// Per joint sample (one critic scores it): the nn/flops.hpp counts of one network.
+  [[nodiscard]] double forward_flops() const { return detail::forward_flops(net_); }
+  [[nodiscard]] double train_flops() const { return 3.0 * forward_flops(); }
+  [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
+
+ private:
+  void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
+    REMARL_CHECK(theta.size() == num_parameters(), where, ": theta has ", theta.size(), " entries vs expected ",
+                 num_parameters(), " (", num_agents_, " critics of ", net_.num_parameters(), ")");
+  }
+  void run_backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
+                    Eigen::Ref<Vector>* dtheta, Matrix& dq_da) const {
+    const Index N = num_agents_, J = ws.joint, n = J / N, P = net_.num_parameters();
+    REMARL_CHECK(J > 0 && dq.size() == J, "remarl::PerAgentQCritic::backward: dq has ", dq.size(),
+                 " entries vs expected ", J, " (the joint samples of the last q)");
+    if (dq_da.rows() != N * action_dim_ || dq_da.cols() != J) dq_da.resize(N * action_dim_, J);
+    ws.dq_i.resize(1, n);
+    for (Index i = 0; i < N; ++i) {
+      for (Index b = 0; b < n; ++b) ws.dq_i(0, b) = dq(b * N + i);
+      auto& cache = ws.cache[static_cast<std::size_t>(i)];
+      Matrix& dx = ws.dx[static_cast<std::size_t>(i)];
+      if (dtheta != nullptr) {
+        net_.backward(theta.segment(i * P, P), cache, ws.dq_i, dtheta->segment(i * P, P), &dx);
+      } else {
+        net_.backward_input(theta.segment(i * P, P), cache, ws.dq_i, dx);
+      }
+      for (Index b = 0; b < n; ++b) dq_da.col(b * N + i) = dx.col(b).tail(N * action_dim_);
+    }
+  }
+
   Network net_;
   Index num_agents_, state_dim_, action_dim_;
 };
@@ -234,6 +356,7 @@ class FactoredQCritic {
 };
 
 static_assert(JointActionCritic<CentralQCritic<float>> && JointActionCritic<CentralQCritic<double>>);
+static_assert(JointActionCritic<PerAgentQCritic<float>> && JointActionCritic<PerAgentQCritic<double>>);
 static_assert(JointActionCritic<FactoredQCritic<VdnMixer<float>>> &&
               JointActionCritic<FactoredQCritic<VdnMixer<double>>>);
 

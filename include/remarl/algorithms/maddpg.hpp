@@ -25,7 +25,17 @@ namespace remarl {
       config.num_agents, config.state_dim, config.action_width());
 }
 
+/// Original MADDPG's critics (Lowe et al. 2017): one Q_i(s, a_1..a_N) per agent, same layers.
+[[nodiscard]] inline PerAgentQCritic<Scalar> make_maddpg_per_agent_critic(const OffPolicyConfig& config) {
+  return PerAgentQCritic<Scalar>(
+      nn::Mlp(nn::layer_sizes(config.state_dim + config.num_agents * config.action_width(), config.critic_hidden, 1)),
+      config.num_agents, config.state_dim, config.action_width());
+}
+
 using MaddpgLearner = OffPolicyLearner<CentralQCritic<Scalar>>;
+/// MADDPG with per-agent critics: `Recursion<K, PerAgentMaddpgLearner>(maddpg_config(c),
+/// make_maddpg_per_agent_critic(c))` is ReMADDPG over the original algorithm.
+using PerAgentMaddpgLearner = OffPolicyLearner<PerAgentQCritic<Scalar>>;
 
 /// MADDPG (paper eq. 9 with FACMAC's cooperative centralised critic): agent i's gradient at
 /// Q(s, μ_i(o_i), a_-i from the buffer).

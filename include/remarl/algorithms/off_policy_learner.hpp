@@ -264,7 +264,7 @@ class OffPolicyLearner {
   /// y = r + γ(1 − terminated) Q'(s', μ'(o')), L = mean_b (Q(s, a) − y)², one clipped Adam step.
   OffPolicyCriticStats begin_update() {
     const ReplayBatch& b = checked_batch("begin_update");
-    const Index N = cfg_.num_agents, B = cfg_.batch_size;
+    const Index N = cfg_.num_agents, B = cfg_.batch_size, R = td_replicas();
     const Scalar gamma = static_cast<Scalar>(cfg_.gamma), scale = Scalar(2) / static_cast<Scalar>(B);
     const double norm = critic_step_.step(
         pool(),
@@ -276,13 +276,18 @@ class OffPolicyLearner {
                         masks_of(b.next_action_masks, b0, n), nullptr);
           const JointActionBatch<Scalar> next{b.next_states.middleCols(b0, n),
                                               b.next_observations.middleCols(b0 * N, n * N),
-                                              joint_view(w.target.y), 1};
+                                              replicated(joint_view(w.target.y), R, w.next_joint), R};
           const Vector& q_next = critic_.q(target_critic_theta_, next, w.critic);
-          w.y = b.rewards.segment(b0, n).array() +
-                gamma * (Scalar(1) - b.terminated.segment(b0, n).template cast<Scalar>().array()) * q_next.array();
+          w.y.resize(n * R);
+          for (Index t = 0; t < n; ++t)
+            w.y.segment(t * R, R) = (b.rewards(b0 + t) + gamma * (Scalar(1) - static_cast<Scalar>(b.terminated(b0 + t))) *
+                                                             q_next.segment(t * R, R).array())
+                                        .matrix();
           const JointActionBatch<Scalar> now{b.states.middleCols(b0, n), b.observations.middleCols(b0 * N, n * N),
-                                             joint_view(buffer_actions(b, b0, n, w)), 1};
+                                             replicated(joint_view(buffer_actions(b, b0, n, w)), R, w.now_joint), R};
           const Vector& q = critic_.q(critic_theta_, now, w.critic);
+          // The gradient of Σ_r mean_b (Q_r − y_r)²: every critic of a per-agent family fits its
+          // own target as if alone (R = 1: the one critic's mean squared TD error).
           w.dq = scale * (q - w.y);
           w.stats = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
           critic_.backward(critic_theta_, w.critic, w.dq, g, w.dq_da);
@@ -294,9 +299,10 @@ class OffPolicyLearner {
       s.mean_q += w.stats[1];
       s.mean_target += w.stats[2];
     }
-    s.critic_loss /= static_cast<double>(B);
-    s.mean_q /= static_cast<double>(B);
-    s.mean_target /= static_cast<double>(B);
+    const double samples = static_cast<double>(B * td_replicas());
+    s.critic_loss /= samples;
+    s.mean_q /= samples;
+    s.mean_target /= samples;
     s.grad_norm = norm;
     s.finite = std::isfinite(norm) && std::isfinite(s.critic_loss);
     ++critic_steps_;
@@ -437,7 +443,8 @@ class OffPolicyLearner {
     const Net& net = actor_.network();
     const double actor_fwd = detail::forward_flops(net) * B * N;
     const double actor_train = detail::forward_backward_flops(net) * B * N;
-    double total = actor_fwd + critic_.forward_flops() * B + critic_.train_flops() * B;
+    const double R = static_cast<double>(td_replicas());
+    double total = actor_fwd + critic_.forward_flops() * B * R + critic_.train_flops() * B * R;
     for (int k = 1; k <= levels; ++k) {
       const bool centralised = k == 1 && cfg_.style == OffPolicyStyle::kFacmac;
       total += actor_train + critic_.action_gradient_flops() * (centralised ? B : B * N);
@@ -503,6 +510,7 @@ class OffPolicyLearner {
     Vector y, dq, scratch;
     Matrix dq_da, da;
     Matrix one_hot;  ///< discrete: the buffer's actions as one-hot columns
+    Matrix next_joint, now_joint;  ///< the TD step's joint actions, replicated per critic (td_replicas > 1)
     std::array<double, 3> stats{};
   };
 
@@ -530,6 +538,24 @@ class OffPolicyLearner {
   template <class M>
   [[nodiscard]] Eigen::Map<const Matrix> joint_view(const M& agent_columns) const {
     return {agent_columns.data(), cfg_.num_agents * cfg_.action_width(), agent_columns.cols() / cfg_.num_agents};
+  }
+
+  /// Joint samples per transition in the TD step: the critic's `td_replicas()` (one per agent
+  /// for MADDPG's per-agent critics), else 1.
+  [[nodiscard]] Index td_replicas() const {
+    if constexpr (requires { critic_.td_replicas(); }) {
+      return static_cast<Index>(critic_.td_replicas());
+    } else {
+      return 1;
+    }
+  }
+
+  /// `joint` (N·A × n) itself when R = 1, else its columns repeated R times each into `out`.
+  static Eigen::Map<const Matrix> replicated(const Eigen::Map<const Matrix>& joint, Index R, Matrix& out) {
+    if (R == 1) return joint;
+    out.resize(joint.rows(), joint.cols() * R);
+    for (Index t = 0; t < joint.cols(); ++t) out.middleCols(t * R, R).colwise() = joint.col(t);
+    return {out.data(), out.rows(), out.cols()};
   }
 
   /// The buffer's actions of transitions b0 … b0+n−1 as the critic reads them: the continuous
