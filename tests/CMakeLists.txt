@@ -70,6 +70,9 @@ if(REMARL_BUILD_LEARNING_TESTS AND REMARL_LEARNING_TESTS)
   remarl_test_binary(remarl_learning_tests learning learning ${REMARL_LEARNING_TESTS})
 endif()
 
+# The ABI namespace: two translation units built with different -m flags (tests/abi/).
+add_subdirectory(abi)
+
 # Every public header compiles on its own (one generated TU per header, as fmt's header-only test).
 option(REMARL_HEADER_CHECK "Compile every public header alone" ON)
 if(REMARL_HEADER_CHECK)

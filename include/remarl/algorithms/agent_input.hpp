@@ -3,10 +3,11 @@
 #ifndef REMARL_ALGORITHMS_AGENT_INPUT_HPP
 #define REMARL_ALGORITHMS_AGENT_INPUT_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A network shared by all agents (MAPPO's actor, IPPO's V(o_i), FACMAC's utilities) tells the

@@ -6,13 +6,14 @@
 #include <cstddef>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// The deterministic gradient step every learner takes (actor or critic, PPO or off-policy):
 /// a minibatch is split into a fixed number of chunks; chunk c's gradient goes to its own

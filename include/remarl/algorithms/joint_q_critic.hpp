@@ -5,13 +5,14 @@
 
 #include <utility>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 namespace detail {
 /// Checks a JointActionBatch against a critic's sizes (one message per wrong operand).

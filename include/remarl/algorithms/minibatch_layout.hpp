@@ -7,12 +7,13 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Where a learner's gathered copy of a batch puts each sample, for every epoch.
 ///

@@ -8,6 +8,7 @@
 
 #include "remarl/algorithms/agent_input.hpp"
 #include "remarl/concepts/network.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -15,7 +16,7 @@
 #include "remarl/nn/gaussian.hpp"
 #include "remarl/nn/mlp.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Shape of a MultiAgentActor.
 struct MultiAgentActorSpec {

@@ -17,6 +17,7 @@
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/buffers/rollout.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
@@ -37,7 +38,7 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Settings of PpoLearner. Defaults are the paper's on-policy settings (section 5.1): Adam with
 /// lr 4e-3 annealed linearly to 0, hidden 128 ReLU (two layers), 2 minibatches, 2 epochs, max

@@ -4,10 +4,11 @@
 #define REMARL_ALGORITHMS_RE_HPP
 
 #include "remarl/algorithms/ppo_learner.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/recursion/recursion.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// `config` with the critic switched to IPPO's per-agent V(o_i).
 [[nodiscard]] inline PpoConfig ippo_config(PpoConfig config) {

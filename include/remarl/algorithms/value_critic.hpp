@@ -10,12 +10,13 @@
 
 #include "remarl/algorithms/agent_input.hpp"
 #include "remarl/concepts/network.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/mlp.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// What the value function sees.
 enum class CriticInput {

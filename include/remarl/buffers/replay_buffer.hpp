@@ -8,11 +8,12 @@
 #include <string_view>
 
 #include "remarl/buffers/rollout.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Sizes of a replay buffer. Exactly one of `n_actions` (discrete) and `action_dim` (continuous)
 /// is > 0. A transition is one environment copy's step: N agents' observations, the state, the

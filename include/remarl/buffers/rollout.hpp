@@ -3,10 +3,11 @@
 #ifndef REMARL_BUFFERS_ROLLOUT_HPP
 #define REMARL_BUFFERS_ROLLOUT_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Sizes of a rollout. Exactly one of `n_actions` (discrete) and `action_dim` (continuous) is > 0.
 struct RolloutSpec {

@@ -9,7 +9,9 @@
 #include <type_traits>
 #include <utility>
 
-namespace remarl {
+#include "remarl/core/abi.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A *learner* owns every agent's parameters and optimiser state and runs one full update of

@@ -6,9 +6,10 @@
 #include <concepts>
 #include <cstdint>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A batched environment steps `num_envs()` independent copies of a game with `num_agents()`

@@ -6,10 +6,11 @@
 #include <Eigen/Core>
 #include <concepts>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A *network* is a pure function of a flat parameter vector θ and a batch x (one column a

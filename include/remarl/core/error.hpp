@@ -9,9 +9,10 @@
 #include <string>
 #include <string_view>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// The one exception type remarl throws for bad input: wrong shapes, invalid settings, corrupt
 /// files, non-finite values. Messages read

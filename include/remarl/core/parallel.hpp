@@ -13,10 +13,11 @@
 #include <thread>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// A fixed set of worker threads that run `parallel_for` bodies.
 ///

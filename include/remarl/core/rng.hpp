@@ -8,7 +8,9 @@
 #include <cstdint>
 #include <limits>
 
-namespace remarl {
+#include "remarl/core/abi.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 namespace detail {
 /// SplitMix64 (Steele, Lea, Flood 2014): expands one 64-bit word into well-mixed words.

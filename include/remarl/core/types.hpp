@@ -6,7 +6,9 @@
 #include <Eigen/Core>
 #include <cstdint>
 
-namespace remarl {
+#include "remarl/core/abi.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Scalar of networks, observations and environment matrices (design.md, "Numbers").
 using Scalar = float;

@@ -8,16 +8,16 @@
 
 #include <unistd.h>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 
-#if defined(__AVX512F__)
+// REMARL_HAS_SGEMM_AVX512 (defined(__AVX512F__)) is decided in core/abi.hpp: the kernel's
+// presence is part of the ABI namespace's name.
+#if REMARL_HAS_SGEMM_AVX512
 #include <immintrin.h>
-#define REMARL_HAS_SGEMM_AVX512 1
-#else
-#define REMARL_HAS_SGEMM_AVX512 0
 #endif
 
-namespace remarl::detail {
+namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
 
 /// Goto-style single-threaded float GEMM, C (col-major, m × n) (+)= alpha · A · B, written for
 /// the shapes of a network layer on one column block (docs/nn.md#gemm-kernel): m = output or

@@ -7,10 +7,11 @@
 #include <cmath>
 #include <numbers>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// The Meet-up game (paper §6.2 and appendix B): two point agents start at `iota_1`, `iota_2`
 /// (default (0,0) and (3,2)); agent i's only parameter is the angle `theta_i` of its first move

@@ -7,10 +7,11 @@
 #include <cmath>
 #include <cstdint>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/envs/meetup.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// Settings of MeetUpLearner (designated initialisers: `MeetUpLearnerConfig{.momentum = 0.9}`).
 struct MeetUpLearnerConfig {

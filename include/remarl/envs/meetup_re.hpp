@@ -3,11 +3,12 @@
 #ifndef REMARL_ENVS_MEETUP_RE_HPP
 #define REMARL_ENVS_MEETUP_RE_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/envs/meetup.hpp"
 #include "remarl/envs/meetup_learner.hpp"
 #include "remarl/recursion.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// A composition header (like algorithms' re.hpp): the learner knows nothing of Recursion,
 /// Recursion knows nothing of Meet-up; these aliases put them together.

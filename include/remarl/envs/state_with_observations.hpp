@@ -6,9 +6,10 @@
 #include <cstdint>
 
 #include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Wraps a batched environment so that its global state is the environment's own state
 /// followed by the observations of all its agents, in agent order:

@@ -6,7 +6,9 @@
 #include <Eigen/Core>
 #include <string_view>
 
-namespace remarl::nn {
+#include "remarl/core/abi.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// Activation applied after a Linear layer.
 enum class Activation {

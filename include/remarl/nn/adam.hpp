@@ -7,10 +7,11 @@
 #include <cmath>
 #include <cstdint>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// Adam hyper-parameters (Kingma & Ba 2015, Algorithm 1; PyTorch's names and defaults).
 /// Build with designated initializers: `AdamConfig{.lr = 3e-4, .eps = 1e-5}`.

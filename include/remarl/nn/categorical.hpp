@@ -6,12 +6,13 @@
 #include <Eigen/Core>
 #include <limits>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/softmax.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// Categorical distributions π(·|o_b) = softmax(logits(:, b)) over the available actions, one
 /// column per sample (the discrete policy head of MAPPO; the mask is SMAX's avail_actions).

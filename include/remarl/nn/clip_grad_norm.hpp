@@ -7,10 +7,11 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 namespace detail {
 template <class V>

@@ -6,11 +6,12 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// N(μ_b, diag(σ²)) per sample b, with the mean μ (action_dim × batch, a network output) and one
 /// log-std vector log σ (action_dim) shared by all samples, as in PPO/MAPPO for continuous control:

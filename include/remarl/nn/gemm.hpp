@@ -8,19 +8,15 @@
 #include <type_traits>
 #include <utility>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/detail/sgemm_avx512.hpp"
 
-/// Define REMARL_NN_EIGEN_GEMM to route every float product through Eigen's kernel even when the
-/// AVX-512 kernel of remarl/detail/sgemm_avx512.hpp is available (for comparisons).
-#if REMARL_HAS_SGEMM_AVX512 && !defined(REMARL_NN_EIGEN_GEMM)
-#define REMARL_NN_OWN_SGEMM 1
-#else
-#define REMARL_NN_OWN_SGEMM 0
-#endif
+// REMARL_NN_OWN_SGEMM: the AVX-512 kernel of remarl/detail/sgemm_avx512.hpp is compiled in and
+// not turned off by REMARL_NN_EIGEN_GEMM (decided in core/abi.hpp, part of the ABI name).
 
-namespace remarl::nn::detail {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn::detail {
 
 /// Eigen's level-3 blocking (Goto's algorithm) with packing buffers owned by the caller.
 /// Eigen's own `A * B` allocates its packing buffers on every large product (heap beyond

@@ -6,12 +6,13 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/softmax.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// Straight-through Gumbel-softmax (Jang et al. 2017), the discrete-action relaxation the paper
 /// uses for ReMADDPG / ReFACMAC on SMAC:

@@ -7,9 +7,10 @@
 #include <cmath>
 #include <cstdint>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// `at(step)` goes linearly from `start` (step 0) to `end` (step >= total_steps) and stays
 /// there, as PPO's learning-rate annealing (`lr · (1 − update / num_updates)`) does.

@@ -12,13 +12,14 @@
 #include <vector>
 
 #include "remarl/concepts/network.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/activation.hpp"
 #include "remarl/nn/gemm.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 /// A fully connected network `x → f_out(W_L … f_h(W_1 x + b_1) … + b_L)` whose parameters are
 /// ONE flat vector θ owned by the caller (Flax's `apply(params, x)` in C++).

@@ -8,10 +8,11 @@
 #include <limits>
 #include <string_view>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::nn::detail {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn::detail {
 
 /// Reusable buffers of `masked_log_softmax` (resized only when the shape changes).
 template <class T>

@@ -6,10 +6,11 @@
 #include <concepts>
 #include <utility>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// What DeterministicJointCritic hands a critic: B transitions and R joint actions per
 /// transition (R = N for the actor step, R = 1 for a plain evaluation such as the TD loss).

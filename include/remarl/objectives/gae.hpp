@@ -3,10 +3,11 @@
 #ifndef REMARL_OBJECTIVES_GAE_HPP
 #define REMARL_OBJECTIVES_GAE_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Discount and trace settings of GAE (Schulman et al. 2015).
 struct GaeParams {

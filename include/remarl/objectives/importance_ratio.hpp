@@ -6,10 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// ReMAPPO's importance ratio for agent i at sample t (paper eq. 7-8):
 ///

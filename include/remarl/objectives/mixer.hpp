@@ -5,10 +5,11 @@
 
 #include <concepts>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Sizes a mixer reports: its flat parameter count.
 template <class M>

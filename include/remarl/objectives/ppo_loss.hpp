@@ -6,10 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// One sample's term of the clipped surrogate and its derivative.
 template <class T>

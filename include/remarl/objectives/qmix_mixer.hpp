@@ -7,13 +7,14 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/mixer.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// QMIX (Rashid et al. 2018) as FACMAC's `QMixer` with `hypernet_layers: 2`
 /// (specs/offpolicy.md, "Mixer"): for each column, with q the N utilities,

@@ -10,10 +10,11 @@
 #include <vector>
 
 #include "remarl/concepts/learner.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/recursion/recursion.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// What gsppm() reached.
 struct GsppmResult {

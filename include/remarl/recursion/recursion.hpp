@@ -11,10 +11,11 @@
 #include <vector>
 
 #include "remarl/concepts/learner.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 namespace detail {
 

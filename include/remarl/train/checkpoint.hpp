@@ -18,11 +18,12 @@
 #include <type_traits>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A checkpoint is a flat list of named, typed arrays (scalars are 1 × 1 arrays), so any

@@ -11,13 +11,14 @@
 #include <vector>
 
 #include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 #include "remarl/train/rollout_policy.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Runs the policy greedily (argmax of the masked logits, or the Gaussian mean clipped to
 /// [-1, 1]) and decentralised (each agent from its own observation) until `num_episodes`

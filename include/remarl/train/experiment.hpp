@@ -13,13 +13,14 @@
 #include <string_view>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/train/checkpoint.hpp"
 #include "remarl/train/evaluate.hpp"  // EvalReport
 #include "remarl/train/metrics.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// What one training update (one rollout + the algorithm's update on it) reports.
 struct UpdateReport {

@@ -13,9 +13,10 @@
 #include <string_view>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// A metric a training session reports beyond the base columns: each learner names its own
 /// (the PPO family: actor_loss, critic_loss, entropy, approx_kl before the level steps,

@@ -7,12 +7,13 @@
 
 #include "remarl/buffers/rollout.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/rollout_policy.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Episodes that finished during one collection or evaluation.
 struct EpisodeStats {

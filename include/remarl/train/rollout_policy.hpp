@@ -5,10 +5,11 @@
 
 #include <concepts>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A rollout policy acts on a whole batch of agent columns at once (column `e·N + i`) and

@@ -5,7 +5,9 @@
 
 #include <string_view>
 
-namespace remarl::envs::mujoco {
+#include "remarl/core/abi.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs::mujoco {
 
 /// @file
 /// MJCF text of HalfCheetah, Ant, Hopper, Walker2d and Swimmer, written by us from the facts of

@@ -15,9 +15,10 @@
 #include <string>
 #include <string_view>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 
-namespace remarl::envs::mujoco {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs::mujoco {
 
 /// Deleters so that `std::unique_ptr` owns MuJoCo objects.
 struct ModelDeleter {

@@ -3,6 +3,7 @@
 #ifndef REMARL_ENVS_MUJOCO_MULTI_AGENT_MUJOCO_HPP
 #define REMARL_ENVS_MUJOCO_MULTI_AGENT_MUJOCO_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/envs/mujoco/mujoco_model.hpp"  // <mujoco/mujoco.h>, load_model, ModelPtr/DataPtr
 
 #include <algorithm>
@@ -20,7 +21,7 @@
 #include "remarl/core/types.hpp"
 #include "remarl/envs/mujoco/tasks.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// Settings of a MultiAgentMujoco; the defaults are Gymnasium v5 / Gymnasium-Robotics v1.
 struct MujocoOptions {

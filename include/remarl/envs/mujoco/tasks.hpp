@@ -8,10 +8,11 @@
 #include <string_view>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/envs/mujoco/models.hpp"
 
-namespace remarl::envs::mujoco {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs::mujoco {
 
 /// @file
 /// Plain data describing each multi-agent task (specs/mamujoco.md §1.2–1.4 and its Decisions):

@@ -5,10 +5,11 @@
 
 #include <limits>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/envs/smax/world.hpp"
 
-namespace remarl::envs::detail {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs::detail {
 
 /// The cardinal move (0 = +y, 1 = +x, 2 = -y, 3 = -x) with the largest dot product with
 /// (dx, dy); ties go to the lowest index (specs/smax.md §7.2).

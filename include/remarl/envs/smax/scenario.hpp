@@ -9,11 +9,12 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/envs/smax/unit_types.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// How units are placed at every reset (specs/smax.md §2).
 enum class SmaxSpawn {

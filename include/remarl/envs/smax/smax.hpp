@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
@@ -19,7 +20,7 @@
 #include "remarl/envs/smax/unit_types.hpp"
 #include "remarl/envs/smax/world.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// The two sides of a battle. Allies are the learning agents; enemies follow the heuristic.
 enum class SmaxTeam { kAllies, kEnemies };

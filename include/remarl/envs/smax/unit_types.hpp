@@ -6,9 +6,10 @@
 #include <array>
 #include <string_view>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// Constants of one unit type, as in SMAX's constructor defaults (specs/smax.md §1).
 ///

@@ -7,13 +7,14 @@
 #include <cmath>
 #include <cstdint>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/envs/smax/scenario.hpp"
 #include "remarl/envs/smax/unit_types.hpp"
 
-namespace remarl::envs {
+namespace remarl::inline REMARL_ABI_NAMESPACE::envs {
 
 /// How the heuristic picks among the opponents it can shoot (specs/smax.md §7).
 enum class SmaxAttackMode {
