@@ -8,6 +8,9 @@
 // i.e. remarl without the tag: the linker keeps one definition for both translation units (one
 // address), which shows that the tagged run's check could fail. Exit 77 (skipped) on a CPU without
 // AVX-512F, where the AVX-512 translation unit cannot run.
+//
+// Only plain types cross between the translation units (tu.hpp): remarl types differ between them
+// by design, and Eigen's own templates are merged by the linker whatever remarl does.
 #include <cstdio>
 #include <cstring>
 
@@ -30,12 +33,14 @@ int check(bool ok, const char* what) {
 
 int main(int argc, char** argv) {
   const bool control = argc > 1 && std::strcmp(argv[1], "--control") == 0;
-  const auto generic = remarl_abi_test::generic_tu();
-  print("generic", generic);
+  // Checked before either translation unit runs: inline code outside remarl's namespace (Eigen's,
+  // the standard library's) may be the AVX-512 translation unit's copy in both.
   if (!__builtin_cpu_supports("avx512f")) {
     std::printf("skipped: this CPU has no AVX-512F, so the AVX-512 translation unit cannot run\n");
     return 77;
   }
+  const auto generic = remarl_abi_test::generic_tu();
+  print("generic", generic);
   const auto avx512 = remarl_abi_test::avx512_tu();
   print("avx512", avx512);
   int failures = 0;

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <new>
 #include <string>
 
 #include "remarl/core/abi.hpp"
@@ -13,6 +14,29 @@
 #include "tu.hpp"
 
 namespace remarl_abi_test {
+namespace {
+
+/// n zeroed floats aligned to 64 bytes (as Eigen's allocator aligns under AVX-512), from the
+/// standard library's aligned operator new, which is compiled once, not per translation unit.
+class AlignedFloats {
+ public:
+  explicit AlignedFloats(remarl::Index n)
+      : n_(static_cast<std::size_t>(std::max<remarl::Index>(n, 1))),
+        p_(static_cast<float*>(::operator new(n_ * sizeof(float), std::align_val_t{64}))) {
+    std::fill(p_, p_ + n_, 0.0f);
+  }
+  ~AlignedFloats() { ::operator delete(p_, std::align_val_t{64}); }
+  AlignedFloats(const AlignedFloats&) = delete;
+  AlignedFloats& operator=(const AlignedFloats&) = delete;
+  float* data() noexcept { return p_; }
+  float& operator[](std::size_t i) noexcept { return p_[i]; }
+
+ private:
+  std::size_t n_;
+  float* p_;
+};
+
+}  // namespace
 
 TuReport REMARL_ABI_TEST_FUNCTION() {
   using remarl::Index;
@@ -21,13 +45,19 @@ TuReport REMARL_ABI_TEST_FUNCTION() {
   // symbol). Without the ABI namespace both translation units' definitions share one mangled
   // name and the linker keeps one of them, so both would report the same address.
   auto* const gemm = &remarl::nn::detail::gemm<float, Eigen::ColMajor, Eigen::ColMajor>;
-  Eigen::MatrixXf a(m, k), b(k, n), c = Eigen::MatrixXf::Zero(m, n);
+  // Plain buffers, no Eigen::Matrix: Eigen's own allocation functions are among what the ABI
+  // namespace cannot tag (namespace Eigen), and they differ between the two flag sets (64-byte
+  // hand-made alignment under AVX-512, plain malloc under SSE). With Eigen matrices in both
+  // translation units, clang 14 merged DenseStorage::resize of one with the inlined free of the
+  // other, and the program crashed in free() (docs/architecture.md#abi-namespace).
+  const auto index = [](Index i, Index j, Index ld) { return static_cast<std::size_t>(i + j * ld); };
+  AlignedFloats a(m * k), b(k * n), c(m * n);
   for (Index j = 0; j < k; ++j)
-    for (Index i = 0; i < m; ++i) a(i, j) = static_cast<float>((i * 7 + j * 3) % 11) / 8.0f - 0.6f;
+    for (Index i = 0; i < m; ++i) a[index(i, j, m)] = static_cast<float>((i * 7 + j * 3) % 11) / 8.0f - 0.6f;
   for (Index j = 0; j < n; ++j)
-    for (Index i = 0; i < k; ++i) b(i, j) = static_cast<float>((i * 5 + j * 2) % 13) / 9.0f - 0.7f;
+    for (Index i = 0; i < k; ++i) b[index(i, j, k)] = static_cast<float>((i * 5 + j * 2) % 13) / 9.0f - 0.7f;
   const auto [size_a, size_b] = remarl::nn::detail::gemm_workspace<float>(m, n, k);
-  Eigen::VectorXf work_a(std::max<Index>(size_a, 1)), work_b(std::max<Index>(size_b, 1));
+  AlignedFloats work_a(size_a), work_b(size_b);
   const void* address = nullptr;
   static_assert(sizeof(gemm) == sizeof(address));
   std::memcpy(&address, &gemm, sizeof(address));  // a function's address as a plain value
@@ -45,8 +75,9 @@ TuReport REMARL_ABI_TEST_FUNCTION() {
   for (Index j = 0; j < n; ++j)
     for (Index i = 0; i < m; ++i) {
       double ref = 0.0;
-      for (Index p = 0; p < k; ++p) ref += static_cast<double>(a(i, p)) * static_cast<double>(b(p, j));
-      err = std::max(err, std::abs(ref - static_cast<double>(c(i, j))));
+      for (Index p = 0; p < k; ++p)
+        ref += static_cast<double>(a[index(i, p, m)]) * static_cast<double>(b[index(p, j, k)]);
+      err = std::max(err, std::abs(ref - static_cast<double>(c[index(i, j, m)])));
     }
   return {remarl::kAbiNamespace, REMARL_NN_OWN_SGEMM == 1, address, err, nullptr};
 }

@@ -11,7 +11,8 @@ int main() {
     remarl::check_shape(x, 3, 1, "consumer", "x");
     return 1;  // must have thrown
   } catch (const remarl::Error& e) {
-    std::printf("remarl %s consumer ok: %s\n", remarl::kVersion, e.what());
+    // The ABI namespace follows the consumer's own flags (no -march from remarl's target).
+    std::printf("remarl %s (%s) consumer ok: %s\n", remarl::kVersion, remarl::kAbiNamespace, e.what());
   }
   return 0;
 }
