@@ -3,13 +3,18 @@
 #ifndef REMARL_EXAMPLES_COMMON_ENV_FAMILIES_HPP
 #define REMARL_EXAMPLES_COMMON_ENV_FAMILIES_HPP
 
+#include <concepts>
+#include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
 #include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
+#include "remarl/core/types.hpp"
 #include "remarl/envs/mujoco/tasks.hpp"  // task names only: no <mujoco/mujoco.h>
 #include "remarl/envs/smax/scenario.hpp"
 
@@ -22,6 +27,30 @@ struct EnvFamily {
   std::string prefix;
   std::string description;
   std::function<std::vector<std::string>()> tasks;
+};
+
+/// What a program asks an environment family for (see EnvFactory): `copies` batched copies of
+/// `task` with the family's `options`, reset from `seed`, stepping on `pool` (null: the calling
+/// thread). The task must be one of the family's `tasks()` (check it with parse_env_spec).
+template <class Options>
+struct EnvRequest {
+  std::string task;
+  remarl::Index copies = 1;
+  Options options{};
+  std::uint64_t seed = 0;
+  remarl::ThreadPool* pool = nullptr;
+};
+
+/// An environment family's one registration, shared by remarl-train and remarl-env: its
+/// declaration (`family()`: prefix, description, tasks) and the construction of its environment
+/// (`make`). Each bundled family has one, in examples/common/<family>_env.hpp (SmaxEnvFactory,
+/// MujocoEnvFactory), so a program that adds a family, or a remarl-train plug-in that adds an
+/// algorithm on it, builds the environment exactly as every other program does.
+template <class F>
+concept EnvFactory = requires(const EnvRequest<typename F::Options>& request) {
+  typename F::Env;
+  { F::family() } -> std::same_as<EnvFamily>;
+  { F::make(request) } -> std::same_as<std::unique_ptr<typename F::Env>>;
 };
 
 /// SMAX-style StarCraft micromanagement (envs/smax): its maps.

@@ -21,9 +21,10 @@ struct Options {
   long num_envs = 64;             ///< --num-envs: batch size used by --random-episodes
 };
 
-/// One family ("smax", "mujoco"): its declaration (prefix, description, task names; shared with
-/// remarl-train, examples/common/env_families.hpp) and remarl-env's entry point. `run` returns
-/// the exit code; it is only called with a task name from `info.tasks()`.
+/// One family ("smax", "mujoco"): its declaration (prefix, description, task names) and
+/// remarl-env's entry point. Both the declaration and the construction of the family's
+/// environments come from its EnvFactory (examples/common/smax_env.hpp, mujoco_env.hpp), shared
+/// with remarl-train. `run` returns the exit code; it is only called with a task from `info.tasks()`.
 struct Family {
   remarl_examples::EnvFamily info;
   int (*run)(const std::string& task, const Options& options);

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "../common/mujoco_env.hpp"
 #include "family.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
-#include "remarl/mujoco.hpp"
 
 namespace remarl_env {
 namespace {
@@ -20,6 +20,7 @@ namespace {
 using remarl::Index;
 using remarl::Matrix;
 using remarl::envs::MultiAgentMujoco;
+using remarl_examples::MujocoEnvFactory;
 
 void fill_uniform(Matrix& a, remarl::Rng& rng) {
   for (Index k = 0; k < a.size(); ++k) a.data()[k] = static_cast<float>(rng.uniform(-1.0, 1.0));
@@ -31,8 +32,8 @@ int random_episodes(const std::string& task, const Options& opt) {
   std::unique_ptr<remarl::ThreadPool> pool;
   if (opt.threads > 1) pool = std::make_unique<remarl::ThreadPool>(opt.threads);
   const Index copies = std::max<Index>(1, std::min<Index>(opt.num_envs, opt.random_episodes));
-  MultiAgentMujoco env(task, copies, {}, pool.get());
-  env.reset(opt.seed);
+  const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = copies, .seed = opt.seed, .pool = pool.get()});
+  MultiAgentMujoco& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105ULL);
   Matrix actions(env.action_dim(), env.num_envs() * env.num_agents());
   std::vector<double> ret(static_cast<std::size_t>(copies), 0.0);
@@ -111,8 +112,8 @@ nlohmann::json frame(const mjModel* m, mjData* scratch, const double* qpos, long
 /// Records one episode of copy 0 under a uniform random policy as JSON Lines: a model line,
 /// then one frame per step from the reset state to the terminal (or truncated) state.
 int record(const std::string& task, const Options& opt) {
-  MultiAgentMujoco env(task, 1);
-  env.reset(opt.seed);
+  const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = 1, .seed = opt.seed});
+  MultiAgentMujoco& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105ULL);
   const mjModel* m = env.model();
   remarl::envs::mujoco::DataPtr scratch = remarl::envs::mujoco::make_data(m);
@@ -145,7 +146,8 @@ int record(const std::string& task, const Options& opt) {
 
 int run(const std::string& task, const Options& opt) {
   if (opt.info) {
-    MultiAgentMujoco env(task, 1);
+    const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = 1, .seed = opt.seed});
+    const MultiAgentMujoco& env = *env_ptr;
     nlohmann::json info = {{"n_agents", env.num_agents()},
                            {"obs_dim", env.obs_dim()},
                            {"state_dim", env.state_dim()},
@@ -162,6 +164,6 @@ int run(const std::string& task, const Options& opt) {
 
 }  // namespace
 
-Family mujoco_family() { return {remarl_examples::mujoco_env_family(), &run}; }
+Family mujoco_family() { return {MujocoEnvFactory::family(), &run}; }
 
 }  // namespace remarl_env

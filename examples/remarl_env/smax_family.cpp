@@ -8,17 +8,18 @@
 #include <string>
 #include <vector>
 
+#include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "family.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
-#include "remarl/envs/smax.hpp"
 
 namespace remarl_env {
 namespace {
 
 using remarl::Index;
 using remarl::envs::Smax;
+using remarl_examples::SmaxEnvFactory;
 
 /// Uniformly random available action per agent column.
 void random_masked(const Smax& env, remarl::Rng& rng, remarl::VectorI& out) {
@@ -36,7 +37,8 @@ void random_masked(const Smax& env, remarl::Rng& rng, remarl::VectorI& out) {
 }
 
 int info(const std::string& map) {
-  const Smax env(map, 1);
+  const auto env_ptr = SmaxEnvFactory::make({.task = map, .copies = 1});
+  const Smax& env = *env_ptr;
   nlohmann::json j{{"n_agents", env.num_agents()},
                    {"obs_dim", env.obs_dim()},
                    {"state_dim", env.state_dim()},
@@ -52,8 +54,8 @@ int info(const std::string& map) {
 int random_episodes(const std::string& map, const Options& opt) {
   std::unique_ptr<remarl::ThreadPool> pool;
   if (opt.threads > 1) pool = std::make_unique<remarl::ThreadPool>(opt.threads);
-  Smax env(map, opt.num_envs, {}, pool.get());
-  env.reset(opt.seed);
+  const auto env_ptr = SmaxEnvFactory::make({.task = map, .copies = opt.num_envs, .seed = opt.seed, .pool = pool.get()});
+  Smax& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105);
   remarl::VectorI actions(env.num_envs() * env.num_agents());
   long done = 0, wins = 0, draws = 0, losses = 0, timeouts = 0;
@@ -102,8 +104,8 @@ int random_episodes(const std::string& map, const Options& opt) {
 int record(const std::string& map, const Options& opt) {
   remarl::envs::SmaxOptions so;
   so.auto_reset = false;  // keep the final frame
-  Smax env(map, 1, so);
-  env.reset(opt.seed);
+  const auto env_ptr = SmaxEnvFactory::make({.task = map, .copies = 1, .options = so, .seed = opt.seed});
+  Smax& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105);
   remarl::VectorI actions(env.num_agents());
   std::ofstream out(opt.record);
@@ -136,6 +138,6 @@ int run(const std::string& map, const Options& opt) {
 
 }  // namespace
 
-Family smax_family() { return {remarl_examples::smax_env_family(), &run}; }
+Family smax_family() { return {SmaxEnvFactory::family(), &run}; }
 
 }  // namespace remarl_env

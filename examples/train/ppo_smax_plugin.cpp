@@ -9,10 +9,10 @@
 
 #include <fstream>
 
+#include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/re.hpp"
-#include "remarl/envs/smax.hpp"
 #include "remarl/envs/state_with_observations.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 
@@ -20,6 +20,7 @@ namespace remarl_train {
 namespace {
 
 using remarl::Index;
+using remarl_examples::SmaxEnvFactory;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
 using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 
@@ -44,7 +45,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
       : pool_(threads), map_(map) {
-    env_ = std::make_unique<remarl::envs::Smax>(map, s.get_int("num_envs"), remarl::envs::SmaxOptions{}, &pool_);
+    // Reset here from the run's seed; the runner resets it again from each segment's (reseed).
+    env_ = SmaxEnvFactory::make({.task = map, .copies = s.get_int("num_envs"), .seed = seed, .pool = &pool_});
     if (s.get_string("critic_state") == "state+obs") {
       REMARL_CHECK(!ippo, "remarl-train: 'critic_state' = \"state+obs\" is invalid for algorithm 'ippo' (its critic "
                    "V(o_i) sees observations, not the state); expected \"state\" or --algo mappo / remappo");
@@ -81,7 +83,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     learner_ = std::make_unique<Learner>(levels_, c);
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
-    eval_env_ = std::make_unique<remarl::envs::Smax>(map, eval_envs, remarl::envs::SmaxOptions{}, &pool_);
+    // evaluate_episodes resets it from each evaluation's seed.
+    eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
     epochs_ = c.num_epochs;
     minibatches_ = c.num_minibatches;
   }
@@ -129,8 +132,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
     remarl::envs::SmaxOptions so;
     so.auto_reset = false;
-    remarl::envs::Smax env(map_, 1, so);
-    env.reset(seed);
+    const auto env_ptr = SmaxEnvFactory::make({.task = map_, .copies = 1, .options = so, .seed = seed});
+    remarl::envs::Smax& env = *env_ptr;
     std::ofstream out(file);
     REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
     remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
@@ -215,7 +218,7 @@ struct Registrar {
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
                        ppo_settings()});
     reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings()});
-    reg.add_family(remarl_examples::smax_env_family());
+    reg.add_family(SmaxEnvFactory::family());
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
         return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);

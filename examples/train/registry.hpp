@@ -28,7 +28,9 @@ struct AlgorithmInfo {
 };
 
 /// An environment family: the prefix before ':' in --env and its tasks. The bundled families are
-/// declared once, in examples/common/env_families.hpp, for remarl-train and remarl-env alike.
+/// declared and constructed in one place for remarl-train and remarl-env alike: a plug-in
+/// registers `F::family()` and builds its environments with `F::make` of the family's
+/// EnvFactory (examples/common/smax_env.hpp, mujoco_env.hpp).
 using EnvFamilyInfo = remarl_examples::EnvFamily;
 
 /// What a factory receives: resolved settings, the task after ':', the seed and thread count.

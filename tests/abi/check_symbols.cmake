@@ -1,7 +1,7 @@
 # cmake -DNM=... -DTAGGED=... -DCONTROL=... -P check_symbols.cmake: the tagged program holds one
 # remarl::<isa>::nn::detail::gemm<float, 0, 0> per ISA namespace (two), the control holds one.
-# Eigen's own templates instantiated on Eigen types are listed for information: they have one
-# name per program whatever the flags (what the tag does not cover; docs/architecture.md).
+# Eigen's weak symbols are listed for information: they have one name per program whatever the
+# flags (what the tag does not cover; docs/architecture.md#abi-namespace).
 function(gemm_symbols binary out_var)
   execute_process(COMMAND ${NM} -C ${binary} OUTPUT_VARIABLE _syms RESULT_VARIABLE _rc)
   if(NOT _rc EQUAL 0)
@@ -9,9 +9,15 @@ function(gemm_symbols binary out_var)
   endif()
   string(REGEX MATCHALL "[^\n]*remarl::[A-Za-z0-9_]+::nn::detail::gemm<float, 0, 0>\\([^\n]*" _lines "${_syms}")
   set(${out_var} "${_lines}" PARENT_SCOPE)
-  string(REGEX MATCHALL "[^\n]*Eigen::internal::general_matrix_matrix_product<[^\n]*::run\\([^\n]*" _eigen "${_syms}")
+  # Eigen's weak (W) symbols: one definition per program, shared by both translation units,
+  # whatever the tag does (the optimiser's local clones, "t", are per translation unit).
+  string(REGEX MATCHALL "[^\n]* W [^\n]*Eigen::[^\n(]*" _eigen "${_syms}")
   list(LENGTH _eigen _ne)
-  message(STATUS "${binary}: ${_ne} symbol(s) of Eigen's general_matrix_matrix_product<...>::run (untagged)")
+  message(STATUS "${binary}: ${_ne} weak symbol(s) of namespace Eigen, one definition each for both translation units:")
+  foreach(_l IN LISTS _eigen)
+    string(REGEX REPLACE "^[0-9a-f]+ W " "" _l "${_l}")
+    message(STATUS "    ${_l}")
+  endforeach()
 endfunction()
 
 gemm_symbols(${TAGGED} _tagged)
