@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <ostream>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -57,6 +59,32 @@ inline nlohmann::json mujoco_frame(const mjModel* m, mjData* scratch, const doub
   }
   return {{"type", "frame"}, {"t", t},         {"qpos", std::vector<double>(qpos, qpos + m->nq)},
           {"reward", reward}, {"done", last}, {"geoms", g}};
+}
+
+/// Plays one episode of copy 0 of `env` (already reset) with `act(observations, actions)` choosing
+/// the actions (action_dim × num_agents) and writes it to `out`: the model line, then one frame per
+/// step from the reset state to the terminal or truncated one. Returns {frames, return}.
+template <class Act>
+std::pair<long, double> write_mujoco_episode(remarl::envs::MultiAgentMujoco& env, std::ostream& out, Act&& act) {
+  const mjModel* m = env.model();
+  remarl::envs::mujoco::DataPtr scratch = remarl::envs::mujoco::make_data(m);
+  out << mujoco_model_header(env).dump() << '\n';
+  out << mujoco_frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
+  remarl::Matrix actions(env.action_dim(), env.num_agents());
+  double total = 0.0;
+  long t = 0;
+  for (;;) {
+    act(env.observations(), actions);
+    env.step(actions);
+    ++t;
+    const double r = env.rewards()(0, 0);
+    total += r;
+    const bool last = env.terminated()[0] || env.truncated()[0];
+    const double* q = last ? env.final_qpos().col(0).data() : env.data(0)->qpos;
+    out << mujoco_frame(m, scratch.get(), q, t, r, last).dump() << '\n';
+    if (last) break;
+  }
+  return {t + 1, total};
 }
 
 }  // namespace remarl_examples

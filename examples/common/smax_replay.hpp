@@ -6,6 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "remarl/envs/smax.hpp"
@@ -65,6 +68,27 @@ struct SmaxLost {
     return !allies_alive && enemies_alive;
   }
 };
+
+/// Plays one greedy episode of `policy` (`act_greedy(obs, masks, actions)`) on a single copy of
+/// `map` that keeps its final frame, from a reset with `seed`, and writes one frame per step to
+/// `file` (tools/render_smax.py). Shared by the PPO and off-policy plug-ins of remarl-train.
+template <class Policy>
+void write_smax_episode(const std::string& map, Policy& policy, const std::filesystem::path& file, std::uint64_t seed) {
+  remarl::envs::SmaxOptions so;
+  so.auto_reset = false;
+  remarl::envs::Smax env(map, 1, so);
+  env.reset(seed);
+  std::ofstream out(file);
+  REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
+  remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
+  out << smax_frame(env, map, 0).dump() << '\n';
+  for (long step = 1; !(env.terminated()[0] || env.truncated()[0]); ++step) {
+    policy.act_greedy(env.observations(), env.action_masks(), actions);
+    env.step(actions);
+    out << smax_frame(env, map, step).dump() << '\n';
+  }
+  REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
+}
 
 }  // namespace remarl_examples
 

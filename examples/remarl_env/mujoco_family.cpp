@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "../common/mujoco_env.hpp"
 #include "../common/mujoco_replay.hpp"
 #include "family.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
-#include "remarl/mujoco.hpp"
 
 namespace remarl_env {
 namespace {
@@ -21,6 +21,7 @@ namespace {
 using remarl::Index;
 using remarl::Matrix;
 using remarl::envs::MultiAgentMujoco;
+using remarl_examples::MujocoEnvFactory;
 
 void fill_uniform(Matrix& a, remarl::Rng& rng) {
   for (Index k = 0; k < a.size(); ++k) a.data()[k] = static_cast<float>(rng.uniform(-1.0, 1.0));
@@ -32,8 +33,8 @@ int random_episodes(const std::string& task, const Options& opt) {
   std::unique_ptr<remarl::ThreadPool> pool;
   if (opt.threads > 1) pool = std::make_unique<remarl::ThreadPool>(opt.threads);
   const Index copies = std::max<Index>(1, std::min<Index>(opt.num_envs, opt.random_episodes));
-  MultiAgentMujoco env(task, copies, {}, pool.get());
-  env.reset(opt.seed);
+  const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = copies, .seed = opt.seed, .pool = pool.get()});
+  MultiAgentMujoco& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105ULL);
   Matrix actions(env.action_dim(), env.num_envs() * env.num_agents());
   std::vector<double> ret(static_cast<std::size_t>(copies), 0.0);
@@ -71,32 +72,17 @@ int random_episodes(const std::string& task, const Options& opt) {
 /// Records one episode of copy 0 under a uniform random policy as JSON Lines: a model line,
 /// then one frame per step from the reset state to the terminal (or truncated) state.
 int record(const std::string& task, const Options& opt) {
-  MultiAgentMujoco env(task, 1);
-  env.reset(opt.seed);
+  const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = 1, .seed = opt.seed});
+  MultiAgentMujoco& env = *env_ptr;
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105ULL);
-  const mjModel* m = env.model();
-  remarl::envs::mujoco::DataPtr scratch = remarl::envs::mujoco::make_data(m);
   std::ofstream out(opt.record);
   if (!out) {
     std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
     return 1;
   }
-  out << remarl_examples::mujoco_model_header(env).dump() << '\n';
-  out << remarl_examples::mujoco_frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
-  Matrix actions(env.action_dim(), env.num_agents());
-  double total = 0.0;
-  long t = 0;
-  for (;;) {
-    fill_uniform(actions, rng);
-    env.step(actions);
-    ++t;
-    const double r = env.rewards()(0, 0);
-    total += r;
-    const bool last = env.terminated()[0] || env.truncated()[0];
-    const double* q = last ? env.final_qpos().col(0).data() : env.data(0)->qpos;
-    out << remarl_examples::mujoco_frame(m, scratch.get(), q, t, r, last).dump() << '\n';
-    if (last) break;
-  }
+  const auto [frames, total] = remarl_examples::write_mujoco_episode(
+      env, out, [&](const Matrix&, Matrix& actions) { fill_uniform(actions, rng); });
+  const long t = frames - 1;
   nlohmann::json summary = {{"task", task}, {"record", opt.record}, {"frames", t + 1}, {"return", total},
                             {"terminated", env.terminated()[0] != 0}};
   std::printf("%s\n", summary.dump().c_str());
@@ -105,7 +91,8 @@ int record(const std::string& task, const Options& opt) {
 
 int run(const std::string& task, const Options& opt) {
   if (opt.info) {
-    MultiAgentMujoco env(task, 1);
+    const auto env_ptr = MujocoEnvFactory::make({.task = task, .copies = 1, .seed = opt.seed});
+    const MultiAgentMujoco& env = *env_ptr;
     nlohmann::json info = {{"n_agents", env.num_agents()},
                            {"obs_dim", env.obs_dim()},
                            {"state_dim", env.state_dim()},
@@ -122,6 +109,6 @@ int run(const std::string& task, const Options& opt) {
 
 }  // namespace
 
-Family mujoco_family() { return {remarl_examples::mujoco_env_family(), &run}; }
+Family mujoco_family() { return {MujocoEnvFactory::family(), &run}; }
 
 }  // namespace remarl_env

@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "../common/mujoco_env.hpp"
 #include "../common/mujoco_replay.hpp"
 #include "offpolicy_session.hpp"
 #include "remarl/mujoco.hpp"
@@ -15,7 +16,7 @@ using MujocoEnv = remarl::envs::MultiAgentMujoco;
 template <>
 struct OffPolicyEnvTraits<MujocoEnv> {
   static std::unique_ptr<MujocoEnv> make(const std::string& task, remarl::Index copies, remarl::ThreadPool* pool) {
-    return std::make_unique<MujocoEnv>(task, copies, remarl::envs::MujocoOptions{}, pool);
+    return remarl_examples::MujocoEnvFactory::make({.task = task, .copies = copies, .seed = 0, .pool = pool});
   }
   static void sizes(const MujocoEnv& env, remarl::OffPolicyConfig& c) {
     c.num_agents = env.num_agents();
@@ -33,30 +34,18 @@ struct OffPolicyEnvTraits<MujocoEnv> {
   /// format as `remarl-env mujoco:TASK --record`, there with a random policy).
   template <class Policy>
   static void record(const std::string& task, Policy& policy, const std::filesystem::path& file, std::uint64_t seed) {
-    MujocoEnv env(task, 1);
-    env.reset(seed);
-    const mjModel* m = env.model();
-    remarl::envs::mujoco::DataPtr scratch = remarl::envs::mujoco::make_data(m);
+    const auto env = remarl_examples::MujocoEnvFactory::make({.task = task, .copies = 1, .seed = seed});
     std::ofstream out(file);
     REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
-    out << remarl_examples::mujoco_model_header(env).dump() << '\n';
-    out << remarl_examples::mujoco_frame(m, scratch.get(), env.data(0)->qpos, 0, 0.0, false).dump() << '\n';
-    remarl::Matrix actions;
-    for (long t = 1;; ++t) {
-      policy.act_greedy(env.observations(), actions);
-      env.step(actions);
-      const bool last = env.terminated()[0] || env.truncated()[0];
-      const double* q = last ? env.final_qpos().col(0).data() : env.data(0)->qpos;
-      out << remarl_examples::mujoco_frame(m, scratch.get(), q, t, env.rewards()(0, 0), last).dump() << '\n';
-      if (last) break;
-    }
+    remarl_examples::write_mujoco_episode(
+        *env, out, [&](const remarl::Matrix& obs, remarl::Matrix& actions) { policy.act_greedy(obs, actions); });
     REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
   }
 };
 
 namespace {
 struct Registrar {
-  Registrar() { register_offpolicy<MujocoEnv>(Registry::global(), remarl_examples::mujoco_env_family()); }
+  Registrar() { register_offpolicy<MujocoEnv>(Registry::global(), remarl_examples::MujocoEnvFactory::family()); }
 };
 const Registrar registrar;
 }  // namespace

@@ -1,10 +1,10 @@
 // remarl-train plug-in: MADDPG, ReMADDPG, FACMAC and ReFACMAC on SMAX maps with discrete actions
 // (straight-through Gumbel-softmax actors, one-hot critic inputs; offpolicy_session.hpp).
 // SPDX-License-Identifier: MIT
-#include <fstream>
 #include <memory>
 #include <string>
 
+#include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "offpolicy_session.hpp"
 #include "remarl/envs/smax.hpp"
@@ -16,7 +16,7 @@ using remarl::envs::Smax;
 template <>
 struct OffPolicyEnvTraits<Smax> {
   static std::unique_ptr<Smax> make(const std::string& map, remarl::Index copies, remarl::ThreadPool* pool) {
-    return std::make_unique<Smax>(map, copies, remarl::envs::SmaxOptions{}, pool);
+    return remarl_examples::SmaxEnvFactory::make({.task = map, .copies = copies, .seed = 0, .pool = pool});
   }
   static void sizes(const Smax& env, remarl::OffPolicyConfig& c) {
     c.num_agents = env.num_agents();
@@ -33,26 +33,13 @@ struct OffPolicyEnvTraits<Smax> {
   /// One greedy episode on a single copy that keeps its final frame (tools/render_smax.py).
   template <class Policy>
   static void record(const std::string& map, Policy& policy, const std::filesystem::path& file, std::uint64_t seed) {
-    remarl::envs::SmaxOptions so;
-    so.auto_reset = false;
-    Smax env(map, 1, so);
-    env.reset(seed);
-    std::ofstream out(file);
-    REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
-    remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());
-    out << remarl_examples::smax_frame(env, map, 0).dump() << '\n';
-    for (long step = 1; !(env.terminated()[0] || env.truncated()[0]); ++step) {
-      policy.act_greedy(env.observations(), env.action_masks(), actions);
-      env.step(actions);
-      out << remarl_examples::smax_frame(env, map, step).dump() << '\n';
-    }
-    REMARL_CHECK(out.good(), "remarl-train: writing the replay file '", file.string(), "' failed");
+    remarl_examples::write_smax_episode(map, policy, file, seed);
   }
 };
 
 namespace {
 struct Registrar {
-  Registrar() { register_offpolicy<Smax>(Registry::global(), remarl_examples::smax_env_family()); }
+  Registrar() { register_offpolicy<Smax>(Registry::global(), remarl_examples::SmaxEnvFactory::family()); }
 };
 const Registrar registrar;
 }  // namespace

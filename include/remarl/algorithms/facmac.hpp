@@ -3,6 +3,7 @@
 #ifndef REMARL_ALGORITHMS_FACMAC_HPP
 #define REMARL_ALGORITHMS_FACMAC_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/algorithms/joint_q_critic.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"
 #include "remarl/core/types.hpp"
@@ -11,7 +12,7 @@
 #include "remarl/objectives/vdn_state_mixer.hpp"
 #include "remarl/recursion/recursion.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Capability flags of the off-policy family (as PpoFamilyFlags), for runners that dispatch.
 template <int K, bool Factored>

@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/core/rng.hpp"
@@ -14,7 +15,7 @@
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 namespace detail {
 /// Checks a JointActionBatch against a critic's sizes (one message per wrong operand).

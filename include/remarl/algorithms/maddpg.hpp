@@ -3,13 +3,14 @@
 #ifndef REMARL_ALGORITHMS_MADDPG_HPP
 #define REMARL_ALGORITHMS_MADDPG_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/algorithms/facmac.hpp"  // OffPolicyFamilyFlags
 #include "remarl/algorithms/joint_q_critic.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/recursion/recursion.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// `config` with MADDPG's actor step (OffPolicyStyle::kMaddpg).
 [[nodiscard]] inline OffPolicyConfig maddpg_config(OffPolicyConfig config) {

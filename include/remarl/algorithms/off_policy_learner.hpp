@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/algorithms/chunked_gradient.hpp"
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
@@ -27,7 +28,7 @@
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// Which off-policy actor step a learner takes (paper §4.2; specs/offpolicy.md).
 enum class OffPolicyStyle {

@@ -6,11 +6,12 @@
 #include <Eigen/Core>
 #include <concepts>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/concepts/network.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A *sequence network* is a recurrent network as a pure function of flat parameters θ, an

@@ -3,9 +3,10 @@
 #ifndef REMARL_NN_FLOPS_HPP
 #define REMARL_NN_FLOPS_HPP
 
+#include "remarl/core/abi.hpp"
 #include <limits>
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// The counting rule of every `*_flops` figure in remarl (metrics.csv's update_flops, the

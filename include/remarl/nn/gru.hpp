@@ -9,13 +9,14 @@
 #include <cmath>
 #include <type_traits>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/concepts/sequence_network.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/gemm.hpp"
 
-namespace remarl::nn {
+namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 namespace detail {
 

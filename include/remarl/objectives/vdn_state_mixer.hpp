@@ -3,13 +3,14 @@
 #ifndef REMARL_OBJECTIVES_VDN_STATE_MIXER_HPP
 #define REMARL_OBJECTIVES_VDN_STATE_MIXER_HPP
 
+#include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/objectives/mixer.hpp"
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// VDN with a state value (FACMAC's `VDNState`, specs/offpolicy.md "Other mixers"):
 /// Q_tot = Σ_j Q_j + V(s), V = Linear(S, E) → ReLU → Linear(E, 1). ∂Q_tot/∂Q_j = 1, so it is

@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "remarl/core/abi.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/error.hpp"
@@ -17,7 +18,7 @@
 #include "remarl/core/types.hpp"
 #include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
 
-namespace remarl {
+namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// What one `OffPolicyRunner::run` did: the training episodes that ended and the mean of the
 /// learner's statistics over its iterations (NaN when no iteration ran yet).
