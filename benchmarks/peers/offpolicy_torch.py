@@ -97,6 +97,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
+import copy  # noqa: E402
 import ctypes  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
@@ -264,8 +265,6 @@ class OffPolicyBench:
 
     @staticmethod
     def _target(net):
-        import copy
-
         t = copy.deepcopy(net)
         for p in t.parameters():
             p.requires_grad_(False)
