@@ -1,0 +1,192 @@
+#!/usr/bin/env bash
+# Issue 15's reproduction study: every training run behind docs/results.md, its figures and CSVs.
+# SPDX-License-Identifier: MIT
+#
+# Usage (from anywhere; paths are relative to the current directory unless absolute):
+#   bash scripts/study.sh list  [ARM...]            jobs, their state and the estimated compute
+#   bash scripts/study.sh run   [ARM...]            train every job of the arms that is not finished:
+#                                                   fresh where no run directory exists, --resume
+#                                                   where a killed run left a checkpoint
+#   bash scripts/study.sh plot  [ARM...]            figures + CSVs (tools/study.py) into $STUDY_FIGS
+#   bash scripts/study.sh all                       build, run every arm, plot
+#
+# Environment:
+#   STUDY_RUNS  run directories (default: study-runs)            one subdirectory per arm
+#   STUDY_BIN   the remarl-train binary (default: build it in build/study and copy it to
+#               $STUDY_RUNS/bin/remarl-train, so later rebuilds never change a running binary)
+#   STUDY_JOBS  concurrent runs (default 2; each runs with --threads 1 under nice -n 19)
+#   STUDY_PIDS  a file that holds the PID of every running remarl-train, one per line
+#               (default: none), so another process can pause them with kill -STOP / -CONT
+#   STUDY_FIGS  where `plot` writes (default: $STUDY_RUNS/figures)
+#
+# Arms (ARM names; default: all, in this order):
+#   item1-paper   issue 15 item 1, the paper's section 5.1 settings (remarl-train's defaults):
+#                 64 copies x 128 steps, 2 epochs x 2 minibatches, lr 4e-3 annealed to 0, hidden
+#                 128 x 2 ReLU, grad norm 0.5, clip 0.2, GAE 0.95, vf 0.5, no entropy bonus;
+#                 1e7 env steps, 512 greedy evaluation episodes every 5 %.
+#                 ReMAPPO (K = 2) and MAPPO on 2s3z, 3s5z, 5m_vs_6m, seeds 0-2; IPPO seed 0.
+#   item1-recipe  the same maps, seeds and budget with the project's tuned smax:3m recipe
+#                 (examples/train/smax3m_*.json: 4 epochs x 32 minibatches, lr 2e-3, no entropy).
+#   item2-27m     ReMAPPO vs MAPPO on 27m_vs_30m, seeds 0-1, paper settings, 2e6 env steps
+#                 (1e7 does not fit: ~4.4 h per ReMAPPO seed), 128 evaluation episodes.
+# Estimated compute (measured steps/s on this project's 2-core VM under a load of about 2, one
+# thread per run; `list` prints the per-job figures): item1-paper 3.3 core-hours, item1-recipe
+# 5.4 core-hours, item2-27m 2.9 core-hours; about 5.8 hours of wall time with 2 runs at a time.
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")/.." && pwd)
+self=$(readlink -f "$0")
+runs=${STUDY_RUNS:-study-runs}
+jobs_n=${STUDY_JOBS:-2}
+pids=${STUDY_PIDS:-}
+figs=${STUDY_FIGS:-$runs/figures}
+maps1="2s3z 3s5z 5m_vs_6m"
+
+# Measured single-thread env steps/s (see docs/results.md#compute), for the estimates only.
+sps() {  # arm map algo k
+  case "$1:$2:$3" in
+    item1-paper:2s3z:mappo) echo 29500 ;; item1-paper:2s3z:remappo) echo 15900 ;;
+    item1-paper:2s3z:ippo) echo 23100 ;;
+    item1-paper:3s5z:mappo) echo 16800 ;; item1-paper:3s5z:remappo) echo 10900 ;;
+    item1-paper:3s5z:ippo) echo 12000 ;;
+    item1-paper:5m_vs_6m:mappo) echo 34400 ;; item1-paper:5m_vs_6m:remappo) echo 19100 ;;
+    item1-paper:5m_vs_6m:ippo) echo 19300 ;;
+    item1-recipe:2s3z:mappo) echo 17500 ;; item1-recipe:2s3z:remappo) echo 10100 ;;
+    item1-recipe:3s5z:mappo) echo 9400 ;; item1-recipe:3s5z:remappo) echo 5300 ;;
+    item1-recipe:5m_vs_6m:mappo) echo 15300 ;; item1-recipe:5m_vs_6m:remappo) echo 7300 ;;
+    item2-27m:*:mappo) echo 1100 ;; item2-27m:*:remappo) echo 630 ;;
+    *) echo 10000 ;;
+  esac
+}
+
+# One job per line: ARM MAP ALGO K SEED STEPS EVAL_EPISODES EXTRA_FLAGS...
+# Seed-major order, so that partial results are balanced across maps and algorithms.
+jobs_of() {
+  local arm=$1 s m a
+  case "$arm" in
+    item1-paper)
+      for s in 0 1 2; do for m in 3s5z 2s3z 5m_vs_6m; do for a in remappo mappo; do
+        echo "$arm $m $a 0 $s 1e7 512"
+      done; done; done
+      for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m ippo 0 0 1e7 512"; done ;;
+    item1-recipe)
+      for s in 0 1 2; do for m in 3s5z 2s3z 5m_vs_6m; do for a in remappo mappo; do
+        echo "$arm $m $a 0 $s 1e7 512 --epochs 4 --minibatches 32 --lr 2e-3 --critic-lr 2e-3 --ent-coef 0"
+      done; done; done ;;
+    item2-27m)
+      for s in 0 1; do for a in remappo mappo; do
+        echo "$arm 27m_vs_30m $a 0 $s 2e6 128"
+      done; done ;;
+    *) echo "study.sh: unknown arm '$arm' (known: item1-paper item1-recipe item2-27m)" >&2; exit 2 ;;
+  esac
+}
+
+all_arms="item1-paper item1-recipe item2-27m"
+
+run_dir() {  # arm map algo k seed
+  local label=$3
+  [ "$4" != 0 ] && label="$3-k$4"
+  echo "$runs/$1/smax-$2/$label/seed-$5"
+}
+
+state_of() {  # run dir -> done | partial | todo
+  local d=$1 steps=$2
+  if [ -f "$d/checkpoints/latest.ckpt" ]; then
+    local last
+    last=$(tail -n 1 "$d/metrics.csv" 2>/dev/null | cut -d, -f1)
+    if [ -n "$last" ] && [ "$last" -ge "$(printf '%.0f' "$steps")" ]; then echo done; else echo partial; fi
+  else
+    echo todo
+  fi
+}
+
+ensure_bin() {
+  if [ -n "${STUDY_BIN:-}" ]; then echo "$STUDY_BIN"; return; fi
+  local bin=$runs/bin/remarl-train
+  if [ ! -x "$bin" ]; then
+    cmake -S "$here" -B "$here/build/study" -DCMAKE_BUILD_TYPE=Release -DREMARL_BUILD_TESTS=OFF \
+      -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_WITH_MUJOCO=OFF >/dev/null
+    cmake --build "$here/build/study" -j 2 --target remarl-train >&2
+    mkdir -p "$runs/bin"
+    cp "$here/build/study/examples/train/remarl-train" "$bin"
+  fi
+  echo "$bin"
+}
+
+pid_add() { [ -n "$pids" ] && flock "$pids.lock" sh -c "echo $1 >> '$pids'"; return 0; }
+pid_del() {
+  [ -n "$pids" ] || return 0
+  flock "$pids.lock" sh -c "grep -vx '$1' '$pids' > '$pids.tmp' || true; mv '$pids.tmp' '$pids'"
+}
+
+# Drop PIDs of runs that are gone (a killed `run` leaves its lines), so nobody signals a reused PID.
+pid_prune() {
+  [ -n "$pids" ] && [ -f "$pids" ] || return 0
+  flock "$pids.lock" sh -c "for p in \$(cat '$pids'); do
+      case \$(readlink /proc/\$p/exe 2>/dev/null) in *remarl-train*) echo \$p ;; esac
+    done > '$pids.tmp'; mv '$pids.tmp' '$pids'"
+}
+
+# One job (called through xargs by `run`).
+job() {
+  local bin=$1 arm=$2 map=$3 algo=$4 k=$5 seed=$6 steps=$7 eps=$8
+  shift 8
+  local d st
+  d=$(run_dir "$arm" "$map" "$algo" "$k" "$seed")
+  st=$(state_of "$d" "$steps")
+  [ "$st" = done ] && return 0   # (resuming a finished run would do nothing either)
+  mkdir -p "$runs/$arm/logs"
+  local log="$runs/$arm/logs/$map-$algo-k$k-seed$seed.log"
+  if [ "$st" = partial ]; then
+    nice -n 19 "$bin" --resume "$d" --threads 1 --progress plain >>"$log" 2>&1 &
+  else
+    rm -rf "$d"   # a run killed before its first checkpoint: start it again
+    nice -n 19 "$bin" --algo "$algo" --k "$k" --env "smax:$map" --steps "$steps" --seeds "$seed" \
+      --eval-episodes "$eps" --threads 1 --progress plain --out "$runs/$arm" "$@" >>"$log" 2>&1 &
+  fi
+  local pid=$!
+  pid_add "$pid"
+  local rc=0
+  wait "$pid" || rc=$?
+  pid_del "$pid"
+  echo "study.sh: $arm $map $algo k=$k seed $seed exited with $rc ($(date -u +%FT%TZ))" >>"$log"
+  return 0
+}
+
+cmd=${1:-list}
+shift || true
+arms=${*:-$all_arms}
+case "$cmd" in
+  list)
+    total=0
+    for arm in $arms; do
+      while read -r a m al k s st ep rest; do
+        steps=$(printf '%.0f' "$st")
+        secs=$(( steps / $(sps "$a" "$m" "$al" "$k") ))
+        total=$(( total + secs ))
+        printf '%-13s %-11s %-8s k=%s seed %s %s steps ~%5d s  %s\n' "$a" "$m" "$al" "$k" "$s" "$st" \
+          "$secs" "$(state_of "$(run_dir "$a" "$m" "$al" "$k" "$s")" "$st")"
+      done < <(jobs_of "$arm")
+    done
+    echo "estimated compute: $(( total / 3600 )) core-hours $(( total % 3600 / 60 )) min; wall with $jobs_n at a time: about $(( total / jobs_n / 60 )) min"
+    ;;
+  run)
+    bin=$(ensure_bin)
+    pid_prune
+    for arm in $arms; do jobs_of "$arm"; done |
+      xargs -P "$jobs_n" -L 1 bash "$self" _job "$bin"
+    ;;
+  _job) job "$@" ;;
+  plot)
+    py=/usr/bin/python3
+    [ -x "$py" ] || py=python3
+    mkdir -p "$figs"
+    for arm in $arms; do
+      [ -d "$runs/$arm" ] || continue
+      "$py" "$here/tools/study.py" report "$runs/$arm" --out "$figs/$arm"
+    done
+    ;;
+  all)
+    bash "$0" run && bash "$0" plot ;;
+  *) echo "usage: study.sh list|run|plot|all [ARM...]" >&2; exit 2 ;;
+esac
