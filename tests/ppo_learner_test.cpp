@@ -609,8 +609,16 @@ VectorD reference_log_factor(const VectorD& logp_prev, const remarl::RolloutBuff
 // the clipped surrogate, the entropy bonus and its gradient through the masked softmax, advantage
 // normalisation, the global norm clip and Adam are written out here. Only Mlp forward/backward are
 // the library's. The minibatches are perm[mb·M, (mb+1)·M) of each epoch, as the learner's layout.
+// The joint ratio's health over one level, counted by reference_level in double: the fractions of
+// live sample visits (all epochs) with |r − 1| > ε and with the clipped branch taken.
+struct ReferenceHealth {
+  double out_of_clip = 0.0, no_grad = 0.0;
+  Index visits = 0;
+};
+
 Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, const Matrix& adv,
-                       const std::vector<std::vector<Index>>& perms, const Vector& theta0, const VectorD& log_factor) {
+                       const std::vector<std::vector<Index>>& perms, const Vector& theta0, const VectorD& log_factor,
+                       ReferenceHealth* health = nullptr) {
   const Index N = cfg.num_agents, E = cfg.num_envs, S = E * cfg.num_steps, M = S / cfg.num_minibatches;
   const Index A = cfg.n_actions, d = cfg.obs_dim;
   remarl::nn::Mlp actor({d + N, 16, 16, A});
@@ -647,7 +655,13 @@ Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, c
         const Index act = buf.actions(c);
         const double r = std::exp(lp(act) - static_cast<double>(buf.log_probs(c)) + log_factor(c));
         // −min(r A, clip(r, 1−ε, 1+ε) A): the gradient flows only through the unclipped branch.
-        const double dloss_dlogp = r * a(j) <= std::clamp(r, 1.0 - eps, 1.0 + eps) * a(j) ? -r * a(j) : 0.0;
+        const bool unclipped = r * a(j) <= std::clamp(r, 1.0 - eps, 1.0 + eps) * a(j);
+        const double dloss_dlogp = unclipped ? -r * a(j) : 0.0;
+        if (health != nullptr) {
+          health->out_of_clip += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+          health->no_grad += unclipped ? 0.0 : 1.0;
+          ++health->visits;
+        }
         for (Index b = 0; b < A; ++b) {
           if (p(b) == 0) continue;
           const double dlogp = (b == act ? 1.0 : 0.0) - p(b);  // ∂ log π(act) / ∂ z_b
@@ -667,6 +681,10 @@ Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, c
       const double step = lr / (1.0 - std::pow(b1, t)), bc2 = std::sqrt(1.0 - std::pow(b2, t));
       theta.array() -= step * m.array() / (v.array().sqrt() / bc2 + cfg.adam_eps);
     }
+  if (health != nullptr && health->visits > 0) {
+    health->out_of_clip /= static_cast<double>(health->visits);
+    health->no_grad /= static_cast<double>(health->visits);
+  }
   return theta.cast<float>();
 }
 
@@ -700,7 +718,8 @@ TEST_CASE("ReMappo level 2 matches an independent reference of eq. 8, term by te
   Matrix adv, ret;
   team_gae(buf, cfg, adv, ret);
   // Level 1 of the reference is MAPPO (factor 1); it validates the reference itself.
-  const Vector ref1 = reference_level(cfg, buf, adv, perms, theta0, VectorD::Zero(S * N));
+  ReferenceHealth h1, h2;
+  const Vector ref1 = reference_level(cfg, buf, adv, perms, theta0, VectorD::Zero(S * N), &h1);
   const Vector& theta1 = mappo.learner().actor_parameters();
   CHECK((ref1 - theta1).cwiseAbs().maxCoeff() < 2e-6);
 
@@ -722,11 +741,83 @@ TEST_CASE("ReMappo level 2 matches an independent reference of eq. 8, term by te
   CHECK(report.stats[1].max_abs_log_factor == Approx(log_f.cwiseAbs().maxCoeff()).margin(1e-5));
 
   // The resulting parameters: level 2 restarts from θ0 and the same Adam state.
-  const Vector ref2 = reference_level(cfg, buf, adv, perms, theta0, log_f);
+  const Vector ref2 = reference_level(cfg, buf, adv, perms, theta0, log_f, &h2);
   // Measured: ~1.2e-7 for level 1, the factor terms and level 2 (float vs double rounding).
   CHECK((ref2 - l.actor_parameters()).cwiseAbs().maxCoeff() < 2e-6);
   // ... and level 2 is far from level 1 compared with that tolerance, so the check means something.
   CHECK((ref2 - ref1).cwiseAbs().maxCoeff() > 1e-3);
+
+  // The joint ratio's health (remarl-train's clip_frac_k / no_grad_frac_k columns) against the
+  // reference's own count. Float vs double could flip a sample lying within ~1e-6 of 1 ± ε, so
+  // one visit of slack (1/128 here); the counts are not trivially 0.
+  REQUIRE(h1.visits == 2 * S * N);
+  const double one = 1.0 / static_cast<double>(h1.visits);
+  CHECK(report.stats[0].clip_fraction == Approx(h1.out_of_clip).margin(one * 1.01));
+  CHECK(report.stats[0].no_grad_fraction == Approx(h1.no_grad).margin(one * 1.01));
+  CHECK(report.stats[1].clip_fraction == Approx(h2.out_of_clip).margin(one * 1.01));
+  CHECK(report.stats[1].no_grad_fraction == Approx(h2.no_grad).margin(one * 1.01));
+  CHECK(h2.out_of_clip > h1.out_of_clip);  // the level-1 factor pushes joint ratios out of range
+  CHECK(h2.no_grad > 0.0);
+  CHECK(report.stats[0].nonfinite == 0);
+  CHECK(report.stats[1].nonfinite == 0);
+  CHECK(report.stats[1].clamped_log_ratios == 0);
+}
+
+TEST_CASE("the joint ratio's health counts non-finite factors and clamped log-ratios", "[unit][algo][recursion]") {
+  const PpoConfig cfg = small_config();
+  const Index N = 2, S = 32;
+  // Behaviour log-probabilities lost to NaN for both agents of sample 0 (a NaN actor cannot get
+  // this far: the categorical refuses NaN logits). Each agent's non-self factor then holds the
+  // other agent's NaN, and each joint log-ratio its own NaN, while every other sample is finite.
+  // A NaN ratio takes the clipped branch of the min (no gradient), so the update completes.
+  for (int level : {1, 2}) {
+    PpoLearner l(cfg);
+    remarl::RolloutBuffer buf(l.rollout_spec());
+    collect(l, buf);
+    REQUIRE(buf.active.cast<int>().sum() == S * N);  // all alive: the counts below are exact
+    buf.log_probs(0) = buf.log_probs(1) = std::numeric_limits<float>::quiet_NaN();  // sample 0, agents 0 and 1
+    l.set_batch(buf);
+    const Vector prev = l.actor_parameters();
+    const remarl::PpoStats st = l.update(prev, level);
+    // Level 2: 2 factor entries, plus 2 joint log-ratios in each of the 2 epochs; level 1 has no
+    // factor, only the 2 x 2 log-ratios.
+    CHECK(st.nonfinite == (level == 2 ? 2 + 2 * 2 : 2 * 2));
+    CHECK(std::isfinite(st.max_abs_log_factor));
+    CHECK_FALSE(st.finite);  // the loss is NaN: the trainer stops on it
+    CHECK(l.actor_parameters().allFinite());
+  }
+  // A respond-to actor with its parameters scaled up (by 15-60): the logits grow by orders of magnitude
+  // and many log-probabilities of the taken actions fall far below -30. The expected count is
+  // written from the reference's log factor: each live column with |log f| > 30 is clamped once
+  // per epoch, provided no column sits near the edge, where the self ratio (which moves a little
+  // during the level) could decide (required: none lies in [28, 32]).
+  {
+    PpoLearner l(cfg);
+    remarl::RolloutBuffer buf(l.rollout_spec());
+    collect(l, buf);
+    l.set_batch(buf);
+    // The first scale (of a fixed list) at which no column lies near the edge.
+    Vector prev;
+    VectorD log_f;
+    Index beyond = 0, edge = 1;
+    for (float scale : {30.0f, 20.0f, 40.0f, 15.0f, 60.0f}) {
+      prev = scale * l.actor_parameters();
+      log_f = reference_log_factor(reference_log_probs(l.actor_network(), prev, buf), buf);
+      beyond = edge = 0;
+      for (Index c = 0; c < log_f.size(); ++c) {
+        beyond += std::abs(log_f(c)) > 30.0 ? 1 : 0;
+        edge += std::abs(std::abs(log_f(c)) - 30.0) < 2.0 ? 1 : 0;
+      }
+      if (edge == 0) break;
+    }
+    REQUIRE(edge == 0);
+    REQUIRE(beyond > 0);
+    REQUIRE(beyond < S * N);
+    const remarl::PpoStats st = l.update(prev, 2);
+    CHECK(st.clamped_log_ratios == 2 * beyond);
+    CHECK(st.nonfinite == 0);
+    CHECK(st.max_abs_log_factor == Approx(log_f.cwiseAbs().maxCoeff()).epsilon(1e-5));
+  }
 }
 
 TEST_CASE("save_learner / load_learner carry the whole PPO state, and the PPO types are distinct", "[unit][algo]") {

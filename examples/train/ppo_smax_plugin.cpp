@@ -23,14 +23,25 @@ using remarl::Index;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
 using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
 
-/// The PPO family's metrics.csv columns beyond the base ones, in the order they always had.
-std::vector<remarl::MetricSpec> ppo_metrics() {
+/// The PPO family's metrics.csv columns beyond the base ones: those it always had, in their
+/// order, then the joint ratio's health (issue 15 item 2), for a run of K levels:
+/// clip_frac_1..K (live samples with |r' − 1| > ε), no_grad_frac_1..K (the min took the clipped
+/// branch), max_abs_log_factor_2..K (the largest |log Π_{j≠i} π^(k−1)_j/π_j| of any update since
+/// the previous row), nonfinite (non-finite log factors and joint log-ratios, run total) and
+/// clamped_log_ratios (|log r'| beyond ImportanceRatio::kMaxLogRatio, run total).
+std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
   using Kind = remarl::MetricSpec::Kind;
-  return {{"actor_loss", Kind::kMean, true},
-          {"critic_loss", Kind::kMean, true},
-          {"entropy", Kind::kMean, true},
-          {"approx_kl", Kind::kMean, true},
-          {"update_flops", Kind::kTotal, false}};
+  std::vector<remarl::MetricSpec> m = {{"actor_loss", Kind::kMean, true},
+                                       {"critic_loss", Kind::kMean, true},
+                                       {"entropy", Kind::kMean, true},
+                                       {"approx_kl", Kind::kMean, true},
+                                       {"update_flops", Kind::kTotal, false}};
+  for (int k = 1; k <= levels; ++k) m.push_back({"clip_frac_" + std::to_string(k), Kind::kMean, false});
+  for (int k = 1; k <= levels; ++k) m.push_back({"no_grad_frac_" + std::to_string(k), Kind::kMean, false});
+  for (int k = 2; k <= levels; ++k) m.push_back({"max_abs_log_factor_" + std::to_string(k), Kind::kMax, false});
+  m.push_back({"nonfinite", Kind::kTotal, false});
+  m.push_back({"clamped_log_ratios", Kind::kTotal, false});
+  return m;
 }
 
 /// One seed of a PPO-family learner on batched SMAX copies.
@@ -91,7 +102,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   /// the last level's surrogate loss, entropy and approximate KL, the critic's value loss; then
   /// update_flops, the run's total dense-layer FLOPs of the updates (PpoLearner::update_flops:
   /// all levels, the level-(k-1) factor forward passes, the critic), a compute-fair x axis.
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return ppo_metrics(); }
+  /// Then the joint ratio's health per level (ppo_metrics).
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return ppo_metrics(levels_); }
 
   remarl::UpdateReport update() override {
     auto& ppo = learner_->learner();
@@ -105,10 +117,21 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     const remarl::PpoStats& last = r.stats.back();
     if (levels_ > 1) u.level_steps = r.step_sizes;
     u.metrics = {last.policy_loss, r.end_stats.value_loss, last.entropy, last.approx_kl, ppo.update_flops(levels_)};
+    double nonfinite = 0.0, clamped = 0.0;
+    for (const remarl::PpoStats& st : r.stats) u.metrics.push_back(st.clip_fraction);
+    for (const remarl::PpoStats& st : r.stats) u.metrics.push_back(st.no_grad_fraction);
+    for (std::size_t k = 1; k < r.stats.size(); ++k) u.metrics.push_back(r.stats[k].max_abs_log_factor);
+    for (const remarl::PpoStats& st : r.stats) {
+      nonfinite += static_cast<double>(st.nonfinite);
+      clamped += static_cast<double>(st.clamped_log_ratios);
+    }
+    u.metrics.push_back(nonfinite);
+    u.metrics.push_back(clamped);
     u.train_episodes = ep.episodes;
     u.train_return_sum = ep.mean_return * static_cast<double>(ep.episodes);
     REMARL_CHECK(last.finite && r.end_stats.finite, "remarl-train: the PPO update diverged (policy loss ",
-                 last.policy_loss, ", value loss ", r.end_stats.value_loss, "); try a smaller --lr");
+                 last.policy_loss, ", value loss ", r.end_stats.value_loss, ", ", nonfinite,
+                 " non-finite joint log-ratios or log factors in this update); try a smaller --lr");
     return u;
   }
 

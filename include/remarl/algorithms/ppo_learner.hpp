@@ -137,7 +137,16 @@ struct PpoStats {
   double approx_kl = 0.0;       ///< mean (r − 1) − log r of the self ratio
   double clip_fraction = 0.0;   ///< fraction of live columns with |r' − 1| > ε
   double grad_norm = 0.0;       ///< mean pre-clip actor gradient norm
-  double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| (0 at level 1)
+  double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| over finite entries (0 at level 1)
+  /// Fraction of live columns where the min of eq. 5 / 8 took the clipped branch (the sample gave
+  /// no gradient): r' > 1+ε with A > 0, or r' < 1−ε with A < 0. Averaged like clip_fraction.
+  double no_grad_fraction = 0.0;
+  /// Non-finite values met: entries of the non-self log factor (each live column once per level)
+  /// plus joint log-ratios log π' − log π + log factor (each live column once per epoch).
+  std::int64_t nonfinite = 0;
+  /// Joint log-ratios beyond ±ImportanceRatio::kMaxLogRatio (clamped before the exp), counted
+  /// like the log-ratios in `nonfinite`.
+  std::int64_t clamped_log_ratios = 0;
   bool finite = true;           ///< false when a loss or gradient was not finite (divergence)
 };
 
@@ -340,7 +349,7 @@ class BasicPpoLearner {
     PpoStats stats;
     // Non-self factor Π_{j≠i} π^(k−1)_j / π_j, once per level (eq. 7-8). At level 1 π^(0) = π.
     factor_is_one_ = (level == 1);
-    if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to);
+    if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to, stats.nonfinite);
     const auto lr = static_cast<Scalar>(schedule(cfg_.lr, iteration_));
     double grad_norm_sum = 0.0;
     actor_step_.run_epochs(
@@ -354,6 +363,9 @@ class BasicPpoLearner {
             stats.entropy += cs.entropy;
             stats.approx_kl += cs.kl;
             stats.clip_fraction += cs.clipped;
+            stats.no_grad_fraction += cs.no_grad;
+            stats.nonfinite += cs.nonfinite;
+            stats.clamped_log_ratios += cs.clamped;
           }
         });
     const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
@@ -362,6 +374,7 @@ class BasicPpoLearner {
     stats.entropy /= live;
     stats.approx_kl /= live;
     stats.clip_fraction /= live;
+    stats.no_grad_fraction /= live;
     stats.grad_norm = grad_norm_sum / steps;
     stats.finite &= std::isfinite(stats.policy_loss);
     ++iteration_;
@@ -586,7 +599,8 @@ class BasicPpoLearner {
   }
 
   struct ChunkStats {
-    double loss = 0, entropy = 0, kl = 0, clipped = 0;
+    double loss = 0, entropy = 0, kl = 0, clipped = 0, no_grad = 0;
+    std::int64_t nonfinite = 0, clamped = 0;
   };
   /// One chunk's distribution and loss workspaces (each chunk owns its own: chunks run in parallel).
   struct ChunkWork {
@@ -778,8 +792,9 @@ class BasicPpoLearner {
   }
 
   /// log π^(k−1)(a_j|o_j) over the whole batch (epoch-0 layout), then the non-self log factor
-  /// in buffer order, then gathered into every epoch's layout. Returns max |log factor|.
-  double compute_log_factor(const Vector& prev) {
+  /// in buffer order, then gathered into every epoch's layout. Returns max |log factor| over the
+  /// finite entries and adds the number of non-finite live entries to `nonfinite`.
+  double compute_log_factor(const Vector& prev, std::int64_t& nonfinite) {
     const Index chunks = cfg_.gradient_chunks, N = N_;
     const ActorNet& net = actor_.network();
     parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
@@ -812,8 +827,14 @@ class BasicPpoLearner {
     layout_.scatter(0, logp_prev_, logp_prev_buf_);
     ImportanceRatio::non_self_log_factor(logp_prev_buf_, batch_->log_probs, &batch_->active, N, log_factor_buf_);
     double max_abs = 0.0;
-    for (Index j = 0; j < log_factor_buf_.size(); ++j)
-      max_abs = std::max(max_abs, std::abs(static_cast<double>(log_factor_buf_(j))));
+    for (Index j = 0; j < log_factor_buf_.size(); ++j) {
+      const double lf = log_factor_buf_(j);
+      if (!std::isfinite(lf)) {
+        if (batch_->active(j)) ++nonfinite;
+        continue;
+      }
+      max_abs = std::max(max_abs, std::abs(lf));
+    }
     for (int ep = 0; ep < cfg_.num_epochs; ++ep) layout_.gather(ep, log_factor_buf_, log_factor_[static_cast<std::size_t>(ep)]);
     return max_abs;
   }
@@ -887,7 +908,7 @@ class BasicPpoLearner {
           w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
           w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
           w_h_sum += w_h(j);
-          accumulate_stats(st, term, r, lp(j), lo, h(j), eps);
+          accumulate_stats(st, term, r, lp(j), lo, lf, h(j), eps);
         }
         if (discrete_) {
           cat.log_prob_grad(act_[uep].segment(off, nb), w_lp, dy);
@@ -905,12 +926,20 @@ class BasicPpoLearner {
   }
 
   static void accumulate_stats(ChunkStats& st, const SurrogateTerm<float>& term, float r, float logp, float lo,
-                               float h, float eps) {
+                               float lf, float h, float eps) {
     st.loss += term.loss;
     st.entropy += h;
     const double log_self = static_cast<double>(logp) - lo;
     st.kl += std::expm1(log_self) - log_self;
     st.clipped += std::abs(r - 1.0f) > eps ? 1.0 : 0.0;
+    // The joint ratio's health (remarl-train's clip_frac_k / no_grad_frac_k / nonfinite columns).
+    st.no_grad += term.clipped ? 1.0 : 0.0;
+    const float log_r = logp - lo + lf;  // what ImportanceRatio::ratio clamps before its exp
+    if (!std::isfinite(log_r)) {
+      ++st.nonfinite;
+    } else if (std::abs(log_r) > static_cast<float>(ImportanceRatio::kMaxLogRatio)) {
+      ++st.clamped;
+    }
   }
 
   /// Critic gradient of chunk c of minibatch mb (epoch ep) into the zeroed grad.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -208,7 +209,14 @@ class Experiment {
                  " metric values vs ", metrics_.size(), " metrics the session declares");
     for (std::size_t m = 0; m < metrics_.size(); ++m) {
       if (metrics_[m].kind == MetricSpec::Kind::kTotal) metric_totals_[m] += u.metrics[m];
-      acc_metrics_[m] += u.metrics[m];
+      if (metrics_[m].kind == MetricSpec::Kind::kMax) {
+        // acc_updates_ counts this update already: 1 = the first since the last row. A NaN sticks.
+        double& acc = acc_metrics_[m];
+        if (acc_updates_ == 1 || (!std::isnan(acc) && (std::isnan(u.metrics[m]) || u.metrics[m] > acc)))
+          acc = u.metrics[m];
+      } else {
+        acc_metrics_[m] += u.metrics[m];
+      }
     }
   }
 
@@ -227,7 +235,12 @@ class Experiment {
                                e.mean_return,
                                acc_episodes_ > 0 ? acc_return_ / static_cast<double>(acc_episodes_) : nan};
     auto metric = [&](std::size_t m) {
-      return metrics_[m].kind == MetricSpec::Kind::kTotal ? metric_totals_[m] : mean(acc_metrics_[m]);
+      switch (metrics_[m].kind) {
+        case MetricSpec::Kind::kTotal: return metric_totals_[m];
+        case MetricSpec::Kind::kMax: return acc_updates_ > 0 ? acc_metrics_[m] : nan;
+        case MetricSpec::Kind::kMean: break;
+      }
+      return mean(acc_metrics_[m]);
     };
     std::size_t next = 0;  // the session's metrics in file order (metrics_columns)
     for (; next < order_.size() && metrics_[order_[next]].before_level_steps; ++next) row.push_back(metric(order_[next]));

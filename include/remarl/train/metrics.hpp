@@ -24,6 +24,7 @@ struct MetricSpec {
   enum class Kind {
     kTotal,  ///< summed over the whole run (a cost axis, like gradient_evaluations)
     kMean,   ///< averaged over the updates since the last evaluation (like a loss)
+    kMax,    ///< the largest value of the updates since the last evaluation (a NaN value sticks)
   };
   std::string name;  ///< the metrics.csv column
   Kind kind = Kind::kMean;
