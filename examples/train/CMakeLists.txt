@@ -42,4 +42,9 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
     COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/plot_runs_test.py ${PROJECT_SOURCE_DIR}/tools/plot.py
             ${CMAKE_CURRENT_BINARY_DIR}/plot_runs_scratch)
   set_tests_properties(train:plot_runs PROPERTIES LABELS unit TIMEOUT 120)
+  # tools/study.py (docs/results.md): t quantiles, Welch and bootstrap intervals, report.
+  add_test(NAME train:study_report
+    COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study_report_test.py ${PROJECT_SOURCE_DIR}/tools/study.py
+            ${CMAKE_CURRENT_BINARY_DIR}/study_report_scratch)
+  set_tests_properties(train:study_report PROPERTIES LABELS unit TIMEOUT 120)
 endif()

@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+# Test of tools/study.py: the t quantiles against printed tables, Welch's interval and the seed
+# bootstrap against hand derivations, and `report` end to end on synthetic run directories.
+# Usage: study_report_test.py path/to/tools/study.py SCRATCH_DIR
+# SPDX-License-Identifier: MIT
+import csv
+import importlib.util
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+tool, scratch = sys.argv[1], sys.argv[2]
+shutil.rmtree(scratch, ignore_errors=True)
+spec = importlib.util.spec_from_file_location("study", tool)
+study = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(study)
+
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+
+
+def close(a, b, tol):
+    return abs(a - b) <= tol
+
+
+# Student t quantiles: df = 1 is the Cauchy distribution, t = tan(pi (p - 1/2)); the others are
+# the two-sided 95 % values printed in every t table.
+check(close(study.t_quantile(0.975, 1), math.tan(math.pi * 0.475), 1e-6), "t(0.975, 1) = tan(0.475 pi)")
+check(close(study.t_quantile(0.975, 2), 4.302653, 1e-5), "t(0.975, 2)")
+check(close(study.t_quantile(0.975, 4), 2.776445, 1e-5), "t(0.975, 4)")
+check(close(study.t_quantile(0.975, 30), 2.042272, 1e-5), "t(0.975, 30)")
+check(close(study.t_quantile(0.5, 7.3), 0.0, 1e-6), "median 0 (the cdf is flat to 1e-16 within 1e-8 of 0)")
+check(close(study.t_cdf(-2.776445, 4), 0.025, 1e-6), "t cdf, lower tail")
+
+# Welch: two groups of 3 with sample variance 0.01 each. Welch-Satterthwaite:
+# df = (0.01/3 + 0.01/3)^2 / (2 (0.01/3)^2 / 2) = 4, so the half-width is t(0.975, 4) sqrt(0.02/3).
+a, b = [0.8, 0.9, 1.0], [0.5, 0.6, 0.7]
+d, lo, hi, df = study.welch_interval(a, b)
+half = 2.776445 * math.sqrt(0.02 / 3)
+check(close(d, 0.3, 1e-12) and close(df, 4.0, 1e-9), "Welch difference and df")
+check(close(lo, 0.3 - half, 1e-5) and close(hi, 0.3 + half, 1e-5), "Welch interval")
+check(study.verdict(lo, hi) == "better", "interval above 0 -> better")
+# Unequal variances and sizes: a = [0.1, 0.5] (var 0.08), b = [0.3, 0.3, 0.6] (var 0.03):
+# se^2 = 0.04 + 0.01 = 0.05, df = 0.0025 / (0.04^2 / 1 + 0.01^2 / 2) = 0.0025 / 0.00165.
+d, lo, hi, df = study.welch_interval([0.1, 0.5], [0.3, 0.3, 0.6])
+check(close(df, 0.0025 / 0.00165, 1e-9), "Welch df, unequal variances")
+check(close(d, -0.1, 1e-12), "difference of means")
+q = study.t_quantile(0.975, df)
+check(close(hi - lo, 2 * q * math.sqrt(0.05), 1e-9), "Welch width")
+check(study.verdict(lo, hi) == "inconclusive", "interval covering 0 -> inconclusive")
+check(study.verdict(-0.3, -0.1) == "worse", "interval below 0 -> worse")
+
+# Seed bootstrap with 2 seeds a side: a resampled mean of (x1, x2) is x1 or x2 with probability
+# 1/4 each and their mean with 1/2, so the smallest difference min(a) - max(b) has probability
+# 1/16 = 6.25 % > 2.5 % and is the 2.5th percentile; the largest, max(a) - min(b), the 97.5th.
+d, lo, hi = study.bootstrap_interval([0.6, 0.9], [0.5, 0.7])
+check(close(lo, 0.6 - 0.7, 1e-12) and close(hi, 0.9 - 0.5, 1e-12), "bootstrap percentiles: %r %r" % (lo, hi))
+check(close(d, 0.15, 1e-12), "bootstrap point estimate")
+check(study.bootstrap_interval([0.6, 0.9], [0.5, 0.7]) == (d, lo, hi), "bootstrap reproducible")
+
+# report end to end. Columns as remarl-train writes them (update_flops among them).
+HEAD = ("env_steps,wall_seconds,gradient_evaluations,eval_win_rate,eval_draw_rate,eval_return,train_return,"
+        "actor_loss,critic_loss,entropy,approx_kl,update_flops")
+
+
+def make_run(algo, k, seed, wins, steps=400, walls=None):
+    d = os.path.join(scratch, "runs", "smax-2s3z", algo, "seed-%d" % seed)
+    os.makedirs(d)
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump({"algo": algo, "k": k, "env": "smax:2s3z", "seed": seed, "steps": steps}, f)
+    with open(os.path.join(d, "metrics.csv"), "w") as f:
+        f.write(HEAD + "\n")
+        for i, y in enumerate(wins):
+            w = walls[i] if walls else i
+            f.write("%d,%g,%d,%g,0,%g,,,,,,%d\n" % (100 * i, w, 10 * k * i, y, 2 * y, 1000 * k * i))
+
+
+# Rows at 0, 100, 200, 300, 400 env steps (400 = finished).
+make_run("mappo", 1, 0, [0.0, 0.2, 0.5, 0.6, 0.7])
+make_run("mappo", 1, 1, [0.0, 0.3, 0.4, 0.5, 0.5])
+make_run("mappo", 1, 2, [0.0, 0.1, 0.3, 0.4, 0.6])
+make_run("remappo", 2, 0, [0.0, 0.4, 0.8, 0.9, 1.0])
+make_run("remappo", 2, 1, [0.0, 0.5, 0.7, 0.9, 0.9])
+make_run("remappo", 2, 2, [0.0, 0.3, 0.6])  # in progress: reached 200 env steps
+
+
+def report(*args):
+    return subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "runs"), *args],
+                          capture_output=True, text=True)
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+out = os.path.join(scratch, "out", "s")
+r = report("--out", out, "--final-window", "2")
+check(r.returncode == 0, "report exits 0: " + r.stderr)
+check(os.path.getsize(out + "_smax-2s3z.png") > 1000, "figure written")
+fin = {x["algorithm"]: x for x in rows(out + "_final.csv")}
+# MAPPO finals (last 2 evaluations): 0.65, 0.5, 0.5. ReMAPPO: 0.95, 0.9 (seed 2 unfinished).
+m = fin["MAPPO"]
+check(m["seeds_final"] == "3" and close(float(m["final_mean"]), 0.55, 1e-12), "MAPPO final mean")
+check(close(float(m["final_sem"]), math.sqrt(0.015 / 2) / math.sqrt(3), 1e-12), "MAPPO final s.e.")
+re_ = fin["ReMAPPO (K=2)"]
+check(re_["runs"] == "3" and re_["seeds_final"] == "2", "unfinished run left out of the final")
+d, lo, hi, _ = study.welch_interval([0.95, 0.9], [0.65, 0.5, 0.5])
+check(close(float(re_["diff"]), 0.375, 1e-12), "difference 0.925 - 0.55")
+check(close(float(re_["lo"]), lo, 1e-12) and close(float(re_["hi"]), hi, 1e-12), "interval in the CSV")
+check(re_["verdict"] == study.verdict(lo, hi), "verdict in the CSV")
+check("| smax:2s3z | ReMAPPO (K=2) | 2/3 |" in r.stdout, "Markdown table: " + r.stdout)
+# --at 200: every run has reached 200; last 2 evaluations up to 200 steps.
+r = report("--out", out + "_at", "--final-window", "2", "--at", "200")
+fin = {x["algorithm"]: x for x in rows(out + "_at_final.csv")}
+check(close(float(fin["ReMAPPO (K=2)"]["final_mean"]), (0.6 + 0.6 + 0.45) / 3, 1e-12), "--at includes running runs")
+check(close(float(fin["MAPPO"]["final_mean"]), (0.35 + 0.35 + 0.2) / 3, 1e-12), "--at MAPPO")
+# Curves: the mean at 200 env steps over the 3 ReMAPPO seeds, and on the FLOP axis.
+cur = rows(out + "_curves.csv")
+c = [x for x in cur if x["algorithm"] == "ReMAPPO (K=2)" and x["x_axis"] == "env_steps" and float(x["x"]) == 200]
+check(len(c) == 1 and close(float(c[0]["eval_win_rate_mean"]), 0.7, 1e-12) and c[0]["seeds"] == "3", "curve at 200")
+check(close(float(c[0]["eval_win_rate_sem"]), 0.1 / math.sqrt(3), 1e-12), "curve s.e. at 200")
+c = [x for x in cur if x["algorithm"] == "ReMAPPO (K=2)" and x["x_axis"] == "env_steps" and float(x["x"]) == 400]
+check(len(c) == 1 and c[0]["seeds"] == "2", "a run in progress contributes only where it logged")
+c = [x for x in cur if x["algorithm"] == "MAPPO" and x["x_axis"] == "update_flops" and float(x["x"]) == 2000]
+check(len(c) == 1 and close(float(c[0]["eval_win_rate_mean"]), 0.4, 1e-12), "FLOP axis")
+# Bootstrap through the CLI.
+r = report("--out", out + "_b", "--interval", "bootstrap", "--no-plots")
+check(r.returncode == 0 and not os.path.exists(out + "_b_smax-2s3z.png"), "bootstrap, no plots")
+check(rows(out + "_b_final.csv")[1]["method"] == "bootstrap", "bootstrap named")
+# A directory without runs is an error that says so.
+os.makedirs(os.path.join(scratch, "empty"))
+r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "empty"), "--out", out],
+                   capture_output=True, text=True)
+check(r.returncode != 0 and "no run directory" in r.stderr, "empty directory error")
+
+if failures:
+    print("study_report_test: %d failure(s):" % len(failures))
+    for f in failures:
+        print("  " + f)
+    sys.exit(1)
+print("study_report_test: all checks passed")

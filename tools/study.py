@@ -1,0 +1,378 @@
+#!/usr/bin/env python3
+# tools/study.py — issue 15's comparisons: curves over seeds on three compute axes, final
+# differences with confidence intervals and a verdict (matplotlib only for the figures).
+# SPDX-License-Identifier: MIT
+"""Compare groups of remarl-train runs the way docs/results.md reports them.
+
+  study.py report DIR... --out PREFIX [--y eval_win_rate] [--baseline mappo]
+                 [--final-window 3] [--interval welch|bootstrap] [--at ENV_STEPS]
+
+Finds every run directory (config.json + metrics.csv) below DIR..., groups the runs by
+environment and algorithm (label as tools/plot.py: "ReMAPPO (K=2)", "MAPPO", ...), and writes
+
+  PREFIX_<env>.png / .svg  mean +- standard error over seeds of --y against env steps,
+                           gradient evaluations, update FLOPs and wall time (four panels);
+  PREFIX_curves.csv        the plotted numbers;
+  PREFIX_final.csv         per group: the seeds' final values (the mean of each seed's last
+                           --final-window evaluations, of finished runs only, or the last
+                           ones up to the first evaluation at or beyond --at env steps, so
+                           runs in progress can be compared), their mean and s.e., and
+                           against the --baseline algorithm on the same environment: the
+                           difference of means, its 95 % interval (Welch's t, or a percentile
+                           bootstrap over seeds) and a verdict: "better" / "worse" when the
+                           interval excludes 0, "inconclusive" when it covers 0;
+
+and prints the final table as Markdown. The standard error is the sample standard deviation
+(divisor n - 1) over sqrt(n), as tools/plot.py. Wall-time curves are interpolated onto 101 points
+of the range all seeds cover (seeds differ in wall time); the other axes use the logged points.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import random
+import sys
+
+ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO"}
+AXES = [("env_steps", "environment steps"), ("gradient_evaluations", "gradient evaluations"),
+        ("update_flops", "update FLOPs (dense layers)"), ("wall_seconds", "wall time (s)")]
+
+
+# ---- statistics --------------------------------------------------------------------------------
+
+def mean_sem(vals):
+    n = len(vals)
+    m = sum(vals) / n
+    sem = math.sqrt(sum((v - m) ** 2 for v in vals) / (n - 1) / n) if n > 1 else 0.0
+    return m, sem
+
+
+def _betacf(a, b, x):
+    """Continued fraction of the regularised incomplete beta function (modified Lentz)."""
+    tiny = 1e-300
+    qab, qap, qam = a + b, a + 1.0, a - 1.0
+    c, d = 1.0, 1.0 - qab * x / qap
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 400):
+        m2 = 2 * m
+        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        h *= d * c
+        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        delta = d * c
+        h *= delta
+        if abs(delta - 1.0) < 1e-15:
+            break
+    return h
+
+
+def betainc(a, b, x):
+    """I_x(a, b), the regularised incomplete beta function."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    lbt = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    if x < (a + 1.0) / (a + b + 2.0):
+        return math.exp(lbt) * _betacf(a, b, x) / a
+    return 1.0 - math.exp(lbt) * _betacf(b, a, 1.0 - x) / b
+
+
+def t_cdf(t, df):
+    """Student's t distribution function with df (> 0, real) degrees of freedom."""
+    tail = 0.5 * betainc(df / 2.0, 0.5, df / (df + t * t))
+    return 1.0 - tail if t >= 0 else tail
+
+
+def t_quantile(p, df):
+    """Inverse of t_cdf by bisection (p in (0, 1))."""
+    lo, hi = -1e3, 1e3
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if t_cdf(mid, df) < p:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def welch_interval(a, b, level=0.95):
+    """Interval for mean(a) - mean(b): Welch's t with the Welch-Satterthwaite degrees of freedom.
+    Needs at least 2 values on each side; returns (diff, lo, hi, df)."""
+    na, nb = len(a), len(b)
+    ma, mb = sum(a) / na, sum(b) / nb
+    va = sum((x - ma) ** 2 for x in a) / (na - 1)
+    vb = sum((x - mb) ** 2 for x in b) / (nb - 1)
+    se2 = va / na + vb / nb
+    d = ma - mb
+    if se2 == 0.0:
+        return d, d, d, float("inf")
+    df = se2 ** 2 / ((va / na) ** 2 / (na - 1) + (vb / nb) ** 2 / (nb - 1))
+    q = t_quantile(0.5 + level / 2.0, df)
+    half = q * math.sqrt(se2)
+    return d, d - half, d + half, df
+
+
+def bootstrap_interval(a, b, level=0.95, reps=10000, seed=0):
+    """Percentile bootstrap of mean(a) - mean(b), resampling the seeds of each group with
+    replacement (a fixed RNG seed, so the interval is reproducible)."""
+    rng = random.Random(seed)
+    diffs = []
+    for _ in range(reps):
+        ra = [a[rng.randrange(len(a))] for _ in a]
+        rb = [b[rng.randrange(len(b))] for _ in b]
+        diffs.append(sum(ra) / len(ra) - sum(rb) / len(rb))
+    diffs.sort()
+    lo_i = int(math.floor((1.0 - level) / 2.0 * reps))
+    hi_i = int(math.ceil((1.0 + level) / 2.0 * reps)) - 1
+    return sum(a) / len(a) - sum(b) / len(b), diffs[lo_i], diffs[min(hi_i, reps - 1)]
+
+
+def verdict(lo, hi):
+    if lo > 0:
+        return "better"
+    if hi < 0:
+        return "worse"
+    return "inconclusive"
+
+
+# ---- runs --------------------------------------------------------------------------------------
+
+def find_runs(dirs):
+    found = []
+    for d in dirs:
+        if not os.path.isdir(d):
+            sys.exit("tools/study.py: '%s' is not a directory" % d)
+        for root, _, files in os.walk(d):
+            if "config.json" in files and "metrics.csv" in files:
+                found.append(root)
+    if not found:
+        sys.exit("tools/study.py: no run directory (config.json + metrics.csv) below %s" % ", ".join(dirs))
+    return sorted(set(found))
+
+
+def run_label(cfg):
+    algo = cfg.get("algo", "?")
+    name = ALGO_NAMES.get(algo, algo)
+    k = int(cfg.get("k", 1))
+    if algo == "remappo" or k != 1:
+        name += " (K=%d)" % k
+    return name
+
+
+def load_run(d, y):
+    with open(os.path.join(d, "config.json")) as f:
+        cfg = json.load(f)
+    with open(os.path.join(d, "metrics.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    if rows and y not in rows[0]:
+        sys.exit("tools/study.py: %s/metrics.csv has no column '%s'" % (d, y))
+    pts = []
+    for r in rows:
+        if r.get(y, "") == "":
+            continue
+        pts.append({k: (float(v) if v not in ("", None) else None) for k, v in r.items()})
+    steps = float(cfg.get("steps", 0))
+    finished = bool(pts) and pts[-1]["env_steps"] >= steps
+    return {"dir": d, "cfg": cfg, "pts": pts, "finished": finished, "env": cfg.get("env", "?"),
+            "label": run_label(cfg), "algo": cfg.get("algo", "?"), "seed": cfg.get("seed")}
+
+
+def interp(x, xs, ys):
+    if not xs or x < xs[0] or x > xs[-1]:
+        return None
+    for i in range(1, len(xs)):
+        if x <= xs[i]:
+            if xs[i] == xs[i - 1]:
+                return ys[i]
+            t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+            return ys[i - 1] + t * (ys[i] - ys[i - 1])
+    return ys[-1]
+
+
+def curve(runs, x, y, points=101):
+    """Mean, s.e. and seed count of y at common x over the runs that logged x."""
+    cs = []
+    for r in runs:
+        p = [q for q in r["pts"] if q.get(x) is not None]
+        if p:
+            cs.append(([q[x] for q in p], [q[y] for q in p]))
+    if not cs:
+        return []
+    if x != "wall_seconds":
+        # Logged points: every x any seed logged; each seed contributes where it logged that x
+        # (seeds of one setting log the same x, a run in progress fewer of them).
+        grid = sorted({v for c in cs for v in c[0]})
+        out = []
+        for g in grid:
+            vals = [c[1][c[0].index(g)] for c in cs if g in c[0]]
+            m, s = mean_sem(vals)
+            out.append((g, m, s, len(vals)))
+        return out
+    lo = max(c[0][0] for c in cs)
+    hi = min(c[0][-1] for c in cs)
+    grid = [lo + (hi - lo) * i / (points - 1) for i in range(points)] if hi > lo else [lo]
+    out = []
+    for g in grid:
+        vals = [v for v in (interp(g, c[0], c[1]) for c in cs) if v is not None]
+        if vals:
+            m, s = mean_sem(vals)
+            out.append((g, m, s, len(vals)))
+    return out
+
+
+def final_value(run, y, window, at=None):
+    """Mean of y over the run's last `window` evaluations (at or below `at` env steps when given);
+    None for an unfinished run without `at`, or when no evaluation qualifies."""
+    pts = run["pts"]
+    if at is not None:
+        # Evaluations land just after multiples of eval_every: up to the first one at or beyond `at`.
+        reach = [i for i, p in enumerate(pts) if p["env_steps"] >= at]
+        if not reach:
+            return None  # the run has not reached `at` yet
+        pts = pts[:reach[0] + 1]
+    elif not run["finished"]:
+        return None
+    last = pts[-window:]
+    return sum(p[y] for p in last) / len(last) if last else None
+
+
+def report(args):
+    runs = [load_run(d, args.y) for d in find_runs(args.dirs)]
+    envs = sorted({r["env"] for r in runs})
+    base_label = None
+    finals = []
+    curves_out = []
+    plt = None if args.no_plots else pyplot()
+    for env in envs:
+        groups = {}
+        for r in runs:
+            if r["env"] == env:
+                groups.setdefault(r["label"], []).append(r)
+        if plt is not None:
+            fig, axes = plt.subplots(1, len(AXES), figsize=(5 * len(AXES), 4), sharey=True)
+            colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for gi, (label, rs) in enumerate(sorted(groups.items())):
+            for ai, (x, xname) in enumerate(AXES):
+                c = curve(rs, x, args.y)
+                curves_out += [(env, label, x, g, m, s, n) for g, m, s, n in c]
+                if plt is not None and c:
+                    col = colours[gi % len(colours)]
+                    ax = axes[ai]
+                    ax.plot([p[0] for p in c], [p[1] for p in c], color=col,
+                            label="%s, %d seed%s" % (label, len(rs), "s" if len(rs) > 1 else ""))
+                    ax.fill_between([p[0] for p in c], [p[1] - p[2] for p in c], [p[1] + p[2] for p in c],
+                                    color=col, alpha=0.25, linewidth=0)
+                    ax.set_xlabel(xname)
+        if plt is not None:
+            for ai, (x, xname) in enumerate(AXES):
+                if not axes[ai].lines:
+                    axes[ai].set_xlabel(xname)
+                    axes[ai].text(0.5, 0.5, "not logged by these runs", ha="center", transform=axes[ai].transAxes)
+            axes[0].set_ylabel(args.y.replace("_", " ") + " (mean +- s.e. over seeds)")
+            for ax in axes:
+                ax.grid(alpha=0.3)
+                if args.y.endswith("_rate"):
+                    ax.set_ylim(-0.02, 1.02)
+            axes[0].legend(loc="best", fontsize=8)
+            fig.suptitle(env + (" (at %g env steps)" % args.at if args.at else ""))
+            fig.tight_layout()
+            name = "%s_%s" % (args.out, env.replace(":", "-"))
+            os.makedirs(os.path.dirname(os.path.abspath(name)), exist_ok=True)
+            for ext in ("png", "svg"):
+                fig.savefig("%s.%s" % (name, ext), dpi=100)
+            plt.close(fig)
+            print("tools/study.py: wrote %s.png/.svg" % name, file=sys.stderr)
+        # Finals and the comparison with the baseline algorithm on this environment.
+        vals = {}
+        for label, rs in groups.items():
+            v = [(r["seed"], final_value(r, args.y, args.final_window, args.at)) for r in rs]
+            vals[label] = ([x for _, x in v if x is not None], len(rs), sorted(r["seed"] for r in rs))
+        base = [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
+        base_label = base[0] if base else None
+        for label in sorted(groups):
+            v, n_runs, seeds = vals[label]
+            row = {"env": env, "algorithm": label, "runs": n_runs, "seeds_final": len(v),
+                   "final_values": " ".join("%.4f" % x for x in v)}
+            if v:
+                m, s = mean_sem(v)
+                row.update(final_mean=m, final_sem=s)
+            if base_label and label != base_label and v:
+                bv = vals[base_label][0]
+                row["vs"] = base_label
+                if len(v) >= 2 and len(bv) >= 2:
+                    if args.interval == "welch":
+                        d, lo, hi, _ = welch_interval(v, bv)
+                    else:
+                        d, lo, hi = bootstrap_interval(v, bv)
+                    row.update(diff=d, lo=lo, hi=hi, method=args.interval, verdict=verdict(lo, hi))
+                else:
+                    row.update(verdict="n/a (fewer than 2 seeds on a side)")
+            finals.append(row)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out + "_curves.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["env", "algorithm", "x_axis", "x", args.y + "_mean", args.y + "_sem", "seeds"])
+        for r in curves_out:
+            w.writerow([r[0], r[1], r[2], repr(r[3]), repr(r[4]), repr(r[5]), r[6]])
+    cols = ["env", "algorithm", "runs", "seeds_final", "final_values", "final_mean", "final_sem", "vs", "diff",
+            "lo", "hi", "method", "verdict"]
+    with open(args.out + "_final.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in finals:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    what = ("mean of each seed's last %d evaluations" % args.final_window) + (
+        " up to the first at or beyond %g env steps" % args.at if args.at else " (finished runs)")
+    print("| env | algorithm | seeds | %s: mean +- s.e. | difference vs baseline [95 %% interval] | verdict |"
+          % args.y)
+    print("|---|---|---|---|---|---|")
+    for r in finals:
+        fm = "%.3f +- %.3f" % (r["final_mean"], r["final_sem"]) if "final_mean" in r else "running"
+        df = "%+.3f [%+.3f, %+.3f]" % (r["diff"], r["lo"], r["hi"]) if "diff" in r else ""
+        print("| %s | %s | %d/%d | %s | %s | %s |" % (r["env"], r["algorithm"], r["seeds_final"], r["runs"], fm, df,
+                                                     r.get("verdict", "")))
+    print("(final value = %s)" % what)
+
+
+def pyplot():
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        return plt
+    except ImportError:
+        sys.exit("tools/study.py: matplotlib is missing (apt-get install python3-matplotlib), or use --no-plots")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("report", help="curves, finals, intervals and verdicts")
+    p.add_argument("dirs", nargs="+")
+    p.add_argument("--out", required=True, help="output prefix")
+    p.add_argument("--y", default="eval_win_rate")
+    p.add_argument("--baseline", default="mappo", help="algorithm the others are compared with")
+    p.add_argument("--final-window", type=int, default=3, help="evaluations averaged per seed for its final value")
+    p.add_argument("--interval", choices=["welch", "bootstrap"], default="welch")
+    p.add_argument("--at", type=float, default=None,
+                   help="compare at this many env steps (runs in progress that reached it count)")
+    p.add_argument("--no-plots", action="store_true", help="write only the CSVs and the table")
+    p.set_defaults(func=report)
+    args = parser.parse_args(argv)
+    if args.final_window < 1:
+        parser.error("--final-window must be >= 1")
+    args.func(args)
+
+
+if __name__ == "__main__":
+    main()
