@@ -618,7 +618,7 @@ struct ReferenceHealth {
 
 Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, const Matrix& adv,
                        const std::vector<std::vector<Index>>& perms, const Vector& theta0, const VectorD& log_factor,
-                       ReferenceHealth* health = nullptr) {
+                       ReferenceHealth* health = nullptr, double factor_clip = -1.0) {
   const Index N = cfg.num_agents, E = cfg.num_envs, S = E * cfg.num_steps, M = S / cfg.num_minibatches;
   const Index A = cfg.n_actions, d = cfg.obs_dim;
   remarl::nn::Mlp actor({d + N, 16, 16, A});
@@ -653,10 +653,14 @@ Vector reference_level(const PpoConfig& cfg, const remarl::RolloutBuffer& buf, c
         for (Index b = 0; b < A; ++b)
           if (p(b) > 0) h -= p(b) * lp(b);
         const Index act = buf.actions(c);
-        const double r = std::exp(lp(act) - static_cast<double>(buf.log_probs(c)) + log_factor(c));
+        // factor_clip < 0: eq. 8, the clip on the joint ratio. Else our variant: the clip on the
+        // self ratio, the factor a weight truncated to [1 − δ, 1 + δ].
+        const bool joint = factor_clip < 0.0;
+        const double r = std::exp(lp(act) - static_cast<double>(buf.log_probs(c)) + (joint ? log_factor(c) : 0.0));
+        const double weight = joint ? 1.0 : std::clamp(std::exp(log_factor(c)), 1.0 - factor_clip, 1.0 + factor_clip);
         // −min(r A, clip(r, 1−ε, 1+ε) A): the gradient flows only through the unclipped branch.
         const bool unclipped = r * a(j) <= std::clamp(r, 1.0 - eps, 1.0 + eps) * a(j);
-        const double dloss_dlogp = unclipped ? -r * a(j) : 0.0;
+        const double dloss_dlogp = unclipped ? -weight * r * a(j) : 0.0;
         if (health != nullptr) {
           health->out_of_clip += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
           health->no_grad += unclipped ? 0.0 : 1.0;
@@ -818,6 +822,66 @@ TEST_CASE("the joint ratio's health counts non-finite factors and clamped log-ra
     CHECK(st.nonfinite == 0);
     CHECK(st.max_abs_log_factor == Approx(log_f.cwiseAbs().maxCoeff()).epsilon(1e-5));
   }
+}
+
+TEST_CASE("ratio_clip kSelfWeighted: level 1 is MAPPO bit for bit, level 2 matches the reference of the variant",
+          "[unit][algo][recursion]") {
+  // Our variant (docs/algorithms/remappo.md#self-clip): the clip on the self ratio, the non-self
+  // factor a weight truncated to [1 − δ, 1 + δ]. Same setting and reference as the eq. 8 test.
+  PpoConfig cfg = small_config();
+  remarl::Mappo mappo(cfg);
+  remarl::ReMappo<2> joint(cfg);
+  remarl::RolloutBuffer buf(joint.learner().rollout_spec());
+  collect(joint.learner(), buf);
+  const Vector theta0 = joint.learner().actor_parameters();
+  mappo.learner().set_batch(buf);
+  joint.learner().set_batch(buf);
+  mappo.update();
+  joint.update();
+  const Index N = 2, S = 32;
+  const Vector& theta1 = mappo.learner().actor_parameters();
+  const VectorD log_f = reference_log_factor(reference_log_probs(mappo.learner().actor_network(), theta1, buf), buf);
+  // δ = the median |w − 1| of this batch, so that about half of the weights are truncated and
+  // half are not: both branches are exercised.
+  std::vector<double> dev;
+  for (Index c = 0; c < log_f.size(); ++c) dev.push_back(std::abs(std::exp(log_f(c)) - 1.0));
+  std::sort(dev.begin(), dev.end());
+  const double delta = 0.5 * (dev[dev.size() / 2 - 1] + dev[dev.size() / 2]);
+  Index truncated = 0;
+  for (double d : dev) truncated += d > delta ? 1 : 0;
+  REQUIRE(truncated > 0);
+  REQUIRE(truncated < S * N);
+  cfg.ratio_clip = remarl::RatioClip::kSelfWeighted;
+  cfg.factor_clip = delta;
+  remarl::ReMappo<2> variant(cfg);
+  REQUIRE(same(variant.learner().actor_parameters(), theta0));  // same seed: the same start
+  variant.learner().set_batch(buf);
+  const auto& report = variant.update();
+  const PpoLearner& l = variant.learner();
+  std::vector<std::vector<Index>> perms{l.permutation(0), l.permutation(1)};
+  Matrix adv, ret;
+  team_gae(buf, cfg, adv, ret);
+  ReferenceHealth h;
+  const Vector ref2 = reference_level(cfg, buf, adv, perms, theta0, log_f, &h, delta);
+  CHECK((ref2 - l.actor_parameters()).cwiseAbs().maxCoeff() < 2e-6);
+  // ... and it differs from eq. 8's level 2 and from MAPPO by far more than that.
+  CHECK((l.actor_parameters() - joint.learner().actor_parameters()).cwiseAbs().maxCoeff() > 1e-3);
+  CHECK((l.actor_parameters() - theta1).cwiseAbs().maxCoeff() > 1e-4);
+  // clip_frac counts the self ratio under the variant.
+  CHECK(report.stats[1].clip_fraction == Approx(h.out_of_clip).margin(1.01 / static_cast<double>(h.visits)));
+  // Level 1 of the variant is MAPPO's update, bit for bit (the weight is exactly 1).
+  remarl::ReMappo<1> variant1(cfg);
+  variant1.learner().set_batch(buf);
+  variant1.update();
+  CHECK(same(variant1.learner().actor_parameters(), theta1));
+  // δ = 0: every level is MAPPO's update.
+  cfg.factor_clip = 0.0;
+  remarl::ReMappo<2> delta0(cfg);
+  delta0.learner().set_batch(buf);
+  delta0.update();
+  CHECK(same(delta0.learner().actor_parameters(), theta1));
+  cfg.factor_clip = -0.1;
+  CHECK_THROWS_WITH(remarl::ReMappo<2>(cfg), Catch::Contains("factor_clip is -0.1"));
 }
 
 TEST_CASE("save_learner / load_learner carry the whole PPO state, and the PPO types are distinct", "[unit][algo]") {

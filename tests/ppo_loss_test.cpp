@@ -107,3 +107,35 @@ TEST_CASE("Per-minibatch advantage normalisation skips inactive entries", "[unit
   CHECK(a(4) == Approx(1.5 / std::sqrt(1.25)));
   CHECK(a(2) == 100.0f);
 }
+
+TEST_CASE("Self-clipped weighted surrogate (our variant) equals hand values", "[unit][objectives]") {
+  using remarl::self_clipped_weighted_surrogate;
+  const double eps = 0.2, delta = 0.2;
+  // ρ = 1.1, w = 1.5 -> truncated to 1.2; A = 2: ρ ≤ 1 + ε, unclipped: loss = −1.2·1.1·2, same slope.
+  auto t = self_clipped_weighted_surrogate(1.1, std::log(1.5), 2.0, eps, delta);
+  CHECK(t.loss == Approx(-2.64));
+  CHECK(t.dloss_dlogp == Approx(-2.64));
+  CHECK_FALSE(t.clipped);
+  // ρ = 1.3 > 1 + ε with A = 2: the clipped branch, loss = −1.2·1.2·2, no gradient.
+  t = self_clipped_weighted_surrogate(1.3, std::log(1.5), 2.0, eps, delta);
+  CHECK(t.loss == Approx(-2.88));
+  CHECK(t.dloss_dlogp == 0.0);
+  CHECK(t.clipped);
+  // w = 0.9 (inside [0.8, 1.2]), ρ = 1, A = −1: loss = −0.9·(−1) = 0.9, ∂/∂log π' = −0.9·1·(−1).
+  t = self_clipped_weighted_surrogate(1.0, std::log(0.9), -1.0, eps, delta);
+  CHECK(t.loss == Approx(0.9));
+  CHECK(t.dloss_dlogp == Approx(0.9));
+  // The joint clip of eq. 8 would have cut this sample: ρ·w = 1.3·... here ρ = 1, w = 1.5 -> 1.5 > 1.2
+  // with A > 0 gives eq. 8 no gradient, while the variant keeps the self gradient, weighted 1.2.
+  CHECK(remarl::clipped_surrogate(1.5, 2.0, eps).dloss_dlogp == 0.0);
+  CHECK(self_clipped_weighted_surrogate(1.0, std::log(1.5), 2.0, eps, delta).dloss_dlogp == Approx(-2.4));
+  // A tiny weight is truncated from below at 1 − δ; δ = 0 is weight 1 (MAPPO); log factor 0 is
+  // eq. 5's term exactly; a huge log factor stays finite.
+  CHECK(self_clipped_weighted_surrogate(1.0, -50.0, 1.0, eps, delta).loss == Approx(-0.8));
+  CHECK(self_clipped_weighted_surrogate(1.05, 0.4, 1.0, eps, 0.0).loss == Approx(-1.05));
+  const auto plain = remarl::clipped_surrogate(1.05f, 0.7f, 0.2f);
+  const auto zero = self_clipped_weighted_surrogate(1.05f, 0.0f, 0.7f, 0.2f, 0.2f);
+  CHECK(zero.loss == plain.loss);
+  CHECK(zero.dloss_dlogp == plain.dloss_dlogp);
+  CHECK(std::isfinite(self_clipped_weighted_surrogate(1.0f, 1e6f, 1.0f, 0.2f, 1e9f).loss));
+}

@@ -77,6 +77,8 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.num_epochs = static_cast<int>(s.get_int("epochs"));
     c.num_minibatches = static_cast<int>(s.get_int("minibatches"));
     c.clip_eps = s.get_float("clip_eps");
+    c.ratio_clip = s.get_string("ratio_clip") == "self" ? remarl::RatioClip::kSelfWeighted : remarl::RatioClip::kJoint;
+    c.factor_clip = s.get_float("factor_clip");
     c.ent_coef = s.get_float("ent_coef");
     c.vf_coef = s.get_float("vf_coef");
     c.max_grad_norm = s.get_float("max_grad_norm");
@@ -215,6 +217,12 @@ std::vector<SettingSpec> ppo_settings() {
       make_spec("minibatches", Kind::kInt, std::int64_t{2}, "minibatches per epoch (must divide num_envs x rollout_length)",
                 {}, 1, 1e6, g),
       make_spec("clip_eps", Kind::kFloat, 0.2, "PPO clip on the (joint) ratio", {}, 1e-6, 10, g),
+      make_spec("ratio_clip", Kind::kChoice, std::string("joint"),
+                "what the clip acts on at levels k >= 2: joint (the paper's eq. 8) or self (our variant: the self "
+                "ratio, times the non-self factor truncated to [1 - factor_clip, 1 + factor_clip])",
+                {"joint", "self"}, -1, 1, g),
+      make_spec("factor_clip", Kind::kFloat, 0.2, "with ratio_clip self: the truncation of the non-self weight", {},
+                0, 10, g),
       make_spec("ent_coef", Kind::kFloat, 0.0, "entropy bonus coefficient", {}, 0, 10, g),
       make_spec("vf_coef", Kind::kFloat, 0.5, "value loss coefficient", {}, 0, 100, g),
       make_spec("max_grad_norm", Kind::kFloat, 0.5, "global gradient-norm clip per network", {}, 1e-9, 1e9, g),

@@ -39,6 +39,12 @@
 
 namespace remarl {
 
+/// What ReMAPPO's PPO clip acts on at levels k >= 2 (PpoConfig::ratio_clip).
+enum class RatioClip {
+  kJoint,         ///< the joint ratio r'_i = ρ_i · Π_{j≠i} π^(k−1)_j/π_j (paper eq. 8)
+  kSelfWeighted,  ///< the self ratio ρ_i, times the truncated non-self weight (our variant)
+};
+
 /// Settings of PpoLearner. Defaults are the paper's on-policy settings (section 5.1): Adam with
 /// lr 4e-3 annealed linearly to 0, hidden 128 ReLU (two layers), 2 minibatches, 2 epochs, max
 /// grad norm 0.5, GAE λ 0.95, clip 0.2, value coefficient 0.5, no entropy bonus, γ 0.99,
@@ -68,6 +74,11 @@ struct PpoConfig {
   int num_epochs = 2;        ///< passes over the batch per update
   int num_minibatches = 2;   ///< minibatches per epoch; must divide num_envs · num_steps
   double clip_eps = 0.2;     ///< PPO clip ε on the (joint) ratio, eq. 5 / 8
+  /// What the clip acts on at levels k >= 2: the joint ratio (kJoint, the paper's eq. 8, the
+  /// default) or the self ratio, with the non-self factor as a weight truncated to
+  /// [1 − factor_clip, 1 + factor_clip] (kSelfWeighted, our variant; docs/algorithms/remappo.md#self-clip).
+  RatioClip ratio_clip = RatioClip::kJoint;
+  double factor_clip = 0.2;  ///< δ of kSelfWeighted (>= 0; 0 gives MAPPO's update at every level)
   double value_clip_eps = 0.2;  ///< MAPPO's value clip; 0 disables it
   /// MAPPO's ValueNorm (Yu et al. 2022, §4 "value normalisation"): the critic learns returns
   /// standardised by running statistics, and `values()` returns them de-standardised. The
@@ -113,6 +124,8 @@ struct PpoConfig {
                  ") does not divide the batch of num_envs * num_steps = ", num_envs * num_steps,
                  " samples. Choose a divisor so every minibatch has the same size");
     REMARL_CHECK(std::isfinite(clip_eps) && clip_eps > 0, w, "clip_eps is ", clip_eps, ", expected > 0");
+    REMARL_CHECK(std::isfinite(factor_clip) && factor_clip >= 0, w, "factor_clip is ", factor_clip,
+                 ", expected a finite value >= 0");
     REMARL_CHECK(std::isfinite(value_clip_eps) && value_clip_eps >= 0, w, "value_clip_eps is ", value_clip_eps,
                  ", expected >= 0 (0 disables value clipping)");
     REMARL_CHECK(value_norm_beta > 0 && value_norm_beta < 1, w, "value_norm_beta is ", value_norm_beta,
@@ -135,7 +148,7 @@ struct PpoStats {
   double policy_loss = 0.0;     ///< mean clipped-surrogate loss (eq. 5 / 8, as a loss)
   double entropy = 0.0;         ///< mean policy entropy
   double approx_kl = 0.0;       ///< mean (r − 1) − log r of the self ratio
-  double clip_fraction = 0.0;   ///< fraction of live columns with |r' − 1| > ε
+  double clip_fraction = 0.0;   ///< fraction of live columns with |r − 1| > ε, r the ratio the clip acts on (joint r' by default)
   double grad_norm = 0.0;       ///< mean pre-clip actor gradient norm
   double max_abs_log_factor = 0.0;  ///< max |log Π_{j≠i} π^(k−1)_j/π_j| over finite entries (0 at level 1)
   /// Fraction of live columns where the min of eq. 5 / 8 took the clipped branch (the sample gave
@@ -862,6 +875,8 @@ class BasicPpoLearner {
     const Index live = mb_live_[mb_index(ep, mb)];
     const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
     const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
+    const bool self_weighted = cfg_.ratio_clip == RatioClip::kSelfWeighted;
+    const auto factor_clip = static_cast<float>(cfg_.factor_clip);
     const ActorNet& net = actor_.network();
     ChunkWork& wk = work_[uc];
     ChunkStats st;
@@ -902,9 +917,12 @@ class BasicPpoLearner {
           }
           const float lo = logp_old_[uep](col);
           const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
-          // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product.
-          const float r = ImportanceRatio::ratio(lp(j), lo, lf);
-          const SurrogateTerm<float> term = clipped_surrogate(r, adv_perm_[uep](col), eps);
+          // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product,
+          // or (kSelfWeighted) on π'_i/π_i alone, the truncated factor weighing the term.
+          const float r = self_weighted ? ImportanceRatio::ratio(lp(j), lo, 0.0f) : ImportanceRatio::ratio(lp(j), lo, lf);
+          const SurrogateTerm<float> term =
+              self_weighted ? self_clipped_weighted_surrogate(r, lf, adv_perm_[uep](col), eps, factor_clip)
+                            : clipped_surrogate(r, adv_perm_[uep](col), eps);
           w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
           w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
           w_h_sum += w_h(j);

@@ -33,6 +33,28 @@ template <class T>
           !take_unclipped};
 }
 
+/// Our variant of ReMAPPO's surrogate (not the paper's; docs/algorithms/remappo.md#self-clip):
+/// the PPO clip acts on the self ratio ρ_i = π'_i/π_i alone, and the non-self factor
+/// w_i = Π_{j≠i} π^(k−1)_j/π_j multiplies the clipped surrogate as a constant weight, truncated to
+/// [1 − δ, 1 + δ]:
+///
+///   loss = −clip(w_i, 1−δ, 1+δ) · min(ρ_i·A, clip(ρ_i, 1−ε, 1+ε)·A).
+///
+/// `log_factor` is log w_i (clamped to ±ImportanceRatio::kMaxLogRatio before the exp); at level 1
+/// it is exactly 0, the weight exactly 1 and the term eq. 5's, bit for bit. δ = 0 is MAPPO at
+/// every level; δ → ∞ is the untruncated importance weight. `clipped` refers to the self clip.
+template <class T>
+[[nodiscard]] inline SurrogateTerm<T> self_clipped_weighted_surrogate(T self_ratio, T log_factor, T advantage,
+                                                                      T clip_eps, T factor_clip) noexcept {
+  SurrogateTerm<T> term = clipped_surrogate(self_ratio, advantage, clip_eps);
+  if (log_factor == T(0)) return term;  // level 1 (or others unchanged): weight exactly 1
+  const T lf = std::clamp<T>(log_factor, T(-30), T(30));
+  const T weight = std::clamp<T>(std::exp(lf), std::max<T>(T(0), T(1) - factor_clip), T(1) + factor_clip);
+  term.loss *= weight;
+  term.dloss_dlogp *= weight;
+  return term;
+}
+
 /// One sample's value-loss term and its derivative.
 template <class T>
 struct ValueTerm {
