@@ -12,26 +12,43 @@
 #
 # Environment:
 #   STUDY_RUNS  run directories (default: study-runs)            one subdirectory per arm
-#   STUDY_BIN   the remarl-train binary (default: build it in build/study and copy it to
-#               $STUDY_RUNS/bin/remarl-train, so later rebuilds never change a running binary)
+#   STUDY_BIN   the remarl-train binary for arms that have none yet (default: build it in
+#               build/study). Each arm keeps a copy in $STUDY_RUNS/<arm>/bin/remarl-train and
+#               always runs that one: a run resumes only with the binary that started it (its
+#               metrics columns and settings fingerprint are in the checkpoint), and rebuilds of
+#               the tree never change a running binary.
 #   STUDY_JOBS  concurrent runs (default 2; each runs with --threads 1 under nice -n 19)
 #   STUDY_PIDS  a file that holds the PID of every running remarl-train, one per line
 #               (default: none), so another process can pause them with kill -STOP / -CONT
 #   STUDY_FIGS  where `plot` writes (default: $STUDY_RUNS/figures)
+#   STUDY_K_MAP, STUDY_VARIANT_MAP  the maps of item3-k and item8-variant (default: picked from
+#               item1-paper's finished runs by tools/study.py pick: where ReMAPPO and MAPPO
+#               differ most, and where ReMAPPO is furthest behind MAPPO)
 #
-# Arms (ARM names; default: all, in this order):
+# Arms (ARM names; default: all, in this order, which is the order they were started in):
 #   item1-paper   issue 15 item 1, the paper's section 5.1 settings (remarl-train's defaults):
 #                 64 copies x 128 steps, 2 epochs x 2 minibatches, lr 4e-3 annealed to 0, hidden
 #                 128 x 2 ReLU, grad norm 0.5, clip 0.2, GAE 0.95, vf 0.5, no entropy bonus;
 #                 1e7 env steps, 512 greedy evaluation episodes every 5 %.
 #                 ReMAPPO (K = 2) and MAPPO on 2s3z, 3s5z, 5m_vs_6m, seeds 0-2; IPPO seed 0.
-#   item1-recipe  the same maps, seeds and budget with the project's tuned smax:3m recipe
-#                 (examples/train/smax3m_*.json: 4 epochs x 32 minibatches, lr 2e-3, no entropy).
-#   item2-27m     ReMAPPO vs MAPPO on 27m_vs_30m, seeds 0-1, paper settings, 2e6 env steps
-#                 (1e7 does not fit: ~4.4 h per ReMAPPO seed), 128 evaluation episodes.
-# Estimated compute (measured steps/s on this project's 2-core VM under a load of about 2, one
-# thread per run; `list` prints the per-job figures): item1-paper 3.3 core-hours, item1-recipe
-# 5.4 core-hours, item2-27m 2.9 core-hours; about 5.8 hours of wall time with 2 runs at a time.
+#                 (Started with the binary of commit c317b57, before the joint-ratio health
+#                 columns existed: these runs do not log them.)
+#   item2-27m     item 2: ReMAPPO vs MAPPO on 27m_vs_30m, seeds 0-1, paper settings, 2e6 env
+#                 steps (1e7 does not fit: about 4.4 core-hours per ReMAPPO seed), 128 evaluation
+#                 episodes; logs the joint ratio's health.
+#   item8-variant item 8: ReMAPPO with our ratio_clip = self variant (factor_clip 0.2), paper
+#                 settings, 1e7 steps, seeds 0-2, on the item-1 map where ReMAPPO did worst.
+#   item3-k       item 3: ReMAPPO K = 3, 4, 5, paper settings, 1e7 steps, seeds 0-2, on the item-1
+#                 map where K = 2 and K = 1 differed most (K = 1 and 2 are item1-paper's runs).
+#   item1-recipe  item 1's second arm: the maps, seeds and budget of item1-paper with the tuned
+#                 smax:3m recipe (examples/train/smax3m_*.json: 4 epochs x 32 minibatches, lr
+#                 2e-3, no entropy bonus); the most expensive arm, so the last.
+# Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
+# about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
+# item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
+# core-hours, 7.5-8 hours of wall time with 2 runs at a time on an otherwise idle machine. Other
+# jobs on the cores stretch the wall time (nice 19 yields to them): at a load of 7-8 the runs
+# went about 8x slower.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -44,17 +61,21 @@ maps1="2s3z 3s5z 5m_vs_6m"
 
 # Measured single-thread env steps/s (see docs/results.md#compute), for the estimates only.
 sps() {  # arm map algo k
-  case "$1:$2:$3" in
-    item1-paper:2s3z:mappo) echo 29500 ;; item1-paper:2s3z:remappo) echo 15900 ;;
-    item1-paper:2s3z:ippo) echo 23100 ;;
-    item1-paper:3s5z:mappo) echo 16800 ;; item1-paper:3s5z:remappo) echo 10900 ;;
-    item1-paper:3s5z:ippo) echo 12000 ;;
-    item1-paper:5m_vs_6m:mappo) echo 34400 ;; item1-paper:5m_vs_6m:remappo) echo 19100 ;;
-    item1-paper:5m_vs_6m:ippo) echo 19300 ;;
-    item1-recipe:2s3z:mappo) echo 17500 ;; item1-recipe:2s3z:remappo) echo 10100 ;;
-    item1-recipe:3s5z:mappo) echo 9400 ;; item1-recipe:3s5z:remappo) echo 5300 ;;
-    item1-recipe:5m_vs_6m:mappo) echo 15300 ;; item1-recipe:5m_vs_6m:remappo) echo 7300 ;;
-    item2-27m:*:mappo) echo 1100 ;; item2-27m:*:remappo) echo 630 ;;
+  case "$1:$2:$3:$4" in
+    item1-paper:2s3z:mappo:*) echo 29500 ;; item1-paper:2s3z:remappo:*) echo 15900 ;;
+    item1-paper:2s3z:ippo:*) echo 23100 ;;
+    item1-paper:3s5z:mappo:*) echo 16800 ;; item1-paper:3s5z:remappo:*) echo 10900 ;;
+    item1-paper:3s5z:ippo:*) echo 12000 ;;
+    item1-paper:5m_vs_6m:mappo:*) echo 34400 ;; item1-paper:5m_vs_6m:remappo:*) echo 19100 ;;
+    item1-paper:5m_vs_6m:ippo:*) echo 19300 ;;
+    item1-recipe:2s3z:mappo:*) echo 17500 ;; item1-recipe:2s3z:remappo:*) echo 10100 ;;
+    item1-recipe:3s5z:mappo:*) echo 9400 ;; item1-recipe:3s5z:remappo:*) echo 5300 ;;
+    item1-recipe:5m_vs_6m:mappo:*) echo 15300 ;; item1-recipe:5m_vs_6m:remappo:*) echo 7300 ;;
+    item2-27m:*:mappo:*) echo 1100 ;; item2-27m:*:remappo:*) echo 630 ;;
+    item8-variant:2s3z:*) echo 15900 ;; item8-variant:3s5z:*) echo 10900 ;; item8-variant:5m_vs_6m:*) echo 19100 ;;
+    item3-k:2s3z:*:3) echo 10900 ;; item3-k:2s3z:*:4) echo 8300 ;; item3-k:2s3z:*:5) echo 6700 ;;
+    item3-k:3s5z:*:3) echo 8000 ;; item3-k:3s5z:*:4) echo 6400 ;; item3-k:3s5z:*:5) echo 5300 ;;
+    item3-k:5m_vs_6m:*:3) echo 13200 ;; item3-k:5m_vs_6m:*:4) echo 10100 ;; item3-k:5m_vs_6m:*:5) echo 8200 ;;
     *) echo 10000 ;;
   esac
 }
@@ -77,11 +98,27 @@ jobs_of() {
       for s in 0 1; do for a in remappo mappo; do
         echo "$arm 27m_vs_30m $a 0 $s 2e6 128"
       done; done ;;
-    *) echo "study.sh: unknown arm '$arm' (known: item1-paper item1-recipe item2-27m)" >&2; exit 2 ;;
+    item8-variant)
+      m=$(pick_map STUDY_VARIANT_MAP worst)
+      for s in 0 1 2; do echo "$arm $m remappo 0 $s 1e7 512 --ratio-clip self --factor-clip 0.2"; done ;;
+    item3-k)
+      m=$(pick_map STUDY_K_MAP largest)
+      for s in 0 1 2; do for k in 3 4 5; do echo "$arm $m remappo $k $s 1e7 512"; done; done ;;
+    *) echo "study.sh: unknown arm '$arm' (known: $all_arms)" >&2; exit 2 ;;
   esac
 }
 
-all_arms="item1-paper item1-recipe item2-27m"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe"
+
+# The map of item3-k / item8-variant: $1 names the override variable, $2 the pick criterion.
+pick_map() {
+  local v=${!1:-}
+  if [ -n "$v" ]; then echo "$v"; return; fi
+  local py=/usr/bin/python3
+  [ -x "$py" ] || py=python3
+  "$py" "$here/tools/study.py" pick "$runs/item1-paper" --criterion "$2" 2>/dev/null ||
+    { echo "study.sh: no finished item1-paper runs to pick the map from; set $1" >&2; echo "pending"; }
+}
 
 run_dir() {  # arm map algo k seed
   local label=$3
@@ -100,23 +137,20 @@ state_of() {  # run dir -> done | partial | todo
   fi
 }
 
-ensure_bin() {
-  if [ -n "${STUDY_BIN:-}" ]; then echo "$STUDY_BIN"; return; fi
-  local bin=$runs/bin/remarl-train
+ensure_bin() {  # arm -> its pinned binary
+  local bin=$runs/$1/bin/remarl-train
   if [ ! -x "$bin" ]; then
-    cmake -S "$here" -B "$here/build/study" -DCMAKE_BUILD_TYPE=Release -DREMARL_BUILD_TESTS=OFF \
-      -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_WITH_MUJOCO=OFF >/dev/null
-    cmake --build "$here/build/study" -j 2 --target remarl-train >&2
-    mkdir -p "$runs/bin"
-    cp "$here/build/study/examples/train/remarl-train" "$bin"
+    local src=${STUDY_BIN:-}
+    if [ -z "$src" ]; then
+      cmake -S "$here" -B "$here/build/study" -DCMAKE_BUILD_TYPE=Release -DREMARL_BUILD_TESTS=OFF \
+        -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_WITH_MUJOCO=OFF >/dev/null
+      cmake --build "$here/build/study" -j 2 --target remarl-train >&2
+      src=$here/build/study/examples/train/remarl-train
+    fi
+    mkdir -p "$runs/$1/bin"
+    cp "$src" "$bin"
   fi
   echo "$bin"
-}
-
-pid_add() { [ -n "$pids" ] && flock "$pids.lock" sh -c "echo $1 >> '$pids'"; return 0; }
-pid_del() {
-  [ -n "$pids" ] || return 0
-  flock "$pids.lock" sh -c "grep -vx '$1' '$pids' > '$pids.tmp' || true; mv '$pids.tmp' '$pids'"
 }
 
 # Drop PIDs of runs that are gone (a killed `run` leaves its lines), so nobody signals a reused PID.
@@ -129,10 +163,17 @@ pid_prune() {
 
 # One job (called through xargs by `run`).
 job() {
-  local bin=$1 arm=$2 map=$3 algo=$4 k=$5 seed=$6 steps=$7 eps=$8
-  shift 8
-  local d st
+  local arm=$1 map=$2 algo=$3 k=$4 seed=$5 steps=$6 eps=$7
+  shift 7
+  [ "$map" = pending ] && return 0
+  local bin d st
+  bin=$(ensure_bin "$arm")
   d=$(run_dir "$arm" "$map" "$algo" "$k" "$seed")
+  mkdir -p "$(dirname "$d")"
+  # One trainer per run directory, even across `run` invocations: the lock's descriptor is
+  # inherited by remarl-train, so it is held until the run exits.
+  exec 9>"$d.lock"
+  flock -n 9 || { echo "study.sh: $d is being trained by another process; skipped" >&2; return 0; }
   st=$(state_of "$d" "$steps")
   [ "$st" = done ] && return 0   # (resuming a finished run would do nothing either)
   mkdir -p "$runs/$arm/logs"
@@ -171,10 +212,11 @@ case "$cmd" in
     echo "estimated compute: $(( total / 3600 )) core-hours $(( total % 3600 / 60 )) min; wall with $jobs_n at a time: about $(( total / jobs_n / 60 )) min"
     ;;
   run)
-    bin=$(ensure_bin)
     pid_prune
-    for arm in $arms; do jobs_of "$arm"; done |
-      xargs -P "$jobs_n" -L 1 bash "$self" _job "$bin"
+    # Arm by arm, so that item3-k / item8-variant pick their map once item1-paper has finished.
+    for arm in $arms; do
+      jobs_of "$arm" | xargs -P "$jobs_n" -L 1 bash "$self" _job
+    done
     ;;
   _job) job "$@" ;;
   plot)

@@ -6,6 +6,8 @@
 
   study.py report DIR... --out PREFIX [--y eval_win_rate] [--baseline mappo]
                  [--final-window 3] [--interval welch|bootstrap] [--at ENV_STEPS]
+  study.py pick DIR... [--algo remappo --k 2] [--baseline mappo] [--criterion largest|worst]
+                 the task where the two differ most (or --algo is worst), for scripts/study.sh
 
 Finds every run directory (config.json + metrics.csv) below DIR..., groups the runs by
 environment and algorithm (label as tools/plot.py: "ReMAPPO (K=2)", "MAPPO", ...), and writes
@@ -344,6 +346,30 @@ def report(args):
     print("(final value = %s)" % what)
 
 
+def pick(args):
+    """Prints the task (the part after "family:") of the environment where the --algo group's
+    final mean minus the --baseline group's is largest in absolute value (--criterion largest),
+    or most negative (--criterion worst). Only environments where both have finished seeds count."""
+    runs = [load_run(d, args.y) for d in find_runs(args.dirs)]
+    best = None
+    for env in sorted({r["env"] for r in runs}):
+        def finals(algo):
+            return [v for v in (final_value(r, args.y, args.final_window) for r in runs
+                                if r["env"] == env and r["algo"] == algo and int(r["cfg"].get("k", 1)) == (
+                                    args.k if algo == args.algo else 1)) if v is not None]
+        a, b = finals(args.algo), finals(args.baseline)
+        if not a or not b:
+            continue
+        d = sum(a) / len(a) - sum(b) / len(b)
+        key = abs(d) if args.criterion == "largest" else -d
+        if best is None or key > best[0]:
+            best = (key, env, d)
+    if best is None:
+        sys.exit("tools/study.py pick: no environment with finished runs of both %s and %s" % (args.algo, args.baseline))
+    print(best[1].split(":", 1)[-1])
+    print("tools/study.py pick: %s (%s - %s = %+.3f)" % (best[1], args.algo, args.baseline, best[2]), file=sys.stderr)
+
+
 def pyplot():
     try:
         import matplotlib
@@ -368,6 +394,15 @@ def main(argv=None):
                    help="compare at this many env steps (runs in progress that reached it count)")
     p.add_argument("--no-plots", action="store_true", help="write only the CSVs and the table")
     p.set_defaults(func=report)
+    p = sub.add_parser("pick", help="the environment where --algo and --baseline differ most (or --algo is worst)")
+    p.add_argument("dirs", nargs="+")
+    p.add_argument("--algo", default="remappo")
+    p.add_argument("--k", type=int, default=2)
+    p.add_argument("--baseline", default="mappo")
+    p.add_argument("--criterion", choices=["largest", "worst"], default="largest")
+    p.add_argument("--y", default="eval_win_rate")
+    p.add_argument("--final-window", type=int, default=3)
+    p.set_defaults(func=pick)
     args = parser.parse_args(argv)
     if args.final_window < 1:
         parser.error("--final-window must be >= 1")

@@ -135,6 +135,25 @@ check(len(c) == 1 and close(float(c[0]["eval_win_rate_mean"]), 0.4, 1e-12), "FLO
 r = report("--out", out + "_b", "--interval", "bootstrap", "--no-plots")
 check(r.returncode == 0 and not os.path.exists(out + "_b_smax-2s3z.png"), "bootstrap, no plots")
 check(rows(out + "_b_final.csv")[1]["method"] == "bootstrap", "bootstrap named")
+# pick: one environment here; ReMAPPO - MAPPO = 0.925 - 0.55 on it.
+r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "2"],
+                   capture_output=True, text=True)
+check(r.returncode == 0 and r.stdout.strip() == "2s3z" and "+0.375" in r.stderr, "pick: " + r.stdout + r.stderr)
+# A second environment where ReMAPPO is behind: "worst" picks it, "largest" still 2s3z (0.375 > 0.1).
+for algo, k, seed, wins in [("mappo", 1, 0, [0, 0.5, 0.6]), ("mappo", 1, 1, [0, 0.5, 0.6]),
+                            ("remappo", 2, 0, [0, 0.4, 0.5]), ("remappo", 2, 1, [0, 0.4, 0.5])]:
+    d = os.path.join(scratch, "runs", "smax-5m_vs_6m", algo, "seed-%d" % seed)
+    os.makedirs(d)
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump({"algo": algo, "k": k, "env": "smax:5m_vs_6m", "seed": seed, "steps": 200}, f)
+    with open(os.path.join(d, "metrics.csv"), "w") as f:
+        f.write(HEAD + "\n")
+        for i, y in enumerate(wins):
+            f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, y))
+for crit, want in [("worst", "5m_vs_6m"), ("largest", "2s3z")]:
+    r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "1",
+                        "--criterion", crit], capture_output=True, text=True)
+    check(r.stdout.strip() == want, "pick --criterion %s: %s %s" % (crit, r.stdout, r.stderr))
 # A directory without runs is an error that says so.
 os.makedirs(os.path.join(scratch, "empty"))
 r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "empty"), "--out", out],
