@@ -153,6 +153,12 @@ ensure_bin() {  # arm -> its pinned binary
   echo "$bin"
 }
 
+pid_add() { [ -n "$pids" ] && flock "$pids.lock" sh -c "echo $1 >> '$pids'"; return 0; }
+pid_del() {
+  [ -n "$pids" ] || return 0
+  flock "$pids.lock" sh -c "grep -vx '$1' '$pids' > '$pids.tmp' || true; mv '$pids.tmp' '$pids'"
+}
+
 # Drop PIDs of runs that are gone (a killed `run` leaves its lines), so nobody signals a reused PID.
 pid_prune() {
   [ -n "$pids" ] && [ -f "$pids" ] || return 0
