@@ -232,13 +232,13 @@ def curve(runs, x, y, points=101):
     return out
 
 
-def final_value(run, y, window, at=None):
+def final_value(run, y, window, at=None, axis="env_steps"):
     """Mean of y over the run's last `window` evaluations (at or below `at` env steps when given);
     None for an unfinished run without `at`, or when no evaluation qualifies."""
     pts = run["pts"]
     if at is not None:
         # Evaluations land just after multiples of eval_every: up to the first one at or beyond `at`.
-        reach = [i for i, p in enumerate(pts) if p["env_steps"] >= at]
+        reach = [i for i, p in enumerate(pts) if p.get(axis) is not None and p[axis] >= at]
         if not reach:
             return None  # the run has not reached `at` yet
         pts = pts[:reach[0] + 1]
@@ -286,7 +286,7 @@ def report(args):
                 if args.y.endswith("_rate"):
                     ax.set_ylim(-0.02, 1.02)
             axes[0].legend(loc="best", fontsize=8)
-            fig.suptitle(env + (" (at %g env steps)" % args.at if args.at else ""))
+            fig.suptitle(env)
             fig.tight_layout()
             name = "%s_%s" % (args.out, env.replace(":", "-"))
             os.makedirs(os.path.dirname(os.path.abspath(name)), exist_ok=True)
@@ -297,7 +297,7 @@ def report(args):
         # Finals and the comparison with the baseline algorithm on this environment.
         vals = {}
         for label, rs in groups.items():
-            v = [(r["seed"], final_value(r, args.y, args.final_window, args.at)) for r in rs]
+            v = [(r["seed"], final_value(r, args.y, args.final_window, args.at, args.at_axis)) for r in rs]
             vals[label] = ([x for _, x in v if x is not None], len(rs), sorted(r["seed"] for r in rs))
         base = [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
         base_label = base[0] if base else None
@@ -334,7 +334,7 @@ def report(args):
         for r in finals:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
     what = ("mean of each seed's last %d evaluations" % args.final_window) + (
-        " up to the first at or beyond %g env steps" % args.at if args.at else " (finished runs)")
+        " up to the first at or beyond %g %s" % (args.at, args.at_axis) if args.at else " (finished runs)")
     print("| env | algorithm | seeds | %s: mean +- s.e. | difference vs baseline [95 %% interval] | verdict |"
           % args.y)
     print("|---|---|---|---|---|---|")
@@ -392,6 +392,8 @@ def main(argv=None):
     p.add_argument("--interval", choices=["welch", "bootstrap"], default="welch")
     p.add_argument("--at", type=float, default=None,
                    help="compare at this many env steps (runs in progress that reached it count)")
+    p.add_argument("--at-axis", default="env_steps", choices=[a for a, _ in AXES],
+                   help="the column --at refers to (e.g. gradient_evaluations: compare at equal compute)")
     p.add_argument("--no-plots", action="store_true", help="write only the CSVs and the table")
     p.set_defaults(func=report)
     p = sub.add_parser("pick", help="the environment where --algo and --baseline differ most (or --algo is worst)")

@@ -122,6 +122,12 @@ r = report("--out", out + "_at", "--final-window", "2", "--at", "200")
 fin = {x["algorithm"]: x for x in rows(out + "_at_final.csv")}
 check(close(float(fin["ReMAPPO (K=2)"]["final_mean"]), (0.6 + 0.6 + 0.45) / 3, 1e-12), "--at includes running runs")
 check(close(float(fin["MAPPO"]["final_mean"]), (0.35 + 0.35 + 0.2) / 3, 1e-12), "--at MAPPO")
+# --at on the gradient axis (10·K per row): 20 gradient evaluations are row 2 for MAPPO, row 1 for
+# ReMAPPO (K = 2), with a window of 1: MAPPO 0.5, 0.4, 0.3; ReMAPPO 0.4, 0.5, 0.3.
+r = report("--out", out + "_g", "--final-window", "1", "--at", "20", "--at-axis", "gradient_evaluations", "--no-plots")
+fin = {x["algorithm"]: x for x in rows(out + "_g_final.csv")}
+check(close(float(fin["MAPPO"]["final_mean"]), 0.4, 1e-12), "--at-axis gradient_evaluations, MAPPO")
+check(close(float(fin["ReMAPPO (K=2)"]["final_mean"]), 0.4, 1e-12), "--at-axis gradient_evaluations, ReMAPPO")
 # Curves: the mean at 200 env steps over the 3 ReMAPPO seeds, and on the FLOP axis.
 cur = rows(out + "_curves.csv")
 c = [x for x in cur if x["algorithm"] == "ReMAPPO (K=2)" and x["x_axis"] == "env_steps" and float(x["x"]) == 200]
