@@ -232,6 +232,20 @@ case "$cmd" in
     for arm in $arms; do
       [ -d "$runs/$arm" ] || continue
       "$py" "$here/tools/study.py" report "$runs/$arm" --out "$figs/$arm"
+      # Items 3 and 8 against item 1's runs (K = 1 and 2, eq. 8's clip) on the same maps.
+      case "$arm" in
+        item3-k) [ -d "$runs/item1-paper" ] &&
+          "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --out "$figs/$arm-with-item1" ;;
+        item8-variant) [ -d "$runs/item1-paper" ] &&
+          "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --baseline "ReMAPPO (K=2)" \
+            --out "$figs/$arm-with-item1" ;;
+      esac
+      # The joint ratio's health (issue 15 item 2), where the arm's runs log it.
+      for col in clip_frac_1 clip_frac_2 no_grad_frac_1 no_grad_frac_2 max_abs_log_factor_2 nonfinite; do
+        if grep -qs "$col" "$runs/$arm"/*/*/seed-*/metrics.csv; then
+          "$py" "$here/tools/study.py" report "$runs/$arm" --y "$col" --out "$figs/$arm-$col" >/dev/null
+        fi
+      done
     done
     ;;
   all)

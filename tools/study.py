@@ -166,9 +166,12 @@ def run_label(cfg):
     algo = cfg.get("algo", "?")
     name = ALGO_NAMES.get(algo, algo)
     k = int(cfg.get("k", 1))
+    extra = []
     if algo == "remappo" or k != 1:
-        name += " (K=%d)" % k
-    return name
+        extra.append("K=%d" % k)
+    if cfg.get("ratio_clip", "joint") != "joint":  # our variant, never merged with eq. 8's runs
+        extra.append("%s clip, factor_clip %g" % (cfg["ratio_clip"], float(cfg.get("factor_clip", 0.2))))
+    return name + (" (%s)" % ", ".join(extra) if extra else "")
 
 
 def load_run(d, y):
@@ -177,7 +180,7 @@ def load_run(d, y):
     with open(os.path.join(d, "metrics.csv"), newline="") as f:
         rows = list(csv.DictReader(f))
     if rows and y not in rows[0]:
-        sys.exit("tools/study.py: %s/metrics.csv has no column '%s'" % (d, y))
+        return None  # e.g. MAPPO has no clip_frac_2; report() says so when no run has it
     pts = []
     for r in rows:
         if r.get(y, "") == "":
@@ -249,7 +252,10 @@ def final_value(run, y, window, at=None, axis="env_steps"):
 
 
 def report(args):
-    runs = [load_run(d, args.y) for d in find_runs(args.dirs)]
+    found = find_runs(args.dirs)
+    runs = [r for r in (load_run(d, args.y) for d in found) if r is not None]
+    if not runs:
+        sys.exit("tools/study.py: no run below %s logs the column '%s'" % (", ".join(args.dirs), args.y))
     envs = sorted({r["env"] for r in runs})
     base_label = None
     finals = []
@@ -299,7 +305,9 @@ def report(args):
         for label, rs in groups.items():
             v = [(r["seed"], final_value(r, args.y, args.final_window, args.at, args.at_axis)) for r in rs]
             vals[label] = ([x for _, x in v if x is not None], len(rs), sorted(r["seed"] for r in rs))
-        base = [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
+        # The baseline: a group label ("ReMAPPO (K=2)"), else an algorithm name ("mappo").
+        base = [l for l in groups if l == args.baseline] or \
+            [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
         base_label = base[0] if base else None
         for label in sorted(groups):
             v, n_runs, seeds = vals[label]
@@ -350,7 +358,7 @@ def pick(args):
     """Prints the task (the part after "family:") of the environment where the --algo group's
     final mean minus the --baseline group's is largest in absolute value (--criterion largest),
     or most negative (--criterion worst). Only environments where both have finished seeds count."""
-    runs = [load_run(d, args.y) for d in find_runs(args.dirs)]
+    runs = [r for r in (load_run(d, args.y) for d in find_runs(args.dirs)) if r is not None]
     best = None
     for env in sorted({r["env"] for r in runs}):
         def finals(algo):
@@ -387,7 +395,8 @@ def main(argv=None):
     p.add_argument("dirs", nargs="+")
     p.add_argument("--out", required=True, help="output prefix")
     p.add_argument("--y", default="eval_win_rate")
-    p.add_argument("--baseline", default="mappo", help="algorithm the others are compared with")
+    p.add_argument("--baseline", default="mappo",
+                   help="what the others are compared with: a group label such as 'ReMAPPO (K=2)', or an algorithm")
     p.add_argument("--final-window", type=int, default=3, help="evaluations averaged per seed for its final value")
     p.add_argument("--interval", choices=["welch", "bootstrap"], default="welch")
     p.add_argument("--at", type=float, default=None,

@@ -160,6 +160,29 @@ for crit, want in [("worst", "5m_vs_6m"), ("largest", "2s3z")]:
     r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "1",
                         "--criterion", crit], capture_output=True, text=True)
     check(r.stdout.strip() == want, "pick --criterion %s: %s %s" % (crit, r.stdout, r.stderr))
+# Our clip variant is its own group, and a label can be the baseline.
+d = os.path.join(scratch, "runs", "smax-2s3z", "variant", "seed-0")
+os.makedirs(d)
+with open(os.path.join(d, "config.json"), "w") as f:
+    json.dump({"algo": "remappo", "k": 2, "env": "smax:2s3z", "seed": 0, "steps": 400, "ratio_clip": "self",
+               "factor_clip": 0.2}, f)
+with open(os.path.join(d, "metrics.csv"), "w") as f:
+    f.write(HEAD + "\n")
+    for i, y in enumerate([0.0, 0.1, 0.2, 0.3, 0.4]):
+        f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, 20 * i, y))
+r = report("--out", out + "_v", "--final-window", "1", "--baseline", "ReMAPPO (K=2)", "--no-plots")
+fin = {x["algorithm"]: x for x in rows(out + "_v_final.csv")}
+v = fin.get("ReMAPPO (K=2, self clip, factor_clip 0.2)", {})
+check(v.get("final_mean") == repr(0.4) and v.get("vs") == "ReMAPPO (K=2)", "variant group vs label baseline: %r" % v)
+check(fin["ReMAPPO (K=2)"]["seeds_final"] == "2", "eq. 8 group unchanged by the variant run")
+check(fin["MAPPO"].get("vs") == "ReMAPPO (K=2)", "MAPPO compared with the label baseline")
+shutil.rmtree(os.path.dirname(d))
+# A column only some runs log (the health columns of K >= 2): the others are left out; a column
+# no run logs is an error naming it.
+r = report("--out", out + "_c", "--y", "eval_draw_rate", "--no-plots")
+check(r.returncode == 0, "a column every run logs")
+r = report("--out", out + "_c", "--y", "clip_frac_2", "--no-plots")
+check(r.returncode != 0 and "clip_frac_2" in r.stderr, "a column no run logs: " + r.stderr)
 # A directory without runs is an error that says so.
 os.makedirs(os.path.join(scratch, "empty"))
 r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "empty"), "--out", out],
