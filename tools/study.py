@@ -313,6 +313,16 @@ def report(args):
             v, n_runs, seeds = vals[label]
             row = {"env": env, "algorithm": label, "runs": n_runs, "seeds_final": len(v),
                    "final_values": " ".join("%.4f" % x for x in v)}
+            # Cost per update (issue 15 item 3: gradient evaluations per update for each K), from
+            # the last row of the group's first run: counter / (env steps / steps per update).
+            r0 = groups[label][0]
+            per_update = float(r0["cfg"].get("num_envs", 64)) * float(r0["cfg"].get("rollout_length", 128))
+            last = r0["pts"][-1] if r0["pts"] else None
+            if last and last["env_steps"] > 0:
+                updates = last["env_steps"] / per_update
+                for col in ("gradient_evaluations", "update_flops"):
+                    if last.get(col) is not None:
+                        row[col + "_per_update"] = last[col] / updates
             if v:
                 m, s = mean_sem(v)
                 row.update(final_mean=m, final_sem=s)
@@ -335,7 +345,7 @@ def report(args):
         for r in curves_out:
             w.writerow([r[0], r[1], r[2], repr(r[3]), repr(r[4]), repr(r[5]), r[6]])
     cols = ["env", "algorithm", "runs", "seeds_final", "final_values", "final_mean", "final_sem", "vs", "diff",
-            "lo", "hi", "method", "verdict"]
+            "lo", "hi", "method", "verdict", "gradient_evaluations_per_update", "update_flops_per_update"]
     with open(args.out + "_final.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=cols)
         w.writeheader()

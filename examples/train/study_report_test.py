@@ -110,7 +110,11 @@ fin = {x["algorithm"]: x for x in rows(out + "_final.csv")}
 m = fin["MAPPO"]
 check(m["seeds_final"] == "3" and close(float(m["final_mean"]), 0.55, 1e-12), "MAPPO final mean")
 check(close(float(m["final_sem"]), math.sqrt(0.015 / 2) / math.sqrt(3), 1e-12), "MAPPO final s.e.")
+# Cost per update: 100 env steps per row = 100 / (64 * 128) updates (the defaults), 10·K
+# gradient evaluations and 1000·K FLOPs per row.
+check(close(float(m["gradient_evaluations_per_update"]), 10 * 64 * 128 / 100, 1e-9), "grads per update, K = 1")
 re_ = fin["ReMAPPO (K=2)"]
+check(close(float(re_["update_flops_per_update"]), 2000 * 64 * 128 / 100, 1e-6), "FLOPs per update, K = 2")
 check(re_["runs"] == "3" and re_["seeds_final"] == "2", "unfinished run left out of the final")
 d, lo, hi, _ = study.welch_interval([0.95, 0.9], [0.65, 0.5, 0.5])
 check(close(float(re_["diff"]), 0.375, 1e-12), "difference 0.925 - 0.55")
