@@ -47,4 +47,9 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
     COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study_report_test.py ${PROJECT_SOURCE_DIR}/tools/study.py
             ${CMAKE_CURRENT_BINARY_DIR}/study_report_scratch)
   set_tests_properties(train:study_report PROPERTIES LABELS unit TIMEOUT 120)
+  # scripts/study.sh with a stand-in remarl-train: states, fresh / --resume / skip, PID file.
+  add_test(NAME train:study_sh
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_sh_test.sh ${PROJECT_SOURCE_DIR}/scripts/study.sh
+            ${CMAKE_CURRENT_BINARY_DIR}/study_sh_scratch)
+  set_tests_properties(train:study_sh PROPERTIES LABELS unit TIMEOUT 120)
 endif()

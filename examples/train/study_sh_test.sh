@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Test of scripts/study.sh with a stand-in remarl-train: `list` states and estimates, `run`
+# starting fresh runs, resuming partial ones with --resume, skipping finished ones, and the PID file.
+# Usage: study_sh_test.sh path/to/scripts/study.sh SCRATCH_DIR
+# SPDX-License-Identifier: MIT
+set -euo pipefail
+study=$1
+scratch=$2
+rm -rf "$scratch"
+mkdir -p "$scratch"
+cd "$scratch"
+fail=0
+check() { if ! eval "$1"; then echo "study_sh_test: FAILED: $2"; fail=1; fi; }
+
+# The stand-in: records its arguments; a fresh run writes a finished run directory, a resume
+# appends the missing final row. Its PID must be in the PID file while it runs.
+cat > fake-train <<'FAKE'
+#!/usr/bin/env bash
+echo "$*" >> "$FAKE_LOG"
+# study.sh writes the PID just after starting the run: allow it 5 s to appear.
+for _ in $(seq 50); do grep -qsx "$$" "$FAKE_PIDS" && break; sleep 0.1; done
+grep -qsx "$$" "$FAKE_PIDS" || echo "pid $$ not in the PID file" >> "$FAKE_LOG"
+if [ "$1" = --resume ]; then
+  echo "10000000,1,1,1,0,1,1" >> "$2/metrics.csv"
+  exit 0
+fi
+while [ $# -gt 0 ]; do
+  case $1 in --algo) a=$2 ;; --k) k=$2 ;; --env) e=${2#smax:} ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; esac
+  shift
+done
+label=$a; [ "$k" != 0 ] && label=$a-k$k
+d=$o/smax-$e/$label/seed-$s
+mkdir -p "$d/checkpoints"
+echo '{}' > "$d/config.json"; : > "$d/checkpoints/latest.ckpt"
+printf 'env_steps,x\n0,0\n%.0f,1\n' "$st" > "$d/metrics.csv"
+FAKE
+chmod +x fake-train
+export FAKE_LOG=$scratch/calls.log FAKE_PIDS=$scratch/pids STUDY_RUNS=runs STUDY_BIN=$scratch/fake-train
+export STUDY_PIDS=$scratch/pids STUDY_K_MAP=2s3z STUDY_VARIANT_MAP=3s5z
+: > "$FAKE_LOG"
+
+out=$(bash "$study" list item1-paper)
+check '[ "$(grep -c "item1-paper" <<<"$out")" = 21 ]' "21 item1-paper jobs (3 maps x 2 algorithms x 3 seeds + 3 IPPO)"
+check 'grep -q "estimated compute: 3 core-hours" <<<"$out"' "item1-paper estimate: $out"
+# A partial run (checkpoint, not at its budget) and a finished one, made by hand.
+p=runs/item1-paper/smax-2s3z/mappo/seed-1
+mkdir -p $p/checkpoints && : > $p/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n500000,1\n' > $p/metrics.csv
+f=runs/item1-paper/smax-3s5z/remappo/seed-0
+mkdir -p $f/checkpoints && : > $f/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n10002432,1\n' > $f/metrics.csv
+out=$(bash "$study" list item1-paper)
+check 'grep -q "2s3z  *mappo  *k=0 seed 1 .*partial" <<<"$out"' "partial state"
+check 'grep -q "3s5z  *remappo  *k=0 seed 0 .*done" <<<"$out"' "done state"
+check 'grep -q "5m_vs_6m  *ippo .*todo" <<<"$out"' "todo state"
+
+bash "$study" run item1-paper item8-variant
+check '[ "$(grep -c -- "--resume" calls.log)" = 1 ]' "one resume"
+check 'grep -q -- "--resume runs/item1-paper/smax-2s3z/mappo/seed-1 --threads 1" calls.log' "the partial run resumed"
+check '! grep -q -- "--algo remappo --k 0 --env smax:3s5z --steps 1e7 --seeds 0 .*--out runs/item1-paper" calls.log' "the finished run not started again"
+check '[ "$(grep -c -- "--algo" calls.log)" = $((21 - 2 + 3)) ]' "19 fresh item1-paper runs and 3 variant runs"
+check 'grep -q -- "--algo remappo --k 0 --env smax:3s5z --steps 1e7 --seeds 2 --eval-episodes 512 --threads 1 --progress plain --out runs/item8-variant --ratio-clip self --factor-clip 0.2" calls.log' "variant flags and map"
+check '! grep -q "not in the PID file" calls.log' "every run's PID in the PID file while it runs"
+check '[ ! -s pids ]' "PID file empty afterwards"
+check '[ -x runs/item1-paper/bin/remarl-train ] && [ -x runs/item8-variant/bin/remarl-train ]' "a pinned binary per arm"
+out=$(bash "$study" list item1-paper item8-variant)
+check '! grep -q "todo\|partial" <<<"$out"' "everything done after run: $out"
+# A second run does nothing.
+: > calls.log
+bash "$study" run item1-paper
+check '[ ! -s calls.log ]' "nothing to do the second time"
+[ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
+exit "$fail"
