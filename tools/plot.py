@@ -133,30 +133,37 @@ def plot_meetup(args):
 RUN_X = {"env_steps": "environment steps", "wall_seconds": "wall time (s)",
          "gradient_evaluations": "gradient evaluations (actor + critic minibatches)",
          "update_flops": "update FLOPs (dense layers: all levels, factor passes, critic)"}
-ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO"}
+ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO", "facmac": "FACMAC", "refacmac": "ReFACMAC",
+              "maddpg": "MADDPG", "remaddpg": "ReMADDPG"}
 
 
-def find_runs(dirs):
-    """Every directory at or below `dirs` holding config.json and metrics.csv, sorted."""
+def find_runs(dirs, who="tools/plot.py runs"):
+    """Every directory at or below `dirs` holding config.json and metrics.csv, sorted (also used by
+    tools/study.py; `who` starts the error messages)."""
     found = []
     for d in dirs:
         if not os.path.isdir(d):
-            sys.exit("tools/plot.py runs: '%s' is not a directory" % d)
+            sys.exit("%s: '%s' is not a directory" % (who, d))
         for root, _, files in os.walk(d):
             if "config.json" in files and "metrics.csv" in files:
                 found.append(root)
     if not found:
-        sys.exit("tools/plot.py runs: no run directory (config.json + metrics.csv) below %s" % ", ".join(dirs))
+        sys.exit("%s: no run directory (config.json + metrics.csv) below %s" % (who, ", ".join(dirs)))
     return sorted(set(found))
 
 
 def run_label(cfg):
+    """"ReMAPPO (K=2)", "MAPPO", ...; runs of the self-clip variant (ratio_clip != joint) get their own
+    label, so they are never grouped with eq. 8's (tools/study.py reads the same labels)."""
     algo = cfg.get("algo", "?")
     name = ALGO_NAMES.get(algo, algo)
     k = int(cfg.get("k", 1))
-    if algo == "remappo" or k != 1:
-        name += " (K=%d)" % k
-    return name
+    extra = []
+    if algo.startswith("re") or k != 1:
+        extra.append("K=%d" % k)
+    if cfg.get("ratio_clip", "joint") != "joint":
+        extra.append("%s clip, factor_clip %g" % (cfg["ratio_clip"], float(cfg.get("factor_clip", 0.2))))
+    return name + (" (%s)" % ", ".join(extra) if extra else "")
 
 
 def interp(x, xs, ys):

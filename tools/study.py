@@ -36,7 +36,9 @@ import os
 import random
 import sys
 
-ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO"}
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import plot  # noqa: E402  (tools/plot.py: run discovery and labels, shared)
+
 AXES = [("env_steps", "environment steps"), ("gradient_evaluations", "gradient evaluations"),
         ("update_flops", "update FLOPs (dense layers)"), ("wall_seconds", "wall time (s)")]
 
@@ -150,28 +152,7 @@ def verdict(lo, hi):
 # ---- runs --------------------------------------------------------------------------------------
 
 def find_runs(dirs):
-    found = []
-    for d in dirs:
-        if not os.path.isdir(d):
-            sys.exit("tools/study.py: '%s' is not a directory" % d)
-        for root, _, files in os.walk(d):
-            if "config.json" in files and "metrics.csv" in files:
-                found.append(root)
-    if not found:
-        sys.exit("tools/study.py: no run directory (config.json + metrics.csv) below %s" % ", ".join(dirs))
-    return sorted(set(found))
-
-
-def run_label(cfg):
-    algo = cfg.get("algo", "?")
-    name = ALGO_NAMES.get(algo, algo)
-    k = int(cfg.get("k", 1))
-    extra = []
-    if algo == "remappo" or k != 1:
-        extra.append("K=%d" % k)
-    if cfg.get("ratio_clip", "joint") != "joint":  # our variant, never merged with eq. 8's runs
-        extra.append("%s clip, factor_clip %g" % (cfg["ratio_clip"], float(cfg.get("factor_clip", 0.2))))
-    return name + (" (%s)" % ", ".join(extra) if extra else "")
+    return plot.find_runs(dirs, who="tools/study.py")
 
 
 def load_run(d, y):
@@ -189,7 +170,7 @@ def load_run(d, y):
     steps = float(cfg.get("steps", 0))
     finished = bool(pts) and pts[-1]["env_steps"] >= steps
     return {"dir": d, "cfg": cfg, "pts": pts, "finished": finished, "env": cfg.get("env", "?"),
-            "label": run_label(cfg), "algo": cfg.get("algo", "?"), "seed": cfg.get("seed")}
+            "label": plot.run_label(cfg), "algo": cfg.get("algo", "?"), "seed": cfg.get("seed")}
 
 
 def interp(x, xs, ys):

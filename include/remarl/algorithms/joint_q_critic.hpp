@@ -30,6 +30,15 @@ void check_joint_batch(const JointActionBatch<T>& batch, Index num_agents, Index
   if (obs_dim > 0)
     check_shape(batch.observations, obs_dim, B * num_agents, where, "observations", "obs_dim x B*num_agents");
 }
+/// Checks a critic network on [s; a_1; …; a_N] → 1 (CentralQCritic, PerAgentQCritic).
+template <class Net>
+void check_state_action_critic(const Net& net, Index num_agents, Index state_dim, Index action_dim, const char* who) {
+  REMARL_CHECK(num_agents >= 1 && state_dim >= 1 && action_dim >= 1, who, ": num_agents ", num_agents,
+               ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
+  REMARL_CHECK(net.input_size() == state_dim + num_agents * action_dim && net.output_size() == 1, who,
+               ": network maps ", net.input_size(), " -> ", net.output_size(), " vs expected ",
+               state_dim + num_agents * action_dim, " -> 1 (state_dim + num_agents*action_dim inputs, one value)");
+}
 }  // namespace detail
 
 /// MADDPG's centralised critic as FACMAC's MADDPG baseline builds it: ONE network
@@ -53,12 +62,7 @@ class CentralQCritic {
   /// @param net input size must be state_dim + num_agents·action_dim, output size 1.
   CentralQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
       : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
-    REMARL_CHECK(num_agents >= 1 && state_dim >= 1 && action_dim >= 1, "remarl::CentralQCritic: num_agents ",
-                 num_agents, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
-    REMARL_CHECK(net_.input_size() == state_dim + num_agents * action_dim && net_.output_size() == 1,
-                 "remarl::CentralQCritic: network maps ", net_.input_size(), " -> ", net_.output_size(),
-                 " vs expected ", state_dim + num_agents * action_dim,
-                 " -> 1 (state_dim + num_agents*action_dim inputs, one value)");
+    detail::check_state_action_critic(net_, num_agents, state_dim, action_dim, "remarl::CentralQCritic");
   }
 
   [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
@@ -135,12 +139,7 @@ class PerAgentQCritic {
   /// @param net one critic's architecture: input state_dim + num_agents·action_dim, output 1.
   PerAgentQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
       : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
-    REMARL_CHECK(num_agents >= 1 && state_dim >= 1 && action_dim >= 1, "remarl::PerAgentQCritic: num_agents ",
-                 num_agents, ", state_dim ", state_dim, ", action_dim ", action_dim, ", expected all >= 1");
-    REMARL_CHECK(net_.input_size() == state_dim + num_agents * action_dim && net_.output_size() == 1,
-                 "remarl::PerAgentQCritic: network maps ", net_.input_size(), " -> ", net_.output_size(),
-                 " vs expected ", state_dim + num_agents * action_dim,
-                 " -> 1 (state_dim + num_agents*action_dim inputs, one value)");
+    detail::check_state_action_critic(net_, num_agents, state_dim, action_dim, "remarl::PerAgentQCritic");
   }
 
   [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
@@ -299,15 +298,13 @@ class FactoredQCritic {
   void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
                 Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
     check_theta(theta, "backward");
-    const Index P = net_.num_parameters(), N = num_agents_, A = action_dim_, J = dq.size();
+    const Index P = net_.num_parameters(), N = num_agents_, J = dq.size();
     mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, dtheta.tail(mixer_.num_parameters()),
                     ws.dutil);
     // ∂L/∂Q_j of joint sample c is utility column c·N + j (the N × J matrix read as 1 × J·N).
     net_.backward(theta.head(P), ws.cache, Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), dtheta.head(P),
                   &ws.dx);
-    if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
-    for (Index c = 0; c < J; ++c)
-      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+    gather_action_gradient(ws, J, dq_da);
   }
 
   /// As backward, for dq_da alone: the utilities' parameter gradient is skipped (the mixer's,
@@ -315,14 +312,12 @@ class FactoredQCritic {
   void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
                         Matrix& dq_da) const {
     check_theta(theta, "backward_actions");
-    const Index N = num_agents_, A = action_dim_, J = dq.size();
+    const Index N = num_agents_, J = dq.size();
     ws.mixer_scratch.setZero(mixer_.num_parameters());
     mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.mixer_scratch, ws.dutil);
     net_.backward_input(theta.head(net_.num_parameters()), ws.cache,
                         Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), ws.dx);
-    if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
-    for (Index c = 0; c < J; ++c)
-      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+    gather_action_gradient(ws, J, dq_da);
   }
 
   /// PyTorch's default Linear init for the utility network (FACMACCritic), then the mixer's own
@@ -345,6 +340,15 @@ class FactoredQCritic {
   [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
+  /// dq_da(:, c) = [∂/∂a_1; …; ∂/∂a_N] of joint sample c, read from the utilities' input gradient
+  /// (utility column c·N + j, its action rows).
+  void gather_action_gradient(const Workspace& ws, Index J, Matrix& dq_da) const {
+    const Index N = num_agents_, A = action_dim_;
+    if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
+    for (Index c = 0; c < J; ++c)
+      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+  }
+
   void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
     REMARL_CHECK(theta.size() == num_parameters(), "remarl::FactoredQCritic::", where, ": theta has ", theta.size(),
                  " entries vs expected ", num_parameters(), " (utility ", net_.num_parameters(), " + mixer ",

@@ -344,7 +344,7 @@ class OffPolicyLearner {
             const Vector& q = critic_.q(critic_theta_, joint, w.critic);
             q_sum = q.sum();
             w.dq.setConstant(n, -weight);
-            critic_action_gradient(w, w.dq);
+            critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
             w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
           } else {
             if (level == 1) {
@@ -655,16 +655,6 @@ class OffPolicyLearner {
       for (Index t = 0; t < n; ++t) p.dy.col(t) = dy.col(t * N + k);
       net.backward(actor_.parameters(theta, k), p.caches[static_cast<std::size_t>(k)], p.dy, actor_.parameters(g, k),
                    nullptr);
-    }
-  }
-
-  /// w.dq_da = ∂(Σ dq ⊙ Q)/∂(joint actions) through the last critic forward on w.critic.
-  void critic_action_gradient(Chunk& w, const Vector& dq) const {
-    if constexpr (requires { critic_.backward_actions(critic_theta_, w.critic, dq, w.dq_da); }) {
-      critic_.backward_actions(critic_theta_, w.critic, dq, w.dq_da);
-    } else {
-      w.scratch.setZero(critic_.num_parameters());
-      critic_.backward(critic_theta_, w.critic, dq, w.scratch, w.dq_da);
     }
   }
 

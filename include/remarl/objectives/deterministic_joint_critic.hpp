@@ -59,6 +59,28 @@ concept HasJointQBackward = HasJointCriticSizes<C> &&
 template <class C>
 concept JointActionCritic = HasJointQ<C> && HasJointQBackward<C>;
 
+namespace detail {
+template <class C>
+using CriticVector = Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, 1>;
+template <class C>
+using CriticMatrix = Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+}  // namespace detail
+
+/// dq_da = ∂(Σ_c dq(c) Q(c))/∂(joint actions) through the critic's last `q` on `ws`, without the
+/// parameter gradient where the critic offers `backward_actions`; otherwise through `backward`
+/// into `scratch` (sized here, then discarded). The actor side of every DDPG-style step.
+template <JointActionCritic C>
+void critic_action_gradient(const C& critic, const Eigen::Ref<const detail::CriticVector<C>>& theta,
+                            typename C::Workspace& ws, const Eigen::Ref<const detail::CriticVector<C>>& dq,
+                            detail::CriticMatrix<C>& dq_da, detail::CriticVector<C>& scratch) {
+  if constexpr (requires { critic.backward_actions(theta, ws, dq, dq_da); }) {
+    critic.backward_actions(theta, ws, dq, dq_da);
+  } else {
+    scratch.setZero(critic.num_parameters());
+    critic.backward(theta, ws, dq, scratch, dq_da);
+  }
+}
+
 /// The actor-side evaluation of ReMADDPG (eq. 11) and ReFACMAC (eq. 12). For B transitions and
 /// every agent i it forms the joint action
 ///   a^(i) = (a_1^(k−1), …, a_i = μ_i(o_i), …, a_N^(k−1)),
@@ -88,7 +110,6 @@ class DeterministicJointCritic {
   /// @param batch_size B to preallocate for (0: allocate on first use).
   explicit DeterministicJointCritic(Critic critic, Index batch_size = 0) : critic_(std::move(critic)) {
     REMARL_CHECK(batch_size >= 0, "remarl::DeterministicJointCritic: batch_size is ", batch_size, ", expected >= 0");
-    dtheta_.setZero(critic_.num_parameters());
     if (batch_size > 0) prepare(batch_size);
   }
 
@@ -120,14 +141,8 @@ class DeterministicJointCritic {
     }
     const JointActionBatch<Scalar> batch{states, observations, joint_, N};
     q_ = critic_.q(theta, batch, ws_);
-    // ∂Q(c)/∂(joint action c) with a unit seed per joint sample; θ's gradient is not needed
-    // (a critic with `backward_actions` skips it, otherwise it is computed and discarded).
-    if constexpr (requires { critic_.backward_actions(theta, ws_, ones_, dq_da_); }) {
-      critic_.backward_actions(theta, ws_, ones_, dq_da_);
-    } else {
-      dtheta_.setZero();
-      critic_.backward(theta, ws_, ones_, dtheta_, dq_da_);
-    }
+    // ∂Q(c)/∂(joint action c) with a unit seed per joint sample; θ's gradient is not needed.
+    critic_action_gradient(critic_, theta, ws_, ones_, dq_da_, dtheta_);
     for (Index c = 0; c < B * N; ++c) grad_.col(c) = dq_da_.col(c).segment((c % N) * A, A);
   }
 
@@ -154,7 +169,7 @@ class DeterministicJointCritic {
   Matrix joint_;
   Vector q_;
   Vector ones_;
-  Vector dtheta_;
+  Vector dtheta_;  ///< scratch of critic_action_gradient (critics without backward_actions)
   Matrix dq_da_;
   Matrix grad_;
 };
