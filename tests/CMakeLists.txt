@@ -23,9 +23,9 @@ set(REMARL_TEST_AREAS
   "learning:^(ppo_coordination|smax_statistics)_"
   "smax:^smax_"
   "mujoco:^(models|dynamics)_"
-  "ppo:^ppo_learner_"
+  "ppo:^(ppo|happo)_learner_"
   "offpolicy:^(replay_buffer|deterministic_joint_critic|mixer|off_policy_learner|off_policy_runner)_"
-  "core:^(core|concepts|gae|importance_ratio|ppo_loss|meetup|recursion|runner|checkpoint|evaluate)_")
+  "core:^(core|concepts|gae|importance_ratio|ppo_loss|pola_gradient|meetup|recursion|runner|checkpoint|evaluate)_")
 function(remarl_test_binary target prefix label)
   add_executable(${target} ${ARGN})
   target_link_libraries(${target} PRIVATE remarl_test_main)

@@ -1,10 +1,12 @@
-// remarl-train plug-in: MAPPO, ReMAPPO and IPPO (Recursion<K, PpoLearner>) on the SMAX env family.
+// remarl-train plug-in: MAPPO, ReMAPPO, IPPO (Recursion<K, PpoLearner>) and HAPPO (Recursion<K, HappoLearner>)
+// on the SMAX env family.
 // SPDX-License-Identifier: MIT
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <fstream>
@@ -12,6 +14,7 @@
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "registry.hpp"
+#include "remarl/algorithms/happo.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/state_with_observations.hpp"
 #include "remarl/train/on_policy_runner.hpp"
@@ -45,14 +48,18 @@ std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
   return m;
 }
 
-/// One seed of a PPO-family learner on batched SMAX copies.
+/// One seed of a PPO-family learner on batched SMAX copies: `Inner` is PpoLearner (MAPPO, ReMAPPO,
+/// IPPO) or HappoLearner (HAPPO: per-agent actors updated in a random sequence).
 ///
 /// Resume: SMAX does not expose its copies' internal state, and OnPolicyRunner's per-copy
 /// episode tracker has no reset, so this session re-seeds at update boundaries instead:
 /// `reseed(s)` rebuilds the training env and the runner from seed `s` (the Experiment calls it
 /// at every checkpoint boundary in uninterrupted and resumed runs alike). The checkpoint holds
 /// the learner's whole state (remarl::save_learner).
+template <class Inner>
 class PpoSmaxSession final : public remarl::TrainingSession {
+  static constexpr bool kHappo = std::is_same_v<Inner, remarl::HappoLearner>;
+
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
       : pool_(threads), map_(map) {
@@ -92,6 +99,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.num_threads = threads;
     c.seed = seed;
     if (ippo) c = remarl::ippo_config(c);
+    if constexpr (kHappo) c.share_actor = false;  // HAPPO's per-agent actors
     levels_ = static_cast<int>(s.get_int("k"));
     learner_ = std::make_unique<Learner>(levels_, c);
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
@@ -100,6 +108,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
     epochs_ = c.num_epochs;
     minibatches_ = c.num_minibatches;
+    agents_ = c.num_agents;
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
@@ -117,8 +126,10 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     const auto& r = learner_->update();
     remarl::UpdateReport u;
     u.env_steps = ep.env_steps;
-    // Actor: every level runs epochs x minibatches gradient steps; critic: once per iteration.
-    u.gradient_evaluations = static_cast<std::int64_t>(levels_ + 1) * epochs_ * minibatches_;
+    // Actor: every level runs epochs x minibatches gradient steps (HAPPO: that many per agent, each
+    // on one agent's columns); critic: once per iteration.
+    const std::int64_t actor_steps = kHappo ? agents_ * epochs_ * minibatches_ : epochs_ * minibatches_;
+    u.gradient_evaluations = levels_ * actor_steps + static_cast<std::int64_t>(epochs_) * minibatches_;
     const remarl::PpoStats& last = r.stats.back();
     if (levels_ > 1) u.level_steps = r.step_sizes;
     u.metrics = {last.policy_loss, r.end_stats.value_loss, last.entropy, last.approx_kl, ppo.update_flops(levels_)};
@@ -173,7 +184,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   }
 
  private:
-  using Learner = remarl::Recursion<remarl::Dynamic, remarl::PpoLearner>;
+  using Learner = remarl::Recursion<remarl::Dynamic, Inner>;
 
   remarl::ThreadPool pool_;
   std::string map_;
@@ -184,6 +195,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<ObsStateSmax> env_obs_;
   std::unique_ptr<remarl::OnPolicyRunner<ObsStateSmax>> runner_obs_;
   int levels_ = 1, epochs_ = 1, minibatches_ = 1;
+  std::int64_t agents_ = 1;
 };
 
 std::vector<SettingSpec> ppo_settings() {
@@ -229,13 +241,22 @@ struct Registrar {
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
                        ppo_settings(), {}});
     reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(), {}});
+    reg.add_algorithm({"happo",
+                       "HAPPO (Kuba et al. 2022): per-agent actors updated in a random sequence, each weighted by the "
+                       "already-updated agents' ratios; K >= 2 recurses (docs/algorithms/happo.md)",
+                       1, 1, 16, ppo_settings(), {}});
     reg.add_family(SmaxEnvFactory::family());
+    using remarl::HappoLearner;
+    using remarl::PpoLearner;
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-        return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);
+        return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, false);
       });
     reg.add_factory("ippo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-      return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, true);
+      return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, true);
+    });
+    reg.add_factory("happo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      return std::make_unique<PpoSmaxSession<HappoLearner>>(r.settings, r.task, r.seed, r.threads, false);
     });
   }
 };

@@ -43,6 +43,17 @@ class ChunkedGradient {
   template <class ChunkFn>
   double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::Adam& optimizer, Scalar lr,
               double max_grad_norm) {
+    sum(pool, chunk_gradient);
+    const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
+    optimizer.step(theta, grad_, lr);
+    return norm;
+  }
+
+  /// The first half of `step`: every chunk's gradient into its zeroed buffer (in parallel on
+  /// `pool`), then `g = Σ_c g_c` in chunk order, not clipped. Returns g (writable: a caller that
+  /// steps only part of θ, as HAPPO's per-agent optimisers do, clips and steps it itself).
+  template <class ChunkFn>
+  Vector& sum(ThreadPool* pool, ChunkFn&& chunk_gradient) {
     const auto n = static_cast<Index>(chunk_grads_.size());
     parallel_for(pool, n, [&](Index begin, Index end) {
       for (Index c = begin; c < end; ++c) {
@@ -53,9 +64,7 @@ class ChunkedGradient {
     });
     grad_ = chunk_grads_[0];
     for (Index c = 1; c < n; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
-    const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
-    optimizer.step(theta, grad_, lr);
-    return norm;
+    return grad_;
   }
 
   /// The learner's epoch loop: for every epoch, every minibatch in order, one `step` with

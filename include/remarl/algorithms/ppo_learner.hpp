@@ -339,32 +339,10 @@ class BasicPpoLearner {
     factor_is_one_ = (level == 1);
     if (!factor_is_one_) stats.max_abs_log_factor = compute_log_factor(respond_to, stats.nonfinite);
     const auto lr = static_cast<Scalar>(schedule(cfg_.lr, iteration_));
-    double grad_norm_sum = 0.0;
-    actor_step_.run_epochs(
-        pool_.get(), cfg_.num_epochs, cfg_.num_minibatches,
-        [&](int ep, int mb, Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr, cfg_.max_grad_norm,
-        [&](double norm) {
-          stats.finite &= std::isfinite(norm);
-          grad_norm_sum += norm;
-          for (const ChunkStats& cs : chunk_stats_) {
-            stats.policy_loss += cs.loss;
-            stats.entropy += cs.entropy;
-            stats.approx_kl += cs.kl;
-            stats.clip_fraction += cs.clipped;
-            stats.no_grad_fraction += cs.no_grad;
-            stats.nonfinite += cs.nonfinite;
-            stats.clamped_log_ratios += cs.clamped;
-          }
-        });
-    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
-    const double live = std::max<double>(1.0, static_cast<double>(live_columns_) * cfg_.num_epochs);
-    stats.policy_loss /= live;
-    stats.entropy /= live;
-    stats.approx_kl /= live;
-    stats.clip_fraction /= live;
-    stats.no_grad_fraction /= live;
-    stats.grad_norm = grad_norm_sum / steps;
-    stats.finite &= std::isfinite(stats.policy_loss);
+    run_actor_epochs(stats, live_columns_, [&](int ep, int mb) {
+      return actor_step_.step(
+          pool_.get(), [&](Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr, cfg_.max_grad_norm);
+    });
     ++iteration_;
     return stats;
   }
@@ -545,7 +523,9 @@ class BasicPpoLearner {
   [[nodiscard]] const Matrix& advantages() const noexcept { return adv_; }
   [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
 
- private:
+ protected:
+  // The pieces below are protected, not private: HAPPO (algorithms/happo.hpp) is this learner
+  // with a sequential per-agent actor update, and reuses them as they are.
   struct FromPieces {};
   static MultiAgentActorSpec actor_spec(const PpoConfig& config) {
     return {.num_agents = config.num_agents,
@@ -584,6 +564,38 @@ class BasicPpoLearner {
     critic_.init(critic_theta_, init);
     if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
     allocate_workspaces();
+  }
+
+  /// The actor's epochs × minibatches: `step(ep, mb)` takes one optimiser step and returns its
+  /// pre-clip gradient norm; the chunks' statistics are summed into `stats` after each step and
+  /// averaged at the end over `live` columns per epoch (PpoStats' means).
+  template <class StepFn>
+  void run_actor_epochs(PpoStats& stats, Index live, StepFn&& step) {
+    double grad_norm_sum = 0.0;
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep)
+      for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+        const double norm = step(ep, mb);
+        stats.finite &= std::isfinite(norm);
+        grad_norm_sum += norm;
+        for (const ChunkStats& cs : chunk_stats_) {
+          stats.policy_loss += cs.loss;
+          stats.entropy += cs.entropy;
+          stats.approx_kl += cs.kl;
+          stats.clip_fraction += cs.clipped;
+          stats.no_grad_fraction += cs.no_grad;
+          stats.nonfinite += cs.nonfinite;
+          stats.clamped_log_ratios += cs.clamped;
+        }
+      }
+    const double steps = static_cast<double>(cfg_.num_epochs) * cfg_.num_minibatches;
+    const double total = std::max<double>(1.0, static_cast<double>(live) * cfg_.num_epochs);
+    stats.policy_loss /= total;
+    stats.entropy /= total;
+    stats.approx_kl /= total;
+    stats.clip_fraction /= total;
+    stats.no_grad_fraction /= total;
+    stats.grad_norm = grad_norm_sum / steps;
+    stats.finite &= std::isfinite(stats.policy_loss);
   }
 
   struct ChunkStats {
@@ -650,6 +662,7 @@ class BasicPpoLearner {
     mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
     mb_flags_.assign(E, Flags::Zero(mb_samples() * N_));
     critic_mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches), 0);
+    agent_mb_live_.assign(E * static_cast<std::size_t>(cfg_.num_minibatches) * static_cast<std::size_t>(N_), 0);
     logp_prev_.setZero(cols);
     logp_prev_buf_.setZero(cols);
     log_factor_buf_.setZero(cols);
@@ -711,6 +724,8 @@ class BasicPpoLearner {
     const auto uep = static_cast<std::size_t>(ep);
     for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
       Index live = 0, critic_live = 0;
+      Index* agent_live = &agent_mb_live_[mb_index(ep, mb) * static_cast<std::size_t>(N)];
+      std::fill(agent_live, agent_live + N, Index{0});
       layout_.for_each_sample(ep, mb, kPrefetchAhead, [&](const MinibatchLayout::Slot& slot) {
         const Index s = slot.sample, t = s / E, e = s % E;
         // The gather is bound by the latency of its random reads: fetch a later sample's
@@ -733,6 +748,7 @@ class BasicPpoLearner {
           active_[uep](dst) = b.active(src);
           adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
           live += b.active(src) ? 1 : 0;
+          agent_live[i] += b.active(src) ? 1 : 0;
           if (per_agent_values()) {
             write_agent_input(critic_x_[uep].col(dst), b.observations.col(src), i, N);
             ret_perm_[uep](dst) = value_norm_.target(ret_(e * N + i, t));
@@ -766,6 +782,14 @@ class BasicPpoLearner {
   /// in buffer order, then gathered into every epoch's layout. Returns max |log factor| over the
   /// finite entries and adds the number of non-finite live entries to `nonfinite`.
   double compute_log_factor(const Vector& prev, std::int64_t& nonfinite) {
+    forward_log_probs(prev);
+    return log_factor_from(logp_prev_buf_, nonfinite);
+  }
+
+  /// log π(a|o) under actor parameters `params` over the whole batch, into `logp_prev_buf_` in
+  /// buffer order (every network, or only `only_net_` when it is set: the other agents' entries
+  /// of `logp_prev_buf_` are then stale and must not be read).
+  void forward_log_probs(const Vector& params) {
     const Index chunks = cfg_.gradient_chunks, N = N_;
     const ActorNet& net = actor_.network();
     parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
@@ -776,18 +800,19 @@ class BasicPpoLearner {
         for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
           const Index col0 = layout_.chunk_column(mb, c);
           for (Index k = 0; k < nets(); ++k) {
+            if (only_net_ >= 0 && k != only_net_) continue;
             const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
             const Index off0 = col0 + (cfg_.share_actor ? 0 : k * Sc);
             const Index bs = column_block(net, n_cols);
             for (Index j0 = 0; j0 < n_cols; j0 += bs) {
               const Index nb = std::min(bs, n_cols - j0), off = off0 + j0;
-              const Matrix& y = net.forward(actor_.parameters(prev, k), x_[0].middleCols(off, nb), cache(c, k, nb < bs));
+              const Matrix& y = net.forward(actor_.parameters(params, k), x_[0].middleCols(off, nb), cache(c, k, nb < bs));
               if (discrete_) {
                 nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
                 cat.compute(y, masks_[0].middleCols(off, nb));
                 cat.log_prob(act_[0].segment(off, nb), logp_prev_.segment(off, nb));
               } else {
-                nn::Gaussian::log_prob(y, actor_.log_std(prev, k), act_cont_[0].middleCols(off, nb),
+                nn::Gaussian::log_prob(y, actor_.log_std(params, k), act_cont_[0].middleCols(off, nb),
                                        logp_prev_.segment(off, nb));
               }
             }
@@ -796,7 +821,13 @@ class BasicPpoLearner {
       }
     });
     layout_.scatter(0, logp_prev_, logp_prev_buf_);
-    ImportanceRatio::non_self_log_factor(logp_prev_buf_, batch_->log_probs, &batch_->active, N, log_factor_buf_);
+  }
+
+  /// The non-self log factor `Σ_{j≠i} log π_cur_j − log π_j` from `logp_cur` (buffer order; π the
+  /// behaviour policy), gathered into every epoch's layout. Returns max |log factor| over the
+  /// finite entries and adds the number of non-finite live entries to `nonfinite`.
+  double log_factor_from(const Vector& logp_cur, std::int64_t& nonfinite) {
+    ImportanceRatio::non_self_log_factor(logp_cur, batch_->log_probs, &batch_->active, N_, log_factor_buf_);
     double max_abs = 0.0;
     for (Index j = 0; j < log_factor_buf_.size(); ++j) {
       const double lf = log_factor_buf_(j);
@@ -830,15 +861,19 @@ class BasicPpoLearner {
     const Block blk = chunk(c);
     const Index Sc = blk.end - blk.begin, N = N_;
     const Index col0 = layout_.chunk_column(mb, c);
-    const Index live = mb_live_[mb_index(ep, mb)];
+    const Index live = only_net_ >= 0 ? agent_mb_live_[mb_index(ep, mb) * static_cast<std::size_t>(N) +
+                                                       static_cast<std::size_t>(only_net_)]
+                                      : mb_live_[mb_index(ep, mb)];
     const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
     const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
-    const bool self_weighted = cfg_.ratio_clip == RatioClip::kSelfWeighted;
-    const auto factor_clip = static_cast<float>(cfg_.factor_clip);
+    const bool self_weighted = sequential_weight_ || cfg_.ratio_clip == RatioClip::kSelfWeighted;
+    const auto factor_clip =
+        sequential_weight_ ? std::numeric_limits<float>::infinity() : static_cast<float>(cfg_.factor_clip);
     const ActorNet& net = actor_.network();
     ChunkWork& wk = work_[uc];
     ChunkStats st;
     for (Index k = 0; k < nets(); ++k) {
+      if (only_net_ >= 0 && k != only_net_) continue;
       const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
       const Index local0 = cfg_.share_actor ? 0 : k * Sc;
       const auto theta_k = actor_.parameters(theta_, k);
@@ -977,6 +1012,14 @@ class BasicPpoLearner {
   std::vector<Vector> logp_old_, log_factor_, adv_perm_, ret_perm_, vold_perm_;
   std::vector<Flags> active_, critic_active_;
   std::vector<Index> mb_live_, critic_mb_live_;
+  /// Live columns of agent i in minibatch (ep, mb), at `mb_index(ep, mb) · N + i` (HAPPO's per-agent means).
+  std::vector<Index> agent_mb_live_;
+  /// HAPPO's hooks: when >= 0, actor_chunk and forward_log_probs touch only this network (its
+  /// loss a mean over its own live columns); `sequential_weight_`: the clip acts on the self ratio
+  /// and exp(log factor) weighs the term untruncated (Kuba et al.'s M, `self_clipped_weighted_surrogate`
+  /// with δ = ∞). Both off in PPO's own update.
+  Index only_net_ = -1;
+  bool sequential_weight_ = false;
   std::vector<Flags> mb_flags_;
   Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
   // Per-chunk workspaces.

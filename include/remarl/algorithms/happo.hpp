@@ -1,0 +1,302 @@
+// remarl/algorithms/happo.hpp — HappoLearner: HAPPO's sequential per-agent PPO update (Kuba et al. 2022).
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_HAPPO_HPP
+#define REMARL_ALGORITHMS_HAPPO_HPP
+
+#include <cstdint>
+#include <numeric>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "remarl/algorithms/per_agent_adam.hpp"
+#include "remarl/algorithms/ppo_learner.hpp"
+#include "remarl/core/abi.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/flops.hpp"
+#include "remarl/nn/mlp.hpp"
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
+
+/// HAPPO (Kuba et al., "Trust Region Policy Optimisation in Multi-Agent Reinforcement Learning",
+/// ICLR 2022; the HARL algorithms): the PPO learner with a *sequential* actor update. Each
+/// iteration draws a random agent order i_1..i_N (from its own Rng stream, part of State and of
+/// the checkpoint); agent i_m takes num_epochs × num_minibatches Adam steps on
+///
+///   L_m(θ_m) = −mean_t M_t · min(ρ_t A_t, clip(ρ_t, 1−ε, 1+ε) A_t),   ρ_t = π_{θ_m}(a_m|o_m)/π_old(a_m|o_m),
+///
+/// where the weight M_t = Π_{l<m} π_new_{i_l}(a_{i_l}|o_{i_l}) / π_old_{i_l}(a_{i_l}|o_{i_l}) is
+/// the product of the already-updated agents' ratios on the stored actions (a constant: no
+/// gradient flows into it). After agent i_m's epochs, M takes on its new ratio. The critic is
+/// updated once per iteration (`end_update`, PPO's). docs/algorithms/happo.md derives it and
+/// states every choice; in brief:
+///
+/// - **Per-agent actors, per-agent optimisers.** HAPPO needs non-shared actors
+///   (`PpoConfig::share_actor = false`, checked); each agent has its own Adam and its own
+///   gradient-norm clip (max_grad_norm), as HARL's per-agent actor objects do.
+/// - **Everything else is PPO's**, reused from BasicPpoLearner: GAE on the team reward with the
+///   critic's stored values, one minibatch layout per iteration shared by every agent (and every
+///   level), per-minibatch advantage normalisation, the per-agent loss a mean over that agent's
+///   live columns, the entropy bonus, the lr schedule, the clipped value loss.
+/// - **M in log space**: log M = Σ_{l<m} (log π_new − log π_old), as ImportanceRatio's non-self
+///   factor of `logp_cur` (dead agents contribute 0), exponentiated once (clamped at ±30).
+/// - **Recursion<K, HappoLearner>** (a "ReHAPPO", our extension): at level k >= 2 the agents not
+///   yet updated in this level's sequence play their level-(k−1) policies instead of π_old, so
+///   M_t = Π_{l<m} π_new/π_old · Π_{l>m} π^(k−1)/π_old: Gauss–Seidel within a level, Jacobi
+///   across levels. At level 1 this is HAPPO exactly.
+///
+/// With one agent HAPPO is PPO: the weight is exactly 1 and every step is PpoLearner's on an
+/// unshared actor, bit for bit (tests/happo_learner_test.cpp).
+///
+/// `update()` returns PpoStats (means over the agents of each agent's statistics; nonfinite and
+/// clamped counts summed; max_abs_log_factor the largest |log M| seen), so every PPO runner and
+/// report reads it unchanged.
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
+  using Base = BasicPpoLearner<ActorNet, CriticNet>;
+
+ public:
+  using Policies = Vector;
+  /// The snapshot Recursion restores before each level: PPO's (actor, its unused joint Adam,
+  /// iteration, shuffle RNG) plus every agent's Adam and the order RNG.
+  struct State {
+    typename Base::State ppo;
+    PerAgentAdam::State agent_adam;
+    Rng::State order_rng{};
+    std::uint64_t order_seed = 0;
+  };
+  using typename Base::Actor;
+  using typename Base::Critic;
+
+  static constexpr bool kOnPolicy = true;
+  static constexpr bool kDiscreteActions = true;
+  static constexpr bool kContinuousActions = true;
+
+  /// Networks built from `config.hidden`. @throws remarl::Error when `config.share_actor` is true.
+  explicit BasicHappoLearner(const PpoConfig& cfg)
+    requires(std::constructible_from<ActorNet, std::vector<Index>> &&
+             std::constructible_from<CriticNet, std::vector<Index>>)
+      : Base(checked(cfg)), order_rng_(Rng::stream(cfg.seed, kOrderStream)) {
+    init_agents();
+  }
+  /// User-supplied networks (as BasicPpoLearner's).
+  BasicHappoLearner(const PpoConfig& cfg, ActorNet actor_net, CriticNet critic_net)
+      : Base(checked(cfg), std::move(actor_net), std::move(critic_net)),
+        order_rng_(Rng::stream(cfg.seed, kOrderStream)) {
+    init_agents();
+  }
+
+  // What HAPPO shares with PPO unchanged: data, critic, rollout policy, access.
+  using Base::act;
+  using Base::act_greedy;
+  using Base::actor;
+  using Base::actor_network;
+  using Base::actor_parameters;
+  using Base::advantages;
+  using Base::begin_update;
+  using Base::config;
+  using Base::critic;
+  using Base::critic_iteration;
+  using Base::critic_network;
+  using Base::critic_optimizer;
+  using Base::critic_parameters;
+  using Base::end_update;
+  using Base::iteration;
+  using Base::layout;
+  using Base::log_factor;
+  using Base::num_actor_networks;
+  using Base::per_agent_values;
+  using Base::permutation;
+  using Base::policies;
+  using Base::returns;
+  using Base::rollout_spec;
+  using Base::set_batch;
+  using Base::set_critic_iteration;
+  using Base::set_value_norm_stats;
+  using Base::value_norm_stats;
+  using Base::values;
+
+  // ---- Learner contract ------------------------------------------------------------------
+
+  [[nodiscard]] const State& state() const {
+    snapshot_.ppo = Base::state();
+    agent_adam_.state_into(snapshot_.agent_adam);
+    snapshot_.order_rng = order_rng_.state();
+    snapshot_.order_seed = order_rng_.seed();
+    return snapshot_;
+  }
+  void restore(const State& s) {
+    REMARL_CHECK(s.agent_adam.size() == static_cast<std::size_t>(agent_adam_.agents()),
+                 "remarl::HappoLearner::restore: the state has ", s.agent_adam.size(), " agent optimisers, expected ",
+                 agent_adam_.agents());
+    Base::restore(s.ppo);
+    agent_adam_.restore(s.agent_adam);
+    order_rng_.set_state(s.order_rng, s.order_seed);
+  }
+
+  /// Level `level` (>= 1) of HAPPO's sequential update: a fresh random order, then every agent's
+  /// epochs in turn, weighted by M (class comment). At level >= 2 the not-yet-updated agents
+  /// play `respond_to` (the level-(k−1) actors). @throws remarl::Error without data, when
+  /// `level < 1` or `respond_to` has the wrong size.
+  PpoStats update(const Policies& respond_to, int level) {
+    REMARL_CHECK(this->batch_ != nullptr, "remarl::HappoLearner::update: no data. Call set_batch(buffer) first");
+    REMARL_CHECK(level >= 1, "remarl::HappoLearner::update: level is ", level,
+                 ", expected >= 1 (1 = HAPPO, k >= 2: the not-yet-updated agents play the level-(k-1) actors)");
+    check_shape(respond_to, this->theta_.size(), 1, "remarl::HappoLearner::update", "respond_to",
+                "the actor's parameter count");
+    if (!this->prepared_) this->prepare();
+    const Index N = this->N_;
+    // The agent order: Fisher–Yates on the order stream (one draw per position).
+    std::iota(order_.begin(), order_.end(), Index{0});
+    for (Index m = N - 1; m > 0; --m)
+      std::swap(order_[static_cast<std::size_t>(m)],
+                order_[static_cast<std::size_t>(order_rng_.below(static_cast<std::uint64_t>(m + 1)))]);
+    // log π_cur per agent column (buffer order): the behaviour policy at level 1, the
+    // level-(k−1) actors at level k >= 2; agent i_m's entries become π_new after its epochs.
+    if (level == 1) {
+      logp_cur_ = this->batch_->log_probs;
+    } else {
+      this->only_net_ = -1;
+      this->forward_log_probs(respond_to);
+      logp_cur_ = this->logp_prev_buf_;
+    }
+    const auto lr = static_cast<Scalar>(this->schedule(this->cfg_.lr, this->iteration_));
+    PpoStats total;
+    this->sequential_weight_ = true;
+    for (Index pos = 0; pos < N; ++pos) {
+      const Index m = order_[static_cast<std::size_t>(pos)];
+      PpoStats st;
+      // M = 1 exactly for the first agent of level 1 (no pass); else log M from logp_cur.
+      this->factor_is_one_ = (level == 1 && pos == 0);
+      if (!this->factor_is_one_) st.max_abs_log_factor = this->log_factor_from(logp_cur_, st.nonfinite);
+      this->only_net_ = m;
+      Index live = 0;
+      for (Index ep = 0; ep < this->cfg_.num_epochs; ++ep)
+        for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb)
+          live += this->agent_mb_live_[this->mb_index(static_cast<int>(ep), mb) * static_cast<std::size_t>(N) +
+                                       static_cast<std::size_t>(m)];
+      live /= this->cfg_.num_epochs;
+      this->run_actor_epochs(st, live, [&](int ep, int mb) { return agent_step(m, ep, mb, lr); });
+      // M takes on i_m's new ratio: log π_new(a_m|o_m) into logp_cur (not needed after the last).
+      if (pos + 1 < N) {
+        this->forward_log_probs(this->theta_);
+        for (Index s = 0; s < logp_cur_.size() / N; ++s) logp_cur_(s * N + m) = this->logp_prev_buf_(s * N + m);
+      }
+      accumulate(total, st, N);
+    }
+    this->only_net_ = -1;
+    this->sequential_weight_ = false;
+    ++this->iteration_;
+    return total;
+  }
+
+  /// The agent order of the last `update` (i_1..i_N).
+  [[nodiscard]] const std::vector<Index>& last_order() const noexcept { return order_; }
+  /// Agent i's optimiser (its Adam over network i's parameters, then its log σ for continuous actions).
+  [[nodiscard]] const nn::Adam& agent_optimizer(Index i) const { return agent_adam_.optimizer(i); }
+
+  // ---- Whole state (checkpoints) ----------------------------------------------------------
+
+  /// PpoLearner::save's keys, then `agent<i>_adam_m/_v/_step` for every agent and `order_rng`.
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix) const {
+    Base::save(w, prefix);
+    agent_adam_.save(w, prefix);
+    w.put(std::string(prefix) + "order_rng", order_rng_);
+  }
+  /// Reads what `save` wrote (into a learner built with the same config).
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    PerAgentAdam::State adams;
+    agent_adam_.read(r, prefix, adams);
+    const Rng order = r.get_rng(std::string(prefix) + "order_rng");
+    Base::load(r, prefix);  // everything read and checked before anything changes below
+    agent_adam_.restore(adams);
+    order_rng_ = order;
+  }
+
+  // ---- Cost --------------------------------------------------------------------------------
+
+  /// Dense-layer FLOPs of one update with `levels` levels: PpoLearner::update_flops (each agent's
+  /// epochs over its own columns add up to PPO's actor passes; the level-(k−1) forward at k >= 2;
+  /// the critic), plus per level the forward passes that give M its new ratios, one per agent
+  /// but the last: (N − 1)/N of an actor forward over the batch.
+  [[nodiscard]] double update_flops(int levels) const {
+    const double cols = static_cast<double>(this->samples());  // one agent's columns
+    return Base::update_flops(levels) +
+           levels * static_cast<double>(this->N_ - 1) * detail::forward_flops(this->actor_.network()) * cols;
+  }
+  /// Actor optimiser steps per level (each on one agent's columns): N · epochs · minibatches.
+  [[nodiscard]] std::int64_t actor_steps_per_level() const noexcept {
+    return static_cast<std::int64_t>(this->N_) * this->cfg_.num_epochs * this->cfg_.num_minibatches;
+  }
+
+ private:
+  static constexpr std::uint64_t kOrderStream = 0x4A770;  ///< Rng stream id of the agent order
+
+  static const PpoConfig& checked(const PpoConfig& config) {
+    REMARL_CHECK(!config.share_actor, "remarl::HappoLearner: share_actor is true, expected false: HAPPO updates "
+                 "each agent's own actor in turn (Kuba et al. 2022). Set PpoConfig::share_actor = false");
+    return config;
+  }
+
+  void init_agents() {
+    const Index N = this->N_;
+    agent_adam_ = PerAgentAdam(N, this->actor_.network_parameters(), this->actor_.log_std_offset(0),
+                               this->actor_.has_log_std() ? this->cfg_.action_dim : 0,
+                               Base::adam_config(this->cfg_.lr, this->cfg_.adam_eps));
+    order_.resize(static_cast<std::size_t>(N));
+    std::iota(order_.begin(), order_.end(), Index{0});
+    logp_cur_.setZero(this->samples() * N);
+  }
+
+  /// One Adam step of agent m on minibatch (ep, mb): the chunked gradient (only network m is
+  /// touched), agent m's part clipped to max_grad_norm on its own, agent m's Adam.
+  double agent_step(Index m, int ep, int mb, Scalar lr) {
+    const Vector& g = this->actor_step_.sum(this->pool_.get(),
+                                            [&](Index c, Vector& gc) { this->actor_chunk(ep, mb, c, gc); });
+    return agent_adam_.step(m, g, this->theta_, lr, this->cfg_.max_grad_norm);
+  }
+
+  /// Adds agent stats `st` into the level's: means over the N agents, counts summed, max of the max.
+  static void accumulate(PpoStats& total, const PpoStats& st, Index N) {
+    const double w = 1.0 / static_cast<double>(N);
+    total.policy_loss += w * st.policy_loss;
+    total.entropy += w * st.entropy;
+    total.approx_kl += w * st.approx_kl;
+    total.clip_fraction += w * st.clip_fraction;
+    total.no_grad_fraction += w * st.no_grad_fraction;
+    total.grad_norm += w * st.grad_norm;
+    total.max_abs_log_factor = std::max(total.max_abs_log_factor, st.max_abs_log_factor);
+    total.nonfinite += st.nonfinite;
+    total.clamped_log_ratios += st.clamped_log_ratios;
+    total.finite = total.finite && st.finite;
+  }
+
+  PerAgentAdam agent_adam_;
+  Rng order_rng_;
+  std::vector<Index> order_;
+  Vector logp_cur_;
+  mutable State snapshot_;
+};
+
+/// HAPPO on remarl's MLPs.
+using HappoLearner = BasicHappoLearner<nn::Mlp>;
+
+}  // namespace remarl
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+#endif  // REMARL_ALGORITHMS_HAPPO_HPP

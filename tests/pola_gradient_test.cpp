@@ -1,0 +1,168 @@
+// Tests of PolaGradient: the outer gradient through the others' lookahead step against central finite
+// differences of the outer objective, written out independently here, in double on a small network.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "remarl/core/rng.hpp"
+#include "remarl/nn/categorical.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/pola_gradient.hpp"
+
+namespace pola_gradient_test {
+
+using Net = remarl::nn::BasicMlp<double>;
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using remarl::Index;
+
+constexpr Index kAgents = 3, kSamples = 7, kObs = 3, kActions = 3;
+
+remarl::PolaBatch<double> make_batch(remarl::Rng& rng) {
+  remarl::PolaBatch<double> b;
+  for (Index j = 0; j < kAgents; ++j) {
+    Mat x(kObs, kSamples);
+    for (Index t = 0; t < kSamples; ++t)
+      for (Index r = 0; r < kObs; ++r) x(r, t) = rng.uniform(-1.0, 1.0);
+    remarl::FlagMatrix m = remarl::FlagMatrix::Ones(kActions, kSamples);
+    remarl::VectorI a(kSamples);
+    Vec lo(kSamples);
+    remarl::Flags live = remarl::Flags::Ones(kSamples);
+    for (Index t = 0; t < kSamples; ++t) {
+      if ((t + j) % 3 == 0) m(0, t) = 0;  // action 0 masked in some columns
+      a(t) = static_cast<int>(1 + rng.below(2));
+      lo(t) = std::log(rng.uniform(0.2, 0.6));  // a behaviour policy other than θ^0
+    }
+    if (j == 2) live(4) = 0;  // agent 2 dead in sample 4
+    b.inputs.push_back(x);
+    b.actions.push_back(a);
+    b.masks.push_back(m);
+    b.logp_old.push_back(lo);
+    b.active.push_back(live);
+  }
+  b.advantages.resize(kSamples);
+  for (Index t = 0; t < kSamples; ++t) b.advantages(t) = rng.uniform(-1.5, 1.5);
+  return b;
+}
+
+// log π_θ(a_k|o_k) of the stored actions.
+Vec logp(const Net& net, const Vec& theta, const remarl::PolaBatch<double>& b, Index k) {
+  Net::Cache c;
+  remarl::nn::BasicCategorical<double> cat;
+  cat.compute(net.forward(theta, b.inputs[static_cast<std::size_t>(k)], c), b.masks[static_cast<std::size_t>(k)]);
+  Vec out(kSamples);
+  cat.log_prob(b.actions[static_cast<std::size_t>(k)], out);
+  return out;
+}
+
+// J(θ) = (1/S) Σ_t A_t Π_j exp(log π_j − log π_b) over live agents (eq. P1).
+double surrogate(const Net& net, const std::vector<Vec>& theta, const remarl::PolaBatch<double>& b) {
+  Vec log_r = Vec::Zero(kSamples);
+  for (Index j = 0; j < kAgents; ++j) {
+    const Vec lp = logp(net, theta[static_cast<std::size_t>(j)], b, j);
+    for (Index t = 0; t < kSamples; ++t)
+      if (b.active[static_cast<std::size_t>(j)](t)) log_r(t) += lp(t) - b.logp_old[static_cast<std::size_t>(j)](t);
+  }
+  double j = 0.0;
+  for (Index t = 0; t < kSamples; ++t) j += b.advantages(t) * std::exp(log_r(t));
+  return j / kSamples;
+}
+
+// ∇_k J at θ: (1/S) Σ_t A_t R_t ∇ log π_k (the network's own backward, checked in nn_mlp_test).
+Vec surrogate_grad(const Net& net, const std::vector<Vec>& theta, const remarl::PolaBatch<double>& b, Index k) {
+  Vec log_r = Vec::Zero(kSamples);
+  for (Index j = 0; j < kAgents; ++j) {
+    const Vec lp = logp(net, theta[static_cast<std::size_t>(j)], b, j);
+    for (Index t = 0; t < kSamples; ++t)
+      if (b.active[static_cast<std::size_t>(j)](t)) log_r(t) += lp(t) - b.logp_old[static_cast<std::size_t>(j)](t);
+  }
+  Vec w(kSamples);
+  for (Index t = 0; t < kSamples; ++t)
+    w(t) = b.active[static_cast<std::size_t>(k)](t) ? b.advantages(t) * std::exp(log_r(t)) / kSamples : 0.0;
+  Net::Cache c;
+  remarl::nn::BasicCategorical<double> cat;
+  const Mat& y = net.forward(theta[static_cast<std::size_t>(k)], b.inputs[static_cast<std::size_t>(k)], c);
+  cat.compute(y, b.masks[static_cast<std::size_t>(k)]);
+  Mat dy = Mat::Zero(y.rows(), y.cols());
+  cat.log_prob_grad(b.actions[static_cast<std::size_t>(k)], w, dy);
+  Vec g = Vec::Zero(net.num_parameters());
+  net.backward(theta[static_cast<std::size_t>(k)], c, dy, g);
+  return g;
+}
+
+// KL(π^0 ‖ π) averaged over agent i's live samples (eq. P3).
+double kl(const Net& net, const Vec& theta, const Vec& ref, const remarl::PolaBatch<double>& b, Index i) {
+  Net::Cache c;
+  remarl::nn::BasicCategorical<double> p, q;
+  p.compute(net.forward(ref, b.inputs[static_cast<std::size_t>(i)], c), b.masks[static_cast<std::size_t>(i)]);
+  q.compute(net.forward(theta, b.inputs[static_cast<std::size_t>(i)], c), b.masks[static_cast<std::size_t>(i)]);
+  double sum = 0.0;
+  Index live = 0;
+  for (Index t = 0; t < kSamples; ++t) {
+    if (!b.active[static_cast<std::size_t>(i)](t)) continue;
+    ++live;
+    for (Index a = 0; a < kActions; ++a)
+      if (p.probs()(a, t) > 0) sum += p.probs()(a, t) * (p.log_probs()(a, t) - q.log_probs()(a, t));
+  }
+  return sum / static_cast<double>(live);
+}
+
+// The outer objective O_i(θ_i) = J(θ_i, θ'_−i(θ_i)) − β KL_i, θ'_j = θ^0_j + η ∇_j J(θ_i, θ^0_−i) (eq. P2, P4).
+double outer(const Net& net, const Vec& theta_i, const std::vector<Vec>& base, const remarl::PolaBatch<double>& b,
+             Index i, double eta, double beta) {
+  std::vector<Vec> at0 = base;
+  at0[static_cast<std::size_t>(i)] = theta_i;
+  std::vector<Vec> look = at0;
+  for (Index j = 0; j < kAgents; ++j)
+    if (j != i) look[static_cast<std::size_t>(j)] += eta * surrogate_grad(net, at0, b, j);
+  return surrogate(net, look, b) - beta * kl(net, theta_i, base[static_cast<std::size_t>(i)], b, i);
+}
+
+}  // namespace pola_gradient_test
+
+using namespace pola_gradient_test;
+
+TEST_CASE("POLA's outer gradient through the lookahead step matches finite differences in double",
+          "[unit][objectives]") {
+  remarl::Rng rng(17);
+  const Net net({kObs, 5, kActions}, remarl::nn::Activation::kTanh);
+  const remarl::PolaBatch<double> b = make_batch(rng);
+  std::vector<Vec> base;
+  for (Index j = 0; j < kAgents; ++j) {
+    Vec th(net.num_parameters());
+    net.init_uniform(th, rng, 1.5);
+    base.push_back(th);
+  }
+  remarl::PolaGradient<Net> pola(net);
+  for (const Index i : {Index{0}, Index{2}}) {
+    for (const double eta : {0.0, 0.8}) {
+      // θ_i away from its reference, so the KL term and its gradient are not zero.
+      Vec theta_i = base[static_cast<std::size_t>(i)];
+      for (Index p = 0; p < theta_i.size(); ++p) theta_i(p) += rng.uniform(-0.3, 0.3);
+      const remarl::PolaSettings s{.lr_in = eta, .beta_out = 0.7, .jvp_step = 1e-5};
+      Vec grad;
+      const remarl::PolaGradientStats st = pola.loss_gradient(i, theta_i, base, b, s, grad);
+      CHECK(st.objective == Approx(outer(net, theta_i, base, b, i, eta, 0.7)).epsilon(1e-10));
+      if (eta > 0) CHECK(st.shaping_norm > 1e-3);  // the lookahead term is there, and tested below
+      const double h = 1e-6;
+      Vec fd(theta_i.size());
+      for (Index p = 0; p < theta_i.size(); ++p) {
+        Vec up = theta_i, dn = theta_i;
+        up(p) += h;
+        dn(p) -= h;
+        // The loss is −O_i.
+        fd(p) = -(outer(net, up, base, b, i, eta, 0.7) - outer(net, dn, base, b, i, eta, 0.7)) / (2 * h);
+      }
+      INFO("agent " << i << ", eta " << eta);
+      CHECK((grad - fd).norm() <= 1e-6 * std::max(1.0, fd.norm()));
+    }
+  }
+}
+
+TEST_CASE("PolaSettings validates its fields", "[unit][objectives]") {
+  CHECK_THROWS_WITH((remarl::PolaSettings{.lr_in = -1}.validate()), Catch::Contains("lr_in"));
+  CHECK_THROWS_WITH((remarl::PolaSettings{.beta_out = NAN}.validate()), Catch::Contains("beta_out"));
+  CHECK_THROWS_WITH((remarl::PolaSettings{.jvp_step = 0}.validate()), Catch::Contains("jvp_step"));
+}
