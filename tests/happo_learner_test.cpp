@@ -11,6 +11,7 @@
 #include "coordination_game.hpp"
 #include "coordination_ppo.hpp"
 #include "remarl/algorithms/happo.hpp"
+#include "remarl/algorithms/pola.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/nn/categorical.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -177,4 +178,51 @@ TEST_CASE("HappoLearner refuses a shared actor, naming the fix", "[unit][algo]")
   PpoConfig cfg = config(2);
   cfg.share_actor = true;
   CHECK_THROWS_WITH(HappoLearner(cfg), Catch::Contains("share_actor") && Catch::Contains("false"));
+}
+
+// ---- PolaLearner (the same per-agent pipeline; its gradient is checked in pola_gradient_test) ----
+
+TEST_CASE("PolaLearner: Recursion<K, PolaLearner> runs, moves every agent from one start, and checkpoints whole",
+          "[unit][algo][recursion]") {
+  static_assert(remarl::Learner<remarl::PolaLearner> && remarl::SavableLearner<remarl::PolaLearner>);
+  const PpoConfig cfg = config(2);
+  const remarl::PolaSettings pola{.lr_in = 0.5, .beta_out = 1.0};
+  remarl::Recursion<2, remarl::PolaLearner> a(cfg, pola);
+  remarl::RolloutBuffer buf(a.learner().rollout_spec());
+  collect(a.learner(), buf, 2, 5, /*dead=*/1);
+  a.learner().set_batch(buf);
+  const Vector theta0 = a.learner().actor_parameters();
+  const auto& r = a.update();
+  REQUIRE(r.levels == 2);
+  for (const auto& st : r.stats) {
+    CHECK(st.finite);
+    CHECK(st.lookahead_norm > 0.0);
+    CHECK(st.approx_kl >= 0.0);
+  }
+  const Index P = (theta0.size()) / 2;
+  CHECK(!same_bits(theta0.head(P), a.learner().actor_parameters().head(P)));
+  CHECK(!same_bits(theta0.tail(P), a.learner().actor_parameters().tail(P)));
+  for (Index i = 0; i < 2; ++i)
+    CHECK(a.learner().agent_optimizer(i).state().step == cfg.num_epochs * cfg.num_minibatches);
+  CHECK(a.learner().gradient_evaluations_per_level() == cfg.num_epochs * cfg.num_minibatches * 3);
+  remarl::CheckpointWriter w;
+  remarl::save_learner(w, "pola/", a);
+  const remarl::CheckpointReader rd(w.bytes(), "memory");
+  remarl::Recursion<2, remarl::PolaLearner> b(config(2), pola);
+  remarl::load_learner(rd, "pola/", b);
+  collect(a.learner(), buf, 2, 9);
+  for (auto* m : {&a, &b}) {
+    m->learner().set_batch(buf);
+    m->update();
+  }
+  CHECK(same_bits(a.learner().actor_parameters(), b.learner().actor_parameters()));
+  CHECK(same_bits(a.learner().critic_parameters(), b.learner().critic_parameters()));
+}
+
+TEST_CASE("PolaLearner refuses shared actors, continuous actions and per-agent critics", "[unit][algo]") {
+  PpoConfig shared = config(2);
+  shared.share_actor = true;
+  CHECK_THROWS_WITH(remarl::PolaLearner(shared), Catch::Contains("share_actor"));
+  CHECK_THROWS_WITH(remarl::PolaLearner(remarl::ippo_config(config(2))), Catch::Contains("critic_input"));
+  CHECK_THROWS_WITH(remarl::PolaLearner(config(2), remarl::PolaSettings{.jvp_step = -1}), Catch::Contains("jvp_step"));
 }

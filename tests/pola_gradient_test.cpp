@@ -145,7 +145,7 @@ TEST_CASE("POLA's outer gradient through the lookahead step matches finite diffe
       Vec grad;
       const remarl::PolaGradientStats st = pola.loss_gradient(i, theta_i, base, b, s, grad);
       CHECK(st.objective == Approx(outer(net, theta_i, base, b, i, eta, 0.7)).epsilon(1e-10));
-      if (eta > 0) CHECK(st.shaping_norm > 1e-3);  // the lookahead term is there, and tested below
+      if (eta > 0) CHECK(st.lookahead_norm > 1e-3);  // the others do move, so the shaping term is tested
       const double h = 1e-6;
       Vec fd(theta_i.size());
       for (Index p = 0; p < theta_i.size(); ++p) {

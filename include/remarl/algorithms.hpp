@@ -12,6 +12,7 @@
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"
+#include "remarl/algorithms/pola.hpp"
 #include "remarl/algorithms/per_agent_adam.hpp"
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/algorithms/ppo_learner.hpp"

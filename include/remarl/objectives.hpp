@@ -6,6 +6,7 @@
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/gae.hpp"
 #include "remarl/objectives/importance_ratio.hpp"
+#include "remarl/objectives/pola_gradient.hpp"
 #include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
 #include "remarl/objectives/qmix_mixer.hpp"

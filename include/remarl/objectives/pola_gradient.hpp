@@ -56,7 +56,7 @@ struct PolaGradientStats {
   double surrogate = 0.0;        ///< J(θ_i, θ'_−i), the team surrogate at the looked-ahead others (eq. P1)
   double kl = 0.0;               ///< KL_i(π^0_i ‖ π_i), mean over agent i's live samples (eq. P3)
   double lookahead_norm = 0.0;   ///< ‖θ'_−i − θ^0_−i‖ = η_in ‖g_−i‖ (eq. P2)
-  double shaping_norm = 0.0;     ///< ‖η_in H_{i,−i} v‖, the part of ∇O_i that anticipates the others (eq. P6)
+  double entropy = 0.0;          ///< mean entropy of π_i over agent i's live samples
   double max_abs_log_ratio = 0.0;  ///< the largest |log R| met (clamped at ±30)
 };
 
@@ -75,8 +75,9 @@ struct PolaGradientStats {
 /// The cross Hessian H_{i,−i} of J factorises into that score-function pass and the
 /// Jacobian-vector products u_t, taken by a central difference of two forward passes per other
 /// agent (`PolaSettings::jvp_step`). Cost per call, in passes over one agent's S columns:
-/// 2N − 1 backward passes (the others at θ^0 for g, at θ' for v; agent i at the end) and 4N − 1
-/// forward passes (agent i at θ_i and θ^0_i; the others at θ^0, θ' and θ^0 ± εv).
+/// 2N − 1 forward + backward passes (the others at θ^0 for g and at θ' for v; agent i at the
+/// end) and 4N − 2 forward passes alone (agent i at θ_i and at its reference θ^0_i; the others
+/// at θ^0, at θ' and at θ^0 ± εv). In gradient evaluations of one agent: 2N − 1.
 template <class Net>
 class PolaGradient {
  public:
@@ -151,19 +152,12 @@ class PolaGradient {
       for (Index t = 0; t < S; ++t)
         if (b.active[uz(j)](t)) u_(t) += (lp_plus_(t) - lp_minus_(t)) / (T(2) * eps);
     }
-    // Agent i's weights: ∂O/∂log π_i,t = A_t (R'_t + η_in R^0_t u_t)/S (eq. P9); the shaping part alone
-    // is accumulated separately for its norm.
+    // Agent i's weights, as a loss: −∂O/∂log π_i,t = −A_t (R'_t + η_in R^0_t u_t)/S (eq. P9).
     const T eta = static_cast<T>(s.lr_in);
-    for (Index t = 0; t < S; ++t) {
-      const bool live = b.active[uz(i)](t);
-      w_(t) = live ? -b.advantages(t) * (r1_(t) + eta * r0_(t) * u_(t)) * inv_s : T(0);
-      w2_(t) = live ? -b.advantages(t) * eta * r0_(t) * u_(t) * inv_s : T(0);
-    }
-    g_.setZero(P);
-    score_backward(i, theta_i, b, w2_, g_);
-    st.shaping_norm = std::sqrt(g_.template cast<double>().squaredNorm());
+    for (Index t = 0; t < S; ++t)
+      w_(t) = b.active[uz(i)](t) ? -b.advantages(t) * (r1_(t) + eta * r0_(t) * u_(t)) * inv_s : T(0);
     // KL_i(π^0_i ‖ π_i) and its gradient (π_i − π^0_i per live column, eq. P3), with the score term.
-    st.kl = kl_and_backward(i, theta_i, base[uz(i)], b, w_, static_cast<T>(s.beta_out), grad);
+    st.kl = kl_and_backward(i, theta_i, base[uz(i)], b, w_, static_cast<T>(s.beta_out), grad, st.entropy);
     st.objective = st.surrogate - s.beta_out * st.kl;
     return st;
   }
@@ -182,7 +176,6 @@ class PolaGradient {
     r0_.resize(S);
     r1_.resize(S);
     w_.resize(S);
-    w2_.resize(S);
     lp_plus_.resize(S);
     lp_minus_.resize(S);
   }
@@ -212,7 +205,7 @@ class PolaGradient {
   }
   /// KL_i = mean over live t of Σ_a π^0(a) (log π^0(a) − log π(a)); grad += ∇(score weights w) + β ∇KL_i.
   double kl_and_backward(Index i, const Vec& theta, const Vec& ref, const PolaBatch<T>& b, const Vec& w, T beta,
-                         Vec& grad) {
+                         Vec& grad, double& entropy) {
     const Mat& y0 = net_.forward(ref, b.inputs[uz(i)], cache_);
     cat_.compute(y0, b.masks[uz(i)]);
     p0_ = cat_.probs();
@@ -222,10 +215,13 @@ class PolaGradient {
     Index live = 0;
     for (Index t = 0; t < b.samples(); ++t) live += b.active[uz(i)](t) ? 1 : 0;
     const T inv_live = live > 0 ? T(1) / static_cast<T>(live) : T(0);
-    double kl = 0.0;
+    double kl = 0.0, ent = 0.0;
+    h_.resize(b.samples());
+    cat_.entropy(h_);
     dy_.setZero(y.rows(), y.cols());
     for (Index t = 0; t < b.samples(); ++t) {
       if (!b.active[uz(i)](t)) continue;
+      ent += static_cast<double>(h_(t));
       for (Index a = 0; a < y.rows(); ++a) {
         const T p0 = p0_(a, t);
         if (p0 > T(0)) kl += static_cast<double>(p0) * (static_cast<double>(logp0_(a, t)) - cat_.log_probs()(a, t));
@@ -238,6 +234,7 @@ class PolaGradient {
       if (!b.active[uz(i)](t)) wk_(t) = T(0);
     cat_.log_prob_grad(b.actions[uz(i)], wk_, dy_);
     net_.backward(theta, cache_, dy_, grad);
+    entropy = ent * static_cast<double>(inv_live);
     return kl * static_cast<double>(inv_live);
   }
 
@@ -245,7 +242,7 @@ class PolaGradient {
   typename Net::Cache cache_;
   nn::BasicCategorical<T> cat_;
   std::vector<Vec> lr0_, lr1_, lookahead_;
-  Vec lr_self_, r0_, r1_, w_, w2_, wk_, u_, g_, probe_, lp_plus_, lp_minus_;
+  Vec lr_self_, r0_, r1_, w_, wk_, u_, g_, probe_, lp_plus_, lp_minus_, h_;
   Mat dy_, p0_, logp0_;
 };
 

@@ -1,0 +1,301 @@
+// remarl/algorithms/pola.hpp — PolaLearner: outer POLA-PG with advantage estimation for cooperative teams.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_POLA_HPP
+#define REMARL_ALGORITHMS_POLA_HPP
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "remarl/algorithms/per_agent_adam.hpp"
+#include "remarl/algorithms/ppo_learner.hpp"
+#include "remarl/core/abi.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/flops.hpp"
+#include "remarl/nn/mlp.hpp"
+#include "remarl/objectives/pola_gradient.hpp"
+#include "remarl/objectives/ppo_loss.hpp"
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
+
+/// POLA-PG (Zhao et al., "Proximal Learning With Opponent-Learning Awareness", NeurIPS 2022; the
+/// paper's §5.1 baseline "Outer POLA with advantage estimation"), for a cooperative team on the
+/// PPO learner's data pipeline. Every agent i, from the same pre-update parameters θ^0, takes
+/// num_epochs × num_minibatches Adam steps (lr = PpoConfig::lr, annealed) on the loss −O_i of
+/// PolaGradient (objectives/pola_gradient.hpp, docs/algorithms/pola.md eq. P1–P9): the team
+/// surrogate at the others' one-step lookahead θ'_−i(θ_i), minus β_out KL(π^0_i ‖ π_i). The agents
+/// update simultaneously (agent i's lookahead starts from the others' θ^0, not from their new
+/// parameters). The critic is PPO's (centralised V(s), GAE, clipped value loss, once per iteration).
+///
+/// Reused from BasicPpoLearner: GAE on the team reward, the minibatch permutations, the critic,
+/// the rollout policy, checkpoints (plus every agent's Adam: PerAgentAdam). Needs per-agent
+/// actors (`share_actor = false`), categorical actions and the centralised critic (one team
+/// advantage per sample); each is checked. Advantages are normalised per minibatch over its samples.
+///
+/// **Recursion<K, PolaLearner>** is expressible (Learner contract): at level k >= 2 the lookahead
+/// starts from the others' level-(k−1) policies instead of θ^0 (agent i's KL reference stays its
+/// own θ^0_i). The paper runs POLA at K = 1 only (a baseline).
+///
+/// `update()` returns PolaStats: PpoStats' fields where they apply (policy_loss = −O_i, entropy,
+/// approx_kl = KL(π^0_i ‖ π_i), grad_norm, max_abs_log_factor = max |log R|; the clip fractions
+/// are 0: POLA has no clip), means over agents and steps, plus the lookahead's size.
+struct PolaStats : PpoStats {
+  double surrogate = 0.0;       ///< J(θ_i, θ'_−i), mean over agents and steps
+  double lookahead_norm = 0.0;  ///< ‖θ'_−i − θ^0_−i‖, mean over agents and steps
+};
+
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
+  using Base = BasicPpoLearner<ActorNet, CriticNet>;
+
+ public:
+  using Policies = Vector;
+  /// PPO's snapshot plus every agent's Adam.
+  struct State {
+    typename Base::State ppo;
+    PerAgentAdam::State agent_adam;
+  };
+  using typename Base::Actor;
+  using typename Base::Critic;
+
+  static constexpr bool kOnPolicy = true;
+  static constexpr bool kDiscreteActions = true;
+  static constexpr bool kContinuousActions = false;
+
+  /// @throws remarl::Error when the config has a shared actor, continuous actions or per-agent critics.
+  explicit BasicPolaLearner(const PpoConfig& cfg, const PolaSettings& pola = {})
+    requires(std::constructible_from<ActorNet, std::vector<Index>> &&
+             std::constructible_from<CriticNet, std::vector<Index>>)
+      : Base(checked(cfg, pola)), pola_(pola), gradient_(this->actor_.network()) {
+    init_agents();
+  }
+  BasicPolaLearner(const PpoConfig& cfg, const PolaSettings& pola, ActorNet actor_net, CriticNet critic_net)
+      : Base(checked(cfg, pola), std::move(actor_net), std::move(critic_net)),
+        pola_(pola),
+        gradient_(this->actor_.network()) {
+    init_agents();
+  }
+  // The gradient object refers to this learner's actor network: not movable.
+  BasicPolaLearner(BasicPolaLearner&&) = delete;
+
+  using Base::act;
+  using Base::act_greedy;
+  using Base::actor;
+  using Base::actor_network;
+  using Base::actor_parameters;
+  using Base::advantages;
+  using Base::config;
+  using Base::critic;
+  using Base::critic_iteration;
+  using Base::critic_network;
+  using Base::critic_parameters;
+  using Base::end_update;
+  using Base::iteration;
+  using Base::per_agent_values;
+  using Base::permutation;
+  using Base::policies;
+  using Base::returns;
+  using Base::rollout_spec;
+  using Base::set_critic_iteration;
+  using Base::set_value_norm_stats;
+  using Base::value_norm_stats;
+  using Base::values;
+
+  [[nodiscard]] const PolaSettings& settings() const noexcept { return pola_; }
+
+  void set_batch(const RolloutBuffer& buffer) {
+    Base::set_batch(buffer);
+    batches_ready_ = false;
+  }
+  /// PPO's preparation (GAE, permutations), then the minibatches in PolaGradient's per-agent form.
+  PpoBatchStats begin_update() {
+    PpoBatchStats s = Base::begin_update();
+    build_batches();
+    return s;
+  }
+
+  [[nodiscard]] const State& state() const {
+    snapshot_.ppo = Base::state();
+    agent_adam_.state_into(snapshot_.agent_adam);
+    return snapshot_;
+  }
+  void restore(const State& s) {
+    Base::restore(s.ppo);
+    agent_adam_.restore(s.agent_adam);
+  }
+
+  /// Level `level` (>= 1): every agent's outer steps from θ^0 (class comment).
+  PolaStats update(const Policies& respond_to, int level) {
+    REMARL_CHECK(this->batch_ != nullptr, "remarl::PolaLearner::update: no data. Call set_batch(buffer) first");
+    REMARL_CHECK(level >= 1, "remarl::PolaLearner::update: level is ", level, ", expected >= 1");
+    check_shape(respond_to, this->theta_.size(), 1, "remarl::PolaLearner::update", "respond_to",
+                "the actor's parameter count");
+    if (!this->prepared_) this->prepare();
+    if (!batches_ready_) build_batches();
+    const Index N = this->N_;
+    const Vector& others = level == 1 ? this->theta_ : respond_to;
+    for (Index j = 0; j < N; ++j) {
+      start_[uz(j)] = this->actor_.parameters(this->theta_, j);
+      others_[uz(j)] = this->actor_.parameters(others, j);
+    }
+    const auto lr = static_cast<Scalar>(this->schedule(this->cfg_.lr, this->iteration_));
+    PolaStats stats;
+    double steps = 0.0;
+    for (Index i = 0; i < N; ++i) {
+      base_ = others_;
+      base_[uz(i)] = start_[uz(i)];  // agent i's KL reference: its own pre-update policy
+      theta_i_ = start_[uz(i)];
+      for (int ep = 0; ep < this->cfg_.num_epochs; ++ep)
+        for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb) {
+          const PolaGradientStats g =
+              gradient_.loss_gradient(i, theta_i_, base_, batches_[this->mb_index(ep, mb)], pola_, grad_i_);
+          const double norm = agent_adam_.step_part(i, grad_i_, this->theta_, lr, this->cfg_.max_grad_norm);
+          theta_i_ = this->actor_.parameters(this->theta_, i);
+          stats.finite = stats.finite && std::isfinite(norm) && std::isfinite(g.objective);
+          stats.policy_loss -= g.objective;
+          stats.entropy += g.entropy;
+          stats.approx_kl += g.kl;
+          stats.grad_norm += norm;
+          stats.surrogate += g.surrogate;
+          stats.lookahead_norm += g.lookahead_norm;
+          stats.max_abs_log_factor = std::max(stats.max_abs_log_factor, g.max_abs_log_ratio);
+          if (g.max_abs_log_ratio > ImportanceRatio::kMaxLogRatio) ++stats.clamped_log_ratios;
+          steps += 1.0;
+        }
+    }
+    for (double* f : {&stats.policy_loss, &stats.entropy, &stats.approx_kl, &stats.grad_norm, &stats.surrogate,
+                      &stats.lookahead_norm})
+      *f /= std::max(1.0, steps);
+    ++this->iteration_;
+    return stats;
+  }
+
+  /// Agent i's optimiser.
+  [[nodiscard]] const nn::Adam& agent_optimizer(Index i) const { return agent_adam_.optimizer(i); }
+
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix) const {
+    Base::save(w, prefix);
+    agent_adam_.save(w, prefix);
+  }
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    PerAgentAdam::State adams;
+    agent_adam_.read(r, prefix, adams);
+    Base::load(r, prefix);
+    agent_adam_.restore(adams);
+  }
+
+  // ---- Cost --------------------------------------------------------------------------------
+
+  /// Actor gradient evaluations per level, in passes over the whole batch's agent columns (PPO's
+  /// unit: one minibatch step of all N agents): every agent's e·mb steps each make 2N − 1
+  /// forward + backward passes over one agent's minibatch columns (PolaGradient), so
+  /// e·mb·(2N − 1) per level. The lookahead's backward passes are in it; the forward-only
+  /// passes (the JVP's two probes, the ratios) are in update_flops.
+  [[nodiscard]] std::int64_t gradient_evaluations_per_level() const noexcept {
+    return static_cast<std::int64_t>(this->cfg_.num_epochs) * this->cfg_.num_minibatches * (2 * this->N_ - 1);
+  }
+  /// Dense-layer FLOPs of one update with `levels` levels: per level, for each agent and each of
+  /// its e·mb steps, (2N − 1) forward + backward and (4N − 2) forward passes over one agent's
+  /// minibatch columns; plus the critic's passes (as PpoLearner::update_flops counts them).
+  [[nodiscard]] double update_flops(int levels) const {
+    const auto& net = this->actor_.network();
+    const double N = static_cast<double>(this->N_), cols = static_cast<double>(this->samples());
+    const double per_epoch = N * cols * ((2 * N - 1) * detail::forward_backward_flops(net) +
+                                         (4 * N - 2) * detail::forward_flops(net));
+    const double critic_flops = Base::update_flops(1) - this->cfg_.num_epochs * detail::forward_backward_flops(net) *
+                                                      static_cast<double>(this->samples() * this->N_);
+    return levels * this->cfg_.num_epochs * per_epoch + critic_flops;
+  }
+
+ private:
+  static std::size_t uz(Index k) noexcept { return static_cast<std::size_t>(k); }
+  static const PpoConfig& checked(const PpoConfig& c, const PolaSettings& pola) {
+    pola.validate();
+    REMARL_CHECK(!c.share_actor, "remarl::PolaLearner: share_actor is true, expected false: POLA shapes each "
+                 "agent's own actor against the others' lookahead. Set PpoConfig::share_actor = false");
+    REMARL_CHECK(c.n_actions > 0, "remarl::PolaLearner: continuous actions (action_dim ", c.action_dim,
+                 ") are not supported, expected n_actions > 0 (categorical policies)");
+    REMARL_CHECK(c.critic_input == CriticInput::kState, "remarl::PolaLearner: per-agent critics (IPPO's V(o_i)) "
+                 "give one advantage per agent, expected the centralised V(s) (critic_input = kState): the team "
+                 "surrogate weighs each joint sample by one advantage");
+    return c;
+  }
+  void init_agents() {
+    const Index N = this->N_;
+    agent_adam_ = PerAgentAdam(N, this->actor_.network_parameters(), this->actor_.log_std_offset(0), 0,
+                               Base::adam_config(this->cfg_.lr, this->cfg_.adam_eps));
+    start_.assign(uz(N), Vector());
+    others_.assign(uz(N), Vector());
+    batches_.resize(static_cast<std::size_t>(this->cfg_.num_epochs) * static_cast<std::size_t>(this->cfg_.num_minibatches));
+  }
+
+  /// Minibatch (ep, mb) of every agent: samples permutation(ep)[mb·M, (mb+1)·M), s = t·E + e.
+  void build_batches() {
+    const RolloutBuffer& b = *this->batch_;
+    const Index N = this->N_, E = this->cfg_.num_envs, M = this->mb_samples();
+    for (int ep = 0; ep < this->cfg_.num_epochs; ++ep) {
+      const std::vector<Index>& perm = this->layout_.permutation(ep);
+      for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb) {
+        PolaBatch<Scalar>& pb = batches_[this->mb_index(ep, mb)];
+        pb.inputs.resize(uz(N));
+        pb.actions.resize(uz(N));
+        pb.masks.resize(uz(N));
+        pb.logp_old.resize(uz(N));
+        pb.active.resize(uz(N));
+        pb.advantages.resize(M);
+        for (Index j = 0; j < N; ++j) {
+          pb.inputs[uz(j)].resize(this->actor_.input_dim(), M);
+          pb.actions[uz(j)].resize(M);
+          pb.masks[uz(j)].resize(this->cfg_.n_actions, M);
+          pb.logp_old[uz(j)].resize(M);
+          pb.active[uz(j)].resize(M);
+        }
+        for (Index q = 0; q < M; ++q) {
+          const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
+          pb.advantages(q) = this->adv_(e, t);
+          for (Index j = 0; j < N; ++j) {
+            const Index col = s * N + j;
+            this->actor_.write_input(pb.inputs[uz(j)].col(q), b.observations.col(col), j);
+            pb.actions[uz(j)](q) = b.actions(col);
+            pb.masks[uz(j)].col(q) = b.action_masks.col(col);
+            pb.logp_old[uz(j)](q) = b.log_probs(col);
+            pb.active[uz(j)](q) = b.active(col);
+          }
+        }
+        normalize_advantages(pb.advantages);
+      }
+    }
+    batches_ready_ = true;
+  }
+
+  PolaSettings pola_;
+  PolaGradient<ActorNet> gradient_;
+  PerAgentAdam agent_adam_;
+  std::vector<PolaBatch<Scalar>> batches_;
+  bool batches_ready_ = false;
+  std::vector<Vector> start_, others_, base_;
+  Vector theta_i_, grad_i_;
+  mutable State snapshot_;
+};
+
+/// POLA on remarl's MLPs.
+using PolaLearner = BasicPolaLearner<nn::Mlp>;
+
+}  // namespace remarl
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+#endif  // REMARL_ALGORITHMS_POLA_HPP
