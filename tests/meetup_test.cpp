@@ -167,3 +167,49 @@ TEST_CASE("Momentum: every level restarts from the pre-step velocity", "[unit][e
   CHECK(re.policies().isApprox(prev, 1e-14));
   CHECK(re.learner().state().steps == 6);  // one step per update, not per level
 }
+
+TEST_CASE("Sequential (Gauss-Seidel) Meet-up step: agent 2 responds to agent 1's new angle", "[unit][env][meetup]") {
+  const MeetUp game;
+  MeetUpLearner l(game, Vector2(0.2, -1.0), {.lr1 = 0.3, .lr2 = 0.7, .sequential = true});
+  const Vector2 others(5.0, 2.5);  // agent 1 responds to theta_2 = 2.5; agent 2 to agent 1's new angle
+  const auto stats = l.update(others);
+  const double g1 = game.gradient(0, 0.2, 2.5);
+  const double t1 = 0.2 + 0.3 * g1;
+  const double g2 = game.gradient(1, -1.0, t1);
+  CHECK(stats.gradient(0) == g1);
+  CHECK(stats.gradient(1) == g2);
+  CHECK(l.policies()(0) == Approx(t1));
+  CHECK(l.policies()(1) == Approx(-1.0 + 0.7 * g2));
+}
+
+TEST_CASE("Simultaneous, sequential and recursive Meet-up updates: recursion reaches the fixed point the others miss",
+          "[unit][env][meetup][recursion]") {
+  // One update from the same start under the three schemes: simultaneous (Jacobi, k = 1),
+  // sequential (Gauss-Seidel), recursion iterated to GSPPM (eq. 16, its fixed point
+  // theta_i* = theta_i + eta grad_i J_i(theta_i, theta_-i*)). Only GSPPM satisfies the fixed-point
+  // equation; Gauss-Seidel satisfies it for agent 2 alone (it saw agent 1's new angle).
+  const MeetUp game;
+  const Vector2 start(0.4, 2.0);
+  const MeetUpLearnerConfig sim{.lr1 = 0.3, .lr2 = 0.3};
+  MeetUpLearnerConfig seq = sim;
+  seq.sequential = true;
+  remarl::envs::MeetUpGa jacobi(game, start, sim);
+  remarl::Recursion<1, MeetUpLearner> gauss_seidel(game, start, seq);
+  MeetUpLearner fixed_point(game, start, sim);
+  jacobi.update();
+  gauss_seidel.update();
+  const remarl::GsppmResult r = remarl::gsppm(fixed_point, 1e-13, 200);
+  REQUIRE(r.converged);
+  const auto residual = [&](const Vector2& th, int i) {
+    return std::abs(th(i) - (start(i) + 0.3 * game.gradient(i, start(i), th(1 - i))));
+  };
+  const Vector2 j = jacobi.policies(), gs = gauss_seidel.policies(), fp = fixed_point.policies();
+  CHECK(residual(fp, 0) < 1e-12);
+  CHECK(residual(fp, 1) < 1e-12);
+  CHECK(residual(gs, 1) < 1e-12);
+  CHECK(residual(gs, 0) > 1e-4);
+  CHECK(residual(j, 0) > 1e-4);
+  CHECK(residual(j, 1) > 1e-4);
+  // Gauss-Seidel's first agent moves exactly as Jacobi's (both responded to the old theta_2).
+  CHECK(gs(0) == j(0));
+}

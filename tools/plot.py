@@ -81,6 +81,30 @@ def plot_meetup(args):
     fig.savefig(out1, dpi=120)
     plt.close(fig)
 
+    # Beside Figure 7: the three update schemes (docs/recursion.md#schemes), distance to the
+    # equilibrium per step, when `meetup` wrote schemes.csv.
+    schemes_csv = os.path.join(d, "schemes.csv")
+    if os.path.exists(schemes_csv):
+        rows = read_csv(schemes_csv)
+        names = []
+        for r in rows:
+            if r["scheme"] not in names:
+                names.append(r["scheme"])
+        labels = {"simultaneous": "simultaneous (Jacobi, k = 1)", "sequential": "sequential (Gauss-Seidel, HAPPO)",
+                  "recursive_k2": "recursive, k = 2", "gsppm": "recursive to the fixed point (GSPPM)"}
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for name in names:
+            rs = [r for r in rows if r["scheme"] == name]
+            ax.semilogy([int(r["step"]) for r in rs], [max(float(r["ne_distance"]), 1e-17) for r in rs], "-o", ms=3,
+                        label=labels.get(name, name))
+        ax.set_xlabel("update step")
+        ax.set_ylabel("distance to the Nash equilibrium (rad)")
+        ax.set_title("Meet-up: simultaneous, sequential and recursive updates (%s)" % title, fontsize=10)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(os.path.join(d, "fig7_schemes.png"), dpi=120)
+        plt.close(fig)
+
     # Figure 6: distance to the equilibrium per level within ONE update step.
     cases = []
     for r in levels:

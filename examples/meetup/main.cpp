@@ -25,6 +25,7 @@ struct Options {
   int steps = 20;
   double lr = 1.0;
   double momentum = 0.0;
+  bool sequential = false;
   double theta1 = -1.0;
   double theta2 = 0.5;
   bool csv = false;
@@ -42,7 +43,9 @@ struct Row {
   double j1, j2, ne;
 };
 
-MeetUpLearnerConfig config_of(const Options& o) { return {.lr1 = o.lr, .lr2 = o.lr, .momentum = o.momentum}; }
+MeetUpLearnerConfig config_of(const Options& o) {
+  return {.lr1 = o.lr, .lr2 = o.lr, .momentum = o.momentum, .sequential = o.sequential};
+}
 
 // T steps of k-level recursive gradient ascent from the start; T + 1 rows (row 0 is the start).
 std::vector<Row> trajectory(const MeetUp& game, const Options& o, int k) {
@@ -135,6 +138,34 @@ std::vector<std::vector<Row>> write_outputs(const MeetUp& game, const Options& o
       const Vector2 th(lo1 + (hi1 - lo1) * a / (kN - 1), lo2 + (hi2 - lo2) * b / (kN - 1));
       grid << th(0) << ',' << th(1) << ',' << game.team_objective(th) << '\n';
     }
+  // The three update schemes from the same start (docs/recursion.md#schemes): simultaneous
+  // (Jacobi, k = 1), sequential (Gauss-Seidel, HAPPO's), recursive k = 2, and recursion iterated
+  // to its fixed point each step (GSPPM, eq. 16; tolerance 1e-12, at most 200 levels).
+  std::ofstream schemes(dir / "schemes.csv");
+  schemes.precision(17);
+  schemes << "scheme,step,theta1,theta2,ne_distance\n";
+  const auto emit = [&](const char* name, auto&& step_fn, auto& learner) {
+    for (int t = 0; t <= o.steps; ++t) {
+      if (t > 0) step_fn();
+      const Vector2& th = learner.policies();
+      schemes << name << ',' << t << ',' << th(0) << ',' << th(1) << ',' << game.ne_distance(th) << '\n';
+    }
+  };
+  for (const bool sequential : {false, true}) {
+    Options so = o;
+    so.sequential = sequential;
+    MeetUpDynamicGa ga(1, game, Vector2(o.theta1, o.theta2), config_of(so));
+    emit(sequential ? "sequential" : "simultaneous", [&] { ga.update(); }, ga);
+  }
+  {
+    Options so = o;
+    so.sequential = false;
+    MeetUpDynamicGa ga(2, game, Vector2(o.theta1, o.theta2), config_of(so));
+    emit("recursive_k2", [&] { ga.update(); }, ga);
+    remarl::envs::MeetUpLearner fp(game, Vector2(o.theta1, o.theta2), config_of(so));
+    emit("gsppm", [&] { remarl::gsppm(fp, 1e-12, 200); }, fp);
+  }
+
   std::ofstream meta(dir / "meta.csv");
   meta.precision(17);
   meta << "key,value\nne1," << ne(0) << "\nne2," << ne(1) << "\nlr," << o.lr << "\nmomentum," << o.momentum
@@ -195,6 +226,9 @@ int main(int argc, char** argv) {
   app.add_option("--steps", o.steps, "update steps T")->capture_default_str();
   app.add_option("--lr", o.lr, "learning rate eta of both agents")->capture_default_str();
   app.add_option("--momentum", o.momentum, "heavy-ball momentum beta in [0, 1)")->capture_default_str();
+  app.add_flag("--sequential", o.sequential,
+               "sequential (Gauss-Seidel) steps: agent 2 responds to agent 1's new angle (HAPPO's scheme); "
+               "docs/recursion.md#schemes");
   app.add_option("--theta1", o.theta1, "start angle of agent 1 (radians)")->capture_default_str();
   app.add_option("--theta2", o.theta2, "start angle of agent 2 (radians)")->capture_default_str();
   auto* csv = app.add_flag("--csv", o.csv, "print step,theta1,theta2,j1,j2,ne_distance for steps 0..T");

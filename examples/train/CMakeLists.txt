@@ -30,6 +30,14 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
             ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_value_norm --value-norm true)
   set_tests_properties(train:kill_resume_binary_value_norm PROPERTIES LABELS unit TIMEOUT 300)
+  # HAPPO (per-agent Adams, the agent-order RNG) and POLA (per-agent Adams) on smax:3m.
+  foreach(_algo happo pola)
+    add_test(NAME train:kill_resume_binary_${_algo}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+              ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_${_algo})
+    set_tests_properties(train:kill_resume_binary_${_algo} PROPERTIES LABELS unit TIMEOUT 300
+      ENVIRONMENT "KILL_RESUME_ARGS=--algo ${_algo} --env smax:3m --steps 6e4 --num-envs 8 --rollout-length 64 --eval-every 2.5e3 --eval-episodes 8 --checkpoint-every 4 --hidden 32;KILL_RESUME_RUN=smax-3m/${_algo}/seed-0")
+  endforeach()
   # ReFACMAC on multi-agent MuJoCo: learner, targets, runner RNGs and the replay buffer resume.
   if(REMARL_HAVE_MUJOCO)
     add_test(NAME train:kill_resume_binary_refacmac

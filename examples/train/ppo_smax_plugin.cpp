@@ -1,5 +1,5 @@
-// remarl-train plug-in: MAPPO, ReMAPPO, IPPO (Recursion<K, PpoLearner>) and HAPPO (Recursion<K, HappoLearner>)
-// on the SMAX env family.
+// remarl-train plug-in: MAPPO, ReMAPPO, IPPO (Recursion<K, PpoLearner>), HAPPO (Recursion<K, HappoLearner>) and
+// POLA (Recursion<K, PolaLearner>) on the SMAX env family.
 // SPDX-License-Identifier: MIT
 #include <algorithm>
 #include <cmath>
@@ -15,6 +15,7 @@
 #include "../common/smax_replay.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/happo.hpp"
+#include "remarl/algorithms/pola.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/state_with_observations.hpp"
 #include "remarl/train/on_policy_runner.hpp"
@@ -49,7 +50,8 @@ std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
 }
 
 /// One seed of a PPO-family learner on batched SMAX copies: `Inner` is PpoLearner (MAPPO, ReMAPPO,
-/// IPPO) or HappoLearner (HAPPO: per-agent actors updated in a random sequence).
+/// IPPO), HappoLearner (HAPPO: per-agent actors updated in a random sequence) or PolaLearner (POLA:
+/// per-agent actors, each shaped against the others' one-step lookahead).
 ///
 /// Resume: SMAX does not expose its copies' internal state, and OnPolicyRunner's per-copy
 /// episode tracker has no reset, so this session re-seeds at update boundaries instead:
@@ -59,6 +61,7 @@ std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
 template <class Inner>
 class PpoSmaxSession final : public remarl::TrainingSession {
   static constexpr bool kHappo = std::is_same_v<Inner, remarl::HappoLearner>;
+  static constexpr bool kPola = std::is_same_v<Inner, remarl::PolaLearner>;
 
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
@@ -99,9 +102,15 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.num_threads = threads;
     c.seed = seed;
     if (ippo) c = remarl::ippo_config(c);
-    if constexpr (kHappo) c.share_actor = false;  // HAPPO's per-agent actors
+    if constexpr (kHappo || kPola) c.share_actor = false;  // HAPPO's and POLA's per-agent actors
     levels_ = static_cast<int>(s.get_int("k"));
-    learner_ = std::make_unique<Learner>(levels_, c);
+    if constexpr (kPola) {
+      const remarl::PolaSettings pola{.lr_in = s.get_float("lr_in"), .beta_out = s.get_float("beta_out"),
+                                      .jvp_step = s.get_float("jvp_step")};
+      learner_ = std::make_unique<Learner>(levels_, c, pola);
+    } else {
+      learner_ = std::make_unique<Learner>(levels_, c);
+    }
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     // evaluate_episodes resets it from each evaluation's seed.
@@ -128,7 +137,10 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     u.env_steps = ep.env_steps;
     // Actor: every level runs epochs x minibatches gradient steps (HAPPO: that many per agent, each
     // on one agent's columns); critic: once per iteration.
-    const std::int64_t actor_steps = kHappo ? agents_ * epochs_ * minibatches_ : epochs_ * minibatches_;
+    // POLA: every agent's step makes 2N - 1 gradient passes over one agent's columns (its
+    // lookahead's two and its own; PolaLearner::gradient_evaluations_per_level).
+    std::int64_t actor_steps = kHappo ? agents_ * epochs_ * minibatches_ : epochs_ * minibatches_;
+    if constexpr (kPola) actor_steps = ppo.gradient_evaluations_per_level();
     u.gradient_evaluations = levels_ * actor_steps + static_cast<std::int64_t>(epochs_) * minibatches_;
     const remarl::PpoStats& last = r.stats.back();
     if (levels_ > 1) u.level_steps = r.step_sizes;
@@ -245,8 +257,23 @@ struct Registrar {
                        "HAPPO (Kuba et al. 2022): per-agent actors updated in a random sequence, each weighted by the "
                        "already-updated agents' ratios; K >= 2 recurses (docs/algorithms/happo.md)",
                        1, 1, 16, ppo_settings(), {}});
+    std::vector<SettingSpec> pola = ppo_settings();
+    const std::string g = "pola";
+    pola.push_back(make_spec("lr_in", Kind::kFloat, 0.5,
+                             "POLA: step size of the others' lookahead (one plain gradient step on the team surrogate)",
+                             {}, 0, 100, g));
+    pola.push_back(make_spec("beta_out", Kind::kFloat, 2.0,
+                             "POLA: weight of the outer KL(pre-update policy || policy) penalty", {}, 0, 1e6, g));
+    pola.push_back(make_spec("jvp_step", Kind::kFloat, 1e-2,
+                             "POLA: parameter-space length of the central difference for the lookahead's "
+                             "Jacobian-vector product", {}, 1e-9, 10, g));
+    reg.add_algorithm({"pola",
+                       "POLA-PG (Zhao et al. 2022), outer POLA with advantage estimation: per-agent actors, each "
+                       "shaped against the others' one-step lookahead (docs/algorithms/pola.md)",
+                       1, 1, 16, pola, {}});
     reg.add_family(SmaxEnvFactory::family());
     using remarl::HappoLearner;
+    using remarl::PolaLearner;
     using remarl::PpoLearner;
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
@@ -257,6 +284,9 @@ struct Registrar {
     });
     reg.add_factory("happo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
       return std::make_unique<PpoSmaxSession<HappoLearner>>(r.settings, r.task, r.seed, r.threads, false);
+    });
+    reg.add_factory("pola", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      return std::make_unique<PpoSmaxSession<PolaLearner>>(r.settings, r.task, r.seed, r.threads, false);
     });
   }
 };

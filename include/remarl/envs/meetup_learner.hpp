@@ -20,6 +20,10 @@ struct MeetUpLearnerConfig {
   double lr2 = 0.3;
   /// Heavy-ball momentum beta in [0, 1); 0 is plain gradient ascent.
   double momentum = 0.0;
+  /// Sequential (Gauss–Seidel) update: agent 1 steps first, then agent 2 steps against agent 1's
+  /// *new* angle (HAPPO's scheme with a fixed order). false: both step against the angles they
+  /// are handed (simultaneous, Jacobi; recursion iterates it to GSPPM). docs/recursion.md#schemes.
+  bool sequential = false;
 
   /// @throws remarl::Error on a negative or non-finite learning rate or momentum outside [0, 1).
   void validate() const {
@@ -75,9 +79,22 @@ class MeetUpLearner {
   /// One simultaneous step, agent i against `respond_to(1 - i)` (its own angle is the current one).
   Stats update(const Policies& respond_to) {
     const Vector2& theta = state_.theta;
+    const double lr[2] = {config_.lr1, config_.lr2};
+    if (config_.sequential) {
+      // Gauss–Seidel: g_1 against theta_2^(k-1), then g_2 against agent 1's updated angle.
+      const double other2 = respond_to(1);
+      Vector2 g;
+      g(0) = game_.gradient(0, theta(0), other2);
+      state_.velocity(0) = config_.momentum * state_.velocity(0) + g(0);
+      state_.theta(0) = state_.theta(0) + lr[0] * state_.velocity(0);
+      g(1) = game_.gradient(1, theta(1), state_.theta(0));
+      state_.velocity(1) = config_.momentum * state_.velocity(1) + g(1);
+      state_.theta(1) = state_.theta(1) + lr[1] * state_.velocity(1);
+      ++state_.steps;
+      return Stats{g};
+    }
     // g_i = dJ_i/dtheta_i(theta_i, theta_-i^(k-1))   (eq. 40)
     const Vector2 g(game_.gradient(0, theta(0), respond_to(1)), game_.gradient(1, theta(1), respond_to(0)));
-    const double lr[2] = {config_.lr1, config_.lr2};
     for (Index i = 0; i < 2; ++i) {
       // v_i <- beta v_i + g_i;  theta_i <- theta_i + eta_i v_i
       state_.velocity(i) = config_.momentum * state_.velocity(i) + g(i);
