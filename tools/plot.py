@@ -6,7 +6,8 @@
 Subcommands:
   meetup DIR   the Meet-up figures from `meetup --out DIR` (trajectories.csv, levels.csv,
                contour.csv, meta.csv): fig7b_trajectories.png (paper Figure 7b),
-               fig6_levels.png (paper Figure 6) and ne_distance.png (recursive vs plain).
+               fig6_levels.png (paper Figure 6), ne_distance.png (recursive vs plain) and, when
+               schemes.csv is there, fig7_schemes.png (simultaneous / sequential / recursive).
   runs DIR...  learning curves of remarl-train run directories (several seeds of several
                algorithms): mean +- standard error over seeds of --y against --x, one line per
                algorithm (paper Figure 2), written as PNG and SVG (and the numbers as CSV).
@@ -158,7 +159,7 @@ RUN_X = {"env_steps": "environment steps", "wall_seconds": "wall time (s)",
          "gradient_evaluations": "gradient evaluations (actor + critic minibatches)",
          "update_flops": "update FLOPs (dense layers: all levels, factor passes, critic)"}
 ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO", "facmac": "FACMAC", "refacmac": "ReFACMAC",
-              "maddpg": "MADDPG", "remaddpg": "ReMADDPG"}
+              "maddpg": "MADDPG", "remaddpg": "ReMADDPG", "happo": "HAPPO", "pola": "POLA"}
 
 
 def find_runs(dirs, who="tools/plot.py runs"):
