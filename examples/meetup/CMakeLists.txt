@@ -15,9 +15,13 @@ if(REMARL_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:meetup> "-DARGS=--trace-levels;--k;3"
             "-DHEADER=level,theta1,theta2,ne_distance" -DROWS=4
             -P ${CMAKE_CURRENT_SOURCE_DIR}/smoke.cmake)
+  add_test(NAME example:meetup:csv-sequential
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:meetup> "-DARGS=--csv;--steps;3;--sequential"
+            "-DHEADER=step,theta1,theta2,j1,j2,ne_distance" -DROWS=4
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/smoke.cmake)
   # An invalid setting must fail (remarl::Error -> exit code != 0).
   add_test(NAME example:meetup:bad-k COMMAND meetup --csv --k 0)
-  set_tests_properties(example:meetup:csv example:meetup:trace-levels example:meetup:bad-k
+  set_tests_properties(example:meetup:csv example:meetup:csv-sequential example:meetup:trace-levels example:meetup:bad-k
     PROPERTIES LABELS example)
   set_tests_properties(example:meetup:bad-k PROPERTIES WILL_FAIL TRUE)
 endif()
