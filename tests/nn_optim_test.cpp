@@ -138,6 +138,44 @@ TEST_CASE("clip_grad_norm scales by max_norm over the global norm", "[unit][nn][
   CHECK_THROWS_WITH(remarl::nn::clip_grad_norm({c}, 0.0), Catch::Contains("max_norm = 0"));
 }
 
+TEST_CASE("Adam's fused pass equals clip-then-step written as whole-vector expressions", "[unit][nn][adam][clip]") {
+  // 5000 parameters span three of the step's 2048-float blocks (the last one partial). The
+  // reference is Adam's update and torch's clip written out over whole vectors; the fused pass
+  // must reproduce it bit for bit (same per-element arithmetic), clipping or not.
+  const remarl::Index n = 5000;
+  const AdamConfig cfg{.lr = 1e-3, .beta1 = 0.9, .beta2 = 0.999, .eps = 0.01};
+  for (const double max_norm : {1e9, 0.5}) {
+    Adam fused(n, cfg);
+    Vector theta = Vector::LinSpaced(n, -1.0f, 1.0f), theta_ref = theta;
+    Vector m = Vector::Zero(n), v = Vector::Zero(n);
+    for (int t = 1; t <= 3; ++t) {
+      Vector g(n);
+      for (remarl::Index i = 0; i < n; ++i) g(i) = std::sin(0.37f * static_cast<float>(i * t)) * 0.01f * static_cast<float>(t);
+      // Reference: torch.nn.utils.clip_grad_norm_, then Adam (nn/adam.hpp's documented formula).
+      Vector g_ref = g;
+      const double norm_ref = std::sqrt(g_ref.cast<double>().squaredNorm());
+      const double coef_ref = max_norm / (norm_ref + 1e-6);
+      if (coef_ref < 1.0) g_ref *= static_cast<float>(coef_ref);
+      const float b1 = 0.9f, b2 = 0.999f, omb1 = static_cast<float>(1.0 - 0.9), omb2 = static_cast<float>(1.0 - 0.999);
+      const float step = static_cast<float>(static_cast<double>(1e-3f) / (1.0 - std::pow(0.9, t)));
+      const float isb = static_cast<float>(1.0 / std::sqrt(1.0 - std::pow(0.999, t)));
+      m = b1 * m + omb1 * g_ref;
+      v = b2 * v + omb2 * g_ref.cwiseAbs2();
+      theta_ref.array() -= step * m.array() / (v.array().sqrt() * isb + 0.01f);
+      // Fused: the factor from clip_grad_norm_factor, applied inside Adam's pass.
+      double factor = 0.0;
+      const double norm = remarl::nn::clip_grad_norm_factor({g}, max_norm, factor);
+      CHECK(norm == norm_ref);
+      CHECK(factor == (coef_ref < 1.0 ? coef_ref : 1.0));
+      fused.step_scaled(theta, g, static_cast<float>(cfg.lr), static_cast<float>(factor));
+      CHECK((g.array() == g_ref.array()).all());  // the gradient is left clipped, as clip_grad_norm leaves it
+      CHECK((theta.array() == theta_ref.array()).all());
+      CHECK((fused.state().m.array() == m.array()).all());
+      CHECK((fused.state().v.array() == v.array()).all());
+    }
+  }
+}
+
 TEST_CASE("LinearSchedule interpolates and clamps", "[unit][nn][schedule]") {
   const remarl::nn::LinearSchedule s{.start = 3e-4, .end = 1e-4, .total_steps = 4};
   CHECK(s.at(0) == Approx(3e-4));

@@ -29,12 +29,11 @@ class ChunkedGradient {
     REMARL_CHECK(chunks >= 1 && num_parameters >= 0, "remarl::ChunkedGradient: ", chunks, " chunks of ",
                  num_parameters, " parameters, expected chunks >= 1");
     chunk_grads_.assign(static_cast<std::size_t>(chunks), Vector::Zero(num_parameters));
-    grad_.setZero(num_parameters);
   }
 
   [[nodiscard]] int chunks() const noexcept { return static_cast<int>(chunk_grads_.size()); }
   /// The last step's summed gradient, after clipping.
-  [[nodiscard]] const Vector& gradient() const noexcept { return grad_; }
+  [[nodiscard]] const Vector& gradient() const noexcept { return chunk_grads_[0]; }
 
   /// One step: `chunk_gradient(c, g)` adds chunk c's gradient into the zeroed `g` (a `Vector&`)
   /// for every chunk (in parallel on `pool`, or the calling thread when null); then
@@ -51,10 +50,12 @@ class ChunkedGradient {
         chunk_gradient(c, g);
       }
     });
-    grad_ = chunk_grads_[0];
-    for (Index c = 1; c < n; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
-    const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
-    optimizer.step(theta, grad_, lr);
+    // Chunk 0's buffer becomes the sum (g_0 + g_1 + … in chunk order, as a separate sum would).
+    Vector& sum = chunk_grads_[0];
+    for (Index c = 1; c < n; ++c) sum += chunk_grads_[static_cast<std::size_t>(c)];
+    // The clip's factor is applied inside Adam's pass (bit-identical to scaling, then stepping).
+    const double norm = nn::clip_grad_norm_factor({sum}, max_grad_norm, clip_coef_);
+    optimizer.step_scaled(theta, sum, lr, static_cast<Scalar>(clip_coef_));
     return norm;
   }
 
@@ -71,8 +72,8 @@ class ChunkedGradient {
   }
 
  private:
-  std::vector<Vector> chunk_grads_;
-  Vector grad_;
+  std::vector<Vector> chunk_grads_{Vector()};  // [0] holds the last step's sum
+  double clip_coef_ = 1.0;
 };
 
 }  // namespace remarl

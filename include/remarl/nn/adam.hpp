@@ -4,6 +4,7 @@
 #define REMARL_NN_ADAM_HPP
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <cstdint>
@@ -63,24 +64,13 @@ class BasicAdam {
 
   /// One Adam step with learning rate `lr` (e.g. from a LinearSchedule, for annealing).
   void step(Eigen::Ref<Vector> theta, Eigen::Ref<const Vector> grad, T lr) {
-    const Index n = size();
-    check_shape(theta, n, 1, "remarl::Adam::step", "theta", "the optimiser's parameter count");
-    check_shape(grad, n, 1, "remarl::Adam::step", "grad", "the optimiser's parameter count");
-    REMARL_CHECK(std::isfinite(static_cast<double>(lr)) && lr >= 0, "remarl::Adam::step: lr = ",
-                 lr, ", expected a finite value >= 0");
-    // 1 − β in double, then rounded once: 1.0f − 0.999f would be off by 1.3e-5 relative.
-    const T b1 = static_cast<T>(config_.beta1), b2 = static_cast<T>(config_.beta2);
-    const T one_minus_b1 = static_cast<T>(1.0 - config_.beta1);
-    const T one_minus_b2 = static_cast<T>(1.0 - config_.beta2);
-    ++state_.step;
-    const double t = static_cast<double>(state_.step);
-    // Bias corrections computed in double: β^t for large t underflows gracefully to 0.
-    const T step_size = static_cast<T>(static_cast<double>(lr) / (1.0 - std::pow(config_.beta1, t)));
-    const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(1.0 - std::pow(config_.beta2, t)));
-    const T eps = static_cast<T>(config_.eps);
-    state_.m = b1 * state_.m + one_minus_b1 * grad;
-    state_.v = b2 * state_.v + one_minus_b2 * grad.cwiseAbs2();
-    theta.array() -= step_size * state_.m.array() / (state_.v.array().sqrt() * inv_sqrt_bc2 + eps);
+    step_impl(theta, grad, lr, T(1), nullptr);
+  }
+
+  /// `grad *= grad_scale` (a gradient clip's factor; nothing is written when it is 1), then
+  /// `step(theta, grad, lr)`, both in one pass: bit-identical to scaling first and stepping after.
+  void step_scaled(Eigen::Ref<Vector> theta, Eigen::Ref<Vector> grad, T lr, T grad_scale) {
+    step_impl(theta, grad, lr, grad_scale, grad_scale != T(1) ? grad.data() : nullptr);
   }
 
   [[nodiscard]] Index size() const noexcept { return state_.m.size(); }
@@ -104,6 +94,43 @@ class BasicAdam {
   }
 
  private:
+
+  /// Floats per block of the fused pass: θ, g, m and v blocks (4 × 8 KiB) stay in L1.
+  static constexpr Index kBlock = 2048;
+
+  void step_impl(Eigen::Ref<Vector> theta, Eigen::Ref<const Vector> grad, T lr, T grad_scale, T* scale_into) {
+    const Index n = size();
+    check_shape(theta, n, 1, "remarl::Adam::step", "theta", "the optimiser's parameter count");
+    check_shape(grad, n, 1, "remarl::Adam::step", "grad", "the optimiser's parameter count");
+    REMARL_CHECK(std::isfinite(static_cast<double>(lr)) && lr >= 0, "remarl::Adam::step: lr = ",
+                 lr, ", expected a finite value >= 0");
+    // 1 − β in double, then rounded once: 1.0f − 0.999f would be off by 1.3e-5 relative.
+    const T b1 = static_cast<T>(config_.beta1), b2 = static_cast<T>(config_.beta2);
+    const T one_minus_b1 = static_cast<T>(1.0 - config_.beta1);
+    const T one_minus_b2 = static_cast<T>(1.0 - config_.beta2);
+    ++state_.step;
+    const double t = static_cast<double>(state_.step);
+    // Bias corrections computed in double: β^t for large t underflows gracefully to 0.
+    const T step_size = static_cast<T>(static_cast<double>(lr) / (1.0 - std::pow(config_.beta1, t)));
+    const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(1.0 - std::pow(config_.beta2, t)));
+    const T eps = static_cast<T>(config_.eps);
+    const T* gd = scale_into != nullptr ? scale_into : grad.data();  // contiguous: Ref<const Vector>
+    // One pass over θ, g, m and v in L1-sized blocks instead of three whole-vector passes (an
+    // actor of 127 k parameters is 2 MB of state: three passes are three trips to L3). Every
+    // element's arithmetic is the whole-vector form's expression and blocks start at multiples
+    // of kBlock floats, so the result is bit-identical to it.
+    for (Index b0 = 0; b0 < n; b0 += kBlock) {
+      const Index len = std::min(kBlock, n - b0);
+      if (scale_into != nullptr) Eigen::Map<Vector>(scale_into + b0, len) *= grad_scale;
+      const Eigen::Map<const Vector> g(gd + b0, len);
+      auto m = state_.m.segment(b0, len);
+      auto v = state_.v.segment(b0, len);
+      m = b1 * m + one_minus_b1 * g;
+      v = b2 * v + one_minus_b2 * g.cwiseAbs2();
+      theta.segment(b0, len).array() -= step_size * m.array() / (v.array().sqrt() * inv_sqrt_bc2 + eps);
+    }
+  }
+
   AdamConfig config_;
   State state_;
 };

@@ -14,8 +14,10 @@
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
 namespace detail {
+/// ‖g‖ over all of `grads` (in double) and the factor clipping applies: max_norm / (‖g‖ + 1e-6)
+/// when that is < 1 and ‖g‖ is finite, else 1.
 template <class V>
-double clip_grad_norm_impl(std::initializer_list<Eigen::Ref<V>> grads, double max_norm) {
+double grad_norm_and_factor(std::initializer_list<Eigen::Ref<V>> grads, double max_norm, double& factor) {
   REMARL_CHECK(std::isfinite(max_norm) && max_norm > 0, "remarl::clip_grad_norm: max_norm = ",
                max_norm, ", expected a finite value > 0");
   double sq = 0.0;
@@ -23,7 +25,15 @@ double clip_grad_norm_impl(std::initializer_list<Eigen::Ref<V>> grads, double ma
   const double norm = std::sqrt(sq);
   // torch.nn.utils.clip_grad_norm_: coef = max_norm / (norm + 1e-6), applied when < 1.
   const double coef = max_norm / (norm + 1e-6);
-  if (std::isfinite(norm) && coef < 1.0) {
+  factor = std::isfinite(norm) && coef < 1.0 ? coef : 1.0;
+  return norm;
+}
+
+template <class V>
+double clip_grad_norm_impl(std::initializer_list<Eigen::Ref<V>> grads, double max_norm) {
+  double coef = 1.0;
+  const double norm = grad_norm_and_factor<V>(grads, max_norm, coef);
+  if (coef != 1.0) {
     for (const auto& g : grads) {
       // A const Ref still views writable memory; re-map it to scale in place.
       Eigen::Map<V> w(const_cast<typename V::Scalar*>(g.data()), g.size());
@@ -47,6 +57,14 @@ inline double clip_grad_norm(std::initializer_list<Eigen::Ref<Vector>> grads, do
 /// Double-precision overload.
 inline double clip_grad_norm(std::initializer_list<Eigen::Ref<VectorD>> grads, double max_norm) {
   return detail::clip_grad_norm_impl<VectorD>(grads, max_norm);
+}
+
+/// clip_grad_norm's norm and factor without scaling anything: returns ‖g‖ and sets `factor`
+/// to the number clip_grad_norm would multiply every gradient by (1 when it would not clip).
+/// For an optimiser that folds the factor into its own pass (nn::Adam::step_scaled).
+inline double clip_grad_norm_factor(std::initializer_list<Eigen::Ref<Vector>> grads, double max_norm,
+                                    double& factor) {
+  return detail::grad_norm_and_factor<Vector>(grads, max_norm, factor);
 }
 
 }  // namespace remarl::nn
