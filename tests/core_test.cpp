@@ -181,3 +181,25 @@ TEST_CASE("the allocation counter sees heap allocations", "[unit][core][no-mallo
     });
   CHECK(steady.count() == 0);  // parallel_for itself never allocates
 }
+
+TEST_CASE("sum_of_squares and squared_distance accumulate floats in double", "[unit][core][norm]") {
+  // x_i = i for i = 1..n: sum = n(n + 1)(2n + 1) / 6, exact in double for n = 1007 (odd, so the
+  // 32-lane loop leaves a tail of 15).
+  const remarl::Index n = 1007;
+  remarl::Vector x(n), a(n), b(n);
+  for (remarl::Index i = 0; i < n; ++i) {
+    x(i) = static_cast<float>(i + 1);
+    a(i) = static_cast<float>(i) + 0.5f;
+    b(i) = static_cast<float>(i) - 0.25f;
+  }
+  CHECK(remarl::sum_of_squares(x.data(), n) == 1007.0 * 1008.0 * 2015.0 / 6.0);
+  CHECK(remarl::squared_distance(a.data(), b.data(), n) == 1007.0 * 0.5625);
+  // Squared in double, x = 2^12 + 2^-11 (exact in float) gives x² = 2^24 + 4 + 2^-22, which a
+  // float square would round to 2^24 + 4; 32 of them sum exactly in double.
+  remarl::Vector y = remarl::Vector::Constant(32, 4096.0f + 0.00048828125f);
+  CHECK(remarl::sum_of_squares(y.data(), 32) == 32.0 * (16777216.0 + 4.0 + 1.0 / 4194304.0));
+  CHECK(remarl::sum_of_squares(x.data(), 0) == 0.0);
+  remarl::VectorD d(3);
+  d << 1.0, -2.0, 2.0;
+  CHECK(remarl::sum_of_squares(d.data(), 3) == 9.0);
+}

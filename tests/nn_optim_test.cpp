@@ -154,19 +154,20 @@ TEST_CASE("Adam's fused pass equals clip-then-step written as whole-vector expre
       // Reference: torch.nn.utils.clip_grad_norm_, then Adam (nn/adam.hpp's documented formula).
       Vector g_ref = g;
       const double norm_ref = std::sqrt(g_ref.cast<double>().squaredNorm());
-      const double coef_ref = max_norm / (norm_ref + 1e-6);
-      if (coef_ref < 1.0) g_ref *= static_cast<float>(coef_ref);
+      double factor = 0.0;
+      const double norm = remarl::nn::clip_grad_norm_factor({g}, max_norm, factor);
+      // The norm agrees to double rounding (its own summation order); the factor is torch's.
+      CHECK(norm == Approx(norm_ref).epsilon(1e-13));
+      CHECK(factor == (max_norm / (norm + 1e-6) < 1.0 ? max_norm / (norm + 1e-6) : 1.0));
+      CHECK((max_norm > 1e6 ? factor == 1.0 : factor < 1.0));
+      if (factor != 1.0) g_ref *= static_cast<float>(factor);
       const float b1 = 0.9f, b2 = 0.999f, omb1 = static_cast<float>(1.0 - 0.9), omb2 = static_cast<float>(1.0 - 0.999);
       const float step = static_cast<float>(static_cast<double>(1e-3f) / (1.0 - std::pow(0.9, t)));
       const float isb = static_cast<float>(1.0 / std::sqrt(1.0 - std::pow(0.999, t)));
       m = b1 * m + omb1 * g_ref;
       v = b2 * v + omb2 * g_ref.cwiseAbs2();
       theta_ref.array() -= step * m.array() / (v.array().sqrt() * isb + 0.01f);
-      // Fused: the factor from clip_grad_norm_factor, applied inside Adam's pass.
-      double factor = 0.0;
-      const double norm = remarl::nn::clip_grad_norm_factor({g}, max_norm, factor);
-      CHECK(norm == norm_ref);
-      CHECK(factor == (coef_ref < 1.0 ? coef_ref : 1.0));
+      // Fused: the factor applied inside Adam's pass.
       fused.step_scaled(theta, g, static_cast<float>(cfg.lr), static_cast<float>(factor));
       CHECK((g.array() == g_ref.array()).all());  // the gradient is left clipped, as clip_grad_norm leaves it
       CHECK((theta.array() == theta_ref.array()).all());

@@ -4,6 +4,7 @@
 #define REMARL_CORE_HPP
 
 #include "remarl/core/error.hpp"
+#include "remarl/core/norm.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"

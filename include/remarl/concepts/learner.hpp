@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "remarl/core/abi.hpp"
+#include "remarl/core/norm.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -167,7 +168,10 @@ template <class L>
   } else if constexpr (HasAdlDistance<L>) {
     return static_cast<double>(policy_distance(a, b));
   } else if constexpr (detail::kIsEigenDense<P>) {
-    // Cast before subtracting so float parameters lose nothing; a lazy expression, no temporary.
+    // Differences taken in double so float parameters lose nothing.
+    if constexpr (std::is_base_of_v<Eigen::PlainObjectBase<P>, P>) {
+      if (a.size() == b.size()) return std::sqrt(squared_distance(a.data(), b.data(), a.size()));
+    }
     return std::sqrt((a.template cast<double>() - b.template cast<double>()).squaredNorm());
   } else if constexpr (std::is_arithmetic_v<P>) {
     return std::abs(static_cast<double>(a) - static_cast<double>(b));

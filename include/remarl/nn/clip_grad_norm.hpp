@@ -9,6 +9,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/norm.hpp"
 #include "remarl/core/types.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
@@ -21,7 +22,7 @@ double grad_norm_and_factor(std::initializer_list<Eigen::Ref<V>> grads, double m
   REMARL_CHECK(std::isfinite(max_norm) && max_norm > 0, "remarl::clip_grad_norm: max_norm = ",
                max_norm, ", expected a finite value > 0");
   double sq = 0.0;
-  for (const auto& g : grads) sq += g.template cast<double>().squaredNorm();
+  for (const auto& g : grads) sq += sum_of_squares(g.data(), g.size());  // Ref: contiguous
   const double norm = std::sqrt(sq);
   // torch.nn.utils.clip_grad_norm_: coef = max_norm / (norm + 1e-6), applied when < 1.
   const double coef = max_norm / (norm + 1e-6);
