@@ -29,12 +29,11 @@ class ChunkedGradient {
     REMARL_CHECK(chunks >= 1 && num_parameters >= 0, "remarl::ChunkedGradient: ", chunks, " chunks of ",
                  num_parameters, " parameters, expected chunks >= 1");
     chunk_grads_.assign(static_cast<std::size_t>(chunks), Vector::Zero(num_parameters));
-    grad_.setZero(num_parameters);
   }
 
   [[nodiscard]] int chunks() const noexcept { return static_cast<int>(chunk_grads_.size()); }
   /// The last step's summed gradient, after clipping.
-  [[nodiscard]] const Vector& gradient() const noexcept { return grad_; }
+  [[nodiscard]] const Vector& gradient() const noexcept { return chunk_grads_[0]; }
 
   /// One step: `chunk_gradient(c, g)` adds chunk c's gradient into the zeroed `g` (a `Vector&`)
   /// for every chunk (in parallel on `pool`, or the calling thread when null); then
@@ -43,9 +42,11 @@ class ChunkedGradient {
   template <class ChunkFn>
   double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::Adam& optimizer, Scalar lr,
               double max_grad_norm) {
-    sum(pool, chunk_gradient);
-    const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
-    optimizer.step(theta, grad_, lr);
+    Vector& g = sum(pool, chunk_gradient);
+    // The clip's factor is applied inside Adam's pass (bit-identical to scaling, then stepping).
+    double factor = 1.0;
+    const double norm = nn::clip_grad_norm_factor({g}, max_grad_norm, factor);
+    optimizer.step_scaled(theta, g, lr, static_cast<Scalar>(factor));
     return norm;
   }
 
@@ -62,9 +63,10 @@ class ChunkedGradient {
         chunk_gradient(c, g);
       }
     });
-    grad_ = chunk_grads_[0];
-    for (Index c = 1; c < n; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
-    return grad_;
+    // Chunk 0's buffer becomes the sum (g_0 + g_1 + … in chunk order, as a separate sum would).
+    Vector& total = chunk_grads_[0];
+    for (Index c = 1; c < n; ++c) total += chunk_grads_[static_cast<std::size_t>(c)];
+    return total;
   }
 
   /// The learner's epoch loop: for every epoch, every minibatch in order, one `step` with
@@ -80,8 +82,7 @@ class ChunkedGradient {
   }
 
  private:
-  std::vector<Vector> chunk_grads_;
-  Vector grad_;
+  std::vector<Vector> chunk_grads_{Vector()};  // [0] holds the last step's sum
 };
 
 }  // namespace remarl
