@@ -20,12 +20,16 @@ option(REMARL_BUILD_TESTS "Build the Catch2 tests" ${PROJECT_IS_TOP_LEVEL})
 option(REMARL_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
 option(REMARL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
 option(REMARL_WITH_MUJOCO "Multi-agent MuJoCo environments (needs libmujoco-dev)" ON)
+option(REMARL_WITH_MPI "MPI data-parallel training and sweeps (needs libopenmpi-dev openmpi-bin)" ON)
 option(REMARL_NATIVE "Compile the project's own programs for this host's vector units (-march=native)" ON)
 option(REMARL_WERROR "Treat warnings as errors in the project's own programs" OFF)
 option(REMARL_SANITIZE "Build the project's own programs with AddressSanitizer and UBSan" OFF)
 
 # ---- Optional MuJoCo part (remarl::mujoco) -----------------------------------------------------
 include(cmake/RemarlMujoco.cmake)
+
+# ---- Optional MPI part (remarl::mpi) -----------------------------------------------------------
+include(cmake/RemarlMpi.cmake)
 
 # ---- Flags for the project's own programs only (never exported) --------------------------------
 add_library(remarl_warnings INTERFACE)

@@ -2,8 +2,9 @@
 # The test job: installs what is missing, then builds and runs the whole test suite three times:
 #  1. Release (warnings as errors, every optional part on, header self-containment check);
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
-#  3. Release configured without MuJoCo, which must still configure, build and pass: stage 1's
-#     build tree reconfigured, so only what differs without MuJoCo is rebuilt.
+#  3. Release configured without MuJoCo and without MPI, which must still configure, build and
+#     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt.
+# Stage 1 runs the mpi-labelled tests (mpirun -np 2 on this machine) when Open MPI is installed.
 # Build time is what CI pays for; docs/architecture.md#build-time says where it goes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +26,7 @@ cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE "package|learning"
 
-echo "== remarl tests: Release without MuJoCo =="
-cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF
+echo "== remarl tests: Release without MuJoCo and MPI =="
+cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WITH_MPI=OFF
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'

@@ -12,6 +12,9 @@ target_link_libraries(remarl-train PRIVATE remarl::remarl remarl_warnings CLI11:
 if(REMARL_HAVE_MUJOCO)
   target_link_libraries(remarl-train PRIVATE remarl::mujoco)
 endif()
+if(REMARL_HAVE_MPI)
+  target_link_libraries(remarl-train PRIVATE remarl::mpi)
+endif()
 # GCC 12 reports false "may be used uninitialized" warnings inside its own AVX-512 intrinsics
 # (avx512fintrin.h) when Eigen kernels of the nn layer are inlined here under -march=native.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -74,4 +77,24 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_sh_test.sh ${PROJECT_SOURCE_DIR}/scripts/study.sh
             ${CMAKE_CURRENT_BINARY_DIR}/study_sh_scratch)
   set_tests_properties(train:study_sh PROPERTIES LABELS unit TIMEOUT 120)
+endif()
+
+# remarl-train under mpirun (label mpi; only with the optional MPI part): data-parallel runs
+# bit-identical to one process, seed sweeps over ranks, a killed rank and --resume. Open MPI
+# refuses to run as root unless told: the two variables are set for these tests only.
+if(REMARL_BUILD_TESTS AND REMARL_HAVE_MPI AND _train_plugins)
+  set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  foreach(_case "identity_mappo;identity;mappo;1" "identity_remappo_k2;identity;remappo;2" "sweep;sweep" "kill_resume;kill")
+    list(GET _case 0 _name)
+    list(GET _case 1 _mode)
+    set(_extra "")
+    list(LENGTH _case _n)
+    if(_n GREATER 2)
+      list(SUBLIST _case 2 -1 _extra)
+    endif()
+    add_test(NAME mpi:${_name}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh ${_mode} $<TARGET_FILE:remarl-train>
+              ${CMAKE_CURRENT_BINARY_DIR}/mpi_runs_${_name} ${REMARL_MPIEXEC} ${_extra})
+    set_tests_properties(mpi:${_name} PROPERTIES LABELS mpi TIMEOUT 180 ENVIRONMENT "${_mpi_env}")
+  endforeach()
 endif()

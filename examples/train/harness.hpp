@@ -48,6 +48,10 @@ inline std::vector<SettingSpec> harness_settings(const Registry& reg) {
       make_spec("checkpoint_every", Kind::kInt, std::int64_t{10}, "write a checkpoint every this many updates", {}, 1, 1e9),
       make_spec("threads", Kind::kInt, std::int64_t{1}, "worker threads (results do not depend on it)", {}, 1, 256),
       make_spec("out", Kind::kString, std::string("runs"), "output directory (one run directory per seed below it)"),
+      make_spec("distribute", Kind::kChoice, std::string("auto"),
+           "under mpirun: seeds (each rank trains its share of the runs), data (every run spread over all ranks: "
+           "bit-identical to one process; PPO family) or auto (data for one run, seeds for several)",
+           {"auto", "seeds", "data"}),
       make_spec("progress", Kind::kChoice, std::string("auto"),
            "progress on stderr: auto (bar on a terminal, plain lines otherwise), bar, plain, none",
            {"auto", "bar", "plain", "none"}),
@@ -56,7 +60,7 @@ inline std::vector<SettingSpec> harness_settings(const Registry& reg) {
 
 /// Settings that do not change results (excluded from the resume fingerprint).
 inline bool is_cosmetic(const std::string& key) {
-  return key == "threads" || key == "progress" || key == "out" || key == "seeds";
+  return key == "threads" || key == "progress" || key == "out" || key == "seeds" || key == "distribute";
 }
 
 /// Fills derived defaults and checks cross-setting rules (k range per algorithm, env spec).
@@ -118,15 +122,24 @@ inline void create_run_directory(const fs::path& dir) {
                "); expected --out to name a directory that can be created and written");
 }
 
-/// Trains (or resumes) one seed in `dir`. Returns 0 on success.
+/// Writes `dir`/config.json (atomically: a rename), which makes `dir` a run directory.
+inline void write_run_config(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir) {
+  const fs::path tmp = dir / "config.json.tmp";
+  std::ofstream(tmp) << run_config(s, reg, seed).dump(2) << "\n";
+  fs::rename(tmp, dir / "config.json");
+}
+
+/// Trains (or resumes) one seed in `dir`. Returns 0 on success. With `comm` (data-parallel), the
+/// run is spread over its ranks: rank 0 writes the run's files, every rank takes part.
 inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir, bool resume,
-                   bool resume_previous = false) {
+                   bool resume_previous = false, remarl::Communicator* comm = nullptr, bool write_config = true) {
   const auto [family, task] = reg.parse_env(s.get_string("env"));
-  const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads"))};
+  const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads")), comm};
   auto session = reg.factory(s.get_string("algo"), family)(req);
-  if (!resume) {
+  const bool primary = comm == nullptr || comm->rank() == 0;
+  if (!resume && primary && write_config) {
     create_run_directory(dir);
-    std::ofstream(dir / "config.json") << run_config(s, reg, seed).dump(2) << "\n";
+    write_run_config(s, reg, seed, dir);
   }
   remarl::ExperimentOptions opt;
   opt.total_steps = s.get_int("steps");
@@ -137,8 +150,11 @@ inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, c
   opt.run_dir = dir;
   opt.fingerprint = fingerprint(s, seed);
   opt.resume_previous = resume_previous;
+  opt.primary = primary;
+  if (comm != nullptr) comm->barrier();  // rank 0's config.json and directories exist
   remarl::Experiment ex(*session, opt);
-  ProgressReporter progress(s.get_string("progress"), run_label(s, reg) + " seed " + std::to_string(seed));
+  ProgressReporter progress(primary ? s.get_string("progress") : std::string("none"),
+                            run_label(s, reg) + " seed " + std::to_string(seed));
   ex.on_progress([&](const remarl::ExperimentProgress& p) { progress(p); });
   if (ex.run(resume)) {
     if (progress.mode() != "none")
@@ -178,7 +194,7 @@ struct Cli {
 };
 
 /// The resolved settings and the seed of the run in `d` (its config.json); the flags given on
-/// the command line (only --threads and --progress are allowed with --resume / --play) override.
+/// the command line (only --threads and --progress with --play, and --distribute with --resume) override.
 inline std::pair<Settings, std::uint64_t> load_run_settings(const fs::path& d, const Registry& reg, Cli& cli) {
   Settings s(reg.all_settings(harness_settings(reg)));
   const fs::path file = d / "config.json";
@@ -232,7 +248,7 @@ inline void build_cli(Cli& cli, const Settings& settings, const Registry& reg) {
       ->type_name("FILE");
   app.add_option("--resume", cli.resume_dir,
                  "continue the killed run(s) in DIR (a run directory or a parent of run directories); "
-                 "settings come from DIR's config.json, only --threads and --progress may be given too")
+                 "settings come from DIR's config.json, only --threads, --progress and --distribute may be given too")
       ->type_name("DIR");
   app.add_option("--play", cli.play_dir,
                  "load the latest checkpoint of the run directory DIR and play greedy episodes: prints one JSON "
@@ -299,8 +315,36 @@ inline std::string help_text(const Registry& reg) {
   return cli.app.help();
 }
 
+/// How the runs of one command are spread over the ranks of `world` (docs/distributed.md):
+/// one run over all of them (data), or run i on rank i mod P (seeds).
+struct Distribution {
+  remarl::Communicator* world = nullptr;
+  bool data = false;
+  [[nodiscard]] int ranks() const { return world == nullptr ? 1 : world->size(); }
+  [[nodiscard]] int rank() const { return world == nullptr ? 0 : world->rank(); }
+  /// Whether this rank trains run `i` of a sweep.
+  [[nodiscard]] bool mine(std::size_t i) const { return data || static_cast<int>(i % static_cast<std::size_t>(ranks())) == rank(); }
+  /// The communicator a run gets (data-parallel) or nullptr (one process per run).
+  [[nodiscard]] remarl::Communicator* run_comm() const { return data ? world : nullptr; }
+};
+
+/// The distribution for `runs` runs of algorithm `algo` with --distribute `mode`.
+inline Distribution distribution(remarl::Communicator* world, const std::string& mode, std::size_t runs,
+                                 const AlgorithmInfo& algo) {
+  Distribution d{world, false};
+  if (d.ranks() == 1) return d;
+  d.data = mode == "data" || (mode == "auto" && runs == 1);
+  if (d.data)
+    REMARL_CHECK(algo.data_parallel, "remarl-train: --algo ", algo.name, " cannot spread one run over ", d.ranks(),
+                 " ranks (data-parallel training is implemented for the PPO family: mappo, remappo, ippo; see "
+                 "docs/distributed.md); give several --seeds and --distribute seeds to spread the runs instead");
+  return d;
+}
+
 /// The whole command line. Returns the process exit code (0 ok, 2 bad settings or files).
-inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
+/// `world` is the processes this command runs on (remarl-train's main passes MPI's under
+/// mpirun; nullptr is one process).
+inline int run_cli(int argc, const char* const* argv, const Registry& reg, remarl::Communicator* world = nullptr) {
   Settings settings(reg.all_settings(harness_settings(reg)));
   Cli cli(kAbout);
   build_cli(cli, settings, reg);
@@ -314,8 +358,10 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
+  const int ranks = world == nullptr ? 1 : world->size();
   try {
     if (!cli.play_dir.empty()) {
+      REMARL_CHECK(ranks == 1, "remarl-train: --play runs in one process, not under mpirun with ", ranks, " ranks");
       for (const auto& [key, o] : options)
         if (o->count() > 0 && key != "threads" && key != "progress")
           remarl::detail::fail("remarl-train: ", flag_name(key),
@@ -328,10 +374,10 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
                  "remarl-train: --episodes and --record need --play DIR");
     if (!resume_dir.empty()) {
       for (const auto& [key, o] : options)
-        if (o->count() > 0 && key != "threads" && key != "progress")
+        if (o->count() > 0 && key != "threads" && key != "progress" && key != "distribute")
           remarl::detail::fail("remarl-train: ", flag_name(key),
                                " cannot be combined with --resume: a resumed run keeps the settings in its "
-                               "config.json (only --threads and --progress may be given)");
+                               "config.json (only --threads, --progress and --distribute may be given)");
       REMARL_CHECK(config_file.empty(), "remarl-train: --config cannot be combined with --resume");
       const auto dirs = find_run_dirs(resume_dir);
       struct Job {
@@ -344,7 +390,16 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
         auto [s, seed] = load_run_settings(d, reg, cli);
         jobs.push_back({std::move(s), seed, d});
       }
-      for (const auto& job : jobs) run_one(job.s, reg, job.seed, job.dir, true, cli.resume_previous);
+      const Distribution d = distribution(world, jobs.front().s.get_string("distribute"), jobs.size(),
+                                          reg.algorithm(jobs.front().s.get_string("algo")));
+      // A sweep's run that never reached its first checkpoint (its rank was busy with an earlier
+      // run when the sweep was killed) starts from scratch in its directory.
+      for (std::size_t i = 0; i < jobs.size(); ++i)
+        if (d.mine(i)) {
+          const bool started = cli.resume_previous || fs::exists(remarl::Experiment::checkpoint_path(jobs[i].dir));
+          run_one(jobs[i].s, reg, jobs[i].seed, jobs[i].dir, started, cli.resume_previous, d.run_comm());
+        }
+      if (world != nullptr) world->barrier();
       return 0;
     }
     REMARL_CHECK(!cli.resume_previous, "remarl-train: --resume-previous needs --resume DIR");
@@ -353,6 +408,8 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
       if (o->count() > 0) settings.set_text(key, raw[key], "flag " + flag_name(key) + ":");
     resolve(settings, reg);
     const auto& seeds = settings.get_seeds("seeds");
+    const Distribution d =
+        distribution(world, settings.get_string("distribute"), seeds.size(), reg.algorithm(settings.get_string("algo")));
     for (auto seed : seeds) {
       const fs::path dir = run_directory(settings, reg, seed);
       std::error_code ec;
@@ -360,14 +417,24 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg) {
                    "' already holds a run; continue it with --resume ", dir.string(),
                    " or choose another --out");
     }
-    for (auto seed : seeds) create_run_directory(run_directory(settings, reg, seed));  // before any work
-    for (auto seed : seeds) run_one(settings, reg, seed, run_directory(settings, reg, seed), false);
+    if (world != nullptr) world->barrier();  // every rank checked before any writes a config.json
+    if (d.rank() == 0)  // every run directory and config.json before any work: --resume finds them all
+      for (auto seed : seeds) {
+        create_run_directory(run_directory(settings, reg, seed));
+        write_run_config(settings, reg, seed, run_directory(settings, reg, seed));
+      }
+    if (world != nullptr) world->barrier();
+    for (std::size_t i = 0; i < seeds.size(); ++i)
+      if (d.mine(i)) run_one(settings, reg, seeds[i], run_directory(settings, reg, seeds[i]), false, false, d.run_comm(), false);
+    if (world != nullptr) world->barrier();
     return 0;
   } catch (const remarl::Error& e) {
-    std::fprintf(stderr, "%s\n", e.what());
+    if (ranks > 1) std::fprintf(stderr, "remarl-train (rank %d of %d): %s\n", world->rank(), ranks, e.what());
+    else std::fprintf(stderr, "%s\n", e.what());
     return 2;
   } catch (const fs::filesystem_error& e) {  // a file-system failure the checks above did not foresee
-    std::fprintf(stderr, "remarl-train: %s\n", e.what());
+    if (ranks > 1) std::fprintf(stderr, "remarl-train (rank %d of %d): %s\n", world->rank(), ranks, e.what());
+    else std::fprintf(stderr, "remarl-train: %s\n", e.what());
     return 2;
   }
 }

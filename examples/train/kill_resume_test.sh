@@ -42,40 +42,8 @@ echo "kill_resume_test: killed after $(($(wc -l < "$dir/killed/$run/metrics.csv"
 
 "$bin" --resume "$dir/killed" --threads 1 --progress none
 
-python3 - "$dir/straight/$run" "$dir/killed/$run" "$*" <<'PY'
-import struct, sys
-def rows(path):
-    lines = open(path + "/metrics.csv").read().splitlines()
-    head = lines[0].split(",")
-    w = head.index("wall_seconds")
-    return [",".join(f for i, f in enumerate(l.split(",")) if i != w) for l in lines]
-def entries(path):
-    # Independent reader of the documented checkpoint layout (include/remarl/train/checkpoint.hpp).
-    b = open(path + "/checkpoints/latest.ckpt", "rb").read()
-    assert b[:8] == b"REMARLCK"
-    version, count, payload = struct.unpack_from("<IIQ", b, 8)
-    pos, out = 24, {}
-    sizes = {1: 8, 2: 8, 3: 4, 4: 8, 5: 1, 6: 1, 7: 4}
-    for _ in range(count):
-        (klen,) = struct.unpack_from("<H", b, pos); pos += 2
-        key = b[pos:pos + klen].decode(); pos += klen
-        t, r, c = struct.unpack_from("<BQQ", b, pos); pos += 17
-        n = r * c * sizes[t]
-        out[key] = b[pos:pos + n]; pos += n
-    return out
-a, b = rows(sys.argv[1]), rows(sys.argv[2])
-assert len(a) > 5, a
-if a != b:
-    print("metrics differ:\n" + "\n".join(a) + "\n---\n" + "\n".join(b)); sys.exit(1)
-ea, eb = entries(sys.argv[1]), entries(sys.argv[2])
-keys = [k for k in ea if k.startswith("session/")]
-assert len(keys) >= 8, keys
-if "--checkpoint-buffer true" in sys.argv[3]:
-    assert any("runner/buffer/" in k for k in keys), keys  # the replay buffer is in the checkpoint
-if "--value-norm true" in sys.argv[3]:
-    assert any("value_norm" in k for k in keys), keys  # the statistics are in the checkpoint
-bad = [k for k in keys if ea[k] != eb.get(k)]
-if bad:
-    print("final learner state differs in", bad); sys.exit(1)
-print(f"kill_resume_test: {len(a) - 1} metrics rows and {len(keys)} learner entries identical")
-PY
+expect=()
+[[ "$*" == *"--checkpoint-buffer true"* ]] && expect+=(--expect-key runner/buffer/)  # the replay buffer is in the checkpoint
+[[ "$*" == *"--value-norm true"* ]] && expect+=(--expect-key value_norm)  # the statistics are in the checkpoint
+python3 "$(dirname "$0")/compare_runs.py" "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label kill_resume_test \
+  "${expect[@]}"

@@ -15,14 +15,17 @@
 #include "remarl/algorithms/re.hpp"
 #include "remarl/envs/state_with_observations.hpp"
 #include "remarl/train/on_policy_runner.hpp"
+#include "remarl/train/sharded_env.hpp"
 
 namespace remarl_train {
 namespace {
 
 using remarl::Index;
 using remarl_examples::SmaxEnvFactory;
+/// The training copies: this rank's SMAX copies seen as the whole batch (a pass-through in one process).
+using TrainSmax = remarl::ShardedEnv<remarl::envs::Smax>;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
-using ObsStateSmax = remarl::StateWithObservations<remarl::envs::Smax>;
+using ObsStateSmax = remarl::StateWithObservations<TrainSmax>;
 
 /// The PPO family's metrics.csv columns beyond the base ones: those it always had, in their
 /// order, then the joint ratio's health (issue 15 item 2), for a run of K levels:
@@ -52,23 +55,41 @@ std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
 /// `reseed(s)` rebuilds the training env and the runner from seed `s` (the Experiment calls it
 /// at every checkpoint boundary in uninterrupted and resumed runs alike). The checkpoint holds
 /// the learner's whole state (remarl::save_learner).
+///
+/// Data-parallel (a communicator of P > 1 ranks, docs/distributed.md): this rank steps copies
+/// [r·E/P, (r+1)·E/P) of the E = num_envs copies (SmaxOptions::first_copy), ShardedEnv
+/// gathers every rank's outputs each step so the runner sees the whole batch, and the learner
+/// spreads its gradient chunks over the ranks; every rank then holds the same learner, bit for
+/// bit the one-process learner, so the checkpoint rank 0 writes is the whole run's state (the
+/// env copies and the sampler are functions of the segment seed, as in one process).
 class PpoSmaxSession final : public remarl::TrainingSession {
  public:
-  PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo)
-      : pool_(threads), map_(map) {
+  PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo,
+                 remarl::Communicator* comm)
+      : pool_(threads), map_(map), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
+    const Index total_envs = s.get_int("num_envs");
+    remarl::envs::SmaxOptions options;
+    Index copies = total_envs;
+    if (comm_ != nullptr) {
+      REMARL_CHECK(total_envs % comm_->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
+                   comm_->size(), " ranks, expected the rank count to divide num_envs");
+      copies = total_envs / comm_->size();
+      options.first_copy = copies * comm_->rank();
+    }
     // Reset here from the run's seed; the runner resets it again from each segment's (reseed).
-    env_ = SmaxEnvFactory::make({.task = map, .copies = s.get_int("num_envs"), .seed = seed, .pool = &pool_});
+    env_ = SmaxEnvFactory::make({.task = map, .copies = copies, .options = options, .seed = seed, .pool = &pool_});
+    train_env_ = std::make_unique<TrainSmax>(*env_, comm_ != nullptr ? *comm_ : single_);
     if (s.get_string("critic_state") == "state+obs") {
       REMARL_CHECK(!ippo, "remarl-train: 'critic_state' = \"state+obs\" is invalid for algorithm 'ippo' (its critic "
                    "V(o_i) sees observations, not the state); expected \"state\" or --algo mappo / remappo");
-      env_obs_ = std::make_unique<ObsStateSmax>(*env_);
+      env_obs_ = std::make_unique<ObsStateSmax>(*train_env_);
     }
     remarl::PpoConfig c;
     c.num_agents = env_->num_agents();
     c.obs_dim = env_->obs_dim();
     c.state_dim = env_obs_ ? env_obs_->state_dim() : env_->state_dim();
     c.n_actions = env_->n_actions();
-    c.num_envs = env_->num_envs();
+    c.num_envs = total_envs;
     c.num_steps = s.get_int("rollout_length");
     c.hidden.assign(static_cast<std::size_t>(s.get_int("hidden_layers")), s.get_int("hidden"));
     c.lr = s.get_float("lr");
@@ -95,6 +116,7 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     levels_ = static_cast<int>(s.get_int("k"));
     learner_ = std::make_unique<Learner>(levels_, c);
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
+    learner_->learner().set_communicator(comm_);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     // evaluate_episodes resets it from each evaluation's seed.
     eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
@@ -156,10 +178,9 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     runner_obs_.reset();
     const Index T = learner_->learner().config().num_steps;
     if (env_obs_)
-      runner_obs_ = std::make_unique<remarl::OnPolicyRunner<ObsStateSmax>>(
-          *env_obs_, T, seed);
+      runner_obs_ = std::make_unique<remarl::OnPolicyRunner<ObsStateSmax>>(*env_obs_, T, seed);
     else
-      runner_ = std::make_unique<remarl::OnPolicyRunner<remarl::envs::Smax>>(*env_, T, seed);
+      runner_ = std::make_unique<remarl::OnPolicyRunner<TrainSmax>>(*train_env_, T, seed);
   }
 
   // The learner's whole state (actor, critic, both Adams, counters, shuffle RNG, ValueNorm) is
@@ -180,7 +201,10 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<remarl::envs::Smax> env_, eval_env_;
   std::unique_ptr<Learner> learner_;
   std::unique_ptr<remarl::RolloutBuffer> buffer_;
-  std::unique_ptr<remarl::OnPolicyRunner<remarl::envs::Smax>> runner_;
+  remarl::Communicator* comm_ = nullptr;  // null: one process
+  remarl::SingleProcessCommunicator single_;
+  std::unique_ptr<TrainSmax> train_env_;
+  std::unique_ptr<remarl::OnPolicyRunner<TrainSmax>> runner_;
   std::unique_ptr<ObsStateSmax> env_obs_;
   std::unique_ptr<remarl::OnPolicyRunner<ObsStateSmax>> runner_obs_;
   int levels_ = 1, epochs_ = 1, minibatches_ = 1;
@@ -225,17 +249,19 @@ std::vector<SettingSpec> ppo_settings() {
 struct Registrar {
   Registrar() {
     Registry& reg = Registry::global();
-    reg.add_algorithm({"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings(), {}});
+    reg.add_algorithm(
+        {"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings(), {}, true});
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
-                       ppo_settings(), {}});
-    reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(), {}});
+                       ppo_settings(), {}, true});
+    reg.add_algorithm(
+        {"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(), {}, true});
     reg.add_family(SmaxEnvFactory::family());
     for (const char* algo : {"mappo", "remappo"})
       reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-        return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false);
+        return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, false, r.comm);
       });
     reg.add_factory("ippo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-      return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, true);
+      return std::make_unique<PpoSmaxSession>(r.settings, r.task, r.seed, r.threads, true, r.comm);
     });
   }
 };

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../common/env_families.hpp"
+#include "remarl/core/communicator.hpp"
 #include "remarl/train/experiment.hpp"
 #include "settings.hpp"
 
@@ -28,6 +29,9 @@ struct AlgorithmInfo {
   /// Shared settings whose default differs for this algorithm (e.g. the off-policy family's lr
   /// 1e-3 and num_envs 1); applied by `resolve` where neither a flag nor a config file set them.
   std::vector<std::pair<std::string, Value>> defaults;
+  /// Its sessions can spread one run over the ranks of a communicator (SessionRequest::comm;
+  /// docs/distributed.md). Others train one run per process (sweeps still spread the runs).
+  bool data_parallel = false;
 };
 
 /// An environment family: the prefix before ':' in --env and its tasks. The bundled families are
@@ -42,6 +46,9 @@ struct SessionRequest {
   std::string task;
   std::uint64_t seed = 0;
   int threads = 1;
+  /// The ranks this one run is spread over (data-parallel, docs/distributed.md); nullptr is one
+  /// process. A family that cannot split a run rejects a communicator of more than one rank.
+  remarl::Communicator* comm = nullptr;
 };
 using SessionFactory = std::function<std::unique_ptr<remarl::TrainingSession>(const SessionRequest&)>;
 

@@ -3,6 +3,7 @@
 #ifndef REMARL_CORE_HPP
 #define REMARL_CORE_HPP
 
+#include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"

@@ -11,5 +11,6 @@
 #include "remarl/train/off_policy_runner.hpp"
 #include "remarl/train/on_policy_runner.hpp"
 #include "remarl/train/rollout_policy.hpp"
+#include "remarl/train/sharded_env.hpp"
 
 #endif  // REMARL_TRAIN_HPP

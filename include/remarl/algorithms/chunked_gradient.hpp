@@ -4,9 +4,13 @@
 #define REMARL_ALGORITHMS_CHUNKED_GRADIENT_HPP
 
 #include <cstddef>
+#include <cstring>
+#include <span>
+#include <type_traits>
 #include <vector>
 
 #include "remarl/core/abi.hpp"
+#include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/types.hpp"
@@ -20,7 +24,13 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// zeroed buffer (chunks run in parallel over a ThreadPool), the buffers are summed in chunk
 /// order, the sum is clipped to a global norm, and one Adam step is taken. The chunk count is
 /// fixed by the caller's config and never by the thread count, so the step is bit-identical
-/// for any number of threads (and, summed in a fixed order, for any rank count later).
+/// for any number of threads.
+///
+/// **Ranks.** With a communicator of P > 1 ranks (`set_communicator`; chunks % P == 0), rank r
+/// computes only its own block of chunks (RankBlock), the chunk gradients are all-gathered, and
+/// every rank sums all C of them in chunk order exactly as one process does: the step, and so
+/// the parameters, are bit-identical to a one-process run for any P that divides the chunks.
+/// The learner's per-chunk records (losses, counts) are shared the same way (`share`).
 class ChunkedGradient {
  public:
   ChunkedGradient() = default;
@@ -33,6 +43,35 @@ class ChunkedGradient {
   }
 
   [[nodiscard]] int chunks() const noexcept { return static_cast<int>(chunk_grads_.size()); }
+
+  /// Spreads the chunks over `comm`'s ranks (nullptr or one rank: every chunk here).
+  /// @throws remarl::Error when the rank count does not divide the chunk count.
+  void set_communicator(Communicator* comm) {
+    comm_ = (comm != nullptr && comm->size() > 1) ? comm : nullptr;
+    if (comm_ == nullptr) return;
+    REMARL_CHECK(chunks() % comm_->size() == 0, "remarl::ChunkedGradient: ", chunks(), " gradient chunks over ",
+                 comm_->size(), " ranks, expected the rank count to divide gradient_chunks");
+  }
+  /// The chunks [begin, end) this rank computes.
+  [[nodiscard]] RankBlock own_chunks() const noexcept {
+    return comm_ == nullptr ? RankBlock{0, chunks()} : RankBlock::of(chunks(), comm_->rank(), comm_->size());
+  }
+
+  /// After a step: `records[c]` (one trivially copyable record per chunk, written by the chunk
+  /// function) of every chunk this rank did not compute is filled from the rank that did.
+  template <class T>
+  void share(std::vector<T>& records) {
+    static_assert(std::is_trivially_copyable_v<T>, "remarl::ChunkedGradient::share: records must be trivially "
+                  "copyable");
+    if (comm_ == nullptr) return;
+    REMARL_CHECK(records.size() == chunk_grads_.size(), "remarl::ChunkedGradient::share: ", records.size(),
+                 " records for ", chunk_grads_.size(), " chunks");
+    const RankBlock own = own_chunks();
+    const auto n = static_cast<std::size_t>(own.end - own.begin);
+    record_ws_.resize(n * sizeof(T));
+    std::memcpy(record_ws_.data(), records.data() + own.begin, n * sizeof(T));
+    comm_->all_gather_bytes(record_ws_.data(), n * sizeof(T), records.data());
+  }
   /// The last step's summed gradient, after clipping.
   [[nodiscard]] const Vector& gradient() const noexcept { return grad_; }
 
@@ -44,13 +83,15 @@ class ChunkedGradient {
   double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::Adam& optimizer, Scalar lr,
               double max_grad_norm) {
     const auto n = static_cast<Index>(chunk_grads_.size());
-    parallel_for(pool, n, [&](Index begin, Index end) {
-      for (Index c = begin; c < end; ++c) {
+    const RankBlock own = own_chunks();
+    parallel_for(pool, own.end - own.begin, [&](Index begin, Index end) {
+      for (Index c = own.begin + begin; c < own.begin + end; ++c) {
         Vector& g = chunk_grads_[static_cast<std::size_t>(c)];
         g.setZero();
         chunk_gradient(c, g);
       }
     });
+    if (comm_ != nullptr) gather_chunks(own);
     grad_ = chunk_grads_[0];
     for (Index c = 1; c < n; ++c) grad_ += chunk_grads_[static_cast<std::size_t>(c)];
     const double norm = nn::clip_grad_norm({grad_}, max_grad_norm);
@@ -71,8 +112,22 @@ class ChunkedGradient {
   }
 
  private:
+  // Every rank's chunk gradients into chunk_grads_ (one all-gather of the owned blocks).
+  void gather_chunks(const RankBlock& own) {
+    const Index p = grad_.size(), mine = own.end - own.begin;
+    send_.resize(p * mine);
+    recv_.resize(p * static_cast<Index>(chunk_grads_.size()));
+    for (Index c = 0; c < mine; ++c) send_.segment(c * p, p) = chunk_grads_[static_cast<std::size_t>(own.begin + c)];
+    comm_->all_gather(std::span<const Scalar>(send_.data(), static_cast<std::size_t>(send_.size())),
+                      std::span<Scalar>(recv_.data(), static_cast<std::size_t>(recv_.size())));
+    for (std::size_t c = 0; c < chunk_grads_.size(); ++c) chunk_grads_[c] = recv_.segment(static_cast<Index>(c) * p, p);
+  }
+
   std::vector<Vector> chunk_grads_;
   Vector grad_;
+  Communicator* comm_ = nullptr;
+  Vector send_, recv_;
+  std::vector<std::byte> record_ws_;
 };
 
 }  // namespace remarl

@@ -18,6 +18,7 @@
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/buffers/rollout.hpp"
 #include "remarl/core/abi.hpp"
+#include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
@@ -344,6 +345,7 @@ class BasicPpoLearner {
         pool_.get(), cfg_.num_epochs, cfg_.num_minibatches,
         [&](int ep, int mb, Index c, Vector& g) { actor_chunk(ep, mb, c, g); }, theta_, adam_, lr, cfg_.max_grad_norm,
         [&](double norm) {
+          actor_step_.share(chunk_stats_);
           stats.finite &= std::isfinite(norm);
           grad_norm_sum += norm;
           for (const ChunkStats& cs : chunk_stats_) {
@@ -379,6 +381,7 @@ class BasicPpoLearner {
         pool_.get(), cfg_.num_epochs, cfg_.num_minibatches,
         [&](int ep, int mb, Index c, Vector& g) { critic_chunk(ep, mb, c, g); }, critic_theta_, critic_adam_, lr,
         cfg_.max_grad_norm, [&](double norm) {
+          critic_step_.share(chunk_stats_);
           stats.finite &= std::isfinite(norm);
           stats.grad_norm += norm;
           for (const ChunkStats& cs : chunk_stats_) stats.value_loss += cs.loss;
@@ -390,6 +393,17 @@ class BasicPpoLearner {
     ++critic_iteration_;
     prepared_ = false;
     return stats;
+  }
+
+  /// Data-parallel updates (docs/distributed.md): with `comm` of P > 1 ranks, every rank holds
+  /// the whole batch (the same set_batch) and computes only its block of each minibatch's
+  /// gradient chunks; the chunks are gathered and summed in chunk order, so parameters and
+  /// statistics are bit-identical to one process. nullptr (the default) is one process.
+  /// Not owned; must outlive the learner's updates.
+  /// @throws remarl::Error when the rank count does not divide gradient_chunks.
+  void set_communicator(Communicator* comm) {
+    actor_step_.set_communicator(comm);
+    critic_step_.set_communicator(comm);
   }
 
   // ---- Whole state (checkpoints) ----------------------------------------------------------

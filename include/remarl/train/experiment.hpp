@@ -86,6 +86,11 @@ struct ExperimentOptions {
   /// Resume from `previous.ckpt` (the checkpoint before the latest) instead of `latest.ckpt`,
   /// e.g. when the latest fails its checksum (remarl-train --resume-previous).
   bool resume_previous = false;
+  /// False on the helper ranks of a data-parallel run (docs/distributed.md): the process takes
+  /// part in every update (the session's collectives) but writes no file (metrics.csv,
+  /// checkpoints) and runs no evaluation; the primary rank (0) does both. A resume reads the
+  /// checkpoint on every rank.
+  bool primary = true;
 };
 
 /// What progress callbacks see.
@@ -159,12 +164,12 @@ class Experiment {
     const MetricsCsvWriter csv(metrics_path());
     if (resume) {
       if (load_checkpoint()) return true;
-      csv.rewrite(table_);
+      if (opt_.primary) csv.rewrite(table_);
       session_.reseed(boundary_seed(updates_));
       report(false, true);
     } else {
       session_.reseed(boundary_seed(0));
-      csv.rewrite(table_);  // header
+      if (opt_.primary) csv.rewrite(table_);  // header
       evaluate_and_log(csv);
       save_checkpoint(false);
     }
@@ -236,7 +241,10 @@ class Experiment {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     // Evaluation copies are seeded per evaluation index: independent of the training streams.
     const auto eval_index = static_cast<std::uint64_t>(table_.num_rows());
-    const EvalReport e = session_.evaluate(opt_.eval_episodes, Rng::stream(opt_.seed, 0xE7A1ULL + eval_index)());
+    // A helper rank of a data-parallel run keeps the schedule but neither evaluates nor logs.
+    const EvalReport e = opt_.primary
+                             ? session_.evaluate(opt_.eval_episodes, Rng::stream(opt_.seed, 0xE7A1ULL + eval_index)())
+                             : EvalReport{nan, nan, nan, 0, nan, nan};
     auto mean = [&](double s, double count) { return count > 0 ? s / count : nan; };
     std::vector<double> row = {static_cast<double>(env_steps_),
                                wall(),
@@ -261,7 +269,7 @@ class Experiment {
     for (std::size_t k = 0; k < levels; ++k) row.push_back(mean(acc_levels_[k], acc_level_counts_[k]));
     for (; next < order_.size(); ++next) row.push_back(metric(order_[next]));
     table_.add_row(std::move(row));
-    csv.append_last(table_);
+    if (opt_.primary) csv.append_last(table_);
     last_win_ = e.win_rate;
     last_return_ = e.mean_return;
     next_eval_ = (env_steps_ / opt_.eval_every + 1) * opt_.eval_every;
@@ -289,6 +297,7 @@ class Experiment {
   }
 
   void save_checkpoint(bool finished) {
+    if (!opt_.primary) return;
     CheckpointWriter w;
     w.put_string("experiment/fingerprint", opt_.fingerprint);
     w.put("experiment/seed", opt_.seed);

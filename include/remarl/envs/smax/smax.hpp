@@ -128,11 +128,11 @@ class Smax {
   void set_thread_pool(ThreadPool* pool) noexcept { pool_ = pool; }
 
   // ---- Reset and step ---------------------------------------------------------------------------
-  /// Restarts every copy; copy e draws from Rng::stream(seed, e) from now on.
+  /// Restarts every copy; copy e draws from Rng::stream(seed, options().first_copy + e) from now on.
   void reset(std::uint64_t seed) {
     parallel_for(pool_, num_envs_, [&](Index begin, Index end) {
       for (Index e = begin; e < end; ++e) {
-        rngs_[static_cast<std::size_t>(e)] = Rng::stream(seed, static_cast<std::uint64_t>(e));
+        rngs_[static_cast<std::size_t>(e)] = Rng::stream(seed, static_cast<std::uint64_t>(options_.first_copy + e));
         ally_rngs_[static_cast<std::size_t>(e)] = rngs_[static_cast<std::size_t>(e)].split(1);
         reset_copy_state(e);
         write_all_outputs(e);

@@ -32,6 +32,9 @@ struct SmaxOptions {
   int ticks_per_step = 8;             ///< world ticks of 1/16 s per env step (8 = 0.5 s)
   float won_battle_bonus = 1.0f;      ///< reward added on the step the allies win
   bool auto_reset = true;             ///< reset an ended copy inside step (the concept's contract)
+  /// Copy e draws from Rng::stream(seed, first_copy + e): these copies are copies
+  /// [first_copy, first_copy + num_envs) of a larger batch split over ranks (RolloutShard).
+  Index first_copy = 0;
 
   /// Throws remarl::Error on a setting out of range.
   void validate() const {
@@ -39,6 +42,7 @@ struct SmaxOptions {
     REMARL_CHECK(ticks_per_step >= 1, "remarl::SmaxOptions: ticks_per_step is ", ticks_per_step,
                  ", expected >= 1 (SMAX uses 8)");
     REMARL_CHECK(std::isfinite(won_battle_bonus), "remarl::SmaxOptions: won_battle_bonus is not finite");
+    REMARL_CHECK(first_copy >= 0, "remarl::SmaxOptions: first_copy is ", first_copy, ", expected >= 0");
   }
 };
 

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# remarl-train under mpirun (docs/distributed.md) against one process, on this machine (loopback).
+# Usage: mpi_test.sh MODE path/to/remarl-train SCRATCH_DIR MPIRUN
+#   identity ALGO K: `mpirun -np 2` one run (data-parallel) vs one process: metrics.csv rows
+#                    (all but wall_seconds) and the final learner state bit-identical.
+#   sweep:           4 seeds over 2 ranks leave the same four run directories as one process.
+#   kill:            rank 1 killed with SIGKILL mid-run: mpirun ends the job naming the rank (no
+#                    hang), and `mpirun -np 2 remarl-train --resume` completes it with the rows
+#                    and learner state of an uninterrupted run.
+# As root, Open MPI needs OMPI_ALLOW_RUN_AS_ROOT(_CONFIRM)=1: the ctest sets them for this test only.
+set -euo pipefail
+mode=$1
+bin=$2
+dir=$3
+mpirun=$4
+shift 4
+here=$(dirname "$0")
+rm -rf "$dir"
+mkdir -p "$dir"
+# Two ranks on a shared 2-core box: no core binding, oversubscription allowed, shared memory.
+mpi=("$mpirun" -np 2 --oversubscribe --bind-to none --mca btl self,vader --mca btl_vader_single_copy_mechanism none)
+small=(--env smax:3m --num-envs 4 --rollout-length 16 --hidden 16 --minibatches 2 --gradient-chunks 4
+       --eval-episodes 4 --progress none)
+compare() { python3 "$here/compare_runs.py" "$@"; }
+
+case "$mode" in
+  identity)
+    algo=$1
+    k=$2
+    args=(--algo "$algo" --k "$k" "${small[@]}" --steps 384 --eval-every 128 --checkpoint-every 2)
+    label=$algo  # the run directory of the algorithm's default K (mappo 1, remappo 2)
+    "$bin" "${args[@]}" --out "$dir/one"
+    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    compare "$dir/one/smax-3m/$label/seed-0" "$dir/two/smax-3m/$label/seed-0" --label "mpi identity $algo K=$k"
+    ;;
+  sweep)
+    args=(--algo mappo "${small[@]}" --steps 128 --eval-every 64 --checkpoint-every 2 --seeds 0-3)
+    "$bin" "${args[@]}" --out "$dir/one"
+    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    a=$(cd "$dir/one" && find . -name config.json | sort)
+    b=$(cd "$dir/two" && find . -name config.json | sort)
+    [ "$a" = "$b" ] || { echo "mpi sweep: run directories differ:"; echo "$a"; echo ---; echo "$b"; exit 1; }
+    [ "$(echo "$a" | wc -l)" = 4 ] || { echo "mpi sweep: expected 4 runs, got: $a"; exit 1; }
+    for s in 0 1 2 3; do
+      compare "$dir/one/smax-3m/mappo/seed-$s" "$dir/two/smax-3m/mappo/seed-$s" --min-rows 1 --label "mpi sweep seed $s"
+    done
+    ;;
+  kill)
+    args=(--algo remappo --k 2 "${small[@]}" --steps 2e4 --eval-every 1024 --checkpoint-every 4)
+    run=smax-3m/remappo/seed-0
+    "$bin" "${args[@]}" --out "$dir/straight"
+    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
+    job=$!
+    for _ in $(seq 1 1200); do
+      rows=0
+      [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
+      [ "$rows" -ge 4 ] && break
+      sleep 0.05
+    done
+    # Rank 1: the remarl-train process whose environment says OMPI_COMM_WORLD_RANK=1.
+    victim=""
+    for p in $(pgrep -f -- "$dir/killed" || true); do
+      if tr '\0' '\n' < "/proc/$p/environ" 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1" &&
+         [ "$(readlink "/proc/$p/exe" 2>/dev/null)" = "$(readlink -f "$bin")" ]; then
+        victim=$p
+      fi
+    done
+    [ -n "$victim" ] || { echo "mpi kill: rank 1 not found (did the run finish early?)"; cat "$dir/killed.err"; exit 1; }
+    kill -9 "$victim"
+    rc=0
+    wait "$job" || rc=$?
+    [ "$rc" != 0 ] || { echo "mpi kill: mpirun exited 0 after rank 1 was killed"; exit 1; }
+    [ "$rc" != 124 ] || { echo "mpi kill: the surviving rank hung (timeout)"; exit 1; }
+    grep -q "rank 1" "$dir/killed.err" || { echo "mpi kill: the error does not name rank 1:"; cat "$dir/killed.err"; exit 1; }
+    echo "mpi kill: mpirun exited $rc after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows: $(grep -m1 "rank 1" "$dir/killed.err")"
+    timeout 120 "${mpi[@]}" "$bin" --resume "$dir/killed" --progress none
+    compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label "mpi kill + resume"
+    ;;
+  *)
+    echo "mpi_test.sh: unknown mode '$mode'" >&2
+    exit 2
+    ;;
+esac
