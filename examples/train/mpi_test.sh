@@ -46,7 +46,7 @@ case "$mode" in
     done
     ;;
   kill)
-    args=(--algo remappo --k 2 "${small[@]}" --steps 2e4 --eval-every 1024 --checkpoint-every 4)
+    args=(--algo remappo --k 2 "${small[@]}" --steps 1e4 --eval-every 512 --checkpoint-every 4)
     run=smax-3m/remappo/seed-0
     "$bin" "${args[@]}" --out "$dir/straight"
     timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
