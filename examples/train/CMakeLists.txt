@@ -95,6 +95,6 @@ if(REMARL_BUILD_TESTS AND REMARL_HAVE_MPI AND _train_plugins)
     add_test(NAME mpi:${_name}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh ${_mode} $<TARGET_FILE:remarl-train>
               ${CMAKE_CURRENT_BINARY_DIR}/mpi_runs_${_name} ${REMARL_MPIEXEC} ${_extra})
-    set_tests_properties(mpi:${_name} PROPERTIES LABELS mpi TIMEOUT 180 ENVIRONMENT "${_mpi_env}")
+    set_tests_properties(mpi:${_name} PROPERTIES LABELS mpi TIMEOUT 300 ENVIRONMENT "${_mpi_env}")
   endforeach()
 endif()

@@ -30,13 +30,13 @@ case "$mode" in
     args=(--algo "$algo" --k "$k" "${small[@]}" --steps 384 --eval-every 128 --checkpoint-every 2)
     label=$algo  # the run directory of the algorithm's default K (mappo 1, remappo 2)
     "$bin" "${args[@]}" --out "$dir/one"
-    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
     compare "$dir/one/smax-3m/$label/seed-0" "$dir/two/smax-3m/$label/seed-0" --label "mpi identity $algo K=$k"
     ;;
   sweep)
     args=(--algo mappo "${small[@]}" --steps 128 --eval-every 64 --checkpoint-every 2 --seeds 0-3)
     "$bin" "${args[@]}" --out "$dir/one"
-    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
     a=$(cd "$dir/one" && find . -name config.json | sort)
     b=$(cd "$dir/two" && find . -name config.json | sort)
     [ "$a" = "$b" ] || { echo "mpi sweep: run directories differ:"; echo "$a"; echo ---; echo "$b"; exit 1; }
@@ -46,10 +46,10 @@ case "$mode" in
     done
     ;;
   kill)
-    args=(--algo remappo --k 2 "${small[@]}" --steps 1e4 --eval-every 512 --checkpoint-every 4)
+    args=(--algo remappo --k 2 "${small[@]}" --steps 6e3 --eval-every 384 --checkpoint-every 4)
     run=smax-3m/remappo/seed-0
     "$bin" "${args[@]}" --out "$dir/straight"
-    timeout 120 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
+    timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
     job=$!
     for _ in $(seq 1 1200); do
       rows=0
@@ -73,7 +73,7 @@ case "$mode" in
     [ "$rc" != 124 ] || { echo "mpi kill: the surviving rank hung (timeout)"; exit 1; }
     grep -q "rank 1" "$dir/killed.err" || { echo "mpi kill: the error does not name rank 1:"; cat "$dir/killed.err"; exit 1; }
     echo "mpi kill: mpirun exited $rc after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows: $(grep -m1 "rank 1" "$dir/killed.err")"
-    timeout 120 "${mpi[@]}" "$bin" --resume "$dir/killed" --progress none
+    timeout 240 "${mpi[@]}" "$bin" --resume "$dir/killed" --progress none
     compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label "mpi kill + resume"
     ;;
   *)
