@@ -78,6 +78,7 @@ void write_smax_episode(const std::string& map, Policy& policy, const std::files
   so.auto_reset = false;
   remarl::envs::Smax env(map, 1, so);
   env.reset(seed);
+  if constexpr (requires { policy.reset_memory(); }) policy.reset_memory();  // a recurrent policy starts afresh
   std::ofstream out(file);
   REMARL_CHECK(out.good(), "remarl-train: cannot write the replay file '", file.string(), "'");
   remarl::VectorI actions = remarl::VectorI::Zero(env.num_agents());

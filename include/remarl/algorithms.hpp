@@ -4,6 +4,9 @@
 #define REMARL_ALGORITHMS_HPP
 
 #include "remarl/algorithms/agent_input.hpp"
+#include "remarl/algorithms/epsilon_greedy.hpp"
+#include "remarl/algorithms/recurrent_q_network.hpp"
+#include "remarl/algorithms/value_based.hpp"
 #include "remarl/algorithms/chunked_gradient.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/joint_q_critic.hpp"

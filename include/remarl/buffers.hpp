@@ -3,6 +3,7 @@
 #ifndef REMARL_BUFFERS_HPP
 #define REMARL_BUFFERS_HPP
 
+#include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/buffers/rollout.hpp"
 

@@ -5,6 +5,7 @@
 
 #include "remarl/buffers/rollout.hpp"
 #include "remarl/train/checkpoint.hpp"
+#include "remarl/train/episode_runner.hpp"
 #include "remarl/train/evaluate.hpp"
 #include "remarl/train/experiment.hpp"
 #include "remarl/train/metrics.hpp"

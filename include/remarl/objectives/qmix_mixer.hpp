@@ -61,6 +61,21 @@ class QmixMixer {
     for (int k = 0; k < 4; ++k) net(k).init_uniform(part(theta, k), rng);
   }
 
+  /// JaxMARL's QMIX init (`MixingNetwork(init_scale)`): every kernel of the four hypernetworks
+  /// orthogonal with gain `kernel_scale` (the paper's 1e-3 on SMAX), every bias 0. The mixing
+  /// weights |W_1(s)|, |W_2(s)| then start near 0, so Q_tot starts near V(s) ≈ 0.
+  void init_orthogonal(Eigen::Ref<Vector> theta, Rng& rng, T kernel_scale) const {
+    check_shape(theta, num_parameters(), 1, "remarl::QmixMixer::init_orthogonal", "theta", "num_parameters() x 1");
+    REMARL_CHECK(std::isfinite(static_cast<double>(kernel_scale)) && kernel_scale > T(0),
+                 "remarl::QmixMixer::init_orthogonal: kernel_scale is ", kernel_scale, ", expected > 0");
+    for (int k = 0; k < 4; ++k) net(k).init_orthogonal(part(theta, k), rng, kernel_scale, kernel_scale);
+  }
+
+  /// Multiply-adds of one forward column: the four hypernetworks and the mixing (N·E + E).
+  [[nodiscard]] Index multiply_adds() const noexcept {
+    return w1_.multiply_adds() + b1_.multiply_adds() + wf_.multiply_adds() + v_.multiply_adds() + n_ * e_ + e_;
+  }
+
   const Vector& forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& states,
                         const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
     constexpr const char* where = "remarl::QmixMixer::forward";

@@ -20,6 +20,21 @@
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
+namespace detail {
+/// A policy with memory (a recurrent agent) may define `reset_memory()` (every copy starts an
+/// episode: called after each env reset) and `observe_episode_ends(terminated, truncated)`
+/// (called after each env step: finished copies auto-reset). Stateless policies need neither.
+template <class P>
+void reset_policy_memory(P& p) {
+  if constexpr (requires { p.reset_memory(); }) p.reset_memory();
+}
+template <class P, class Env>
+void observe_policy_episode_ends(P& p, const Env& env) {
+  if constexpr (requires { p.observe_episode_ends(env.terminated(), env.truncated()); })
+    p.observe_episode_ends(env.terminated(), env.truncated());
+}
+}  // namespace detail
+
 /// Runs the policy greedily (argmax of the masked logits, or the Gaussian mean clipped to
 /// [-1, 1]) and decentralised (each agent from its own observation) until `num_episodes`
 /// episodes have ended, and returns their mean return (Σ_t of the mean over agents of the
@@ -33,6 +48,7 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
   REMARL_CHECK(max_steps >= 1, "remarl::evaluate_greedy: max_steps is ", max_steps, ", expected >= 1");
   const Index cols = env.num_envs() * env.num_agents();
   env.reset(seed);
+  detail::reset_policy_memory(policy);
   detail::EpisodeTracker tracker;
   tracker.reset(env.num_envs());
   Index steps = 0;
@@ -42,6 +58,7 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
     while (tracker.episodes() < num_episodes && steps < max_steps) {
       policy.act_greedy(env.observations(), env.action_masks(), actions);
       env.step(actions);
+      detail::observe_policy_episode_ends(policy, env);
       tracker.add(env, num_episodes);
       ++steps;
     }
@@ -53,6 +70,7 @@ EpisodeStats evaluate_greedy(Env& env, Policy& policy, Index num_episodes, std::
       policy.act_greedy(env.observations(), raw);
       actions = raw.cwiseMax(Scalar(-1)).cwiseMin(Scalar(1));
       env.step(actions);
+      detail::observe_policy_episode_ends(policy, env);
       tracker.add(env, num_episodes);
       ++steps;
     }
@@ -118,6 +136,7 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
   for (std::uint64_t batch = 0; done < episodes; ++batch) {
     const Index need = static_cast<Index>(std::min<std::int64_t>(E, episodes - done));
     env.reset(Rng::stream(seed, batch)());
+    detail::reset_policy_memory(policy);
     std::fill(running.begin(), running.end(), 0.0);
     std::fill(ended.begin(), ended.end(), 0);
     Index open = need;
@@ -130,6 +149,7 @@ EvalReport evaluate_episodes(Env& env, Policy& policy, std::int64_t episodes, st
         clipped = raw.cwiseMax(Scalar(-1)).cwiseMin(Scalar(1));
         env.step(clipped);
       }
+      detail::observe_policy_episode_ends(policy, env);
       for (Index e = 0; e < need; ++e) {
         const auto ue = static_cast<std::size_t>(e);
         if (ended[ue]) continue;

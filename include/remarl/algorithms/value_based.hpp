@@ -1,0 +1,470 @@
+// remarl/algorithms/value_based.hpp — IQL, VDN and QMIX over recurrent agent Q-networks and an episode buffer.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_ALGORITHMS_VALUE_BASED_HPP
+#define REMARL_ALGORITHMS_VALUE_BASED_HPP
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <string_view>
+
+#include "remarl/algorithms/epsilon_greedy.hpp"
+#include "remarl/algorithms/recurrent_q_network.hpp"
+#include "remarl/buffers/episode_buffer.hpp"
+#include "remarl/concepts/learner.hpp"
+#include "remarl/core/abi.hpp"
+#include "remarl/core/error.hpp"
+#include "remarl/core/rng.hpp"
+#include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
+#include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/objectives/mixer.hpp"
+#include "remarl/objectives/qmix_mixer.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
+
+/// How the agents' utilities Q_i(τ_i, a_i) combine into the trained value (docs/algorithms/value_based.md).
+enum class ValueMixing {
+  kIql,   ///< independent Q-learning: every Q_i regresses on its own target (shared parameters)
+  kVdn,   ///< VDN: Q_tot = Σ_i Q_i (Sunehag et al. 2017)
+  kQmix,  ///< QMIX: Q_tot = F(s, Q_1..Q_N), monotonic hypernetwork mixer (Rashid et al. 2018)
+};
+
+/// "iql", "vdn", "qmix".
+[[nodiscard]] inline const char* mixing_name(ValueMixing m) noexcept {
+  return m == ValueMixing::kIql ? "iql" : m == ValueMixing::kVdn ? "vdn" : "qmix";
+}
+
+/// Settings of the value-based learners. Defaults: the paper's §5.1 SMAX settings (JaxMARL's
+/// `ql_rnn_smax.yaml`); the sizes (agents, obs, state, actions, episode limit) come from the env.
+struct ValueBasedConfig {
+  ValueMixing mixing = ValueMixing::kQmix;
+  Index num_agents = 1;
+  Index obs_dim = 1;
+  Index state_dim = 1;           ///< the mixer's input (QMIX)
+  Index n_actions = 2;
+  Index max_episode_steps = 100;  ///< the env's episode limit: episodes are padded to it
+  Index hidden = 512;             ///< width of the embedding, the GRU state and so the Q head's input
+  bool agent_id = true;           ///< the shared network sees the agent-id one-hot after o_i
+  Index mixer_embed = 64;         ///< QMIX embedding E
+  Index mixer_hidden = 256;       ///< QMIX hypernetwork hidden width
+  double mixer_init_scale = 1e-3; ///< QMIX: orthogonal gain of every hypernetwork kernel
+  double gamma = 0.99;
+  double lr = 5e-5;
+  double adam_eps = 1e-8;
+  double max_grad_norm = 10.0;    ///< global norm over the agent network and the mixer
+  double reward_scale = 10.0;     ///< targets use reward_scale · r (SMAC's reward scale)
+  Index target_update_interval = 10;  ///< hard target copy every this many `finish_update` calls
+  bool double_q = false;          ///< targets evaluate the online network's masked argmax
+  Index buffer_capacity = 5000;   ///< episodes
+  Index batch_size = 32;          ///< episodes per gradient step
+  Index epochs = 8;               ///< gradient steps (fresh batches) per update
+  double epsilon_start = 1.0;
+  double epsilon_end = 0.05;
+  std::int64_t epsilon_decay_steps = 1'000'000;  ///< env steps of the linear decay (paper: 10 % of training)
+  std::int64_t learning_starts = -1;  ///< env steps before learning; -1 = when ε has decayed (paper §5.1)
+  std::uint64_t seed = 0;
+
+  void validate(const char* who = "remarl::ValueBasedConfig") const {
+    const auto pos = [&](const char* name, double v, double lo) {
+      REMARL_CHECK(std::isfinite(v) && v >= lo, who, ": ", name, " is ", v, ", expected >= ", lo);
+    };
+    pos("num_agents", static_cast<double>(num_agents), 1);
+    pos("obs_dim", static_cast<double>(obs_dim), 1);
+    pos("state_dim", static_cast<double>(state_dim), 1);
+    pos("n_actions", static_cast<double>(n_actions), 1);
+    pos("max_episode_steps", static_cast<double>(max_episode_steps), 1);
+    pos("hidden", static_cast<double>(hidden), 1);
+    pos("mixer_embed", static_cast<double>(mixer_embed), 1);
+    pos("mixer_hidden", static_cast<double>(mixer_hidden), 1);
+    pos("target_update_interval", static_cast<double>(target_update_interval), 1);
+    pos("buffer_capacity", static_cast<double>(buffer_capacity), 1);
+    pos("batch_size", static_cast<double>(batch_size), 1);
+    pos("epochs", static_cast<double>(epochs), 1);
+    pos("epsilon_decay_steps", static_cast<double>(epsilon_decay_steps), 0);
+    pos("learning_starts", static_cast<double>(learning_starts), -1);
+    REMARL_CHECK(mixer_init_scale > 0 && std::isfinite(mixer_init_scale), who, ": mixer_init_scale is ",
+                 mixer_init_scale, ", expected > 0");
+    REMARL_CHECK(gamma >= 0 && gamma <= 1, who, ": gamma is ", gamma, ", expected in [0, 1]");
+    REMARL_CHECK(lr > 0 && std::isfinite(lr), who, ": lr is ", lr, ", expected > 0");
+    REMARL_CHECK(adam_eps > 0, who, ": adam_eps is ", adam_eps, ", expected > 0");
+    REMARL_CHECK(max_grad_norm > 0, who, ": max_grad_norm is ", max_grad_norm, ", expected > 0");
+    REMARL_CHECK(std::isfinite(reward_scale), who, ": reward_scale is ", reward_scale, ", expected finite");
+    REMARL_CHECK(epsilon_start >= 0 && epsilon_start <= 1 && epsilon_end >= 0 && epsilon_end <= 1, who,
+                 ": epsilon_start ", epsilon_start, " and epsilon_end ", epsilon_end, " must be in [0, 1]");
+  }
+
+  /// Rows of the agent network's input: o_i, then the agent id one-hot when `agent_id`.
+  [[nodiscard]] Index input_size() const noexcept { return obs_dim + (agent_id ? num_agents : 0); }
+  /// ε after `env_steps` steps: linear from epsilon_start to epsilon_end over epsilon_decay_steps.
+  [[nodiscard]] double epsilon(std::int64_t env_steps) const noexcept {
+    if (epsilon_decay_steps <= 0 || env_steps >= epsilon_decay_steps) return epsilon_end;
+    const double f = static_cast<double>(env_steps) / static_cast<double>(epsilon_decay_steps);
+    return epsilon_start + f * (epsilon_end - epsilon_start);
+  }
+  /// Env steps before the first gradient step (`learning_starts`, or the end of the ε decay).
+  [[nodiscard]] std::int64_t learn_after() const noexcept {
+    return learning_starts >= 0 ? learning_starts : epsilon_decay_steps;
+  }
+  /// The episode buffer's sizes for `num_envs` copies.
+  [[nodiscard]] EpisodeSpec episode_spec(Index num_envs) const {
+    return EpisodeSpec{.capacity = buffer_capacity, .max_steps = max_episode_steps, .num_envs = num_envs,
+                       .num_agents = num_agents, .obs_dim = obs_dim, .state_dim = state_dim, .n_actions = n_actions};
+  }
+};
+
+/// What one gradient step reports.
+struct ValueBasedStats {
+  double loss = std::numeric_limits<double>::quiet_NaN();       ///< mean squared TD error (filled steps)
+  double mean_q = std::numeric_limits<double>::quiet_NaN();     ///< mean trained value (Q_tot, or Q_i for IQL)
+  double mean_target = std::numeric_limits<double>::quiet_NaN();
+  double grad_norm = std::numeric_limits<double>::quiet_NaN();  ///< global norm before clipping
+  double flops = 0.0;  ///< dense-layer FLOPs of this step (nn/flops.hpp's rule: online fwd + bwd, target fwd)
+  bool finite = true;
+};
+
+/// IQL, VDN and QMIX (JaxMARL's `iql_rnn`, `vdn_rnn`, `qmix_rnn`; paper §5.1) over one shared
+/// recurrent agent Q-network (BasicRecurrentQNetwork, agent-id input) and, for QMIX, a
+/// monotonic QmixMixer. One flat θ = [θ_agent ; θ_mixer] holds every trained parameter (one Adam,
+/// one global-norm clip); θ⁻ (the target) is a hard copy every `target_update_interval` updates.
+///
+/// A gradient step (`update`) on the batch of B whole episodes given by `set_batch`:
+/// every sequence runs from a zero state over its padded episode (time-major, the first
+/// max_length + 1 steps), with the online θ and the target θ⁻;
+/// @code
+///   v'_i(t) = Q⁻_i(τ_{t+1}, argmax_{a avail} Q^{(double_q ? θ : θ⁻)}_i(τ_{t+1}, a))
+///   IQL:  y_i(t) = c·r_t + γ (1 − d_t) v'_i(t),              L = mean_{t,b,i filled} (Q_i(τ_t, a_i) − y_i)²
+///   VDN:  y(t)   = c·r_t + γ (1 − d_t) Σ_i v'_i(t),          Q_tot = Σ_i Q_i(τ_t, a_i)
+///   QMIX: y(t)   = c·r_t + γ (1 − d_t) F⁻(s_{t+1}, v'(t)),   Q_tot = F(s_t, Q(τ_t, a))
+/// @endcode
+/// with d_t = 1 only at the last step of a *terminated* episode: a truncated one (time limit)
+/// bootstraps from its final observation, stored at step L. Unavailable actions never enter a
+/// max or an argmax (masked_argmax), in targets as in acting.
+///
+/// **Learner contract** (concepts/learner.hpp): `state` / `restore` (θ, θ⁻, Adam, counters),
+/// `policies` (θ) and `update(p, level)` model it, so `Recursion<1, …>` runs it and
+/// save_learner checkpoints it. Recursion levels k ≥ 2 are refused: a Q-learner's update has
+/// no term in which agent i responds to the others' *updated* policies (the TD target's max is
+/// per agent, and the joint value is regressed on data, not differentiated through the others'
+/// action choice), so "level k against θ^(k−1)" would be the same step repeated
+/// (docs/algorithms/value_based.md#recursion).
+/// @tparam T float for training, double for gradient checks.
+template <class T = Scalar>
+class BasicValueBasedLearner {
+ public:
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  using Network = BasicRecurrentQNetwork<T>;
+  using Adam = nn::BasicAdam<T>;
+  static constexpr bool kOnPolicy = false;
+  static constexpr bool kDiscreteActions = true;
+  static constexpr bool kContinuousActions = false;
+
+  struct State {
+    Vector theta;   ///< [θ_agent ; θ_mixer]
+    Vector target;  ///< θ⁻
+    typename Adam::State adam;
+    std::int64_t updates = 0;     ///< finish_update calls (the target schedule's clock)
+    std::int64_t grad_steps = 0;  ///< gradient steps taken
+  };
+  using Policies = Vector;
+
+  /// What the last gradient step computed, per filled or padded column (read-only, for tests).
+  struct Workspace {
+    Matrix x;            ///< input_size × S·B·N, S = max_length + 1
+    Matrix h0;           ///< H × B·N zeros
+    Matrix q, q_target;  ///< n_actions × S·B·N: online and target Q of every step
+    Matrix q_taken;      ///< N × L·B: Q_i(τ_t, a_i,t)
+    Matrix v_next;       ///< N × L·B: v'_i(t)
+    Matrix s_now, s_next;  ///< state_dim × L·B (QMIX)
+    Vector q_tot;        ///< L·B: trained value (VDN / QMIX)
+    Matrix targets;      ///< 1 × L·B (VDN / QMIX) or N × L·B (IQL): y
+    Matrix dq;           ///< N × L·B: ∂L/∂Q_i(τ_t, a_i)
+    Matrix dq_all;       ///< n_actions × S·B·N
+    Vector dq_tot;
+    Index steps = 0;     ///< L = max_length of the batch
+  };
+
+  explicit BasicValueBasedLearner(const ValueBasedConfig& c)
+      : cfg_(validated(c)),
+        net_(c.input_size(), c.hidden, c.n_actions),
+        qmix_(c.num_agents, c.state_dim, c.mixer_embed, c.mixer_hidden, true),
+        agent_params_(net_.num_parameters()),
+        mixer_params_(c.mixing == ValueMixing::kQmix ? qmix_.num_parameters() : 0),
+        adam_(agent_params_ + mixer_params_, nn::AdamConfig{.lr = c.lr, .eps = c.adam_eps}) {
+    state_.theta = Vector::Zero(agent_params_ + mixer_params_);
+    Rng init = Rng::stream(c.seed, 0x51AB);
+    net_.init(state_.theta.head(agent_params_), init);
+    if (mixer_params_ > 0) qmix_.init_orthogonal(state_.theta.tail(mixer_params_), init, T(c.mixer_init_scale));
+    state_.target = state_.theta;
+    state_.adam = adam_.state();
+    grad_ = Vector::Zero(state_.theta.size());
+  }
+
+  [[nodiscard]] const ValueBasedConfig& config() const noexcept { return cfg_; }
+  [[nodiscard]] const Network& network() const noexcept { return net_; }
+  [[nodiscard]] const QmixMixer<T>& mixer() const noexcept { return qmix_; }
+  [[nodiscard]] Index num_agent_parameters() const noexcept { return agent_params_; }
+  [[nodiscard]] Index num_parameters() const noexcept { return agent_params_ + mixer_params_; }
+  [[nodiscard]] EpisodeSpec episode_spec(Index num_envs) const { return cfg_.episode_spec(num_envs); }
+  [[nodiscard]] const Workspace& workspace() const noexcept { return ws_; }
+
+  // --- Learner contract --------------------------------------------------------------------------
+  [[nodiscard]] const State& state() const {
+    sync_adam();
+    return state_;
+  }
+  void restore(const State& s) {
+    REMARL_CHECK(s.theta.size() == state_.theta.size() && s.target.size() == state_.theta.size(),
+                 "remarl::ValueBasedLearner::restore: the state holds ", s.theta.size(), " parameters vs expected ",
+                 state_.theta.size(), "; restore a state of a learner with the same config");
+    adam_.restore(s.adam);
+    state_ = s;
+  }
+  [[nodiscard]] const Policies& policies() const noexcept { return state_.theta; }
+  /// θ (to change it by hand in tests; the target is not touched).
+  [[nodiscard]] Vector& parameters() noexcept { return state_.theta; }
+  [[nodiscard]] Vector& target_parameters() noexcept { return state_.target; }
+  [[nodiscard]] std::int64_t updates() const noexcept { return state_.updates; }
+  [[nodiscard]] std::int64_t grad_steps() const noexcept { return state_.grad_steps; }
+
+  /// The batch the next `update` trains on (held by reference: keep it alive until then).
+  void set_batch(const EpisodeBatch& batch) {
+    REMARL_CHECK(batch.spec().num_agents == cfg_.num_agents && batch.spec().obs_dim == cfg_.obs_dim &&
+                     batch.spec().state_dim == cfg_.state_dim && batch.spec().n_actions == cfg_.n_actions &&
+                     batch.spec().max_steps == cfg_.max_episode_steps,
+                 "remarl::ValueBasedLearner::set_batch: the batch was built for another env (agents ",
+                 batch.spec().num_agents, ", obs_dim ", batch.spec().obs_dim, ", state_dim ", batch.spec().state_dim,
+                 ", n_actions ", batch.spec().n_actions, ", max_steps ", batch.spec().max_steps,
+                 "); build it with EpisodeBatch(learner.episode_spec(E), batch_size)");
+    batch_ = &batch;
+  }
+
+  /// One gradient step on the batch (level 1 only; see the class comment for why).
+  ValueBasedStats update(const Policies& /*others*/, int level = 1) {
+    REMARL_CHECK(level == 1, "remarl::ValueBasedLearner::update: level ", level,
+                 " requested; IQL, VDN and QMIX have no recursive form (K must be 1). "
+                 "See docs/algorithms/value_based.md#recursion");
+    REMARL_CHECK(batch_ != nullptr, "remarl::ValueBasedLearner::update: no batch; call set_batch first");
+    grad_.setZero();
+    ValueBasedStats st = loss_and_gradient(state_.theta, *batch_, grad_);
+    st.grad_norm = nn::clip_grad_norm({Eigen::Ref<Vector>(grad_)}, cfg_.max_grad_norm);
+    st.finite = std::isfinite(st.loss) && std::isfinite(st.grad_norm);
+    if (st.finite) adam_.step(state_.theta, grad_);
+    ++state_.grad_steps;
+    return st;
+  }
+
+  /// Ends one update (`epochs` gradient steps): counts it, and copies θ into θ⁻ every
+  /// `target_update_interval` updates (JaxMARL: n_updates % TARGET_UPDATE_INTERVAL == 0).
+  void finish_update() {
+    ++state_.updates;
+    if (state_.updates % cfg_.target_update_interval == 0) state_.target = state_.theta;
+  }
+
+  /// The loss of the batch at parameters `theta` (targets from θ⁻), adding ∂L/∂θ to `grad`
+  /// (the targets held constant). Public for finite-difference tests.
+  ValueBasedStats loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Vector& grad) {
+    ValueBasedStats st;
+    const Index B = batch.batch_size(), N = cfg_.num_agents, L = batch.max_length, S = L + 1, A = cfg_.n_actions;
+    REMARL_CHECK(L >= 1, "remarl::ValueBasedLearner: the batch holds no sampled episode; call buffer.sample first");
+    const Index BN = B * N, cols = S * BN, lb = L * B;
+    ws_.steps = L;
+    // Inputs [o_i ; e_i] of every stored step (the final observation at step L included).
+    const Index D = cfg_.obs_dim;
+    ws_.x.resize(cfg_.input_size(), cols);
+    ws_.x.topRows(D) = batch.observations.leftCols(cols).template cast<T>();
+    if (cfg_.agent_id) {
+      ws_.x.bottomRows(N).setZero();
+      for (Index c = 0; c < cols; ++c) ws_.x(D + c % N, c) = T(1);
+    }
+    ws_.h0.setZero(cfg_.hidden, BN);
+    const auto online = theta.head(agent_params_);
+    const auto target = state_.target.head(agent_params_);
+    ws_.q = net_.forward(online, ws_.x, ws_.h0, cache_);
+    ws_.q_target = net_.forward(target, ws_.x, ws_.h0, target_cache_);
+    const auto& masks = batch.action_masks;
+    ws_.q_taken.resize(N, lb);
+    ws_.v_next.resize(N, lb);
+    for (Index t = 0; t < L; ++t)
+      for (Index b = 0; b < B; ++b)
+        for (Index i = 0; i < N; ++i) {
+          const Index col = (t * B + b) * N + i, next = col + BN, j = t * B + b;
+          ws_.q_taken(i, j) = ws_.q(batch.actions(col), col);
+          const Index a_star = cfg_.double_q ? masked_argmax(ws_.q, masks, next) : masked_argmax(ws_.q_target, masks, next);
+          ws_.v_next(i, j) = ws_.q_target(a_star, next);
+        }
+    double filled = 0;
+    for (Index j = 0; j < lb; ++j) filled += batch.filled(j) != 0 ? 1.0 : 0.0;
+    const T gamma = T(cfg_.gamma), scale = T(cfg_.reward_scale);
+    const auto discount = [&](Index j) { return batch.terminated(j) != 0 ? T(0) : gamma; };
+    ws_.dq.setZero(N, lb);
+    double loss = 0, qsum = 0, ysum = 0;
+    const double net_fwd = 2.0 * static_cast<double>(net_.multiply_adds()) * static_cast<double>(cols);
+    st.flops = 2.0 * net_fwd + 2.0 * static_cast<double>(net_.backward_multiply_adds()) * static_cast<double>(cols);
+    if (cfg_.mixing == ValueMixing::kIql) {
+      ws_.targets.resize(N, lb);
+      const double m = filled * static_cast<double>(N);
+      for (Index j = 0; j < lb; ++j)
+        for (Index i = 0; i < N; ++i) {
+          const T y = scale * T(batch.rewards(j)) + discount(j) * ws_.v_next(i, j);
+          ws_.targets(i, j) = y;
+          if (batch.filled(j) == 0) continue;
+          const T d = ws_.q_taken(i, j) - y;
+          loss += static_cast<double>(d) * static_cast<double>(d);
+          qsum += static_cast<double>(ws_.q_taken(i, j));
+          ysum += static_cast<double>(y);
+          ws_.dq(i, j) = T(2.0 / m) * d;
+        }
+      loss /= m;
+      st.mean_q = qsum / m;
+      st.mean_target = ysum / m;
+    } else {
+      Vector next_tot;
+      if (cfg_.mixing == ValueMixing::kVdn) {
+        ws_.q_tot = vdn_.forward(Vector(), Matrix(), ws_.q_taken, vdn_ws_);
+        next_tot = ws_.v_next.colwise().sum().transpose();
+      } else {
+        ws_.s_now = batch.states.leftCols(lb).template cast<T>();
+        ws_.s_next = batch.states.middleCols(B, lb).template cast<T>();
+        const auto mix = theta.tail(mixer_params_);
+        const auto mix_target = state_.target.tail(mixer_params_);
+        next_tot = qmix_.forward(mix_target, ws_.s_next, ws_.v_next, qmix_target_ws_);
+        ws_.q_tot = qmix_.forward(mix, ws_.s_now, ws_.q_taken, qmix_ws_);
+        st.flops += 4.0 * 2.0 * static_cast<double>(qmix_.multiply_adds()) * static_cast<double>(lb);
+      }
+      ws_.targets.resize(1, lb);
+      ws_.dq_tot.setZero(lb);
+      for (Index j = 0; j < lb; ++j) {
+        const T y = scale * T(batch.rewards(j)) + discount(j) * next_tot(j);
+        ws_.targets(0, j) = y;
+        if (batch.filled(j) == 0) continue;
+        const T d = ws_.q_tot(j) - y;
+        loss += static_cast<double>(d) * static_cast<double>(d);
+        qsum += static_cast<double>(ws_.q_tot(j));
+        ysum += static_cast<double>(y);
+        ws_.dq_tot(j) = T(2.0 / filled) * d;
+      }
+      loss /= filled;
+      st.mean_q = qsum / filled;
+      st.mean_target = ysum / filled;
+      if (cfg_.mixing == ValueMixing::kVdn) {
+        vdn_.backward(Vector(), vdn_ws_, ws_.dq_tot, Eigen::Ref<Vector>(grad.head(0)), ws_.dq);
+      } else {
+        auto dmix = grad.tail(mixer_params_);
+        qmix_.backward(theta.tail(mixer_params_), qmix_ws_, ws_.dq_tot, dmix, ws_.dq);
+      }
+    }
+    st.loss = loss;
+    // ∂L/∂Q(τ_t, ·) is nonzero at the taken action only; the final step L gets none.
+    ws_.dq_all.setZero(A, cols);
+    for (Index t = 0; t < L; ++t)
+      for (Index b = 0; b < B; ++b)
+        for (Index i = 0; i < N; ++i) {
+          const Index col = (t * B + b) * N + i;
+          ws_.dq_all(batch.actions(col), col) += ws_.dq(i, t * B + b);
+        }
+    auto dagent = grad.head(agent_params_);
+    net_.backward(online, cache_, ws_.dq_all, dagent);
+    return st;
+  }
+
+  // --- acting ---------------------------------------------------------------------------------------
+  /// ε-greedy actions for one env step: obs obs_dim × E·N, masks n_actions × E·N; `hidden`
+  /// (H × E·N, zero at an episode start; the caller zeroes finished copies' columns) advances.
+  void act(const remarl::Matrix& obs, const FlagMatrix& masks, double epsilon, Rng& rng, Matrix& hidden,
+           VectorI& actions) {
+    const Matrix& q = step_q(obs, hidden);
+    epsilon_greedy(q, masks, epsilon, rng, actions);
+  }
+
+  /// Greedy (masked argmax) actions with the learner's own evaluation memory (see reset_memory).
+  void act_greedy(const remarl::Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    if (eval_hidden_.rows() != cfg_.hidden || eval_hidden_.cols() != obs.cols()) eval_hidden_.setZero(cfg_.hidden, obs.cols());
+    const Matrix& q = step_q(obs, eval_hidden_);
+    if (actions.size() != q.cols()) actions.resize(q.cols());
+    for (Index c = 0; c < q.cols(); ++c) actions(c) = static_cast<int>(masked_argmax(q, masks, c));
+  }
+  /// Forgets the evaluation memory (every copy starts a new episode): evaluate_episodes calls
+  /// it after each env reset.
+  void reset_memory() { eval_hidden_.resize(0, 0); }
+  /// Zeroes the evaluation memory of copies whose episode ended (they auto-reset).
+  void observe_episode_ends(const Flags& terminated, const Flags& truncated) {
+    if (eval_hidden_.cols() == 0) return;
+    const Index N = cfg_.num_agents;
+    for (Index e = 0; e < terminated.size(); ++e)
+      if (terminated(e) != 0 || truncated(e) != 0) eval_hidden_.middleCols(e * N, N).setZero();
+  }
+
+  // --- checkpoints ----------------------------------------------------------------------------------
+  template <class Writer>
+  void save(Writer& w, std::string_view prefix) const {
+    const std::string p(prefix);
+    w.put(p + "mixing", static_cast<std::int64_t>(cfg_.mixing));
+    nn::put_adam_network(w, p + "theta", state_.theta, adam_.state());
+    w.put(p + "target", state_.target);
+    w.put(p + "updates", state_.updates);
+    w.put(p + "grad_steps", state_.grad_steps);
+  }
+  template <class Reader>
+  void load(const Reader& r, std::string_view prefix) {
+    const std::string p(prefix);
+    const auto mixing = r.template get<std::int64_t>(p + "mixing");
+    REMARL_CHECK(mixing == static_cast<std::int64_t>(cfg_.mixing), "remarl::ValueBasedLearner::load: '", p,
+                 "mixing' is ", mixing, " vs this learner's ", static_cast<int>(cfg_.mixing), " (",
+                 mixing_name(cfg_.mixing), "); load into a learner of the checkpoint's algorithm");
+    State st = state();
+    nn::get_adam_network(r, p + "theta", st.theta, st.adam);
+    r.get(p + "target", st.target, st.theta.size(), 1);
+    st.updates = r.template get<std::int64_t>(p + "updates");
+    st.grad_steps = r.template get<std::int64_t>(p + "grad_steps");
+    restore(st);
+  }
+
+ private:
+  static const ValueBasedConfig& validated(const ValueBasedConfig& c) {
+    c.validate("remarl::ValueBasedLearner");
+    return c;
+  }
+  void sync_adam() const { state_.adam = adam_.state(); }
+
+  const Matrix& step_q(const remarl::Matrix& obs, Matrix& hidden) {
+    const Index N = cfg_.num_agents, D = cfg_.obs_dim;
+    check_shape(obs, D, -1, "remarl::ValueBasedLearner::act", "observations", "obs_dim x num_envs*num_agents");
+    REMARL_CHECK(obs.cols() % N == 0, "remarl::ValueBasedLearner::act: ", obs.cols(),
+                 " observation columns, expected a multiple of num_agents = ", N);
+    if (hidden.rows() != cfg_.hidden || hidden.cols() != obs.cols()) hidden.setZero(cfg_.hidden, obs.cols());
+    act_x_.resize(cfg_.input_size(), obs.cols());
+    act_x_.topRows(D) = obs.template cast<T>();
+    if (cfg_.agent_id) {
+      act_x_.bottomRows(N).setZero();
+      for (Index c = 0; c < obs.cols(); ++c) act_x_(D + c % N, c) = T(1);
+    }
+    return net_.step(state_.theta.head(agent_params_), act_x_, hidden, act_cache_);
+  }
+
+  ValueBasedConfig cfg_;
+  Network net_;
+  QmixMixer<T> qmix_;
+  VdnMixer<T> vdn_;
+  Index agent_params_, mixer_params_;
+  Adam adam_;
+  mutable State state_;
+  Vector grad_;
+  const EpisodeBatch* batch_ = nullptr;
+  Workspace ws_;
+  typename Network::Cache cache_, target_cache_, act_cache_;
+  typename QmixMixer<T>::Workspace qmix_ws_, qmix_target_ws_;
+  typename VdnMixer<T>::Workspace vdn_ws_;
+  Matrix act_x_, eval_hidden_;
+};
+
+using ValueBasedLearner = BasicValueBasedLearner<Scalar>;
+
+static_assert(Learner<ValueBasedLearner>, "remarl::ValueBasedLearner must model remarl::Learner (concepts/learner.hpp)");
+
+}  // namespace remarl
+
+#endif  // REMARL_ALGORITHMS_VALUE_BASED_HPP
