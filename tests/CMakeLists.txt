@@ -20,7 +20,7 @@ option(REMARL_UNITY_TESTS "Compile each test area as one translation unit" ON)
 set(REMARL_TEST_AREAS
   "nn:^nn_"
   "train:^train_"
-  "learning:^(ppo_coordination|smax_statistics)_"
+  "learning:^(ppo_coordination|smax_statistics|value_based_coordination)_"
   "smax:^smax_"
   "mujoco:^(models|dynamics)_"
   "ppo:^ppo_learner_"
