@@ -134,7 +134,8 @@ RUN_X = {"env_steps": "environment steps", "wall_seconds": "wall time (s)",
          "gradient_evaluations": "gradient evaluations (actor + critic minibatches)",
          "update_flops": "update FLOPs (dense layers: all levels, factor passes, critic)"}
 ALGO_NAMES = {"mappo": "MAPPO", "remappo": "ReMAPPO", "ippo": "IPPO", "facmac": "FACMAC", "refacmac": "ReFACMAC",
-              "maddpg": "MADDPG", "remaddpg": "ReMADDPG"}
+              "maddpg": "MADDPG", "remaddpg": "ReMADDPG",
+              "iql": "IQL", "vdn": "VDN", "qmix": "QMIX"}
 
 
 def find_runs(dirs, who="tools/plot.py runs"):

@@ -1,0 +1,206 @@
+// remarl-train plug-in: IQL, VDN and QMIX (recurrent agents, episode replay; paper §5.1) on SMAX maps.
+// SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../common/smax_env.hpp"
+#include "../common/smax_replay.hpp"
+#include "registry.hpp"
+#include "remarl/algorithms/value_based.hpp"
+#include "remarl/envs/smax.hpp"
+#include "remarl/train/episode_runner.hpp"
+#include "remarl/train/evaluate.hpp"
+
+namespace remarl_train {
+namespace {
+
+using remarl::Index;
+using remarl::envs::Smax;
+using remarl_examples::SmaxEnvFactory;
+
+/// One seed of IQL / VDN / QMIX on a SMAX map. A session update is JaxMARL's: `rollout_length`
+/// steps of every copy into the episode buffer, then (after the ε decay, or `ql_learning_starts`)
+/// `epochs` gradient steps on fresh batches of `batch_episodes` episodes and one tick of the hard
+/// target schedule. Resume: the checkpoint holds the learner (θ, θ⁻, Adam, counters), the runner's
+/// counters and RNG streams, and the episode buffer unless --checkpoint-buffer false; the open
+/// episodes are dropped at every checkpoint boundary, where the Experiment reseeds the copies in
+/// the killed and the resumed run alike.
+class ValueBasedSmaxSession final : public remarl::TrainingSession {
+ public:
+  ValueBasedSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads,
+                        remarl::ValueMixing mixing)
+      : pool_(threads), map_(map) {
+    env_ = SmaxEnvFactory::make({.task = map, .copies = s.get_int("num_envs"), .seed = seed, .pool = &pool_});
+    remarl::ValueBasedConfig c;
+    c.mixing = mixing;
+    c.num_agents = env_->num_agents();
+    c.obs_dim = env_->obs_dim();
+    c.state_dim = env_->state_dim();
+    c.n_actions = env_->n_actions();
+    c.max_episode_steps = env_->options().max_steps;
+    c.hidden = s.get_int("hidden");
+    c.agent_id = s.get_string("agent_id") == "true";
+    c.mixer_embed = s.get_int("mixer_embed");
+    c.mixer_hidden = s.get_int("mixer_hidden");
+    c.mixer_init_scale = s.get_float("mixer_init_scale");
+    c.gamma = s.get_float("gamma");
+    c.lr = s.get_float("lr");
+    c.adam_eps = s.get_float("adam_eps");
+    c.max_grad_norm = s.get_float("max_grad_norm");
+    c.reward_scale = s.get_float("reward_scale");
+    c.target_update_interval = s.get_int("target_update_interval");
+    c.double_q = s.get_string("double_q") == "true";
+    c.buffer_capacity = s.get_int("buffer_episodes");
+    c.batch_size = s.get_int("batch_episodes");
+    c.epochs = s.get_int("epochs");
+    c.epsilon_start = s.get_float("epsilon_start");
+    c.epsilon_end = s.get_float("epsilon_end");
+    c.epsilon_decay_steps =
+        static_cast<std::int64_t>(std::llround(s.get_float("epsilon_decay_fraction") * static_cast<double>(s.get_int("steps"))));
+    c.learning_starts = s.get_int("ql_learning_starts");
+    c.seed = seed;
+    learner_ = std::make_unique<remarl::ValueBasedLearner>(c);
+    runner_ = std::make_unique<remarl::EpisodeRunner<Smax>>(*env_, *learner_, seed);
+    rollout_ = s.get_int("rollout_length");
+    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
+    eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
+  }
+
+  [[nodiscard]] int recursion_levels() const override { return 0; }
+  /// Means over the updates since the last evaluation of the TD loss (mean squared error of the
+  /// filled steps), the trained value's mean (Q_tot, or Q_i for IQL), the pre-clip gradient norm
+  /// and ε; the run's gradient steps and their dense-layer FLOPs (online forward and backward,
+  /// target forward, the mixer's passes; nn/flops.hpp's rule).
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
+    using Kind = remarl::MetricSpec::Kind;
+    return {{"td_loss", Kind::kMean, true},   {"mean_q", Kind::kMean, true},      {"grad_norm", Kind::kMean, true},
+            {"epsilon", Kind::kMean, true},   {"iterations", Kind::kTotal, false}, {"update_flops", Kind::kTotal, false}};
+  }
+
+  remarl::UpdateReport update() override {
+    const remarl::EpisodeRunStats st = runner_->run(*learner_, rollout_);
+    REMARL_CHECK(st.finite, "remarl-train: the ", remarl::mixing_name(learner_->config().mixing),
+                 " update diverged (TD loss ", st.loss, "); try a smaller --lr or --reward-scale");
+    remarl::UpdateReport u;
+    u.env_steps = st.episodes.env_steps;
+    u.gradient_evaluations = st.gradient_steps;  // one loss gradient (agent network + mixer) per step
+    u.train_episodes = st.episodes.episodes;
+    u.train_return_sum = st.episodes.mean_return * static_cast<double>(st.episodes.episodes);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const bool trained = st.gradient_steps > 0;
+    u.metrics = {trained ? st.loss : nan, trained ? st.mean_q : nan, trained ? st.grad_norm : nan, st.epsilon,
+                 static_cast<double>(st.gradient_steps), st.flops};
+    return u;
+  }
+
+  /// Greedy (masked argmax) recurrent agents on separate copies, one episode per copy.
+  remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
+    return remarl::evaluate_episodes(*eval_env_, *learner_, episodes, seed, remarl_examples::SmaxLost{});
+  }
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
+    remarl_examples::write_smax_episode(map_, *learner_, file, seed);
+  }
+  void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    remarl::save_learner(w, std::string(prefix) + "learner/", *learner_);
+    runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    remarl::load_learner(r, std::string(prefix) + "learner/", *learner_);
+    runner_->load(r, std::string(prefix) + "runner/");
+  }
+
+ private:
+  remarl::ThreadPool pool_;
+  std::string map_;
+  std::unique_ptr<Smax> env_, eval_env_;
+  std::unique_ptr<remarl::ValueBasedLearner> learner_;
+  std::unique_ptr<remarl::EpisodeRunner<Smax>> runner_;
+  std::int64_t rollout_ = 128;
+  bool with_buffer_ = true;
+};
+
+std::vector<SettingSpec> value_based_settings() {
+  const std::string g = "value-based";
+  return {
+      make_spec("rollout_length", Kind::kInt, std::int64_t{128}, "env steps per copy per update", {}, 1, 1e6, g),
+      make_spec("hidden", Kind::kInt, std::int64_t{128}, "units per hidden layer (actor and critic)", {}, 1, 4096, g),
+      make_spec("epochs", Kind::kInt, std::int64_t{2}, "PPO epochs per update (per level)", {}, 1, 100, g),
+      make_spec("buffer_episodes", Kind::kInt, std::int64_t{5000}, "value-based: episode buffer capacity (episodes)",
+                {}, 1, 1e7, g),
+      make_spec("batch_episodes", Kind::kInt, std::int64_t{32}, "value-based: episodes per gradient step", {}, 1, 1e5,
+                g),
+      make_spec("target_update_interval", Kind::kInt, std::int64_t{10},
+                "value-based: hard target-network copy every this many updates", {}, 1, 1e9, g),
+      make_spec("reward_scale", Kind::kFloat, 10.0, "value-based: TD targets use reward_scale * r (SMAC's scale)", {},
+                -1e9, 1e9, g),
+      make_spec("double_q", Kind::kChoice, std::string("false"),
+                "value-based: targets take the online network's masked argmax (double Q-learning)", {"true", "false"},
+                -1, 1, g),
+      make_spec("epsilon_decay_fraction", Kind::kFloat, 0.1,
+                "value-based: epsilon decays linearly over this fraction of --steps", {}, 0, 1, g),
+      make_spec("ql_learning_starts", Kind::kInt, std::int64_t{-1},
+                "value-based: env steps before learning (-1: when epsilon has decayed, paper 5.1)", {}, -1, 1e12, g),
+      make_spec("lr", Kind::kFloat, 4e-3, "actor learning rate (Adam)", {}, 0, 1, g),
+      make_spec("gamma", Kind::kFloat, 0.99, "discount", {}, 0, 1, g),
+      make_spec("max_grad_norm", Kind::kFloat, 0.5, "global gradient-norm clip per network", {}, 1e-9, 1e9, g),
+      make_spec("adam_eps", Kind::kFloat, 0.01, "Adam's eps (FACMAC: 0.01)", {}, 1e-12, 1, g),
+      make_spec("agent_id", Kind::kChoice, std::string("false"), "a shared actor also sees the agent-id one-hot",
+                {"true", "false"}, -1, 1, g),
+      make_spec("epsilon_start", Kind::kFloat, 0.5, "discrete actions: epsilon-mixed softmax sampling, start epsilon",
+                {}, 0, 1, g),
+      make_spec("epsilon_end", Kind::kFloat, 0.05, "discrete actions: final epsilon", {}, 0, 1, g),
+      make_spec("mixer_embed", Kind::kInt, std::int64_t{64}, "QMIX / VDN-S embedding width", {}, 1, 4096, g),
+      make_spec("checkpoint_buffer", Kind::kChoice, std::string("true"),
+                "store the replay buffer in checkpoints (false: smaller files, a resume refills an empty buffer)",
+                {"true", "false"}, -1, 1, g),
+      make_spec("mixer_hidden", Kind::kInt, std::int64_t{256}, "QMIX: hypernetwork hidden width", {}, 1, 65536, g),
+      make_spec("mixer_init_scale", Kind::kFloat, 1e-3, "QMIX: orthogonal gain of the hypernetworks' kernels", {},
+                1e-12, 100, g),
+  };
+}
+
+/// Shared settings whose value-based default differs (paper §5.1, JaxMARL's ql_rnn_smax.yaml).
+std::vector<std::pair<std::string, Value>> value_based_defaults() {
+  return {{"lr", 5e-5},
+          {"num_envs", std::int64_t{16}},
+          {"hidden", std::int64_t{512}},
+          {"epochs", std::int64_t{8}},
+          {"max_grad_norm", 10.0},
+          {"gamma", 0.99},
+          {"rollout_length", std::int64_t{128}},
+          {"epsilon_start", 1.0},
+          {"epsilon_end", 0.05},
+          {"agent_id", std::string("true")},
+          {"adam_eps", 1e-8},
+          {"mixer_embed", std::int64_t{64}},
+          {"checkpoint_buffer", std::string("true")}};
+}
+
+struct Registrar {
+  Registrar() {
+    Registry& reg = Registry::global();
+    const auto add = [&](const char* name, const char* what, remarl::ValueMixing m) {
+      AlgorithmInfo a{name, what, 1, 1, 1, value_based_settings(), {}};
+      a.defaults = value_based_defaults();
+      reg.add_algorithm(std::move(a));
+      reg.add_factory(name, "smax", [m](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+        return std::make_unique<ValueBasedSmaxSession>(r.settings, r.task, r.seed, r.threads, m);
+      });
+    };
+    reg.add_family(SmaxEnvFactory::family());
+    add("iql", "IQL: independent recurrent Q-learners, shared parameters (paper 5.1 baseline)", remarl::ValueMixing::kIql);
+    add("vdn", "VDN: Q_tot = sum of recurrent agent Qs (paper 5.1 baseline)", remarl::ValueMixing::kVdn);
+    add("qmix", "QMIX: monotonic hypernetwork mixer over recurrent agent Qs (paper 5.1 baseline)",
+        remarl::ValueMixing::kQmix);
+  }
+};
+const Registrar registrar;
+
+}  // namespace
+}  // namespace remarl_train
