@@ -63,8 +63,8 @@ TEST_CASE("seed lists parse commas and inclusive ranges", "[unit][train]") {
 
 TEST_CASE("choices and unknown keys are errors naming the allowed values", "[unit][train]") {
   Settings s = fresh();
-  REQUIRE_THROWS_WITH(s.set_text("algo", "qmix", "flag --algo:"),
-                      Catch::Contains("'algo' = \"qmix\"") && Catch::Contains("one of: toy"));
+  REQUIRE_THROWS_WITH(s.set_text("algo", "pola", "flag --algo:"),
+                      Catch::Contains("'algo' = \"pola\"") && Catch::Contains("one of: toy"));
   REQUIRE_THROWS_WITH(s.set_text("progress", "fancy", "flag --progress:"),
                       Catch::Contains("auto, bar, plain, none"));
   REQUIRE_THROWS_WITH(s.set_json("stepz", 5, "config file 'c.json':"),
