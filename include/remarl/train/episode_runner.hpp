@@ -34,7 +34,7 @@ struct EpisodeRunStats {
 /// The loop of JaxMARL's Q-learning baselines (paper §5.1): one `run` collects `steps` batched
 /// env steps with ε-greedy recurrent agents (ε from the learner's config, by env steps; each
 /// copy's agent state zeroed at its episode start) into an EpisodeBuffer of whole episodes;
-/// then, once `learn_after()` env steps are done and the buffer holds a batch of episodes, it
+/// then, once `learn_after()` env steps are done and the buffer holds `batch_size` episodes, it
 /// runs `epochs` gradient steps on freshly sampled batches and calls `finish_update` (the hard
 /// target schedule). A finished copy's final observation and state (before its auto-reset) end
 /// its stored episode; envs that do not expose the final step's masks store them all-available
@@ -101,7 +101,7 @@ class EpisodeRunner {
       env_steps_ += E;
     }
     out.episodes = tracker_.stats(steps * E);
-    if (env_steps_ < cfg.learn_after() || buffer_.size() < 1) return out;
+    if (env_steps_ < cfg.learn_after() || buffer_.size() < cfg.batch_size) return out;
     double loss = 0, q = 0, gn = 0;
     for (Index k = 0; k < cfg.epochs; ++k) {
       buffer_.sample(sampler_, batch_);
