@@ -59,9 +59,6 @@ Flags flags(int a, int b) {
   return f;
 }
 
-}  // namespace episode_buffer_test
-
-using namespace episode_buffer_test;
 
 TEST_CASE("EpisodeBuffer commits padded episodes with the final observation at step L", "[unit][offpolicy]") {
   EpisodeBuffer buf(spec());
@@ -175,3 +172,5 @@ TEST_CASE("EpisodeBuffer save / load round-trips bit for bit and refuses another
   EpisodeBuffer c(spec(4));
   REQUIRE_THROWS_WITH(c.load(r, "ep/"), Catch::Matchers::Contains("capacity' is 3 vs expected 4"));
 }
+
+}  // namespace episode_buffer_test

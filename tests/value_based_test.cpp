@@ -86,9 +86,6 @@ void perturb_target(Learner& l) {
   for (Index k = 0; k < l.target_parameters().size(); ++k) l.target_parameters()(k) += 0.3 * rng.normal();
 }
 
-}  // namespace value_based_test
-
-using namespace value_based_test;
 
 TEST_CASE("masked_argmax and epsilon_greedy never choose an unavailable action", "[unit][offpolicy]") {
   Eigen::MatrixXf q(4, 3);
@@ -330,3 +327,5 @@ TEST_CASE("Value-based learner: checkpoint and restore give the same next step; 
   remarl::ValueBasedLearner v(bad);
   REQUIRE_THROWS_WITH(v.load(r, "vb/"), Catch::Matchers::Contains("mixing' is 2"));
 }
+
+}  // namespace value_based_test
