@@ -20,11 +20,11 @@ option(REMARL_UNITY_TESTS "Compile each test area as one translation unit" ON)
 set(REMARL_TEST_AREAS
   "nn:^nn_"
   "train:^train_"
-  "learning:^(ppo_coordination|smax_statistics)_"
+  "learning:^(ppo_coordination|smax_statistics|value_based_coordination)_"
   "smax:^smax_"
   "mujoco:^(models|dynamics)_"
   "ppo:^(ppo|happo)_learner_"
-  "offpolicy:^(replay_buffer|deterministic_joint_critic|mixer|off_policy_learner|off_policy_runner)_"
+  "offpolicy:^(episode_buffer|value_based|replay_buffer|deterministic_joint_critic|mixer|off_policy_learner|off_policy_runner)_"
   "core:^(core|concepts|gae|importance_ratio|ppo_loss|pola_gradient|meetup|recursion|runner|checkpoint|evaluate)_")
 function(remarl_test_binary target prefix label)
   add_executable(${target} ${ARGN})
