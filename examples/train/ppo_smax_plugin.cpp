@@ -134,7 +134,9 @@ class PpoSmaxSession final : public remarl::TrainingSession {
       learner_ = std::make_unique<Learner>(levels_, c);
     }
     buffer_ = std::make_unique<remarl::RolloutBuffer>(learner_->learner().rollout_spec());
-    learner_->learner().set_communicator(comm_);
+    // HAPPO and POLA are registered without data_parallel, so the harness never passes them a
+    // communicator of more than one rank (comm_ is null for them).
+    if constexpr (!kHappo && !kPola) learner_->learner().set_communicator(comm_);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     // evaluate_episodes resets it from each evaluation's seed.
     eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
