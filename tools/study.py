@@ -173,16 +173,7 @@ def load_run(d, y):
             "label": plot.run_label(cfg), "algo": cfg.get("algo", "?"), "seed": cfg.get("seed")}
 
 
-def interp(x, xs, ys):
-    if not xs or x < xs[0] or x > xs[-1]:
-        return None
-    for i in range(1, len(xs)):
-        if x <= xs[i]:
-            if xs[i] == xs[i - 1]:
-                return ys[i]
-            t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-            return ys[i - 1] + t * (ys[i] - ys[i - 1])
-    return ys[-1]
+interp = plot.interp  # one linear interpolation for the plots and the tables
 
 
 def curve(runs, x, y, points=101):
