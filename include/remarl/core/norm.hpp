@@ -14,7 +14,7 @@ namespace detail {
 /// this code, not by Eigen's reduction, so it is the same for any vector width.
 inline constexpr int kNormLanes = 32;
 
-template <class T, class Term>
+template <class Term>
 double lane_sum(Index n, Term&& term) {
   double acc[kNormLanes] = {};
   Index i = 0;
@@ -34,7 +34,7 @@ double lane_sum(Index n, Term&& term) {
 /// not vectorised by Eigen 3.4 (about 10x slower on a 127 k-parameter actor).
 template <class T>
 [[nodiscard]] double sum_of_squares(const T* x, Index n) noexcept {
-  return detail::lane_sum<T>(n, [x](Index i) {
+  return detail::lane_sum(n, [x](Index i) {
     const double v = static_cast<double>(x[i]);
     return v * v;
   });
@@ -43,7 +43,7 @@ template <class T>
 /// Σ (a_i − b_i)² over `n` contiguous values, the difference taken in double.
 template <class T>
 [[nodiscard]] double squared_distance(const T* a, const T* b, Index n) noexcept {
-  return detail::lane_sum<T>(n, [a, b](Index i) {
+  return detail::lane_sum(n, [a, b](Index i) {
     const double v = static_cast<double>(a[i]) - static_cast<double>(b[i]);
     return v * v;
   });
