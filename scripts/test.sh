@@ -10,12 +10,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 jobs=$(nproc)
+stage_start=$SECONDS
+stage_done() { echo "== $1 took $((SECONDS - stage_start)) s (whole command so far $SECONDS s) =="; stage_start=$SECONDS; }
+stage_done "installing what is missing"
 ctest_args=(--output-on-failure -j "$jobs" --timeout 900)
 
 echo "== remarl tests: Release =="
 cmake -S . -B build/ci-release -DCMAKE_BUILD_TYPE=Release -DREMARL_WERROR=ON
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}"
+stage_done "Release"
 
 echo "== remarl tests: Debug + ASan/UBSan =="
 # -g1: line tables are all a sanitizer's stack trace needs (full -g costs a third more to build);
@@ -25,8 +29,10 @@ cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG
 cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE "package|learning"
+stage_done "Debug + ASan/UBSan"
 
 echo "== remarl tests: Release without MuJoCo and MPI =="
 cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WITH_MPI=OFF
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'
+stage_done "Release without MuJoCo and MPI"

@@ -2,23 +2,44 @@
 # registering itself, e.g. ppo_smax_plugin.cpp) is picked up by the glob below.
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-# Plug-ins named *_mujoco_plugin.cpp need the optional MuJoCo component.
+# Plug-ins named *_mujoco_plugin.cpp need the optional MuJoCo component. The other plug-ins
+# compile in an object library whose flags depend on neither MuJoCo nor MPI, so that the test
+# command's third stage (reconfigured without both) rebuilds only main.cpp and the MuJoCo part
+# (docs/architecture.md#build-time); each plug-in registers itself from a static initialiser,
+# and an object library's objects are linked as they are, so none is dropped.
 file(GLOB _train_plugins CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_plugin.cpp)
+set(_train_mujoco_plugins ${_train_plugins})
+list(FILTER _train_mujoco_plugins INCLUDE REGEX "_mujoco_plugin\\.cpp$")
+list(FILTER _train_plugins EXCLUDE REGEX "_mujoco_plugin\\.cpp$")
 if(NOT REMARL_HAVE_MUJOCO)
-  list(FILTER _train_plugins EXCLUDE REGEX "_mujoco_plugin\\.cpp$")
+  set(_train_mujoco_plugins "")
 endif()
-add_executable(remarl-train main.cpp ${_train_plugins})
-target_link_libraries(remarl-train PRIVATE remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
-if(REMARL_HAVE_MUJOCO)
-  target_link_libraries(remarl-train PRIVATE remarl::mujoco)
-endif()
-if(REMARL_HAVE_MPI)
-  target_link_libraries(remarl-train PRIVATE remarl::mpi)
-endif()
+set(_train_libs remarl::remarl remarl_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
 # GCC 12 reports false "may be used uninitialized" warnings inside its own AVX-512 intrinsics
 # (avx512fintrin.h) when Eigen kernels of the nn layer are inlined here under -march=native.
+set(_train_options "")
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(remarl-train PRIVATE -Wno-maybe-uninitialized)
+  set(_train_options -Wno-maybe-uninitialized)
+endif()
+add_executable(remarl-train main.cpp)
+target_link_libraries(remarl-train PRIVATE ${_train_libs})
+target_compile_options(remarl-train PRIVATE ${_train_options})
+if(_train_plugins)
+  add_library(remarl_train_plugins OBJECT ${_train_plugins})
+  target_link_libraries(remarl_train_plugins PRIVATE ${_train_libs})
+  target_compile_options(remarl_train_plugins PRIVATE ${_train_options})
+  target_sources(remarl-train PRIVATE $<TARGET_OBJECTS:remarl_train_plugins>)
+endif()
+if(_train_mujoco_plugins)
+  add_library(remarl_train_mujoco_plugins OBJECT ${_train_mujoco_plugins})
+  target_link_libraries(remarl_train_mujoco_plugins PRIVATE ${_train_libs} remarl::mujoco)
+  target_compile_options(remarl_train_mujoco_plugins PRIVATE ${_train_options})
+  target_sources(remarl-train PRIVATE $<TARGET_OBJECTS:remarl_train_mujoco_plugins>)
+  target_link_libraries(remarl-train PRIVATE remarl::mujoco)
+endif()
+list(APPEND _train_plugins ${_train_mujoco_plugins})
+if(REMARL_HAVE_MPI)
+  target_link_libraries(remarl-train PRIVATE remarl::mpi)
 endif()
 install(TARGETS remarl-train)
 
