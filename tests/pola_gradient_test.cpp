@@ -120,6 +120,50 @@ double outer(const Net& net, const Vec& theta_i, const std::vector<Vec>& base, c
   return surrogate(net, look, b) - beta * kl(net, theta_i, base[static_cast<std::size_t>(i)], b, i);
 }
 
+// ∇_θ KL(π_ref ‖ π_θ) of agent k, averaged over its live samples: the logits' gradient is
+// (π_θ − π_ref)/L per live column (the softmax's own identity), through the network's backward.
+Vec kl_grad(const Net& net, const Vec& theta, const Vec& ref, const remarl::PolaBatch<double>& b, Index k) {
+  Net::Cache c0, c;
+  remarl::nn::BasicCategorical<double> p, q;
+  p.compute(net.forward(ref, b.inputs[static_cast<std::size_t>(k)], c0), b.masks[static_cast<std::size_t>(k)]);
+  const Mat& y = net.forward(theta, b.inputs[static_cast<std::size_t>(k)], c);
+  q.compute(y, b.masks[static_cast<std::size_t>(k)]);
+  Index live = 0;
+  for (Index t = 0; t < kSamples; ++t) live += b.active[static_cast<std::size_t>(k)](t) ? 1 : 0;
+  Mat dy = Mat::Zero(y.rows(), y.cols());
+  for (Index t = 0; t < kSamples; ++t)
+    if (b.active[static_cast<std::size_t>(k)](t))
+      for (Index a = 0; a < kActions; ++a) dy(a, t) = (q.probs()(a, t) - p.probs()(a, t)) / static_cast<double>(live);
+  Vec g = Vec::Zero(net.num_parameters());
+  net.backward(theta, c, dy, g);
+  return g;
+}
+
+// O_i with n inner steps (eq. P10): every other agent steps simultaneously on
+// F = J − β_in Σ_j KL(π^0_j ‖ π_j), θ^(s+1)_j = θ^(s)_j + η ∇_j F(θ_i, θ^(s)_−i).
+double outer_n(const Net& net, const Vec& theta_i, const std::vector<Vec>& base, const remarl::PolaBatch<double>& b,
+               Index i, double eta, double beta, int n, double beta_in, double* look = nullptr) {
+  std::vector<Vec> th = base;
+  th[static_cast<std::size_t>(i)] = theta_i;
+  for (int step = 0; step < n; ++step) {
+    std::vector<Vec> g(static_cast<std::size_t>(kAgents));
+    for (Index j = 0; j < kAgents; ++j)
+      if (j != i)
+        g[static_cast<std::size_t>(j)] =
+            surrogate_grad(net, th, b, j) -
+            beta_in * kl_grad(net, th[static_cast<std::size_t>(j)], base[static_cast<std::size_t>(j)], b, j);
+    for (Index j = 0; j < kAgents; ++j)
+      if (j != i) th[static_cast<std::size_t>(j)] += eta * g[static_cast<std::size_t>(j)];
+  }
+  if (look) {
+    double sq = 0.0;
+    for (Index j = 0; j < kAgents; ++j)
+      if (j != i) sq += (th[static_cast<std::size_t>(j)] - base[static_cast<std::size_t>(j)]).squaredNorm();
+    *look = std::sqrt(sq);
+  }
+  return surrogate(net, th, b) - beta * kl(net, theta_i, base[static_cast<std::size_t>(i)], b, i);
+}
+
 }  // namespace pola_gradient_test
 
 using namespace pola_gradient_test;
@@ -161,8 +205,77 @@ TEST_CASE("POLA's outer gradient through the lookahead step matches finite diffe
   }
 }
 
+TEST_CASE("POLA's outer gradient through several inner steps with beta_in matches finite differences in double",
+          "[unit][objectives]") {
+  remarl::Rng rng(29);
+  const Net net({kObs, 5, kActions}, remarl::nn::Activation::kTanh);
+  const remarl::PolaBatch<double> b = make_batch(rng);
+  std::vector<Vec> base;
+  for (Index j = 0; j < kAgents; ++j) {
+    Vec th(net.num_parameters());
+    net.init_uniform(th, rng, 1.5);
+    base.push_back(th);
+  }
+  // The test's KL gradient against finite differences of the KL itself.
+  {
+    Vec th = base[1];
+    for (Index p = 0; p < th.size(); ++p) th(p) += rng.uniform(-0.3, 0.3);
+    const Vec g = kl_grad(net, th, base[1], b, 1);
+    Vec fd(th.size());
+    for (Index p = 0; p < th.size(); ++p) {
+      Vec up = th, dn = th;
+      up(p) += 1e-6;
+      dn(p) -= 1e-6;
+      fd(p) = (kl(net, up, base[1], b, 1) - kl(net, dn, base[1], b, 1)) / 2e-6;
+    }
+    REQUIRE((g - fd).norm() <= 1e-7 * std::max(1.0, fd.norm()));
+  }
+  remarl::PolaGradient<Net> pola(net);
+  const Index i = 1;
+  for (const int n : {2, 3}) {
+    for (const double beta_in : {0.0, 0.6}) {
+      Vec theta_i = base[static_cast<std::size_t>(i)];
+      for (Index p = 0; p < theta_i.size(); ++p) theta_i(p) += rng.uniform(-0.3, 0.3);
+      const remarl::PolaSettings s{
+          .lr_in = 0.8, .beta_out = 0.7, .jvp_step = 1e-5, .inner_steps = n, .beta_in = beta_in};
+      Vec grad;
+      const remarl::PolaGradientStats st = pola.loss_gradient(i, theta_i, base, b, s, grad);
+      double look = 0.0;
+      CHECK(st.objective == Approx(outer_n(net, theta_i, base, b, i, 0.8, 0.7, n, beta_in, &look)).epsilon(1e-10));
+      CHECK(st.lookahead_norm == Approx(look).epsilon(1e-10));
+      const double h = 1e-6;
+      Vec fd(theta_i.size());
+      for (Index p = 0; p < theta_i.size(); ++p) {
+        Vec up = theta_i, dn = theta_i;
+        up(p) += h;
+        dn(p) -= h;
+        fd(p) = -(outer_n(net, up, base, b, i, 0.8, 0.7, n, beta_in) - outer_n(net, dn, base, b, i, 0.8, 0.7, n, beta_in)) /
+                (2 * h);
+      }
+      INFO("inner steps " << n << ", beta_in " << beta_in);
+      CHECK((grad - fd).norm() <= 1e-6 * std::max(1.0, fd.norm()));
+    }
+  }
+}
+
+TEST_CASE("PolaSettings counts its passes as docs/algorithms/pola.md does", "[unit][objectives]") {
+  // One inner step: 2N − 1 gradient and 4N − 2 forward passes (N = 3: 5 and 10).
+  CHECK(remarl::PolaSettings{}.gradient_passes(3) == 5);
+  CHECK(remarl::PolaSettings{}.forward_passes(3) == 10);
+  // n = 2, N = 3: forward steps 2·2, λ^(2) 2, one HVP 2·2, agent i 1 -> 11 gradient passes;
+  // forward-only: agent i 2, ratios at θ^(0), θ^(1), θ^(2) 3·2, JVPs 2·2·2, HVP ratios 2·2,
+  // KL references (step 2 and both probes) 3·2 -> 2 + 6 + 8 + 4 + 6 = 26.
+  const remarl::PolaSettings two{.inner_steps = 2, .beta_in = 0.5};
+  CHECK(two.gradient_passes(3) == 11);
+  CHECK(two.forward_passes(3) == 26);
+  const remarl::PolaSettings two_no_kl{.inner_steps = 2, .beta_in = 0.0};
+  CHECK(two_no_kl.forward_passes(3) == 20);
+}
+
 TEST_CASE("PolaSettings validates its fields", "[unit][objectives]") {
   CHECK_THROWS_WITH((remarl::PolaSettings{.lr_in = -1}.validate()), Catch::Contains("lr_in"));
   CHECK_THROWS_WITH((remarl::PolaSettings{.beta_out = NAN}.validate()), Catch::Contains("beta_out"));
   CHECK_THROWS_WITH((remarl::PolaSettings{.jvp_step = 0}.validate()), Catch::Contains("jvp_step"));
+  CHECK_THROWS_WITH((remarl::PolaSettings{.inner_steps = 0}.validate()), Catch::Contains("inner_steps"));
+  CHECK_THROWS_WITH((remarl::PolaSettings{.beta_in = -1}.validate()), Catch::Contains("beta_in"));
 }

@@ -128,7 +128,9 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     levels_ = static_cast<int>(s.get_int("k"));
     if constexpr (kPola) {
       const remarl::PolaSettings pola{.lr_in = s.get_float("lr_in"), .beta_out = s.get_float("beta_out"),
-                                      .jvp_step = s.get_float("jvp_step")};
+                                      .jvp_step = s.get_float("jvp_step"),
+                                      .inner_steps = static_cast<int>(s.get_int("inner_steps")),
+                                      .beta_in = s.get_float("beta_in")};
       learner_ = std::make_unique<Learner>(levels_, c, pola);
     } else {
       learner_ = std::make_unique<Learner>(levels_, c);
@@ -162,8 +164,9 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     u.env_steps = ep.env_steps;
     // Actor: every level runs epochs x minibatches gradient steps (HAPPO: that many per agent, each
     // on one agent's columns); critic: once per iteration.
-    // POLA: every agent's step makes 2N - 1 gradient passes over one agent's columns (its
-    // lookahead's two and its own; PolaLearner::gradient_evaluations_per_level).
+    // POLA: every agent's step makes (N - 1)(3n - 1) + 1 gradient passes over one agent's columns
+    // (2N - 1 for one inner step: its lookahead's two and its own; with n inner steps also the
+    // Hessian-vector products; PolaLearner::gradient_evaluations_per_level).
     std::int64_t actor_steps = kHappo ? agents_ * epochs_ * minibatches_ : epochs_ * minibatches_;
     if constexpr (kPola) actor_steps = ppo.gradient_evaluations_per_level();
     u.gradient_evaluations = levels_ * actor_steps + static_cast<std::int64_t>(epochs_) * minibatches_;
@@ -294,8 +297,14 @@ struct Registrar {
     pola.push_back(make_spec("beta_out", Kind::kFloat, 2.0,
                              "POLA: weight of the outer KL(pre-update policy || policy) penalty", {}, 0, 1e6, g));
     pola.push_back(make_spec("jvp_step", Kind::kFloat, 1e-2,
-                             "POLA: parameter-space length of the central difference for the lookahead's "
-                             "Jacobian-vector product", {}, 1e-9, 10, g));
+                             "POLA: parameter-space length of the central differences for the lookahead's "
+                             "Jacobian- and Hessian-vector products", {}, 1e-9, 10, g));
+    pola.push_back(make_spec("inner_steps", Kind::kInt, std::int64_t{1},
+                             "POLA: the others' lookahead steps (each further step costs 3 gradient passes of "
+                             "every other agent)", {}, 1, 64, g));
+    pola.push_back(make_spec("beta_in", Kind::kFloat, 0.1,
+                             "POLA: weight of the others' inner KL(pre-update policy || policy) penalty (enters "
+                             "from the second inner step on)", {}, 0, 1e6, g));
     reg.add_algorithm({"pola",
                        "POLA-PG (Zhao et al. 2022), outer POLA with advantage estimation: per-agent actors, each "
                        "shaped against the others' one-step lookahead (docs/algorithms/pola.md)",

@@ -31,7 +31,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// paper's §5.1 baseline "Outer POLA with advantage estimation"), for a cooperative team on the
 /// PPO learner's data pipeline. Every agent i, from the same pre-update parameters θ^0, takes
 /// num_epochs × num_minibatches Adam steps (lr = PpoConfig::lr, annealed) on the loss −O_i of
-/// PolaGradient (objectives/pola_gradient.hpp, docs/algorithms/pola.md eq. P1–P9): the team
+/// PolaGradient (objectives/pola_gradient.hpp, docs/algorithms/pola.md eq. P1–P13): the team
 /// surrogate at the others' one-step lookahead θ'_−i(θ_i), minus β_out KL(π^0_i ‖ π_i). The agents
 /// update simultaneously (agent i's lookahead starts from the others' θ^0, not from their new
 /// parameters). The critic is PPO's (centralised V(s), GAE, clipped value loss, once per iteration).
@@ -198,21 +198,27 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   // ---- Cost --------------------------------------------------------------------------------
 
   /// Actor gradient evaluations per level, in passes over the whole batch's agent columns (PPO's
-  /// unit: one minibatch step of all N agents): every agent's e·mb steps each make 2N − 1
-  /// forward + backward passes over one agent's minibatch columns (PolaGradient), so
-  /// e·mb·(2N − 1) per level. The lookahead's backward passes are in it; the forward-only
-  /// passes (the JVP's two probes, the ratios) are in update_flops.
+  /// unit: one minibatch step of all N agents): every agent's e·mb steps each make
+  /// PolaSettings::gradient_passes(N) forward + backward passes over one agent's minibatch
+  /// columns (PolaGradient: 2N − 1 with one inner step, (N − 1)(3n − 1) + 1 with n), so
+  /// e·mb·gradient_passes(N) per level. The lookahead's backward passes and the Hessian-vector
+  /// products' gradients are in it; the forward-only passes (the JVPs' probes, the ratios, the
+  /// KL references) are in update_flops.
   [[nodiscard]] std::int64_t gradient_evaluations_per_level() const noexcept {
-    return static_cast<std::int64_t>(this->cfg_.num_epochs) * this->cfg_.num_minibatches * (2 * this->N_ - 1);
+    return static_cast<std::int64_t>(this->cfg_.num_epochs) * this->cfg_.num_minibatches *
+           pola_.gradient_passes(this->N_);
   }
   /// Dense-layer FLOPs of one update with `levels` levels: per level, for each agent and each of
-  /// its e·mb steps, (2N − 1) forward + backward and (4N − 2) forward passes over one agent's
-  /// minibatch columns; plus the critic's passes (as PpoLearner::update_flops counts them).
+  /// its e·mb steps, PolaSettings::gradient_passes(N) forward + backward and
+  /// PolaSettings::forward_passes(N) forward passes over one agent's minibatch columns ((2N − 1)
+  /// and (4N − 2) with one inner step); plus the critic's passes (as PpoLearner::update_flops
+  /// counts them).
   [[nodiscard]] double update_flops(int levels) const {
     const auto& net = this->actor_.network();
     const double N = static_cast<double>(this->N_), cols = static_cast<double>(this->samples());
-    const double per_epoch = N * cols * ((2 * N - 1) * detail::forward_backward_flops(net) +
-                                         (4 * N - 2) * detail::forward_flops(net));
+    const double per_epoch =
+        N * cols * (static_cast<double>(pola_.gradient_passes(this->N_)) * detail::forward_backward_flops(net) +
+                    static_cast<double>(pola_.forward_passes(this->N_)) * detail::forward_flops(net));
     const double critic_flops = Base::update_flops(1) - this->cfg_.num_epochs * detail::forward_backward_flops(net) *
                                                       static_cast<double>(this->samples() * this->N_);
     return levels * this->cfg_.num_epochs * per_epoch + critic_flops;

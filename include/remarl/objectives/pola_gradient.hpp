@@ -5,24 +5,33 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/norm.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/categorical.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
-/// Settings of the POLA-PG outer gradient (docs/algorithms/pola.md, eq. P1–P9).
+/// Settings of the POLA-PG outer gradient (docs/algorithms/pola.md, eq. P1–P13).
 struct PolaSettings {
-  double lr_in = 0.5;     ///< η_in: the others' one lookahead step, plain gradient ascent (POLA's inner SGD)
+  double lr_in = 0.5;     ///< η_in: step size of the others' lookahead steps, plain gradient ascent (POLA's inner SGD)
   double beta_out = 2.0;  ///< β_out: KL(π^0_i ‖ π_i) penalty of the outer objective (eq. P4)
-  /// h: the parameter-space length of the central difference that gives the Jacobian-vector
-  /// product u_t = ⟨∇_θ log π_j, v_j⟩ (eq. P8): log π_j at θ^0_j ± (h/‖v_j‖)·v_j.
+  /// h: the parameter-space length of the central differences: the Jacobian-vector products
+  /// u_t = ⟨∇_θ log π_j, λ_j⟩ (eq. P8, log π_j at θ_j ± (h/‖λ_j‖)·λ_j) and, with more than one
+  /// inner step, the Hessian-vector products of the others' inner objective (eq. P12).
   double jvp_step = 1e-2;
+  /// n: the others' lookahead steps (eq. P10). With n = 1 β_in does not enter (its gradient
+  /// vanishes at the reference) and the outer gradient is eq. P9.
+  int inner_steps = 1;
+  /// β_in: KL(π^0_j ‖ π_j) penalty of the others' inner objective (eq. P10); used from the second
+  /// inner step on.
+  double beta_in = 0.1;
 
   void validate() const {
     REMARL_CHECK(std::isfinite(lr_in) && lr_in >= 0, "remarl::PolaSettings: lr_in is ", lr_in,
@@ -31,6 +40,23 @@ struct PolaSettings {
                  ", expected a finite value >= 0");
     REMARL_CHECK(std::isfinite(jvp_step) && jvp_step > 0, "remarl::PolaSettings: jvp_step is ", jvp_step,
                  ", expected > 0");
+    REMARL_CHECK(inner_steps >= 1 && inner_steps <= 64, "remarl::PolaSettings: inner_steps is ", inner_steps,
+                 ", expected an integer in [1, 64]");
+    REMARL_CHECK(std::isfinite(beta_in) && beta_in >= 0, "remarl::PolaSettings: beta_in is ", beta_in,
+                 ", expected a finite value >= 0");
+  }
+  /// Forward + backward passes over one agent's minibatch columns per outer gradient of one agent,
+  /// for a team of `agents` (the gradient evaluations of docs/algorithms/pola.md#cost):
+  /// (N − 1)(3n − 1) + 1, i.e. 2N − 1 for one inner step.
+  [[nodiscard]] std::int64_t gradient_passes(std::int64_t agents) const noexcept {
+    return (agents - 1) * (3 * static_cast<std::int64_t>(inner_steps) - 1) + 1;
+  }
+  /// Forward-only passes over one agent's minibatch columns per outer gradient of one agent:
+  /// 2 + (N − 1)(5n − 1), plus 3(N − 1)(n − 1) for the KL references when β_in > 0 and n > 1
+  /// (4N − 2 for one inner step).
+  [[nodiscard]] std::int64_t forward_passes(std::int64_t agents) const noexcept {
+    const std::int64_t n = inner_steps;
+    return 2 + (agents - 1) * (5 * n - 1) + (beta_in > 0 ? 3 * (agents - 1) * (n - 1) : 0);
   }
 };
 
@@ -55,7 +81,7 @@ struct PolaGradientStats {
   double objective = 0.0;        ///< O_i = J(θ_i, θ'_−i) − β_out KL_i (eq. P4)
   double surrogate = 0.0;        ///< J(θ_i, θ'_−i), the team surrogate at the looked-ahead others (eq. P1)
   double kl = 0.0;               ///< KL_i(π^0_i ‖ π_i), mean over agent i's live samples (eq. P3)
-  double lookahead_norm = 0.0;   ///< ‖θ'_−i − θ^0_−i‖ = η_in ‖g_−i‖ (eq. P2)
+  double lookahead_norm = 0.0;   ///< ‖θ^(n)_−i − θ^0_−i‖ (eq. P2, P10)
   double entropy = 0.0;          ///< mean entropy of π_i over agent i's live samples
   double max_abs_log_ratio = 0.0;  ///< the largest |log R| met (clamped at ±30)
 };
@@ -65,19 +91,19 @@ struct PolaGradientStats {
 ///
 /// The team surrogate of the joint policy, with behaviour policy π_b (eq. P1):
 ///   J(θ) = (1/S) Σ_t A_t R_t(θ),   R_t = Π_j π_{θ_j}(a_j,t|o_j,t) / π_b(a_j,t|o_j,t).
-/// The others take one lookahead step of gradient ascent on J from θ^0_−i (eq. P2):
-///   θ'_j(θ_i) = θ^0_j + η_in ∇_j J(θ_i, θ^0_−i),   j ≠ i,
-/// and agent i maximises O_i(θ_i) = J(θ_i, θ'_−i(θ_i)) − β_out KL_i(θ_i) (eq. P4), whose gradient
-/// (eq. P5–P9) is one weighted score-function pass for agent i:
-///   ∇O_i = (1/S) Σ_t A_t ∇log π_i,t · [R'_t + η_in R^0_t u_t] − β_out ∇KL_i,
-///   R'_t = R_t(θ_i, θ'_−i),  R^0_t = R_t(θ_i, θ^0_−i),  u_t = Σ_{j≠i} ⟨∇_{θ_j} log π_j,t|θ^0_j, v_j⟩,
-///   v_j = ∇_j J(θ_i, θ'_−i).
-/// The cross Hessian H_{i,−i} of J factorises into that score-function pass and the
-/// Jacobian-vector products u_t, taken by a central difference of two forward passes per other
-/// agent (`PolaSettings::jvp_step`). Cost per call, in passes over one agent's S columns:
-/// 2N − 1 forward + backward passes (the others at θ^0 for g and at θ' for v; agent i at the
-/// end) and 4N − 2 forward passes alone (agent i at θ_i and at its reference θ^0_i; the others
-/// at θ^0, at θ' and at θ^0 ± εv). In gradient evaluations of one agent: 2N − 1.
+/// The others take n lookahead steps of gradient ascent from θ^0_−i (eq. P2, P10):
+///   θ^(s+1)_j = θ^(s)_j + η_in ∇_j F(θ_i, θ^(s)_−i),   F = J − β_in Σ_{j≠i} KL(π^0_j ‖ π_j),
+/// and agent i maximises O_i(θ_i) = J(θ_i, θ^(n)_−i(θ_i)) − β_out KL_i(θ_i) (eq. P4). Its gradient
+/// is one weighted score-function pass for agent i (eq. P9, P13):
+///   ∇O_i = (1/S) Σ_t A_t ∇log π_i,t · [R^(n)_t + η_in Σ_s R^(s)_t u^(s)_t] − β_out ∇KL_i,
+///   u^(s)_t = Σ_{j≠i} ⟨∇_{θ_j} log π_j,t|θ^(s)_j, λ^(s+1)_j⟩,
+/// with the adjoints λ^(n) = ∇_−i J(θ_i, θ^(n)_−i) and λ^(s) = λ^(s+1) + η_in ∇²_{−i,−i}F(θ^(s)) λ^(s+1)
+/// (eq. P11–P12). The cross Hessians H_{i,−i} factorise into that score-function pass and the
+/// Jacobian-vector products u^(s), taken by central differences of two forward passes per other
+/// agent; the Hessian-vector products ∇²_{−i,−i}F·λ (n ≥ 2 only) by a central difference of two
+/// gradients of the others (`PolaSettings::jvp_step`). Cost per call: PolaSettings::gradient_passes
+/// forward + backward and PolaSettings::forward_passes forward-only passes over one agent's S
+/// columns (2N − 1 and 4N − 2 for n = 1).
 template <class Net>
 class PolaGradient {
  public:
@@ -96,36 +122,31 @@ class PolaGradient {
     REMARL_CHECK(N >= 1 && i >= 0 && i < N && static_cast<Index>(base.size()) == N && theta_i.size() == P,
                  "remarl::PolaGradient: agent ", i, " of ", N, " agents, ", base.size(), " base parameter vectors, θ_i of ",
                  theta_i.size(), " vs ", P, " network parameters");
+    REMARL_CHECK(s.inner_steps >= 1, "remarl::PolaGradient: inner_steps is ", s.inner_steps, ", expected >= 1");
+    const int n = s.inner_steps;
     PolaGradientStats st;
-    resize(N, S);
+    resize(N, S, n);
     grad.setZero(P);
     const T inv_s = T(1) / static_cast<T>(std::max<Index>(S, 1));
-    // log ρ_i at θ_i, log ρ^0_j at θ^0_j (eq. P1's factors; 0 for dead agents).
+    const T eta = static_cast<T>(s.lr_in);
+    // log ρ_i at θ_i (eq. P1's own factor; 0 where agent i is dead), the same at every iterate.
     log_ratio(i, theta_i, b, lr_self_);
+    // The lookahead (eq. P2, P10): θ^(0) = θ^0, θ^(s+1)_j = θ^(s)_j + η_in ∇_j F(θ_i, θ^(s)_−i), keeping
+    // every iterate and its joint ratio R^(s)_t = R_t(θ_i, θ^(s)_−i) for the reverse pass.
     for (Index j = 0; j < N; ++j)
-      if (j != i) log_ratio(j, base[uz(j)], b, lr0_[uz(j)]);
-    // R^0_t and the inner gradient g_j = (1/S) Σ_t A_t R^0_t ∇log π_j|θ^0_j (eq. P2).
-    for (Index t = 0; t < S; ++t) {
-      T sum = lr_self_(t);
+      if (j != i) iter_[0][uz(j)] = base[uz(j)];
+    for (int k = 0; k < n; ++k) {
+      others_gradient(i, iter_[uz(k)], base, b, s, k > 0, st, r_[uz(k)], g_others_);
       for (Index j = 0; j < N; ++j)
-        if (j != i) sum += lr0_[uz(j)](t);
-      r0_(t) = ratio_of(sum, st);
-      w_(t) = b.advantages(t) * r0_(t) * inv_s;
+        if (j != i) iter_[uz(k) + 1][uz(j)] = iter_[uz(k)][uz(j)] + eta * g_others_[uz(j)];
     }
     double look_sq = 0.0;
-    for (Index j = 0; j < N; ++j) {
-      if (j == i) continue;
-      Vec& th = lookahead_[uz(j)];
-      th = base[uz(j)];
-      g_.setZero(P);
-      score_backward(j, base[uz(j)], b, w_, g_);
-      th += static_cast<T>(s.lr_in) * g_;  // θ'_j = θ^0_j + η_in g_j
-      look_sq += (static_cast<double>(s.lr_in) * g_.template cast<double>()).squaredNorm();
-    }
-    st.lookahead_norm = std::sqrt(look_sq);
-    // R'_t at (θ_i, θ'_−i), J' (eq. P1), and v_j = (1/S) Σ_t A_t R'_t ∇log π_j|θ'_j (eq. P7).
     for (Index j = 0; j < N; ++j)
-      if (j != i) log_ratio(j, lookahead_[uz(j)], b, lr1_[uz(j)]);
+      if (j != i) look_sq += squared_distance(iter_[uz(n)][uz(j)].data(), base[uz(j)].data(), P);
+    st.lookahead_norm = std::sqrt(look_sq);
+    // R^(n)_t at (θ_i, θ^(n)_−i), J at it (eq. P1), and λ^(n)_j = ∇_j J(θ_i, θ^(n)_−i) (eq. P6).
+    for (Index j = 0; j < N; ++j)
+      if (j != i) log_ratio(j, iter_[uz(n)][uz(j)], b, lr1_[uz(j)]);
     double surrogate = 0.0;
     for (Index t = 0; t < S; ++t) {
       T sum = lr_self_(t);
@@ -136,28 +157,41 @@ class PolaGradient {
       surrogate += static_cast<double>(w_(t));
     }
     st.surrogate = surrogate;
-    u_.setZero(S);
     for (Index j = 0; j < N; ++j) {
       if (j == i) continue;
-      g_.setZero(P);
-      score_backward(j, lookahead_[uz(j)], b, w_, g_);  // g_ = v_j
-      const double norm = std::sqrt(g_.template cast<double>().squaredNorm());
-      if (!(norm > 0.0)) continue;
-      // u_t += ⟨∇log π_j|θ^0_j, v_j⟩ by a central difference along v_j (eq. P8).
-      const T eps = static_cast<T>(s.jvp_step / norm);
-      probe_ = base[uz(j)] + eps * g_;
-      log_prob(j, probe_, b, lp_plus_);
-      probe_ = base[uz(j)] - eps * g_;
-      log_prob(j, probe_, b, lp_minus_);
-      for (Index t = 0; t < S; ++t)
-        if (b.active[uz(j)](t)) u_(t) += (lp_plus_(t) - lp_minus_(t)) / (T(2) * eps);
+      lambda_[uz(j)].setZero(P);
+      score_backward(j, iter_[uz(n)][uz(j)], b, w_, lambda_[uz(j)]);
     }
-    // Agent i's weights, as a loss: −∂O/∂log π_i,t = −A_t (R'_t + η_in R^0_t u_t)/S (eq. P9).
-    const T eta = static_cast<T>(s.lr_in);
+    // The reverse pass (eq. P11–P13): at every iterate s = n − 1, …, 0 the cross term adds
+    // η_in R^(s)_t u^(s)_t to agent i's weights; below the last step the adjoint moves by the
+    // others' Hessian-vector product.
+    shaping_.setZero(S);
+    for (int k = n - 1; k >= 0; --k) {
+      u_.setZero(S);
+      for (Index j = 0; j < N; ++j) {
+        if (j == i) continue;
+        const Vec& lam = lambda_[uz(j)];
+        const double norm = std::sqrt(sum_of_squares(lam.data(), P));
+        if (!(norm > 0.0)) continue;
+        // u_t += ⟨∇log π_j|θ^(s)_j, λ_j⟩ by a central difference along λ_j (eq. P8).
+        const T eps = static_cast<T>(s.jvp_step / norm);
+        probe_ = iter_[uz(k)][uz(j)] + eps * lam;
+        log_prob(j, probe_, b, lp_plus_);
+        probe_ = iter_[uz(k)][uz(j)] - eps * lam;
+        log_prob(j, probe_, b, lp_minus_);
+        for (Index t = 0; t < S; ++t)
+          if (b.active[uz(j)](t)) u_(t) += (lp_plus_(t) - lp_minus_(t)) / (T(2) * eps);
+      }
+      for (Index t = 0; t < S; ++t) shaping_(t) += eta * r_[uz(k)](t) * u_(t);
+      if (k > 0) others_hvp(i, k, base, b, s);
+    }
+    // Agent i's weights, as a loss: −∂O/∂log π_i,t = −A_t (R^(n)_t + η_in Σ_s R^(s)_t u^(s)_t)/S (eq. P9, P13).
     for (Index t = 0; t < S; ++t)
-      w_(t) = b.active[uz(i)](t) ? -b.advantages(t) * (r1_(t) + eta * r0_(t) * u_(t)) * inv_s : T(0);
+      w_(t) = b.active[uz(i)](t) ? -b.advantages(t) * (r1_(t) + shaping_(t)) * inv_s : T(0);
     // KL_i(π^0_i ‖ π_i) and its gradient (π_i − π^0_i per live column, eq. P3), with the score term.
-    st.kl = kl_and_backward(i, theta_i, base[uz(i)], b, w_, static_cast<T>(s.beta_out), grad, st.entropy);
+    double entropy = 0.0;
+    st.kl = kl_and_backward(i, theta_i, base[uz(i)], b, w_, static_cast<T>(s.beta_out), grad, entropy);
+    st.entropy = entropy;
     st.objective = st.surrogate - s.beta_out * st.kl;
     return st;
   }
@@ -168,16 +202,74 @@ class PolaGradient {
     st.max_abs_log_ratio = std::max(st.max_abs_log_ratio, std::abs(static_cast<double>(log_r)));
     return std::exp(std::clamp<T>(log_r, T(-30), T(30)));
   }
-  void resize(Index N, Index S) {
+  void resize(Index N, Index S, int n) {
     lr0_.resize(uz(N));
     lr1_.resize(uz(N));
-    lookahead_.resize(uz(N));
+    lambda_.resize(uz(N));
+    g_others_.resize(uz(N));
+    g_plus_.resize(uz(N));
+    g_minus_.resize(uz(N));
+    point_.resize(uz(N));
+    iter_.resize(uz(n) + 1);
+    for (auto& it : iter_) it.resize(uz(N));
+    r_.resize(uz(n));
+    for (auto& r : r_) r.resize(S);
     lr_self_.resize(S);
-    r0_.resize(S);
     r1_.resize(S);
     w_.resize(S);
+    u_.resize(S);
+    shaping_.resize(S);
     lp_plus_.resize(S);
     lp_minus_.resize(S);
+  }
+  /// The others' inner-objective gradients g_j = ∇_j F(θ_i, θ_−i) at `point` (eq. P10):
+  /// (1/S) Σ_t A_t R_t ∇log π_j, minus β_in ∇KL(π^0_j ‖ π_j) when `with_kl` (it is 0 at θ^0);
+  /// `ratio` receives R_t(θ_i, θ_−i). Uses lr_self_ (agent i's log ratio), overwrites lr0_ and w_.
+  void others_gradient(Index i, const std::vector<Vec>& point, const std::vector<Vec>& base, const PolaBatch<T>& b,
+                       const PolaSettings& s, bool with_kl, PolaGradientStats& st, Vec& ratio, std::vector<Vec>& g) {
+    const Index N = b.agents(), S = b.samples(), P = net_.num_parameters();
+    const T inv_s = T(1) / static_cast<T>(std::max<Index>(S, 1));
+    for (Index j = 0; j < N; ++j)
+      if (j != i) log_ratio(j, point[uz(j)], b, lr0_[uz(j)]);
+    ratio.resize(S);
+    for (Index t = 0; t < S; ++t) {
+      T sum = lr_self_(t);
+      for (Index j = 0; j < N; ++j)
+        if (j != i) sum += lr0_[uz(j)](t);
+      ratio(t) = ratio_of(sum, st);
+      w_(t) = b.advantages(t) * ratio(t) * inv_s;
+    }
+    for (Index j = 0; j < N; ++j) {
+      if (j == i) continue;
+      g[uz(j)].setZero(P);
+      if (with_kl && s.beta_in > 0) {
+        double entropy = 0.0;
+        kl_and_backward(j, point[uz(j)], base[uz(j)], b, w_, static_cast<T>(-s.beta_in), g[uz(j)], entropy);
+      } else {
+        score_backward(j, point[uz(j)], b, w_, g[uz(j)]);
+      }
+    }
+  }
+  /// λ^(s) = λ^(s+1) + η_in ∇²_{−i,−i}F(θ_i, θ^(s)_−i) λ^(s+1) (eq. P12), the Hessian-vector product
+  /// by a central difference of the others' gradients at θ^(s)_−i ± ε λ, ε = h/‖λ‖ (joint norm).
+  void others_hvp(Index i, int k, const std::vector<Vec>& base, const PolaBatch<T>& b, const PolaSettings& s) {
+    const Index N = b.agents(), P = net_.num_parameters();
+    double sq = 0.0;
+    for (Index j = 0; j < N; ++j)
+      if (j != i) sq += sum_of_squares(lambda_[uz(j)].data(), P);
+    const double norm = std::sqrt(sq);
+    if (!(norm > 0.0)) return;
+    const T eps = static_cast<T>(s.jvp_step / norm);
+    PolaGradientStats probe_stats;  // the probes' ratios are not the update's
+    for (Index j = 0; j < N; ++j)
+      if (j != i) point_[uz(j)] = iter_[uz(k)][uz(j)] + eps * lambda_[uz(j)];
+    others_gradient(i, point_, base, b, s, true, probe_stats, ratio_probe_, g_plus_);
+    for (Index j = 0; j < N; ++j)
+      if (j != i) point_[uz(j)] = iter_[uz(k)][uz(j)] - eps * lambda_[uz(j)];
+    others_gradient(i, point_, base, b, s, true, probe_stats, ratio_probe_, g_minus_);
+    const T scale = static_cast<T>(s.lr_in) / (T(2) * eps);
+    for (Index j = 0; j < N; ++j)
+      if (j != i) lambda_[uz(j)] += scale * (g_plus_[uz(j)] - g_minus_[uz(j)]);
   }
   /// log π_{θ}(a_k|o_k) of agent k's stored actions.
   void log_prob(Index k, const Vec& theta, const PolaBatch<T>& b, Vec& out) {
@@ -241,8 +333,10 @@ class PolaGradient {
   const Net& net_;
   typename Net::Cache cache_;
   nn::BasicCategorical<T> cat_;
-  std::vector<Vec> lr0_, lr1_, lookahead_;
-  Vec lr_self_, r0_, r1_, w_, wk_, u_, g_, probe_, lp_plus_, lp_minus_, h_;
+  std::vector<Vec> lr0_, lr1_, lambda_, g_others_, g_plus_, g_minus_, point_;
+  std::vector<std::vector<Vec>> iter_;  // θ^(s)_j, s = 0..n (entry i unused)
+  std::vector<Vec> r_;                  // R^(s)_t, s = 0..n − 1
+  Vec lr_self_, r1_, w_, wk_, u_, shaping_, probe_, lp_plus_, lp_minus_, h_, ratio_probe_;
   Mat dy_, p0_, logp0_;
 };
 
