@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "gradient_check.hpp"
+#include "thread_communicator.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
@@ -339,6 +340,71 @@ TEST_CASE("Off-policy learner results do not depend on the thread count", "[unit
   }
   CHECK(a.learner().actor_parameters() == c.learner().actor_parameters());
   CHECK(a.learner().critic_parameters() == c.learner().critic_parameters());
+}
+
+namespace {
+// Forwards to another communicator and counts the bytes it gathers (to see the ranks share work).
+class OplCountingCommunicator final : public remarl::Communicator {
+ public:
+  explicit OplCountingCommunicator(remarl::Communicator& inner) : inner_(inner) {}
+  [[nodiscard]] int rank() const noexcept override { return inner_.rank(); }
+  [[nodiscard]] int size() const noexcept override { return inner_.size(); }
+  void barrier() override { inner_.barrier(); }
+  void all_gather_bytes(const void* in, std::size_t bytes, void* out) override {
+    gathered += bytes;
+    inner_.all_gather_bytes(in, bytes, out);
+  }
+  void broadcast_bytes(void* data, std::size_t bytes, int root) override { inner_.broadcast_bytes(data, bytes, root); }
+  std::size_t gathered = 0;
+
+ private:
+  remarl::Communicator& inner_;
+};
+}  // namespace
+
+TEST_CASE("ReFACMAC over 2 ranks (gradient chunks split) is bit-identical to one process", "[unit][offpolicy][mpi]") {
+  OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
+  cfg.gradient_chunks = 4;
+  remarl::ReFacmac<2> one(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+  std::vector<remarl::OffPolicyCriticStats> critic_one;
+  for (std::uint64_t it = 0; it < 3; ++it) {
+    const ReplayBatch b = opl_batch(60 + it);
+    one.learner().set_batch(b);
+    critic_one.push_back(one.learner().begin_update());
+    for (int k = 1; k <= 2; ++k) static_cast<void>(one.learner().update(one.learner().actor_parameters(), k));
+    one.learner().end_update();
+  }
+  std::vector<Vector> actor(2), critic(2);
+  std::vector<std::vector<remarl::OffPolicyCriticStats>> stats(2);
+  std::vector<std::size_t> bytes(2);
+  remarl_test::ThreadCommunicator::run(2, [&](remarl::Communicator& comm) {
+    OplCountingCommunicator counting(comm);
+    const auto r = static_cast<std::size_t>(comm.rank());
+    remarl::ReFacmac<2> two(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
+    two.learner().set_communicator(&counting);
+    for (std::uint64_t it = 0; it < 3; ++it) {
+      const ReplayBatch b = opl_batch(60 + it);
+      two.learner().set_batch(b);
+      stats[r].push_back(two.learner().begin_update());
+      for (int k = 1; k <= 2; ++k) static_cast<void>(two.learner().update(two.learner().actor_parameters(), k));
+      two.learner().end_update();
+    }
+    actor[r] = two.learner().actor_parameters();
+    critic[r] = two.learner().critic_parameters();
+    bytes[r] = counting.gathered;
+  });
+  for (std::size_t r = 0; r < 2; ++r) {
+    INFO("rank " << r);
+    CHECK(actor[r] == one.learner().actor_parameters());
+    CHECK(critic[r] == one.learner().critic_parameters());
+    for (std::size_t it = 0; it < 3; ++it) {
+      CHECK(stats[r][it].critic_loss == critic_one[it].critic_loss);
+      CHECK(stats[r][it].mean_q == critic_one[it].mean_q);
+    }
+    // Every step sent this rank's 2 of the 4 chunk gradients: 3 × (1 critic + 2 actor) steps.
+    const std::size_t per_iteration = 2 * sizeof(float) * static_cast<std::size_t>(critic[0].size() + 2 * actor[0].size());
+    CHECK(bytes[r] >= 3 * per_iteration);
+  }
 }
 
 TEST_CASE("Off-policy learner save/load restores every network, Adam state and counter", "[unit][offpolicy]") {

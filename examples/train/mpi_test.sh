@@ -3,6 +3,8 @@
 # Usage: mpi_test.sh MODE path/to/remarl-train SCRATCH_DIR MPIRUN
 #   identity ALGO K: `mpirun -np 2` one run (data-parallel) vs one process: metrics.csv rows
 #                    (all but wall_seconds) and the final learner state bit-identical.
+#   offpolicy ALGO K ENV: the same for an off-policy algorithm (replicated replay buffer, gradient
+#                    chunks over the ranks; docs/distributed.md#off-policy) on ENV (smax:3m, mujoco:...).
 #   sweep:           4 seeds over 2 ranks leave the same four run directories as one process.
 #   kill:            rank 1 killed with SIGKILL mid-run: mpirun ends the job naming the rank (no
 #                    hang), and `mpirun -np 2 remarl-train --resume` completes it with the rows
@@ -32,6 +34,20 @@ case "$mode" in
     "$bin" "${args[@]}" --out "$dir/one"
     timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
     compare "$dir/one/smax-3m/$label/seed-0" "$dir/two/smax-3m/$label/seed-0" --label "mpi identity $algo K=$k"
+    ;;
+  offpolicy)
+    algo=$1
+    k=$2
+    env=$3
+    # 2 copies (one per rank), 2 gradient chunks; a short uniform phase, then training from 64
+    # transitions on, so the rows after the first hold critic and actor steps.
+    args=(--algo "$algo" --k "$k" --env "$env" --num-envs 2 --gradient-chunks 2 --actor-hidden 16,16
+          --critic-hidden 16,16 --batch-size 16 --start-steps 64 --learning-starts 64 --collect-steps 64
+          --steps 384 --eval-every 128 --eval-episodes 2 --checkpoint-every 2 --progress none)
+    run="${env/:/-}/$algo/seed-0"
+    "$bin" "${args[@]}" --out "$dir/one"
+    timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    compare "$dir/one/$run" "$dir/two/$run" --min-rows 3 --expect-key critic --label "mpi identity $algo K=$k $env"
     ;;
   sweep)
     args=(--algo mappo "${small[@]}" --steps 128 --eval-every 64 --checkpoint-every 2 --seeds 0-3)

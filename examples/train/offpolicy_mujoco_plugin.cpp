@@ -15,8 +15,12 @@ using MujocoEnv = remarl::envs::MultiAgentMujoco;
 
 template <>
 struct OffPolicyEnvTraits<MujocoEnv> {
-  static std::unique_ptr<MujocoEnv> make(const std::string& task, remarl::Index copies, remarl::ThreadPool* pool) {
-    return remarl_examples::MujocoEnvFactory::make({.task = task, .copies = copies, .seed = 0, .pool = pool});
+  static std::unique_ptr<MujocoEnv> make(const std::string& task, remarl::Index copies, remarl::ThreadPool* pool,
+                                         remarl::Index first_copy = 0) {
+    remarl::envs::MujocoOptions options;
+    options.first_copy = first_copy;
+    return remarl_examples::MujocoEnvFactory::make(
+        {.task = task, .copies = copies, .options = options, .seed = 0, .pool = pool});
   }
   static void sizes(const MujocoEnv& env, remarl::OffPolicyConfig& c) {
     c.num_agents = env.num_agents();

@@ -16,13 +16,16 @@
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/train/evaluate.hpp"
 #include "remarl/train/off_policy_runner.hpp"
+#include "remarl/train/sharded_env.hpp"
 
 namespace remarl_train {
 
 /// What the off-policy session needs of an env family (specialised by each plug-in):
 /// @code
 /// template <> struct OffPolicyEnvTraits<MyEnv> {
-///   static std::unique_ptr<MyEnv> make(const std::string& task, Index copies, remarl::ThreadPool* pool);
+///   // copies [first_copy, first_copy + copies) of a batch split over ranks (their RNG streams)
+///   static std::unique_ptr<MyEnv> make(const std::string& task, Index copies, remarl::ThreadPool* pool,
+///                                      Index first_copy = 0);
 ///   static void sizes(const MyEnv& env, remarl::OffPolicyConfig& c);   // agents, obs, state, actions
 ///   static remarl::EvalReport evaluate(MyEnv& env, Policy& learner, std::int64_t episodes, std::uint64_t seed);
 ///   static void record(const std::string& task, Policy& learner, const std::filesystem::path& file, std::uint64_t seed);
@@ -61,16 +64,24 @@ inline std::vector<remarl::MetricSpec> offpolicy_metrics() {
           {"update_flops", Kind::kTotal, false}};
 }
 
+/// The training copies: this rank's copies seen as the whole batch (a pass-through in one process).
+template <class Env>
+using TrainEnvOf = remarl::ShardedEnv<Env>;
+template <class Env>
+using RunnerOf = remarl::OffPolicyRunner<TrainEnvOf<Env>>;
+
 /// Type-erased over the algorithm (its critic and mixer types) so one session serves them all.
 template <class Env>
 class OffPolicyAlgo {
  public:
   virtual ~OffPolicyAlgo() = default;
-  virtual remarl::OffPolicyRunStats run(remarl::OffPolicyRunner<Env>& runner, std::int64_t steps, double ratio) = 0;
+  virtual remarl::OffPolicyRunStats run(RunnerOf<Env>& runner, std::int64_t steps, double ratio) = 0;
   virtual remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) = 0;
   virtual void record(const std::string& task, const std::filesystem::path& file, std::uint64_t seed) = 0;
   [[nodiscard]] virtual double iteration_flops() const = 0;
-  virtual std::unique_ptr<remarl::OffPolicyRunner<Env>> make_runner(Env& env, std::uint64_t seed) = 0;
+  virtual std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) = 0;
+  /// Spreads the learner's gradient chunks over `comm`'s ranks (nullptr: one process).
+  virtual void set_communicator(remarl::Communicator* comm) = 0;
   virtual void save(remarl::CheckpointWriter& w, std::string_view prefix) const = 0;
   virtual void load(const remarl::CheckpointReader& r, std::string_view prefix) = 0;
 };
@@ -80,7 +91,7 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
  public:
   template <class... Args>
   explicit OffPolicyAlgoOf(Args&&... args) : rec_(std::forward<Args>(args)...) {}
-  remarl::OffPolicyRunStats run(remarl::OffPolicyRunner<Env>& runner, std::int64_t steps, double ratio) override {
+  remarl::OffPolicyRunStats run(RunnerOf<Env>& runner, std::int64_t steps, double ratio) override {
     return runner.run(rec_, steps, ratio);
   }
   remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) override {
@@ -90,9 +101,10 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
     OffPolicyEnvTraits<Env>::record(task, rec_.learner(), file, seed);
   }
   [[nodiscard]] double iteration_flops() const override { return rec_.learner().iteration_flops(rec_.levels()); }
-  std::unique_ptr<remarl::OffPolicyRunner<Env>> make_runner(Env& env, std::uint64_t seed) override {
-    return std::make_unique<remarl::OffPolicyRunner<Env>>(env, rec_.learner(), seed);
+  std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) override {
+    return std::make_unique<RunnerOf<Env>>(env, rec_.learner(), seed);
   }
+  void set_communicator(remarl::Communicator* comm) override { rec_.learner().set_communicator(comm); }
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
     remarl::save_learner(w, prefix, rec_);
   }
@@ -112,14 +124,32 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
 /// counters and RNG streams, and the replay buffer unless --checkpoint-buffer false. The
 /// Experiment re-seeds the env copies at checkpoint boundaries (the buffer's transitions stay
 /// valid: each stores its own next observation), in the killed and the resumed run alike.
+///
+/// Data-parallel (a communicator of P > 1 ranks, docs/distributed.md#off-policy): this rank
+/// steps copies [r·E/P, (r+1)·E/P) of the E = num_envs copies, ShardedEnv gathers every rank's
+/// outputs each step, so every rank's runner sees the whole batch, acts on it from the same RNG
+/// streams and appends the same transitions to its replay buffer (a replica, not a shard); the
+/// learner samples the same minibatch on every rank and spreads its gradient chunks over the
+/// ranks (ChunkedGradient). Every rank then holds the one-process learner and buffer bit for
+/// bit, so the checkpoint rank 0 writes is the whole run's state.
 template <class Env>
 class OffPolicySession final : public remarl::TrainingSession {
   using Traits = OffPolicyEnvTraits<Env>;
 
  public:
-  OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg)
-      : pool_(threads), task_(task) {
-    env_ = Traits::make(task, s.get_int("num_envs"), threads > 1 ? &pool_ : nullptr);
+  OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg,
+                   remarl::Communicator* comm)
+      : pool_(threads), task_(task), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
+    const Index total_envs = s.get_int("num_envs");
+    Index copies = total_envs, first_copy = 0;
+    if (comm_ != nullptr) {
+      REMARL_CHECK(total_envs % comm_->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
+                   comm_->size(), " ranks, expected the rank count to divide num_envs");
+      copies = total_envs / comm_->size();
+      first_copy = copies * comm_->rank();
+    }
+    env_ = Traits::make(task, copies, threads > 1 ? &pool_ : nullptr, first_copy);
+    train_env_ = std::make_unique<TrainEnvOf<Env>>(*env_, comm_ != nullptr ? *comm_ : single_);
     remarl::OffPolicyConfig c;
     Traits::sizes(*env_, c);
     c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
@@ -145,7 +175,7 @@ class OffPolicySession final : public remarl::TrainingSession {
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
-    collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / env_->num_envs());
+    collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_env_->num_envs());
     train_ratio_ = s.get_float("train_ratio");
     with_buffer_ = s.get_string("checkpoint_buffer") == "true";
     if (maddpg && s.get_string("maddpg_critic") == "per-agent") {
@@ -171,7 +201,12 @@ class OffPolicySession final : public remarl::TrainingSession {
             levels_, f, remarl::make_facmac_critic(f, M(c.num_agents, c.state_dim, embed)));
       }
     }
-    runner_ = algo_->make_runner(*env_, seed);
+    if (comm_ != nullptr) {
+      REMARL_CHECK(c.gradient_chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", c.gradient_chunks,
+                   " over ", comm_->size(), " ranks, expected the rank count to divide gradient_chunks");
+      algo_->set_communicator(comm_);
+    }
+    runner_ = algo_->make_runner(*train_env_, seed);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
   }
@@ -228,9 +263,12 @@ class OffPolicySession final : public remarl::TrainingSession {
  private:
   remarl::ThreadPool pool_;
   std::string task_;
+  remarl::Communicator* comm_ = nullptr;  // null: one process
+  remarl::SingleProcessCommunicator single_;
   std::unique_ptr<Env> env_, eval_env_;
+  std::unique_ptr<TrainEnvOf<Env>> train_env_;
   std::unique_ptr<OffPolicyAlgo<Env>> algo_;
-  std::unique_ptr<remarl::OffPolicyRunner<Env>> runner_;
+  std::unique_ptr<RunnerOf<Env>> runner_;
   int levels_ = 1;
   std::int64_t collect_steps_ = 1000;
   double train_ratio_ = 1.0;
@@ -292,6 +330,7 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   const auto add = [&](const std::string& name, const std::string& what, int def_k, int max_k) {
     AlgorithmInfo a{name, what, def_k, 1, max_k, offpolicy_settings(), {}};
     a.defaults = offpolicy_defaults();
+    a.data_parallel = true;  // replicated replay, gradient chunks over the ranks (docs/distributed.md#off-policy)
     reg.add_algorithm(std::move(a));
   };
   add("facmac", "FACMAC: factored QMIX critic, centralised policy gradient (paper eq. 10)", 1, 1);
@@ -302,7 +341,7 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   for (const char* algo : {"facmac", "refacmac", "maddpg", "remaddpg"}) {
     const bool maddpg = std::string(algo).find("maddpg") != std::string::npos;
     reg.add_factory(algo, family.prefix, [maddpg](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-      return std::make_unique<OffPolicySession<Env>>(r.settings, r.task, r.seed, r.threads, maddpg);
+      return std::make_unique<OffPolicySession<Env>>(r.settings, r.task, r.seed, r.threads, maddpg, r.comm);
     });
   }
 }

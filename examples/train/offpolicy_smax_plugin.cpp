@@ -15,8 +15,12 @@ using remarl::envs::Smax;
 
 template <>
 struct OffPolicyEnvTraits<Smax> {
-  static std::unique_ptr<Smax> make(const std::string& map, remarl::Index copies, remarl::ThreadPool* pool) {
-    return remarl_examples::SmaxEnvFactory::make({.task = map, .copies = copies, .seed = 0, .pool = pool});
+  static std::unique_ptr<Smax> make(const std::string& map, remarl::Index copies, remarl::ThreadPool* pool,
+                                    remarl::Index first_copy = 0) {
+    remarl::envs::SmaxOptions options;
+    options.first_copy = first_copy;
+    return remarl_examples::SmaxEnvFactory::make(
+        {.task = map, .copies = copies, .options = options, .seed = 0, .pool = pool});
   }
   static void sizes(const Smax& env, remarl::OffPolicyConfig& c) {
     c.num_agents = env.num_agents();

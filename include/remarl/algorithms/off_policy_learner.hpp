@@ -198,6 +198,7 @@ class OffPolicyLearner {
     target_critic_theta_ = critic_theta_;
     const int C = cfg_.gradient_chunks;
     chunks_.resize(static_cast<std::size_t>(C));
+    chunk_stats_.assign(static_cast<std::size_t>(C), {});
     for (int c = 0; c < C; ++c) {
       const Index n = chunk_end(c) - chunk_begin(c);
       Chunk& w = chunks_[static_cast<std::size_t>(c)];
@@ -232,6 +233,15 @@ class OffPolicyLearner {
   /// The last critic step's summed gradient (after clipping) and the last actor level's.
   [[nodiscard]] const Vector& critic_gradient() const noexcept { return critic_step_.gradient(); }
   [[nodiscard]] const Vector& actor_gradient() const noexcept { return actor_step_.gradient(); }
+  /// Spreads the critic's and the actor's gradient chunks over `comm`'s ranks (nullptr or one
+  /// rank: all here; ChunkedGradient). Every rank must hold the same parameters and sample the
+  /// same batches (a replicated replay buffer, as remarl-train's data-parallel runs keep); the
+  /// steps, and so the parameters, are then bit-identical to one process.
+  /// @throws remarl::Error when the rank count does not divide gradient_chunks.
+  void set_communicator(Communicator* comm) {
+    critic_step_.set_communicator(comm);
+    actor_step_.set_communicator(comm);
+  }
   /// Completed iterations (end_update calls).
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
 
@@ -290,15 +300,16 @@ class OffPolicyLearner {
           // The gradient of Σ_r mean_b (Q_r − y_r)²: every critic of a per-agent family fits its
           // own target as if alone (R = 1: the one critic's mean squared TD error).
           w.dq = scale * (q - w.y);
-          w.stats = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
+          chunk_stats_[static_cast<std::size_t>(c)] = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
           critic_.backward(critic_theta_, w.critic, w.dq, g, w.dq_da);
         },
         critic_theta_, critic_adam_, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
+    critic_step_.share(chunk_stats_);  // the chunks other ranks computed (no-op in one process)
     OffPolicyCriticStats s;
-    for (const Chunk& w : chunks_) {
-      s.critic_loss += w.stats[0];
-      s.mean_q += w.stats[1];
-      s.mean_target += w.stats[2];
+    for (const auto& st : chunk_stats_) {
+      s.critic_loss += st[0];
+      s.mean_q += st[1];
+      s.mean_target += st[2];
     }
     const double samples = static_cast<double>(B * td_replicas());
     s.critic_loss /= samples;
@@ -358,16 +369,18 @@ class OffPolicyLearner {
             w.da = -weight * w.djc->action_gradient();
           }
           if (!cfg_.discrete()) w.da += reg * w.own.y;
-          w.stats = {-static_cast<double>(weight) * q_sum, q_sum, w.own.y.squaredNorm()};
+          chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum,
+                                                       w.own.y.squaredNorm()};
           actor_backward(theta_, w.own, w.da, g);
         },
         theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
+    actor_step_.share(chunk_stats_);
     OffPolicyActorStats s;
     double q_sum = 0.0, mu_sq = 0.0;
-    for (const Chunk& w : chunks_) {
-      s.actor_loss += w.stats[0];
-      q_sum += w.stats[1];
-      mu_sq += w.stats[2];
+    for (const auto& st : chunk_stats_) {
+      s.actor_loss += st[0];
+      q_sum += st[1];
+      mu_sq += st[2];
     }
     s.actor_loss += action_reg * mu_sq / static_cast<double>(B * N * A);
     s.mean_q = q_sum / static_cast<double>(centralised ? B : B * N);
@@ -512,7 +525,6 @@ class OffPolicyLearner {
     Matrix dq_da, da;
     Matrix one_hot;  ///< discrete: the buffer's actions as one-hot columns
     Matrix next_joint, now_joint;  ///< the TD step's joint actions, replicated per critic (td_replicas > 1)
-    std::array<double, 3> stats{};
   };
 
   static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
@@ -663,6 +675,7 @@ class OffPolicyLearner {
   Critic critic_;
   ThreadPool pool_;
   Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
+  std::vector<std::array<double, 3>> chunk_stats_;  ///< per chunk: the loss terms of the last step (shared over ranks)
   nn::Adam adam_, critic_adam_;
   ChunkedGradient actor_step_, critic_step_;
   std::vector<Chunk> chunks_;

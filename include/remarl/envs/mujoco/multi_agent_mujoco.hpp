@@ -30,6 +30,9 @@ struct MujocoOptions {
   int frame_skip = 0;              ///< physics steps per env step; 0 = the robot's v5 default
   double reset_noise_scale = -1.0; ///< < 0 = the robot's v5 default (0.1 or 5e-3)
   int max_episode_steps = 1000;    ///< time limit; reaching it is truncation, not termination
+  /// Copy e draws its reset noise from Rng::stream(seed, first_copy + e): these copies are copies
+  /// [first_copy, first_copy + num_envs) of a larger batch split over ranks (ShardedEnv).
+  Index first_copy = 0;
 };
 
 /// The reward of one step of one copy, term by term (Gymnasium v5 `info["reward_*"]`).
@@ -85,6 +88,8 @@ class MultiAgentMujoco {
                  options.max_episode_steps, ", expected >= 1");
     REMARL_CHECK(options.frame_skip >= 0, "remarl::MultiAgentMujoco: frame_skip is ", options.frame_skip,
                  ", expected >= 1 (or 0 for the robot's default)");
+    REMARL_CHECK(options.first_copy >= 0, "remarl::MultiAgentMujoco: first_copy is ", options.first_copy,
+                 ", expected >= 0");
     frame_skip_ = options.frame_skip > 0 ? options.frame_skip : spec_.robot.frame_skip;
     noise_scale_ = options.reset_noise_scale >= 0.0 ? options.reset_noise_scale : spec_.robot.reset_noise_scale;
     model_ = mujoco::load_model(spec_.robot.xml, std::string(spec_.robot.name) + ".xml");
@@ -128,11 +133,12 @@ class MultiAgentMujoco {
   /// Rows of an agent's action: the largest partition (others ignore trailing rows).
   [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
 
-  /// Restarts every copy: copy `e` reseeds its noise stream with `Rng::stream(seed, e)`.
+  /// Restarts every copy: copy `e` reseeds its noise stream with
+  /// `Rng::stream(seed, options().first_copy + e)`.
   void reset(std::uint64_t seed) {
     parallel_for(pool_, num_envs_, [&](Index begin, Index end) {
       for (Index e = begin; e < end; ++e) {
-        rngs_[static_cast<std::size_t>(e)] = Rng::stream(seed, static_cast<std::uint64_t>(e));
+        rngs_[static_cast<std::size_t>(e)] = Rng::stream(seed, static_cast<std::uint64_t>(options_.first_copy + e));
         reset_copy(e);
         write_outputs(e);
       }
