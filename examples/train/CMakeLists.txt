@@ -121,7 +121,7 @@ if(REMARL_BUILD_TESTS AND REMARL_HAVE_MPI AND _train_plugins)
   set(_mpi_env "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
   # One case per entry: NAME|MODE|ARGS... (mpi_test.sh's modes).
   set(_mpi_cases "identity_mappo|identity|mappo|1" "identity_remappo_k2|identity|remappo|2" "sweep|sweep"
-                 "kill_resume|kill" "identity_maddpg_smax|offpolicy|maddpg|1|smax:3m"
+                 "kill_resume|kill" "resume_on_two_ranks|ranks_change" "identity_maddpg_smax|offpolicy|maddpg|1|smax:3m"
                  "identity_refacmac_k2_smax|offpolicy|refacmac|2|smax:3m")
   if(REMARL_HAVE_MUJOCO)
     list(APPEND _mpi_cases "identity_refacmac_k2_mujoco|offpolicy|refacmac|2|mujoco:HalfCheetah-2x3")

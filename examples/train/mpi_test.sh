@@ -5,6 +5,9 @@
 #                    (all but wall_seconds) and the final learner state bit-identical.
 #   offpolicy ALGO K ENV: the same for an off-policy algorithm (replicated replay buffer, gradient
 #                    chunks over the ranks; docs/distributed.md#off-policy) on ENV (smax:3m, mujoco:...).
+#   ranks_change:    a one-process run killed with SIGKILL mid-run, resumed by `mpirun -np 2`
+#                    (data-parallel), ends with the rows and learner state of an uninterrupted run:
+#                    a checkpoint does not depend on the rank count that wrote it.
 #   sweep:           4 seeds over 2 ranks leave the same four run directories as one process.
 #   kill:            rank 1 killed with SIGKILL mid-run: mpirun ends the job naming the rank (no
 #                    hang), and `mpirun -np 2 remarl-train --resume` completes it with the rows
@@ -91,6 +94,24 @@ case "$mode" in
     echo "mpi kill: mpirun exited $rc after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows: $(grep -m1 "rank 1" "$dir/killed.err")"
     timeout 240 "${mpi[@]}" "$bin" --resume "$dir/killed" --progress none
     compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label "mpi kill + resume"
+    ;;
+  ranks_change)
+    args=(--algo remappo --k 2 "${small[@]}" --steps 6e3 --eval-every 384 --checkpoint-every 4)
+    run=smax-3m/remappo/seed-0
+    "$bin" "${args[@]}" --out "$dir/straight"
+    "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
+    job=$!
+    for _ in $(seq 1 1200); do
+      rows=0
+      [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
+      [ "$rows" -ge 4 ] && break
+      sleep 0.05
+    done
+    kill -9 "$job" 2>/dev/null || { echo "mpi ranks_change: the one-process run finished before the kill"; exit 1; }
+    wait "$job" || true
+    echo "mpi ranks_change: one process killed after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows; resuming on 2 ranks"
+    timeout 240 "${mpi[@]}" "$bin" --resume "$dir/killed/$run" --progress none
+    compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label "mpi 1 -> 2 ranks resume"
     ;;
   *)
     echo "mpi_test.sh: unknown mode '$mode'" >&2
