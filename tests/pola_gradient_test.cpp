@@ -164,6 +164,17 @@ double outer_n(const Net& net, const Vec& theta_i, const std::vector<Vec>& base,
   return surrogate(net, th, b) - beta * kl(net, theta_i, base[static_cast<std::size_t>(i)], b, i);
 }
 
+// θ^0_j of every agent, uniform in ±1.5.
+std::vector<Vec> make_bases(const Net& net, remarl::Rng& rng) {
+  std::vector<Vec> base;
+  for (Index j = 0; j < kAgents; ++j) {
+    Vec th(net.num_parameters());
+    net.init_uniform(th, rng, 1.5);
+    base.push_back(th);
+  }
+  return base;
+}
+
 }  // namespace pola_gradient_test
 
 using namespace pola_gradient_test;
@@ -173,12 +184,7 @@ TEST_CASE("POLA's outer gradient through the lookahead step matches finite diffe
   remarl::Rng rng(17);
   const Net net({kObs, 5, kActions}, remarl::nn::Activation::kTanh);
   const remarl::PolaBatch<double> b = make_batch(rng);
-  std::vector<Vec> base;
-  for (Index j = 0; j < kAgents; ++j) {
-    Vec th(net.num_parameters());
-    net.init_uniform(th, rng, 1.5);
-    base.push_back(th);
-  }
+  const std::vector<Vec> base = make_bases(net, rng);
   remarl::PolaGradient<Net> pola(net);
   for (const Index i : {Index{0}, Index{2}}) {
     for (const double eta : {0.0, 0.8}) {
@@ -210,12 +216,7 @@ TEST_CASE("POLA's outer gradient through several inner steps with beta_in matche
   remarl::Rng rng(29);
   const Net net({kObs, 5, kActions}, remarl::nn::Activation::kTanh);
   const remarl::PolaBatch<double> b = make_batch(rng);
-  std::vector<Vec> base;
-  for (Index j = 0; j < kAgents; ++j) {
-    Vec th(net.num_parameters());
-    net.init_uniform(th, rng, 1.5);
-    base.push_back(th);
-  }
+  const std::vector<Vec> base = make_bases(net, rng);
   // The test's KL gradient against finite differences of the KL itself.
   {
     Vec th = base[1];

@@ -27,6 +27,13 @@ mpi=("$mpirun" -np 2 --oversubscribe --bind-to none --mca btl self,vader --mca b
 small=(--env smax:3m --num-envs 4 --rollout-length 16 --hidden 16 --minibatches 2 --gradient-chunks 4
        --eval-episodes 4 --progress none)
 compare() { python3 "$here/compare_runs.py" "$@"; }
+# Waits (up to 60 s) until FILE holds at least N lines: a run in the background has written rows.
+wait_rows() {
+  for _ in $(seq 1 1200); do
+    [ -f "$1" ] && [ "$(wc -l < "$1")" -ge "$2" ] && return 0
+    sleep 0.05
+  done
+}
 
 case "$mode" in
   identity)
@@ -70,12 +77,7 @@ case "$mode" in
     "$bin" "${args[@]}" --out "$dir/straight"
     timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
     job=$!
-    for _ in $(seq 1 1200); do
-      rows=0
-      [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
-      [ "$rows" -ge 4 ] && break
-      sleep 0.05
-    done
+    wait_rows "$dir/killed/$run/metrics.csv" 4
     # Rank 1: the remarl-train process whose environment says OMPI_COMM_WORLD_RANK=1.
     victim=""
     for p in $(pgrep -f -- "$dir/killed" || true); do
@@ -101,12 +103,7 @@ case "$mode" in
     "$bin" "${args[@]}" --out "$dir/straight"
     "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
     job=$!
-    for _ in $(seq 1 1200); do
-      rows=0
-      [ -f "$dir/killed/$run/metrics.csv" ] && rows=$(wc -l < "$dir/killed/$run/metrics.csv")
-      [ "$rows" -ge 4 ] && break
-      sleep 0.05
-    done
+    wait_rows "$dir/killed/$run/metrics.csv" 4
     kill -9 "$job" 2>/dev/null || { echo "mpi ranks_change: the one-process run finished before the kill"; exit 1; }
     wait "$job" || true
     echo "mpi ranks_change: one process killed after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows; resuming on 2 ranks"

@@ -144,24 +144,11 @@ class PolaGradient {
     for (Index j = 0; j < N; ++j)
       if (j != i) look_sq += squared_distance(iter_[uz(n)][uz(j)].data(), base[uz(j)].data(), P);
     st.lookahead_norm = std::sqrt(look_sq);
-    // R^(n)_t at (θ_i, θ^(n)_−i), J at it (eq. P1), and λ^(n)_j = ∇_j J(θ_i, θ^(n)_−i) (eq. P6).
-    for (Index j = 0; j < N; ++j)
-      if (j != i) log_ratio(j, iter_[uz(n)][uz(j)], b, lr1_[uz(j)]);
+    // R^(n)_t at (θ_i, θ^(n)_−i), J at it (eq. P1), and λ^(n)_j = ∇_j J(θ_i, θ^(n)_−i) (eq. P6, P11).
+    others_gradient(i, iter_[uz(n)], base, b, s, false, st, r1_, lambda_);
     double surrogate = 0.0;
-    for (Index t = 0; t < S; ++t) {
-      T sum = lr_self_(t);
-      for (Index j = 0; j < N; ++j)
-        if (j != i) sum += lr1_[uz(j)](t);
-      r1_(t) = ratio_of(sum, st);
-      w_(t) = b.advantages(t) * r1_(t) * inv_s;
-      surrogate += static_cast<double>(w_(t));
-    }
+    for (Index t = 0; t < S; ++t) surrogate += static_cast<double>(w_(t));  // w_t = A_t R^(n)_t / S
     st.surrogate = surrogate;
-    for (Index j = 0; j < N; ++j) {
-      if (j == i) continue;
-      lambda_[uz(j)].setZero(P);
-      score_backward(j, iter_[uz(n)][uz(j)], b, w_, lambda_[uz(j)]);
-    }
     // The reverse pass (eq. P11–P13): at every iterate s = n − 1, …, 0 the cross term adds
     // η_in R^(s)_t u^(s)_t to agent i's weights; below the last step the adjoint moves by the
     // others' Hessian-vector product.
@@ -204,7 +191,6 @@ class PolaGradient {
   }
   void resize(Index N, Index S, int n) {
     lr0_.resize(uz(N));
-    lr1_.resize(uz(N));
     lambda_.resize(uz(N));
     g_others_.resize(uz(N));
     g_plus_.resize(uz(N));
@@ -333,7 +319,7 @@ class PolaGradient {
   const Net& net_;
   typename Net::Cache cache_;
   nn::BasicCategorical<T> cat_;
-  std::vector<Vec> lr0_, lr1_, lambda_, g_others_, g_plus_, g_minus_, point_;
+  std::vector<Vec> lr0_, lambda_, g_others_, g_plus_, g_minus_, point_;
   std::vector<std::vector<Vec>> iter_;  // θ^(s)_j, s = 0..n (entry i unused)
   std::vector<Vec> r_;                  // R^(s)_t, s = 0..n − 1
   Vec lr_self_, r1_, w_, wk_, u_, shaping_, probe_, lp_plus_, lp_minus_, h_, ratio_probe_;
