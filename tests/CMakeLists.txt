@@ -24,6 +24,7 @@ set(REMARL_TEST_AREAS
   "smax:^smax_"
   "mujoco:^(models|dynamics)_"
   "ppo:^(ppo|happo)_learner_"
+  "recurrent:^recurrent_ppo_"
   "offpolicy:^(episode_buffer|value_based|replay_buffer|deterministic_joint_critic|mixer|off_policy_learner|off_policy_runner)_"
   "core:^(core|concepts|gae|importance_ratio|ppo_loss|pola_gradient|meetup|recursion|runner|checkpoint|evaluate)_")
 function(remarl_test_binary target prefix label)

@@ -7,6 +7,7 @@
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/categorical.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
+#include "remarl/nn/dense_gru_dense.hpp"
 #include "remarl/nn/flops.hpp"
 #include "remarl/nn/gaussian.hpp"
 #include "remarl/nn/gru.hpp"

@@ -8,6 +8,7 @@
 
 #include "remarl/algorithms/agent_input.hpp"
 #include "remarl/concepts/network.hpp"
+#include "remarl/concepts/sequence_network.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
@@ -44,11 +45,21 @@ struct MultiAgentActorSpec {
 /// network output (logits or Gaussian means) in that order, and `sample` / `greedy` draw from it.
 /// Holds only the architecture and its rollout workspaces (so it is not thread-safe).
 ///
-/// @tparam Net the network of each agent (concepts/network.hpp); `MultiAgentActor` is
-/// `BasicMultiAgentActor<nn::Mlp>`, whose networks are built from `spec.hidden`.
-template <Network Net>
+/// **Recurrent actors.** Net may instead be a SequenceNetwork (concepts/sequence_network.hpp,
+/// e.g. nn::DenseGruDense): then acting takes the agents' hidden state (hidden_size × E·N, one
+/// column per rollout column, owned by the caller) and advances it by one step (`step`, and the
+/// `sample` / `greedy` overloads with `hidden`); training re-runs whole sequences through
+/// `network()` (algorithms/ppo_learner.hpp). `init` then uses the network's own init (its gains).
+///
+/// @tparam Net the network of each agent (concepts/network.hpp or concepts/sequence_network.hpp);
+/// `MultiAgentActor` is `BasicMultiAgentActor<nn::Mlp>`, whose networks are built from `spec.hidden`.
+template <class Net>
+  requires(Network<Net> || SequenceNetwork<Net>)
 class BasicMultiAgentActor {
  public:
+  /// True when Net is a recurrent SequenceNetwork (acting needs a hidden state).
+  static constexpr bool kRecurrent = SequenceNetwork<Net>;
+
   /// Networks built from `spec.hidden` (Net constructible from the layer sizes, as nn::Mlp is).
   explicit BasicMultiAgentActor(const MultiAgentActorSpec& spec)
     requires std::constructible_from<Net, std::vector<Index>>
@@ -111,7 +122,14 @@ class BasicMultiAgentActor {
   /// policy head), log σ = `init_log_std`. Draws from `init` network by network.
   void init(Vector& theta, Rng& init, float head_gain, double init_log_std) const {
     theta.setZero(num_parameters());
-    for (Index k = 0; k < nets_; ++k) net_.init(parameters(theta, k), init, head_gain);
+    for (Index k = 0; k < nets_; ++k) {
+      if constexpr (kRecurrent) {
+        (void)head_gain;  // a sequence network carries its own gains (nn::DenseGruDenseGains)
+        net_.init(parameters(theta, k), init);
+      } else {
+        net_.init(parameters(theta, k), init, head_gain);
+      }
+    }
     if (has_log_std()) theta.tail(nets_ * spec_.action_dim).setConstant(static_cast<Scalar>(init_log_std));
   }
 
@@ -127,7 +145,9 @@ class BasicMultiAgentActor {
 
   /// Network outputs for rollout columns (`obs_dim × E·N`), in the same column order. An
   /// unshared actor runs one forward per agent on a gathered copy.
-  const Matrix& forward(const Vector& theta, const Matrix& obs) {
+  const Matrix& forward(const Vector& theta, const Matrix& obs)
+    requires(!kRecurrent)
+  {
     check_shape(obs, spec_.obs_dim, -1, "remarl::MultiAgentActor::forward", "obs", "obs_dim rows");
     const Index N = spec_.num_agents, cols = obs.cols();
     REMARL_CHECK(cols % N == 0, "remarl::MultiAgentActor::forward: ", cols,
@@ -148,9 +168,65 @@ class BasicMultiAgentActor {
     return y_;
   }
 
+  /// Recurrent actors: network outputs for rollout columns (`obs_dim × E·N`) from the agents'
+  /// hidden state `hidden` (hidden_size × E·N, same columns), which becomes the state after
+  /// this step. An unshared actor steps each agent's network on its gathered columns.
+  const Matrix& step(const Vector& theta, const Matrix& obs, Matrix& hidden)
+    requires kRecurrent
+  {
+    check_shape(obs, spec_.obs_dim, -1, "remarl::MultiAgentActor::step", "obs", "obs_dim rows");
+    const Index N = spec_.num_agents, cols = obs.cols(), H = net_.hidden_size();
+    REMARL_CHECK(cols % N == 0, "remarl::MultiAgentActor::step: ", cols,
+                 " observation columns are not a multiple of ", N, " agents");
+    check_shape(hidden, H, cols, "remarl::MultiAgentActor::step", "hidden",
+                "hidden_size x the observation columns (one state per agent column)");
+    if (spec_.shared) {
+      if (!one_hot()) return net_.step(theta.head(net_params_), obs, hidden, cache_);
+      agent_inputs(obs, N, x_);
+      return net_.step(theta.head(net_params_), x_, hidden, cache_);
+    }
+    const Index E = cols / N;
+    x_.resize(input_dim(), E);
+    h_.resize(H, E);
+    y_.resize(out_dim_, cols);
+    for (Index k = 0; k < nets_; ++k) {
+      for (Index e = 0; e < E; ++e) {
+        x_.col(e) = obs.col(e * N + k);
+        h_.col(e) = hidden.col(e * N + k);
+      }
+      const Matrix& y = net_.step(parameters(theta, k), x_, h_, cache_);
+      for (Index e = 0; e < E; ++e) {
+        y_.col(e * N + k) = y.col(e);
+        hidden.col(e * N + k) = h_.col(e);
+      }
+    }
+    return y_;
+  }
+  /// Recurrent actors: samples discrete actions from `step` (advancing `hidden`), with log-probs.
+  void sample(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, Matrix& hidden, Rng& rng,
+              VectorI& actions, Vector& log_probs)
+    requires kRecurrent
+  {
+    cat_.compute(step(theta, obs, hidden), masks);
+    actions.resize(obs.cols());
+    log_probs.resize(obs.cols());
+    cat_.sample(rng, actions);
+    cat_.log_prob(actions, log_probs);
+  }
+  /// Recurrent actors: the most probable available action from `step` (advancing `hidden`).
+  void greedy(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, Matrix& hidden, VectorI& actions)
+    requires kRecurrent
+  {
+    cat_.compute(step(theta, obs, hidden), masks);
+    actions.resize(obs.cols());
+    cat_.greedy(actions);
+  }
+
   /// Samples discrete actions (masked categorical) for rollout columns, with their log-probs.
   void sample(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions,
-              Vector& log_probs) {
+              Vector& log_probs)
+    requires(!kRecurrent)
+  {
     cat_.compute(forward(theta, obs), masks);
     actions.resize(obs.cols());
     log_probs.resize(obs.cols());
@@ -158,13 +234,17 @@ class BasicMultiAgentActor {
     cat_.log_prob(actions, log_probs);
   }
   /// The most probable available discrete action per column.
-  void greedy(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+  void greedy(const Vector& theta, const Matrix& obs, const FlagMatrix& masks, VectorI& actions)
+    requires(!kRecurrent)
+  {
     cat_.compute(forward(theta, obs), masks);
     actions.resize(obs.cols());
     cat_.greedy(actions);
   }
   /// Samples raw Gaussian actions (`action_dim × E·N`, unclipped) and their log-densities.
-  void sample(const Vector& theta, const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+  void sample(const Vector& theta, const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs)
+    requires(!kRecurrent)
+  {
     REMARL_CHECK(has_log_std(), "remarl::MultiAgentActor::sample: this actor is deterministic (spec.log_std = "
                  "false) and has no Gaussian to sample; add exploration noise to forward()'s actions instead");
     const Matrix& mean = forward(theta, obs);
@@ -183,7 +263,11 @@ class BasicMultiAgentActor {
     }
   }
   /// The Gaussian means (greedy continuous actions).
-  void greedy(const Vector& theta, const Matrix& obs, Matrix& actions) { actions = forward(theta, obs); }
+  void greedy(const Vector& theta, const Matrix& obs, Matrix& actions)
+    requires(!kRecurrent)
+  {
+    actions = forward(theta, obs);
+  }
 
  private:
   static Index input_dim_of(const MultiAgentActorSpec& s) noexcept {
@@ -204,7 +288,7 @@ class BasicMultiAgentActor {
   Net net_;
   Index net_params_;
   // Rollout workspaces.
-  Matrix x_, y_;
+  Matrix x_, y_, h_;
   typename Net::Cache cache_;
   nn::Categorical cat_;
 };

@@ -17,6 +17,7 @@
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/buffers/rollout.hpp"
+#include "remarl/concepts/sequence_network.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
@@ -25,6 +26,7 @@
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/categorical.hpp"
+#include "remarl/nn/dense_gru_dense.hpp"
 #include "remarl/nn/gaussian.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/flops.hpp"
@@ -68,6 +70,13 @@ struct PpoConfig {
   bool share_actor = true;  ///< one actor on [o_i ; one-hot i] for all agents, or one per agent
   CriticInput critic_input = CriticInput::kState;  ///< kState: MAPPO; kObservation: IPPO
   double init_log_std = 0.0;  ///< initial state-independent log σ (continuous actions)
+  /// Recurrent actor (RecurrentPpoLearner only; docs/algorithms/remappo.md#recurrent): H of its
+  /// Dense(H)-ReLU → GRU(H) → Dense(H)-ReLU → logits layout (JaxMARL's GRU_HIDDEN_DIM, 128).
+  Index gru_hidden = 128;
+  /// Recurrent actor: L, steps per training sequence (must divide num_steps; 0 = num_steps, the
+  /// whole rollout as JaxMARL trains). Minibatches hold whole sequences: E · num_steps / L of
+  /// them per epoch, num_minibatches must divide that count.
+  Index sequence_length = 0;
   // ---- optimisation ----
   double lr = 4e-3;          ///< actor learning rate (Adam)
   double critic_lr = 4e-3;   ///< critic learning rate (its own Adam)
@@ -114,6 +123,11 @@ struct PpoConfig {
     REMARL_CHECK(!hidden.empty(), w, "hidden is empty, expected at least one hidden layer size");
     for (std::size_t l = 0; l < hidden.size(); ++l)
       REMARL_CHECK(hidden[l] >= 1, w, "hidden[", l, "] is ", hidden[l], ", expected >= 1");
+    REMARL_CHECK(gru_hidden >= 1, w, "gru_hidden is ", gru_hidden, ", expected >= 1");
+    REMARL_CHECK(sequence_length >= 0 && sequence_length <= num_steps &&
+                     (sequence_length == 0 || num_steps % sequence_length == 0),
+                 w, "sequence_length is ", sequence_length, " for num_steps ", num_steps,
+                 ", expected 0 (the whole rollout) or a divisor of num_steps");
     REMARL_CHECK(std::isfinite(init_log_std), w, "init_log_std is ", init_log_std, ", expected finite");
     REMARL_CHECK(std::isfinite(lr) && lr >= 0, w, "lr is ", lr, ", expected a finite value >= 0");
     REMARL_CHECK(std::isfinite(critic_lr) && critic_lr >= 0, w, "critic_lr is ", critic_lr,
@@ -230,11 +244,26 @@ struct PpoCriticStats {
 /// obs_dim (+ N for the shared actor's one-hot) to n_actions or action_dim and the critic network
 /// mapping state_dim (V(s)) or obs_dim + N (V(o_i)) to 1 (docs/algorithms/remappo.md#networks).
 ///
-/// @tparam ActorNet  each agent's policy network
+/// **Recurrent actors** (docs/algorithms/remappo.md#recurrent). ActorNet may be a
+/// SequenceNetwork (concepts/sequence_network.hpp): `RecurrentPpoLearner` =
+/// `BasicPpoLearner<nn::DenseGruDense, nn::Mlp>`, JaxMARL's Dense(H)-ReLU → GRU(H) →
+/// Dense(H)-ReLU → logits actor (H = PpoConfig::gru_hidden) with the feed-forward MLP critic.
+/// Its rollout stores the actors' hidden state at the start of every sequence of
+/// L = sequence_length steps (RolloutSpec::hidden_size; OnPolicyRunner owns the state in
+/// flight); each epoch shuffles whole sequences (copy e, sequence q, all N agents) into the
+/// minibatches, and the surrogate's log π' and a level k >= 2's log π^(k−1) are recomputed by
+/// running the actor over each sequence from its stored state, with the GRU's reset mask at the
+/// episode starts inside it; the gradient is backpropagation through the whole sequence. The
+/// critic stays feed-forward on the usual sample minibatches. Discrete actions only.
+///
+/// @tparam ActorNet  each agent's policy network (a Network, or a SequenceNetwork for a recurrent actor)
 /// @tparam CriticNet the value network (defaults to ActorNet)
-template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+template <class ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+  requires(Network<ActorNet> || SequenceNetwork<ActorNet>)
 class BasicPpoLearner {
  public:
+  /// True for a recurrent (SequenceNetwork) actor.
+  static constexpr bool kRecurrent = SequenceNetwork<ActorNet>;
   using Policies = Vector;
   /// The snapshot Recursion restores before each level.
   struct State {
@@ -262,6 +291,18 @@ class BasicPpoLearner {
       : BasicPpoLearner(FromPieces{}, config, [&] { return Actor(actor_spec(config)); },
                         [&] { return Critic(critic_spec(config)); }) {}
 
+  /// The recurrent actor (nn::DenseGruDense::ppo_actor, H = config.gru_hidden) and the critic
+  /// MLP built from `config.hidden`.
+  explicit BasicPpoLearner(const PpoConfig& config)
+    requires(std::same_as<ActorNet, nn::DenseGruDense> && std::constructible_from<CriticNet, std::vector<Index>>)
+      : BasicPpoLearner(FromPieces{}, config,
+                        [&] {
+                          const Index in = config.obs_dim + (config.share_actor ? config.num_agents : 0);
+                          const Index out = config.n_actions > 0 ? config.n_actions : config.action_dim;
+                          return Actor(actor_spec(config), nn::DenseGruDense::ppo_actor(in, config.gru_hidden, out));
+                        },
+                        [&] { return Critic(critic_spec(config)); }) {}
+
   /// User-supplied networks (`config.hidden` is not read). Their sizes are checked against the
   /// config (remarl::Error naming the expected sizes).
   BasicPpoLearner(const PpoConfig& config, ActorNet actor_net, CriticNet critic_net)
@@ -273,7 +314,25 @@ class BasicPpoLearner {
 
   [[nodiscard]] const PpoConfig& config() const noexcept { return cfg_; }
   /// The buffer layout this learner trains on (RolloutBuffer(learner.rollout_spec())).
-  [[nodiscard]] RolloutSpec rollout_spec() const { return cfg_.rollout_spec(); }
+  /// A recurrent actor's adds its hidden size and sequence length (the hidden states to store).
+  [[nodiscard]] RolloutSpec rollout_spec() const {
+    RolloutSpec s = cfg_.rollout_spec();
+    if constexpr (kRecurrent) {
+      s.hidden_size = actor_.network().hidden_size();
+      s.sequence_length = seq_len_;
+    }
+    return s;
+  }
+  /// Rows of the recurrent actor's hidden state (0 for a feed-forward actor).
+  [[nodiscard]] Index hidden_size() const noexcept {
+    if constexpr (kRecurrent) {
+      return actor_.network().hidden_size();
+    } else {
+      return 0;
+    }
+  }
+  /// L, steps per training sequence of a recurrent actor (0 for a feed-forward actor).
+  [[nodiscard]] Index sequence_length() const noexcept { return seq_len_; }
 
   // ---- Learner contract ------------------------------------------------------------------
 
@@ -451,25 +510,63 @@ class BasicPpoLearner {
   void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
     REMARL_CHECK(discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
                  "act(obs, rng, actions, log_probs)");
-    actor_.sample(theta_, obs, masks, rng, actions, log_probs);
+    if constexpr (kRecurrent) {
+      (void)obs, (void)masks, (void)rng, (void)actions, (void)log_probs;
+      REMARL_CHECK(false, "remarl::PpoLearner::act: the actor is recurrent; call act(obs, masks, rng, hidden, "
+                   "actions, log_probs) with the agents' hidden state (OnPolicyRunner does, for a buffer built "
+                   "with RolloutBuffer(learner.rollout_spec()))");
+    } else {
+      actor_.sample(theta_, obs, masks, rng, actions, log_probs);
+    }
   }
 
-  /// Greedy discrete actions: the most probable available action.
+  /// Recurrent actor: samples discrete actions from the agents' hidden state `hidden`
+  /// (hidden_size() × columns, zero at an episode start), which advances one step.
+  void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, Matrix& hidden, VectorI& actions,
+           Vector& log_probs)
+    requires kRecurrent
+  {
+    actor_.sample(theta_, obs, masks, hidden, rng, actions, log_probs);
+  }
+
+  /// Greedy discrete actions: the most probable available action. A recurrent actor keeps its
+  /// own evaluation memory (zero after `reset_memory`, zeroed per copy by `observe_episode_ends`:
+  /// the hooks evaluate_greedy / evaluate_episodes call), separate from the rollout's.
   void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
     REMARL_CHECK(discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
-    actor_.greedy(theta_, obs, masks, actions);
+    if constexpr (kRecurrent) {
+      if (eval_hidden_.rows() != hidden_size() || eval_hidden_.cols() != obs.cols())
+        eval_hidden_.setZero(hidden_size(), obs.cols());
+      actor_.greedy(theta_, obs, masks, eval_hidden_, actions);
+    } else {
+      actor_.greedy(theta_, obs, masks, actions);
+    }
+  }
+  /// Recurrent actor: forgets the evaluation memory (every copy starts an episode).
+  void reset_memory()
+    requires kRecurrent
+  {
+    eval_hidden_.resize(0, 0);
+  }
+  /// Recurrent actor: zeroes the evaluation memory of copies whose episode ended (they auto-reset).
+  void observe_episode_ends(const Flags& terminated, const Flags& truncated)
+    requires kRecurrent
+  {
+    if (eval_hidden_.cols() == 0) return;
+    for (Index e = 0; e < terminated.size(); ++e)
+      if (terminated(e) != 0 || truncated(e) != 0) eval_hidden_.middleCols(e * N_, N_).setZero();
   }
 
   /// Samples raw Gaussian actions (action_dim × E·N, before clipping to [-1, 1]) and log-probs.
   void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
     REMARL_CHECK(!discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
-    actor_.sample(theta_, obs, rng, actions, log_probs);
+    if constexpr (!kRecurrent) actor_.sample(theta_, obs, rng, actions, log_probs);
   }
 
   /// Greedy continuous actions: the Gaussian mean.
   void act_greedy(const Matrix& obs, Matrix& actions) {
     REMARL_CHECK(!discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
-    actor_.greedy(theta_, obs, actions);
+    if constexpr (!kRecurrent) actor_.greedy(theta_, obs, actions);
   }
 
   // ---- Cost --------------------------------------------------------------------------------
@@ -529,9 +626,18 @@ class BasicPpoLearner {
   /// minibatch mb holds samples perm[mb·M, (mb+1)·M), sample s = t·num_envs + e.
   [[nodiscard]] const std::vector<Index>& permutation(int ep) const { return layout_.permutation(ep); }
   /// The non-self log factor `log Π_{j≠i} π^(k−1)_j/π_j` the last level ≥ 2 used, per layout agent
-  /// column of epoch `ep` (`layout().source(ep)[j]` is column j's buffer agent column). All zeros
+  /// column of epoch `ep` (`layout().source(ep)[j]` is column j's buffer agent column; for a
+  /// recurrent actor `actor_source(ep)[j]`). All zeros
   /// before the first level ≥ 2; level 1 does not touch it.
   [[nodiscard]] const Vector& log_factor(int ep) const { return log_factor_.at(static_cast<std::size_t>(ep)); }
+  /// Recurrent actor: epoch ep's map from actor layout column to buffer agent column (valid
+  /// after begin_update), and the sequence layout (a "sample" is a sequence, q·E + e).
+  [[nodiscard]] const std::vector<Index>& actor_source(int ep) const
+    requires kRecurrent
+  {
+    return seq_src_.at(static_cast<std::size_t>(ep));
+  }
+  [[nodiscard]] const MinibatchLayout& sequence_layout() const noexcept { return seq_layout_; }
   /// GAE advantages / returns of the current batch (value_columns × T; valid after begin_update).
   [[nodiscard]] const Matrix& advantages() const noexcept { return adv_; }
   [[nodiscard]] const Matrix& returns() const noexcept { return ret_; }
@@ -576,6 +682,22 @@ class BasicPpoLearner {
     actor_.init(theta_, init, 0.01f, cfg_.init_log_std);
     critic_.init(critic_theta_, init);
     if (cfg_.num_threads > 1) pool_ = std::make_unique<ThreadPool>(cfg_.num_threads);
+    if constexpr (kRecurrent) {
+      constexpr const char* w = "remarl::RecurrentPpoLearner: ";
+      REMARL_CHECK(discrete_, w, "action_dim is ", cfg_.action_dim,
+                   "; the recurrent actor supports discrete actions only (n_actions > 0). Use PpoLearner "
+                   "(feed-forward) for continuous actions");
+      seq_len_ = cfg_.sequence_length > 0 ? cfg_.sequence_length : cfg_.num_steps;
+      const Index units = cfg_.num_envs * (cfg_.num_steps / seq_len_);
+      REMARL_CHECK(units % cfg_.num_minibatches == 0, w, "num_minibatches (", cfg_.num_minibatches,
+                   ") does not divide the ", units, " sequences of an iteration (num_envs ", cfg_.num_envs,
+                   " x num_steps / sequence_length = ", cfg_.num_steps / seq_len_,
+                   "); minibatches hold whole sequences, choose a divisor");
+      REMARL_CHECK(cfg_.gradient_chunks <= units / cfg_.num_minibatches, w, "gradient_chunks is ",
+                   cfg_.gradient_chunks, ", expected in [1, sequences per minibatch = ", units / cfg_.num_minibatches,
+                   "] (a chunk holds whole sequences)");
+      seq_layout_ = MinibatchLayout(units, N_ * seq_len_, cfg_.num_minibatches, cfg_.gradient_chunks, cfg_.num_epochs);
+    }
     allocate_workspaces();
   }
 
@@ -621,6 +743,7 @@ class BasicPpoLearner {
     nn::Categorical cat, cat_tail;  ///< for full column blocks / the shorter last block
     Matrix dy;  ///< ∂L/∂(actor output), out_dim × chunk columns
     Vector logp, entropy, w_logp, w_entropy;
+    FlagMatrix resets;  ///< recurrent actor: one sequence block's reset mask, B × L
   };
 
   static nn::AdamConfig adam_config(double lr, double eps) {
@@ -649,11 +772,12 @@ class BasicPpoLearner {
     chunk_stats_.assign(C, ChunkStats{});
     for (std::size_t c = 0; c < C; ++c) {
       const Index S = chunk(static_cast<Index>(c)).end - chunk(static_cast<Index>(c)).begin;
-      work_[c].dy.setZero(out_dim(), N_ * S);
-      work_[c].logp.setZero(N_ * S);
-      work_[c].entropy.setZero(N_ * S);
-      work_[c].w_logp.setZero(N_ * S);
-      work_[c].w_entropy.setZero(N_ * S);
+      const Index A = actor_chunk_columns(static_cast<Index>(c));
+      work_[c].dy.setZero(out_dim(), A);
+      work_[c].logp.setZero(A);
+      work_[c].entropy.setZero(A);
+      work_[c].w_logp.setZero(A);
+      work_[c].w_entropy.setZero(A);
       critic_dy_[c].setZero(1, per_agent_values() ? N_ * S : S);
     }
     const auto E = static_cast<std::size_t>(cfg_.num_epochs);
@@ -681,6 +805,23 @@ class BasicPpoLearner {
     logp_prev_buf_.setZero(cols);
     log_factor_buf_.setZero(cols);
     team_rewards_.setZero(cfg_.num_envs, cfg_.num_steps);
+    if constexpr (kRecurrent) {
+      h0_.assign(E, Matrix::Zero(hidden_size(), seq_layout_.samples() * N_));
+      resets_.assign(E, Flags::Zero(cols));
+      seq_src_.assign(E, std::vector<Index>(static_cast<std::size_t>(cols), 0));
+    }
+  }
+
+  /// Actor columns of gradient chunk c: N agents × its samples, or for a recurrent actor
+  /// N agents × L steps × its sequences.
+  [[nodiscard]] Index actor_chunk_columns(Index c) const noexcept {
+    if constexpr (kRecurrent) {
+      const Block b = seq_layout_.chunk(c);
+      return N_ * seq_len_ * (b.end - b.begin);
+    } else {
+      const Block b = chunk(c);
+      return N_ * (b.end - b.begin);
+    }
   }
 
   static constexpr Index kPrefetchAhead = 8;
@@ -717,6 +858,7 @@ class BasicPpoLearner {
     // The permutations draw from one RNG stream, in epoch order; each epoch's layout is then
     // independent of the others and runs in parallel over epochs (same result for any thread count).
     layout_.shuffle(rng_);
+    if constexpr (kRecurrent) seq_layout_.shuffle(rng_);  // the actor's sequence minibatches, after the critic's
     parallel_for(pool_.get(), cfg_.num_epochs, [&](Index e0, Index e1) {
       for (Index e = e0; e < e1; ++e) gather_epoch(static_cast<int>(e));
     });
@@ -739,7 +881,7 @@ class BasicPpoLearner {
     for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
       Index live = 0, critic_live = 0;
       Index* agent_live = &agent_mb_live_[mb_index(ep, mb) * static_cast<std::size_t>(N)];
-      std::fill(agent_live, agent_live + N, Index{0});
+      if constexpr (!kRecurrent) std::fill(agent_live, agent_live + N, Index{0});
       layout_.for_each_sample(ep, mb, kPrefetchAhead, [&](const MinibatchLayout::Slot& slot) {
         const Index s = slot.sample, t = s / E, e = s % E;
         // The gather is bound by the latency of its random reads: fetch a later sample's
@@ -751,18 +893,20 @@ class BasicPpoLearner {
         for (Index i = 0; i < N; ++i) {
           const Index src = s * N + i;  // buffer column of (sample s, agent i)
           const Index dst = slot.agent_column + i * slot.agent_stride;
-          actor_.write_input(x_[uep].col(dst), b.observations.col(src), i);
-          if (discrete_) {
-            act_[uep](dst) = b.actions(src);
-            masks_[uep].col(dst) = b.action_masks.col(src);
-          } else {
-            act_cont_[uep].col(dst) = b.continuous_actions.col(src);
+          if constexpr (!kRecurrent) {  // a recurrent actor's columns go in whole sequences (gather_sequences)
+            actor_.write_input(x_[uep].col(dst), b.observations.col(src), i);
+            if (discrete_) {
+              act_[uep](dst) = b.actions(src);
+              masks_[uep].col(dst) = b.action_masks.col(src);
+            } else {
+              act_cont_[uep].col(dst) = b.continuous_actions.col(src);
+            }
+            logp_old_[uep](dst) = b.log_probs(src);
+            active_[uep](dst) = b.active(src);
+            adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
+            live += b.active(src) ? 1 : 0;
+            agent_live[i] += b.active(src) ? 1 : 0;
           }
-          logp_old_[uep](dst) = b.log_probs(src);
-          active_[uep](dst) = b.active(src);
-          adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, t) : adv_(e, t);
-          live += b.active(src) ? 1 : 0;
-          agent_live[i] += b.active(src) ? 1 : 0;
           if (per_agent_values()) {
             write_agent_input(critic_x_[uep].col(dst), b.observations.col(src), i, N);
             ret_perm_[uep](dst) = value_norm_.target(ret_(e * N + i, t));
@@ -780,16 +924,104 @@ class BasicPpoLearner {
           ++critic_live;
         }
       });
-      // Per-minibatch advantage normalisation over its live agent columns.
-      const Index n_mb = M * N;
-      Flags& act_flags = active_[uep];
-      Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
-      Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
-      mb_flags = act_flags.segment(mb * n_mb, n_mb);
-      normalize_advantages(adv_mb, &mb_flags);
-      mb_live_[mb_index(ep, mb)] = live;
+      if constexpr (!kRecurrent) {
+        normalize_minibatch_advantages(ep, mb, M * N);
+        mb_live_[mb_index(ep, mb)] = live;
+      }
       critic_mb_live_[mb_index(ep, mb)] = critic_live;
     }
+    if constexpr (kRecurrent) gather_sequences(ep);
+  }
+
+  /// Per-minibatch advantage normalisation over its live agent columns (n_mb actor columns a minibatch).
+  void normalize_minibatch_advantages(int ep, int mb, Index n_mb) {
+    const auto uep = static_cast<std::size_t>(ep);
+    Flags& act_flags = active_[uep];
+    Eigen::Ref<Vector> adv_mb = adv_perm_[uep].segment(mb * n_mb, n_mb);
+    Flags& mb_flags = mb_flags_[uep];  // per epoch: epochs are laid out in parallel
+    mb_flags = act_flags.segment(mb * n_mb, n_mb);
+    normalize_advantages(adv_mb, &mb_flags);
+  }
+
+  /// Recurrent actor: gathers epoch ep's sequence minibatches (seq_layout_: a sequence is copy e's
+  /// steps [q·L, (q+1)·L) for all N agents, unit u = q·E + e). Within chunk c (sequences
+  /// [b, b + Sc) of the minibatch) the actor columns are, for sequence slot ul and step t,
+  ///   shared actor:   chunk column + (t·N + i)·Sc + ul   (step t's B = N·Sc columns contiguous)
+  ///   unshared actor: chunk column + (i·L + t)·Sc + ul   (agent i's L·Sc columns, B = Sc, contiguous)
+  /// so each network's block is time-major as nn::Gru wants it. h0_ holds each sequence's stored
+  /// state at column mb·M·N + N·b + i·Sc + ul, resets_ the flag "an episode starts at this step"
+  /// (t > 0 and the copy's episode ended at the step before), seq_src_ the buffer column.
+  void gather_sequences(int ep) {
+    const RolloutBuffer& b = *batch_;
+    const Index E = cfg_.num_envs, N = N_, L = seq_len_, NL = N * L, M = seq_layout_.minibatch_samples();
+    const auto uep = static_cast<std::size_t>(ep);
+    const std::vector<Index>& perm = seq_layout_.permutation(ep);
+    std::vector<Index>& src_map = seq_src_[uep];
+    for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+      Index live = 0;
+      Index* agent_live = &agent_mb_live_[mb_index(ep, mb) * static_cast<std::size_t>(N)];
+      std::fill(agent_live, agent_live + N, Index{0});
+      for (Index c = 0; c < seq_layout_.chunks(); ++c) {
+        const Block blk = seq_layout_.chunk(c);
+        const Index Sc = blk.end - blk.begin, col0 = seq_layout_.chunk_column(mb, static_cast<int>(c));
+        const Index h0col0 = mb * M * N + N * blk.begin;
+        for (Index qs = blk.begin; qs < blk.end; ++qs) {
+          const Index u = perm[static_cast<std::size_t>(mb * M + qs)], q = u / E, e = u % E, ul = qs - blk.begin;
+          for (Index i = 0; i < N; ++i) h0_[uep].col(h0col0 + i * Sc + ul) = b.hidden_states.col(u * N + i);
+          for (Index t = 0; t < L; ++t) {
+            const Index tg = q * L + t;
+            const bool reset = t > 0 && (b.terminated(e, tg - 1) != 0 || b.truncated(e, tg - 1) != 0);
+            for (Index i = 0; i < N; ++i) {
+              const Index src = (tg * E + e) * N + i;
+              const Index v = cfg_.share_actor ? t * N + i : i * L + t;
+              const Index dst = col0 + v * Sc + ul;
+              actor_.write_input(x_[uep].col(dst), b.observations.col(src), i);
+              act_[uep](dst) = b.actions(src);
+              masks_[uep].col(dst) = b.action_masks.col(src);
+              logp_old_[uep](dst) = b.log_probs(src);
+              active_[uep](dst) = b.active(src);
+              adv_perm_[uep](dst) = per_agent_values() ? adv_(e * N + i, tg) : adv_(e, tg);
+              resets_[uep](dst) = reset ? 1 : 0;
+              src_map[static_cast<std::size_t>(dst)] = src;
+              live += b.active(src) ? 1 : 0;
+              agent_live[i] += b.active(src) ? 1 : 0;
+            }
+          }
+        }
+      }
+      normalize_minibatch_advantages(ep, mb, M * NL);
+      mb_live_[mb_index(ep, mb)] = live;
+    }
+  }
+
+  /// Recurrent actor: where network k's sequences of chunk c of minibatch mb lie.
+  struct SequenceBlock {
+    Index off;     ///< first actor column (x_, act_, ... of the epoch)
+    Index cols;    ///< its columns: L steps × batch
+    Index batch;   ///< B, sequences run side by side (N·Sc shared, Sc unshared)
+    Index h0_col;  ///< first column of their initial states in h0_
+    Index local;   ///< first column within the chunk's workspaces
+  };
+  [[nodiscard]] SequenceBlock sequence_block(int mb, Index c, Index k) const {
+    const Block blk = seq_layout_.chunk(c);
+    const Index Sc = blk.end - blk.begin, L = seq_len_, M = seq_layout_.minibatch_samples();
+    const Index B = cfg_.share_actor ? N_ * Sc : Sc, local = cfg_.share_actor ? 0 : k * L * Sc;
+    return {.off = seq_layout_.chunk_column(mb, static_cast<int>(c)) + local,
+            .cols = B * L,
+            .batch = B,
+            .h0_col = mb * M * N_ + N_ * blk.begin + (cfg_.share_actor ? 0 : k * Sc),
+            .local = local};
+  }
+  /// Recurrent actor: the actor's outputs over one sequence block of epoch ep under network
+  /// parameters `params` (forward through time from the stored states, resets inside).
+  template <class Params>
+  const Matrix& sequence_forward(std::size_t uep, const SequenceBlock& sb, const Params& params, ChunkWork& wk,
+                                 typename ActorNet::Cache& cc) const {
+    if (wk.resets.rows() != sb.batch || wk.resets.cols() != seq_len_) wk.resets.resize(sb.batch, seq_len_);
+    for (Index t = 0; t < seq_len_; ++t)
+      for (Index j = 0; j < sb.batch; ++j) wk.resets(j, t) = resets_[uep](sb.off + t * sb.batch + j);
+    return actor_.network().forward(params, x_[uep].middleCols(sb.off, sb.cols),
+                                    h0_[uep].middleCols(sb.h0_col, sb.batch), wk.resets, cc);
   }
 
   /// log π^(k−1)(a_j|o_j) over the whole batch (epoch-0 layout), then the non-self log factor
@@ -804,6 +1036,15 @@ class BasicPpoLearner {
   /// buffer order (every network, or only `only_net_` when it is set: the other agents' entries
   /// of `logp_prev_buf_` are then stale and must not be read).
   void forward_log_probs(const Vector& params) {
+    if constexpr (kRecurrent) {
+      sequence_log_probs(params);
+    } else {
+      feed_forward_log_probs(params);
+    }
+  }
+  void feed_forward_log_probs(const Vector& params)
+    requires(!kRecurrent)
+  {
     const Index chunks = cfg_.gradient_chunks, N = N_;
     const ActorNet& net = actor_.network();
     parallel_for(pool_.get(), chunks, [&](Index begin, Index end) {
@@ -837,6 +1078,44 @@ class BasicPpoLearner {
     layout_.scatter(0, logp_prev_, logp_prev_buf_);
   }
 
+  /// Recurrent actor: log π(a|τ) under `params` over the whole batch, each sequence re-run from
+  /// its stored state (epoch-0 sequence layout), into `logp_prev_buf_` in buffer order.
+  void sequence_log_probs(const Vector& params) {
+    parallel_for(pool_.get(), cfg_.gradient_chunks, [&](Index begin, Index end) {
+      for (Index c = begin; c < end; ++c) {
+        ChunkWork& wk = work_[static_cast<std::size_t>(c)];
+        for (int mb = 0; mb < cfg_.num_minibatches; ++mb)
+          for (Index k = 0; k < nets(); ++k) {
+            if (only_net_ >= 0 && k != only_net_) continue;
+            const SequenceBlock sb = sequence_block(mb, c, k);
+            const Matrix& y = sequence_forward(0, sb, actor_.parameters(params, k), wk, cache(c, k, false));
+            wk.cat.compute(y, masks_[0].middleCols(sb.off, sb.cols));
+            wk.cat.log_prob(act_[0].segment(sb.off, sb.cols), logp_prev_.segment(sb.off, sb.cols));
+          }
+      }
+    });
+    actor_scatter(0, logp_prev_, logp_prev_buf_);
+  }
+
+  /// `out(j) = in(source(j))` for the actor's layout of epoch ep (buffer order → layout order).
+  void actor_gather(int ep, const Vector& in, Vector& out) const {
+    if constexpr (kRecurrent) {
+      const std::vector<Index>& src = seq_src_[static_cast<std::size_t>(ep)];
+      for (std::size_t j = 0; j < src.size(); ++j) out(static_cast<Index>(j)) = in(src[j]);
+    } else {
+      layout_.gather(ep, in, out);
+    }
+  }
+  /// The inverse of actor_gather (layout order → buffer order).
+  void actor_scatter(int ep, const Vector& in, Vector& out) const {
+    if constexpr (kRecurrent) {
+      const std::vector<Index>& src = seq_src_[static_cast<std::size_t>(ep)];
+      for (std::size_t j = 0; j < src.size(); ++j) out(src[j]) = in(static_cast<Index>(j));
+    } else {
+      layout_.scatter(ep, in, out);
+    }
+  }
+
   /// The non-self log factor `Σ_{j≠i} log π_cur_j − log π_j` from `logp_cur` (buffer order; π the
   /// behaviour policy), gathered into every epoch's layout. Returns max |log factor| over the
   /// finite entries and adds the number of non-finite live entries to `nonfinite`.
@@ -851,7 +1130,7 @@ class BasicPpoLearner {
       }
       max_abs = std::max(max_abs, std::abs(lf));
     }
-    for (int ep = 0; ep < cfg_.num_epochs; ++ep) layout_.gather(ep, log_factor_buf_, log_factor_[static_cast<std::size_t>(ep)]);
+    for (int ep = 0; ep < cfg_.num_epochs; ++ep) actor_gather(ep, log_factor_buf_, log_factor_[static_cast<std::size_t>(ep)]);
     return max_abs;
   }
 
@@ -872,82 +1151,103 @@ class BasicPpoLearner {
   /// Gradient of chunk c of minibatch mb (epoch ep) into the zeroed g.
   void actor_chunk(int ep, int mb, Index c, Vector& g) {
     const auto uc = static_cast<std::size_t>(c), uep = static_cast<std::size_t>(ep);
-    const Block blk = chunk(c);
-    const Index Sc = blk.end - blk.begin, N = N_;
-    const Index col0 = layout_.chunk_column(mb, c);
+    const Index N = N_;
     const Index live = only_net_ >= 0 ? agent_mb_live_[mb_index(ep, mb) * static_cast<std::size_t>(N) +
                                                        static_cast<std::size_t>(only_net_)]
                                       : mb_live_[mb_index(ep, mb)];
     const float w = live > 0 ? 1.0f / static_cast<float>(live) : 0.0f;  // loss = mean over live columns
-    const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
-    const bool self_weighted = sequential_weight_ || cfg_.ratio_clip == RatioClip::kSelfWeighted;
-    const auto factor_clip =
-        sequential_weight_ ? std::numeric_limits<float>::infinity() : static_cast<float>(cfg_.factor_clip);
     const ActorNet& net = actor_.network();
     ChunkWork& wk = work_[uc];
     ChunkStats st;
     for (Index k = 0; k < nets(); ++k) {
       if (only_net_ >= 0 && k != only_net_) continue;
-      const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
-      const Index local0 = cfg_.share_actor ? 0 : k * Sc;
       const auto theta_k = actor_.parameters(theta_, k);
       const auto log_std = actor_.log_std(theta_, k);
       float w_h_sum = 0.0f;
-      // Forward, loss and backward one column block at a time (the block's activations stay in
-      // cache); dθ accumulates block by block in column order, as one whole-chunk backward would.
-      const Index bs = column_block(net, n_cols);
-      for (Index j0 = 0; j0 < n_cols; j0 += bs) {
-        const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
-        typename ActorNet::Cache& cc = cache(c, k, nb < bs);
-        const Matrix& y = net.forward(theta_k, x_[uep].middleCols(off, nb), cc);
-        auto lp = wk.logp.segment(local0 + j0, nb);
-        auto h = wk.entropy.segment(local0 + j0, nb);
-        auto w_lp = wk.w_logp.segment(local0 + j0, nb);
-        auto w_h = wk.w_entropy.segment(local0 + j0, nb);
-        auto dy = wk.dy.middleCols(local0 + j0, nb);
-        dy.setZero();
-        nn::Categorical& cat = nb < bs ? wk.cat_tail : wk.cat;
-        if (discrete_) {
-          cat.compute(y, masks_[uep].middleCols(off, nb));
-          cat.log_prob(act_[uep].segment(off, nb), lp);
-          cat.entropy(h);
-        } else {
-          nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, nb), lp);
-          h.setConstant(nn::Gaussian::entropy(log_std));
+      if constexpr (kRecurrent) {
+        // The whole sequences at once: forward through time from the stored states, the loss of
+        // every step, then backpropagation through time (docs/algorithms/remappo.md#recurrent).
+        const SequenceBlock sb = sequence_block(mb, c, k);
+        typename ActorNet::Cache& cc = cache(c, k, false);
+        const Matrix& y = sequence_forward(uep, sb, theta_k, wk, cc);
+        block_loss(uep, sb.off, sb.cols, sb.local, y, wk.cat, log_std, k, w, g, wk, st, w_h_sum);
+        net.backward(theta_k, cc, wk.dy.middleCols(sb.local, sb.cols), actor_.parameters(g, k), nullptr, nullptr);
+      } else {
+        const Block blk = chunk(c);
+        const Index Sc = blk.end - blk.begin;
+        const Index col0 = layout_.chunk_column(mb, c);
+        const Index n_cols = cfg_.share_actor ? N * Sc : Sc;
+        const Index local0 = cfg_.share_actor ? 0 : k * Sc;
+        // Forward, loss and backward one column block at a time (the block's activations stay in
+        // cache); dθ accumulates block by block in column order, as one whole-chunk backward would.
+        const Index bs = column_block(net, n_cols);
+        for (Index j0 = 0; j0 < n_cols; j0 += bs) {
+          const Index nb = std::min(bs, n_cols - j0), off = col0 + local0 + j0;
+          typename ActorNet::Cache& cc = cache(c, k, nb < bs);
+          const Matrix& y = net.forward(theta_k, x_[uep].middleCols(off, nb), cc);
+          block_loss(uep, off, nb, local0 + j0, y, nb < bs ? wk.cat_tail : wk.cat, log_std, k, w, g, wk, st, w_h_sum);
+          net.backward(theta_k, cc, wk.dy.middleCols(local0 + j0, nb), actor_.parameters(g, k), nullptr);
         }
-        for (Index j = 0; j < nb; ++j) {
-          const Index col = off + j;
-          if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
-            w_lp(j) = 0.0f;
-            w_h(j) = 0.0f;
-            continue;
-          }
-          const float lo = logp_old_[uep](col);
-          const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
-          // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product,
-          // or (kSelfWeighted) on π'_i/π_i alone, the truncated factor weighing the term.
-          const float r = self_weighted ? ImportanceRatio::ratio(lp(j), lo, 0.0f) : ImportanceRatio::ratio(lp(j), lo, lf);
-          const SurrogateTerm<float> term =
-              self_weighted ? self_clipped_weighted_surrogate(r, lf, adv_perm_[uep](col), eps, factor_clip)
-                            : clipped_surrogate(r, adv_perm_[uep](col), eps);
-          w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
-          w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
-          w_h_sum += w_h(j);
-          accumulate_stats(st, term, r, lp(j), lo, lf, h(j), eps);
-        }
-        if (discrete_) {
-          cat.log_prob_grad(act_[uep].segment(off, nb), w_lp, dy);
-          if (ent != 0.0f) cat.entropy_grad(w_h, dy);
-        } else {
-          auto dlog_std = g.segment(actor_.log_std_offset(k), cfg_.action_dim);
-          nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, nb), w_lp, dy, dlog_std);
-        }
-        net.backward(theta_k, cc, dy, actor_.parameters(g, k), nullptr);
       }
-      if (!discrete_ && ent != 0.0f)
+      if (!discrete_ && static_cast<float>(cfg_.ent_coef) != 0.0f)
         nn::Gaussian::entropy_grad(log_std, w_h_sum, g.segment(actor_.log_std_offset(k), cfg_.action_dim));
     }
     chunk_stats_[uc] = st;
+  }
+
+  /// The surrogate loss of nb actor columns of epoch uep from `off` (chunk workspace columns
+  /// from `local`), given the actor's outputs `y` for them: log π', entropy, the clipped
+  /// (joint) ratio term of every live column, and ∂L/∂y into `wk.dy` (for a Gaussian, the log σ
+  /// gradient into g; `w_h_sum` collects the entropy weights).
+  template <class LogStd>
+  void block_loss(std::size_t uep, Index off, Index nb, Index local, const Matrix& y, nn::Categorical& cat,
+                  const LogStd& log_std, Index k, float w, Vector& g, ChunkWork& wk, ChunkStats& st,
+                  float& w_h_sum) {
+    const auto eps = static_cast<float>(cfg_.clip_eps), ent = static_cast<float>(cfg_.ent_coef);
+    const bool self_weighted = sequential_weight_ || cfg_.ratio_clip == RatioClip::kSelfWeighted;
+    const auto factor_clip =
+        sequential_weight_ ? std::numeric_limits<float>::infinity() : static_cast<float>(cfg_.factor_clip);
+    auto lp = wk.logp.segment(local, nb);
+    auto h = wk.entropy.segment(local, nb);
+    auto w_lp = wk.w_logp.segment(local, nb);
+    auto w_h = wk.w_entropy.segment(local, nb);
+    auto dy = wk.dy.middleCols(local, nb);
+    dy.setZero();
+    if (discrete_) {
+      cat.compute(y, masks_[uep].middleCols(off, nb));
+      cat.log_prob(act_[uep].segment(off, nb), lp);
+      cat.entropy(h);
+    } else {
+      nn::Gaussian::log_prob(y, log_std, act_cont_[uep].middleCols(off, nb), lp);
+      h.setConstant(nn::Gaussian::entropy(log_std));
+    }
+    for (Index j = 0; j < nb; ++j) {
+      const Index col = off + j;
+      if (!active_[uep](col)) {  // dead / absent agents: no loss, no gradient
+        w_lp(j) = 0.0f;
+        w_h(j) = 0.0f;
+        continue;
+      }
+      const float lo = logp_old_[uep](col);
+      const float lf = factor_is_one_ ? 0.0f : log_factor_[uep](col);
+      // r'_i = π'_i/π_i · Π_{j≠i} π^(k−1)_j/π_j (eq. 8); the clip acts on the whole product,
+      // or (kSelfWeighted) on π'_i/π_i alone, the truncated factor weighing the term.
+      const float r = self_weighted ? ImportanceRatio::ratio(lp(j), lo, 0.0f) : ImportanceRatio::ratio(lp(j), lo, lf);
+      const SurrogateTerm<float> term =
+          self_weighted ? self_clipped_weighted_surrogate(r, lf, adv_perm_[uep](col), eps, factor_clip)
+                        : clipped_surrogate(r, adv_perm_[uep](col), eps);
+      w_lp(j) = term.dloss_dlogp * w;  // ∂L/∂log π'
+      w_h(j) = -ent * w;               // ∂L/∂H of the −c_H·H bonus
+      w_h_sum += w_h(j);
+      accumulate_stats(st, term, r, lp(j), lo, lf, h(j), eps);
+    }
+    if (discrete_) {
+      cat.log_prob_grad(act_[uep].segment(off, nb), w_lp, dy);
+      if (ent != 0.0f) cat.entropy_grad(w_h, dy);
+    } else {
+      auto dlog_std = g.segment(actor_.log_std_offset(k), cfg_.action_dim);
+      nn::Gaussian::log_prob_grad(y, log_std, act_cont_[uep].middleCols(off, nb), w_lp, dy, dlog_std);
+    }
   }
 
   static void accumulate_stats(ChunkStats& st, const SurrogateTerm<float>& term, float r, float logp, float lo,
@@ -1036,6 +1336,14 @@ class BasicPpoLearner {
   bool sequential_weight_ = false;
   std::vector<Flags> mb_flags_;
   Vector logp_prev_, logp_prev_buf_, log_factor_buf_;
+  // Recurrent actor (kRecurrent): L, the epochs' sequence layout, and per epoch the sequences'
+  // stored initial states, reset flags and buffer columns (gather_sequences); evaluation memory.
+  Index seq_len_ = 0;
+  MinibatchLayout seq_layout_;
+  std::vector<Matrix> h0_;
+  std::vector<Flags> resets_;
+  std::vector<std::vector<Index>> seq_src_;
+  Matrix eval_hidden_;
   // Per-chunk workspaces.
   std::vector<typename ActorNet::Cache> chunk_cache_;
   std::vector<typename CriticNet::Cache> critic_cache_;
@@ -1046,6 +1354,9 @@ class BasicPpoLearner {
 
 /// The PPO learner on remarl's MLPs (actor and critic built from `PpoConfig::hidden`).
 using PpoLearner = BasicPpoLearner<nn::Mlp>;
+/// The PPO learner with JaxMARL's recurrent actor (Dense-GRU-Dense, H = PpoConfig::gru_hidden)
+/// and the feed-forward MLP critic; `Recursion<K, RecurrentPpoLearner>` is the recurrent ReMAPPO.
+using RecurrentPpoLearner = BasicPpoLearner<nn::DenseGruDense, nn::Mlp>;
 
 }  // namespace remarl
 

@@ -31,9 +31,14 @@ template <class Net>
 
 /// Forward + backward FLOPs per sample: forward 2·MACs, weight gradients 2·MACs, input gradients
 /// 2·MACs of every layer but the first (`layer_sizes()` gives the first layer's size).
+/// A network that reports `backward_multiply_adds()` (a recurrent one, nn/dense_gru_dense.hpp:
+/// per sample and step, weight and input gradients but not the first layer's input gradient)
+/// counts 2·(forward + backward multiply-adds).
 template <class Net>
 [[nodiscard]] double forward_backward_flops(const Net& net) {
-  if constexpr (requires { net.multiply_adds(); net.layer_sizes(); }) {
+  if constexpr (requires { net.multiply_adds(); net.backward_multiply_adds(); }) {
+    return 2.0 * static_cast<double>(net.multiply_adds() + net.backward_multiply_adds());
+  } else if constexpr (requires { net.multiply_adds(); net.layer_sizes(); }) {
     const auto& s = net.layer_sizes();
     return 6.0 * static_cast<double>(net.multiply_adds()) - 2.0 * static_cast<double>(s[0] * s[1]);
   } else {

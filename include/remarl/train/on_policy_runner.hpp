@@ -94,6 +94,12 @@ class EpisodeTracker {
 /// constructor). Sampling draws from one RNG stream, serially: results depend only on the seed.
 /// No allocation per step after construction.
 ///
+/// **Recurrent actors** (a buffer with `spec().hidden_size > 0`, a policy modelling
+/// RecurrentDiscreteRolloutPolicy): the runner owns the actors' hidden state (`hidden()`, one
+/// column per agent column), passes it to `act`, which advances it, zeroes the columns of a copy
+/// whose episode ended (it auto-resets), and writes it into `buffer.hidden_states` before every
+/// `sequence_length`-th step.
+///
 /// **The critic it assumes.** The runner records a *state-value* critic's values (RolloutCritic:
 /// V(s) per copy or V(o_i) per agent column), because the buffer it fills is what GAE reads
 /// (values, truncation bootstraps, last values). That is the whole on-policy family here (MAPPO,
@@ -169,6 +175,21 @@ class OnPolicyRunner {
                  ", N ", want.num_agents, ", obs ", want.obs_dim, ", state ", want.state_dim, ", actions ",
                  want.n_actions, "/", want.action_dim, "). Build it with RolloutBuffer(runner.spec(...))");
     const Index E = s.num_envs, cols = s.agent_columns();
+    const bool recurrent = s.recurrent();
+    if (recurrent) {
+      if constexpr (kDiscrete && RecurrentDiscreteRolloutPolicy<Policy>) {
+        REMARL_CHECK(policy.hidden_size() == s.hidden_size, where, ": the buffer stores hidden states of ",
+                     s.hidden_size, " rows, the policy's actor has ", policy.hidden_size(),
+                     ". Build the buffer with RolloutBuffer(learner.rollout_spec())");
+      } else {
+        REMARL_CHECK(false, where, ": the buffer is for a recurrent actor (hidden_size ", s.hidden_size,
+                     ") but the policy does not model RecurrentDiscreteRolloutPolicy (train/rollout_policy.hpp: "
+                     "act(obs, masks, rng, hidden, actions, log_probs), discrete actions only)");
+      }
+      // The actors' memory starts at zero with the env's reset (construction) and then carries
+      // over from one collection to the next, as the episodes do.
+      if (hidden_.rows() != s.hidden_size || hidden_.cols() != cols) hidden_.setZero(s.hidden_size, cols);
+    }
     tracker_.begin();
     for (Index t = 0; t < num_steps_; ++t) {
       const Matrix& obs = env_.observations();
@@ -181,7 +202,18 @@ class OnPolicyRunner {
       if constexpr (kDiscrete) {
         const FlagMatrix& masks = env_.action_masks();
         buffer.action_masks.middleCols(t * cols, cols) = masks;
-        policy.act(obs, masks, sampler_, actions_, log_probs_);
+        if constexpr (RecurrentDiscreteRolloutPolicy<Policy>) {
+          if (recurrent) {
+            // The state each training sequence starts from (BPTT re-runs the sequence from it).
+            if (t % s.sequence_length == 0)
+              buffer.hidden_states.middleCols((t / s.sequence_length) * cols, cols) = hidden_;
+            policy.act(obs, masks, sampler_, hidden_, actions_, log_probs_);
+          } else {
+            policy.act(obs, masks, sampler_, actions_, log_probs_);
+          }
+        } else {
+          policy.act(obs, masks, sampler_, actions_, log_probs_);
+        }
         buffer.actions.segment(t * cols, cols) = actions_;
         buffer.log_probs.segment(t * cols, cols) = log_probs_;
         env_.step(actions_);
@@ -207,6 +239,9 @@ class OnPolicyRunner {
         for (Index e = 0; e < E; ++e)
           if (trunc(e) && !term(e)) buffer.bootstrap_values.col(t).segment(e * g, g) = values_.segment(e * g, g);
       }
+      if (recurrent)  // finished copies auto-reset: their agents' next episode starts from h = 0
+        for (Index e = 0; e < E; ++e)
+          if (term(e) || trunc(e)) hidden_.middleCols(e * s.num_agents, s.num_agents).setZero();
       tracker_.add(env_);
     }
     policy.values(env_.observations(), env_.state(), values_);
@@ -218,6 +253,10 @@ class OnPolicyRunner {
   [[nodiscard]] Index num_steps() const noexcept { return num_steps_; }
   /// The sampling stream (e.g. to checkpoint it).
   [[nodiscard]] Rng& sampler() noexcept { return sampler_; }
+  /// A recurrent actor's hidden state in flight (hidden_size × E·N, the state the next step acts
+  /// from; empty before the first recurrent collection). Zero at construction, as the env is reset.
+  [[nodiscard]] const Matrix& hidden() const noexcept { return hidden_; }
+  [[nodiscard]] Matrix& hidden() noexcept { return hidden_; }
 
  private:
   Env& env_;
@@ -226,6 +265,7 @@ class OnPolicyRunner {
   VectorI actions_;
   Matrix raw_actions_, env_actions_;
   Vector log_probs_, values_;
+  Matrix hidden_;
   detail::EpisodeTracker tracker_;
 };
 

@@ -51,6 +51,19 @@ concept ContinuousRolloutPolicy =
       p.act_greedy(obs, a);
     };
 
+/// Recurrent discrete actor (a PPO learner with a GRU actor, algorithms/ppo_learner.hpp): the
+/// caller owns the actor's hidden state `h` (hidden_size × columns; zero where an episode
+/// starts), which `act` advances by one step. OnPolicyRunner keeps it across steps and
+/// collections, zeroes the columns of finished copies, and stores it at every sequence start in
+/// the buffer (RolloutSpec::hidden_size > 0).
+template <class P>
+concept RecurrentDiscreteRolloutPolicy =
+    DiscreteRolloutPolicy<P> && requires(P& p, const P& cp, const Matrix& obs, const FlagMatrix& masks, Rng& rng,
+                                         Matrix& h, VectorI& a, Vector& lp) {
+      { cp.hidden_size() } -> std::convertible_to<Index>;
+      p.act(obs, masks, rng, h, a, lp);
+    };
+
 /// What an evaluation needs of a discrete policy: greedy actions under masks (no critic).
 template <class P>
 concept GreedyDiscretePolicy = requires(P& p, const Matrix& obs, const FlagMatrix& masks, VectorI& a) {
