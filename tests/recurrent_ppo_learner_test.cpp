@@ -9,6 +9,7 @@
 #include <cmath>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "coordination_game.hpp"
 #include "coordination_ppo.hpp"
 #include "gradient_check.hpp"
@@ -350,4 +351,25 @@ TEST_CASE("RecurrentPpoLearner: evaluation memory, flops, and clear errors", "[u
                     Catch::Contains("the actor is recurrent"));
   remarl::RolloutBuffer ff(cfg.rollout_spec());  // no hidden states
   CHECK_THROWS_WITH(learner.set_batch(ff), Catch::Contains("does not match"));
+}
+
+TEST_CASE("Recurrent ReMappo update allocates nothing after warm-up", "[unit][algo][no-malloc][recurrent]") {
+  for (const bool shared : {true, false}) {
+    PpoConfig cfg = rec_config(4);
+    cfg.share_actor = shared;
+    cfg.gradient_chunks = 2;
+    remarl::Recursion<2, RecurrentPpoLearner> algo(cfg);
+    remarl::RolloutBuffer buf(algo.learner().rollout_spec());
+    CoordinationGame game(remarl_test::small_game_config());
+    remarl::OnPolicyRunner runner(game, cfg.num_steps, 3);
+    runner.collect(algo.learner(), buf);
+    algo.learner().set_batch(buf);
+    algo.update();
+    algo.learner().set_batch(buf);
+    algo.update();
+    remarl_test::AllocationScope scope;
+    algo.learner().set_batch(buf);
+    algo.update();
+    CHECK(scope.count() == 0);
+  }
 }

@@ -41,6 +41,13 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
     set_tests_properties(train:kill_resume_binary_${_algo} PROPERTIES LABELS unit TIMEOUT 300
       ENVIRONMENT "KILL_RESUME_ARGS=--algo ${_algo} --env smax:3m --steps 6e4 --num-envs 8 --rollout-length 64 --eval-every 2.5e3 --eval-episodes 8 --checkpoint-every 4 --hidden 32;KILL_RESUME_RUN=smax-3m/${_algo}/seed-0")
   endforeach()
+  # Recurrent ReMAPPO (--recurrent true, K = 2) on smax:3m: the GRU actor, its Adam, and sequence
+  # minibatches of 16 steps; the runner's hidden state restarts with the env at each segment.
+  add_test(NAME train:kill_resume_binary_recurrent
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+            ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_recurrent)
+  set_tests_properties(train:kill_resume_binary_recurrent PROPERTIES LABELS unit TIMEOUT 300
+    ENVIRONMENT "KILL_RESUME_ARGS=--algo remappo --k 2 --recurrent true --gru-hidden 16 --sequence-length 16 --env smax:3m --steps 6e4 --num-envs 8 --rollout-length 64 --eval-every 2.5e3 --eval-episodes 8 --checkpoint-every 4 --hidden 32;KILL_RESUME_RUN=smax-3m/remappo-rnn/seed-0")
   # QMIX on smax:3m: learner (θ, θ⁻, Adam, counters), runner RNGs and the episode buffer resume.
   add_test(NAME train:kill_resume_binary_qmix
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>

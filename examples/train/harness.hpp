@@ -75,16 +75,25 @@ inline void resolve(Settings& s, const Registry& reg) {
                          a.min_k, ", ", a.max_k, "]",
                          a.name == "mappo" ? " (MAPPO is K = 1; use --algo remappo for K >= 2)" : "");
   s.put("k", k);
+  if (s.has("recurrent") && s.get_string("recurrent") == "true" && !a.recurrent) {
+    std::string supported;
+    for (const auto& [n, info] : reg.algorithms())
+      if (info.recurrent) supported += (supported.empty() ? "" : ", ") + n;
+    remarl::detail::fail("remarl-train: 'recurrent' = true is not supported by algorithm '", a.name,
+                         "'; a recurrent (GRU) actor is implemented for: ", supported.empty() ? "none" : supported,
+                         " (docs/algorithms/remappo.md#recurrent). Drop --recurrent or choose one of those");
+  }
   if (s.get_int("eval_every") == 0) s.put("eval_every", std::max<std::int64_t>(1, s.get_int("steps") / 20));
   const auto [family, task] = reg.parse_env(s.get_string("env"));
   (void)reg.factory(a.name, family);
 }
 
-/// Directory name of an algorithm configuration: "mappo", "remappo", "remappo-k3", ...
+/// Directory name of an algorithm configuration: "mappo", "remappo", "remappo-k3", "mappo-rnn" (--recurrent true), ...
 inline std::string run_label(const Settings& s, const Registry& reg) {
   const AlgorithmInfo& a = reg.algorithm(s.get_string("algo"));
   std::string l = a.name;
   if (s.get_int("k") != a.default_k) l += "-k" + std::to_string(s.get_int("k"));
+  if (s.has("recurrent") && s.get_string("recurrent") == "true") l += "-rnn";
   return l;
 }
 

@@ -69,10 +69,17 @@ std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
 /// bit the one-process learner, so the checkpoint rank 0 writes is the whole run's state (the
 /// env copies and the sampler are functions of the segment seed, as in one process). MAPPO,
 /// ReMAPPO and IPPO only (HAPPO and POLA are registered without data_parallel).
+///
+/// Recurrent actors (`recurrent` = true; mappo, remappo, ippo): `Inner` is RecurrentPpoLearner
+/// (JaxMARL's Dense-GRU-Dense actor, the MLP critic). The runner owns the hidden state in
+/// flight; `reseed` rebuilds it with the env at every checkpoint boundary, so the state a
+/// segment starts from is zero in uninterrupted and resumed runs alike and the checkpoint needs
+/// nothing beyond the learner (docs/algorithms/remappo.md#recurrent).
 template <class Inner>
 class PpoSmaxSession final : public remarl::TrainingSession {
   static constexpr bool kHappo = std::is_same_v<Inner, remarl::HappoLearner>;
   static constexpr bool kPola = std::is_same_v<Inner, remarl::PolaLearner>;
+  static constexpr bool kRecurrent = std::is_same_v<Inner, remarl::RecurrentPpoLearner>;
 
  public:
   PpoSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads, bool ippo,
@@ -119,8 +126,19 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.gamma = s.get_float("gamma");
     c.gae_lambda = s.get_float("gae_lambda");
     c.value_norm = s.get_string("value_norm") == "true";
+    c.gru_hidden = s.get_int("gru_hidden");
+    c.sequence_length = s.get_int("sequence_length");
+    // A chunk holds whole samples, or for a recurrent actor whole sequences.
+    std::int64_t units = per_update;
+    if constexpr (kRecurrent) {
+      REMARL_CHECK(c.sequence_length >= 0 && c.sequence_length <= c.num_steps &&
+                       (c.sequence_length == 0 || c.num_steps % c.sequence_length == 0),
+                   "remarl-train: 'sequence_length' = ", c.sequence_length, " with 'rollout_length' = ", c.num_steps,
+                   ", expected 0 (the whole rollout) or a divisor of rollout_length");
+      units = c.num_envs * (c.sequence_length > 0 ? c.num_steps / c.sequence_length : 1);
+    }
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"),
-                                                                per_update / std::max<std::int64_t>(1, c.num_minibatches)));
+                                                                units / std::max<std::int64_t>(1, c.num_minibatches)));
     c.num_threads = threads;
     c.seed = seed;
     if (ippo) c = remarl::ippo_config(c);
@@ -270,6 +288,17 @@ std::vector<SettingSpec> ppo_settings() {
                 1, g),
       make_spec("gradient_chunks", Kind::kInt, std::int64_t{4},
                 "column chunks per minibatch (fixed, so results never depend on --threads)", {}, 1, 4096, g),
+      make_spec("recurrent", Kind::kChoice, std::string("false"),
+                "recurrent actor (JaxMARL's Dense-GRU-Dense layout) trained on whole sequences; mappo, remappo and "
+                "ippo only, the critic stays the MLP (docs/algorithms/remappo.md#recurrent)",
+                {"true", "false"}, -1, 1, g),
+      make_spec("gru_hidden", Kind::kInt, std::int64_t{128},
+                "with recurrent: the GRU's hidden size, also the width of the dense layers before and after it", {}, 1,
+                4096, g),
+      make_spec("sequence_length", Kind::kInt, std::int64_t{0},
+                "with recurrent: steps per training sequence (0 = the whole rollout; a divisor of rollout_length); "
+                "minibatches must divide num_envs x rollout_length / sequence_length sequences",
+                {}, 0, 1e6, g),
   };
 }
 
@@ -277,11 +306,11 @@ struct Registrar {
   Registrar() {
     Registry& reg = Registry::global();
     reg.add_algorithm(
-        {"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings(), {}, true});
+        {"mappo", "MAPPO: PPO with a centralised critic V(s) (paper eq. 5)", 1, 1, 1, ppo_settings(), {}, true, true});
     reg.add_algorithm({"remappo", "ReMAPPO: K levels of recursive reasoning over MAPPO (paper eq. 8)", 2, 1, 16,
-                       ppo_settings(), {}, true});
-    reg.add_algorithm(
-        {"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(), {}, true});
+                       ppo_settings(), {}, true, true});
+    reg.add_algorithm({"ippo", "IPPO: PPO with per-agent critics V(o_i); K >= 2 recurses", 1, 1, 16, ppo_settings(),
+                       {}, true, true});
     reg.add_algorithm({"happo",
                        "HAPPO (Kuba et al. 2022): per-agent actors updated in a random sequence, each weighted by the "
                        "already-updated agents' ratios; K >= 2 recurses (docs/algorithms/happo.md)",
@@ -304,13 +333,17 @@ struct Registrar {
     using remarl::HappoLearner;
     using remarl::PolaLearner;
     using remarl::PpoLearner;
+    using remarl::RecurrentPpoLearner;
+    // --recurrent true picks the recurrent actor (the harness rejects it for the other algorithms).
+    const auto ppo_session = [](const SessionRequest& r, bool ippo) -> std::unique_ptr<remarl::TrainingSession> {
+      if (r.settings.get_string("recurrent") == "true")
+        return std::make_unique<PpoSmaxSession<RecurrentPpoLearner>>(r.settings, r.task, r.seed, r.threads, ippo,
+                                                                     r.comm);
+      return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, ippo, r.comm);
+    };
     for (const char* algo : {"mappo", "remappo"})
-      reg.add_factory(algo, "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-        return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, false, r.comm);
-      });
-    reg.add_factory("ippo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-      return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, true, r.comm);
-    });
+      reg.add_factory(algo, "smax", [ppo_session](const SessionRequest& r) { return ppo_session(r, false); });
+    reg.add_factory("ippo", "smax", [ppo_session](const SessionRequest& r) { return ppo_session(r, true); });
     reg.add_factory("happo", "smax", [](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
       return std::make_unique<PpoSmaxSession<HappoLearner>>(r.settings, r.task, r.seed, r.threads, false, r.comm);
     });

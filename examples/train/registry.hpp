@@ -32,6 +32,9 @@ struct AlgorithmInfo {
   /// Its sessions can spread one run over the ranks of a communicator (SessionRequest::comm;
   /// docs/distributed.md). Others train one run per process (sweeps still spread the runs).
   bool data_parallel = false;
+  /// Its sessions train a recurrent actor with `recurrent` = true (the PPO family on SMAX:
+  /// mappo, remappo, ippo; docs/algorithms/remappo.md#recurrent). Others reject the setting.
+  bool recurrent = false;
 };
 
 /// An environment family: the prefix before ':' in --env and its tasks. The bundled families are
