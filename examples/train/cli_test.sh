@@ -89,3 +89,21 @@ set -e
 [ "$rc1" -eq 2 ] && [ "$rc2" -eq 2 ] || fail "--episodes / --resume-previous alone exited $rc1 / $rc2, expected 2"
 grep -q "need --play DIR" "$dir/flag.err" && grep -q "needs --resume DIR" "$dir/flag.err" || fail "$(cat "$dir/flag.err")"
 echo "cli_test: unwritable --out, corrupt latest + --resume-previous, --play and --record all as documented"
+
+# 5. --recurrent: a tiny recurrent MAPPO run lands in mappo-rnn and plays back (the recurrent
+# actor's evaluation memory); an algorithm without a recurrent actor is a remarl error, exit 2.
+rargs=(--algo mappo --env smax:3m --steps 1e3 --num-envs 4 --rollout-length 32 --hidden 16 --eval-episodes 4
+       --checkpoint-every 4 --progress none --recurrent true --gru-hidden 8 --sequence-length 8)
+"$bin" "${rargs[@]}" --out "$dir/rnn"
+[ -f "$dir/rnn/smax-3m/mappo-rnn/seed-0/metrics.csv" ] || fail "no mappo-rnn run directory"
+"$bin" --play "$dir/rnn/smax-3m/mappo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
+"$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
+for algo in happo pola qmix; do
+  set +e
+  "$bin" --algo "$algo" --env smax:3m --steps 1e3 --recurrent true --out "$dir/rnn_bad" --progress none 2> "$dir/rnn.err"
+  rc=$?
+  set -e
+  [ "$rc" -eq 2 ] || fail "--algo $algo --recurrent true exited $rc, expected 2"
+  grep -q "'recurrent' = true is not supported by algorithm '$algo'" "$dir/rnn.err" || fail "$(cat "$dir/rnn.err")"
+  grep -q "ippo, mappo, remappo" "$dir/rnn.err" || fail "$(cat "$dir/rnn.err")"
+done

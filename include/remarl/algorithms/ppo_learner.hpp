@@ -314,7 +314,7 @@ class BasicPpoLearner {
 
   [[nodiscard]] const PpoConfig& config() const noexcept { return cfg_; }
   /// The buffer layout this learner trains on (RolloutBuffer(learner.rollout_spec())).
-  /// A recurrent actor's adds its hidden size and sequence length (the hidden states to store).
+  /// For a recurrent actor with its hidden size and sequence length (the hidden states to store).
   [[nodiscard]] RolloutSpec rollout_spec() const {
     RolloutSpec s = cfg_.rollout_spec();
     if constexpr (kRecurrent) {
