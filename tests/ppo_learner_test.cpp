@@ -117,38 +117,11 @@ TEST_CASE("Mappo as Recursion K 1 equals a hand-written plain MAPPO loop bit for
         masks.col(j) = buf.action_masks.col(src[static_cast<std::size_t>(j)]);
         acts(j) = buf.actions(src[static_cast<std::size_t>(j)]);
       }
-      remarl::nn::Categorical pi;
-      pi.compute(logits, masks);
-      Vector logp(N * M), w_lp = Vector::Zero(N * M), w_h = Vector::Zero(N * M);
-      pi.log_prob(acts, logp);
-      for (Index j = 0; j < N * M; ++j) {
-        if (!live(j)) continue;
-        // MAPPO's eq. 5: the self ratio only.
-        const float r = std::exp(std::clamp(logp(j) - buf.log_probs(src[static_cast<std::size_t>(j)]) + 0.0f,
-                                            -30.0f, 30.0f));
-        w_lp(j) = remarl::clipped_surrogate(r, a_adv(j), 0.2f).dloss_dlogp * w;
-        w_h(j) = -0.01f * w;
-      }
-      dy.setZero();
-      pi.log_prob_grad(acts, w_lp, dy);
-      pi.entropy_grad(w_h, dy);
-      Vector grad = Vector::Zero(theta.size());
-      actor.backward(theta, ca, dy, grad);
-      remarl::nn::clip_grad_norm({grad}, 0.5);
-      adam.step(theta, grad, lr);
+      Vector lold(N * M);
+      for (Index j = 0; j < N * M; ++j) lold(j) = buf.log_probs(src[static_cast<std::size_t>(j)]);
+      remarl_test::reference_actor_step(actor, theta, ca, logits, masks, acts, lold, a_adv, live, w, dy, adam, lr);
       // Critic minibatch (interleaved, as plain MAPPO does): samples in minibatch order.
-      Matrix xs(cfg.state_dim, M), dv(1, M);
-      for (Index q = 0; q < M; ++q) xs.col(q) = buf.states.col(perm[static_cast<std::size_t>(mb * M + q)]);
-      const Matrix& v = critic.forward(phi, xs, cc);
-      const float wv = 0.5f / static_cast<float>(M);
-      for (Index q = 0; q < M; ++q) {
-        const Index s = perm[static_cast<std::size_t>(mb * M + q)];
-        dv(0, q) = remarl::clipped_value_loss(v(0, q), buf.values(s % E, s / E), ret(s % E, s / E), 0.2f).dloss_dv * wv;
-      }
-      Vector cgrad = Vector::Zero(phi.size());
-      critic.backward(phi, cc, dv, cgrad);
-      remarl::nn::clip_grad_norm({cgrad}, 0.5);
-      cadam.step(phi, cgrad, clr);
+      remarl_test::reference_critic_step(critic, phi, cc, buf, perm, mb, M, E, ret, cadam, clr);
     }
   }
   CHECK(!same(theta, theta0));  // the update moved the actor, so equality below means something

@@ -277,36 +277,9 @@ TEST_CASE("Recurrent MAPPO as Recursion K 1 equals a hand-written recurrent MAPP
       for (Index j = 0; j < C; ++j) n_live += live(j);
       const float w = 1.0f / static_cast<float>(n_live);
       const Matrix& logits = actor.forward(theta, x, h0, resets, ca);
-      remarl::nn::Categorical pi;
-      pi.compute(logits, masks);
-      Vector logp(C), w_lp = Vector::Zero(C), w_h = Vector::Zero(C);
-      pi.log_prob(acts, logp);
-      for (Index j = 0; j < C; ++j) {
-        if (!live(j)) continue;
-        const float r = std::exp(std::clamp(logp(j) - lold(j) + 0.0f, -30.0f, 30.0f));
-        w_lp(j) = remarl::clipped_surrogate(r, a_adv(j), 0.2f).dloss_dlogp * w;
-        w_h(j) = -0.01f * w;
-      }
-      dy.setZero();
-      pi.log_prob_grad(acts, w_lp, dy);
-      pi.entropy_grad(w_h, dy);
-      Vector grad = Vector::Zero(theta.size());
-      actor.backward(theta, ca, dy, grad);
-      remarl::nn::clip_grad_norm({grad}, 0.5);
-      adam.step(theta, grad, lr);
+      remarl_test::reference_actor_step(actor, theta, ca, logits, masks, acts, lold, a_adv, live, w, dy, adam, lr);
       // Critic minibatch (feed-forward, on samples), interleaved as plain MAPPO does.
-      Matrix xs(cfg.state_dim, M), dv(1, M);
-      for (Index qq = 0; qq < M; ++qq) xs.col(qq) = buf.states.col(perm[static_cast<std::size_t>(mb * M + qq)]);
-      const Matrix& v = critic.forward(phi, xs, cc);
-      const float wv = 0.5f / static_cast<float>(M);
-      for (Index qq = 0; qq < M; ++qq) {
-        const Index s = perm[static_cast<std::size_t>(mb * M + qq)];
-        dv(0, qq) = remarl::clipped_value_loss(v(0, qq), buf.values(s % E, s / E), ret(s % E, s / E), 0.2f).dloss_dv * wv;
-      }
-      Vector cgrad = Vector::Zero(phi.size());
-      critic.backward(phi, cc, dv, cgrad);
-      remarl::nn::clip_grad_norm({cgrad}, 0.5);
-      cadam.step(phi, cgrad, clr);
+      remarl_test::reference_critic_step(critic, phi, cc, buf, perm, mb, M, E, ret, cadam, clr);
     }
   }
   CHECK(resets_seen > 0);  // episodes start inside the sequences, so the reset mask is exercised
