@@ -170,39 +170,65 @@ struct TileStore {
 template <int N, bool kTwo, bool kBRowMajor>
 inline void micro(Index kc, const float* __restrict ap, const float* __restrict b, Index ldb, float* c,
                   Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
+  // The epilogue's settings in locals: stores through c could alias `st` for the compiler,
+  // which would then reload every field for every vector.
+  const bool load_c = st.load_c, relu = st.relu;
+  const float* const bias = st.bias;
+  const float* const gate = st.gate;
+  const Index ldgate = st.ldgate;
   __m512 acc0[N], acc1[N];
   for (int j = 0; j < N; ++j) {
     acc0[j] = _mm512_setzero_ps();
     acc1[j] = _mm512_setzero_ps();
   }
-  // Column pointers for a column-major B (a row-major B steps one row of ldb per p).
-  const float* bc[N];
-  for (int j = 0; j < N; ++j) bc[j] = kBRowMajor ? b + j : b + j * ldb;
+  if constexpr (kBRowMajor) {
+    // A row-major B arrives as run's contiguous kc × kSgemmNr panel: one pointer, fixed offsets.
+    (void)ldb;
 #pragma GCC unroll 4
-  for (Index p = 0; p < kc; ++p) {
-    const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
-    const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
-    const Index off = kBRowMajor ? p * ldb : p;
-    for (int j = 0; j < N; ++j) {
-      const __m512 bj = _mm512_set1_ps(bc[j][off]);
-      acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
-      if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
+    for (Index p = 0; p < kc; ++p) {
+      const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
+      const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
+      const float* bp = b + p * kSgemmNr;
+      for (int j = 0; j < N; ++j) {
+        const __m512 bj = _mm512_set1_ps(bp[j]);
+        acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
+        if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
+      }
+    }
+  } else {
+    const float* bc[N];
+    for (int j = 0; j < N; ++j) bc[j] = b + j * ldb;
+#pragma GCC unroll 4
+    for (Index p = 0; p < kc; ++p) {
+      const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
+      const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
+      for (int j = 0; j < N; ++j) {
+        const __m512 bj = _mm512_set1_ps(bc[j][p]);
+        acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
+        if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
+      }
     }
   }
-  const __m512 va = _mm512_set1_ps(alpha), zero = _mm512_setzero_ps();
-  const __m512 bias0 = st.bias != nullptr ? _mm512_maskz_loadu_ps(mask0, st.bias) : zero;
-  const __m512 bias1 = kTwo && st.bias != nullptr ? _mm512_maskz_loadu_ps(mask1, st.bias + 16) : zero;
-  auto finish = [&](__m512 acc, __m512 bias, __mmask16 mask, float* cj, const float* gj) {
-    __m512 v = _mm512_mul_ps(va, acc);
-    if (st.load_c) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(mask, cj));
-    if (st.bias != nullptr) v = _mm512_add_ps(v, bias);
-    if (st.relu) v = _mm512_max_ps(zero, v);  // second operand returned for NaN: propagates
+  if (alpha != 1.0f) {  // v · 1 = v exactly: skipping the product changes no bit
+    const __m512 va = _mm512_set1_ps(alpha);
+    for (int j = 0; j < N; ++j) {
+      acc0[j] = _mm512_mul_ps(va, acc0[j]);
+      if constexpr (kTwo) acc1[j] = _mm512_mul_ps(va, acc1[j]);
+    }
+  }
+  const __m512 zero = _mm512_setzero_ps();
+  const __m512 bias0 = bias != nullptr ? _mm512_maskz_loadu_ps(mask0, bias) : zero;
+  const __m512 bias1 = kTwo && bias != nullptr ? _mm512_maskz_loadu_ps(mask1, bias + 16) : zero;
+  auto finish = [&](__m512 v, __m512 bv, __mmask16 mask, float* cj, const float* gj) {
+    if (load_c) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(mask, cj));
+    if (bias != nullptr) v = _mm512_add_ps(v, bv);
+    if (relu) v = _mm512_max_ps(zero, v);  // second operand returned for NaN: propagates
     if (gj != nullptr) v = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(_mm512_maskz_loadu_ps(mask, gj), zero, _CMP_GT_OQ), v);
     _mm512_mask_storeu_ps(cj, mask, v);
   };
   for (int j = 0; j < N; ++j) {
     float* cj = c + j * ldc;
-    const float* gj = st.gate != nullptr ? st.gate + j * st.ldgate : nullptr;
+    const float* gj = gate != nullptr ? gate + j * ldgate : nullptr;
     finish(acc0[j], bias0, mask0, cj, gj);
     if constexpr (kTwo) finish(acc1[j], bias1, mask1, cj + 16, gj != nullptr ? gj + 16 : nullptr);
   }
