@@ -183,6 +183,46 @@ TEST_CASE("sgemm with other blockings (several depth and row blocks) matches a n
           }
 }
 
+TEST_CASE("sgemm_packed: an A packed once gives its product by definition, and sgemm's bits",
+          "[unit][nn]") {
+  // Several row and depth blocks (m > mc, k > kc) and a partial last panel, both layouts of A and
+  // of B, with the bias epilogue: the products a recurrent network's steps take (nn/gru.hpp).
+  Rng rng(12);
+  for (const remarl::detail::SgemmBlocking bl : {remarl::detail::SgemmBlocking{64, 32},
+                                                 remarl::detail::SgemmBlocking{160, 64}})
+    for (Index m : {9, 100})
+      for (Index k : {30, 200})
+        for (int layout = 0; layout < 4; ++layout) {
+          const Index n = 17;
+          const bool a_rm = (layout & 1) != 0, b_rm = (layout & 2) != 0;
+          const Stored a(m, k, a_rm, 3, rng), b(k, n, b_rm, 2, rng);
+          std::vector<float> bias(static_cast<std::size_t>(m));
+          for (float& v : bias) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+          const remarl::detail::SgemmEpilogue ep{.accumulate = false, .bias = bias.data()};
+          Eigen::VectorXf packed(remarl::detail::sgemm_packed_size(m, k) + 16);
+          packed.setConstant(1e30f);  // only what sgemm_pack writes may be read
+          remarl::detail::sgemm_pack(m, k, a.data.data(), a.ld, a_rm, packed.data(), bl);
+          Stored c1(m, n, false, 1, rng), c2 = c1;
+          remarl::detail::sgemm_packed(m, n, k, packed.data(), b.data.data(), b.ld, b_rm, c1.data.data(), c1.ld,
+                                       0.5f, ep, bl);
+          Eigen::VectorXf work(remarl::detail::sgemm_workspace(m, k, bl));
+          remarl::detail::sgemm(m, n, k, a.data.data(), a.ld, a_rm, b.data.data(), b.ld, b_rm, c2.data.data(),
+                                c2.ld, 0.5f, work.data(), ep, bl);
+          INFO("kc = " << bl.kc << ", mc = " << bl.mc << ", m = " << m << ", k = " << k << ", layout " << layout);
+          double worst = 0.0;
+          bool same_bits = true;
+          for (Index i = 0; i < m; ++i)
+            for (Index j = 0; j < n; ++j) {
+              double want = bias[static_cast<std::size_t>(i)];
+              for (Index p = 0; p < k; ++p) want += 0.5 * static_cast<double>(a.get(i, p)) * b.get(p, j);
+              worst = std::max(worst, std::abs(c1.get(i, j) - want));
+              same_bits = same_bits && c1.get(i, j) == c2.get(i, j);
+            }
+          CHECK(worst < 1e-4 * static_cast<double>(k));
+          CHECK(same_bits);
+          CHECK(c1.data[static_cast<std::size_t>(m)] == 1e30f);  // the padding row after column 0 untouched
+        }
+}
 #endif
 
 TEST_CASE("float Mlp on the fused kernel agrees with the double Mlp on wide layers", "[unit][nn]") {

@@ -267,10 +267,13 @@ struct SgemmEpilogue {
 
 namespace sgemm_impl {
 
+/// `packed`: null, or the whole A packed by `sgemm_pack` with the same blocking (then `a`, `lda`,
+/// `a_row_major` and `work` are unused).
 template <bool kBRowMajor>
 inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row_major, const float* b,
                 Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep,
-                const SgemmBlocking& bl) {
+                const SgemmBlocking& bl, const float* packed = nullptr) {
+  const Index m_pad = (m + kSgemmMr - 1) / kSgemmMr * kSgemmMr;
   alignas(64) float bpanel[kBRowMajor ? kSgemmKcMax * kSgemmNr + 16 : 1];
   for (Index p0 = 0; p0 < k; p0 += bl.kc) {
     const Index kc = std::min(bl.kc, k - p0);
@@ -280,7 +283,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
       const Index mc = std::min(bl.mc, m - i0);
       // A is always packed: read in place, a column-major A's panel steps lda floats per depth
       // step, and with lda = 128 its 256 cache lines fall into 8 L1 sets (measured 2x slower).
-      pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
+      const float* apack = work;
+      if (packed != nullptr)
+        apack = packed + p0 * m_pad + i0 * kc;  // the same panels sgemm_pack wrote for this block
+      else
+        pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
         const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
@@ -300,7 +307,7 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
           float* cq = c + (i0 + r0) + j0 * ldc;
-          const float* ap = work + q * kSgemmMr * kc;
+          const float* ap = apack + q * kSgemmMr * kc;
           const TileStore st{.load_c = ep.accumulate || !first,
                              .bias = first && ep.bias != nullptr ? ep.bias + i0 + r0 : nullptr,
                              .relu = last && ep.relu,
@@ -344,6 +351,41 @@ inline void sgemm(Index m, Index n, Index k, const float* a, Index lda, bool a_r
   }
   if (b_row_major) sgemm_impl::run<true>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep, bl);
   else sgemm_impl::run<false>(m, n, k, a, lda, a_row_major, b, ldb, c, ldc, alpha, work, ep, bl);
+}
+
+/// Floats `sgemm_pack` writes for an m × k A: every depth block's 32-row panels, m padded to 32.
+[[nodiscard]] inline Index sgemm_packed_size(Index m, Index k) noexcept {
+  return (m + kSgemmMr - 1) / kSgemmMr * kSgemmMr * std::max<Index>(k, 0);
+}
+
+/// Packs the whole m × k A (layouts as for `sgemm`) once, for products that reuse it (a weight
+/// matrix applied at every step of a sequence): depth block p0 holds the panels of all m rows
+/// at dst + p0 · m_pad, exactly as `sgemm` packs them block by block, so `sgemm_packed` gives
+/// the same bits as `sgemm`. `dst` holds `sgemm_packed_size(m, k)` floats; `bl` must be the
+/// blocking the products use.
+inline void sgemm_pack(Index m, Index k, const float* a, Index lda, bool a_row_major, float* dst,
+                       const SgemmBlocking& bl = sgemm_blocking()) {
+  if (m <= 0 || k <= 0) return;
+  const Index m_pad = (m + kSgemmMr - 1) / kSgemmMr * kSgemmMr;
+  for (Index p0 = 0; p0 < k; p0 += bl.kc)
+    sgemm_impl::pack_a(a, lda, a_row_major, m, 0, m, p0, std::min(bl.kc, k - p0), dst + p0 * m_pad);
+}
+
+/// `sgemm` with A packed beforehand by `sgemm_pack` (same m, k and blocking): no packing here.
+inline void sgemm_packed(Index m, Index n, Index k, const float* packed, const float* b, Index ldb,
+                         bool b_row_major, float* c, Index ldc, float alpha, const SgemmEpilogue& ep = {},
+                         const SgemmBlocking& bl = sgemm_blocking()) {
+  if (m <= 0 || n <= 0 || k <= 0) {
+    if (m > 0 && n > 0) {  // empty product: the epilogue on its own, as sgemm does it
+      float unused = 0.0f;
+      sgemm(m, n, k, &unused, 1, false, b, ldb, b_row_major, c, ldc, alpha, &unused, ep, bl);
+    }
+    return;
+  }
+  if (b_row_major)
+    sgemm_impl::run<true>(m, n, k, nullptr, 0, false, b, ldb, c, ldc, alpha, nullptr, ep, bl, packed);
+  else
+    sgemm_impl::run<false>(m, n, k, nullptr, 0, false, b, ldb, c, ldc, alpha, nullptr, ep, bl, packed);
 }
 
 #endif  // REMARL_HAS_SGEMM_AVX512

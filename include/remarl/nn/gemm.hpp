@@ -107,6 +107,29 @@ void gemm_fused(Index m, Index n, Index k, const float* a, Index lda, const floa
   remarl::detail::sgemm(m, n, k, a, lda, LhsOrder == Eigen::RowMajor, b, ldb, RhsOrder == Eigen::RowMajor, c, ldc,
                         alpha, work_a, ep);
 }
+
+/// Floats of a whole prepacked m × k left operand (`pack_lhs`).
+[[nodiscard]] inline Index packed_lhs_size(Index m, Index k) noexcept {
+  return remarl::detail::sgemm_packed_size(m, k);
+}
+
+/// Packs op(A) (m × k, stored in `LhsOrder` with leading dimension lda) once for
+/// `gemm_fused_packed`; `dst` holds `packed_lhs_size(m, k)` floats. Only for uses_own_sgemm(m).
+template <int LhsOrder>
+void pack_lhs(Index m, Index k, const float* a, Index lda, float* dst, Index size) {
+  REMARL_CHECK(uses_own_sgemm<float>(m) && remarl::detail::sgemm_packed_size(m, k) <= size,
+               "remarl::nn::detail::pack_lhs: an ", m, " x ", k, " operand into ", size,
+               " floats. This is a remarl bug; please report it");
+  remarl::detail::sgemm_pack(m, k, a, lda, LhsOrder == Eigen::RowMajor, dst);
+}
+
+/// `gemm_fused` with the left operand packed by `pack_lhs`: the same bits, no packing per call
+/// (for a weight matrix applied at every step of a sequence).
+template <int RhsOrder>
+void gemm_fused_packed(Index m, Index n, Index k, const float* packed, const float* b, Index ldb, float* c,
+                       Index ldc, const remarl::detail::SgemmEpilogue& ep, float alpha = 1.0f) {
+  remarl::detail::sgemm_packed(m, n, k, packed, b, ldb, RhsOrder == Eigen::RowMajor, c, ldc, alpha, ep);
+}
 #endif
 
 /// C += alpha · op(A) · op(B), with C m × n column-major (leading dimension ldc), op(A) m × k and

@@ -100,6 +100,7 @@ class BasicGru {
     Matrix dgi, dgh;
     Matrix dh, carry;       ///< backward step scratch: ∂L/∂h_t and ∂L/∂h_{t-1}, H × B
     Vector pack_a, pack_b;  ///< GEMM packing workspaces (nn/gemm.hpp)
+    Vector packed_w_hh;     ///< W_hh (forward) or W_hhᵀ (backward) packed once for all steps
     Index batch = -1;       ///< B of the last forward (-1: none yet)
     Index steps = -1;       ///< T of the last forward
     Index sized_batch = -1, sized_steps = -1;  ///< shape the forward buffers are sized for
@@ -233,6 +234,7 @@ class BasicGru {
     T* dw_hh = dtheta.data() + offset_w_hh();
     Eigen::Map<Vector> db_ih(dtheta.data() + offset_b_ih(), h3), db_hh(dtheta.data() + offset_b_hh(), h3);
     cache.carry.setZero();
+    const bool packed = pack_recurrent<Eigen::RowMajor>(hid_, h3, w_hh_p, cache);  // W_hhᵀ, once
     // Backward runs in chunks of `chunk` steps, latest first: the per-step recurrent part, then
     // the chunk's weight and input gradients as GEMMs over its chunk·B columns, while ∂gi and
     // ∂gh are still in cache (and so they need only chunk·B columns of workspace).
@@ -247,8 +249,8 @@ class BasicGru {
           gate_backward(dy.data() + (c0 + b) * dy.outerStride(), cache, c0 + b, l0 + b, b, db_ih.data(),
                         db_hh.data());
         // ∂L/∂h' = dh ⊙ z + W_hhᵀ dgh (W_hhᵀ read as a row-major view of W_hh).
-        product<Eigen::RowMajor, Eigen::ColMajor>(hid_, batch, h3, w_hh_p, h3, cache.dgh.data() + l0 * h3, h3,
-                                                  cache.carry.data(), hid_, nullptr, true, cache);
+        recurrent_product<Eigen::RowMajor>(packed, hid_, batch, h3, w_hh_p, cache.dgh.data() + l0 * h3, h3,
+                                           cache.carry.data(), hid_, nullptr, true, cache);
         // h' = 0 where the state was reset: nothing flows back into h_{t-1} (or h0).
         zero_reset_columns(cache.carry, cache.resets, t);
       }
@@ -347,11 +349,12 @@ class BasicGru {
     zero_reset_columns(cache.hprev.leftCols(batch), cache.resets, 0);
     const T* w_hh_p = theta.data() + offset_w_hh();
     const T* b_hh_p = theta.data() + offset_b_hh();
+    const bool packed = pack_recurrent<Eigen::ColMajor>(h3, hid_, w_hh_p, cache);
     for (Index t = 0; t < steps; ++t) {
       const Index c0 = t * batch;
       // gh = W_hh h' + b_hh (3H × B), the one product per step.
-      product<Eigen::ColMajor, Eigen::ColMajor>(h3, batch, hid_, w_hh_p, h3, cache.hprev.data() + c0 * hid_,
-                                                hid_, cache.gh.data(), h3, b_hh_p, false, cache);
+      recurrent_product(packed, h3, batch, hid_, w_hh_p, cache.hprev.data() + c0 * hid_, hid_, cache.gh.data(),
+                        h3, b_hh_p, false, cache);
       // The gates column by column; the next step's h' is written on the way.
       for (Index b = 0; b < batch; ++b) {
         const int next = t + 1 == steps ? -1 : cache.resets(b, t + 1) != 0 ? 0 : 1;
@@ -477,6 +480,15 @@ class BasicGru {
     }
     cache.pack_a.resize(need_a);
     cache.pack_b.resize(need_b);
+    Index need_packed = 0;
+#if REMARL_NN_OWN_SGEMM
+    if constexpr (std::is_same_v<T, float>) {
+      if (nn::detail::uses_own_sgemm<float>(h3)) need_packed = nn::detail::packed_lhs_size(h3, hid_);
+      if (nn::detail::uses_own_sgemm<float>(hid_))
+        need_packed = std::max(need_packed, nn::detail::packed_lhs_size(hid_, h3));
+    }
+#endif
+    cache.packed_w_hh.resize(need_packed);
     cache.sized_chunk = chunk;
   }
 
@@ -490,6 +502,44 @@ class BasicGru {
       cache.dh.resize(hid_, cache.sized_batch);
     if (cache.carry.rows() != hid_ || cache.carry.cols() != cache.sized_batch)
       cache.carry.resize(hid_, cache.sized_batch);
+  }
+
+  /// Packs the recurrent weight operand (m × k in `LhsOrder`, leading dimension 3H) into
+  /// cache.packed_w_hh when the product runs on remarl's kernel: the same W_hh enters every
+  /// step's product, so packing it once instead of per step saves a 3H × H copy per step (for
+  /// H = 512 a 3 MB stream, larger than L2). @return whether it packed.
+  template <int LhsOrder>
+  static bool pack_recurrent(Index m, Index k, const T* a, Cache& cache) {
+#if REMARL_NN_OWN_SGEMM
+    if constexpr (std::is_same_v<T, float>) {
+      if (nn::detail::uses_own_sgemm<float>(m)) {
+        nn::detail::pack_lhs<LhsOrder>(m, k, a, LhsOrder == Eigen::ColMajor ? m : k, cache.packed_w_hh.data(),
+                                       cache.packed_w_hh.size());
+        return true;
+      }
+    }
+#endif
+    (void)m, (void)k, (void)a, (void)cache;
+    return false;
+  }
+
+  /// `product` for the per-step recurrent product, on the operand `pack_recurrent` packed when
+  /// `packed` (bit-identical to packing per call).
+  template <int LhsOrder = Eigen::ColMajor>
+  static void recurrent_product(bool packed, Index m, Index n, Index k, const T* a, const T* b, Index ldb, T* c,
+                                Index ldc, const T* bias, bool accumulate, Cache& cache) {
+#if REMARL_NN_OWN_SGEMM
+    if constexpr (std::is_same_v<T, float>) {
+      if (packed) {
+        nn::detail::gemm_fused_packed<Eigen::ColMajor>(m, n, k, cache.packed_w_hh.data(), b, ldb, c, ldc,
+                                                       {.accumulate = accumulate, .bias = bias});
+        return;
+      }
+    }
+#endif
+    (void)packed;
+    product<LhsOrder, Eigen::ColMajor>(m, n, k, a, LhsOrder == Eigen::ColMajor ? m : k, b, ldb, c, ldc, bias,
+                                       accumulate, cache);
   }
 
   /// C = [accumulate ? C : 0] + bias·1ᵀ + op(A) op(B) (bias: m entries or null), on remarl's
