@@ -90,14 +90,22 @@ set -e
 grep -q "need --play DIR" "$dir/flag.err" && grep -q "needs --resume DIR" "$dir/flag.err" || fail "$(cat "$dir/flag.err")"
 echo "cli_test: unwritable --out, corrupt latest + --resume-previous, --play and --record all as documented"
 
-# 5. --recurrent: a tiny recurrent MAPPO run lands in mappo-rnn and plays back (the recurrent
-# actor's evaluation memory); an algorithm without a recurrent actor is a remarl error, exit 2.
-rargs=(--algo mappo --env smax:3m --steps 1e3 --num-envs 4 --rollout-length 32 --hidden 16 --eval-episodes 4
-       --checkpoint-every 4 --progress none --recurrent true --gru-hidden 8 --sequence-length 8)
-"$bin" "${rargs[@]}" --out "$dir/rnn"
-[ -f "$dir/rnn/smax-3m/mappo-rnn/seed-0/metrics.csv" ] || fail "no mappo-rnn run directory"
-"$bin" --play "$dir/rnn/smax-3m/mappo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
-"$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
+# 5. --recurrent: tiny recurrent MAPPO and IPPO (per-agent values) runs land in <algo>-rnn and
+# play back (the recurrent actor's evaluation memory); an algorithm without a recurrent actor is
+# a remarl error, exit 2.
+for ralgo in mappo ippo; do
+  rargs=(--algo "$ralgo" --env smax:3m --steps 1e3 --num-envs 4 --rollout-length 32 --hidden 16 --eval-episodes 4
+         --checkpoint-every 4 --progress none --recurrent true --gru-hidden 8 --sequence-length 8)
+  "$bin" "${rargs[@]}" --out "$dir/rnn"
+  [ -f "$dir/rnn/smax-3m/$ralgo-rnn/seed-0/metrics.csv" ] || fail "no $ralgo-rnn run directory"
+  "$py" -c 'import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+vals = [float(r["train_return"]) for r in rows if r["train_return"]]
+assert vals and all(math.isfinite(v) for v in vals), rows' \
+    "$dir/rnn/smax-3m/$ralgo-rnn/seed-0/metrics.csv" || fail "$ralgo-rnn metrics"
+  "$bin" --play "$dir/rnn/smax-3m/$ralgo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
+  "$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
+done
 for algo in happo pola qmix; do
   set +e
   "$bin" --algo "$algo" --env smax:3m --steps 1e3 --recurrent true --out "$dir/rnn_bad" --progress none 2> "$dir/rnn.err"

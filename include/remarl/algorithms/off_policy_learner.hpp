@@ -246,7 +246,18 @@ class OffPolicyLearner {
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
 
   // ---- Learner contract ----------------------------------------------------------------------
-  [[nodiscard]] State state() const { return {theta_, adam_.state(), actor_steps_}; }
+  /// Snapshot into storage kept across iterations (returned by reference, as the PPO learner's):
+  /// a snapshot by value would allocate θ_μ and both Adam moments afresh every iteration, fresh
+  /// pages that a K >= 2 iteration paid for in page faults.
+  [[nodiscard]] const State& state() const {
+    snapshot_.actor = theta_;
+    const auto& a = adam_.state();
+    snapshot_.adam.m = a.m;
+    snapshot_.adam.v = a.v;
+    snapshot_.adam.step = a.step;
+    snapshot_.actor_steps = actor_steps_;
+    return snapshot_;
+  }
   void restore(const State& s) {
     REMARL_CHECK(s.actor.size() == theta_.size(), "remarl::OffPolicyLearner::restore: the snapshot holds ",
                  s.actor.size(), " actor parameters vs expected ", theta_.size());
@@ -675,6 +686,7 @@ class OffPolicyLearner {
   Critic critic_;
   ThreadPool pool_;
   Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
+  mutable State snapshot_;  // state()'s storage, reused
   std::vector<std::array<double, 3>> chunk_stats_;  ///< per chunk: the loss terms of the last step (shared over ranks)
   nn::Adam adam_, critic_adam_;
   ChunkedGradient actor_step_, critic_step_;
