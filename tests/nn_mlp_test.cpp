@@ -51,7 +51,8 @@ TEST_CASE("Mlp forward matches a hand computation", "[unit][nn]") {
 
 TEST_CASE("Mlp gradients match finite differences in double for every activation", "[unit][nn][gradient]") {
   const Activation acts[] = {Activation::kIdentity, Activation::kRelu, Activation::kTanh};
-  const std::vector<std::vector<Index>> shapes = {{3, 2}, {3, 5, 2}, {4, 6, 5, 3}};
+  // {.., 1}: the one-row output layer (a value head) runs as a matrix-vector product.
+  const std::vector<std::vector<Index>> shapes = {{3, 2}, {3, 5, 2}, {4, 6, 5, 3}, {3, 1}, {4, 6, 1}};
   Rng rng(7);
   for (const auto& sizes : shapes) {
     for (Activation hidden : acts) {
@@ -289,44 +290,47 @@ TEST_CASE("Mlp forward and backward allocate nothing after warm-up", "[unit][nn]
   // Sizes large enough that Eigen's own `A * B` would heap-allocate its GEMM packing buffers
   // (> EIGEN_STACK_ALLOCATION_LIMIT): the network must use the cache's workspaces instead.
   // Batch 1500 = two full column blocks of 512 and a partial one.
-  Mlp net({32, 128, 128, 9});
-  Rng rng(9);
-  remarl::Vector theta(net.num_parameters());
-  net.init_orthogonal(theta, rng);
-  const remarl::Matrix x = uniform_matrix(32, 1500, rng).cast<float>();
-  const remarl::Matrix dy = uniform_matrix(9, 1500, rng).cast<float>();
-  remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
-  remarl::Matrix dx;
-  Mlp::Cache cache;
-  net.forward(theta, x, cache);
-  net.backward(theta, cache, dy, dtheta, &dx);
-  std::vector<const float*> buffers;
-  for (const auto& m : cache.act) buffers.push_back(m.data());
-  for (const auto& m : cache.grad) buffers.push_back(m.data());
-  buffers.push_back(cache.pack_a.data());
-  buffers.push_back(cache.pack_b.data());
-  buffers.push_back(dx.data());
-  remarl_test::AllocationScope scope;
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  // Catches Eigen's internal mallocs (which bypass operator new) when the test binary is built
-  // with EIGEN_RUNTIME_NO_MALLOC and assertions on.
-  Eigen::internal::set_is_malloc_allowed(false);
-#endif
-  for (int i = 0; i < 3; ++i) {
-    net.forward(theta, x.middleCols(0, 1500), cache);
+  for (const Index outputs : {9, 1}) {  // 1: the value-head path (matrix-vector products)
+    INFO("outputs " << outputs);
+    Mlp net({32, 128, 128, outputs});
+    Rng rng(9);
+    remarl::Vector theta(net.num_parameters());
+    net.init_orthogonal(theta, rng);
+    const remarl::Matrix x = uniform_matrix(32, 1500, rng).cast<float>();
+    const remarl::Matrix dy = uniform_matrix(outputs, 1500, rng).cast<float>();
+    remarl::Vector dtheta = remarl::Vector::Zero(net.num_parameters());
+    remarl::Matrix dx;
+    Mlp::Cache cache;
+    net.forward(theta, x, cache);
     net.backward(theta, cache, dy, dtheta, &dx);
-    net.backward(theta, cache, dy, dtheta);
-  }
+    std::vector<const float*> buffers;
+    for (const auto& m : cache.act) buffers.push_back(m.data());
+    for (const auto& m : cache.grad) buffers.push_back(m.data());
+    buffers.push_back(cache.pack_a.data());
+    buffers.push_back(cache.pack_b.data());
+    buffers.push_back(dx.data());
+    remarl_test::AllocationScope scope;
 #ifdef EIGEN_RUNTIME_NO_MALLOC
-  Eigen::internal::set_is_malloc_allowed(true);
+    // Catches Eigen's internal mallocs (which bypass operator new) when the test binary is built
+    // with EIGEN_RUNTIME_NO_MALLOC and assertions on.
+    Eigen::internal::set_is_malloc_allowed(false);
 #endif
-  CHECK(scope.count() == 0);
-  // No buffer was reallocated behind operator new's back (Eigen allocates with malloc).
-  std::vector<const float*> after;
-  for (const auto& m : cache.act) after.push_back(m.data());
-  for (const auto& m : cache.grad) after.push_back(m.data());
-  after.push_back(cache.pack_a.data());
-  after.push_back(cache.pack_b.data());
-  after.push_back(dx.data());
-  CHECK(after == buffers);
+    for (int i = 0; i < 3; ++i) {
+      net.forward(theta, x.middleCols(0, 1500), cache);
+      net.backward(theta, cache, dy, dtheta, &dx);
+      net.backward(theta, cache, dy, dtheta);
+    }
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+    Eigen::internal::set_is_malloc_allowed(true);
+#endif
+    CHECK(scope.count() == 0);
+    // No buffer was reallocated behind operator new's back (Eigen allocates with malloc).
+    std::vector<const float*> after;
+    for (const auto& m : cache.act) after.push_back(m.data());
+    for (const auto& m : cache.grad) after.push_back(m.data());
+    after.push_back(cache.pack_a.data());
+    after.push_back(cache.pack_b.data());
+    after.push_back(dx.data());
+    CHECK(after == buffers);
+  }
 }

@@ -133,6 +133,17 @@ class BasicMlp {
           }
         }
 #endif
+        if (out(l) == 1) {
+          // A one-row layer (a value or Q head): a_l = f(w_lᵀ a_{l-1} + b_l) as one matrix-vector
+          // product, which reads a_{l-1} once; a GEMM would first copy it into packed panels.
+          using RowVector = Eigen::Matrix<Scalar, 1, Eigen::Dynamic>;
+          const Eigen::Map<const RowVector> w(theta.data() + offsets_[l], in(l));
+          Eigen::Map<RowVector> row(a.data(), nc);  // a 1-row block: contiguous
+          row.noalias() = w * Eigen::Map<const Matrix>(a_prev, in(l), nc);
+          row.array() += theta(offsets_[l] + in(l));
+          detail::activate(a, activation(l));
+          continue;
+        }
         // a_l = f(W_l a_{l-1} + b_l): fill with the bias, accumulate the GEMM, activate in place.
         a.colwise() = bias(l, theta);
         gemm<Eigen::ColMajor, Eigen::ColMajor>(out(l), nc, in(l), theta.data() + offsets_[l], out(l), a_prev,
@@ -395,7 +406,12 @@ class BasicMlp {
                   Eigen::Ref<Vector>& dtheta) const {
     Scalar* dw = dtheta.data() + offsets_[l];
     const Index nc = g.cols();
-    if (transposed_weight_gradient(l)) {
+    if (out(l) == 1) {
+      // dw_l += a_{l-1} gᵀ as one matrix-vector product (see forward's one-row layer).
+      Eigen::Map<Vector>(dw, in(l)).noalias() +=
+          Eigen::Map<const Matrix>(a_prev, in(l), nc) *
+          Eigen::Map<const Vector, 0, Eigen::InnerStride<>>(g.data(), nc, Eigen::InnerStride<>(g.outerStride()));
+    } else if (transposed_weight_gradient(l)) {
       Eigen::Map<Matrix> dwt(cache.dw_t.data(), in(l), out(l));
       dwt.setZero();
       gemm<Eigen::ColMajor, Eigen::RowMajor>(in(l), out(l), nc, a_prev, in(l), g.data(), g.outerStride(),
