@@ -227,20 +227,22 @@ TEST_CASE("sgemm_packed: an A packed once gives its product by definition, and s
 
 TEST_CASE("float Mlp on the fused kernel agrees with the double Mlp on wide layers", "[unit][nn]") {
   // 128-wide hidden layers and a 20-row output use the AVX-512 kernel's fused epilogues in float
-  // (when built for AVX-512); the double network runs on Eigen and is checked against finite
-  // differences in nn_mlp_test.cpp. 1100 columns = two 512-column blocks and a partial one.
+  // (when built for AVX-512); a 9-row output runs transposed (Mlp::thin_forward); the double
+  // network runs on Eigen and is checked against finite differences in nn_mlp_test.cpp.
+  // 1100 columns = two 512-column blocks and a partial one.
   using remarl::nn::Activation;
+  for (const Index n_out : {20, 9})
   for (Activation hidden : {Activation::kRelu, Activation::kTanh})
     for (Activation out : {Activation::kIdentity, Activation::kRelu, Activation::kTanh}) {
-      INFO("hidden " << remarl::nn::to_string(hidden) << ", output " << remarl::nn::to_string(out));
-      remarl::nn::MlpD netd({35, 128, 128, 20}, hidden, out);
-      remarl::nn::Mlp netf({35, 128, 128, 20}, hidden, out);
+      INFO("hidden " << remarl::nn::to_string(hidden) << ", output " << remarl::nn::to_string(out) << " x " << n_out);
+      remarl::nn::MlpD netd({35, 128, 128, n_out}, hidden, out);
+      remarl::nn::Mlp netf({35, 128, 128, n_out}, hidden, out);
       Rng rng(21);
       Eigen::VectorXd thd(netd.num_parameters());
       netd.init_orthogonal(thd, rng);
       for (Index l = 0; l < netd.num_layers(); ++l)  // non-zero biases, so the fused bias shows
         for (Index i = 0; i < netd.bias(l, thd).size(); ++i) netd.bias(l, thd)(i) = rng.uniform(-0.5, 0.5);
-      Eigen::MatrixXd x(35, 1100), dy(20, 1100);
+      Eigen::MatrixXd x(35, 1100), dy(n_out, 1100);
       for (Index i = 0; i < x.size(); ++i) x.data()[i] = rng.uniform(-1.0, 1.0);
       for (Index i = 0; i < dy.size(); ++i) dy.data()[i] = rng.uniform(-1.0, 1.0);
       remarl::nn::MlpD::Cache cd;

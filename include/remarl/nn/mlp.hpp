@@ -55,6 +55,7 @@ class BasicMlp {
     std::vector<Matrix> act;   ///< act[0] = copy of the input, act[l+1] = output of layer l
     std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l) of one column block
     Matrix dw_t;               ///< scratch for a transposed weight gradient (layers with out < in)
+    Matrix out_t;              ///< scratch for a thin layer's transposed forward (block × out)
     Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
     Index batch = -1;          ///< batch size of the last forward (-1: none yet)
     Index sized_for = -1;      ///< batch size the buffers are sized for
@@ -122,6 +123,19 @@ class BasicMlp {
         const Scalar* a_prev = cache.act[l].data() + c0 * in(l);
 #if REMARL_NN_OWN_SGEMM
         if constexpr (std::is_same_v<Scalar, float>) {
+          if (thin_forward(l, nc)) {
+            // An 8-16-row layer (a policy head) fills only 8-16 of a tile's 32 rows and takes one
+            // B broadcast per FMA; its transpose a_lᵀ = a_{l-1}ᵀ W_lᵀ puts the block's samples
+            // on the kernel's rows (A = a_{l-1} read as row-major) and the outputs on its
+            // columns, then the bias and activation go on the way back (docs/nn.md#gemm-kernel).
+            detail::gemm_fused<Eigen::RowMajor, Eigen::RowMajor>(
+                nc, out(l), in(l), a_prev, in(l), theta.data() + offsets_[l], out(l), cache.out_t.data(),
+                cache.out_t.rows(), {.accumulate = false}, cache.pack_a.data(), cache.pack_a.size());
+            a.noalias() = cache.out_t.topRows(nc).transpose();
+            a.colwise() += bias(l, theta);
+            detail::activate(a, activation(l));
+            continue;
+          }
           if (detail::uses_own_sgemm<float>(out(l)) && activation(l) != Activation::kTanh) {
             // a_l = f(W_l a_{l-1} + b_l) in one pass: bias and ReLU fused into the kernel's store.
             detail::gemm_fused<Eigen::ColMajor, Eigen::ColMajor>(
@@ -356,7 +370,7 @@ class BasicMlp {
     for (std::size_t i = 0; i < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
     const Index nc = std::min(block_for(batch), batch);
     for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], nc);
-    Index need_a = 0, need_b = 0, dw_t = 0;
+    Index need_a = 0, need_b = 0, dw_t = 0, out_t = 0;
     auto need = [&](Index m, Index n, Index k) {
       const auto [a, b] = detail::gemm_workspace<Scalar>(m, n, k);
       need_a = std::max(need_a, a);
@@ -368,6 +382,10 @@ class BasicMlp {
       if (w == 0) continue;
       for (Index l = 0; l < num_layers(); ++l) {
         need(out(l), w, in(l));  // forward
+        if (thin_forward(l, w)) {
+          need(w, out(l), in(l));  // its transposed form
+          out_t = std::max(out_t, out(l));
+        }
         need(in(l), w, out(l));  // input gradient
         if (transposed_weight_gradient(l)) {
           need(in(l), out(l), w);
@@ -380,6 +398,7 @@ class BasicMlp {
     cache.pack_a.resize(need_a);
     cache.pack_b.resize(need_b);
     cache.dw_t.resize(dw_t, 1);
+    cache.out_t.resize(out_t > 0 ? nc : 0, out_t);
     cache.sized_for = batch;
     cache.sized_block = block_;
   }
@@ -388,6 +407,17 @@ class BasicMlp {
     for (std::size_t i = 0; i < sizes_.size(); ++i)
       if (cache.act[i].rows() != sizes_[i] || cache.act[i].cols() != batch) return false;
     return true;
+  }
+
+  /// Whether layer l's forward on an nc-column block runs transposed (see forward): float on
+  /// remarl's kernel, 8-16 outputs, at least 64 columns.
+  [[nodiscard]] bool thin_forward(Index l, Index nc) const noexcept {
+#if REMARL_NN_OWN_SGEMM
+    return std::is_same_v<Scalar, float> && out(l) >= 8 && out(l) <= 16 && nc >= 64;
+#else
+    (void)l, (void)nc;
+    return false;
+#endif
   }
 
   /// The weight-gradient GEMM runs with its larger side as the kernel's row dimension: for
