@@ -179,8 +179,9 @@ def find_runs(dirs, who="tools/plot.py runs"):
 
 
 def run_label(cfg):
-    """"ReMAPPO (K=2)", "MAPPO", ...; runs of the self-clip variant (ratio_clip != joint) get their own
-    label, so they are never grouped with eq. 8's (tools/study.py reads the same labels)."""
+    """"ReMAPPO (K=2)", "MAPPO", ...; runs of the self-clip variant (ratio_clip != joint) and
+    recurrent-actor runs ("ReMAPPO (K=2, GRU 128)") get their own labels, so they are never grouped
+    with eq. 8's feed-forward runs (tools/study.py reads the same labels)."""
     algo = cfg.get("algo", "?")
     name = ALGO_NAMES.get(algo, algo)
     k = int(cfg.get("k", 1))
@@ -189,6 +190,8 @@ def run_label(cfg):
         extra.append("K=%d" % k)
     if cfg.get("ratio_clip", "joint") != "joint":
         extra.append("%s clip, factor_clip %g" % (cfg["ratio_clip"], float(cfg.get("factor_clip", 0.2))))
+    if str(cfg.get("recurrent", "false")).lower() in ("true", "1"):  # remarl-train writes "true"
+        extra.append("GRU %d" % int(cfg.get("gru_hidden", 128)))
     return name + (" (%s)" % ", ".join(extra) if extra else "")
 
 

@@ -181,6 +181,21 @@ check(v.get("final_mean") == repr(0.4) and v.get("vs") == "ReMAPPO (K=2)", "vari
 check(fin["ReMAPPO (K=2)"]["seeds_final"] == "2", "eq. 8 group unchanged by the variant run")
 check(fin["MAPPO"].get("vs") == "ReMAPPO (K=2)", "MAPPO compared with the label baseline")
 shutil.rmtree(os.path.dirname(d))
+# A recurrent-actor run is its own group too (remarl-train writes "recurrent": "true").
+d = os.path.join(scratch, "runs", "smax-2s3z", "remappo-rnn", "seed-0")
+os.makedirs(d)
+with open(os.path.join(d, "config.json"), "w") as f:
+    json.dump({"algo": "remappo", "k": 2, "env": "smax:2s3z", "seed": 0, "steps": 400, "recurrent": "true",
+               "gru_hidden": 64}, f)
+with open(os.path.join(d, "metrics.csv"), "w") as f:
+    f.write(HEAD + "\n")
+    for i, y in enumerate([0.0, 0.1, 0.2, 0.3, 0.6]):
+        f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, 20 * i, y))
+r = report("--out", out + "_r", "--final-window", "1", "--no-plots")
+fin = {x["algorithm"]: x for x in rows(out + "_r_final.csv")}
+check(fin.get("ReMAPPO (K=2, GRU 64)", {}).get("final_mean") == repr(0.6), "recurrent group: %r" % fin.keys())
+check(fin["ReMAPPO (K=2)"]["seeds_final"] == "2", "feed-forward group unchanged by the recurrent run")
+shutil.rmtree(os.path.dirname(d))
 # A column only some runs log (the health columns of K >= 2): the others are left out; a column
 # no run logs is an error naming it.
 r = report("--out", out + "_c", "--y", "eval_draw_rate", "--no-plots")
