@@ -31,11 +31,19 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// every rank sums all C of them in chunk order exactly as one process does: the step, and so
 /// the parameters, are bit-identical to a one-process run for any P that divides the chunks.
 /// The learner's per-chunk records (losses, counts) are shared the same way (`share`).
-class ChunkedGradient {
+///
+/// Users: the PPO family's actor and critic steps, the off-policy family's TD and actor steps,
+/// and the value-based learners' TD step (whose float / double template runs it in double for
+/// gradient checks).
+/// @tparam T float for training, double for gradient checks.
+template <class T = Scalar>
+class BasicChunkedGradient {
  public:
-  ChunkedGradient() = default;
+  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
+
+  BasicChunkedGradient() = default;
   /// @throws remarl::Error when `chunks < 1` or `num_parameters < 0`.
-  ChunkedGradient(Index num_parameters, int chunks) {
+  BasicChunkedGradient(Index num_parameters, int chunks) {
     REMARL_CHECK(chunks >= 1 && num_parameters >= 0, "remarl::ChunkedGradient: ", chunks, " chunks of ",
                  num_parameters, " parameters, expected chunks >= 1");
     chunk_grads_.assign(static_cast<std::size_t>(chunks), Vector::Zero(num_parameters));
@@ -58,18 +66,18 @@ class ChunkedGradient {
 
   /// After a step: `records[c]` (one trivially copyable record per chunk, written by the chunk
   /// function) of every chunk this rank did not compute is filled from the rank that did.
-  template <class T>
-  void share(std::vector<T>& records) {
-    static_assert(std::is_trivially_copyable_v<T>, "remarl::ChunkedGradient::share: records must be trivially "
+  template <class Record>
+  void share(std::vector<Record>& records) {
+    static_assert(std::is_trivially_copyable_v<Record>, "remarl::ChunkedGradient::share: records must be trivially "
                   "copyable");
     if (comm_ == nullptr) return;
     REMARL_CHECK(records.size() == chunk_grads_.size(), "remarl::ChunkedGradient::share: ", records.size(),
                  " records for ", chunk_grads_.size(), " chunks");
     const RankBlock own = own_chunks();
     const auto n = static_cast<std::size_t>(own.end - own.begin);
-    record_ws_.resize(n * sizeof(T));
-    std::memcpy(record_ws_.data(), records.data() + own.begin, n * sizeof(T));
-    comm_->all_gather_bytes(record_ws_.data(), n * sizeof(T), records.data());
+    record_ws_.resize(n * sizeof(Record));
+    std::memcpy(record_ws_.data(), records.data() + own.begin, n * sizeof(Record));
+    comm_->all_gather_bytes(record_ws_.data(), n * sizeof(Record), records.data());
   }
   /// The last step's summed gradient, after clipping.
   [[nodiscard]] const Vector& gradient() const noexcept { return chunk_grads_[0]; }
@@ -79,13 +87,13 @@ class ChunkedGradient {
   /// `g = Σ_c g_c` in chunk order, clipped to `max_grad_norm`, and `optimizer.step(theta, g, lr)`.
   /// @return the pre-clip gradient norm (not finite when the gradient diverged).
   template <class ChunkFn>
-  double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::Adam& optimizer, Scalar lr,
+  double step(ThreadPool* pool, ChunkFn&& chunk_gradient, Vector& theta, nn::BasicAdam<T>& optimizer, T lr,
               double max_grad_norm) {
     Vector& g = sum(pool, chunk_gradient);
     // The clip's factor is applied inside Adam's pass (bit-identical to scaling, then stepping).
     double factor = 1.0;
     const double norm = nn::clip_grad_norm_factor({g}, max_grad_norm, factor);
-    optimizer.step_scaled(theta, g, lr, static_cast<Scalar>(factor));
+    optimizer.step_scaled(theta, g, lr, static_cast<T>(factor));
     return norm;
   }
 
@@ -115,7 +123,7 @@ class ChunkedGradient {
   /// norm; read the chunks' statistics there).
   template <class ChunkFn, class OnStep>
   void run_epochs(ThreadPool* pool, int epochs, int minibatches, ChunkFn&& chunk_gradient, Vector& theta,
-                  nn::Adam& optimizer, Scalar lr, double max_grad_norm, OnStep&& on_step) {
+                  nn::BasicAdam<T>& optimizer, T lr, double max_grad_norm, OnStep&& on_step) {
     for (int ep = 0; ep < epochs; ++ep)
       for (int mb = 0; mb < minibatches; ++mb)
         on_step(step(
@@ -129,8 +137,8 @@ class ChunkedGradient {
     send_.resize(p * mine);
     recv_.resize(p * static_cast<Index>(chunk_grads_.size()));
     for (Index c = 0; c < mine; ++c) send_.segment(c * p, p) = chunk_grads_[static_cast<std::size_t>(own.begin + c)];
-    comm_->all_gather(std::span<const Scalar>(send_.data(), static_cast<std::size_t>(send_.size())),
-                      std::span<Scalar>(recv_.data(), static_cast<std::size_t>(recv_.size())));
+    comm_->all_gather(std::span<const T>(send_.data(), static_cast<std::size_t>(send_.size())),
+                      std::span<T>(recv_.data(), static_cast<std::size_t>(recv_.size())));
     for (std::size_t c = 0; c < chunk_grads_.size(); ++c) chunk_grads_[c] = recv_.segment(static_cast<Index>(c) * p, p);
   }
 
@@ -139,6 +147,9 @@ class ChunkedGradient {
   Vector send_, recv_;
   std::vector<std::byte> record_ws_;
 };
+
+/// The float step every training learner takes.
+using ChunkedGradient = BasicChunkedGradient<Scalar>;
 
 }  // namespace remarl
 

@@ -12,20 +12,27 @@
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
-/// The available action with the largest value in column `col` of `q` (ties: the lowest index);
-/// `masks(a, col) != 0` marks action a available. An unavailable action is never returned,
-/// whatever its value (NaN included).
+/// The available action with the largest value in column `q_col` of `q` (ties: the lowest
+/// index); `masks(a, mask_col) != 0` marks action a available (the two columns differ where q
+/// holds a slice of the batch the masks cover, as a value-based learner's gradient chunk does).
+/// An unavailable action is never returned, whatever its value (NaN included).
 /// @throws remarl::Error when no action of the column is available (an env must keep at least one).
 template <class Q, class M>
-[[nodiscard]] Index masked_argmax(const Q& q, const M& masks, Index col) {
+[[nodiscard]] Index masked_argmax(const Q& q, Index q_col, const M& masks, Index mask_col) {
   Index best = -1;
   for (Index a = 0; a < q.rows(); ++a) {
-    if (masks(a, col) == 0) continue;
-    if (best < 0 || q(a, col) > q(best, col)) best = a;
+    if (masks(a, mask_col) == 0) continue;
+    if (best < 0 || q(a, q_col) > q(best, q_col)) best = a;
   }
-  REMARL_CHECK(best >= 0, "remarl::masked_argmax: column ", col,
+  REMARL_CHECK(best >= 0, "remarl::masked_argmax: column ", mask_col,
                " has no available action; the env's action mask must allow at least one (e.g. no-op)");
   return best;
+}
+
+/// masked_argmax of column `col` of both `q` and `masks`.
+template <class Q, class M>
+[[nodiscard]] Index masked_argmax(const Q& q, const M& masks, Index col) {
+  return masked_argmax(q, col, masks, col);
 }
 
 /// max over the available actions of column `col` (the TD target's max_a Q(o', a)).

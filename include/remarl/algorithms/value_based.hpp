@@ -4,18 +4,24 @@
 #define REMARL_ALGORITHMS_VALUE_BASED_HPP
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <string_view>
+#include <vector>
 
+#include "remarl/algorithms/chunked_gradient.hpp"
 #include "remarl/algorithms/epsilon_greedy.hpp"
 #include "remarl/algorithms/recurrent_q_network.hpp"
 #include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/concepts/learner.hpp"
 #include "remarl/core/abi.hpp"
+#include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
@@ -61,6 +67,12 @@ struct ValueBasedConfig {
   Index buffer_capacity = 5000;   ///< episodes
   Index batch_size = 32;          ///< episodes per gradient step
   Index epochs = 8;               ///< gradient steps (fresh batches) per update
+  /// Episode chunks of a gradient step: each chunk's gradient goes to its own buffer and the C
+  /// buffers are summed in chunk order (ChunkedGradient). A fixed number, never derived from the
+  /// threads or ranks, so results depend on it only (1: the one-pass step); chunks run in
+  /// parallel over `num_threads` and are spread over the ranks of `set_communicator`.
+  int gradient_chunks = 1;
+  int num_threads = 1;            ///< threads for the chunks (1 = the calling thread)
   double epsilon_start = 1.0;
   double epsilon_end = 0.05;
   std::int64_t epsilon_decay_steps = 1'000'000;  ///< env steps of the linear decay (paper: 10 % of training)
@@ -83,6 +95,9 @@ struct ValueBasedConfig {
     pos("buffer_capacity", static_cast<double>(buffer_capacity), 1);
     pos("batch_size", static_cast<double>(batch_size), 1);
     pos("epochs", static_cast<double>(epochs), 1);
+    REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= batch_size, who, ": gradient_chunks is ", gradient_chunks,
+                 ", expected in [1, batch_size = ", batch_size, "] (a chunk holds whole episodes)");
+    REMARL_CHECK(num_threads >= 1, who, ": num_threads is ", num_threads, ", expected >= 1");
     pos("epsilon_decay_steps", static_cast<double>(epsilon_decay_steps), 0);
     pos("learning_starts", static_cast<double>(learning_starts), -1);
     REMARL_CHECK(mixer_init_scale > 0 && std::isfinite(mixer_init_scale), who, ": mixer_init_scale is ",
@@ -143,6 +158,16 @@ struct ValueBasedStats {
 /// bootstraps from its final observation, stored at step L. Unavailable actions never enter a
 /// max or an argmax (masked_argmax), in targets as in acting.
 ///
+/// **Chunks and ranks.** The B episodes of a step are split into C = `gradient_chunks` fixed
+/// chunks of whole episodes (chunk c: episodes [B·c/C, B·(c+1)/C)); chunk c runs the networks
+/// over its episodes only (every sequence is independent: the GRU state, the targets and the
+/// mixer are per episode and step) and adds its terms of L — normalised by the *whole* batch's
+/// filled count — into its own gradient buffer; the C buffers are summed in chunk order, clipped
+/// and stepped (ChunkedGradient). C = 1 is the one-pass step. With `set_communicator` (P ranks,
+/// P | C) rank r computes chunks [r·C/P, (r+1)·C/P) only; the chunk gradients and the chunks'
+/// loss terms are all-gathered, so every rank takes the one-process step bit for bit, provided
+/// every rank holds the same θ, θ⁻ and batch (docs/distributed.md#value-based).
+///
 /// **Learner contract** (concepts/learner.hpp): `state` / `restore` (θ, θ⁻, Adam, counters),
 /// `policies` (θ) and `update(p, level)` model it, so `Recursion<1, …>` runs it and
 /// save_learner checkpoints it. Recursion levels k ≥ 2 are refused: a Q-learner's update has
@@ -193,14 +218,17 @@ class BasicValueBasedLearner {
         qmix_(c.num_agents, c.state_dim, c.mixer_embed, c.mixer_hidden, true),
         agent_params_(net_.num_parameters()),
         mixer_params_(c.mixing == ValueMixing::kQmix ? qmix_.num_parameters() : 0),
-        adam_(agent_params_ + mixer_params_, nn::AdamConfig{.lr = c.lr, .eps = c.adam_eps}) {
+        adam_(agent_params_ + mixer_params_, nn::AdamConfig{.lr = c.lr, .eps = c.adam_eps}),
+        pool_(c.num_threads),
+        step_(agent_params_ + mixer_params_, c.gradient_chunks),
+        chunks_(static_cast<std::size_t>(c.gradient_chunks)),
+        records_(static_cast<std::size_t>(c.gradient_chunks)) {
     state_.theta = Vector::Zero(agent_params_ + mixer_params_);
     Rng init = Rng::stream(c.seed, 0x51AB);
     net_.init(state_.theta.head(agent_params_), init);
     if (mixer_params_ > 0) qmix_.init_orthogonal(state_.theta.tail(mixer_params_), init, T(c.mixer_init_scale));
     state_.target = state_.theta;
     state_.adam = adam_.state();
-    grad_ = Vector::Zero(state_.theta.size());
   }
 
   [[nodiscard]] const ValueBasedConfig& config() const noexcept { return cfg_; }
@@ -209,7 +237,18 @@ class BasicValueBasedLearner {
   [[nodiscard]] Index num_agent_parameters() const noexcept { return agent_params_; }
   [[nodiscard]] Index num_parameters() const noexcept { return agent_params_ + mixer_params_; }
   [[nodiscard]] EpisodeSpec episode_spec(Index num_envs) const { return cfg_.episode_spec(num_envs); }
-  [[nodiscard]] const Workspace& workspace() const noexcept { return ws_; }
+  /// What the last `loss_and_gradient` computed (or the last update's chunk 0: the whole batch
+  /// when gradient_chunks = 1).
+  [[nodiscard]] const Workspace& workspace() const noexcept { return chunks_[0].ws; }
+  /// The last update's gradient: the chunks' sum, after clipping.
+  [[nodiscard]] const Vector& gradient() const noexcept { return step_.gradient(); }
+
+  /// Spreads the gradient chunks over `comm`'s ranks (nullptr or one rank: all here;
+  /// ChunkedGradient). Every rank must hold the same parameters and train on the same batches (a
+  /// replicated episode buffer sampled from the same stream, as remarl-train's data-parallel runs
+  /// keep); the steps, and so the parameters, are then bit-identical to one process.
+  /// @throws remarl::Error when the rank count does not divide gradient_chunks.
+  void set_communicator(Communicator* comm) { step_.set_communicator(comm); }
 
   // --- Learner contract --------------------------------------------------------------------------
   [[nodiscard]] const State& state() const {
@@ -248,11 +287,25 @@ class BasicValueBasedLearner {
                  " requested; IQL, VDN and QMIX have no recursive form (K must be 1). "
                  "See docs/algorithms/value_based.md#recursion");
     REMARL_CHECK(batch_ != nullptr, "remarl::ValueBasedLearner::update: no batch; call set_batch first");
-    grad_.setZero();
-    ValueBasedStats st = loss_and_gradient(state_.theta, *batch_, grad_);
-    st.grad_norm = nn::clip_grad_norm({Eigen::Ref<Vector>(grad_)}, cfg_.max_grad_norm);
+    const EpisodeBatch& batch = *batch_;
+    const Index B = batch.batch_size(), C = cfg_.gradient_chunks;
+    REMARL_CHECK(B >= C, "remarl::ValueBasedLearner::update: the batch holds ", B, " episodes for ", C,
+                 " gradient chunks, expected at least one episode per chunk");
+    const double count = normaliser(batch);
+    // Chunk c: episodes [B·c/C, B·(c+1)/C) into its own buffer; summed in chunk order.
+    Vector& g = step_.sum(pool(), [&](Index c, Vector& chunk_grad) {
+      const Index b0 = B * c / C, b1 = B * (c + 1) / C;
+      records_[static_cast<std::size_t>(c)] =
+          chunk_loss_and_gradient(state_.theta, batch, b0, b1 - b0, count, chunk_grad, chunks_[static_cast<std::size_t>(c)]);
+    });
+    step_.share(records_);  // the loss terms of the chunks other ranks computed (no-op in one process)
+    ChunkRecord total{0.0, 0.0, 0.0, 0.0};
+    for (const ChunkRecord& r : records_)
+      for (std::size_t k = 0; k < total.size(); ++k) total[k] += r[k];
+    ValueBasedStats st = stats_of(total, count);
+    st.grad_norm = nn::clip_grad_norm({Eigen::Ref<Vector>(g)}, cfg_.max_grad_norm);
     st.finite = std::isfinite(st.loss) && std::isfinite(st.grad_norm);
-    if (st.finite) adam_.step(state_.theta, grad_);
+    if (st.finite) adam_.step(state_.theta, g);
     ++state_.grad_steps;
     return st;
   }
@@ -265,110 +318,11 @@ class BasicValueBasedLearner {
   }
 
   /// The loss of the batch at parameters `theta` (targets from θ⁻), adding ∂L/∂θ to `grad`
-  /// (the targets held constant). Public for finite-difference tests.
+  /// (the targets held constant): one pass over the whole batch (the step of gradient_chunks = 1).
+  /// Public for finite-difference tests.
   ValueBasedStats loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Vector& grad) {
-    ValueBasedStats st;
-    const Index B = batch.batch_size(), N = cfg_.num_agents, L = batch.max_length, S = L + 1, A = cfg_.n_actions;
-    REMARL_CHECK(L >= 1, "remarl::ValueBasedLearner: the batch holds no sampled episode; call buffer.sample first");
-    const Index BN = B * N, cols = S * BN, lb = L * B;
-    ws_.steps = L;
-    // Inputs [o_i ; e_i] of every stored step (the final observation at step L included).
-    const Index D = cfg_.obs_dim;
-    ws_.x.resize(cfg_.input_size(), cols);
-    ws_.x.topRows(D) = batch.observations.leftCols(cols).template cast<T>();
-    if (cfg_.agent_id) {
-      ws_.x.bottomRows(N).setZero();
-      for (Index c = 0; c < cols; ++c) ws_.x(D + c % N, c) = T(1);
-    }
-    ws_.h0.setZero(cfg_.hidden, BN);
-    const auto online = theta.head(agent_params_);
-    const auto target = state_.target.head(agent_params_);
-    ws_.q = net_.forward(online, ws_.x, ws_.h0, cache_);
-    ws_.q_target = net_.forward(target, ws_.x, ws_.h0, target_cache_);
-    const auto& masks = batch.action_masks;
-    ws_.q_taken.resize(N, lb);
-    ws_.v_next.resize(N, lb);
-    for (Index t = 0; t < L; ++t)
-      for (Index b = 0; b < B; ++b)
-        for (Index i = 0; i < N; ++i) {
-          const Index col = (t * B + b) * N + i, next = col + BN, j = t * B + b;
-          ws_.q_taken(i, j) = ws_.q(batch.actions(col), col);
-          const Index a_star = cfg_.double_q ? masked_argmax(ws_.q, masks, next) : masked_argmax(ws_.q_target, masks, next);
-          ws_.v_next(i, j) = ws_.q_target(a_star, next);
-        }
-    double filled = 0;
-    for (Index j = 0; j < lb; ++j) filled += batch.filled(j) != 0 ? 1.0 : 0.0;
-    const T gamma = T(cfg_.gamma), scale = T(cfg_.reward_scale);
-    const auto discount = [&](Index j) { return batch.terminated(j) != 0 ? T(0) : gamma; };
-    ws_.dq.setZero(N, lb);
-    double loss = 0, qsum = 0, ysum = 0;
-    const double net_fwd = 2.0 * static_cast<double>(net_.multiply_adds()) * static_cast<double>(cols);
-    st.flops = 2.0 * net_fwd + 2.0 * static_cast<double>(net_.backward_multiply_adds()) * static_cast<double>(cols);
-    if (cfg_.mixing == ValueMixing::kIql) {
-      ws_.targets.resize(N, lb);
-      const double m = filled * static_cast<double>(N);
-      for (Index j = 0; j < lb; ++j)
-        for (Index i = 0; i < N; ++i) {
-          const T y = scale * T(batch.rewards(j)) + discount(j) * ws_.v_next(i, j);
-          ws_.targets(i, j) = y;
-          if (batch.filled(j) == 0) continue;
-          const T d = ws_.q_taken(i, j) - y;
-          loss += static_cast<double>(d) * static_cast<double>(d);
-          qsum += static_cast<double>(ws_.q_taken(i, j));
-          ysum += static_cast<double>(y);
-          ws_.dq(i, j) = T(2.0 / m) * d;
-        }
-      loss /= m;
-      st.mean_q = qsum / m;
-      st.mean_target = ysum / m;
-    } else {
-      Vector next_tot;
-      if (cfg_.mixing == ValueMixing::kVdn) {
-        ws_.q_tot = vdn_.forward(Vector(), Matrix(), ws_.q_taken, vdn_ws_);
-        next_tot = ws_.v_next.colwise().sum().transpose();
-      } else {
-        ws_.s_now = batch.states.leftCols(lb).template cast<T>();
-        ws_.s_next = batch.states.middleCols(B, lb).template cast<T>();
-        const auto mix = theta.tail(mixer_params_);
-        const auto mix_target = state_.target.tail(mixer_params_);
-        next_tot = qmix_.forward(mix_target, ws_.s_next, ws_.v_next, qmix_target_ws_);
-        ws_.q_tot = qmix_.forward(mix, ws_.s_now, ws_.q_taken, qmix_ws_);
-        st.flops += 4.0 * 2.0 * static_cast<double>(qmix_.multiply_adds()) * static_cast<double>(lb);
-      }
-      ws_.targets.resize(1, lb);
-      ws_.dq_tot.setZero(lb);
-      for (Index j = 0; j < lb; ++j) {
-        const T y = scale * T(batch.rewards(j)) + discount(j) * next_tot(j);
-        ws_.targets(0, j) = y;
-        if (batch.filled(j) == 0) continue;
-        const T d = ws_.q_tot(j) - y;
-        loss += static_cast<double>(d) * static_cast<double>(d);
-        qsum += static_cast<double>(ws_.q_tot(j));
-        ysum += static_cast<double>(y);
-        ws_.dq_tot(j) = T(2.0 / filled) * d;
-      }
-      loss /= filled;
-      st.mean_q = qsum / filled;
-      st.mean_target = ysum / filled;
-      if (cfg_.mixing == ValueMixing::kVdn) {
-        vdn_.backward(Vector(), vdn_ws_, ws_.dq_tot, Eigen::Ref<Vector>(grad.head(0)), ws_.dq);
-      } else {
-        auto dmix = grad.tail(mixer_params_);
-        qmix_.backward(theta.tail(mixer_params_), qmix_ws_, ws_.dq_tot, dmix, ws_.dq);
-      }
-    }
-    st.loss = loss;
-    // ∂L/∂Q(τ_t, ·) is nonzero at the taken action only; the final step L gets none.
-    ws_.dq_all.setZero(A, cols);
-    for (Index t = 0; t < L; ++t)
-      for (Index b = 0; b < B; ++b)
-        for (Index i = 0; i < N; ++i) {
-          const Index col = (t * B + b) * N + i;
-          ws_.dq_all(batch.actions(col), col) += ws_.dq(i, t * B + b);
-        }
-    auto dagent = grad.head(agent_params_);
-    net_.backward(online, cache_, ws_.dq_all, dagent);
-    return st;
+    const double count = normaliser(batch);
+    return stats_of(chunk_loss_and_gradient(theta, batch, 0, batch.batch_size(), count, grad, chunks_[0]), count);
   }
 
   // --- acting ---------------------------------------------------------------------------------------
@@ -429,6 +383,150 @@ class BasicValueBasedLearner {
     return c;
   }
   void sync_adam() const { state_.adam = adam_.state(); }
+  [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
+
+  /// One gradient chunk's workspaces (chunk c's networks run over its episodes only).
+  struct Chunk {
+    Workspace ws;
+    typename Network::Cache cache, target_cache;
+    typename QmixMixer<T>::Workspace qmix, qmix_target;
+    typename VdnMixer<T>::Workspace vdn;
+  };
+  /// A chunk's unnormalised loss terms: Σ squared TD errors, Σ trained values, Σ targets, FLOPs.
+  using ChunkRecord = std::array<double, 4>;
+
+  /// The loss's normaliser: the batch's filled steps (× N for IQL, whose terms are per agent).
+  [[nodiscard]] double normaliser(const EpisodeBatch& batch) const {
+    REMARL_CHECK(batch.max_length >= 1,
+                 "remarl::ValueBasedLearner: the batch holds no sampled episode; call buffer.sample first");
+    double filled = 0;
+    for (Index j = 0; j < batch.max_length * batch.batch_size(); ++j) filled += batch.filled(j) != 0 ? 1.0 : 0.0;
+    return cfg_.mixing == ValueMixing::kIql ? filled * static_cast<double>(cfg_.num_agents) : filled;
+  }
+
+  static ValueBasedStats stats_of(const ChunkRecord& r, double count) {
+    ValueBasedStats st;
+    st.loss = r[0] / count;
+    st.mean_q = r[1] / count;
+    st.mean_target = r[2] / count;
+    st.flops = r[3];
+    return st;
+  }
+
+  /// The TD loss terms of episodes [b0, b0 + n) of `batch` (their columns of the one-pass
+  /// computation, over the batch's first max_length + 1 steps), normalised by the whole batch's
+  /// `count`: adds their gradient to `grad` and returns their unnormalised sums. Writes only `w`
+  /// (chunks run in parallel). Chunk-local column (t·n + e)·N + i is the batch's
+  /// (t·B + b0 + e)·N + i, entry t·n + e the batch's t·B + b0 + e.
+  ChunkRecord chunk_loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Index b0, Index n, double count,
+                                      Vector& grad, Chunk& w) const {
+    ChunkRecord rec{0.0, 0.0, 0.0, 0.0};
+    Workspace& ws = w.ws;
+    const Index B = batch.batch_size(), N = cfg_.num_agents, L = batch.max_length, S = L + 1, A = cfg_.n_actions;
+    const Index nN = n * N, cols = S * nN, ln = L * n, BN = B * N;
+    const auto batch_col = [&](Index col) { return (col / nN) * BN + b0 * N + col % nN; };
+    const auto batch_entry = [&](Index j) { return (j / n) * B + b0 + j % n; };
+    ws.steps = L;
+    // Inputs [o_i ; e_i] of every stored step (the final observation at step L included).
+    const Index D = cfg_.obs_dim;
+    ws.x.resize(cfg_.input_size(), cols);
+    for (Index t = 0; t < S; ++t)
+      ws.x.topRows(D).middleCols(t * nN, nN) = batch.observations.middleCols(t * BN + b0 * N, nN).template cast<T>();
+    if (cfg_.agent_id) {
+      ws.x.bottomRows(N).setZero();
+      for (Index c = 0; c < cols; ++c) ws.x(D + c % N, c) = T(1);
+    }
+    ws.h0.setZero(cfg_.hidden, nN);
+    const auto online = theta.head(agent_params_);
+    const auto target = state_.target.head(agent_params_);
+    ws.q = net_.forward(online, ws.x, ws.h0, w.cache);
+    ws.q_target = net_.forward(target, ws.x, ws.h0, w.target_cache);
+    const auto& masks = batch.action_masks;
+    ws.q_taken.resize(N, ln);
+    ws.v_next.resize(N, ln);
+    for (Index t = 0; t < L; ++t)
+      for (Index e = 0; e < n; ++e)
+        for (Index i = 0; i < N; ++i) {
+          const Index col = (t * n + e) * N + i, next = col + nN, j = t * n + e, next_mask = batch_col(next);
+          ws.q_taken(i, j) = ws.q(batch.actions(batch_col(col)), col);
+          const Index a_star = cfg_.double_q ? masked_argmax(ws.q, next, masks, next_mask)
+                                             : masked_argmax(ws.q_target, next, masks, next_mask);
+          ws.v_next(i, j) = ws.q_target(a_star, next);
+        }
+    const T gamma = T(cfg_.gamma), scale = T(cfg_.reward_scale);
+    const auto discount = [&](Index g) { return batch.terminated(g) != 0 ? T(0) : gamma; };
+    ws.dq.setZero(N, ln);
+    double loss = 0, qsum = 0, ysum = 0;
+    const double net_fwd = 2.0 * static_cast<double>(net_.multiply_adds()) * static_cast<double>(cols);
+    rec[3] = 2.0 * net_fwd + 2.0 * static_cast<double>(net_.backward_multiply_adds()) * static_cast<double>(cols);
+    if (cfg_.mixing == ValueMixing::kIql) {
+      ws.targets.resize(N, ln);
+      for (Index j = 0; j < ln; ++j) {
+        const Index g = batch_entry(j);
+        for (Index i = 0; i < N; ++i) {
+          const T y = scale * T(batch.rewards(g)) + discount(g) * ws.v_next(i, j);
+          ws.targets(i, j) = y;
+          if (batch.filled(g) == 0) continue;
+          const T d = ws.q_taken(i, j) - y;
+          loss += static_cast<double>(d) * static_cast<double>(d);
+          qsum += static_cast<double>(ws.q_taken(i, j));
+          ysum += static_cast<double>(y);
+          ws.dq(i, j) = T(2.0 / count) * d;
+        }
+      }
+    } else {
+      Vector next_tot;
+      if (cfg_.mixing == ValueMixing::kVdn) {
+        ws.q_tot = vdn_.forward(Vector(), Matrix(), ws.q_taken, w.vdn);
+        next_tot = ws.v_next.colwise().sum().transpose();
+      } else {
+        ws.s_now.resize(cfg_.state_dim, ln);
+        ws.s_next.resize(cfg_.state_dim, ln);
+        for (Index t = 0; t < L; ++t) {
+          ws.s_now.middleCols(t * n, n) = batch.states.middleCols(t * B + b0, n).template cast<T>();
+          ws.s_next.middleCols(t * n, n) = batch.states.middleCols((t + 1) * B + b0, n).template cast<T>();
+        }
+        const auto mix = theta.tail(mixer_params_);
+        const auto mix_target = state_.target.tail(mixer_params_);
+        next_tot = qmix_.forward(mix_target, ws.s_next, ws.v_next, w.qmix_target);
+        ws.q_tot = qmix_.forward(mix, ws.s_now, ws.q_taken, w.qmix);
+        rec[3] += 4.0 * 2.0 * static_cast<double>(qmix_.multiply_adds()) * static_cast<double>(ln);
+      }
+      ws.targets.resize(1, ln);
+      ws.dq_tot.setZero(ln);
+      for (Index j = 0; j < ln; ++j) {
+        const Index g = batch_entry(j);
+        const T y = scale * T(batch.rewards(g)) + discount(g) * next_tot(j);
+        ws.targets(0, j) = y;
+        if (batch.filled(g) == 0) continue;
+        const T d = ws.q_tot(j) - y;
+        loss += static_cast<double>(d) * static_cast<double>(d);
+        qsum += static_cast<double>(ws.q_tot(j));
+        ysum += static_cast<double>(y);
+        ws.dq_tot(j) = T(2.0 / count) * d;
+      }
+      if (cfg_.mixing == ValueMixing::kVdn) {
+        vdn_.backward(Vector(), w.vdn, ws.dq_tot, Eigen::Ref<Vector>(grad.head(0)), ws.dq);
+      } else {
+        auto dmix = grad.tail(mixer_params_);
+        qmix_.backward(theta.tail(mixer_params_), w.qmix, ws.dq_tot, dmix, ws.dq);
+      }
+    }
+    rec[0] = loss;
+    rec[1] = qsum;
+    rec[2] = ysum;
+    // ∂L/∂Q(τ_t, ·) is nonzero at the taken action only; the final step L gets none.
+    ws.dq_all.setZero(A, cols);
+    for (Index t = 0; t < L; ++t)
+      for (Index e = 0; e < n; ++e)
+        for (Index i = 0; i < N; ++i) {
+          const Index col = (t * n + e) * N + i;
+          ws.dq_all(batch.actions(batch_col(col)), col) += ws.dq(i, t * n + e);
+        }
+    auto dagent = grad.head(agent_params_);
+    net_.backward(online, w.cache, ws.dq_all, dagent);
+    return rec;
+  }
 
   const Matrix& step_q(const remarl::Matrix& obs, Matrix& hidden) {
     const Index N = cfg_.num_agents, D = cfg_.obs_dim;
@@ -451,13 +549,13 @@ class BasicValueBasedLearner {
   VdnMixer<T> vdn_;
   Index agent_params_, mixer_params_;
   Adam adam_;
+  ThreadPool pool_;
+  BasicChunkedGradient<T> step_;
+  std::vector<Chunk> chunks_;
+  std::vector<ChunkRecord> records_;  ///< per chunk: the last step's loss terms (shared over ranks)
   mutable State state_;
-  Vector grad_;
   const EpisodeBatch* batch_ = nullptr;
-  Workspace ws_;
-  typename Network::Cache cache_, target_cache_, act_cache_;
-  typename QmixMixer<T>::Workspace qmix_ws_, qmix_target_ws_;
-  typename VdnMixer<T>::Workspace vdn_ws_;
+  typename Network::Cache act_cache_;
   Matrix act_x_, eval_hidden_;
 };
 

@@ -67,6 +67,11 @@ inline double clip_grad_norm_factor(std::initializer_list<Eigen::Ref<Vector>> gr
                                     double& factor) {
   return detail::grad_norm_and_factor<Vector>(grads, max_norm, factor);
 }
+/// Double-precision overload.
+inline double clip_grad_norm_factor(std::initializer_list<Eigen::Ref<VectorD>> grads, double max_norm,
+                                    double& factor) {
+  return detail::grad_norm_and_factor<VectorD>(grads, max_norm, factor);
+}
 
 }  // namespace remarl::nn
 
