@@ -129,7 +129,8 @@ if(REMARL_BUILD_TESTS AND REMARL_HAVE_MPI AND _train_plugins)
   # One case per entry: NAME|MODE|ARGS... (mpi_test.sh's modes).
   set(_mpi_cases "identity_mappo|identity|mappo|1" "identity_remappo_k2|identity|remappo|2" "sweep|sweep"
                  "kill_resume|kill" "resume_on_two_ranks|ranks_change" "identity_maddpg_smax|offpolicy|maddpg|1|smax:3m"
-                 "identity_refacmac_k2_smax|offpolicy|refacmac|2|smax:3m")
+                 "identity_refacmac_k2_smax|offpolicy|refacmac|2|smax:3m" "identity_qmix_smax|valuebased|qmix"
+                 "identity_vdn_smax|valuebased|vdn" "resume_qmix_on_two_ranks|valuebased_resume|qmix")
   if(REMARL_HAVE_MUJOCO)
     list(APPEND _mpi_cases "identity_refacmac_k2_mujoco|offpolicy|refacmac|2|mujoco:HalfCheetah-2x3")
   endif()

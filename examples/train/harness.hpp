@@ -50,7 +50,8 @@ inline std::vector<SettingSpec> harness_settings(const Registry& reg) {
       make_spec("out", Kind::kString, std::string("runs"), "output directory (one run directory per seed below it)"),
       make_spec("distribute", Kind::kChoice, std::string("auto"),
            "under mpirun: seeds (each rank trains its share of the runs), data (every run spread over all ranks: "
-           "bit-identical to one process; PPO family) or auto (data for one run, seeds for several)",
+           "bit-identical to one process; the PPO, off-policy and value-based families, not happo or pola) or auto "
+           "(data for one run, seeds for several)",
            {"auto", "seeds", "data"}),
       make_spec("progress", Kind::kChoice, std::string("auto"),
            "progress on stderr: auto (bar on a terminal, plain lines otherwise), bar, plain, none",
@@ -345,8 +346,9 @@ inline Distribution distribution(remarl::Communicator* world, const std::string&
   d.data = mode == "data" || (mode == "auto" && runs == 1);
   if (d.data)
     REMARL_CHECK(algo.data_parallel, "remarl-train: --algo ", algo.name, " cannot spread one run over ", d.ranks(),
-                 " ranks (data-parallel training is implemented for the PPO family: mappo, remappo, ippo; see "
-                 "docs/distributed.md); give several --seeds and --distribute seeds to spread the runs instead");
+                 " ranks (data-parallel training is implemented for the PPO family: mappo, remappo, ippo; the "
+                 "off-policy family: maddpg, remaddpg, facmac, refacmac; and the value-based family: iql, vdn, qmix; "
+                 "see docs/distributed.md); give several --seeds and --distribute seeds to spread the runs instead");
   return d;
 }
 

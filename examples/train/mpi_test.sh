@@ -5,6 +5,10 @@
 #                    (all but wall_seconds) and the final learner state bit-identical.
 #   offpolicy ALGO K ENV: the same for an off-policy algorithm (replicated replay buffer, gradient
 #                    chunks over the ranks; docs/distributed.md#off-policy) on ENV (smax:3m, mujoco:...).
+#   valuebased ALGO: the same for iql / vdn / qmix on smax:3m (replicated episode buffer, episode
+#                    chunks of the TD step over the ranks; docs/distributed.md#value-based).
+#   valuebased_resume ALGO: a one-process run of ALGO killed with SIGKILL mid-run, resumed by
+#                    `mpirun -np 2`, ends with the rows and learner and buffer of an uninterrupted run.
 #   ranks_change:    a one-process run killed with SIGKILL mid-run, resumed by `mpirun -np 2`
 #                    (data-parallel), ends with the rows and learner state of an uninterrupted run:
 #                    a checkpoint does not depend on the rank count that wrote it.
@@ -26,6 +30,11 @@ mkdir -p "$dir"
 mpi=("$mpirun" -np 2 --oversubscribe --bind-to none --mca btl self,vader --mca btl_vader_single_copy_mechanism none)
 small=(--env smax:3m --num-envs 4 --rollout-length 16 --hidden 16 --minibatches 2 --gradient-chunks 4
        --eval-episodes 4 --progress none)
+# The value-based family on smax:3m: tiny networks, a 60-episode buffer, batches of 4 episodes in
+# 2 chunks, 2 copies (P = 2 divides both).
+valuebased=(--env smax:3m --num-envs 2 --gradient-chunks 2 --rollout-length 32 --hidden 16 --mixer-embed 8
+            --mixer-hidden 16 --buffer-episodes 60 --batch-episodes 4 --epochs 2 --ql-learning-starts 128
+            --epsilon-decay-fraction 0.2 --target-update-interval 2 --eval-episodes 2 --progress none)
 compare() { python3 "$here/compare_runs.py" "$@"; }
 # Waits (up to 60 s) until FILE holds at least N lines: a run in the background has written rows.
 wait_rows() {
@@ -58,6 +67,31 @@ case "$mode" in
     "$bin" "${args[@]}" --out "$dir/one"
     timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
     compare "$dir/one/$run" "$dir/two/$run" --min-rows 3 --expect-key critic --label "mpi identity $algo K=$k $env"
+    ;;
+  valuebased)
+    algo=$1
+    # 2 copies (one per rank), 2 episode chunks (one per rank) of 4-episode batches; learning from
+    # env step 128 on, a hard target copy every 2 updates, so most rows hold TD steps.
+    args=(--algo "$algo" "${valuebased[@]}" --steps 1024 --eval-every 256 --checkpoint-every 2)
+    run="smax-3m/$algo/seed-0"
+    "$bin" "${args[@]}" --out "$dir/one"
+    timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
+    compare "$dir/one/$run" "$dir/two/$run" --min-rows 3 --expect-key buffer --expect-key target \
+            --label "mpi identity $algo smax:3m"
+    ;;
+  valuebased_resume)
+    algo=$1
+    args=(--algo "$algo" "${valuebased[@]}" --steps 1e4 --eval-every 512 --checkpoint-every 4)
+    run="smax-3m/$algo/seed-0"
+    "$bin" "${args[@]}" --out "$dir/straight"
+    "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
+    job=$!
+    wait_rows "$dir/killed/$run/metrics.csv" 5
+    kill -9 "$job" 2>/dev/null || { echo "mpi valuebased_resume: the one-process run finished before the kill"; exit 1; }
+    wait "$job" || true
+    echo "mpi valuebased_resume: one process killed after $(($(wc -l < "$dir/killed/$run/metrics.csv") - 1)) rows; resuming on 2 ranks"
+    timeout 240 "${mpi[@]}" "$bin" --resume "$dir/killed/$run" --progress none
+    compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 10 --expect-key buffer --label "mpi $algo 1 -> 2 ranks resume"
     ;;
   sweep)
     args=(--algo mappo "${small[@]}" --steps 128 --eval-every 64 --checkpoint-every 2 --seeds 0-3)

@@ -290,7 +290,9 @@ std::vector<SettingSpec> ppo_settings() {
                 "critic learns returns standardised by running statistics (MAPPO's ValueNorm)", {"true", "false"}, -1,
                 1, g),
       make_spec("gradient_chunks", Kind::kInt, std::int64_t{4},
-                "column chunks per minibatch (fixed, so results never depend on --threads)", {}, 1, 4096, g),
+                "gradient chunks per step (fixed, so results never depend on --threads or the ranks): PPO column chunks "
+                "per minibatch; off-policy transition chunks, value-based episode chunks per batch (default 1)",
+                {}, 1, 4096, g),
       make_spec("recurrent", Kind::kChoice, std::string("false"),
                 "recurrent actor (JaxMARL's Dense-GRU-Dense layout) trained on whole sequences; mappo, remappo and "
                 "ippo only, the critic stays the MLP (docs/algorithms/remappo.md#recurrent)",

@@ -14,6 +14,7 @@
 #include "remarl/envs/smax.hpp"
 #include "remarl/train/episode_runner.hpp"
 #include "remarl/train/evaluate.hpp"
+#include "remarl/train/sharded_env.hpp"
 
 namespace remarl_train {
 namespace {
@@ -21,6 +22,8 @@ namespace {
 using remarl::Index;
 using remarl::envs::Smax;
 using remarl_examples::SmaxEnvFactory;
+/// The training copies: this rank's SMAX copies seen as the whole batch (a pass-through in one process).
+using TrainSmax = remarl::ShardedEnv<Smax>;
 
 /// One seed of IQL / VDN / QMIX on a SMAX map. A session update is JaxMARL's: `rollout_length`
 /// steps of every copy into the episode buffer, then (after the ε decay, or `ql_learning_starts`)
@@ -29,12 +32,30 @@ using remarl_examples::SmaxEnvFactory;
 /// counters and RNG streams, and the episode buffer unless --checkpoint-buffer false; the open
 /// episodes are dropped at every checkpoint boundary, where the Experiment reseeds the copies in
 /// the killed and the resumed run alike.
+///
+/// Data-parallel (a communicator of P > 1 ranks, docs/distributed.md#value-based), as the
+/// off-policy family: this rank steps copies [r·E/P, (r+1)·E/P) of the E = num_envs copies
+/// (SmaxOptions::first_copy), ShardedEnv gathers every rank's outputs each step, so every rank's
+/// runner acts on the whole batch from the same exploration stream and commits the same episodes
+/// to its own replica of the episode buffer; every rank samples the same batches, and the
+/// learner spreads its `gradient_chunks` over the ranks (ChunkedGradient). Every rank then holds
+/// the one-process learner and buffer bit for bit, so rank 0's checkpoint is the whole run's state.
 class ValueBasedSmaxSession final : public remarl::TrainingSession {
  public:
   ValueBasedSmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads,
-                        remarl::ValueMixing mixing)
-      : pool_(threads), map_(map) {
-    env_ = SmaxEnvFactory::make({.task = map, .copies = s.get_int("num_envs"), .seed = seed, .pool = &pool_});
+                        remarl::ValueMixing mixing, remarl::Communicator* comm)
+      : pool_(threads), map_(map), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
+    const Index total_envs = s.get_int("num_envs");
+    remarl::envs::SmaxOptions options;
+    Index copies = total_envs;
+    if (comm_ != nullptr) {
+      REMARL_CHECK(total_envs % comm_->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
+                   comm_->size(), " ranks, expected the rank count to divide num_envs");
+      copies = total_envs / comm_->size();
+      options.first_copy = copies * comm_->rank();
+    }
+    env_ = SmaxEnvFactory::make({.task = map, .copies = copies, .options = options, .seed = seed, .pool = &pool_});
+    train_env_ = std::make_unique<TrainSmax>(*env_, comm_ != nullptr ? *comm_ : single_);
     remarl::ValueBasedConfig c;
     c.mixing = mixing;
     c.num_agents = env_->num_agents();
@@ -62,9 +83,12 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     c.epsilon_decay_steps =
         static_cast<std::int64_t>(std::llround(s.get_float("epsilon_decay_fraction") * static_cast<double>(s.get_int("steps"))));
     c.learning_starts = s.get_int("ql_learning_starts");
+    // Whole episodes per chunk: at most batch_episodes chunks (as the PPO family caps its chunks).
+    c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
+    c.num_threads = threads;
     c.seed = seed;
-    learner_ = std::make_unique<remarl::ValueBasedLearner>(c);
-    runner_ = std::make_unique<remarl::EpisodeRunner<Smax>>(*env_, *learner_, seed);
+    make_learner(c);
+    runner_ = std::make_unique<remarl::EpisodeRunner<TrainSmax>>(*train_env_, *learner_, seed);
     rollout_ = s.get_int("rollout_length");
     with_buffer_ = s.get_string("checkpoint_buffer") == "true";
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
@@ -107,20 +131,44 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
   }
   void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    w.put(std::string(prefix) + "gradient_chunks", static_cast<std::int64_t>(learner_->config().gradient_chunks));
     remarl::save_learner(w, std::string(prefix) + "learner/", *learner_);
     runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
   }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    // A checkpoint without the key was written before the TD step had chunks: that run's
+    // config.json holds the PPO family's gradient_chunks (4), which its one-pass steps ignored.
+    // It continues with the one-pass step it was trained with (gradient_chunks 1), bit for bit.
+    if (!r.has(std::string(prefix) + "gradient_chunks") && learner_->config().gradient_chunks != 1) {
+      REMARL_CHECK(comm_ == nullptr, "remarl-train: this ", remarl::mixing_name(learner_->config().mixing),
+                   " run was checkpointed before the value-based step had gradient chunks; it continues with its "
+                   "one-pass step, which one rank computes: resume it without mpirun (or with -np 1)");
+      remarl::ValueBasedConfig c = learner_->config();
+      c.gradient_chunks = 1;
+      make_learner(c);
+    }
     remarl::load_learner(r, std::string(prefix) + "learner/", *learner_);
     runner_->load(r, std::string(prefix) + "runner/");
   }
 
  private:
+  void make_learner(const remarl::ValueBasedConfig& c) {
+    learner_ = std::make_unique<remarl::ValueBasedLearner>(c);
+    if (comm_ == nullptr) return;
+    REMARL_CHECK(c.gradient_chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", c.gradient_chunks,
+                 " over ", comm_->size(), " ranks, expected the rank count to divide gradient_chunks (",
+                 remarl::mixing_name(c.mixing), ": at most batch_episodes = ", c.batch_size, " chunks)");
+    learner_->set_communicator(comm_);
+  }
+
   remarl::ThreadPool pool_;
   std::string map_;
+  remarl::Communicator* comm_ = nullptr;  // null: one process
+  remarl::SingleProcessCommunicator single_;
   std::unique_ptr<Smax> env_, eval_env_;
+  std::unique_ptr<TrainSmax> train_env_;
   std::unique_ptr<remarl::ValueBasedLearner> learner_;
-  std::unique_ptr<remarl::EpisodeRunner<Smax>> runner_;
+  std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> runner_;
   std::int64_t rollout_ = 128;
   bool with_buffer_ = true;
 };
@@ -179,6 +227,7 @@ std::vector<std::pair<std::string, Value>> value_based_defaults() {
           {"agent_id", std::string("true")},
           {"adam_eps", 1e-8},
           {"mixer_embed", std::int64_t{64}},
+          {"gradient_chunks", std::int64_t{1}},  // the one-pass step; data-parallel runs give P or more
           {"checkpoint_buffer", std::string("true")}};
 }
 
@@ -188,9 +237,10 @@ struct Registrar {
     const auto add = [&](const char* name, const char* what, remarl::ValueMixing m) {
       AlgorithmInfo a{name, what, 1, 1, 1, value_based_settings(), {}};
       a.defaults = value_based_defaults();
+      a.data_parallel = true;  // replicated episode buffer, gradient chunks over the ranks (docs/distributed.md)
       reg.add_algorithm(std::move(a));
       reg.add_factory(name, "smax", [m](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-        return std::make_unique<ValueBasedSmaxSession>(r.settings, r.task, r.seed, r.threads, m);
+        return std::make_unique<ValueBasedSmaxSession>(r.settings, r.task, r.seed, r.threads, m, r.comm);
       });
     };
     reg.add_family(SmaxEnvFactory::family());
