@@ -140,15 +140,8 @@ class OffPolicySession final : public remarl::TrainingSession {
   OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg,
                    remarl::Communicator* comm)
       : pool_(threads), task_(task), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
-    const Index total_envs = s.get_int("num_envs");
-    Index copies = total_envs, first_copy = 0;
-    if (comm_ != nullptr) {
-      REMARL_CHECK(total_envs % comm_->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
-                   comm_->size(), " ranks, expected the rank count to divide num_envs");
-      copies = total_envs / comm_->size();
-      first_copy = copies * comm_->rank();
-    }
-    env_ = Traits::make(task, copies, threads > 1 ? &pool_ : nullptr, first_copy);
+    const CopyShard shard = shard_copies(s.get_int("num_envs"), comm_);
+    env_ = Traits::make(task, shard.copies, threads > 1 ? &pool_ : nullptr, shard.first_copy);
     train_env_ = std::make_unique<TrainEnvOf<Env>>(*env_, comm_ != nullptr ? *comm_ : single_);
     remarl::OffPolicyConfig c;
     Traits::sizes(*env_, c);

@@ -86,14 +86,10 @@ class PpoSmaxSession final : public remarl::TrainingSession {
                  remarl::Communicator* comm)
       : pool_(threads), map_(map), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
     const Index total_envs = s.get_int("num_envs");
+    const CopyShard shard = shard_copies(total_envs, comm_);
+    const Index copies = shard.copies;
     remarl::envs::SmaxOptions options;
-    Index copies = total_envs;
-    if (comm_ != nullptr) {
-      REMARL_CHECK(total_envs % comm_->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
-                   comm_->size(), " ranks, expected the rank count to divide num_envs");
-      copies = total_envs / comm_->size();
-      options.first_copy = copies * comm_->rank();
-    }
+    options.first_copy = shard.first_copy;
     // Reset here from the run's seed; the runner resets it again from each segment's (reseed).
     env_ = SmaxEnvFactory::make({.task = map, .copies = copies, .options = options, .seed = seed, .pool = &pool_});
     train_env_ = std::make_unique<TrainSmax>(*env_, comm_ != nullptr ? *comm_ : single_);

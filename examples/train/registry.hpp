@@ -55,6 +55,22 @@ struct SessionRequest {
 };
 using SessionFactory = std::function<std::unique_ptr<remarl::TrainingSession>(const SessionRequest&)>;
 
+/// The environment copies this rank steps in a data-parallel run: copies [first_copy,
+/// first_copy + copies) of the run's `total_envs` (all of them without a communicator of more
+/// than one rank). Every family's plug-in splits its copies this way (docs/distributed.md).
+struct CopyShard {
+  remarl::Index copies = 0;
+  remarl::Index first_copy = 0;
+};
+/// @throws remarl::Error when the rank count does not divide total_envs.
+inline CopyShard shard_copies(remarl::Index total_envs, const remarl::Communicator* comm) {
+  if (comm == nullptr || comm->size() <= 1) return {total_envs, 0};
+  REMARL_CHECK(total_envs % comm->size() == 0, "remarl-train: num_envs = ", total_envs, " copies over ",
+               comm->size(), " ranks, expected the rank count to divide num_envs");
+  const remarl::Index copies = total_envs / comm->size();
+  return {copies, copies * comm->rank()};
+}
+
 /// Algorithms, env families and the (algorithm, family) factories that build sessions. A new
 /// algorithm or env family is one source file that registers itself (see ppo_smax_plugin.cpp), the
 /// CLI code reads only this registry.
