@@ -53,6 +53,15 @@ case "$mode" in
     "$bin" "${args[@]}" --out "$dir/one"
     timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/two"
     compare "$dir/one/smax-3m/$label/seed-0" "$dir/two/smax-3m/$label/seed-0" --label "mpi identity $algo K=$k"
+    # Copies that do not split over the ranks: a remarl error naming both numbers, exit 2 on the ranks.
+    set +e
+    timeout 120 "${mpi[@]}" "$bin" --algo "$algo" --k "$k" --env smax:3m --num-envs 3 --rollout-length 16 \
+      --hidden 16 --steps 96 --progress none --out "$dir/odd" > "$dir/odd.log" 2>&1
+    rc=$?
+    set -e
+    [ "$rc" -ne 0 ] || { echo "mpi_test: --num-envs 3 over 2 ranks succeeded"; exit 1; }
+    grep -q "num_envs = 3 copies over 2 ranks, expected the rank count to divide num_envs" "$dir/odd.log" ||
+      { cat "$dir/odd.log"; echo "mpi_test: no clear error for --num-envs 3 over 2 ranks"; exit 1; }
     ;;
   offpolicy)
     algo=$1
