@@ -9,6 +9,7 @@
 #include <limits>
 #include <vector>
 
+#include "counting_communicator.hpp"
 #include "gradient_check.hpp"
 #include "thread_communicator.hpp"
 #include "remarl/algorithms/facmac.hpp"
@@ -342,25 +343,6 @@ TEST_CASE("Off-policy learner results do not depend on the thread count", "[unit
   CHECK(a.learner().critic_parameters() == c.learner().critic_parameters());
 }
 
-namespace {
-// Forwards to another communicator and counts the bytes it gathers (to see the ranks share work).
-class OplCountingCommunicator final : public remarl::Communicator {
- public:
-  explicit OplCountingCommunicator(remarl::Communicator& inner) : inner_(inner) {}
-  [[nodiscard]] int rank() const noexcept override { return inner_.rank(); }
-  [[nodiscard]] int size() const noexcept override { return inner_.size(); }
-  void barrier() override { inner_.barrier(); }
-  void all_gather_bytes(const void* in, std::size_t bytes, void* out) override {
-    gathered += bytes;
-    inner_.all_gather_bytes(in, bytes, out);
-  }
-  void broadcast_bytes(void* data, std::size_t bytes, int root) override { inner_.broadcast_bytes(data, bytes, root); }
-  std::size_t gathered = 0;
-
- private:
-  remarl::Communicator& inner_;
-};
-}  // namespace
 
 TEST_CASE("ReFACMAC over 2 ranks (gradient chunks split) is bit-identical to one process", "[unit][offpolicy][mpi]") {
   OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
@@ -378,7 +360,7 @@ TEST_CASE("ReFACMAC over 2 ranks (gradient chunks split) is bit-identical to one
   std::vector<std::vector<remarl::OffPolicyCriticStats>> stats(2);
   std::vector<std::size_t> bytes(2);
   remarl_test::ThreadCommunicator::run(2, [&](remarl::Communicator& comm) {
-    OplCountingCommunicator counting(comm);
+    remarl_test::CountingCommunicator counting(comm);
     const auto r = static_cast<std::size_t>(comm.rank());
     remarl::ReFacmac<2> two(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper));
     two.learner().set_communicator(&counting);
@@ -391,7 +373,7 @@ TEST_CASE("ReFACMAC over 2 ranks (gradient chunks split) is bit-identical to one
     }
     actor[r] = two.learner().actor_parameters();
     critic[r] = two.learner().critic_parameters();
-    bytes[r] = counting.gathered;
+    bytes[r] = counting.sent;
   });
   for (std::size_t r = 0; r < 2; ++r) {
     INFO("rank " << r);

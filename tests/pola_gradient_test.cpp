@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "gradient_check.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/nn/categorical.hpp"
 #include "remarl/nn/mlp.hpp"
@@ -196,15 +197,9 @@ TEST_CASE("POLA's outer gradient through the lookahead step matches finite diffe
       const remarl::PolaGradientStats st = pola.loss_gradient(i, theta_i, base, b, s, grad);
       CHECK(st.objective == Approx(outer(net, theta_i, base, b, i, eta, 0.7)).epsilon(1e-10));
       if (eta > 0) CHECK(st.lookahead_norm > 1e-3);  // the others do move, so the shaping term is tested
-      const double h = 1e-6;
-      Vec fd(theta_i.size());
-      for (Index p = 0; p < theta_i.size(); ++p) {
-        Vec up = theta_i, dn = theta_i;
-        up(p) += h;
-        dn(p) -= h;
-        // The loss is −O_i.
-        fd(p) = -(outer(net, up, base, b, i, eta, 0.7) - outer(net, dn, base, b, i, eta, 0.7)) / (2 * h);
-      }
+      // The loss is −O_i.
+      const Vec fd = remarl_test::numerical_gradient(
+          [&](const Vec& th) { return -outer(net, th, base, b, i, eta, 0.7); }, theta_i, 1e-6);
       INFO("agent " << i << ", eta " << eta);
       CHECK((grad - fd).norm() <= 1e-6 * std::max(1.0, fd.norm()));
     }
@@ -222,13 +217,7 @@ TEST_CASE("POLA's outer gradient through several inner steps with beta_in matche
     Vec th = base[1];
     for (Index p = 0; p < th.size(); ++p) th(p) += rng.uniform(-0.3, 0.3);
     const Vec g = kl_grad(net, th, base[1], b, 1);
-    Vec fd(th.size());
-    for (Index p = 0; p < th.size(); ++p) {
-      Vec up = th, dn = th;
-      up(p) += 1e-6;
-      dn(p) -= 1e-6;
-      fd(p) = (kl(net, up, base[1], b, 1) - kl(net, dn, base[1], b, 1)) / 2e-6;
-    }
+    const Vec fd = remarl_test::numerical_gradient([&](const Vec& x) { return kl(net, x, base[1], b, 1); }, th, 1e-6);
     REQUIRE((g - fd).norm() <= 1e-7 * std::max(1.0, fd.norm()));
   }
   remarl::PolaGradient<Net> pola(net);
@@ -244,15 +233,8 @@ TEST_CASE("POLA's outer gradient through several inner steps with beta_in matche
       double look = 0.0;
       CHECK(st.objective == Approx(outer_n(net, theta_i, base, b, i, 0.8, 0.7, n, beta_in, &look)).epsilon(1e-10));
       CHECK(st.lookahead_norm == Approx(look).epsilon(1e-10));
-      const double h = 1e-6;
-      Vec fd(theta_i.size());
-      for (Index p = 0; p < theta_i.size(); ++p) {
-        Vec up = theta_i, dn = theta_i;
-        up(p) += h;
-        dn(p) -= h;
-        fd(p) = -(outer_n(net, up, base, b, i, 0.8, 0.7, n, beta_in) - outer_n(net, dn, base, b, i, 0.8, 0.7, n, beta_in)) /
-                (2 * h);
-      }
+      const Vec fd = remarl_test::numerical_gradient(
+          [&](const Vec& th) { return -outer_n(net, th, base, b, i, 0.8, 0.7, n, beta_in); }, theta_i, 1e-6);
       INFO("inner steps " << n << ", beta_in " << beta_in);
       CHECK((grad - fd).norm() <= 1e-6 * std::max(1.0, fd.norm()));
     }

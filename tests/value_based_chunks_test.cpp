@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "counting_communicator.hpp"
 #include "remarl/algorithms/value_based.hpp"
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
@@ -251,25 +252,6 @@ TEST_CASE("Value-based gradient chunks give the exact gradient up to float round
   }
 }
 
-namespace {
-// Forwards to another communicator and counts the bytes this rank contributes to its gathers.
-class ChunksCountingCommunicator final : public remarl::Communicator {
- public:
-  explicit ChunksCountingCommunicator(remarl::Communicator& inner) : inner_(inner) {}
-  [[nodiscard]] int rank() const noexcept override { return inner_.rank(); }
-  [[nodiscard]] int size() const noexcept override { return inner_.size(); }
-  void barrier() override { inner_.barrier(); }
-  void all_gather_bytes(const void* in, std::size_t bytes, void* out) override {
-    sent += bytes;
-    inner_.all_gather_bytes(in, bytes, out);
-  }
-  void broadcast_bytes(void* data, std::size_t bytes, int root) override { inner_.broadcast_bytes(data, bytes, root); }
-  std::size_t sent = 0;
-
- private:
-  remarl::Communicator& inner_;
-};
-}  // namespace
 
 TEST_CASE("QMIX over 2 ranks (gradient chunks split) is bit-identical to one process", "[unit][offpolicy][mpi]") {
   remarl::ValueBasedConfig cfg = config(ValueMixing::kQmix, 0.5);
@@ -288,7 +270,7 @@ TEST_CASE("QMIX over 2 ranks (gradient chunks split) is bit-identical to one pro
   std::vector<std::size_t> sent(2);
   std::vector<std::string> refused(2);
   remarl_test::ThreadCommunicator::run(2, [&](remarl::Communicator& comm) {
-    ChunksCountingCommunicator counting(comm);
+    remarl_test::CountingCommunicator counting(comm);
     const auto r = static_cast<std::size_t>(comm.rank());
     remarl::ValueBasedLearner two(cfg);
     two.set_communicator(&counting);

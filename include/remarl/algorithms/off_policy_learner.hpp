@@ -251,10 +251,7 @@ class OffPolicyLearner {
   /// pages that a K >= 2 iteration paid for in page faults.
   [[nodiscard]] const State& state() const {
     snapshot_.actor = theta_;
-    const auto& a = adam_.state();
-    snapshot_.adam.m = a.m;
-    snapshot_.adam.v = a.v;
-    snapshot_.adam.step = a.step;
+    snapshot_.adam = adam_.state();  // same-size vectors: copied into the existing storage
     snapshot_.actor_steps = actor_steps_;
     return snapshot_;
   }

@@ -339,10 +339,7 @@ class BasicPpoLearner {
   /// Snapshot: actor parameters, actor Adam state, iteration counter, shuffle RNG.
   [[nodiscard]] const State& state() const {
     snapshot_.actor = theta_;
-    const auto& a = adam_.state();
-    snapshot_.adam.m = a.m;
-    snapshot_.adam.v = a.v;
-    snapshot_.adam.step = a.step;
+    snapshot_.adam = adam_.state();  // same-size vectors: copied into the existing storage
     snapshot_.iteration = iteration_;
     snapshot_.rng = rng_.state();
     snapshot_.rng_seed = rng_.seed();
