@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <type_traits>
 
 #include "gradient_check.hpp"
 #include "random_matrix.hpp"
@@ -149,4 +150,63 @@ TEST_CASE("VdnStateMixer is the utilities' sum plus V(s); its gradients match fi
       },
       theta);
   CHECK(remarl_test::relative_error(dtheta, fd) < 1e-7);
+}
+
+// Replicas (R utility columns share one state column, the DeterministicJointCritic layout) and
+// backward_utilities (dq without the parameter gradient): checked against the loss written with
+// the states repeated per column, differentiated by central finite differences.
+TEST_CASE("Mixers with replicas: Q_tot, dq and dθ match the repeated-state loss and finite differences (double)",
+          "[unit][offpolicy]") {
+  constexpr Index N = 2, S = 3, B = 4, R = 2, J = B * R;
+  Rng rng(41);
+  const MatD states = remarl_test::random_uniform(S, B, rng), q = remarl_test::random_uniform(N, J, rng);
+  const VecD w = remarl_test::random_uniform(J, 1, rng);  // L = Σ_c w_c Q_tot(c)
+  MatD repeated(S, J);
+  for (Index c = 0; c < J; ++c) repeated.col(c) = states.col(c / R);
+  auto check = [&](const auto& mix, VecD theta) {
+    using M = std::decay_t<decltype(mix)>;
+    typename M::Workspace ws, plain;
+    // Q_tot with replicas is the mixer of the repeated states, column by column.
+    const VecD q_tot = mix.forward(theta, states, q, ws, R);
+    const VecD q_ref = mix.forward(theta, repeated, q, plain);
+    CHECK((q_tot - q_ref).cwiseAbs().maxCoeff() < 1e-14);
+    auto loss = [&](const VecD& th, const MatD& qq) {
+      typename M::Workspace fresh;
+      return w.dot(mix.forward(th, repeated, qq, fresh));
+    };
+    VecD dtheta = VecD::Zero(theta.size());
+    MatD dq, dq_only;
+    mix.backward(theta, ws, w, dtheta, dq);
+    mix.backward_utilities(theta, ws, w, dq_only);
+    const MatD dq_fd = remarl_test::numerical_gradient_matrix([&](const MatD& qq) { return loss(theta, qq); }, q);
+    CHECK((dq - dq_fd).cwiseAbs().maxCoeff() < 1e-7);
+    CHECK(dq_only == dq);  // the same arithmetic, without the hypernetworks' backward
+    if (theta.size() > 0) {
+      const VecD dtheta_fd = remarl_test::numerical_gradient([&](const VecD& th) { return loss(th, q); }, theta);
+      CHECK((dtheta - dtheta_fd).cwiseAbs().maxCoeff() < 1e-7);
+    }
+  };
+  SECTION("QmixMixer, monotonic and not") {
+    for (const bool monotonic : {true, false}) {
+      const QmixMixer<double> mix(N, S, 5, 6, monotonic);
+      check(mix, remarl_test::random_uniform(mix.num_parameters(), 1, rng));
+    }
+  }
+  SECTION("VdnStateMixer") {
+    const remarl::VdnStateMixer<double> mix(N, S, 5);
+    VecD theta(mix.num_parameters());
+    mix.init(theta, rng);
+    check(mix, theta);
+  }
+  SECTION("VdnMixer") { check(VdnMixer<double>(), VecD()); }
+}
+
+TEST_CASE("Mixers name a bad replica count", "[unit][offpolicy]") {
+  using Catch::Matchers::Contains;
+  const QmixMixer<double> mix(2, 3, 4, 5);
+  QmixMixer<double>::Workspace ws;
+  const VecD theta = VecD::Zero(mix.num_parameters());
+  REQUIRE_THROWS_WITH(mix.forward(theta, MatD::Zero(3, 2), MatD::Zero(2, 6), ws, 2),
+                      Contains("utilities q has shape 2 x 6, expected 2 x 4"));
+  REQUIRE_THROWS_WITH(mix.forward(theta, MatD::Zero(3, 2), MatD::Zero(2, 2), ws, 0), Contains("replicas is 0"));
 }

@@ -396,7 +396,40 @@ struct FlatAdamLike {  // a deep learner's shape: flat parameters + moments, Sta
     ++s.step;
   }
 };
+
+// FlatAdamLike with the optional save_state hook: Recursion fills its kept snapshot through it.
+struct WithSaveState : FlatAdamLike {
+  mutable int saves = 0;
+  void save_state(State& out) const {
+    ++saves;
+    out.theta = s.theta;  // same sizes: into out's storage
+    out.m = s.m;
+    out.step = s.step;
+  }
+};
+static_assert(remarl::HasSaveState<WithSaveState> && !remarl::HasSaveState<FlatAdamLike>);
+static_assert(remarl::HasSaveState<remarl::Recursion<2, WithSaveState>>);
 }  // namespace
+
+TEST_CASE("Recursion takes its level-0 snapshot through save_state when the learner has it", "[unit][recursion]") {
+  remarl::Recursion<3, WithSaveState> with;
+  remarl::Recursion<3, FlatAdamLike> without;
+  with.learner().s.theta.setLinSpaced(1000, -1.0f, 2.0f);
+  without.learner().s.theta = with.learner().s.theta;
+  for (int i = 0; i < 5; ++i) {
+    with.update();
+    without.update();
+  }
+  // The same levels from the same snapshots: bit for bit the same parameters and moments.
+  CHECK(with.learner().s.theta == without.learner().s.theta);
+  CHECK(with.learner().s.m == without.learner().s.m);
+  CHECK(with.learner().s.step == 5);  // every level restarts from the snapshot: one step per update
+  // The first update copies state() into the snapshot it keeps; the next four refill it.
+  CHECK(with.learner().saves == 4);
+  remarl_test::AllocationScope scope;
+  with.update();
+  CHECK(scope.count() == 0);
+}
 
 TEST_CASE("Recursion::update allocates nothing after the first update", "[unit][recursion][no-malloc]") {
   remarl::envs::MeetUpRecursiveGa<3> meetup(MeetUp{}, Vector2(-1.0, 0.5));

@@ -129,11 +129,15 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   // ---- Learner contract ------------------------------------------------------------------
 
   [[nodiscard]] const State& state() const {
-    snapshot_.ppo = Base::state();
-    agent_adam_.state_into(snapshot_.agent_adam);
-    snapshot_.order_rng = order_rng_.state();
-    snapshot_.order_seed = order_rng_.seed();
+    save_state(snapshot_);
     return snapshot_;
+  }
+  /// The snapshot written into `out`'s existing storage (PpoLearner::save_state).
+  void save_state(State& out) const {
+    Base::save_state(out.ppo);
+    agent_adam_.state_into(out.agent_adam);
+    out.order_rng = order_rng_.state();
+    out.order_seed = order_rng_.seed();
   }
   void restore(const State& s) {
     REMARL_CHECK(s.agent_adam.size() == static_cast<std::size_t>(agent_adam_.agents()),

@@ -247,7 +247,7 @@ class FactoredQCritic {
     Matrix input;   ///< (obs_dim + action_dim) × J·N, column c·N + j = [o_{b(c),j}; a_j of c]
     typename Network::Cache cache;
     Matrix utilities;  ///< N × J
-    Matrix states;     ///< state_dim × J (the states repeated per joint sample, for the mixer)
+    Matrix states;     ///< state_dim × J: the states repeated per joint sample, for a mixer without replicas
     typename MixerT::Workspace mixer;
     Matrix dutil;      ///< N × J
     Matrix dx;
@@ -277,13 +277,9 @@ class FactoredQCritic {
     detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, obs_dim_, "remarl::FactoredQCritic::q");
     check_theta(theta, "q");
     const Index J = batch.num_joint(), R = batch.replicas, N = num_agents_, A = action_dim_;
-    if (ws.input.cols() != J * N) {
-      ws.input.resize(obs_dim_ + A, J * N);
-      ws.states.resize(state_dim_, J);
-    }
+    if (ws.input.cols() != J * N) ws.input.resize(obs_dim_ + A, J * N);
     for (Index c = 0; c < J; ++c) {
       const Index b = c / R;
-      ws.states.col(c) = batch.states.col(b);
       for (Index j = 0; j < N; ++j) {
         ws.input.col(c * N + j).head(obs_dim_) = batch.observations.col(b * N + j);
         ws.input.col(c * N + j).tail(A) = batch.joint_actions.col(c).segment(j * A, A);
@@ -291,7 +287,15 @@ class FactoredQCritic {
     }
     const Matrix& u = net_.forward(theta.head(net_.num_parameters()), ws.input, ws.cache);  // 1 × J·N
     ws.utilities = Eigen::Map<const Matrix>(u.data(), N, J);
-    ws.q = mixer_.forward(theta.tail(mixer_.num_parameters()), ws.states, ws.utilities, ws.mixer);
+    const auto theta_f = theta.tail(mixer_.num_parameters());
+    if constexpr (kMixerTakesReplicas) {
+      // The R joint samples of a transition share its state: one state-conditioned pass each.
+      ws.q = mixer_.forward(theta_f, batch.states, ws.utilities, ws.mixer, R);
+    } else {
+      if (ws.states.rows() != state_dim_ || ws.states.cols() != J) ws.states.resize(state_dim_, J);
+      for (Index c = 0; c < J; ++c) ws.states.col(c) = batch.states.col(c / R);
+      ws.q = mixer_.forward(theta_f, ws.states, ws.utilities, ws.mixer);
+    }
     return ws.q;
   }
 
@@ -307,14 +311,19 @@ class FactoredQCritic {
     gather_action_gradient(ws, J, dq_da);
   }
 
-  /// As backward, for dq_da alone: the utilities' parameter gradient is skipped (the mixer's,
-  /// cheap, goes to a scratch vector in `ws`). An actor step's critic pass.
+  /// As backward, for dq_da alone: the utilities' parameter gradient is skipped, and the mixer's
+  /// too when it has `backward_utilities` (else it goes to a scratch vector in `ws`). An actor
+  /// step's critic pass.
   void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
                         Matrix& dq_da) const {
     check_theta(theta, "backward_actions");
     const Index N = num_agents_, J = dq.size();
-    ws.mixer_scratch.setZero(mixer_.num_parameters());
-    mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.mixer_scratch, ws.dutil);
+    if constexpr (requires { mixer_.backward_utilities(theta.tail(1), ws.mixer, dq, ws.dutil); }) {
+      mixer_.backward_utilities(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.dutil);
+    } else {
+      ws.mixer_scratch.setZero(mixer_.num_parameters());
+      mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.mixer_scratch, ws.dutil);
+    }
     net_.backward_input(theta.head(net_.num_parameters()), ws.cache,
                         Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), ws.dx);
     gather_action_gradient(ws, J, dq_da);
@@ -340,6 +349,11 @@ class FactoredQCritic {
   [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
+  /// The mixer takes `replicas` (states of J/R columns), as the bundled mixers do.
+  static constexpr bool kMixerTakesReplicas =
+      requires(const MixerT& m, const Vector& t, const Matrix& x, typename MixerT::Workspace& w) {
+        m.forward(t, x, x, w, Index{1});
+      };
   /// dq_da(:, c) = [∂/∂a_1; …; ∂/∂a_N] of joint sample c, read from the utilities' input gradient
   /// (utility column c·N + j, its action rows).
   void gather_action_gradient(const Workspace& ws, Index J, Matrix& dq_da) const {

@@ -250,10 +250,15 @@ class OffPolicyLearner {
   /// a snapshot by value would allocate θ_μ and both Adam moments afresh every iteration, fresh
   /// pages that a K >= 2 iteration paid for in page faults.
   [[nodiscard]] const State& state() const {
-    snapshot_.actor = theta_;
-    snapshot_.adam = adam_.state();  // same-size vectors: copied into the existing storage
-    snapshot_.actor_steps = actor_steps_;
+    save_state(snapshot_);
     return snapshot_;
+  }
+  /// The snapshot written into `out` (same-size vectors: copied into its existing storage):
+  /// Recursion's level-0 snapshot then costs one copy of θ_μ and both moments, not two.
+  void save_state(State& out) const {
+    out.actor = theta_;
+    out.adam = adam_.state();
+    out.actor_steps = actor_steps_;
   }
   void restore(const State& s) {
     REMARL_CHECK(s.actor.size() == theta_.size(), "remarl::OffPolicyLearner::restore: the snapshot holds ",

@@ -338,12 +338,17 @@ class BasicPpoLearner {
 
   /// Snapshot: actor parameters, actor Adam state, iteration counter, shuffle RNG.
   [[nodiscard]] const State& state() const {
-    snapshot_.actor = theta_;
-    snapshot_.adam = adam_.state();  // same-size vectors: copied into the existing storage
-    snapshot_.iteration = iteration_;
-    snapshot_.rng = rng_.state();
-    snapshot_.rng_seed = rng_.seed();
+    save_state(snapshot_);
     return snapshot_;
+  }
+  /// The snapshot written into `out` (same-size vectors: copied into its existing storage), so
+  /// that Recursion's level-0 snapshot costs one copy of θ and the moments, not two.
+  void save_state(State& out) const {
+    out.actor = theta_;
+    out.adam = adam_.state();
+    out.iteration = iteration_;
+    out.rng = rng_.state();
+    out.rng_seed = rng_.seed();
   }
   void restore(const State& s) {
     check_shape(s.actor, theta_.size(), 1, "remarl::PpoLearner::restore", "state.actor", "the actor's size");

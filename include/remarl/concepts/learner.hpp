@@ -30,6 +30,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 ///                                        // part, theta^(k-1) (eq. 1-2); `update(p)` also works
 ///   // optional: B begin_update();  E end_update();   (once per Recursion::update; results in the report)
 ///   // optional: double distance(const Policies& a, const Policies& b) const;
+///   // optional: void save_state(State& out) const;  (the snapshot into existing storage)
 /// };
 /// @endcode
 /// Each requirement is its own named concept, so a compiler names the one that is missing
@@ -42,6 +43,15 @@ concept HasState = requires(const L& cl) {
   typename L::State;
   requires std::copy_constructible<typename L::State>;
   { cl.state() } -> std::convertible_to<typename L::State>;
+};
+
+/// The optional `save_state(out)`: writes the snapshot `state()` returns into `out`, reusing its
+/// storage. Recursion keeps one level-0 snapshot across updates and fills it through this hook
+/// when present: a `state()` returning a reference to the learner's own snapshot storage would
+/// otherwise cost two copies of the parameters and moments per update, not one.
+template <class L>
+concept HasSaveState = HasState<L> && requires(const L& cl, typename L::State& s) {
+  cl.save_state(s);
 };
 
 /// `restore(s)` puts the learner back exactly in snapshot `s` (level k restarts from it).

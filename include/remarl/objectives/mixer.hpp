@@ -38,7 +38,11 @@ concept HasMixBackward = HasMixerParameters<M> &&
 };
 
 /// A state-conditioned mixing function F(s, Q_1..Q_N) (FACMAC's mixer), a pure function of its
-/// flat parameters θ_F like every network here. Models: VdnMixer (Σ_j Q_j, no parameters) and
+/// flat parameters θ_F like every network here. Two optional members make the actor step
+/// cheaper and are used when present (FactoredQCritic): `forward(θ, states, q, ws, R)` with
+/// states of J/R columns, utility column c mixed under state column c / R (so R joint samples
+/// of one transition share the state-conditioned part), and `backward_utilities(θ, ws,
+/// dq_tot, dq)`, backward's dq without the parameter gradient. Models: VdnMixer (Σ_j Q_j, no parameters) and
 /// QmixMixer (objectives/qmix_mixer.hpp: |W_1(s)|, |W_2(s)| from hypernetworks over s).
 template <class M>
 concept Mixer = HasMix<M> && HasMixBackward<M>;
@@ -57,9 +61,11 @@ class VdnMixer {
 
   [[nodiscard]] Index num_parameters() const noexcept { return 0; }
 
-  /// @param q N × J utilities; `states` is not used (VDN is not state-conditioned).
+  /// @param q N × J utilities; `states` is not used (VDN is not state-conditioned), nor is
+  /// `replicas` (the optional argument of a mixer that shares one state column among R
+  /// utility columns, QmixMixer's).
   const Vector& forward(const Eigen::Ref<const Vector>& /*theta*/, const Eigen::Ref<const Matrix>& /*states*/,
-                        const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
+                        const Eigen::Ref<const Matrix>& q, Workspace& ws, Index /*replicas*/ = 1) const {
     ws.q_tot.noalias() = q.colwise().sum().transpose();
     ws.num_agents = q.rows();
     return ws.q_tot;
@@ -68,6 +74,15 @@ class VdnMixer {
   /// dq(j, c) = dq_tot(c): the sum passes the upstream gradient to every utility unchanged.
   void backward(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
                 Eigen::Ref<Vector> /*dtheta*/, Matrix& dq) const {
+    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnMixer::backward: dq_tot has ",
+                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
+                 " (the columns of the last forward); call forward first");
+    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
+    dq.rowwise() = dq_tot.transpose();
+  }
+  /// As backward (VDN has no parameters).
+  void backward_utilities(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws,
+                          const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
     REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnMixer::backward: dq_tot has ",
                  dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
                  " (the columns of the last forward); call forward first");

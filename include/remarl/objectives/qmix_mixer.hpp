@@ -37,7 +37,11 @@ class QmixMixer {
   struct Workspace {
     typename Network::Cache w1, b1, wf, v;  ///< the four hypernetworks' forward passes
     Matrix q;                               ///< N × J utilities of the last forward
+    Index replicas = 1;                     ///< utility columns per state column of the last forward
     Matrix pre, hidden;                     ///< E × J: W_1ᵀ q + b_1 and its ELU
+    Matrix aw1, awf;                        ///< |W_1(s)|, |W_2(s)| per state column (monotonic)
+    Matrix dpre;                            ///< E × J: ∂L/∂pre of the last backward
+    Matrix sw1, swf;                        ///< d weight/dh of the hypernetwork outputs (sign or 1)
     Matrix d_w1, d_b1, d_wf, d_v;           ///< gradients at the hypernetworks' outputs
     Vector q_tot;
   };
@@ -76,60 +80,80 @@ class QmixMixer {
     return w1_.multiply_adds() + b1_.multiply_adds() + wf_.multiply_adds() + v_.multiply_adds() + n_ * e_ + e_;
   }
 
+  /// Q_tot for the J columns of `q` (N × J). `states` holds state_dim × J/replicas columns:
+  /// utility column c is mixed under state column c / replicas, so R joint samples of one
+  /// transition (DeterministicJointCritic's N per transition) share one hypernetwork pass.
   const Vector& forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& states,
-                        const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
+                        const Eigen::Ref<const Matrix>& q, Workspace& ws, Index replicas = 1) const {
     constexpr const char* where = "remarl::QmixMixer::forward";
     check_shape(theta, num_parameters(), 1, where, "theta", "num_parameters() x 1");
-    check_shape(q, n_, states.cols(), where, "utilities q", "num_agents x the states' columns");
-    const Index J = q.cols();
+    REMARL_CHECK(replicas >= 1, where, ": replicas is ", replicas, ", expected >= 1");
+    check_shape(q, n_, states.cols() * replicas, where, "utilities q", "num_agents x states.cols()*replicas");
+    const Index J = q.cols(), R = replicas;
     const Matrix& hw1 = w1_.forward(part(theta, 0), states, ws.w1);
     const Matrix& hb1 = b1_.forward(part(theta, 1), states, ws.b1);
     const Matrix& hwf = wf_.forward(part(theta, 2), states, ws.wf);
     const Matrix& hv = v_.forward(part(theta, 3), states, ws.v);
     ws.q = q;
-    ws.pre = hb1;
-    if (ws.hidden.rows() != e_ || ws.hidden.cols() != J) ws.hidden.resize(e_, J);
-    ws.q_tot.resize(J);
+    ws.replicas = R;
+    // The mixing weights |W_1(s)|, |W_2(s)| (or W_1, W_2 when not monotonic), once per state column.
+    const Matrix& w1 = mixing_weights(hw1, ws.aw1);
+    const Matrix& wf = mixing_weights(hwf, ws.awf);
+    if (ws.pre.rows() != e_ || ws.pre.cols() != J) ws.pre.resize(e_, J);
     for (Index c = 0; c < J; ++c) {
-      // Column c of hw1 viewed as N × E row-major (pymarl's view(-1, n_agents, embed)): w(j, e) = hw1(j·E + e).
-      for (Index j = 0; j < n_; ++j)
-        for (Index e = 0; e < e_; ++e) ws.pre(e, c) += q(j, c) * weight(hw1(j * e_ + e, c));
-      T total = hv(0, c);
-      for (Index e = 0; e < e_; ++e) {
-        const T x = ws.pre(e, c);
-        ws.hidden(e, c) = x > T(0) ? x : std::expm1(x);  // ELU, α = 1
-        total += weight(hwf(e, c)) * ws.hidden(e, c);
-      }
-      ws.q_tot(c) = total;
+      const Index b = c / R;  // the state (hypernetwork) column of utility column c
+      auto pre = ws.pre.col(c);
+      pre = hb1.col(b);
+      // Column b of w1 viewed as N × E row-major (pymarl's view(-1, n_agents, embed)): w(j, e) = w1(j·E + e, b).
+      for (Index j = 0; j < n_; ++j) pre += q(j, c) * w1.col(b).segment(j * e_, e_);
     }
+    ws.hidden = (ws.pre.array() > T(0)).select(ws.pre.array(), ws.pre.array().expm1());  // ELU, α = 1
+    ws.q_tot.resize(J);
+    for (Index c = 0; c < J; ++c) ws.q_tot(c) = hv(0, c / R) + wf.col(c / R).dot(ws.hidden.col(c));
     return ws.q_tot;
   }
 
+  /// dθ_F += ∂L/∂θ_F and dq = ∂L/∂q (N × J) through the last forward, for dq_tot = ∂L/∂Q_tot.
+  /// With replicas R the hypernetworks' output gradients of a state column are summed over
+  /// its R utility columns before their backward (the chain rule through the shared pass).
   void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
                 Eigen::Ref<Vector> dtheta, Matrix& dq) const {
-    const Index J = ws.q.cols();
-    REMARL_CHECK(dq_tot.size() == J && J > 0, "remarl::QmixMixer::backward: dq_tot has ", dq_tot.size(),
-                 " entries vs expected ", J, " (the columns of the last forward); call forward first");
+    const Index J = check_backward(ws, dq_tot), R = ws.replicas, S = J / R;
     const Matrix& hw1 = ws.w1.act.back();
     const Matrix& hwf = ws.wf.act.back();
-    ws.d_w1.resize(e_ * n_, J);
-    ws.d_b1.resize(e_, J);
-    ws.d_wf.resize(e_, J);
-    ws.d_v = dq_tot.transpose();  // ∂Q_tot/∂V = 1
-    if (dq.rows() != n_ || dq.cols() != J) dq.resize(n_, J);
-    dq.setZero();
+    pre_gradient(ws, dq_tot, dq);
+    slopes(hw1, ws.sw1);
+    slopes(hwf, ws.swf);
+    ws.d_w1.resize(e_ * n_, S);
+    ws.d_b1.resize(e_, S);
+    ws.d_wf.resize(e_, S);
+    ws.d_v.resize(1, S);
+    // The hypernetworks' output gradients: the first replica of a state column assigns (R = 1:
+    // plain assignment), the others add. d weight(w)/dw = sign(w) for |w| (0 at 0), 1 otherwise.
     for (Index c = 0; c < J; ++c) {
+      const Index b = c / R;
+      const bool first = c % R == 0;
       const T g = dq_tot(c);
-      for (Index e = 0; e < e_; ++e) {
-        const T x = ws.pre(e, c);
-        ws.d_wf(e, c) = g * ws.hidden(e, c) * weight_slope(hwf(e, c));
-        // ∂/∂pre = g W_2(e) ELU'(pre), ELU'(x) = 1 (x > 0) or e^x.
-        const T dpre = g * weight(hwf(e, c)) * (x > T(0) ? T(1) : std::exp(x));
-        ws.d_b1(e, c) = dpre;
-        for (Index j = 0; j < n_; ++j) {
-          const T w = hw1(j * e_ + e, c);
-          ws.d_w1(j * e_ + e, c) = dpre * ws.q(j, c) * weight_slope(w);
-          dq(j, c) += dpre * weight(w);
+      const auto dpre = ws.dpre.col(c).array();
+      auto d_v = ws.d_v.col(b);
+      auto d_b1 = ws.d_b1.col(b).array();
+      auto d_wf = ws.d_wf.col(b).array();
+      if (first) {
+        d_v(0) = g;  // ∂Q_tot/∂V = 1
+        d_b1 = dpre;
+        d_wf = g * ws.hidden.col(c).array() * ws.swf.col(b).array();
+      } else {
+        d_v(0) += g;
+        d_b1 += dpre;
+        d_wf += g * ws.hidden.col(c).array() * ws.swf.col(b).array();
+      }
+      for (Index j = 0; j < n_; ++j) {
+        auto d_w1 = ws.d_w1.col(b).segment(j * e_, e_).array();
+        const auto term = dpre * ws.q(j, c) * ws.sw1.col(b).segment(j * e_, e_).array();
+        if (first) {
+          d_w1 = term;
+        } else {
+          d_w1 += term;
         }
       }
     }
@@ -139,15 +163,55 @@ class QmixMixer {
     v_.backward(part(theta, 3), ws.v, ws.d_v, part(dtheta, 3));
   }
 
+  /// As backward, for dq = ∂L/∂q alone: no hypernetwork backward (an actor step's critic pass,
+  /// FactoredQCritic::backward_actions). The same dq as backward's, bit for bit.
+  void backward_utilities(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws,
+                          const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
+    check_backward(ws, dq_tot);
+    pre_gradient(ws, dq_tot, dq);
+  }
+
  private:
   static std::vector<Index> checked(std::vector<Index> sizes) {
     for (const Index s : sizes)
       REMARL_CHECK(s >= 1, "remarl::QmixMixer: state_dim, embed and hypernet_hidden must be >= 1 (got ", s, ")");
     return sizes;
   }
-  [[nodiscard]] T weight(T w) const { return monotonic_ ? std::abs(w) : w; }
-  /// d weight(w) / dw (sign(w) for |w|; at 0 the subgradient 0).
-  [[nodiscard]] T weight_slope(T w) const { return monotonic_ ? T((w > T(0)) - (w < T(0))) : T(1); }
+  /// J, the columns of the last forward, after checking dq_tot against them.
+  static Index check_backward(const Workspace& ws, const Eigen::Ref<const Vector>& dq_tot) {
+    const Index J = ws.q.cols();
+    REMARL_CHECK(dq_tot.size() == J && J > 0, "remarl::QmixMixer::backward: dq_tot has ", dq_tot.size(),
+                 " entries vs expected ", J, " (the columns of the last forward); call forward first");
+    return J;
+  }
+  /// The mixing weights of hypernetwork outputs h: |h| (monotonic, written into `abs`) or h.
+  const Matrix& mixing_weights(const Matrix& h, Matrix& abs) const {
+    if (!monotonic_) return h;
+    abs = h.cwiseAbs();
+    return abs;
+  }
+  /// d weight(h)/dh entry by entry into `out`: sign(h) for |h| (the subgradient 0 at 0), 1 when not monotonic.
+  void slopes(const Matrix& h, Matrix& out) const {
+    if (monotonic_) {
+      out = h.cwiseSign();
+    } else {
+      out.setOnes(h.rows(), h.cols());
+    }
+  }
+  /// ws.dpre = ∂L/∂pre (E × J) and dq = ∂L/∂q through the last forward: ∂/∂pre = g W_2 ELU'(pre)
+  /// with ELU'(x) = 1 (x > 0) or e^x = ELU(x) + 1.
+  void pre_gradient(Workspace& ws, const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
+    const Index J = ws.q.cols(), R = ws.replicas;
+    const Matrix& w1 = monotonic_ ? ws.aw1 : ws.w1.act.back();
+    const Matrix& wf = monotonic_ ? ws.awf : ws.wf.act.back();
+    ws.dpre = (ws.pre.array() > T(0)).select(T(1), ws.hidden.array() + T(1));
+    if (dq.rows() != n_ || dq.cols() != J) dq.resize(n_, J);
+    for (Index c = 0; c < J; ++c) {
+      const Index b = c / R;
+      ws.dpre.col(c).array() *= dq_tot(c) * wf.col(b).array();
+      for (Index j = 0; j < n_; ++j) dq(j, c) = ws.dpre.col(c).dot(w1.col(b).segment(j * e_, e_));
+    }
+  }
   [[nodiscard]] const Network& net(int k) const { return k == 0 ? w1_ : k == 1 ? b1_ : k == 2 ? wf_ : v_; }
   [[nodiscard]] Index offset(int k) const {
     Index off = 0;

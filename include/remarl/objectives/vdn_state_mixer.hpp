@@ -28,6 +28,7 @@ class VdnStateMixer {
     Vector q_tot;               ///< J: the last forward's Q_tot
     Matrix dv;                  ///< 1 × J seed of V's backward
     Index num_agents = -1;
+    Index replicas = 1;         ///< utility columns per state column of the last forward
   };
 
   /// @param embed E, V's hidden width (FACMAC's mixing_embed_dim: 64 on MAMuJoCo).
@@ -41,12 +42,21 @@ class VdnStateMixer {
   /// PyTorch's default Linear init for V.
   void init(Eigen::Ref<Vector> theta, Rng& rng) const { v_.init_uniform(theta, rng); }
 
-  /// @param states state_dim × J; @param q N × J utilities.
+  /// @param states state_dim × J/replicas; @param q N × J utilities, column c mixed under
+  /// state column c / replicas (one V(s) pass per state column).
   const Vector& forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& states,
-                        const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
-    check_shape(q, n_, states.cols(), "remarl::VdnStateMixer::forward", "utilities q", "num_agents x J (J = states.cols())");
+                        const Eigen::Ref<const Matrix>& q, Workspace& ws, Index replicas = 1) const {
+    REMARL_CHECK(replicas >= 1, "remarl::VdnStateMixer::forward: replicas is ", replicas, ", expected >= 1");
+    check_shape(q, n_, states.cols() * replicas, "remarl::VdnStateMixer::forward", "utilities q",
+                "num_agents x states.cols()*replicas");
     const Matrix& v = v_.forward(theta, states, ws.v);
-    ws.q_tot.noalias() = (q.colwise().sum() + v).transpose();
+    ws.replicas = replicas;
+    if (replicas == 1) {
+      ws.q_tot.noalias() = (q.colwise().sum() + v).transpose();
+    } else {
+      ws.q_tot.resize(q.cols());
+      for (Index c = 0; c < q.cols(); ++c) ws.q_tot(c) = q.col(c).sum() + v(0, c / replicas);
+    }
     ws.num_agents = q.rows();
     return ws.q_tot;
   }
@@ -57,8 +67,23 @@ class VdnStateMixer {
     REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnStateMixer::backward: dq_tot has ",
                  dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
                  " (the columns of the last forward); call forward first");
-    ws.dv = dq_tot.transpose();
+    if (ws.replicas == 1) {
+      ws.dv = dq_tot.transpose();
+    } else {  // V's output gradient of a state column: the sum over its replicas
+      ws.dv.setZero(1, dq_tot.size() / ws.replicas);
+      for (Index c = 0; c < dq_tot.size(); ++c) ws.dv(0, c / ws.replicas) += dq_tot(c);
+    }
     v_.backward(theta, ws.v, ws.dv, dtheta);
+    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
+    dq.rowwise() = dq_tot.transpose();
+  }
+
+  /// As backward, for dq alone (∂Q_tot/∂Q_j = 1): V's backward is skipped.
+  void backward_utilities(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws,
+                          const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
+    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnStateMixer::backward: dq_tot has ",
+                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
+                 " (the columns of the last forward); call forward first");
     if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
     dq.rowwise() = dq_tot.transpose();
   }

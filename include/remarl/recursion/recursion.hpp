@@ -231,6 +231,12 @@ class Recursion {
 
   /// The learner's snapshot (Learner contract).
   [[nodiscard]] decltype(auto) state() const { return learner_.state(); }
+  /// The learner's snapshot into `out`'s storage (when the learner has `save_state`).
+  void save_state(State& out) const
+    requires HasSaveState<L>
+  {
+    learner_.save_state(out);
+  }
   /// Restores the learner's snapshot (Learner contract).
   void restore(const State& s) { learner_.restore(s); }
   /// The learner's current policies (Learner contract).
@@ -270,7 +276,17 @@ class Recursion {
     detail::call_hook<false>(learner_, report_.begin_stats);
     const int k_max = levels();
     const bool snapshot = k_max > 1;
-    if (snapshot) detail::assign_into(s0_, learner_.state());
+    if (snapshot) {
+      if constexpr (HasSaveState<L>) {
+        if (s0_) {
+          learner_.save_state(*s0_);  // one copy, into the storage of the last update's snapshot
+        } else {
+          s0_.emplace(learner_.state());
+        }
+      } else {
+        detail::assign_into(s0_, learner_.state());
+      }
+    }
     detail::assign_into(prev_, respond_to);  // copied before any level changes the learner
     report_.levels = k_max;
     report_.step_sizes.clear();
