@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -282,12 +283,14 @@ class OffPolicyLearner {
     REMARL_CHECK(batch.batch_size() == cfg_.batch_size, "remarl::OffPolicyLearner::set_batch: the batch has ",
                  batch.batch_size(), " transitions vs the config's batch_size ", cfg_.batch_size);
     batch_ = &batch;
+    own_valid_ = false;
   }
 
   /// The critic's TD step (once per iteration, before the actor levels):
   /// y = r + γ(1 − terminated) Q'(s', μ'(o')), L = mean_b (Q(s, a) − y)², one clipped Adam step.
   OffPolicyCriticStats begin_update() {
     const ReplayBatch& b = checked_batch("begin_update");
+    own_valid_ = false;  // a new iteration: level 1 computes the actors' forward afresh
     const Index N = cfg_.num_agents, B = cfg_.batch_size, R = td_replicas();
     const Scalar gamma = static_cast<Scalar>(cfg_.gamma), scale = Scalar(2) / static_cast<Scalar>(B);
     const double norm = critic_step_.step(
@@ -351,6 +354,16 @@ class OffPolicyLearner {
                                                                 : Scalar(1) / static_cast<Scalar>(B * N);
     const double action_reg = cfg_.discrete() ? 0.0 : cfg_.action_reg;
     const Scalar reg = static_cast<Scalar>(2.0 * action_reg / static_cast<double>(B * N * A));
+    // Every level of an iteration starts from the same θ_μ (Recursion restores it), sees the same
+    // batch and draws the same Gumbel noise, so μ(o) and its caches are level 1's: reuse them when
+    // θ_μ is bit for bit the one level 1 ran at (any other change of θ_μ recomputes them).
+    const bool reuse_own = level >= 2 && own_valid_ &&
+                           std::memcmp(own_theta_.data(), theta_.data(),
+                                       static_cast<std::size_t>(theta_.size()) * sizeof(Scalar)) == 0;
+    if (level == 1) {
+      own_valid_ = false;  // until this level's passes are complete
+      own_theta_ = theta_;
+    }
     const double norm = actor_step_.step(
         pool(),
         [&](Index c, Vector& g) {
@@ -361,7 +374,7 @@ class OffPolicyLearner {
           // Discrete: every level draws the same Gumbel noise (one stream per iteration and chunk).
           const auto masks = masks_of(b.action_masks, b0, n);
           Rng noise = gumbel_stream(c);
-          actor_forward(theta_, obs, w.own, masks, &noise);
+          if (!reuse_own) actor_forward(theta_, obs, w.own, masks, &noise);
           double q_sum = 0.0;
           if (centralised) {
             const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
@@ -387,6 +400,7 @@ class OffPolicyLearner {
           actor_backward(theta_, w.own, w.da, g);
         },
         theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
+    if (level == 1) own_valid_ = true;
     actor_step_.share(chunk_stats_);
     OffPolicyActorStats s;
     double q_sum = 0.0, mu_sq = 0.0;
@@ -408,6 +422,7 @@ class OffPolicyLearner {
     const Scalar tau = static_cast<Scalar>(cfg_.tau);
     target_theta_ = (Scalar(1) - tau) * target_theta_ + tau * theta_;
     target_critic_theta_ = (Scalar(1) - tau) * target_critic_theta_ + tau * critic_theta_;
+    own_valid_ = false;
     ++iterations_;
   }
 
@@ -462,8 +477,9 @@ class OffPolicyLearner {
   // ---- cost ------------------------------------------------------------------------------------
   /// Dense-layer FLOPs of one iteration with `levels` actor levels (nn/flops.hpp's rule): the
   /// critic step (target actor forward, target critic forward, critic forward + backward), each
-  /// level's actor forward + backward and critic action-gradient pass (N·B joint samples, or B for
-  /// FACMAC's level 1), and the level-(k−1) actor forward of levels k >= 2.
+  /// level's critic action-gradient pass (N·B joint samples, or B for FACMAC's level 1), level
+  /// 1's actor forward + backward, and for levels k >= 2 the level-(k−1) actor forward and the
+  /// actor backward (their own forward is level 1's, reused: θ_μ is restored between levels).
   [[nodiscard]] double iteration_flops(int levels) const {
     const double B = static_cast<double>(cfg_.batch_size), N = static_cast<double>(cfg_.num_agents);
     // (The Gumbel-softmax and one-hot work of discrete actions is O(n_actions) per column: not counted.)
@@ -474,8 +490,8 @@ class OffPolicyLearner {
     double total = actor_fwd + critic_.forward_flops() * B * R + critic_.train_flops() * B * R;
     for (int k = 1; k <= levels; ++k) {
       const bool centralised = k == 1 && cfg_.style == OffPolicyStyle::kFacmac;
+      // k >= 2: the level-(k−1) forward replaces the reused own forward, so the actor costs the same.
       total += actor_train + critic_.action_gradient_flops() * (centralised ? B : B * N);
-      if (k >= 2) total += actor_fwd;
     }
     return total;
   }
@@ -696,6 +712,8 @@ class OffPolicyLearner {
   const ReplayBatch* batch_ = nullptr;
   nn::Categorical cat_;  ///< discrete acting
   std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
+  Vector own_theta_;        ///< θ_μ of this iteration's level-1 actor forward (the chunks' `own` passes)
+  bool own_valid_ = false;  ///< those passes are this iteration's and batch's
 };
 
 }  // namespace remarl
