@@ -594,59 +594,51 @@ MatD opl_one_hot_argmax(const MatD& scores) {
 
 namespace {
 /// Level 2 after level 1 (which leaves its actor forward for reuse) against level 2 computed
-/// afresh by a twin learner that never ran level 1; with `nudge` both move one entry of the
-/// restored θ_μ first, so the reused forward is stale and must be recomputed.
+/// afresh by a twin learner that never ran level 1; then again with one entry of the restored
+/// θ_μ moved in both first, so that the kept forward is stale and must be recomputed.
 template <class MakeLearner>
-void opl_check_level_reuse(MakeLearner make, const ReplayBatch& b, bool nudge) {
-  auto a = make();
-  auto fresh = make();
-  a.set_batch(b);
-  fresh.set_batch(b);
-  a.begin_update();
-  fresh.begin_update();
-  const auto s0 = a.state();
-  a.update(a.policies(), 1);
-  const Vector theta1 = a.policies();
-  a.restore(s0);
-  if (nudge) {
-    a.actor_parameters()(0) += 0.01f;
-    fresh.actor_parameters()(0) += 0.01f;
+void opl_check_level_reuse(MakeLearner make, const ReplayBatch& b) {
+  for (const bool nudge : {false, true}) {
+    CAPTURE(nudge);
+    auto a = make();
+    auto fresh = make();
+    a.set_batch(b);
+    fresh.set_batch(b);
+    a.begin_update();
+    fresh.begin_update();
+    const auto s0 = a.state();
+    a.update(a.policies(), 1);
+    const Vector theta1 = a.policies();
+    a.restore(s0);
+    if (nudge) {
+      a.actor_parameters()(0) += 0.01f;
+      fresh.actor_parameters()(0) += 0.01f;
+    }
+    REQUIRE(a.actor_parameters() == fresh.actor_parameters());
+    const auto sa = a.update(theta1, 2);
+    const auto sf = fresh.update(theta1, 2);
+    CHECK(a.actor_gradient() == fresh.actor_gradient());  // bit for bit
+    CHECK(a.actor_parameters() == fresh.actor_parameters());
+    CHECK(sa.actor_loss == sf.actor_loss);
   }
-  REQUIRE(a.actor_parameters() == fresh.actor_parameters());
-  const auto sa = a.update(theta1, 2);
-  const auto sf = fresh.update(theta1, 2);
-  CHECK(a.actor_gradient() == fresh.actor_gradient());  // bit for bit
-  CHECK(a.actor_parameters() == fresh.actor_parameters());
-  CHECK(sa.actor_loss == sf.actor_loss);
 }
 }  // namespace
 
 TEST_CASE("Levels >= 2 reuse level 1's actor forward only at level 1's parameters (bit for bit as afresh)",
           "[unit][offpolicy]") {
-  // (The nudge loop runs inside each section: Catch2 enters one section per run.)
   SECTION("FACMAC, shared actor") {
     const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kFacmac);
-    for (const bool nudge : {false, true}) {
-      CAPTURE(nudge);
-      opl_check_level_reuse([&] { return remarl::FacmacLearner<>(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper)); },
-                            opl_batch(13), nudge);
-    }
+    opl_check_level_reuse([&] { return remarl::FacmacLearner<>(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper)); },
+                          opl_batch(13));
   }
   SECTION("MADDPG, per-agent actors") {
     const OffPolicyConfig cfg = opl_config(OffPolicyStyle::kMaddpg, /*shared=*/false);
-    for (const bool nudge : {false, true}) {
-      CAPTURE(nudge);
-      opl_check_level_reuse([&] { return remarl::MaddpgLearner(cfg, remarl::make_maddpg_critic(cfg)); }, opl_batch(14),
-                            nudge);
-    }
+    opl_check_level_reuse([&] { return remarl::MaddpgLearner(cfg, remarl::make_maddpg_critic(cfg)); }, opl_batch(14));
   }
   SECTION("discrete FACMAC (Gumbel-softmax)") {
     const OffPolicyConfig cfg = opl_discrete_config(OffPolicyStyle::kFacmac);
-    for (const bool nudge : {false, true}) {
-      CAPTURE(nudge);
-      opl_check_level_reuse([&] { return remarl::FacmacLearner<>(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper)); },
-                            opl_discrete_batch(15), nudge);
-    }
+    opl_check_level_reuse([&] { return remarl::FacmacLearner<>(cfg, remarl::make_facmac_critic(cfg, kOplEmbed, kOplHyper)); },
+                          opl_discrete_batch(15));
   }
 }
 

@@ -47,6 +47,18 @@ concept HasMixBackward = HasMixerParameters<M> &&
 template <class M>
 concept Mixer = HasMix<M> && HasMixBackward<M>;
 
+namespace detail {
+/// dq(j, c) = dq_tot(c), the utility gradient of a mixer with ∂Q_tot/∂Q_j = 1 (VDN, VDN-S),
+/// after checking dq_tot against the `columns` of the last forward.
+template <class Vec, class Mat>
+void unit_mixer_gradient(const char* who, Index num_agents, Index columns, const Vec& dq_tot, Mat& dq) {
+  REMARL_CHECK(num_agents >= 1 && dq_tot.size() == columns, who, "::backward: dq_tot has ", dq_tot.size(),
+               " entries vs expected ", columns, " (the columns of the last forward); call forward first");
+  if (dq.rows() != num_agents || dq.cols() != dq_tot.size()) dq.resize(num_agents, dq_tot.size());
+  dq.rowwise() = dq_tot.transpose();
+}
+}  // namespace detail
+
 /// VDN (Sunehag et al. 2017): Q_tot = Σ_j Q_j, ignoring the state; ∂Q_tot/∂Q_j = 1.
 template <class T = Scalar>
 class VdnMixer {
@@ -74,20 +86,12 @@ class VdnMixer {
   /// dq(j, c) = dq_tot(c): the sum passes the upstream gradient to every utility unchanged.
   void backward(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
                 Eigen::Ref<Vector> /*dtheta*/, Matrix& dq) const {
-    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnMixer::backward: dq_tot has ",
-                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
-                 " (the columns of the last forward); call forward first");
-    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
-    dq.rowwise() = dq_tot.transpose();
+    detail::unit_mixer_gradient("remarl::VdnMixer", ws.num_agents, ws.q_tot.size(), dq_tot, dq);
   }
   /// As backward (VDN has no parameters).
   void backward_utilities(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws,
                           const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
-    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnMixer::backward: dq_tot has ",
-                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
-                 " (the columns of the last forward); call forward first");
-    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
-    dq.rowwise() = dq_tot.transpose();
+    detail::unit_mixer_gradient("remarl::VdnMixer", ws.num_agents, ws.q_tot.size(), dq_tot, dq);
   }
 };
 

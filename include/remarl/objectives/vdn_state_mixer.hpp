@@ -64,9 +64,7 @@ class VdnStateMixer {
   /// dθ += V's gradient; dq(j, c) = dq_tot(c).
   void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
                 Eigen::Ref<Vector> dtheta, Matrix& dq) const {
-    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnStateMixer::backward: dq_tot has ",
-                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
-                 " (the columns of the last forward); call forward first");
+    detail::unit_mixer_gradient("remarl::VdnStateMixer", ws.num_agents, ws.q_tot.size(), dq_tot, dq);
     if (ws.replicas == 1) {
       ws.dv = dq_tot.transpose();
     } else {  // V's output gradient of a state column: the sum over its replicas
@@ -74,18 +72,12 @@ class VdnStateMixer {
       for (Index c = 0; c < dq_tot.size(); ++c) ws.dv(0, c / ws.replicas) += dq_tot(c);
     }
     v_.backward(theta, ws.v, ws.dv, dtheta);
-    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
-    dq.rowwise() = dq_tot.transpose();
   }
 
   /// As backward, for dq alone (∂Q_tot/∂Q_j = 1): V's backward is skipped.
   void backward_utilities(const Eigen::Ref<const Vector>& /*theta*/, Workspace& ws,
                           const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
-    REMARL_CHECK(ws.num_agents >= 1 && dq_tot.size() == ws.q_tot.size(), "remarl::VdnStateMixer::backward: dq_tot has ",
-                 dq_tot.size(), " entries vs expected ", ws.q_tot.size(),
-                 " (the columns of the last forward); call forward first");
-    if (dq.rows() != ws.num_agents || dq.cols() != dq_tot.size()) dq.resize(ws.num_agents, dq_tot.size());
-    dq.rowwise() = dq_tot.transpose();
+    detail::unit_mixer_gradient("remarl::VdnStateMixer", ws.num_agents, ws.q_tot.size(), dq_tot, dq);
   }
 
  private:
