@@ -532,6 +532,7 @@ class OffPolicyLearner {
     target_critic_theta_ = target_critic;
     iterations_ = iterations;
     critic_steps_ = critic_steps;
+    own_valid_ = false;  // a loaded iteration count draws other Gumbel noise: no level-1 forward to reuse
   }
 
  private:
