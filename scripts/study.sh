@@ -232,6 +232,8 @@ case "$cmd" in
     for arm in $arms; do
       [ -d "$runs/$arm" ] || continue
       "$py" "$here/tools/study.py" report "$runs/$arm" --out "$figs/$arm"
+      # How soon each group first wins 99 % of its evaluations (results.md row 4).
+      "$py" "$here/tools/study.py" reach "$runs/$arm" --threshold 0.99 --out "$figs/$arm" >/dev/null
       # Items 3 and 8 against item 1's runs (K = 1 and 2, eq. 8's clip) on the same maps.
       case "$arm" in
         item3-k) [ -d "$runs/item1-paper" ] &&

@@ -6,6 +6,9 @@
 
   study.py report DIR... --out PREFIX [--y eval_win_rate] [--baseline mappo]
                  [--final-window 3] [--interval welch|bootstrap] [--at ENV_STEPS]
+  study.py reach DIR... --threshold 0.99 --out PREFIX [--y eval_win_rate] [--baseline mappo]
+                 [--interval welch|bootstrap]
+                 how soon each group first reaches the threshold, on every axis (below)
   study.py pick DIR... [--algo remappo --k 2] [--baseline mappo] [--criterion largest|worst]
                  the task where the two differ most (or --algo is worst), for scripts/study.sh
 
@@ -24,7 +27,13 @@ environment and algorithm (label as tools/plot.py: "ReMAPPO (K=2)", "MAPPO", ...
                            bootstrap over seeds) and a verdict: "better" / "worse" when the
                            interval excludes 0, "inconclusive" when it covers 0;
 
-and prints the final table as Markdown. The standard error is the sample standard deviation
+and prints the final table as Markdown. `reach` writes PREFIX_reach.csv and prints, per environment,
+group and axis (env steps, gradient evaluations, update FLOPs, wall time), the first logged x at
+which each seed's --y is >= --threshold (an evaluation grid of E env steps knows it to within E),
+their mean and s.e., and against the baseline the difference with its interval and a verdict
+"sooner" / "later" / "inconclusive". A finished seed that never reaches the threshold makes its
+group's figure censored: it is listed, and no interval is computed for that group; a run in
+progress that has not reached it yet is left out. The standard error is the sample standard deviation
 (divisor n - 1) over sqrt(n), as tools/plot.py. Wall-time curves are interpolated onto 101 points
 of the range all seeds cover (seeds differ in wall time); the other axes use the logged points.
 """
@@ -336,6 +345,80 @@ def report(args):
     print("(final value = %s)" % what)
 
 
+def first_reach(run, y, threshold, axis):
+    """The first logged value of `axis` at which y >= threshold; None if the run never got there."""
+    for p in run["pts"]:
+        if p.get(axis) is not None and p[y] is not None and p[y] >= threshold:
+            return p[axis]
+    return None
+
+
+def reach(args):
+    runs = [r for r in (load_run(d, args.y) for d in find_runs(args.dirs)) if r is not None]
+    if not runs:
+        sys.exit("tools/study.py: no run below %s logs the column '%s'" % (", ".join(args.dirs), args.y))
+    out = []
+    for env in sorted({r["env"] for r in runs}):
+        groups = {}
+        for r in runs:
+            if r["env"] == env:
+                groups.setdefault(r["label"], []).append(r)
+        base = [l for l in groups if l == args.baseline] or \
+            [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
+        base_label = base[0] if base else None
+        for axis, _ in AXES:
+            firsts = {}
+            for label, rs in groups.items():
+                got, never = [], []
+                for r in sorted(rs, key=lambda r: r["seed"]):
+                    x = first_reach(r, args.y, args.threshold, axis)
+                    if x is not None:
+                        got.append(x)
+                    elif r["finished"]:
+                        never.append(r["seed"])
+                firsts[label] = (got, never, len(rs))
+            for label in sorted(groups):
+                got, never, n = firsts[label]
+                row = {"env": env, "algorithm": label, "axis": axis, "threshold": args.threshold, "runs": n,
+                       "reached": len(got), "never": " ".join(str(s) for s in never),
+                       "first_values": " ".join("%.6g" % x for x in got)}
+                if got:
+                    m, se = mean_sem(got)
+                    row.update(first_mean=m, first_sem=se)
+                if base_label and label != base_label:
+                    bgot, bnever, _ = firsts[base_label]
+                    row["vs"] = base_label
+                    if never or bnever:
+                        row["verdict"] = "n/a (seeds that never reached it: censored)"
+                    elif len(got) >= 2 and len(bgot) >= 2:
+                        if args.interval == "welch":
+                            d, lo, hi, _ = welch_interval(got, bgot)
+                        else:
+                            d, lo, hi = bootstrap_interval(got, bgot)
+                        v = {"better": "later", "worse": "sooner"}.get(verdict(lo, hi), "inconclusive")
+                        row.update(diff=d, lo=lo, hi=hi, method=args.interval, verdict=v)
+                    else:
+                        row["verdict"] = "n/a (fewer than 2 seeds on a side)"
+                out.append(row)
+    cols = ["env", "algorithm", "axis", "threshold", "runs", "reached", "never", "first_values", "first_mean",
+            "first_sem", "vs", "diff", "lo", "hi", "method", "verdict"]
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out + "_reach.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in out:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    print("| env | algorithm | axis | reached | first %s >= %g: mean +- s.e. | difference vs baseline "
+          "[95 %% interval] | verdict |" % (args.y, args.threshold))
+    print("|---|---|---|---|---|---|---|")
+    for r in out:
+        fm = "%.4g +- %.2g" % (r["first_mean"], r["first_sem"]) if "first_mean" in r else "—"
+        df = "%+.4g [%+.4g, %+.4g]" % (r["diff"], r["lo"], r["hi"]) if "diff" in r else ""
+        nv = " (never: seed %s)" % r["never"] if r["never"] else ""
+        print("| %s | %s | %s | %d/%d%s | %s | %s | %s |" % (r["env"], r["algorithm"], r["axis"], r["reached"],
+                                                          r["runs"], nv, fm, df, r.get("verdict", "")))
+
+
 def pick(args):
     """Prints the task (the part after "family:") of the environment where the --algo group's
     final mean minus the --baseline group's is largest in absolute value (--criterion largest),
@@ -387,6 +470,14 @@ def main(argv=None):
                    help="the column --at refers to (e.g. gradient_evaluations: compare at equal compute)")
     p.add_argument("--no-plots", action="store_true", help="write only the CSVs and the table")
     p.set_defaults(func=report)
+    p = sub.add_parser("reach", help="how soon each group first reaches a threshold, with intervals")
+    p.add_argument("dirs", nargs="+")
+    p.add_argument("--threshold", type=float, required=True, help="first evaluation with --y >= this")
+    p.add_argument("--out", required=True, help="output prefix (writes PREFIX_reach.csv)")
+    p.add_argument("--y", default="eval_win_rate")
+    p.add_argument("--baseline", default="mappo", help="algorithm name or group label to compare against")
+    p.add_argument("--interval", choices=["welch", "bootstrap"], default="welch")
+    p.set_defaults(func=reach, final_window=1)
     p = sub.add_parser("pick", help="the environment where --algo and --baseline differ most (or --algo is worst)")
     p.add_argument("dirs", nargs="+")
     p.add_argument("--algo", default="remappo")

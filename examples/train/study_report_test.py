@@ -145,6 +145,66 @@ check(len(c) == 1 and close(float(c[0]["eval_win_rate_mean"]), 0.4, 1e-12), "FLO
 r = report("--out", out + "_b", "--interval", "bootstrap", "--no-plots")
 check(r.returncode == 0 and not os.path.exists(out + "_b_smax-2s3z.png"), "bootstrap, no plots")
 check(rows(out + "_b_final.csv")[1]["method"] == "bootstrap", "bootstrap named")
+# reach, threshold 0.5: first rows with a win rate >= 0.5, by hand from the tables above:
+# MAPPO at 200, 300, 400 env steps; ReMAPPO at 200, 100 and 200 (seed 2 is in progress but got
+# there). On the gradient axis (10·K per row): MAPPO 20, 30, 40; ReMAPPO 40, 20, 40.
+def reach(*args):
+    return subprocess.run([sys.executable, tool, "reach", os.path.join(scratch, "runs"), *args],
+                          capture_output=True, text=True)
+
+
+r = reach("--threshold", "0.5", "--out", out + "_reach")
+check(r.returncode == 0, "reach exits 0: " + r.stderr)
+rc = {(x["algorithm"], x["axis"]): x for x in rows(out + "_reach_reach.csv")}
+m, re_ = rc[("MAPPO", "env_steps")], rc[("ReMAPPO (K=2)", "env_steps")]
+check(m["first_values"] == "200 300 400" and close(float(m["first_mean"]), 300, 1e-9), "reach MAPPO: %r" % m)
+check(close(float(m["first_sem"]), 100 / math.sqrt(3), 1e-9), "reach s.e.")
+check(re_["first_values"] == "200 100 200" and re_["reached"] == "3", "reach ReMAPPO, run in progress counted")
+# Welch by hand: means 166.67 and 300, variances 3333.3 and 10000, se^2 = 13333.3 / 3,
+# df = se^4 / ((3333.3 / 3)^2 / 2 + (10000 / 3)^2 / 2) = 3.2; t(0.975, 3.2) = 3.0845 (3.18 at df 3).
+se2 = (10000.0 / 3 + 10000.0 / 9)
+df = se2 ** 2 / (((10000.0 / 9) ** 2 + (10000.0 / 3) ** 2) / 2)
+check(close(df, 3.2, 1e-9), "reach df by hand")
+q = study.t_quantile(0.975, 3.2)
+check(close(float(re_["diff"]), 500.0 / 3 - 300, 1e-9), "reach difference")
+check(close(float(re_["lo"]), 500.0 / 3 - 300 - q * math.sqrt(se2), 1e-6), "reach interval")
+check(re_["verdict"] == "inconclusive", "reach verdict: %r" % re_["verdict"])
+g = rc[("ReMAPPO (K=2)", "gradient_evaluations")]
+check(g["first_values"] == "40 20 40" and rc[("MAPPO", "gradient_evaluations")]["first_values"] == "20 30 40",
+      "reach on the gradient axis")
+# Sooner: threshold 0.3 is reached by ReMAPPO at 100 on every seed, by MAPPO at 200, 100, 200.
+r = reach("--threshold", "0.3", "--out", out + "_reach3")
+x = {(y["algorithm"], y["axis"]): y for y in rows(out + "_reach3_reach.csv")}[("ReMAPPO (K=2)", "env_steps")]
+check(x["first_values"] == "100 100 100", "reach at 0.3: %r" % x)
+# MAPPO s.e. 33.3, ReMAPPO 0: df = 2, half-width t(0.975, 2) * 33.3 = 143 > 66.7: inconclusive.
+check(x["verdict"] == "inconclusive" and close(float(x["hi"]), -200.0 / 3 + 4.302653 * math.sqrt(10000.0 / 9 * 3 / 3), 1e-3),
+      "reach at 0.3, df 2: %r" % x)
+# Censored: at 0.95 MAPPO never gets there (finished), ReMAPPO seed 0 at 400, seed 1 never
+# (finished), seed 2 not yet (in progress: left out).
+r = reach("--threshold", "0.95", "--out", out + "_reach95")
+rc = {(x["algorithm"], x["axis"]): x for x in rows(out + "_reach95_reach.csv")}
+x = rc[("ReMAPPO (K=2)", "env_steps")]
+check(x["reached"] == "1" and x["never"] == "1" and x["verdict"].startswith("n/a"), "censored ReMAPPO: %r" % x)
+check(rc[("MAPPO", "env_steps")]["never"] == "0 1 2", "censored MAPPO")
+check("(never: seed 0 1 2)" in r.stdout, "censoring in the table: " + r.stdout)
+# A decisive case, in its own directory: MAPPO first at 300 on both seeds, ReMAPPO at 100 (no
+# spread, so the interval is the point -200): "sooner"; and the baseline swapped: "later".
+for algo, k, hit in [("mappo", 1, 3), ("remappo", 2, 1)]:
+    for seed in (0, 1):
+        d = os.path.join(scratch, "runs_reach", "smax-3m", algo, "seed-%d" % seed)
+        os.makedirs(d)
+        with open(os.path.join(d, "config.json"), "w") as f:
+            json.dump({"algo": algo, "k": k, "env": "smax:3m", "seed": seed, "steps": 400}, f)
+        with open(os.path.join(d, "metrics.csv"), "w") as f:
+            f.write(HEAD + "\n")
+            for i in range(5):
+                f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, 1.0 if i >= hit else 0.0))
+for base, algo, want in [("mappo", "ReMAPPO (K=2)", "sooner"), ("ReMAPPO (K=2)", "MAPPO", "later")]:
+    r = subprocess.run([sys.executable, tool, "reach", os.path.join(scratch, "runs_reach"), "--threshold", "0.9",
+                        "--baseline", base, "--out", out + "_rd"], capture_output=True, text=True)
+    x = {(y["algorithm"], y["axis"]): y for y in rows(out + "_rd_reach.csv")}[(algo, "env_steps")]
+    check(x["verdict"] == want and close(float(x["diff"]), -200 if want == "sooner" else 200, 1e-9),
+          "reach %s vs %s: %r" % (algo, base, x))
 # pick: one environment here; ReMAPPO - MAPPO = 0.925 - 0.55 on it.
 r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "2"],
                    capture_output=True, text=True)
