@@ -14,6 +14,7 @@
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
 #include "remarl/objectives/qmix_mixer.hpp"
+#include "remarl/objectives/vdn_state_mixer.hpp"
 
 using remarl::CentralQCritic;
 using remarl::DeterministicJointCritic;
@@ -43,6 +44,39 @@ FactoredQCritic<VdnMixer<double>> djc_factored() {
 FactoredQCritic<QmixMixer<double>> djc_factored_qmix() {
   return FactoredQCritic<QmixMixer<double>>(MlpD({kO + kA, 8, 1}, Activation::kTanh), QmixMixer<double>(kN, kS, 5, 6),
                                             kN, kO, kS, kA);
+}
+
+/// QmixMixer behind only the Mixer concept's required members: no `replicas` argument and no
+/// `backward_utilities`, so FactoredQCritic takes its fallback paths (states repeated per joint
+/// sample; the actor step's dq through the full backward into a scratch gradient).
+template <class T>
+struct BareQmix {
+  using Scalar = T;
+  using Vector = typename QmixMixer<T>::Vector;
+  using Matrix = typename QmixMixer<T>::Matrix;
+  using Workspace = typename QmixMixer<T>::Workspace;
+  QmixMixer<T> m;
+  [[nodiscard]] Index num_parameters() const noexcept { return m.num_parameters(); }
+  const Vector& forward(const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& states,
+                        const Eigen::Ref<const Matrix>& q, Workspace& ws) const {
+    return m.forward(theta, states, q, ws);
+  }
+  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
+                Eigen::Ref<Vector> dtheta, Matrix& dq) const {
+    m.backward(theta, ws, dq_tot, dtheta, dq);
+  }
+};
+static_assert(remarl::Mixer<BareQmix<double>> && !remarl::MixerTakesReplicas<BareQmix<double>> &&
+              !remarl::MixerHasBackwardUtilities<BareQmix<double>>);
+// The bundled mixers have both optional members (FactoredQCritic's fast paths).
+static_assert(remarl::MixerTakesReplicas<QmixMixer<float>> && remarl::MixerHasBackwardUtilities<QmixMixer<float>>);
+static_assert(remarl::MixerTakesReplicas<VdnMixer<float>> && remarl::MixerHasBackwardUtilities<VdnMixer<float>>);
+static_assert(remarl::MixerTakesReplicas<remarl::VdnStateMixer<float>> &&
+              remarl::MixerHasBackwardUtilities<remarl::VdnStateMixer<float>>);
+
+FactoredQCritic<BareQmix<double>> djc_factored_bare() {
+  return FactoredQCritic<BareQmix<double>>(MlpD({kO + kA, 8, 1}, Activation::kTanh),
+                                           BareQmix<double>{QmixMixer<double>(kN, kS, 5, 6)}, kN, kO, kS, kA);
 }
 
 /// The joint action of transition b with agent `mine`'s action from `own` and the others' from
@@ -119,10 +153,11 @@ TEST_CASE("DeterministicJointCritic with linear utilities and a VDN mixer, worke
 
 TEMPLATE_TEST_CASE("DeterministicJointCritic dQ/da_i matches central finite differences (double)",
                    "[unit][offpolicy]", CentralQCritic<double>, FactoredQCritic<VdnMixer<double>>,
-                   FactoredQCritic<QmixMixer<double>>) {
+                   FactoredQCritic<QmixMixer<double>>, FactoredQCritic<BareQmix<double>>) {
   const TestType critic = [] {
     if constexpr (std::is_same_v<TestType, CentralQCritic<double>>) return djc_central();
     else if constexpr (std::is_same_v<TestType, FactoredQCritic<VdnMixer<double>>>) return djc_factored();
+    else if constexpr (std::is_same_v<TestType, FactoredQCritic<BareQmix<double>>>) return djc_factored_bare();
     else return djc_factored_qmix();
   }();
   remarl::Rng rng(77);
@@ -257,4 +292,30 @@ TEST_CASE("DeterministicJointCritic evaluate allocates nothing after the first b
   run(FactoredQCritic<VdnMixer<float>>(remarl::nn::Mlp({kO + kA, 8, 1}), VdnMixer<float>{}, kN, kO, kS, kA));
   run(FactoredQCritic<QmixMixer<float>>(remarl::nn::Mlp({kO + kA, 8, 1}), QmixMixer<float>(kN, kS, 5, 6), kN, kO, kS,
                                         kA));
+}
+
+TEST_CASE("FactoredQCritic's fallback paths (a mixer without replicas or backward_utilities) give QMIX's values",
+          "[unit][offpolicy]") {
+  // The replicas path is checked against the repeated-state loss in mixer_test.cpp; the fallback
+  // repeats the states itself and takes dq from the full backward. Same θ, same numbers.
+  const auto fast = djc_factored_qmix();
+  const auto bare = djc_factored_bare();
+  REQUIRE(bare.num_parameters() == fast.num_parameters());
+  remarl::Rng rng(5);
+  const VecD theta = remarl_test::random_uniform(fast.num_parameters(), 1, rng);
+  const MatD states = remarl_test::random_uniform(kS, kB, rng), obs = remarl_test::random_uniform(kO, kB * kN, rng);
+  const MatD own = remarl_test::random_uniform(kA, kB * kN, rng), others = remarl_test::random_uniform(kA, kB * kN, rng);
+  DeterministicJointCritic<FactoredQCritic<QmixMixer<double>>> djc_fast(fast, kB);
+  DeterministicJointCritic<FactoredQCritic<BareQmix<double>>> djc_bare(bare, kB);
+  djc_fast.evaluate(theta, states, obs, own, others);
+  djc_bare.evaluate(theta, states, obs, own, others);
+  for (Index c = 0; c < kB * kN; ++c) CHECK(djc_bare.q()(c) == Approx(djc_fast.q()(c)).epsilon(1e-12));
+  CHECK((djc_bare.action_gradient() - djc_fast.action_gradient()).cwiseAbs().maxCoeff() < 1e-12);
+  // The TD step's q and backward, one joint sample per transition (the others' actions).
+  MatD joint(kN * kA, kB);
+  for (Index b = 0; b < kB; ++b) joint.col(b) = Eigen::Map<const VecD>(others.col(b * kN).data(), kN * kA);
+  const auto [q_fast, g_fast] = djc_direct(fast, theta, states, obs, joint);
+  const auto [q_bare, g_bare] = djc_direct(bare, theta, states, obs, joint);
+  CHECK((q_bare - q_fast).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK((g_bare - g_fast).cwiseAbs().maxCoeff() < 1e-12);
 }

@@ -288,7 +288,7 @@ class FactoredQCritic {
     const Matrix& u = net_.forward(theta.head(net_.num_parameters()), ws.input, ws.cache);  // 1 × J·N
     ws.utilities = Eigen::Map<const Matrix>(u.data(), N, J);
     const auto theta_f = theta.tail(mixer_.num_parameters());
-    if constexpr (kMixerTakesReplicas) {
+    if constexpr (MixerTakesReplicas<MixerT>) {
       // The R joint samples of a transition share its state: one state-conditioned pass each.
       ws.q = mixer_.forward(theta_f, batch.states, ws.utilities, ws.mixer, R);
     } else {
@@ -318,7 +318,7 @@ class FactoredQCritic {
                         Matrix& dq_da) const {
     check_theta(theta, "backward_actions");
     const Index N = num_agents_, J = dq.size();
-    if constexpr (requires { mixer_.backward_utilities(theta.tail(1), ws.mixer, dq, ws.dutil); }) {
+    if constexpr (MixerHasBackwardUtilities<MixerT>) {
       mixer_.backward_utilities(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.dutil);
     } else {
       ws.mixer_scratch.setZero(mixer_.num_parameters());
@@ -349,11 +349,6 @@ class FactoredQCritic {
   [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
-  /// The mixer takes `replicas` (states of J/R columns), as the bundled mixers do.
-  static constexpr bool kMixerTakesReplicas =
-      requires(const MixerT& m, const Vector& t, const Matrix& x, typename MixerT::Workspace& w) {
-        m.forward(t, x, x, w, Index{1});
-      };
   /// dq_da(:, c) = [∂/∂a_1; …; ∂/∂a_N] of joint sample c, read from the utilities' input gradient
   /// (utility column c·N + j, its action rows).
   void gather_action_gradient(const Workspace& ws, Index J, Matrix& dq_da) const {

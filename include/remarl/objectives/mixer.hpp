@@ -47,6 +47,24 @@ concept HasMixBackward = HasMixerParameters<M> &&
 template <class M>
 concept Mixer = HasMix<M> && HasMixBackward<M>;
 
+/// Optional: `forward(θ, states, q, ws, replicas)`, states of J/R columns, utility column c mixed
+/// under state column c / R.
+template <class M>
+concept MixerTakesReplicas = HasMix<M> &&
+    requires(const M& m, const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, 1>& theta,
+             const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, Eigen::Dynamic>& x,
+             typename M::Workspace& ws) {
+  { m.forward(theta, x, x, ws, Index{1}) } -> std::convertible_to<const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, 1>&>;
+};
+
+/// Optional: `backward_utilities(θ, ws, dq_tot, dq)`, backward's dq = ∂L/∂q without θ_F's gradient.
+template <class M>
+concept MixerHasBackwardUtilities = HasMixerParameters<M> &&
+    requires(const M& m, const Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, 1>& v,
+             Eigen::Matrix<typename M::Scalar, Eigen::Dynamic, Eigen::Dynamic>& dq, typename M::Workspace& ws) {
+  m.backward_utilities(v, ws, v, dq);
+};
+
 namespace detail {
 /// dq(j, c) = dq_tot(c), the utility gradient of a mixer with ∂Q_tot/∂Q_j = 1 (VDN, VDN-S),
 /// after checking dq_tot against the `columns` of the last forward.
