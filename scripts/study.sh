@@ -42,11 +42,23 @@
 #                 map where K = 2 and K = 1 differed most (K = 1 and 2 are item1-paper's runs).
 #   item1-recipe  item 1's second arm: the maps, seeds and budget of item1-paper with the tuned
 #                 smax:3m recipe (examples/train/smax3m_*.json: 4 epochs x 32 minibatches, lr
-#                 2e-3, no entropy bonus); the most expensive arm, so the last.
+#                 2e-3, no entropy bonus); the most expensive SMAX arm.
+#   item4-fig4    item 4, the paper's Figure 4: FACMAC and ReFACMAC (K = 2) on the multi-agent
+#                 MuJoCo tasks HalfCheetah-2x3, Ant-2x4, Walker2d-2x3 and Hopper-3x1, seeds 0-2,
+#                 3e5 env steps, the settings of examples/train/hc2x3_{facmac,refacmac}.json
+#                 (400-300 networks, QMIX mixer, batch 100, tau 0.001), 10 test episodes every
+#                 5000 steps. Needs a remarl-train built with MuJoCo.
+#   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seeds 0-2, as
+#                 item4-fig4 (K = 1 and 2 are item4-fig4's runs).
+#   item4-maddpg  item 4: MADDPG and ReMADDPG (K = 2) on HalfCheetah-2x3, seeds 0-2, the same
+#                 settings (FACMAC's cooperative MADDPG: one centralised critic).
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
-# core-hours, 7.5-8 hours of wall time with 2 runs at a time on an otherwise idle machine. Other
+# core-hours, 7.5-8 hours of wall time with 2 runs at a time on an otherwise idle machine. The
+# MuJoCo arms (estimated from the HalfCheetah-2x3 runs: FACMAC about 35 minutes per 3e5-step run
+# on a free core, ReFACMAC K = 2 about 70, higher K and MADDPG scaled by their iteration FLOPs):
+# item4-fig4 21 (its HalfCheetah-2x3 runs exist: 5.3), item4-k 19.6, item4-maddpg 4.1 core-hours. Other
 # jobs on the cores stretch the wall time (nice 19 yields to them): at a load of 7-8 the runs
 # went about 8x slower.
 set -euo pipefail
@@ -76,11 +88,15 @@ sps() {  # arm map algo k
     item3-k:2s3z:*:3) echo 10900 ;; item3-k:2s3z:*:4) echo 8300 ;; item3-k:2s3z:*:5) echo 6700 ;;
     item3-k:3s5z:*:3) echo 8000 ;; item3-k:3s5z:*:4) echo 6400 ;; item3-k:3s5z:*:5) echo 5300 ;;
     item3-k:5m_vs_6m:*:3) echo 13200 ;; item3-k:5m_vs_6m:*:4) echo 10100 ;; item3-k:5m_vs_6m:*:5) echo 8200 ;;
+    item4-*:*:facmac:*) echo 143 ;; item4-*:*:refacmac:3) echo 50 ;; item4-*:*:refacmac:4) echo 38 ;;
+    item4-*:*:refacmac:5) echo 31 ;; item4-*:*:refacmac:*) echo 71 ;;
+    item4-*:*:maddpg:*) echo 175 ;; item4-*:*:remaddpg:*) echo 95 ;;
     *) echo 10000 ;;
   esac
 }
 
-# One job per line: ARM MAP ALGO K SEED STEPS EVAL_EPISODES EXTRA_FLAGS...
+# One job per line: ARM MAP ALGO K SEED STEPS EVAL_EPISODES EXTRA_FLAGS... (MAP is a SMAX map, or
+# a whole FAMILY:TASK such as mujoco:Ant-2x4)
 # Seed-major order, so that partial results are balanced across maps and algorithms.
 jobs_of() {
   local arm=$1 s m a
@@ -104,11 +120,25 @@ jobs_of() {
     item3-k)
       m=$(pick_map STUDY_K_MAP largest)
       for s in 0 1 2; do for k in 3 4 5; do echo "$arm $m remappo $k $s 1e7 512"; done; done ;;
+    item4-fig4)
+      for s in 0 1 2; do for t in HalfCheetah-2x3 Ant-2x4 Walker2d-2x3 Hopper-3x1; do for a in refacmac facmac; do
+        echo "$arm mujoco:$t $a 0 $s 3e5 10 --config $here/examples/train/hc2x3_$a.json"
+      done; done; done ;;
+    item4-k)
+      for s in 0 1 2; do for k in 3 4 5; do
+        echo "$arm mujoco:HalfCheetah-2x3 refacmac $k $s 3e5 10 --config $here/examples/train/hc2x3_refacmac.json"
+      done; done ;;
+    item4-maddpg)
+      for s in 0 1 2; do for a in remaddpg maddpg; do
+        echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 3e5 10 --config $here/examples/train/hc2x3_facmac.json"
+      done; done ;;
     *) echo "study.sh: unknown arm '$arm' (known: $all_arms)" >&2; exit 2 ;;
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-k item4-maddpg"
+
+env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 
 # The map of item3-k / item8-variant: $1 names the override variable, $2 the pick criterion.
 pick_map() {
@@ -120,10 +150,11 @@ pick_map() {
     { echo "study.sh: no finished item1-paper runs to pick the map from; set $1" >&2; echo "pending"; }
 }
 
-run_dir() {  # arm map algo k seed
-  local label=$3
+run_dir() {  # arm map algo k seed (as remarl-train names it: <out>/<family>-<task>/<label>/seed-<seed>)
+  local label=$3 env
   [ "$4" != 0 ] && label="$3-k$4"
-  echo "$runs/$1/smax-$2/$label/seed-$5"
+  env=$(env_of "$2")
+  echo "$runs/$1/${env//:/-}/$label/seed-$5"
 }
 
 state_of() {  # run dir -> done | partial | todo
@@ -143,7 +174,7 @@ ensure_bin() {  # arm -> its pinned binary
     local src=${STUDY_BIN:-}
     if [ -z "$src" ]; then
       cmake -S "$here" -B "$here/build/study" -DCMAKE_BUILD_TYPE=Release -DREMARL_BUILD_TESTS=OFF \
-        -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_WITH_MUJOCO=OFF >/dev/null
+        -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_WITH_MPI=OFF >/dev/null   # MuJoCo on when installed
       cmake --build "$here/build/study" -j 2 --target remarl-train >&2
       src=$here/build/study/examples/train/remarl-train
     fi
@@ -188,7 +219,7 @@ job() {
     nice -n 19 "$bin" --resume "$d" --threads 1 --progress plain >>"$log" 2>&1 &
   else
     rm -rf "$d"   # a run killed before its first checkpoint: start it again
-    nice -n 19 "$bin" --algo "$algo" --k "$k" --env "smax:$map" --steps "$steps" --seeds "$seed" \
+    nice -n 19 "$bin" --algo "$algo" --k "$k" --env "$(env_of "$map")" --steps "$steps" --seeds "$seed" \
       --eval-episodes "$eps" --threads 1 --progress plain --out "$runs/$arm" "$@" >>"$log" 2>&1 &
   fi
   local pid=$!
@@ -231,6 +262,15 @@ case "$cmd" in
     mkdir -p "$figs"
     for arm in $arms; do
       [ -d "$runs/$arm" ] || continue
+      case "$arm" in
+        item4-*)  # MuJoCo: the test return; item4-k and item4-maddpg beside item4-fig4's K = 1, 2
+          base=facmac; [ "$arm" = item4-maddpg ] && base=maddpg
+          extra=""; [ "$arm" = item4-k ] && [ -d "$runs/item4-fig4" ] && extra="$runs/item4-fig4"
+          # shellcheck disable=SC2086
+          "$py" "$here/tools/study.py" report "$runs/$arm" $extra --y eval_return --baseline "$base" \
+            --out "$figs/$arm"
+          continue ;;
+      esac
       "$py" "$here/tools/study.py" report "$runs/$arm" --out "$figs/$arm"
       # How soon each group first wins 99 % of its evaluations (results.md row 4).
       "$py" "$here/tools/study.py" reach "$runs/$arm" --threshold 0.99 --out "$figs/$arm" >/dev/null

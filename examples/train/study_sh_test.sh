@@ -25,11 +25,11 @@ if [ "$1" = --resume ]; then
   exit 0
 fi
 while [ $# -gt 0 ]; do
-  case $1 in --algo) a=$2 ;; --k) k=$2 ;; --env) e=${2#smax:} ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; esac
+  case $1 in --algo) a=$2 ;; --k) k=$2 ;; --env) e=${2//:/-} ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; esac
   shift
 done
 label=$a; [ "$k" != 0 ] && label=$a-k$k
-d=$o/smax-$e/$label/seed-$s
+d=$o/$e/$label/seed-$s
 mkdir -p "$d/checkpoints"
 echo '{}' > "$d/config.json"; : > "$d/checkpoints/latest.ckpt"
 printf 'env_steps,x\n0,0\n%.0f,1\n' "$st" > "$d/metrics.csv"
@@ -67,5 +67,18 @@ check '! grep -q "todo\|partial" <<<"$out"' "everything done after run: $out"
 : > calls.log
 bash "$study" run item1-paper
 check '[ ! -s calls.log ]' "nothing to do the second time"
+
+# The MuJoCo arms (issue 15 item 4): whole FAMILY:TASK names, the shipped configs, K in the label.
+out=$(bash "$study" list item4-fig4 item4-k item4-maddpg)
+check '[ "$(grep -c "^item4-fig4 " <<<"$out")" = 24 ]' "24 item4-fig4 jobs (4 tasks x 2 algorithms x 3 seeds)"
+check '[ "$(grep -c "^item4-k " <<<"$out")" = 9 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k, item4-maddpg jobs"
+check 'grep -q "mujoco:Hopper-3x1 facmac .*todo" <<<"$out"' "a MuJoCo task by its full name: $out"
+: > calls.log
+bash "$study" run item4-k
+check '[ "$(grep -c -- "--algo refacmac --k [345] --env mujoco:HalfCheetah-2x3 --steps 3e5" calls.log)" = 9 ]' "item4-k flags"
+check 'grep -q -- "--out runs/item4-k --config .*examples/train/hc2x3_refacmac.json" calls.log' "the shipped config passed"
+check '[ -f runs/item4-k/mujoco-HalfCheetah-2x3/refacmac-k4/seed-2/metrics.csv ]' "run directory named as remarl-train names it"
+out=$(bash "$study" list item4-k)
+check '! grep -q "todo\|partial" <<<"$out"' "item4-k done after run: $out"
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
