@@ -107,7 +107,9 @@ class QmixMixer {
       // Column b of w1 viewed as N × E row-major (pymarl's view(-1, n_agents, embed)): w(j, e) = w1(j·E + e, b).
       for (Index j = 0; j < n_; ++j) pre += q(j, c) * w1.col(b).segment(j * e_, e_);
     }
-    ws.hidden = (ws.pre.array() > T(0)).select(ws.pre.array(), ws.pre.array().expm1());  // ELU, α = 1
+    // ELU (α = 1) as e^x − 1, on whole vectors: Eigen's expm1 is a scalar libm loop (3 % of a FACMAC
+    // iteration); near 0 this loses relative, not absolute, precision (error about 1e-7).
+    ws.hidden = (ws.pre.array() > T(0)).select(ws.pre.array(), ws.pre.array().exp() - T(1));
     ws.q_tot.resize(J);
     for (Index c = 0; c < J; ++c) ws.q_tot(c) = hv(0, c / R) + wf.col(c / R).dot(ws.hidden.col(c));
     return ws.q_tot;
