@@ -189,16 +189,21 @@ check(rc[("MAPPO", "env_steps")]["never"] == "0 1 2", "censored MAPPO")
 check("(never: seed 0 1 2)" in r.stdout, "censoring in the table: " + r.stdout)
 # A decisive case, in its own directory: MAPPO first at 300 on both seeds, ReMAPPO at 100 (no
 # spread, so the interval is the point -200): "sooner"; and the baseline swapped: "later".
+def write_run(root, env, algo, k, seed, wins):
+    """A run directory below root with rows at 0, 100, ... env steps (x = row index on the other axes)."""
+    d = os.path.join(scratch, root, env.replace(":", "-"), algo, "seed-%d" % seed)
+    os.makedirs(d)
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump({"algo": algo, "k": k, "env": env, "seed": seed, "steps": 100 * (len(wins) - 1)}, f)
+    with open(os.path.join(d, "metrics.csv"), "w") as f:
+        f.write(HEAD + "\n")
+        for i, y in enumerate(wins):
+            f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, y))
+
+
 for algo, k, hit in [("mappo", 1, 3), ("remappo", 2, 1)]:
     for seed in (0, 1):
-        d = os.path.join(scratch, "runs_reach", "smax-3m", algo, "seed-%d" % seed)
-        os.makedirs(d)
-        with open(os.path.join(d, "config.json"), "w") as f:
-            json.dump({"algo": algo, "k": k, "env": "smax:3m", "seed": seed, "steps": 400}, f)
-        with open(os.path.join(d, "metrics.csv"), "w") as f:
-            f.write(HEAD + "\n")
-            for i in range(5):
-                f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, 1.0 if i >= hit else 0.0))
+        write_run("runs_reach", "smax:3m", algo, k, seed, [1.0 if i >= hit else 0.0 for i in range(5)])
 for base, algo, want in [("mappo", "ReMAPPO (K=2)", "sooner"), ("ReMAPPO (K=2)", "MAPPO", "later")]:
     r = subprocess.run([sys.executable, tool, "reach", os.path.join(scratch, "runs_reach"), "--threshold", "0.9",
                         "--baseline", base, "--out", out + "_rd"], capture_output=True, text=True)
@@ -212,14 +217,7 @@ check(r.returncode == 0 and r.stdout.strip() == "2s3z" and "+0.375" in r.stderr,
 # A second environment where ReMAPPO is behind: "worst" picks it, "largest" still 2s3z (0.375 > 0.1).
 for algo, k, seed, wins in [("mappo", 1, 0, [0, 0.5, 0.6]), ("mappo", 1, 1, [0, 0.5, 0.6]),
                             ("remappo", 2, 0, [0, 0.4, 0.5]), ("remappo", 2, 1, [0, 0.4, 0.5])]:
-    d = os.path.join(scratch, "runs", "smax-5m_vs_6m", algo, "seed-%d" % seed)
-    os.makedirs(d)
-    with open(os.path.join(d, "config.json"), "w") as f:
-        json.dump({"algo": algo, "k": k, "env": "smax:5m_vs_6m", "seed": seed, "steps": 200}, f)
-    with open(os.path.join(d, "metrics.csv"), "w") as f:
-        f.write(HEAD + "\n")
-        for i, y in enumerate(wins):
-            f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, y))
+    write_run("runs", "smax:5m_vs_6m", algo, k, seed, wins)
 for crit, want in [("worst", "5m_vs_6m"), ("largest", "2s3z")]:
     r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "1",
                         "--criterion", crit], capture_output=True, text=True)
