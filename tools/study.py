@@ -35,7 +35,9 @@ their mean and s.e., and against the baseline the difference with its interval a
 group's figure censored: it is listed, and no interval is computed for that group; a run in
 progress that has not reached it yet is left out. The standard error is the sample standard deviation
 (divisor n - 1) over sqrt(n), as tools/plot.py. Wall-time curves are interpolated onto 101 points
-of the range all seeds cover (seeds differ in wall time); the other axes use the logged points.
+of the range all seeds cover (seeds differ in wall time), and so is any other axis on which the
+seeds logged different values (the FLOPs of value-based runs, whose episodes differ in length);
+the other axes use the logged points.
 """
 import argparse
 import csv
@@ -194,9 +196,12 @@ def curve(runs, x, y, points=101):
             cs.append(([q[x] for q in p], [q[y] for q in p]))
     if not cs:
         return []
-    if x != "wall_seconds":
-        # Logged points: every x any seed logged; each seed contributes where it logged that x
-        # (seeds of one setting log the same x, a run in progress fewer of them).
+    # Seeds of one setting log the same env steps and gradient evaluations (a run in progress
+    # fewer of them); wall time, and the FLOPs of runs whose episodes differ in length (the
+    # value-based learners'), differ from seed to seed and are interpolated instead.
+    shared = all(set(c[0]) <= set(max(cs, key=lambda c: len(c[0]))[0]) for c in cs)
+    if x != "wall_seconds" and shared:
+        # Logged points: every x any seed logged; each seed contributes where it logged that x.
         grid = sorted({v for c in cs for v in c[0]})
         out = []
         for g in grid:

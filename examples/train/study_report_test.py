@@ -189,8 +189,9 @@ check(rc[("MAPPO", "env_steps")]["never"] == "0 1 2", "censored MAPPO")
 check("(never: seed 0 1 2)" in r.stdout, "censoring in the table: " + r.stdout)
 # A decisive case, in its own directory: MAPPO first at 300 on both seeds, ReMAPPO at 100 (no
 # spread, so the interval is the point -200): "sooner"; and the baseline swapped: "later".
-def write_run(root, env, algo, k, seed, wins):
-    """A run directory below root with rows at 0, 100, ... env steps (x = row index on the other axes)."""
+def write_run(root, env, algo, k, seed, wins, flops=None):
+    """A run directory below root with rows at 0, 100, ... env steps (x = row index on the other
+    axes; update FLOPs 0, or `flops`)."""
     d = os.path.join(scratch, root, env.replace(":", "-"), algo, "seed-%d" % seed)
     os.makedirs(d)
     with open(os.path.join(d, "config.json"), "w") as f:
@@ -198,7 +199,7 @@ def write_run(root, env, algo, k, seed, wins):
     with open(os.path.join(d, "metrics.csv"), "w") as f:
         f.write(HEAD + "\n")
         for i, y in enumerate(wins):
-            f.write("%d,%d,%d,%g,0,0,,,,,,0\n" % (100 * i, i, i, y))
+            f.write("%d,%d,%d,%g,0,0,,,,,,%d\n" % (100 * i, i, i, y, flops[i] if flops else 0))
 
 
 for algo, k, hit in [("mappo", 1, 3), ("remappo", 2, 1)]:
@@ -210,6 +211,18 @@ for base, algo, want in [("mappo", "ReMAPPO (K=2)", "sooner"), ("ReMAPPO (K=2)",
     x = {(y["algorithm"], y["axis"]): y for y in rows(out + "_rd_reach.csv")}[(algo, "env_steps")]
     check(x["verdict"] == want and close(float(x["diff"]), -200 if want == "sooner" else 200, 1e-9),
           "reach %s vs %s: %r" % (algo, base, x))
+# An axis on which the seeds logged different values (value-based FLOPs: episodes differ in
+# length) is interpolated over the range both cover: seed 0 logs FLOPs 0, 10, 20, seed 1 0, 20,
+# 40 (win rates 0, 0.5, 1 on both), so at 20 FLOPs seed 0 is at 1.0, seed 1 at 0.5: mean 0.75.
+for seed, scale in ((0, 10), (1, 20)):
+    write_run("runs_interp", "smax:3m", "qmix", 1, seed, [0.0, 0.5, 1.0], flops=[0, scale, 2 * scale])
+r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "runs_interp"), "--out", out + "_i",
+                    "--no-plots"], capture_output=True, text=True)
+cur = [x for x in rows(out + "_i_curves.csv") if x["x_axis"] == "update_flops"]
+check(r.returncode == 0 and len(cur) == 101 and float(cur[-1]["x"]) == 20.0, "interpolated FLOP grid: %d" % len(cur))
+check(close(float(cur[-1]["eval_win_rate_mean"]), 0.75, 1e-12) and cur[-1]["seeds"] == "2", "interpolated mean")
+c = [x for x in rows(out + "_i_curves.csv") if x["x_axis"] == "env_steps"]
+check(len(c) == 3, "a shared axis keeps its logged points")
 # pick: one environment here; ReMAPPO - MAPPO = 0.925 - 0.55 on it.
 r = subprocess.run([sys.executable, tool, "pick", os.path.join(scratch, "runs"), "--final-window", "2"],
                    capture_output=True, text=True)
