@@ -899,3 +899,22 @@ TEST_CASE("save_learner / load_learner carry the whole PPO state, and the PPO ty
   remarl::Ippo ippo(small_config());  // Ippo applies ippo_config itself
   CHECK(ippo.learner().per_agent_values());
 }
+
+TEST_CASE("approx_kl's per-sample term expm1(x) - x matches libm over the whole range", "[unit][algo]") {
+  // The reference: std::expm1 in long double, minus x (independent of the polynomial). The
+  // bound: the series' remainder x^10/10! over the result's x²/2 is 2 x^8 / 10! <= 8.4e-12 for
+  // |x| <= 1/4, plus double rounding.
+  for (double x = -3.0; x <= 3.0; x += 1.0 / 1024.0 + 1e-9) {
+    const long double want = std::expm1(static_cast<long double>(x)) - static_cast<long double>(x);
+    const double got = remarl::detail::expm1_minus_x(x);
+    CHECK(std::abs(static_cast<long double>(got) - want) <= 1e-11L * want + 1e-300L);
+  }
+  // Small |x|: x²/2 + x³/6 + x⁴/24 + x⁵/120 (the rest is below a relative |x|⁴/360).
+  for (double x : {1e-8, -1e-8, 1e-4, -3e-4}) {
+    const double series = x * x / 2 + x * x * x / 6 + x * x * x * x / 24 + x * x * x * x * x / 120;
+    CHECK(remarl::detail::expm1_minus_x(x) == Approx(series).epsilon(1e-14));
+  }
+  CHECK(remarl::detail::expm1_minus_x(0.0) == 0.0);
+  CHECK(std::isnan(remarl::detail::expm1_minus_x(std::numeric_limits<double>::quiet_NaN())));
+  CHECK(std::isinf(remarl::detail::expm1_minus_x(1000.0)));
+}

@@ -44,6 +44,25 @@
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
+namespace detail {
+/// (r − 1) − log r for r = e^x, i.e. expm1(x) − x: the per-sample term of approx_kl. For
+/// |x| <= 1/4 (nearly every sample) its Taylor series to x^9, whose remainder is below
+/// |x|^10 / 10! <= 3e-13 (a relative 1e-11 of the result), in a few FMAs; std::expm1 beyond.
+/// The libm call per sample was 1 % of a PPO update.
+[[nodiscard]] inline double expm1_minus_x(double x) noexcept {
+  if (!(std::abs(x) <= 0.25)) return std::expm1(x) - x;  // also NaN
+  double p = 1.0 / 362880.0;
+  p = p * x + 1.0 / 40320.0;
+  p = p * x + 1.0 / 5040.0;
+  p = p * x + 1.0 / 720.0;
+  p = p * x + 1.0 / 120.0;
+  p = p * x + 1.0 / 24.0;
+  p = p * x + 1.0 / 6.0;
+  p = p * x + 0.5;
+  return x * x * p;
+}
+}  // namespace detail
+
 /// What ReMAPPO's PPO clip acts on at levels k >= 2 (PpoConfig::ratio_clip).
 enum class RatioClip {
   kJoint,         ///< the joint ratio r'_i = ρ_i · Π_{j≠i} π^(k−1)_j/π_j (paper eq. 8)
@@ -1257,7 +1276,7 @@ class BasicPpoLearner {
     st.loss += term.loss;
     st.entropy += h;
     const double log_self = static_cast<double>(logp) - lo;
-    st.kl += std::expm1(log_self) - log_self;
+    st.kl += detail::expm1_minus_x(log_self);
     st.clipped += std::abs(r - 1.0f) > eps ? 1.0 : 0.0;
     // The joint ratio's health (remarl-train's clip_frac_k / no_grad_frac_k / nonfinite columns).
     st.no_grad += term.clipped ? 1.0 : 0.0;
