@@ -126,38 +126,21 @@ class QmixMixer {
     pre_gradient(ws, dq_tot, dq);
     slopes(hw1, ws.sw1);
     slopes(hwf, ws.swf);
-    ws.d_w1.resize(e_ * n_, S);
-    ws.d_b1.resize(e_, S);
-    ws.d_wf.resize(e_, S);
-    ws.d_v.resize(1, S);
-    // The hypernetworks' output gradients: the first replica of a state column assigns (R = 1:
-    // plain assignment), the others add. d weight(w)/dw = sign(w) for |w| (0 at 0), 1 otherwise.
+    // The hypernetworks' output gradients, summed over the R utility columns of each state column.
+    // d weight(w)/dw = sign(w) for |w| (0 at 0), 1 otherwise.
+    ws.d_w1.setZero(e_ * n_, S);
+    ws.d_b1.setZero(e_, S);
+    ws.d_wf.setZero(e_, S);
+    ws.d_v.setZero(1, S);
     for (Index c = 0; c < J; ++c) {
       const Index b = c / R;
-      const bool first = c % R == 0;
       const T g = dq_tot(c);
       const auto dpre = ws.dpre.col(c).array();
-      auto d_v = ws.d_v.col(b);
-      auto d_b1 = ws.d_b1.col(b).array();
-      auto d_wf = ws.d_wf.col(b).array();
-      if (first) {
-        d_v(0) = g;  // ∂Q_tot/∂V = 1
-        d_b1 = dpre;
-        d_wf = g * ws.hidden.col(c).array() * ws.swf.col(b).array();
-      } else {
-        d_v(0) += g;
-        d_b1 += dpre;
-        d_wf += g * ws.hidden.col(c).array() * ws.swf.col(b).array();
-      }
-      for (Index j = 0; j < n_; ++j) {
-        auto d_w1 = ws.d_w1.col(b).segment(j * e_, e_).array();
-        const auto term = dpre * ws.q(j, c) * ws.sw1.col(b).segment(j * e_, e_).array();
-        if (first) {
-          d_w1 = term;
-        } else {
-          d_w1 += term;
-        }
-      }
+      ws.d_v(0, b) += g;  // ∂Q_tot/∂V = 1
+      ws.d_b1.col(b).array() += dpre;
+      ws.d_wf.col(b).array() += g * ws.hidden.col(c).array() * ws.swf.col(b).array();
+      for (Index j = 0; j < n_; ++j)
+        ws.d_w1.col(b).segment(j * e_, e_).array() += dpre * ws.q(j, c) * ws.sw1.col(b).segment(j * e_, e_).array();
     }
     w1_.backward(part(theta, 0), ws.w1, ws.d_w1, part(dtheta, 0));
     b1_.backward(part(theta, 1), ws.b1, ws.d_b1, part(dtheta, 1));
