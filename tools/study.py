@@ -237,21 +237,55 @@ def final_value(run, y, window, at=None, axis="env_steps"):
     return sum(p[y] for p in last) / len(last) if last else None
 
 
-def report(args):
-    found = find_runs(args.dirs)
-    runs = [r for r in (load_run(d, args.y) for d in found) if r is not None]
+def load_runs(args):
+    """Every run below args.dirs that logs args.y (an error naming the column when none does)."""
+    runs = [r for r in (load_run(d, args.y) for d in find_runs(args.dirs)) if r is not None]
     if not runs:
         sys.exit("tools/study.py: no run below %s logs the column '%s'" % (", ".join(args.dirs), args.y))
+    return runs
+
+
+def groups_of(runs, env):
+    """The runs of one environment by group label."""
+    groups = {}
+    for r in runs:
+        if r["env"] == env:
+            groups.setdefault(r["label"], []).append(r)
+    return groups
+
+
+def baseline_of(groups, baseline):
+    """The baseline group: a group label ("ReMAPPO (K=2)"), else an algorithm name ("mappo"); or None."""
+    base = [l for l in groups if l == baseline] or [l for l, rs in groups.items() if rs[0]["algo"] == baseline]
+    return base[0] if base else None
+
+
+def difference(a, b, method):
+    """mean(a) - mean(b) and its 95 % interval by `method` (welch or bootstrap): (d, lo, hi)."""
+    if method == "welch":
+        d, lo, hi, _ = welch_interval(a, b)
+        return d, lo, hi
+    return bootstrap_interval(a, b)
+
+
+def write_rows(path, cols, rows):
+    """A CSV of dict rows (floats as repr, so they read back exactly)."""
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def report(args):
+    runs = load_runs(args)
     envs = sorted({r["env"] for r in runs})
     base_label = None
     finals = []
     curves_out = []
     plt = None if args.no_plots else pyplot()
     for env in envs:
-        groups = {}
-        for r in runs:
-            if r["env"] == env:
-                groups.setdefault(r["label"], []).append(r)
+        groups = groups_of(runs, env)
         if plt is not None:
             fig, axes = plt.subplots(1, len(AXES), figsize=(5 * len(AXES), 4), sharey=True)
             colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -291,10 +325,7 @@ def report(args):
         for label, rs in groups.items():
             v = [(r["seed"], final_value(r, args.y, args.final_window, args.at, args.at_axis)) for r in rs]
             vals[label] = ([x for _, x in v if x is not None], len(rs), sorted(r["seed"] for r in rs))
-        # The baseline: a group label ("ReMAPPO (K=2)"), else an algorithm name ("mappo").
-        base = [l for l in groups if l == args.baseline] or \
-            [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
-        base_label = base[0] if base else None
+        base_label = baseline_of(groups, args.baseline)
         for label in sorted(groups):
             v, n_runs, seeds = vals[label]
             row = {"env": env, "algorithm": label, "runs": n_runs, "seeds_final": len(v),
@@ -316,10 +347,7 @@ def report(args):
                 bv = vals[base_label][0]
                 row["vs"] = base_label
                 if len(v) >= 2 and len(bv) >= 2:
-                    if args.interval == "welch":
-                        d, lo, hi, _ = welch_interval(v, bv)
-                    else:
-                        d, lo, hi = bootstrap_interval(v, bv)
+                    d, lo, hi = difference(v, bv, args.interval)
                     row.update(diff=d, lo=lo, hi=hi, method=args.interval, verdict=verdict(lo, hi))
                 else:
                     row.update(verdict="n/a (fewer than 2 seeds on a side)")
@@ -332,11 +360,7 @@ def report(args):
             w.writerow([r[0], r[1], r[2], repr(r[3]), repr(r[4]), repr(r[5]), r[6]])
     cols = ["env", "algorithm", "runs", "seeds_final", "final_values", "final_mean", "final_sem", "vs", "diff",
             "lo", "hi", "method", "verdict", "gradient_evaluations_per_update", "update_flops_per_update"]
-    with open(args.out + "_final.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for r in finals:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    write_rows(args.out + "_final.csv", cols, finals)
     what = ("mean of each seed's last %d evaluations" % args.final_window) + (
         " up to the first at or beyond %g %s" % (args.at, args.at_axis) if args.at else " (finished runs)")
     print("| env | algorithm | seeds | %s: mean +- s.e. | difference vs baseline [95 %% interval] | verdict |"
@@ -359,18 +383,11 @@ def first_reach(run, y, threshold, axis):
 
 
 def reach(args):
-    runs = [r for r in (load_run(d, args.y) for d in find_runs(args.dirs)) if r is not None]
-    if not runs:
-        sys.exit("tools/study.py: no run below %s logs the column '%s'" % (", ".join(args.dirs), args.y))
+    runs = load_runs(args)
     out = []
     for env in sorted({r["env"] for r in runs}):
-        groups = {}
-        for r in runs:
-            if r["env"] == env:
-                groups.setdefault(r["label"], []).append(r)
-        base = [l for l in groups if l == args.baseline] or \
-            [l for l, rs in groups.items() if rs[0]["algo"] == args.baseline]
-        base_label = base[0] if base else None
+        groups = groups_of(runs, env)
+        base_label = baseline_of(groups, args.baseline)
         for axis, _ in AXES:
             firsts = {}
             for label, rs in groups.items():
@@ -396,10 +413,7 @@ def reach(args):
                     if never or bnever:
                         row["verdict"] = "n/a (seeds that never reached it: censored)"
                     elif len(got) >= 2 and len(bgot) >= 2:
-                        if args.interval == "welch":
-                            d, lo, hi, _ = welch_interval(got, bgot)
-                        else:
-                            d, lo, hi = bootstrap_interval(got, bgot)
+                        d, lo, hi = difference(got, bgot, args.interval)
                         v = {"better": "later", "worse": "sooner"}.get(verdict(lo, hi), "inconclusive")
                         row.update(diff=d, lo=lo, hi=hi, method=args.interval, verdict=v)
                     else:
@@ -408,11 +422,7 @@ def reach(args):
     cols = ["env", "algorithm", "axis", "threshold", "runs", "reached", "never", "first_values", "first_mean",
             "first_sem", "vs", "diff", "lo", "hi", "method", "verdict"]
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out + "_reach.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for r in out:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    write_rows(args.out + "_reach.csv", cols, out)
     print("| env | algorithm | axis | reached | first %s >= %g: mean +- s.e. | difference vs baseline "
           "[95 %% interval] | verdict |" % (args.y, args.threshold))
     print("|---|---|---|---|---|---|---|")
