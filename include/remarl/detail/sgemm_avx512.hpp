@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <utility>
 
 #include <unistd.h>
 
@@ -196,17 +197,47 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
       }
     }
   } else {
-    const float* bc[N];
-    for (int j = 0; j < N; ++j) bc[j] = b + j * ldb;
+    // Column j of the panel is read at q + j·ldb, q = b + p: with one moving pointer and the
+    // odd multiples of ldb (in bytes) in six registers, every j is one addressing mode
+    // [q + o·s] (s = 1, 2, 4 or 8; j = o·s). Twelve column pointers, the compiler's choice,
+    // need more general registers than x86-64 has and spill four of them (one stack load per
+    // column per depth step). The empty asm makes the offsets opaque, so they are not folded
+    // back into twelve pointers.
+    const std::intptr_t l1 = static_cast<std::intptr_t>(ldb) * 4;
+    std::intptr_t o1 = l1, o3 = 3 * l1, o5 = 5 * l1, o7 = 7 * l1, o9 = 9 * l1, o11 = 11 * l1;
+    const char* q = reinterpret_cast<const char*>(b);
+    auto col = [&]<int J>() -> float {
+      const char* at = q;
+      if constexpr (J == 1) at = q + o1;
+      else if constexpr (J == 2) at = q + o1 * 2;
+      else if constexpr (J == 3) at = q + o3;
+      else if constexpr (J == 4) at = q + o1 * 4;
+      else if constexpr (J == 5) at = q + o5;
+      else if constexpr (J == 6) at = q + o3 * 2;
+      else if constexpr (J == 7) at = q + o7;
+      else if constexpr (J == 8) at = q + o1 * 8;
+      else if constexpr (J == 9) at = q + o9;
+      else if constexpr (J == 10) at = q + o5 * 2;
+      else if constexpr (J == 11) at = q + o11;
+      return *reinterpret_cast<const float*>(at);
+    };
 #pragma GCC unroll 4
     for (Index p = 0; p < kc; ++p) {
+      if constexpr (N >= 12) asm("" : "+r"(o1), "+r"(o3), "+r"(o5), "+r"(o7), "+r"(o9), "+r"(o11));
+      else if constexpr (N >= 10) asm("" : "+r"(o1), "+r"(o3), "+r"(o5), "+r"(o7), "+r"(o9));
+      else if constexpr (N >= 8) asm("" : "+r"(o1), "+r"(o3), "+r"(o5), "+r"(o7));
+      else if constexpr (N >= 6) asm("" : "+r"(o1), "+r"(o3), "+r"(o5));
+      else if constexpr (N >= 4) asm("" : "+r"(o1), "+r"(o3));
+      else if constexpr (N >= 2) asm("" : "+r"(o1));
       const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
       const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
-      for (int j = 0; j < N; ++j) {
-        const __m512 bj = _mm512_set1_ps(bc[j][p]);
-        acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
-        if constexpr (kTwo) acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
-      }
+      [&]<int... J>(std::integer_sequence<int, J...>) {
+        ((acc0[J] = _mm512_fmadd_ps(a0, _mm512_set1_ps(col.template operator()<J>()), acc0[J]),
+          kTwo ? (void)(acc1[J] = _mm512_fmadd_ps(a1, _mm512_set1_ps(col.template operator()<J>()), acc1[J]))
+               : (void)0),
+         ...);
+      }(std::make_integer_sequence<int, N>{});
+      q += sizeof(float);
     }
   }
   if (alpha != 1.0f) {  // v · 1 = v exactly: skipping the product changes no bit
