@@ -177,11 +177,19 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
   const float* const bias = st.bias;
   const float* const gate = st.gate;
   const Index ldgate = st.ldgate;
+  // `each(f)` runs f<J>() for J = 0..N-1 as straight-line code. The accumulators are zeroed that
+  // way: GCC turns a zeroing loop into two calls of memset on a stack copy of them (its loop
+  // distribution runs before the arrays become registers), which cost 1-2 % of a PPO update.
+  // (Writing the epilogue this way as well keeps the accumulators out of the stack altogether, but
+  // measured 3-5 % slower in the update: its per-vector branches are then no longer unswitched.)
   __m512 acc0[N], acc1[N];
-  for (int j = 0; j < N; ++j) {
-    acc0[j] = _mm512_setzero_ps();
-    acc1[j] = _mm512_setzero_ps();
-  }
+  auto each = [&](auto&& f) {
+    [&]<int... J>(std::integer_sequence<int, J...>) { (f.template operator()<J>(), ...); }(std::make_integer_sequence<int, N>{});
+  };
+  each([&]<int J>() {
+    acc0[J] = _mm512_setzero_ps();
+    acc1[J] = _mm512_setzero_ps();
+  });
   if constexpr (kBRowMajor) {
     // A row-major B arrives as run's contiguous kc × kSgemmNr panel: one pointer, fixed offsets.
     (void)ldb;
@@ -231,12 +239,11 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
       else if constexpr (N >= 2) asm("" : "+r"(o1));
       const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
       const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
-      [&]<int... J>(std::integer_sequence<int, J...>) {
-        ((acc0[J] = _mm512_fmadd_ps(a0, _mm512_set1_ps(col.template operator()<J>()), acc0[J]),
-          kTwo ? (void)(acc1[J] = _mm512_fmadd_ps(a1, _mm512_set1_ps(col.template operator()<J>()), acc1[J]))
-               : (void)0),
-         ...);
-      }(std::make_integer_sequence<int, N>{});
+      each([&]<int J>() {
+        const __m512 bj = _mm512_set1_ps(col.template operator()<J>());
+        acc0[J] = _mm512_fmadd_ps(a0, bj, acc0[J]);
+        if constexpr (kTwo) acc1[J] = _mm512_fmadd_ps(a1, bj, acc1[J]);
+      });
       q += sizeof(float);
     }
   }
