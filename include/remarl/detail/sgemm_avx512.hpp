@@ -28,8 +28,9 @@ namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
 /// vector registers) and transposes B into packed panels for every product; on this project's
 /// 128-wide layers it runs at 120-140 GFLOP/s. This kernel keeps a 32 × 12 tile (24
 /// accumulators), reads a column-major B in place (a 12-column panel is kc × 12 contiguous floats
-/// and stays in L1 across the A panels) and copies a row-major B's panel contiguous (its rows are
-/// ldb apart, which with ldb = 128 would fall into 8 L1 sets). A is packed into 32-row panels
+/// and stays in L1 across the A panels) and reads a row-major B in place too (12 floats per depth
+/// step, ldb apart: the panel streams from L2 once per A panel, which costs less than copying it
+/// contiguous; docs/nn.md#gemm-kernel). A is packed into 32-row panels
 /// (zero-padded), so any m works. Measured against Eigen on the same shapes by
 /// `remarl-bench-nn --benchmark_filter=LayerGemm` (benchmarks/README.md#nn).
 ///
@@ -41,7 +42,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
 /// machine kind and independent of the data pointers' alignment.
 inline constexpr Index kSgemmMr = 32;     ///< rows of the register tile (two 16-float vectors)
 inline constexpr Index kSgemmNr = 12;     ///< columns of the register tile
-inline constexpr Index kSgemmKcMax = 256; ///< largest depth block (sizes the row-major B panel)
+inline constexpr Index kSgemmKcMax = 256; ///< largest depth block
 
 /// Cache blocking of `sgemm`: depth block kc (a 32 × kc A panel streams through L1 past the
 /// kc × 12 B panel that stays there) and row block mc (the mc × kc packed A block stays in L2).
@@ -191,13 +192,13 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
     acc1[J] = _mm512_setzero_ps();
   });
   if constexpr (kBRowMajor) {
-    // A row-major B arrives as run's contiguous kc × kSgemmNr panel: one pointer, fixed offsets.
-    (void)ldb;
+    // A row-major B is read in place: depth step p's N floats are contiguous at b + p·ldb, so
+    // one pointer steps ldb floats and the columns are fixed offsets from it.
 #pragma GCC unroll 4
     for (Index p = 0; p < kc; ++p) {
       const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
       const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
-      const float* bp = b + p * kSgemmNr;
+      const float* bp = b + p * ldb;
       for (int j = 0; j < N; ++j) {
         const __m512 bj = _mm512_set1_ps(bp[j]);
         acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
@@ -312,7 +313,6 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
                 Index ldb, float* c, Index ldc, float alpha, float* work, const SgemmEpilogue& ep,
                 const SgemmBlocking& bl, const float* packed = nullptr) {
   const Index m_pad = (m + kSgemmMr - 1) / kSgemmMr * kSgemmMr;
-  alignas(64) float bpanel[kBRowMajor ? kSgemmKcMax * kSgemmNr + 16 : 1];
   for (Index p0 = 0; p0 < k; p0 += bl.kc) {
     const Index kc = std::min(bl.kc, k - p0);
     const bool first = p0 == 0, last = p0 + kc >= k;
@@ -329,18 +329,10 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
         const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
-        Index bld = ldb;
-        if constexpr (kBRowMajor) {
-          // A row-major B's panel is nr floats per depth step, ldb apart: with ldb = 128 its lines
-          // fall into 8 L1 sets, so copy it into a contiguous kc × 12 panel (reused by every A panel).
-          // (Full 16-float stores 12 apart: each overwrites the previous one's 4 padding floats;
-          // bpanel has 16 floats of slack.)
-          const __mmask16 nmask = lanes(nr);
-          for (Index p = 0; p < kc; ++p)
-            _mm512_storeu_ps(bpanel + p * kSgemmNr, _mm512_maskz_loadu_ps(nmask, bj + p * ldb));
-          bj = bpanel;
-          bld = kSgemmNr;
-        }
+        // A row-major B is not copied into a contiguous panel: its 12 floats per depth step are
+        // ldb apart (with ldb = 128 in 8 of L1's sets, so the panel does not stay in L1), but
+        // streaming it from L2 once per A panel, one line per 24 FMAs, measured faster than the
+        // copy (docs/nn.md#gemm-kernel).
         for (Index q = 0; q * kSgemmMr < mc; ++q) {
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
@@ -355,11 +347,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           if (rows > 16) {
             const __mmask16 m1 = lanes(rows - 16);
             if (nr == kSgemmNr)
-              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, bld, cq, ldc, alpha, m0, m1, st);
+              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, ldb, cq, ldc, alpha, m0, m1, st);
             else
-              micro_n<true, kBRowMajor>(nr, kc, ap, bj, bld, cq, ldc, alpha, m0, m1, st);
+              micro_n<true, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, m1, st);
           } else {
-            micro_n<false, kBRowMajor>(nr, kc, ap, bj, bld, cq, ldc, alpha, m0, 0, st);
+            micro_n<false, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, 0, st);
           }
         }
       }
