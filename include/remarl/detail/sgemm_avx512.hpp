@@ -30,8 +30,8 @@ namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
 /// accumulators), reads a column-major B in place (a 12-column panel is kc × 12 contiguous floats
 /// and stays in L1 across the A panels) and reads a row-major B in place too (12 floats per depth
 /// step, ldb apart: the panel streams from L2 once per A panel, which costs less than copying it
-/// contiguous; docs/nn.md#gemm-kernel). A is packed into 32-row panels
-/// (zero-padded), so any m works. Measured against Eigen on the same shapes by
+/// contiguous; docs/nn.md#gemm-kernel). A is packed into 32-row panels (zero-padded, so any m
+/// works), except that with a row-major B a column-major A's full panels are read in place. Measured against Eigen on the same shapes by
 /// `remarl-bench-nn --benchmark_filter=LayerGemm` (benchmarks/README.md#nn).
 ///
 /// Layouts: A is column-major (`a_row_major` false: A(i, p) = a[i + p·lda]) or row-major
@@ -166,11 +166,14 @@ struct TileStore {
   Index ldgate;
 };
 
-/// C(0:rows, 0:N) (+)= alpha · Apanel · B(0:kc, 0:N) for one 32-row A panel (packed,
-/// zero-padded) and N <= 12 columns of B read in place. `mask1` masks rows 16..31 of the tile
-/// (rows 0..15 use mask0); a tile with rows <= 16 skips the second vector (kTwo = false).
+/// C(0:rows, 0:N) (+)= alpha · Apanel · B(0:kc, 0:N) for one 32-row A panel and N <= 12
+/// columns of B read in place. The panel's depth step p is at ap + p · as: a packed, zero-padded
+/// panel (as = kSgemmMr), or, with a row-major B only, 32 rows of a column-major A read in place
+/// (as = lda; the column-major B path always reads a packed panel and ignores `as`). `mask1`
+/// masks rows 16..31 of the tile (rows 0..15 use mask0); a tile with rows <= 16 skips the second
+/// vector (kTwo = false).
 template <int N, bool kTwo, bool kBRowMajor>
-inline void micro(Index kc, const float* __restrict ap, const float* __restrict b, Index ldb, float* c,
+inline void micro(Index kc, const float* __restrict ap, Index as, const float* __restrict b, Index ldb, float* c,
                   Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   // The epilogue's settings in locals: stores through c could alias `st` for the compiler,
   // which would then reload every field for every vector.
@@ -196,8 +199,8 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
     // one pointer steps ldb floats and the columns are fixed offsets from it.
 #pragma GCC unroll 4
     for (Index p = 0; p < kc; ++p) {
-      const __m512 a0 = _mm512_loadu_ps(ap + p * kSgemmMr);
-      const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * kSgemmMr + 16) : _mm512_setzero_ps();
+      const __m512 a0 = _mm512_loadu_ps(ap + p * as);
+      const __m512 a1 = kTwo ? _mm512_loadu_ps(ap + p * as + 16) : _mm512_setzero_ps();
       const float* bp = b + p * ldb;
       for (int j = 0; j < N; ++j) {
         const __m512 bj = _mm512_set1_ps(bp[j]);
@@ -212,6 +215,7 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
     // need more general registers than x86-64 has and spill four of them (one stack load per
     // column per depth step). The empty asm makes the offsets opaque, so they are not folded
     // back into twelve pointers.
+    (void)as;
     const std::intptr_t l1 = static_cast<std::intptr_t>(ldb) * 4;
     std::intptr_t o1 = l1, o3 = 3 * l1, o5 = 5 * l1, o7 = 7 * l1, o9 = 9 * l1, o11 = 11 * l1;
     const char* q = reinterpret_cast<const char*>(b);
@@ -274,12 +278,12 @@ inline void micro(Index kc, const float* __restrict ap, const float* __restrict 
 }
 
 template <bool kTwo, bool kBRowMajor>
-inline void micro_n(Index n, Index kc, const float* ap, const float* b, Index ldb, float* c, Index ldc,
+inline void micro_n(Index n, Index kc, const float* ap, Index as, const float* b, Index ldb, float* c, Index ldc,
                     float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   switch (n) {
 #define REMARL_SGEMM_CASE(N)                                                                   \
   case N:                                                                                     \
-    micro<N, kTwo, kBRowMajor>(kc, ap, b, ldb, c, ldc, alpha, mask0, mask1, st);         \
+    micro<N, kTwo, kBRowMajor>(kc, ap, as, b, ldb, c, ldc, alpha, mask0, mask1, st);     \
     break;
     REMARL_SGEMM_CASE(1) REMARL_SGEMM_CASE(2) REMARL_SGEMM_CASE(3) REMARL_SGEMM_CASE(4)
     REMARL_SGEMM_CASE(5) REMARL_SGEMM_CASE(6) REMARL_SGEMM_CASE(7) REMARL_SGEMM_CASE(8)
@@ -319,13 +323,22 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
     const float* bp = kBRowMajor ? b + p0 * ldb : b + p0;
     for (Index i0 = 0; i0 < m; i0 += bl.mc) {
       const Index mc = std::min(bl.mc, m - i0);
-      // A is always packed: read in place, a column-major A's panel steps lda floats per depth
-      // step, and with lda = 128 its 256 cache lines fall into 8 L1 sets (measured 2x slower).
+      // With a column-major B, A is packed: its panel read in place would step lda floats per
+      // depth step, and with lda = 128 its lines fall into 8 of L1's sets, evicting the B panel
+      // that has to stay there (measured 2x slower at first; 2 % slower in a PPO update now).
+      // With a row-major B (the weight gradients) nothing stays in L1 anyway (its B streams from
+      // L2, see below), and a column-major A's full 32-row panels are read in place: packing
+      // them cost more than the strided reads (5 % of a PPO update, measured 3-4 % faster
+      // without; docs/nn.md#gemm-kernel). Only a last panel of fewer than 32 rows is packed.
+      const bool a_in_place = kBRowMajor && packed == nullptr && !a_row_major;
+      const Index in_place = a_in_place ? mc / kSgemmMr : 0;  // panels read in place
       const float* apack = work;
       if (packed != nullptr)
         apack = packed + p0 * m_pad + i0 * kc;  // the same panels sgemm_pack wrote for this block
-      else
+      else if (!a_in_place)
         pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
+      else if (in_place * kSgemmMr < mc)  // the short last panel, packed as panel 0 of `work`
+        pack_a(a, lda, false, m, i0 + in_place * kSgemmMr, mc - in_place * kSgemmMr, p0, kc, work);
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
         const float* bj = kBRowMajor ? bp + j0 : bp + j0 * ldb;
@@ -337,7 +350,10 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
           float* cq = c + (i0 + r0) + j0 * ldc;
-          const float* ap = apack + q * kSgemmMr * kc;
+          const float* ap = q < in_place   ? a + (i0 + r0) + p0 * lda
+                            : a_in_place ? work
+                                         : apack + q * kSgemmMr * kc;
+          const Index as = q < in_place ? lda : kSgemmMr;
           const TileStore st{.load_c = ep.accumulate || !first,
                              .bias = first && ep.bias != nullptr ? ep.bias + i0 + r0 : nullptr,
                              .relu = last && ep.relu,
@@ -347,11 +363,11 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           if (rows > 16) {
             const __mmask16 m1 = lanes(rows - 16);
             if (nr == kSgemmNr)
-              micro<kSgemmNr, true, kBRowMajor>(kc, ap, bj, ldb, cq, ldc, alpha, m0, m1, st);
+              micro<kSgemmNr, true, kBRowMajor>(kc, ap, as, bj, ldb, cq, ldc, alpha, m0, m1, st);
             else
-              micro_n<true, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, m1, st);
+              micro_n<true, kBRowMajor>(nr, kc, ap, as, bj, ldb, cq, ldc, alpha, m0, m1, st);
           } else {
-            micro_n<false, kBRowMajor>(nr, kc, ap, bj, ldb, cq, ldc, alpha, m0, 0, st);
+            micro_n<false, kBRowMajor>(nr, kc, ap, as, bj, ldb, cq, ldc, alpha, m0, 0, st);
           }
         }
       }
