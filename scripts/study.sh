@@ -44,21 +44,23 @@
 #                 smax:3m recipe (examples/train/smax3m_*.json: 4 epochs x 32 minibatches, lr
 #                 2e-3, no entropy bonus); the most expensive SMAX arm.
 #   item4-fig4    item 4, the paper's Figure 4: FACMAC and ReFACMAC (K = 2) on the multi-agent
-#                 MuJoCo tasks HalfCheetah-2x3, Ant-2x4, Walker2d-2x3 and Hopper-3x1, seeds 0-2,
-#                 3e5 env steps, the settings of examples/train/hc2x3_{facmac,refacmac}.json
-#                 (400-300 networks, QMIX mixer, batch 100, tau 0.001), 10 test episodes every
-#                 5000 steps. Needs a remarl-train built with MuJoCo.
-#   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seeds 0-2, as
-#                 item4-fig4 (K = 1 and 2 are item4-fig4's runs).
-#   item4-maddpg  item 4: MADDPG and ReMADDPG (K = 2) on HalfCheetah-2x3, seeds 0-2, the same
-#                 settings (FACMAC's cooperative MADDPG: one centralised critic).
+#                 MuJoCo tasks HalfCheetah-2x3 (3e5 env steps), Ant-2x4, Walker2d-2x3 and
+#                 Hopper-3x1 (1e5 env steps each: the budget cut), seeds 0-2, the settings of
+#                 examples/train/hc2x3_{facmac,refacmac}.json (400-300 networks, QMIX mixer,
+#                 batch 100, tau 0.001), 10 test episodes every 5000 steps. Needs a remarl-train
+#                 built with MuJoCo.
+#   item4-maddpg  item 4: MADDPG and ReMADDPG (K = 2) on HalfCheetah-2x3, seeds 0-2, 1e5 env
+#                 steps, the same settings (FACMAC's cooperative MADDPG: one centralised critic).
+#   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seed 0 only, 1e5
+#                 env steps, as item4-fig4 (K = 1 and 2 are item4-fig4's runs, read at 1e5).
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
 # core-hours, 7.5-8 hours of wall time with 2 runs at a time on an otherwise idle machine. The
 # MuJoCo arms (estimated from the HalfCheetah-2x3 runs: FACMAC about 35 minutes per 3e5-step run
 # on a free core, ReFACMAC K = 2 about 70, higher K and MADDPG scaled by their iteration FLOPs):
-# item4-fig4 21 (its HalfCheetah-2x3 runs exist: 5.3), item4-k 19.6, item4-maddpg 4.1 core-hours. Other
+# item4-fig4 10.6 (its HalfCheetah-2x3 runs exist: 5.3), item4-maddpg 1.4, item4-k 2.2 core-hours,
+# after the cuts of docs/results.md#compute (they were 21, 4.1 and 19.6 at 3e5 steps, 3 seeds). Other
 # jobs on the cores stretch the wall time (nice 19 yields to them): at a load of 7-8 the runs
 # went about 8x slower.
 set -euo pipefail
@@ -120,23 +122,24 @@ jobs_of() {
     item3-k)
       m=$(pick_map STUDY_K_MAP largest)
       for s in 0 1 2; do for k in 3 4 5; do echo "$arm $m remappo $k $s 1e7 512"; done; done ;;
-    item4-fig4)
+    item4-fig4)  # HalfCheetah-2x3 for 3e5 steps (its runs exist); the other three tasks for 1e5
       for s in 0 1 2; do for t in HalfCheetah-2x3 Ant-2x4 Walker2d-2x3 Hopper-3x1; do for a in refacmac facmac; do
-        echo "$arm mujoco:$t $a 0 $s 3e5 10 --config $here/examples/train/hc2x3_$a.json"
+        n=1e5; [ "$t" = HalfCheetah-2x3 ] && n=3e5
+        echo "$arm mujoco:$t $a 0 $s $n 10 --config $here/examples/train/hc2x3_$a.json"
       done; done; done ;;
-    item4-k)
-      for s in 0 1 2; do for k in 3 4 5; do
-        echo "$arm mujoco:HalfCheetah-2x3 refacmac $k $s 3e5 10 --config $here/examples/train/hc2x3_refacmac.json"
-      done; done ;;
+    item4-k)  # seed 0 only, 1e5 steps (the cut is explained in docs/results.md#compute)
+      for k in 3 4 5; do
+        echo "$arm mujoco:HalfCheetah-2x3 refacmac $k 0 1e5 10 --config $here/examples/train/hc2x3_refacmac.json"
+      done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do
-        echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 3e5 10 --config $here/examples/train/hc2x3_facmac.json"
+        echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 1e5 10 --config $here/examples/train/hc2x3_facmac.json"
       done; done ;;
     *) echo "study.sh: unknown arm '$arm' (known: $all_arms)" >&2; exit 2 ;;
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-k item4-maddpg"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k"
 
 env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 
