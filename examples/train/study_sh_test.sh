@@ -71,13 +71,15 @@ check '[ ! -s calls.log ]' "nothing to do the second time"
 # The MuJoCo arms (issue 15 item 4): whole FAMILY:TASK names, the shipped configs, K in the label.
 out=$(bash "$study" list item4-fig4 item4-k item4-maddpg)
 check '[ "$(grep -c "^item4-fig4 " <<<"$out")" = 24 ]' "24 item4-fig4 jobs (4 tasks x 2 algorithms x 3 seeds)"
-check '[ "$(grep -c "^item4-k " <<<"$out")" = 9 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k, item4-maddpg jobs"
+check '[ "$(grep -c "^item4-k " <<<"$out")" = 3 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k (seed 0), item4-maddpg jobs"
+check '[ "$(grep -c "^item4-fig4 *mujoco:HalfCheetah-2x3 .* 3e5 steps" <<<"$out")" = 6 ] &&
+       [ "$(grep -c "^item4-fig4 *mujoco:.* 1e5 steps" <<<"$out")" = 18 ]' "item4-fig4 budgets: HalfCheetah-2x3 3e5, the rest 1e5"
 check 'grep -q "mujoco:Hopper-3x1 facmac .*todo" <<<"$out"' "a MuJoCo task by its full name: $out"
 : > calls.log
 bash "$study" run item4-k
-check '[ "$(grep -c -- "--algo refacmac --k [345] --env mujoco:HalfCheetah-2x3 --steps 3e5" calls.log)" = 9 ]' "item4-k flags"
+check '[ "$(grep -c -- "--algo refacmac --k [345] --env mujoco:HalfCheetah-2x3 --steps 1e5 --seeds 0 " calls.log)" = 3 ]' "item4-k flags"
 check 'grep -q -- "--out runs/item4-k --config .*examples/train/hc2x3_refacmac.json" calls.log' "the shipped config passed"
-check '[ -f runs/item4-k/mujoco-HalfCheetah-2x3/refacmac-k4/seed-2/metrics.csv ]' "run directory named as remarl-train names it"
+check '[ -f runs/item4-k/mujoco-HalfCheetah-2x3/refacmac-k4/seed-0/metrics.csv ]' "run directory named as remarl-train names it"
 out=$(bash "$study" list item4-k)
 check '! grep -q "todo\|partial" <<<"$out"' "item4-k done after run: $out"
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
