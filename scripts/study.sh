@@ -53,6 +53,9 @@
 #                 steps, the same settings (FACMAC's cooperative MADDPG: one centralised critic).
 #   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seed 0 only, 1e5
 #                 env steps, as item4-fig4 (K = 1 and 2 are item4-fig4's runs, read at 1e5).
+#   item8-27m     beyond item 8, last in the queue: the ratio_clip = self variant on 27m_vs_30m,
+#                 seeds 0-1, as item2-27m (2e6 env steps, 128 evaluation episodes), the map where
+#                 eq. 8's clip cut 55-70 % of the samples at level 2 and ReMAPPO trailed MAPPO.
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
@@ -85,7 +88,7 @@ sps() {  # arm map algo k
     item1-recipe:2s3z:mappo:*) echo 17500 ;; item1-recipe:2s3z:remappo:*) echo 10100 ;;
     item1-recipe:3s5z:mappo:*) echo 9400 ;; item1-recipe:3s5z:remappo:*) echo 5300 ;;
     item1-recipe:5m_vs_6m:mappo:*) echo 15300 ;; item1-recipe:5m_vs_6m:remappo:*) echo 7300 ;;
-    item2-27m:*:mappo:*) echo 1100 ;; item2-27m:*:remappo:*) echo 630 ;;
+    item2-27m:*:mappo:*) echo 1100 ;; item2-27m:*:remappo:*) echo 630 ;; item8-27m:*) echo 630 ;;
     item8-variant:2s3z:*) echo 15900 ;; item8-variant:3s5z:*) echo 10900 ;; item8-variant:5m_vs_6m:*) echo 19100 ;;
     item3-k:2s3z:*:3) echo 10900 ;; item3-k:2s3z:*:4) echo 8300 ;; item3-k:2s3z:*:5) echo 6700 ;;
     item3-k:3s5z:*:3) echo 8000 ;; item3-k:3s5z:*:4) echo 6400 ;; item3-k:3s5z:*:5) echo 5300 ;;
@@ -127,6 +130,8 @@ jobs_of() {
         n=1e5; [ "$t" = HalfCheetah-2x3 ] && n=3e5
         echo "$arm mujoco:$t $a 0 $s $n 10 --config $here/examples/train/hc2x3_$a.json"
       done; done; done ;;
+    item8-27m)
+      for s in 0 1; do echo "$arm 27m_vs_30m remappo 0 $s 2e6 128 --ratio-clip self --factor-clip 0.2"; done ;;
     item4-k)  # seed 0 only, 1e5 steps (the cut is explained in docs/results.md#compute)
       for k in 3 4 5; do
         echo "$arm mujoco:HalfCheetah-2x3 refacmac $k 0 1e5 10 --config $here/examples/train/hc2x3_refacmac.json"
@@ -139,7 +144,7 @@ jobs_of() {
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m"
 
 env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 
@@ -284,6 +289,8 @@ case "$cmd" in
         item8-variant) [ -d "$runs/item1-paper" ] &&
           "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --baseline "ReMAPPO (K=2)" \
             --out "$figs/$arm-with-item1" ;;
+        item8-27m) [ -d "$runs/item2-27m" ] &&
+          "$py" "$here/tools/study.py" report "$runs/item2-27m" "$runs/$arm" --out "$figs/$arm-with-item2" ;;
       esac
       # The joint ratio's health (issue 15 item 2), where the arm's runs log it.
       for col in clip_frac_1 clip_frac_2 no_grad_frac_1 no_grad_frac_2 max_abs_log_factor_2 nonfinite; do

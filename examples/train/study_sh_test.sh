@@ -82,5 +82,7 @@ check 'grep -q -- "--out runs/item4-k --config .*examples/train/hc2x3_refacmac.j
 check '[ -f runs/item4-k/mujoco-HalfCheetah-2x3/refacmac-k4/seed-0/metrics.csv ]' "run directory named as remarl-train names it"
 out=$(bash "$study" list item4-k)
 check '! grep -q "todo\|partial" <<<"$out"' "item4-k done after run: $out"
+out=$(bash "$study" list item8-27m)
+check '[ "$(grep -c "^item8-27m *27m_vs_30m *remappo *k=0 seed [01] 2e6 steps" <<<"$out")" = 2 ]' "item8-27m jobs: $out"
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
