@@ -31,8 +31,9 @@ namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
 /// and stays in L1 across the A panels) and reads a row-major B in place too (12 floats per depth
 /// step, ldb apart: the panel streams from L2 once per A panel, which costs less than copying it
 /// contiguous; docs/nn.md#gemm-kernel). A is packed into 32-row panels (zero-padded, so any m
-/// works), except that with a row-major B a column-major A's full panels are read in place. Measured against Eigen on the same shapes by
-/// `remarl-bench-nn --benchmark_filter=LayerGemm` (benchmarks/README.md#nn).
+/// works), except that with a row-major B a column-major A's full panels are read in place.
+/// Measured against Eigen on the same shapes by `remarl-bench-nn --benchmark_filter=LayerGemm`
+/// (benchmarks/README.md#nn).
 ///
 /// Layouts: A is column-major (`a_row_major` false: A(i, p) = a[i + p·lda]) or row-major
 /// (A(i, p) = a[i·lda + p]); B is column-major (B(p, j) = b[p + j·ldb]) or row-major
@@ -173,8 +174,8 @@ struct TileStore {
 /// masks rows 16..31 of the tile (rows 0..15 use mask0); a tile with rows <= 16 skips the second
 /// vector (kTwo = false).
 template <int N, bool kTwo, bool kBRowMajor>
-inline void micro(Index kc, const float* __restrict ap, Index as, const float* __restrict b, Index ldb, float* c,
-                  Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
+inline void micro(Index kc, const float* __restrict ap, Index as, const float* __restrict b, Index ldb,
+                  float* c, Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   // The epilogue's settings in locals: stores through c could alias `st` for the compiler,
   // which would then reload every field for every vector.
   const bool load_c = st.load_c, relu = st.relu;
@@ -278,8 +279,8 @@ inline void micro(Index kc, const float* __restrict ap, Index as, const float* _
 }
 
 template <bool kTwo, bool kBRowMajor>
-inline void micro_n(Index n, Index kc, const float* ap, Index as, const float* b, Index ldb, float* c, Index ldc,
-                    float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
+inline void micro_n(Index n, Index kc, const float* ap, Index as, const float* b, Index ldb, float* c,
+                    Index ldc, float alpha, __mmask16 mask0, __mmask16 mask1, const TileStore& st) {
   switch (n) {
 #define REMARL_SGEMM_CASE(N)                                                                   \
   case N:                                                                                     \
