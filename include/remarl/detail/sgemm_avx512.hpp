@@ -338,7 +338,7 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
         apack = packed + p0 * m_pad + i0 * kc;  // the same panels sgemm_pack wrote for this block
       else if (!a_in_place)
         pack_a(a, lda, a_row_major, m, i0, mc, p0, kc, work);
-      else if (in_place * kSgemmMr < mc)  // the short last panel, packed as panel 0 of `work`
+      else if (in_place * kSgemmMr < mc)  // the short last panel, packed as panel 0 of apack
         pack_a(a, lda, false, m, i0 + in_place * kSgemmMr, mc - in_place * kSgemmMr, p0, kc, work);
       for (Index j0 = 0; j0 < n; j0 += kSgemmNr) {
         const Index nr = std::min(kSgemmNr, n - j0);
@@ -351,9 +351,8 @@ inline void run(Index m, Index n, Index k, const float* a, Index lda, bool a_row
           const Index r0 = q * kSgemmMr;
           const Index rows = std::min(kSgemmMr, mc - r0);
           float* cq = c + (i0 + r0) + j0 * ldc;
-          const float* ap = q < in_place   ? a + (i0 + r0) + p0 * lda
-                            : a_in_place ? work
-                                         : apack + q * kSgemmMr * kc;
+          // Panels before in_place are read in place; the packed ones follow in apack.
+          const float* ap = q < in_place ? a + (i0 + r0) + p0 * lda : apack + (q - in_place) * kSgemmMr * kc;
           const Index as = q < in_place ? lda : kSgemmMr;
           const TileStore st{.load_c = ep.accumulate || !first,
                              .bias = first && ep.bias != nullptr ? ep.bias + i0 + r0 : nullptr,
