@@ -166,11 +166,14 @@ run_dir() {  # arm map algo k seed (as remarl-train names it: <out>/<family>-<ta
 }
 
 state_of() {  # run dir -> done | partial | todo
-  local d=$1 steps=$2
-  if [ -f "$d/checkpoints/latest.ckpt" ]; then
-    local last
-    last=$(tail -n 1 "$d/metrics.csv" 2>/dev/null | cut -d, -f1)
-    if [ -n "$last" ] && [ "$last" -ge "$(printf '%.0f' "$steps")" ]; then echo done; else echo partial; fi
+  # done: its metrics reached the budget (a finished run restored from docs/results/ has no
+  # checkpoint, and needs none); partial: a killed run's checkpoint is there to resume.
+  local d=$1 steps=$2 last
+  last=$(tail -n 1 "$d/metrics.csv" 2>/dev/null | cut -d, -f1)
+  if [ -n "$last" ] && [ "$last" -eq "$last" ] 2>/dev/null && [ "$last" -ge "$(printf '%.0f' "$steps")" ]; then
+    echo done
+  elif [ -f "$d/checkpoints/latest.ckpt" ]; then
+    echo partial
   else
     echo todo
   fi

@@ -71,6 +71,11 @@ check '[ ! -s calls.log ]' "nothing to do the second time"
 # The MuJoCo arms (issue 15 item 4): whole FAMILY:TASK names, the shipped configs, K in the label.
 out=$(bash "$study" list item4-fig4 item4-k item4-maddpg)
 check '[ "$(grep -c "^item4-fig4 " <<<"$out")" = 24 ]' "24 item4-fig4 jobs (4 tasks x 2 algorithms x 3 seeds)"
+# A finished run restored from docs/results/ (metrics and config, no checkpoint) counts as done.
+h=runs/item4-fig4/mujoco-HalfCheetah-2x3/facmac/seed-2
+mkdir -p $h && echo '{}' > $h/config.json && printf 'env_steps,x\n0,0\n300000,1\n' > $h/metrics.csv
+out=$(bash "$study" list item4-fig4 item4-k item4-maddpg)
+check 'grep -q "mujoco:HalfCheetah-2x3 facmac *k=0 seed 2 3e5 steps .*done" <<<"$out"' "restored run done: $out"
 check '[ "$(grep -c "^item4-k " <<<"$out")" = 3 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k (seed 0), item4-maddpg jobs"
 check '[ "$(grep -c "^item4-fig4 *mujoco:HalfCheetah-2x3 .* 3e5 steps" <<<"$out")" = 6 ] &&
        [ "$(grep -c "^item4-fig4 *mujoco:.* 1e5 steps" <<<"$out")" = 18 ]' "item4-fig4 budgets: HalfCheetah-2x3 3e5, the rest 1e5"
