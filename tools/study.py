@@ -11,6 +11,10 @@
                  how soon each group first reaches the threshold, on every axis (below)
   study.py pick DIR... [--algo remappo --k 2] [--baseline mappo] [--criterion largest|worst]
                  the task where the two differ most (or --algo is worst), for scripts/study.sh
+  study.py collect SRC --into DEST
+                 copy every finished run below SRC (its metrics.csv, and its config.json with
+                 "out" set to "runs") to the same relative path below DEST, e.g. a study arm
+                 into docs/results/<arm>/runs; runs in progress and checkpoints are left out
 
 Finds every run directory (config.json + metrics.csv) below DIR..., groups the runs by
 environment and algorithm (label as tools/plot.py: "ReMAPPO (K=2)", "MAPPO", ...), and writes
@@ -458,6 +462,35 @@ def pick(args):
     print("tools/study.py pick: %s (%s - %s = %+.3f)" % (best[1], args.algo, args.baseline, best[2]), file=sys.stderr)
 
 
+def collect(args):
+    """Copy the finished runs below args.src into args.into (the run data docs/results/ commits)."""
+    src = os.path.abspath(args.src)
+    copied = skipped = 0
+    for d in find_runs([src]):
+        run = load_run(d, "env_steps")
+        rel = os.path.relpath(d, src)
+        if run is None or not run["finished"]:
+            print(f"tools/study.py: {rel}: not finished, left out", file=sys.stderr)
+            skipped += 1
+            continue
+        dest = os.path.join(args.into, rel)
+        os.makedirs(dest, exist_ok=True)
+        cfg = dict(run["cfg"], out="runs")  # no machine's path in the committed copy
+        tmp = os.path.join(dest, "config.json.tmp")
+        with open(tmp, "w") as f:
+            json.dump(cfg, f, indent=2, sort_keys=True)
+            f.write("\n")
+        os.replace(tmp, os.path.join(dest, "config.json"))
+        with open(os.path.join(d, "metrics.csv"), "rb") as f:
+            data = f.read()
+        tmp = os.path.join(dest, "metrics.csv.tmp")
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, os.path.join(dest, "metrics.csv"))
+        copied += 1
+    print(f"tools/study.py: collected {copied} finished run(s) into {args.into}; {skipped} left out")
+
+
 def pyplot():
     try:
         import matplotlib
@@ -502,6 +535,10 @@ def main(argv=None):
     p.add_argument("--y", default="eval_win_rate")
     p.add_argument("--final-window", type=int, default=3)
     p.set_defaults(func=pick)
+    p = sub.add_parser("collect", help="copy the finished runs of a study arm (metrics + config) elsewhere")
+    p.add_argument("src")
+    p.add_argument("--into", required=True, help="destination directory, e.g. docs/results/<arm>/runs")
+    p.set_defaults(func=collect, final_window=1)
     args = parser.parse_args(argv)
     if args.final_window < 1:
         parser.error("--final-window must be >= 1")

@@ -279,6 +279,29 @@ r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "empty
                    capture_output=True, text=True)
 check(r.returncode != 0 and "no run directory" in r.stderr, "empty directory error")
 
+# collect: the finished runs only, metrics byte for byte, config with "out" set to "runs".
+with open(os.path.join(scratch, "runs", "smax-2s3z", "mappo", "seed-0", "config.json")) as f:
+    cfg0 = json.load(f)
+cfg0["out"] = "/somewhere/study-runs/item1"
+with open(os.path.join(scratch, "runs", "smax-2s3z", "mappo", "seed-0", "config.json"), "w") as f:
+    json.dump(cfg0, f)
+into = os.path.join(scratch, "collected")
+r = subprocess.run([sys.executable, tool, "collect", os.path.join(scratch, "runs"), "--into", into],
+                   capture_output=True, text=True)
+n_runs = sum("metrics.csv" in f for _, _, f in os.walk(os.path.join(scratch, "runs")))
+n_got = sum("metrics.csv" in f for _, _, f in os.walk(into))
+check(r.returncode == 0 and n_got == n_runs - 1 and "collected %d finished run(s)" % n_got in r.stdout
+      and "; 1 left out" in r.stdout, "collect: %d of %d runs; " % (n_got, n_runs) + r.stdout + r.stderr)
+check("remappo/seed-2: not finished" in r.stderr, "collect names the run in progress: " + r.stderr)
+check(not os.path.exists(os.path.join(into, "smax-2s3z", "remappo", "seed-2")), "run in progress left out")
+with open(os.path.join(into, "smax-2s3z", "mappo", "seed-0", "config.json")) as f:
+    got = json.load(f)
+check(got == dict(cfg0, out="runs"), "collected config: out = runs, the rest kept")
+with open(os.path.join(into, "smax-2s3z", "mappo", "seed-0", "metrics.csv"), "rb") as f:
+    a = f.read()
+with open(os.path.join(scratch, "runs", "smax-2s3z", "mappo", "seed-0", "metrics.csv"), "rb") as f:
+    check(a == f.read(), "collected metrics byte for byte")
+
 if failures:
     print("study_report_test: %d failure(s):" % len(failures))
     for f in failures:
