@@ -115,7 +115,9 @@ case "$mode" in
     done
     ;;
   kill)
-    args=(--algo remappo --k 2 "${small[@]}" --steps 6e3 --eval-every 384 --checkpoint-every 4)
+    # 3e4 steps (~80 rows; under a second per 1e4 steps on a fast core): the kill after row 4
+    # must land well before the end, or rank 1 is gone before it can be killed.
+    args=(--algo remappo --k 2 "${small[@]}" --steps 3e4 --eval-every 384 --checkpoint-every 4)
     run=smax-3m/remappo/seed-0
     "$bin" "${args[@]}" --out "$dir/straight"
     timeout 240 "${mpi[@]}" "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
@@ -130,7 +132,8 @@ case "$mode" in
       fi
     done
     [ -n "$victim" ] || { echo "mpi kill: rank 1 not found (did the run finish early?)"; cat "$dir/killed.err"; exit 1; }
-    kill -9 "$victim"
+    kill -9 "$victim" 2>/dev/null ||
+      { echo "mpi kill: rank 1 finished before it could be killed; make the run longer"; exit 1; }
     rc=0
     wait "$job" || rc=$?
     [ "$rc" != 0 ] || { echo "mpi kill: mpirun exited 0 after rank 1 was killed"; exit 1; }
@@ -141,7 +144,7 @@ case "$mode" in
     compare "$dir/straight/$run" "$dir/killed/$run" --min-rows 5 --label "mpi kill + resume"
     ;;
   ranks_change)
-    args=(--algo remappo --k 2 "${small[@]}" --steps 6e3 --eval-every 384 --checkpoint-every 4)
+    args=(--algo remappo --k 2 "${small[@]}" --steps 3e4 --eval-every 384 --checkpoint-every 4)
     run=smax-3m/remappo/seed-0
     "$bin" "${args[@]}" --out "$dir/straight"
     "$bin" "${args[@]}" --out "$dir/killed" 2> "$dir/killed.err" &
