@@ -9,6 +9,10 @@
 #                                                   where a killed run left a checkpoint
 #   bash scripts/study.sh plot  [ARM...]            figures + CSVs (tools/study.py) into $STUDY_FIGS
 #   bash scripts/study.sh all                       build, run every arm, plot
+#   bash scripts/study.sh collect [ARM...]          copy every finished run into
+#                                                   $STUDY_RESULTS/<arm>/runs (to commit)
+#   bash scripts/study.sh restore [ARM...]          copy the committed finished runs back into
+#                                                   $STUDY_RUNS, so that `run` skips them
 #
 # Environment:
 #   STUDY_RUNS  run directories (default: study-runs)            one subdirectory per arm
@@ -21,6 +25,9 @@
 #   STUDY_PIDS  a file that holds the PID of every running remarl-train, one per line
 #               (default: none), so another process can pause them with kill -STOP / -CONT
 #   STUDY_FIGS  where `plot` writes (default: $STUDY_RUNS/figures)
+#   STUDY_RESULTS  the committed run data (default: docs/results of this tree): `collect` writes
+#               <arm>/runs there, `restore` reads it. item4-fig4's HalfCheetah-2x3 runs predate
+#               the arm and are committed as offpolicy/runs/{facmac,refacmac}/seed-N.
 #   STUDY_K_MAP, STUDY_VARIANT_MAP  the maps of item3-k and item8-variant (default: picked from
 #               item1-paper's finished runs by tools/study.py pick: where ReMAPPO and MAPPO
 #               differ most, and where ReMAPPO is furthest behind MAPPO)
@@ -74,6 +81,7 @@ runs=${STUDY_RUNS:-study-runs}
 jobs_n=${STUDY_JOBS:-2}
 pids=${STUDY_PIDS:-}
 figs=${STUDY_FIGS:-$runs/figures}
+results=${STUDY_RESULTS:-$here/docs/results}
 maps1="2s3z 3s5z 5m_vs_6m"
 
 # Measured single-thread env steps/s (see docs/results.md#compute), for the estimates only.
@@ -303,7 +311,40 @@ case "$cmd" in
       done
     done
     ;;
+  collect)
+    py=/usr/bin/python3
+    [ -x "$py" ] || py=python3
+    for arm in $arms; do
+      [ -d "$runs/$arm" ] || continue
+      ex=()
+      [ "$arm" = item4-fig4 ] && ex=(--exclude mujoco-HalfCheetah-2x3)  # committed as offpolicy/runs
+      "$py" "$here/tools/study.py" collect "$runs/$arm" --into "$results/$arm/runs" "${ex[@]}"
+    done
+    ;;
+  restore)
+    # A committed run goes back only where $STUDY_RUNS has no run of its own (finished or not).
+    restore_one() {  # committed run dir -> run dir
+      [ -f "$2/metrics.csv" ] && return 0
+      mkdir -p "$2" && cp "$1/config.json" "$1/metrics.csv" "$2/" && n=$((n + 1))
+    }
+    for arm in $arms; do
+      n=0
+      if [ -d "$results/$arm/runs" ]; then
+        while read -r m; do
+          d=$(dirname "$m")
+          restore_one "$d" "$runs/$arm/${d#"$results/$arm/runs/"}"
+        done < <(find "$results/$arm/runs" -name metrics.csv | sort)
+      fi
+      if [ "$arm" = item4-fig4 ]; then
+        for a in facmac refacmac; do for s in 0 1 2; do
+          [ -d "$results/offpolicy/runs/$a/seed-$s" ] &&
+            restore_one "$results/offpolicy/runs/$a/seed-$s" "$runs/$arm/mujoco-HalfCheetah-2x3/$a/seed-$s"
+        done; done
+      fi
+      echo "study.sh: restored $n finished run(s) of $arm into $runs/$arm"
+    done
+    ;;
   all)
     bash "$0" run && bash "$0" plot ;;
-  *) echo "usage: study.sh list|run|plot|all [ARM...]" >&2; exit 2 ;;
+  *) echo "usage: study.sh list|run|plot|all|collect|restore [ARM...]" >&2; exit 2 ;;
 esac

@@ -11,7 +11,7 @@
                  how soon each group first reaches the threshold, on every axis (below)
   study.py pick DIR... [--algo remappo --k 2] [--baseline mappo] [--criterion largest|worst]
                  the task where the two differ most (or --algo is worst), for scripts/study.sh
-  study.py collect SRC --into DEST
+  study.py collect SRC --into DEST [--exclude REL]...
                  copy every finished run below SRC (its metrics.csv, and its config.json with
                  "out" set to "runs") to the same relative path below DEST, e.g. a study arm
                  into docs/results/<arm>/runs; runs in progress and checkpoints are left out
@@ -178,7 +178,10 @@ def load_run(d, y):
     if rows and y not in rows[0]:
         return None  # e.g. MAPPO has no clip_frac_2; report() says so when no run has it
     pts = []
-    for r in rows:
+    for i, r in enumerate(rows):
+        if None in r:
+            sys.exit(f"tools/study.py: {os.path.join(d, 'metrics.csv')}: row {i + 1} has more fields than "
+                     f"the header ({len(rows[0]) if rows else 0} columns); a corrupt or mixed metrics file")
         if r.get(y, "") == "":
             continue
         pts.append({k: (float(v) if v not in ("", None) else None) for k, v in r.items()})
@@ -469,6 +472,8 @@ def collect(args):
     for d in find_runs([src]):
         run = load_run(d, "env_steps")
         rel = os.path.relpath(d, src)
+        if any(rel == e or rel.startswith(e.rstrip("/") + "/") for e in args.exclude):
+            continue
         if run is None or not run["finished"]:
             print(f"tools/study.py: {rel}: not finished, left out", file=sys.stderr)
             skipped += 1
@@ -538,6 +543,8 @@ def main(argv=None):
     p = sub.add_parser("collect", help="copy the finished runs of a study arm (metrics + config) elsewhere")
     p.add_argument("src")
     p.add_argument("--into", required=True, help="destination directory, e.g. docs/results/<arm>/runs")
+    p.add_argument("--exclude", action="append", default=[], metavar="REL",
+                   help="leave out the runs below this path relative to SRC (repeatable)")
     p.set_defaults(func=collect, final_window=1)
     args = parser.parse_args(argv)
     if args.final_window < 1:

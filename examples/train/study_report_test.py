@@ -302,6 +302,18 @@ with open(os.path.join(into, "smax-2s3z", "mappo", "seed-0", "metrics.csv"), "rb
 with open(os.path.join(scratch, "runs", "smax-2s3z", "mappo", "seed-0", "metrics.csv"), "rb") as f:
     check(a == f.read(), "collected metrics byte for byte")
 
+# A row with more fields than the header (a corrupt or mixed file) is an error naming the file.
+bad = os.path.join(scratch, "ragged", "smax-2s3z", "mappo", "seed-0")
+os.makedirs(bad)
+with open(os.path.join(bad, "config.json"), "w") as f:
+    json.dump({"algo": "mappo", "k": 1, "env": "smax:2s3z", "seed": 0, "steps": 100}, f)
+with open(os.path.join(bad, "metrics.csv"), "w") as f:
+    f.write("env_steps,eval_win_rate\n0,0\n100,0.5,7\n")
+r = subprocess.run([sys.executable, tool, "report", os.path.join(scratch, "ragged"), "--out", out + "_r", "--no-plots"],
+                   capture_output=True, text=True)
+check(r.returncode != 0 and "row 2 has more fields than the header" in r.stderr and "metrics.csv" in r.stderr,
+      "ragged row error: " + r.stderr)
+
 if failures:
     print("study_report_test: %d failure(s):" % len(failures))
     for f in failures:

@@ -21,7 +21,7 @@ echo "$*" >> "$FAKE_LOG"
 for _ in $(seq 50); do grep -qsx "$$" "$FAKE_PIDS" && break; sleep 0.1; done
 grep -qsx "$$" "$FAKE_PIDS" || echo "pid $$ not in the PID file" >> "$FAKE_LOG"
 if [ "$1" = --resume ]; then
-  echo "10000000,1,1,1,0,1,1" >> "$2/metrics.csv"
+  echo "10000000,1" >> "$2/metrics.csv"
   exit 0
 fi
 while [ $# -gt 0 ]; do
@@ -44,9 +44,9 @@ check '[ "$(grep -c "item1-paper" <<<"$out")" = 21 ]' "21 item1-paper jobs (3 ma
 check 'grep -q "estimated compute: 3 core-hours" <<<"$out"' "item1-paper estimate: $out"
 # A partial run (checkpoint, not at its budget) and a finished one, made by hand.
 p=runs/item1-paper/smax-2s3z/mappo/seed-1
-mkdir -p $p/checkpoints && : > $p/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n500000,1\n' > $p/metrics.csv
+mkdir -p $p/checkpoints && : > $p/checkpoints/latest.ckpt && echo '{}' > $p/config.json && printf 'env_steps,x\n0,0\n500000,1\n' > $p/metrics.csv
 f=runs/item1-paper/smax-3s5z/remappo/seed-0
-mkdir -p $f/checkpoints && : > $f/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n10002432,1\n' > $f/metrics.csv
+mkdir -p $f/checkpoints && : > $f/checkpoints/latest.ckpt && echo '{}' > $f/config.json && printf 'env_steps,x\n0,0\n10002432,1\n' > $f/metrics.csv
 out=$(bash "$study" list item1-paper)
 check 'grep -q "2s3z  *mappo  *k=0 seed 1 .*partial" <<<"$out"' "partial state"
 check 'grep -q "3s5z  *remappo  *k=0 seed 0 .*done" <<<"$out"' "done state"
@@ -89,5 +89,31 @@ out=$(bash "$study" list item4-k)
 check '! grep -q "todo\|partial" <<<"$out"' "item4-k done after run: $out"
 out=$(bash "$study" list item8-27m)
 check '[ "$(grep -c "^item8-27m *27m_vs_30m *remappo *k=0 seed [01] 2e6 steps" <<<"$out")" = 2 ]' "item8-27m jobs: $out"
+# collect / restore: the committed run data round trip (a new machine starts from the repository).
+export STUDY_RESULTS=$scratch/results
+out=$(bash "$study" collect item1-paper item4-k)
+check '[ "$(find results/item1-paper/runs -name metrics.csv | wc -l)" = 21 ]' "collect: 21 finished item1-paper runs: $out"
+check '[ "$(find results/item4-k/runs -name metrics.csv | wc -l)" = 3 ]' "collect: item4-k's runs"
+check 'grep -q "\"out\": \"runs\"" results/item1-paper/runs/smax-2s3z/mappo/seed-0/config.json' "collected config's out"
+check '[ ! -e results/item1-paper/runs/bin ] && [ ! -e results/item1-paper/runs/logs ]' "no binary or logs collected"
+mkdir -p runs/item4-fig4/mujoco-Ant-2x4/facmac/seed-0 && echo '{}' > runs/item4-fig4/mujoco-Ant-2x4/facmac/seed-0/config.json &&
+  printf 'env_steps,x\n0,0\n100000,1\n' > runs/item4-fig4/mujoco-Ant-2x4/facmac/seed-0/metrics.csv
+bash "$study" collect item4-fig4 > /dev/null
+check '[ -f results/item4-fig4/runs/mujoco-Ant-2x4/facmac/seed-0/metrics.csv ] &&
+       [ ! -e results/item4-fig4/runs/mujoco-HalfCheetah-2x3 ]' "item4-fig4 collected without its HalfCheetah-2x3 runs"
+# On a "new machine": an empty STUDY_RUNS, plus one partial run of its own that restore keeps.
+mkdir -p results/offpolicy/runs/refacmac/seed-1 && echo '{}' > results/offpolicy/runs/refacmac/seed-1/config.json &&
+  printf 'env_steps,x\n0,0\n300000,1\n' > results/offpolicy/runs/refacmac/seed-1/metrics.csv
+export STUDY_RUNS=runs2
+q=runs2/item1-paper/smax-2s3z/mappo/seed-1
+mkdir -p $q/checkpoints && : > $q/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n500000,1\n' > $q/metrics.csv
+out=$(bash "$study" restore item1-paper item4-fig4)
+check 'grep -q "restored 20 finished run(s) of item1-paper" <<<"$out" &&
+       grep -q "restored 2 finished run(s) of item4-fig4" <<<"$out"' "restore counts: $out"
+check 'grep -q "^500000,1" $q/metrics.csv' "restore leaves a run of this machine alone"
+out=$(bash "$study" list item1-paper item4-fig4)
+check '[ "$(grep -c " done" <<<"$out")" = 22 ] && grep -q "2s3z  *mappo  *k=0 seed 1 .*partial" <<<"$out" &&
+       grep -q "HalfCheetah-2x3 refacmac k=0 seed 1 3e5 steps .*done" <<<"$out"' "restored runs are done: $out"
+
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
