@@ -336,10 +336,10 @@ case "$cmd" in
         done < <(find "$results/$arm/runs" -name metrics.csv | sort)
       fi
       if [ "$arm" = item4-fig4 ]; then
-        for a in facmac refacmac; do for s in 0 1 2; do
-          [ -d "$results/offpolicy/runs/$a/seed-$s" ] &&
-            restore_one "$results/offpolicy/runs/$a/seed-$s" "$runs/$arm/mujoco-HalfCheetah-2x3/$a/seed-$s"
-        done; done
+        for d in "$results"/offpolicy/runs/{facmac,refacmac}/seed-*; do
+          [ -f "$d/metrics.csv" ] &&
+            restore_one "$d" "$runs/$arm/mujoco-HalfCheetah-2x3/${d#"$results/offpolicy/runs/"}"
+        done
       fi
       echo "study.sh: restored $n finished run(s) of $arm into $runs/$arm"
     done

@@ -49,6 +49,7 @@ import json
 import math
 import os
 import random
+import shutil
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -481,17 +482,13 @@ def collect(args):
         dest = os.path.join(args.into, rel)
         os.makedirs(dest, exist_ok=True)
         cfg = dict(run["cfg"], out="runs")  # no machine's path in the committed copy
-        tmp = os.path.join(dest, "config.json.tmp")
-        with open(tmp, "w") as f:
+        # Each file written beside its destination and renamed over it: never half a copy.
+        with open(os.path.join(dest, "config.json.tmp"), "w") as f:
             json.dump(cfg, f, indent=2, sort_keys=True)
             f.write("\n")
-        os.replace(tmp, os.path.join(dest, "config.json"))
-        with open(os.path.join(d, "metrics.csv"), "rb") as f:
-            data = f.read()
-        tmp = os.path.join(dest, "metrics.csv.tmp")
-        with open(tmp, "wb") as f:
-            f.write(data)
-        os.replace(tmp, os.path.join(dest, "metrics.csv"))
+        shutil.copyfile(os.path.join(d, "metrics.csv"), os.path.join(dest, "metrics.csv.tmp"))
+        for name in ("config.json", "metrics.csv"):
+            os.replace(os.path.join(dest, name + ".tmp"), os.path.join(dest, name))
         copied += 1
     print(f"tools/study.py: collected {copied} finished run(s) into {args.into}; {skipped} left out")
 
