@@ -63,6 +63,10 @@
 #   item8-27m     beyond item 8, last in the queue: the ratio_clip = self variant on 27m_vs_30m,
 #                 seeds 0-1, as item2-27m (2e6 env steps, 128 evaluation episodes), the map where
 #                 eq. 8's clip cut 55-70 % of the samples at level 2 and ReMAPPO trailed MAPPO.
+#   item1-baselines  item 4's last sentence on item 1's maps: HAPPO (the reviewers' comparator)
+#                 on 2s3z, 3s5z, 5m_vs_6m, seed 0, paper settings, 1e7 env steps, as IPPO in
+#                 item1-paper. POLA (about 1k env steps/s on 3s5z, 2.8 core-hours per 1e7-step
+#                 run) and QMIX/VDN/IQL (under 700 steps/s) do not fit: they stay on smax:3m.
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
@@ -97,6 +101,8 @@ sps() {  # arm map algo k
     item1-recipe:3s5z:mappo:*) echo 9400 ;; item1-recipe:3s5z:remappo:*) echo 5300 ;;
     item1-recipe:5m_vs_6m:mappo:*) echo 15300 ;; item1-recipe:5m_vs_6m:remappo:*) echo 7300 ;;
     item2-27m:*:mappo:*) echo 1100 ;; item2-27m:*:remappo:*) echo 630 ;; item8-27m:*) echo 630 ;;
+    item1-baselines:2s3z:*) echo 15900 ;; item1-baselines:3s5z:*) echo 11800 ;;
+    item1-baselines:5m_vs_6m:*) echo 19100 ;;
     item8-variant:2s3z:*) echo 15900 ;; item8-variant:3s5z:*) echo 10900 ;; item8-variant:5m_vs_6m:*) echo 19100 ;;
     item3-k:2s3z:*:3) echo 10900 ;; item3-k:2s3z:*:4) echo 8300 ;; item3-k:2s3z:*:5) echo 6700 ;;
     item3-k:3s5z:*:3) echo 8000 ;; item3-k:3s5z:*:4) echo 6400 ;; item3-k:3s5z:*:5) echo 5300 ;;
@@ -138,6 +144,8 @@ jobs_of() {
         n=1e5; [ "$t" = HalfCheetah-2x3 ] && n=3e5
         echo "$arm mujoco:$t $a 0 $s $n 10 --config $here/examples/train/hc2x3_$a.json"
       done; done; done ;;
+    item1-baselines)
+      for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m happo 0 0 1e7 512"; done ;;
     item8-27m)
       for s in 0 1; do echo "$arm 27m_vs_30m remappo 0 $s 2e6 128 --ratio-clip self --factor-clip 0.2"; done ;;
     item4-k)  # seed 0 only, 1e5 steps (the cut is explained in docs/results.md#compute)
@@ -152,7 +160,7 @@ jobs_of() {
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m item1-baselines"
 
 env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 

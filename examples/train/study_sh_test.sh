@@ -89,6 +89,8 @@ out=$(bash "$study" list item4-k)
 check '! grep -q "todo\|partial" <<<"$out"' "item4-k done after run: $out"
 out=$(bash "$study" list item8-27m)
 check '[ "$(grep -c "^item8-27m *27m_vs_30m *remappo *k=0 seed [01] 2e6 steps" <<<"$out")" = 2 ]' "item8-27m jobs: $out"
+out=$(bash "$study" list item1-baselines)
+check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *happo *k=0 seed 0 1e7 steps" <<<"$out")" = 3 ]' "item1-baselines jobs: $out"
 # collect / restore: the committed run data round trip (a new machine starts from the repository).
 export STUDY_RESULTS=$scratch/results
 out=$(bash "$study" collect item1-paper item4-k)
