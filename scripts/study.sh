@@ -21,7 +21,8 @@
 #               always runs that one: a run resumes only with the binary that started it (its
 #               metrics columns and settings fingerprint are in the checkpoint), and rebuilds of
 #               the tree never change a running binary.
-#   STUDY_JOBS  concurrent runs (default 2; each runs with --threads 1 under nice -n 19)
+#   STUDY_JOBS  concurrent runs (default 2; each runs with --threads 1 under nice -n 19, in a
+#               session of its own whose autogroup nice is 19, so that it yields to other work)
 #   STUDY_PIDS  a file that holds the PID of every running remarl-train, one per line
 #               (default: none), so another process can pause them with kill -STOP / -CONT
 #   STUDY_FIGS  where `plot` writes (default: $STUDY_RUNS/figures)
@@ -225,6 +226,21 @@ pid_prune() {
     done > '$pids.tmp'; mv '$pids.tmp' '$pids'"
 }
 
+# Run a trainer so that it yields the cores to other work. `nice -n 19` alone does not on kernels
+# with autogroup scheduling (/proc/sys/kernel/sched_autogroup_enabled = 1, as on this project's
+# Debian VMs): the scheduler first shares the cores fairly between sessions, whatever the nice
+# values inside them, so a build in another shell got only its session's share. So the trainer
+# gets a session (hence an autogroup) of its own, whose nice is set to 19 as well, where the
+# kernel has autogroups (elsewhere the write fails quietly and nice -n 19 does the job). setsid does not
+# fork here (a background job of a script is not a process-group leader) and each step execs
+# (the function runs in the background subshell, which execs setsid),
+# so $! stays the trainer's PID.
+yielding() {  # (always called with &: the exec replaces the background subshell)
+  # (the kernel lets an unprivileged user write the autogroup nice only once per 100 ms: retry)
+  exec setsid sh -c 'for _ in 1 2 3 4 5; do echo 19 2>/dev/null > /proc/self/autogroup && break; sleep 0.2; done
+                exec nice -n 19 "$0" "$@"' "$@"
+}
+
 # One job (called through xargs by `run`).
 job() {
   local arm=$1 map=$2 algo=$3 k=$4 seed=$5 steps=$6 eps=$7
@@ -243,13 +259,15 @@ job() {
   mkdir -p "$runs/$arm/logs"
   local log="$runs/$arm/logs/$map-$algo-k$k-seed$seed.log"
   if [ "$st" = partial ]; then
-    nice -n 19 "$bin" --resume "$d" --threads 1 --progress plain >>"$log" 2>&1 &
+    yielding "$bin" --resume "$d" --threads 1 --progress plain >>"$log" 2>&1 &
   else
     rm -rf "$d"   # a run killed before its first checkpoint: start it again
-    nice -n 19 "$bin" --algo "$algo" --k "$k" --env "$(env_of "$map")" --steps "$steps" --seeds "$seed" \
+    yielding "$bin" --algo "$algo" --k "$k" --env "$(env_of "$map")" --steps "$steps" --seeds "$seed" \
       --eval-episodes "$eps" --threads 1 --progress plain --out "$runs/$arm" "$@" >>"$log" 2>&1 &
   fi
   local pid=$!
+  # The trainer has a session of its own: a Ctrl-C of `run` must still stop it.
+  trap 'kill "$pid" 2>/dev/null' INT TERM HUP
   pid_add "$pid"
   local rc=0
   wait "$pid" || rc=$?

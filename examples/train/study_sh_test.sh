@@ -20,6 +20,13 @@ echo "$*" >> "$FAKE_LOG"
 # study.sh writes the PID just after starting the run: allow it 5 s to appear.
 for _ in $(seq 50); do grep -qsx "$$" "$FAKE_PIDS" && break; sleep 0.1; done
 grep -qsx "$$" "$FAKE_PIDS" || echo "pid $$ not in the PID file" >> "$FAKE_LOG"
+# It yields: nice 19, and (where the kernel has autogroups) an autogroup of its own at nice 19.
+[ "$(nice)" = 19 ] || echo "niceness $(nice), not 19" >> "$FAKE_LOG"
+if [ -r /proc/self/autogroup ]; then
+  ag=$(cat /proc/self/autogroup)
+  case $ag in *" nice 19") ;; *) echo "autogroup '$ag' not at nice 19" >> "$FAKE_LOG" ;; esac
+  [ "${ag%% *}" != "${TEST_AUTOGROUP%% *}" ] || echo "autogroup '$ag' shared with the caller" >> "$FAKE_LOG"
+fi
 if [ "$1" = --resume ]; then
   echo "10000000,1" >> "$2/metrics.csv"
   exit 0
@@ -37,6 +44,7 @@ FAKE
 chmod +x fake-train
 export FAKE_LOG=$scratch/calls.log FAKE_PIDS=$scratch/pids STUDY_RUNS=runs STUDY_BIN=$scratch/fake-train
 export STUDY_PIDS=$scratch/pids STUDY_K_MAP=2s3z STUDY_VARIANT_MAP=3s5z
+TEST_AUTOGROUP=$(cat /proc/self/autogroup 2>/dev/null || true); export TEST_AUTOGROUP
 : > "$FAKE_LOG"
 
 out=$(bash "$study" list item1-paper)
@@ -59,6 +67,7 @@ check '! grep -q -- "--algo remappo --k 0 --env smax:3s5z --steps 1e7 --seeds 0 
 check '[ "$(grep -c -- "--algo" calls.log)" = $((21 - 2 + 3)) ]' "19 fresh item1-paper runs and 3 variant runs"
 check 'grep -q -- "--algo remappo --k 0 --env smax:3s5z --steps 1e7 --seeds 2 --eval-episodes 512 --threads 1 --progress plain --out runs/item8-variant --ratio-clip self --factor-clip 0.2" calls.log' "variant flags and map"
 check '! grep -q "not in the PID file" calls.log' "every run's PID in the PID file while it runs"
+check '! grep -q "not 19\|not at nice 19\|shared with the caller" calls.log' "every run yields (nice 19, its own autogroup at 19): $(grep "nice\|autogroup" calls.log | head -3)"
 check '[ ! -s pids ]' "PID file empty afterwards"
 check '[ -x runs/item1-paper/bin/remarl-train ] && [ -x runs/item8-variant/bin/remarl-train ]' "a pinned binary per arm"
 out=$(bash "$study" list item1-paper item8-variant)
