@@ -326,6 +326,9 @@ case "$cmd" in
         item8-variant) [ -d "$runs/item1-paper" ] &&
           "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --baseline "ReMAPPO (K=2)" \
             --out "$figs/$arm-with-item1" ;;
+        item1-baselines) [ -d "$runs/item1-paper" ] &&
+          "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --baseline mappo \
+            --out "$figs/$arm-with-item1" ;;
         item8-27m) [ -d "$runs/item2-27m" ] &&
           "$py" "$here/tools/study.py" report "$runs/item2-27m" "$runs/$arm" --out "$figs/$arm-with-item2" ;;
       esac
