@@ -22,7 +22,7 @@ for _ in $(seq 50); do grep -qsx "$$" "$FAKE_PIDS" && break; sleep 0.1; done
 grep -qsx "$$" "$FAKE_PIDS" || echo "pid $$ not in the PID file" >> "$FAKE_LOG"
 # It yields: nice 19, and (where the kernel has autogroups) an autogroup of its own at nice 19.
 [ "$(nice)" = 19 ] || echo "niceness $(nice), not 19" >> "$FAKE_LOG"
-if [ -r /proc/self/autogroup ]; then
+if [ -n "$TEST_AUTOGROUP" ]; then
   ag=$(cat /proc/self/autogroup)
   case $ag in *" nice 19") ;; *) echo "autogroup '$ag' not at nice 19" >> "$FAKE_LOG" ;; esac
   [ "${ag%% *}" != "${TEST_AUTOGROUP%% *}" ] || echo "autogroup '$ag' shared with the caller" >> "$FAKE_LOG"
@@ -44,7 +44,15 @@ FAKE
 chmod +x fake-train
 export FAKE_LOG=$scratch/calls.log FAKE_PIDS=$scratch/pids STUDY_RUNS=runs STUDY_BIN=$scratch/fake-train
 export STUDY_PIDS=$scratch/pids STUDY_K_MAP=2s3z STUDY_VARIANT_MAP=3s5z
-TEST_AUTOGROUP=$(cat /proc/self/autogroup 2>/dev/null || true); export TEST_AUTOGROUP
+# The autogroup checks only where the kernel has autogroups and lets us set one's nice (probed
+# in a throwaway session, so that the test's own session keeps its priority).
+TEST_AUTOGROUP=""
+if setsid -w sh -c 'echo 19 2>/dev/null > /proc/self/autogroup' 2>/dev/null; then
+  TEST_AUTOGROUP=$(cat /proc/self/autogroup)
+else
+  echo "study_sh_test: this kernel has no settable autogroups; their checks skipped"
+fi
+export TEST_AUTOGROUP
 : > "$FAKE_LOG"
 
 out=$(bash "$study" list item1-paper)
