@@ -59,8 +59,9 @@
 #                 built with MuJoCo.
 #   item4-maddpg  item 4: MADDPG and ReMADDPG (K = 2) on HalfCheetah-2x3, seeds 0-2, 1e5 env
 #                 steps, the same settings (FACMAC's cooperative MADDPG: one centralised critic).
-#   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seed 0 only, 1e5
-#                 env steps, as item4-fig4 (K = 1 and 2 are item4-fig4's runs, read at 1e5).
+#   item4-k       item 4, Figure 8: ReFACMAC K = 3, 4, 5 on HalfCheetah-2x3, seeds 0-2 (seed 0
+#                 first: it ran alone at first), 1e5 env steps, as item4-fig4 (K = 1 and 2 are
+#                 item4-fig4's runs, read at 1e5).
 #   item8-27m     beyond item 8, last in the queue: the ratio_clip = self variant on 27m_vs_30m,
 #                 seeds 0-1, as item2-27m (2e6 env steps, 128 evaluation episodes), the map where
 #                 eq. 8's clip cut 55-70 % of the samples at level 2 and ReMAPPO trailed MAPPO.
@@ -149,10 +150,10 @@ jobs_of() {
       for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m happo 0 0 1e7 512"; done ;;
     item8-27m)
       for s in 0 1; do echo "$arm 27m_vs_30m remappo 0 $s 2e6 128 --ratio-clip self --factor-clip 0.2"; done ;;
-    item4-k)  # seed 0 only, 1e5 steps (the cut is explained in docs/results.md#compute)
-      for k in 3 4 5; do
-        echo "$arm mujoco:HalfCheetah-2x3 refacmac $k 0 1e5 10 --config $here/examples/train/hc2x3_refacmac.json"
-      done ;;
+    item4-k)  # 1e5 steps (the cut is explained in docs/results.md#compute); seed 0 first, then 1-2
+      for s in 0 1 2; do for k in 3 4 5; do
+        echo "$arm mujoco:HalfCheetah-2x3 refacmac $k $s 1e5 10 --config $here/examples/train/hc2x3_refacmac.json"
+      done; done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do
         echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 1e5 10 --config $here/examples/train/hc2x3_facmac.json"

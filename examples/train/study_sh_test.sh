@@ -93,13 +93,13 @@ h=runs/item4-fig4/mujoco-HalfCheetah-2x3/facmac/seed-2
 mkdir -p $h && echo '{}' > $h/config.json && printf 'env_steps,x\n0,0\n300000,1\n' > $h/metrics.csv
 out=$(bash "$study" list item4-fig4 item4-k item4-maddpg)
 check 'grep -q "mujoco:HalfCheetah-2x3 facmac *k=0 seed 2 3e5 steps .*done" <<<"$out"' "restored run done: $out"
-check '[ "$(grep -c "^item4-k " <<<"$out")" = 3 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k (seed 0), item4-maddpg jobs"
+check '[ "$(grep -c "^item4-k " <<<"$out")" = 9 ] && [ "$(grep -c "^item4-maddpg " <<<"$out")" = 6 ]' "item4-k, item4-maddpg jobs"
 check '[ "$(grep -c "^item4-fig4 *mujoco:HalfCheetah-2x3 .* 3e5 steps" <<<"$out")" = 6 ] &&
        [ "$(grep -c "^item4-fig4 *mujoco:.* 1e5 steps" <<<"$out")" = 18 ]' "item4-fig4 budgets: HalfCheetah-2x3 3e5, the rest 1e5"
 check 'grep -q "mujoco:Hopper-3x1 facmac .*todo" <<<"$out"' "a MuJoCo task by its full name: $out"
 : > calls.log
 bash "$study" run item4-k
-check '[ "$(grep -c -- "--algo refacmac --k [345] --env mujoco:HalfCheetah-2x3 --steps 1e5 --seeds 0 " calls.log)" = 3 ]' "item4-k flags"
+check '[ "$(grep -c -- "--algo refacmac --k [345] --env mujoco:HalfCheetah-2x3 --steps 1e5 --seeds [012] " calls.log)" = 9 ]' "item4-k flags"
 check 'grep -q -- "--out runs/item4-k --config .*examples/train/hc2x3_refacmac.json" calls.log' "the shipped config passed"
 check '[ -f runs/item4-k/mujoco-HalfCheetah-2x3/refacmac-k4/seed-0/metrics.csv ]' "run directory named as remarl-train names it"
 out=$(bash "$study" list item4-k)
@@ -112,7 +112,7 @@ check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *happo *k=0 seed
 export STUDY_RESULTS=$scratch/results
 out=$(bash "$study" collect item1-paper item4-k)
 check '[ "$(find results/item1-paper/runs -name metrics.csv | wc -l)" = 21 ]' "collect: 21 finished item1-paper runs: $out"
-check '[ "$(find results/item4-k/runs -name metrics.csv | wc -l)" = 3 ]' "collect: item4-k's runs"
+check '[ "$(find results/item4-k/runs -name metrics.csv | wc -l)" = 9 ]' "collect: item4-k's runs"
 check 'grep -q "\"out\": \"runs\"" results/item1-paper/runs/smax-2s3z/mappo/seed-0/config.json' "collected config's out"
 check '[ ! -e results/item1-paper/runs/bin ] && [ ! -e results/item1-paper/runs/logs ]' "no binary or logs collected"
 mkdir -p runs/item4-fig4/mujoco-Ant-2x4/facmac/seed-0 && echo '{}' > runs/item4-fig4/mujoco-Ant-2x4/facmac/seed-0/config.json &&
