@@ -231,11 +231,10 @@ pid_prune() {
 # with autogroup scheduling (/proc/sys/kernel/sched_autogroup_enabled = 1, as on this project's
 # Debian VMs): the scheduler first shares the cores fairly between sessions, whatever the nice
 # values inside them, so a build in another shell got only its session's share. So the trainer
-# gets a session (hence an autogroup) of its own, whose nice is set to 19 as well, where the
-# kernel has autogroups (elsewhere the write fails quietly and nice -n 19 does the job). setsid does not
-# fork here (a background job of a script is not a process-group leader) and each step execs
-# (the function runs in the background subshell, which execs setsid),
-# so $! stays the trainer's PID.
+# gets a session (hence an autogroup) of its own, whose nice is set to 19 as well where the kernel
+# has autogroups (elsewhere the write fails quietly and nice -n 19 does the job). $! stays the
+# trainer's PID: the function runs in the background subshell, which execs setsid; setsid does
+# not fork (a background job of a script is not a process-group leader); sh and nice exec too.
 yielding() {  # (always called with &: the exec replaces the background subshell)
   # (the kernel lets an unprivileged user write the autogroup nice only once per 100 ms: retry)
   exec setsid sh -c 'for _ in 1 2 3 4 5; do echo 19 2>/dev/null > /proc/self/autogroup && break; sleep 0.2; done
