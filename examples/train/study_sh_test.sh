@@ -108,6 +108,19 @@ out=$(bash "$study" list item8-27m)
 check '[ "$(grep -c "^item8-27m *27m_vs_30m *remappo *k=0 seed [01] 2e6 steps" <<<"$out")" = 2 ]' "item8-27m jobs: $out"
 out=$(bash "$study" list item1-baselines)
 check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *happo *k=0 seed 0 1e7 steps" <<<"$out")" = 3 ]' "item1-baselines jobs: $out"
+# A TERM to `run`'s process group (what a kill of the group, or a Ctrl-C's INT, delivers) stops its
+# trainers, although each runs in a session of its own.
+printf '#!/bin/sh\necho $$ >> "$SLEEPER_PID"\nexec sleep 60\n' > sleeper && chmod +x sleeper
+: > sleeper.pid
+( STUDY_RUNS=runs-term STUDY_BIN=$scratch/sleeper STUDY_PIDS= SLEEPER_PID=$scratch/sleeper.pid \
+    setsid bash "$study" run item1-baselines > /dev/null 2>&1 & echo $! > term.lead )
+alive() { for p in $(cat sleeper.pid); do kill -0 "$p" 2>/dev/null && return 0; done; return 1; }
+for _ in $(seq 50); do [ "$(wc -l < sleeper.pid)" = 2 ] && break; sleep 0.1; done
+check '[ "$(wc -l < sleeper.pid)" = 2 ] && alive' "two trainers started under run (STUDY_JOBS = 2)"
+kill -TERM -- "-$(cat term.lead)" 2>/dev/null || true
+for _ in $(seq 50); do alive || break; sleep 0.1; done
+check '! alive' "TERM to run's process group stopped both trainers"
+kill $(cat sleeper.pid) 2>/dev/null || true
 # collect / restore: the committed run data round trip (a new machine starts from the repository).
 export STUDY_RESULTS=$scratch/results
 out=$(bash "$study" collect item1-paper item4-k)
