@@ -29,7 +29,9 @@ environment and algorithm (label as tools/plot.py: "ReMAPPO (K=2)", "MAPPO", ...
                            against the --baseline algorithm on the same environment: the
                            difference of means, its 95 % interval (Welch's t, or a percentile
                            bootstrap over seeds) and a verdict: "better" / "worse" when the
-                           interval excludes 0, "inconclusive" when it covers 0;
+                           interval excludes 0 ("higher" / "lower" for a --y that is not
+                           a win rate or a return, such as clip_frac_2), "inconclusive" when it
+                           covers 0;
 
 and prints the final table as Markdown. `reach` writes PREFIX_reach.csv and prints, per environment,
 group and axis (env steps, gradient evaluations, update FLOPs, wall time), the first logged x at
@@ -157,11 +159,18 @@ def bootstrap_interval(a, b, level=0.95, reps=10000, seed=0):
     return sum(a) / len(a) - sum(b) / len(b), diffs[lo_i], diffs[min(hi_i, reps - 1)]
 
 
-def verdict(lo, hi):
+def is_score(y):
+    """Whether more of column y is better: win rates and returns (eval_win_rate, eval_return,
+    train_return). Diagnostics such as clip_frac_2, max_abs_log_factor_2 or a draw rate are
+    neither better nor worse when higher, so their differences are called "higher" / "lower"."""
+    return y.endswith("win_rate") or y.endswith("return")
+
+
+def verdict(lo, hi, score=True):
     if lo > 0:
-        return "better"
+        return "better" if score else "higher"
     if hi < 0:
-        return "worse"
+        return "worse" if score else "lower"
     return "inconclusive"
 
 
@@ -356,7 +365,8 @@ def report(args):
                 row["vs"] = base_label
                 if len(v) >= 2 and len(bv) >= 2:
                     d, lo, hi = difference(v, bv, args.interval)
-                    row.update(diff=d, lo=lo, hi=hi, method=args.interval, verdict=verdict(lo, hi))
+                    row.update(diff=d, lo=lo, hi=hi, method=args.interval,
+                               verdict=verdict(lo, hi, is_score(args.y)))
                 else:
                     row.update(verdict="n/a (fewer than 2 seeds on a side)")
             finals.append(row)

@@ -119,7 +119,18 @@ check(re_["runs"] == "3" and re_["seeds_final"] == "2", "unfinished run left out
 d, lo, hi, _ = study.welch_interval([0.95, 0.9], [0.65, 0.5, 0.5])
 check(close(float(re_["diff"]), 0.375, 1e-12), "difference 0.925 - 0.55")
 check(close(float(re_["lo"]), lo, 1e-12) and close(float(re_["hi"]), hi, 1e-12), "interval in the CSV")
-check(re_["verdict"] == study.verdict(lo, hi), "verdict in the CSV")
+check(re_["verdict"] == study.verdict(lo, hi) == "better", "verdict in the CSV")
+check(study.verdict(0.1, 0.2, score=False) == "higher" and study.verdict(-0.2, -0.1, score=False) == "lower"
+      and study.verdict(-0.1, 0.1, score=False) == "inconclusive", "verdicts of a diagnostic column")
+check(study.is_score("eval_win_rate") and study.is_score("eval_return") and study.is_score("train_return")
+      and not study.is_score("clip_frac_2") and not study.is_score("eval_draw_rate"), "score columns")
+# A diagnostic column is compared as higher / lower, never better / worse: ReMAPPO's update FLOPs
+# (2000·i at row i against 1000·i: finals over the last 2 rows 7000 against 3500) are higher.
+r = report("--out", out + "_flops", "--final-window", "2", "--y", "update_flops", "--no-plots")
+check(r.returncode == 0, "report --y update_flops exits 0: " + r.stderr)
+fl = {x["algorithm"]: x for x in rows(out + "_flops_final.csv")}
+check(close(float(fl["ReMAPPO (K=2)"]["diff"]), 3500.0, 1e-9) and fl["ReMAPPO (K=2)"]["verdict"] == "higher",
+      "diagnostic verdict: %r" % fl["ReMAPPO (K=2)"])
 check("| smax:2s3z | ReMAPPO (K=2) | 2/3 |" in r.stdout, "Markdown table: " + r.stdout)
 # --at 200: every run has reached 200; last 2 evaluations up to 200 steps.
 r = report("--out", out + "_at", "--final-window", "2", "--at", "200")
