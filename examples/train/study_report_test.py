@@ -124,6 +124,7 @@ check(study.verdict(0.1, 0.2, score=False) == "higher" and study.verdict(-0.2, -
       and study.verdict(-0.1, 0.1, score=False) == "inconclusive", "verdicts of a diagnostic column")
 check(study.is_score("eval_win_rate") and study.is_score("eval_return") and study.is_score("train_return")
       and not study.is_score("clip_frac_2") and not study.is_score("eval_draw_rate"), "score columns")
+check("| smax:2s3z | ReMAPPO (K=2) | 2/3 |" in r.stdout, "Markdown table: " + r.stdout)
 # A diagnostic column is compared as higher / lower, never better / worse: ReMAPPO's update FLOPs
 # (2000·i at row i against 1000·i: finals over the last 2 rows 7000 against 3500) are higher.
 r = report("--out", out + "_flops", "--final-window", "2", "--y", "update_flops", "--no-plots")
@@ -131,7 +132,6 @@ check(r.returncode == 0, "report --y update_flops exits 0: " + r.stderr)
 fl = {x["algorithm"]: x for x in rows(out + "_flops_final.csv")}
 check(close(float(fl["ReMAPPO (K=2)"]["diff"]), 3500.0, 1e-9) and fl["ReMAPPO (K=2)"]["verdict"] == "higher",
       "diagnostic verdict: %r" % fl["ReMAPPO (K=2)"])
-check("| smax:2s3z | ReMAPPO (K=2) | 2/3 |" in r.stdout, "Markdown table: " + r.stdout)
 # --at 200: every run has reached 200; last 2 evaluations up to 200 steps.
 r = report("--out", out + "_at", "--final-window", "2", "--at", "200")
 fin = {x["algorithm"]: x for x in rows(out + "_at_final.csv")}
