@@ -68,7 +68,8 @@
 #   item1-baselines  item 4's last sentence on item 1's maps: HAPPO (the reviewers' comparator)
 #                 on 2s3z, 3s5z, 5m_vs_6m, seeds 0-2 (seed 0 first; seeds 1-2 were added when
 #                 it had run in 4-8 minutes per map), paper settings, 1e7 env steps, as IPPO in
-#                 item1-paper. POLA (about 1k env steps/s on 3s5z, 2.8 core-hours per 1e7-step
+#                 item1-paper; and IPPO's seeds 1-2 on the same maps (its seed 0 is
+#                 item1-paper's, binary of c317b57: the same algorithm). POLA (about 1k env steps/s on 3s5z, 2.8 core-hours per 1e7-step
 #                 run) and QMIX/VDN/IQL (under 700 steps/s) do not fit: they stay on smax:3m.
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
@@ -148,7 +149,9 @@ jobs_of() {
         echo "$arm mujoco:$t $a 0 $s $n 10 --config $here/examples/train/hc2x3_$a.json"
       done; done; done ;;
     item1-baselines)
-      for s in 0 1 2; do for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m happo 0 $s 1e7 512"; done; done ;;
+      for s in 0 1 2; do for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m happo 0 $s 1e7 512"; done; done
+      # IPPO's seeds 1-2 (its seed 0 is item1-paper's), so that IPPO gets an interval too.
+      for s in 1 2; do for m in 3s5z 2s3z 5m_vs_6m; do echo "$arm $m ippo 0 $s 1e7 512"; done; done ;;
     item8-27m)
       for s in 0 1; do echo "$arm 27m_vs_30m remappo 0 $s 2e6 128 --ratio-clip self --factor-clip 0.2"; done ;;
     item4-k)  # 1e5 steps (the cut is explained in docs/results.md#compute); seed 0 first, then 1-2

@@ -109,6 +109,7 @@ check '[ "$(grep -c "^item8-27m *27m_vs_30m *remappo *k=0 seed [01] 2e6 steps" <
 out=$(bash "$study" list item1-baselines)
 check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *happo *k=0 seed [012] 1e7 steps" <<<"$out")" = 9 ]' "item1-baselines jobs: $out"
 check '[ "$(grep "^item1-baselines" <<<"$out" | head -n 3 | grep -c " seed 0 ")" = 3 ]' "item1-baselines: seed 0 first: $out"
+check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *ippo *k=0 seed [12] 1e7 steps" <<<"$out")" = 6 ] && ! grep -q "ippo .*seed 0" <<<"$out"' "item1-baselines: IPPO seeds 1-2: $out"
 # A TERM to `run`'s process group (what a kill of the group, or a Ctrl-C's INT, delivers) stops its
 # trainers, although each runs in a session of its own.
 printf '#!/bin/sh\necho $$ >> "$SLEEPER_PID"\nexec sleep 60\n' > sleeper && chmod +x sleeper
