@@ -69,8 +69,9 @@
 #                 on 2s3z, 3s5z, 5m_vs_6m, seeds 0-2 (seed 0 first; seeds 1-2 were added when
 #                 it had run in 4-8 minutes per map), paper settings, 1e7 env steps, as IPPO in
 #                 item1-paper; and IPPO's seeds 1-2 on the same maps (its seed 0 is
-#                 item1-paper's, binary of c317b57: the same algorithm). POLA (about 1k env steps/s on 3s5z, 2.8 core-hours per 1e7-step
-#                 run) and QMIX/VDN/IQL (under 700 steps/s) do not fit: they stay on smax:3m.
+#                 item1-paper's, binary of c317b57: the same algorithm). POLA (about 1k env
+#                 steps/s on 3s5z, 2.8 core-hours per 1e7-step run) and QMIX/VDN/IQL (under
+#                 700 steps/s) do not fit: they stay on smax:3m.
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
