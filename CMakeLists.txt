@@ -59,6 +59,7 @@ endif()
 if(REMARL_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+add_subdirectory(python)  # the optional Python module (docs/python.md)
 
 # ---- Install and package config ----------------------------------------------------------------
 install(TARGETS remarl EXPORT remarlTargets)

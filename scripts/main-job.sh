@@ -8,3 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/main-job-meetup.sh
 bash scripts/main-job-smax.sh
+# The Python module (docs/python.md), when pybind11 was found: PYTHONPATH=build/release/python.
+if cmake --build build/release --target help | grep -q remarl_python; then
+  cmake --build build/release -j "$(nproc)" --target remarl_python
+  PYTHONPATH=build/release/python /usr/bin/python3 examples/python/smax_random.py --steps 200
+fi

@@ -4,6 +4,8 @@
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
 #  3. Release configured without MuJoCo and without MPI, which must still configure, build and
 #     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt.
+# Stages 1 and 3 build the Python module and run its pytest suites (label python) when pybind11 is
+# installed; stage 2 skips it (an instrumented module would need a sanitizer-preloaded python3).
 # Stage 1 runs the mpi-labelled tests (mpirun -np 2 on this machine) when Open MPI is installed.
 # Build time is what CI pays for; docs/architecture.md#build-time says where it goes.
 set -euo pipefail
@@ -25,7 +27,8 @@ echo "== remarl tests: Debug + ASan/UBSan =="
 # -g1: line tables are all a sanitizer's stack trace needs (full -g costs a third more to build);
 # -O0: the instrumented build compiles in 40 % of -O1's CPU time and its tests run in about a minute.
 cmake -S . -B build/ci-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-g1 -O0" -DREMARL_SANITIZE=ON -DREMARL_WERROR=ON \
-  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF -DREMARL_BUILD_LEARNING_TESTS=OFF
+  -DREMARL_HEADER_CHECK=OFF -DREMARL_BUILD_BENCHMARKS=OFF -DREMARL_BUILD_EXAMPLES=OFF -DREMARL_BUILD_LEARNING_TESTS=OFF \
+  -DREMARL_WITH_PYTHON=OFF
 cmake --build build/ci-sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/ci-sanitize "${ctest_args[@]}" -LE "package|learning"
