@@ -3,7 +3,7 @@
 # As root it runs apt-get; otherwise it prints the exact command to run and fails.
 set -euo pipefail
 packages=(cmake g++ make libeigen3-dev catch2 libbenchmark-dev libmujoco-dev libcli11-dev
-          nlohmann-json3-dev python3-matplotlib python3-pil libopenmpi-dev openmpi-bin)
+          nlohmann-json3-dev python3-matplotlib python3-numpy python3-pil libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

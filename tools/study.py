@@ -11,6 +11,15 @@
                  how soon each group first reaches the threshold, on every axis (below)
   study.py pick DIR... [--algo remappo --k 2] [--baseline mappo] [--criterion largest|worst]
                  the task where the two differ most (or --algo is worst), for scripts/study.sh
+  study.py aggregate [NAME=]DIR... --out PREFIX [--reps 50000] [--no-plots]
+                 each recursive learner against its plain one (ReMAPPO / MAPPO, ReFACMAC / FACMAC,
+                 ReMADDPG / MADDPG, any K) across every task both ran, with rliable's protocol
+                 (tools/protocol.py, numpy): interquartile mean over runs x tasks, probability of
+                 improvement, optimality gap (win rates), performance profiles, each with a
+                 stratified bootstrap 95 % interval; read at equal env steps and at equal update FLOPs
+  study.py export [NAME=]DIR... --format marl-eval --out FILE.json
+                 the finished runs as marl-eval's JSON (environment -> task -> algorithm -> seed_N ->
+                 step_i {step_count, elapsed_time, return, win_rate}, absolute_metrics)
   study.py collect SRC --into DEST [--exclude REL]...
                  copy every finished run below SRC (its metrics.csv, and its config.json with
                  "out" set to "runs") to the same relative path below DEST, e.g. a study arm
@@ -503,6 +512,240 @@ def collect(args):
     print(f"tools/study.py: collected {copied} finished run(s) into {args.into}; {skipped} left out")
 
 
+# ---- the aggregate protocol (rliable, marl-eval; tools/protocol.py) --------------------------------
+
+PLAIN_OF = {"remappo": "mappo", "refacmac": "facmac", "remaddpg": "maddpg"}  # recursive -> plain algo
+
+
+def named_dirs(specs):
+    """[NAME=]DIR arguments -> [(name, dir)]: the runs below DIR belong to setting NAME (the DIR
+    itself when no name is given), so that one map run under two settings makes two tasks."""
+    out = []
+    for s in specs:
+        name, sep, d = s.partition("=")
+        out.append((name, d) if sep and not os.path.isdir(s) else (s, s))
+    return out
+
+
+def score_column(env):
+    """The score of a task: the win rate on SMAX, the test return elsewhere (MuJoCo)."""
+    return "eval_win_rate" if env.startswith("smax:") else "eval_return"
+
+
+def load_settings(specs):
+    """Every run below the [NAME=]DIR arguments, loaded with its task's score column, with
+    run["setting"] set; exits when one run directory is named twice."""
+    runs, seen = [], {}
+    for name, d in named_dirs(specs):
+        for rd in find_runs([d]):
+            with open(os.path.join(rd, "config.json")) as f:
+                env = json.load(f).get("env", "?")
+            r = load_run(rd, score_column(env))
+            if r is None:
+                continue
+            key = (name, r["env"], r["label"], r["seed"])
+            if key in seen:
+                sys.exit("tools/study.py: %s and %s are both %s seed %s on %s in setting '%s'; give the "
+                         "directories different NAME= settings" % (seen[key], rd, r["label"], r["seed"], r["env"], name))
+            seen[key] = rd
+            r["setting"] = name
+            runs.append(r)
+    if not runs:
+        sys.exit("tools/study.py: no runs below %s" % ", ".join(specs))
+    return runs
+
+
+def value_at(run, axis, at):
+    """The logged `axis` value of the run's row at the first evaluation at or beyond `at` env steps."""
+    for p in run["pts"]:
+        if p["env_steps"] >= at:
+            return p.get(axis)
+    return None
+
+
+def pair_readings(runs):
+    """{(recursive label, plain label): {"steps": [...], "flops": [...]}}, one entry per task (setting,
+    env) where both have runs: (task, recursive finals, plain finals, note). At equal env steps both
+    are read at the smaller budget of the two (the mean of the last 3 evaluations up to it); at equal
+    update FLOPs the plain learner is read there too, and the recursive one at the plain one's mean
+    update_flops at that point (tasks whose runs do not log update_flops are left out)."""
+    tasks = {}
+    for r in runs:
+        tasks.setdefault((r["setting"], r["env"]), {}).setdefault(r["label"], []).append(r)
+    out = {}
+    for (setting, env), groups in sorted(tasks.items()):
+        y = score_column(env)
+        for label, rs in sorted(groups.items()):
+            plain_algo = PLAIN_OF.get(rs[0]["algo"])
+            plain = plot.run_label({"algo": plain_algo}) if plain_algo else None
+            if plain not in groups:
+                continue
+            ps = groups[plain]
+            budget = min(float(r["cfg"].get("steps", 0)) for r in rs + ps)
+            rec_v = [v for v in (final_value(r, y, 3, budget) for r in rs) if v is not None]
+            plain_v = [v for v in (final_value(r, y, 3, budget) for r in ps) if v is not None]
+            if not rec_v or not plain_v:
+                continue
+            task = "%s %s" % (setting, env)
+            entry = out.setdefault((label, plain), {"steps": [], "flops": [], "y": set()})
+            entry["y"].add(y)
+            entry["steps"].append((task, rec_v, plain_v, "at %g env steps" % budget))
+            fl = [value_at(r, "update_flops", budget) for r in ps]
+            if any(v is None for v in fl):
+                continue
+            flops = sum(fl) / len(fl)
+            rec_f = [v for v in (final_value(r, y, 3, flops, "update_flops") for r in rs) if v is not None]
+            if rec_f:
+                entry["flops"].append((task, rec_f, plain_v, "at %.4g update FLOPs" % flops))
+    return out
+
+
+def normalise_returns(entry):
+    """Scores in [0, 1]: win rates as they are; returns min-max normalised per task over every run of
+    both learners at both readings (marl-eval normalises returns per task over the algorithms too),
+    so that the plain learner's scores are the same at both readings."""
+    if entry["y"] == {"eval_win_rate"}:
+        return
+    for i, (task, a, b, note) in enumerate(entry["steps"]):
+        other = [t for t in entry["flops"] if t[0] == task]
+        vals = a + b + [v for t in other for v in t[1]]
+        lo, hi = min(vals), max(vals)
+        f = lambda vs: [(v - lo) / ((hi - lo) or 1.0) for v in vs]  # noqa: E731
+        entry["steps"][i] = (task, f(a), f(b), note)
+        for j, t in enumerate(entry["flops"]):
+            if t[0] == task:
+                entry["flops"][j] = (task, f(t[1]), f(t[2]), t[3])
+
+
+def aggregate(args):
+    import protocol  # numpy (tools/protocol.py); the other commands do not need it
+    runs = load_settings(args.dirs)
+    rows, task_rows, prof_rows = [], [], []
+    taus = [i / 20 for i in range(21)]
+    for (rec, plain), entry in sorted(pair_readings(runs).items()):
+        win = entry["y"] == {"eval_win_rate"}
+        normalise_returns(entry)
+        for reading in ("steps", "flops"):
+            tasks = entry[reading]
+            if not tasks:
+                continue
+            x, y = [t[1] for t in tasks], [t[2] for t in tasks]
+            row = {"recursive": rec, "plain": plain, "reading": "equal env steps" if reading == "steps" else
+                   "equal update FLOPs", "score": "win rate" if win else "return, min-max per task",
+                   "tasks": len(tasks), "runs_recursive": sum(map(len, x)), "runs_plain": sum(map(len, y))}
+            for name, table in (("recursive", x), ("plain", y)):
+                row["iqm_" + name], row["iqm_%s_lo" % name], row["iqm_%s_hi" % name] = map(
+                    float, protocol.stratified_bootstrap(protocol.iqm, [table], reps=args.reps))
+                if win:
+                    row["gap_" + name], row["gap_%s_lo" % name], row["gap_%s_hi" % name] = map(
+                        float, protocol.stratified_bootstrap(protocol.optimality_gap, [table], reps=args.reps))
+                p, lo, hi = protocol.stratified_bootstrap(protocol.score_profile, [table], reps=2000, taus=taus)
+                prof_rows += [{"recursive": rec, "plain": plain, "reading": row["reading"], "learner": name,
+                               "tau": t, "fraction_above": float(a), "lo": float(b), "hi": float(c)}
+                              for t, a, b, c in zip(taus, p, lo, hi)]
+            row["poi"], row["poi_lo"], row["poi_hi"] = map(
+                float, protocol.stratified_bootstrap(protocol.probability_of_improvement, [x, y], reps=args.reps))
+            row["task_list"] = "; ".join(t[0] for t in tasks)
+            rows.append(row)
+            task_rows += [{"recursive": rec, "plain": plain, "reading": row["reading"], "task": t, "read": note,
+                           "recursive_scores": " ".join("%.4f" % v for v in a),
+                           "plain_scores": " ".join("%.4f" % v for v in b)} for t, a, b, note in tasks]
+    if not rows:
+        sys.exit("tools/study.py aggregate: no task with runs of a recursive learner and its plain one")
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    cols = ["recursive", "plain", "reading", "score", "tasks", "runs_recursive", "runs_plain"]
+    cols += [c % n for n in ("recursive", "plain") for c in ("iqm_%s", "iqm_%s_lo", "iqm_%s_hi")]
+    cols += ["poi", "poi_lo", "poi_hi"]
+    cols += [c % n for n in ("recursive", "plain") for c in ("gap_%s", "gap_%s_lo", "gap_%s_hi")]
+    write_rows(args.out + ".csv", cols + ["task_list"], rows)
+    write_rows(args.out + "_tasks.csv", ["recursive", "plain", "reading", "task", "read", "recursive_scores",
+                                         "plain_scores"], task_rows)
+    write_rows(args.out + "_profiles.csv", ["recursive", "plain", "reading", "learner", "tau", "fraction_above",
+                                            "lo", "hi"], prof_rows)
+    print("| recursive vs plain | reading | tasks (runs) | IQM recursive [95 %] | IQM plain [95 %] | "
+          "P(recursive > plain) [95 %] |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print("| %s vs %s | %s | %d (%d, %d) | %.3f [%.3f, %.3f] | %.3f [%.3f, %.3f] | %.2f [%.2f, %.2f] |" % (
+            r["recursive"], r["plain"], r["reading"], r["tasks"], r["runs_recursive"], r["runs_plain"],
+            r["iqm_recursive"], r["iqm_recursive_lo"], r["iqm_recursive_hi"], r["iqm_plain"], r["iqm_plain_lo"],
+            r["iqm_plain_hi"], r["poi"], r["poi_lo"], r["poi_hi"]))
+    if not args.no_plots:
+        aggregate_figure(rows, args.out + ".png")
+
+
+def aggregate_figure(rows, path):
+    plt = pyplot()
+    order = ["MAPPO", "FACMAC", "MADDPG"]  # K = 2 pairs first, top down
+    pairs = sorted({(r["recursive"], r["plain"]) for r in rows}, reverse=True,
+                   key=lambda p: ("K=2)" not in p[0], order.index(p[1]) if p[1] in order else 9, p[0]))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.55 * len(pairs) + 1.6), sharey=True)
+    styles = {"equal env steps": ("o", -0.15, "C0"), "equal update FLOPs": ("s", 0.15, "C3")}
+    for r in rows:
+        i = pairs.index((r["recursive"], r["plain"]))
+        m, off, col = styles[r["reading"]]
+        for what, dy, fill in (("recursive", off, col), ("plain", off, "none")):
+            v, lo, hi = r["iqm_" + what], r["iqm_%s_lo" % what], r["iqm_%s_hi" % what]
+            axes[0].errorbar([v], [i + dy], xerr=[[v - lo], [hi - v]], fmt=m, color=col, mfc=fill, capsize=2)
+        axes[1].errorbar([r["poi"]], [i + off], xerr=[[r["poi"] - r["poi_lo"]], [r["poi_hi"] - r["poi"]]],
+                         fmt=m, color=col, capsize=2, label=r["reading"])
+    names = []
+    for rec, plain in pairs:
+        t = [r["tasks"] for r in rows if (r["recursive"], r["plain"]) == (rec, plain) and r["reading"] == "equal env steps"]
+        names.append("%s vs %s\n(%s task%s)" % (rec, plain, t[0] if t else "?", "" if t == [1] else "s"))
+    axes[0].set_yticks(range(len(pairs)))
+    axes[0].set_yticklabels(names, fontsize=8)
+    axes[0].set_xlabel("IQM over runs x tasks, 95 % stratified bootstrap\n(filled: recursive, open: plain; "
+                       "win rate, or return min-max per task)", fontsize=8)
+    axes[1].axvline(0.5, color="grey", lw=0.8, ls="--")
+    axes[1].set_xlim(0, 1)
+    axes[1].set_xlabel("P(recursive > plain), Mann-Whitney per task, mean over tasks", fontsize=8)
+    handles, labels = axes[1].get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    axes[1].legend(uniq.values(), uniq.keys(), fontsize=8, loc="lower right")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    print("tools/study.py: wrote %s" % path, file=sys.stderr)
+
+
+def export(args):
+    """marl-eval's JSON (its README's "Data Structure for Raw Experiment data"): environment ->
+    task -> algorithm -> run -> step_i {step_count, elapsed_time, metric: [value]} and
+    absolute_metrics {metric: [value]}."""
+    data = {}
+    left = 0
+    for r in load_settings(args.dirs):
+        if not r["finished"]:
+            left += 1
+            continue
+        family, _, task = r["env"].partition(":")
+        if r["setting"] not in args.dirs:  # a NAME= setting: its tasks carry the name
+            task = "%s_%s" % (task, r["setting"])
+        metrics = [("return", "eval_return")] + ([("win_rate", "eval_win_rate")] if family == "smax" else [])
+        run = {}
+        evals = [p for p in r["pts"] if all(p.get(c) is not None for _, c in metrics)]
+        for i, p in enumerate(evals):
+            step = {"step_count": int(p["env_steps"])}
+            if p.get("wall_seconds") is not None:
+                step["elapsed_time"] = p["wall_seconds"]
+            step.update({m: [p[c]] for m, c in metrics})
+            run["step_%d" % i] = step
+        # Not marl-eval's absolute metric (the best policy evaluated again on 10x the episodes):
+        # remarl keeps no such evaluation, so this is the run's final value as docs/results.md reads it.
+        run["absolute_metrics"] = {m: [sum(p[c] for p in evals[-3:]) / len(evals[-3:])] for m, c in metrics}
+        data.setdefault(family, {}).setdefault(task, {}).setdefault(r["label"], {})["seed_%s" % r["seed"]] = run
+    if left:
+        print("tools/study.py export: %d run(s) in progress left out" % left, file=sys.stderr)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)
+        f.write("\n")
+    print("tools/study.py: wrote %s" % args.out, file=sys.stderr)
+
+
 def pyplot():
     try:
         import matplotlib
@@ -553,6 +796,18 @@ def main(argv=None):
     p.add_argument("--exclude", action="append", default=[], metavar="REL",
                    help="leave out the runs below this path relative to SRC (repeatable)")
     p.set_defaults(func=collect, final_window=1)
+    p = sub.add_parser("aggregate", help="IQM, probability of improvement, profiles of each recursive learner "
+                                         "against its plain one across tasks (rliable's protocol)")
+    p.add_argument("dirs", nargs="+", metavar="[NAME=]DIR", help="runs; NAME= names their setting (default: DIR)")
+    p.add_argument("--out", required=True, help="output prefix: PREFIX.csv, _tasks.csv, _profiles.csv, .png")
+    p.add_argument("--reps", type=int, default=50000, help="bootstrap replicates (rliable's default)")
+    p.add_argument("--no-plots", action="store_true")
+    p.set_defaults(func=aggregate, final_window=3)
+    p = sub.add_parser("export", help="write runs as another tool's input (marl-eval's JSON)")
+    p.add_argument("dirs", nargs="+", metavar="[NAME=]DIR", help="runs; NAME= appends _NAME to their task names")
+    p.add_argument("--format", choices=["marl-eval"], required=True)
+    p.add_argument("--out", required=True, help="the JSON file")
+    p.set_defaults(func=export, final_window=3)
     args = parser.parse_args(argv)
     if args.final_window < 1:
         parser.error("--final-window must be >= 1")

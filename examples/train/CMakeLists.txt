@@ -114,6 +114,12 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON)
     COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study_report_test.py ${PROJECT_SOURCE_DIR}/tools/study.py
             ${CMAKE_CURRENT_BINARY_DIR}/study_report_scratch)
   set_tests_properties(train:study_report PROPERTIES LABELS unit TIMEOUT 120)
+  # tools/protocol.py and study.py aggregate / export (IQM, probability of improvement, profiles,
+  # optimality gap, stratified bootstrap; marl-eval's JSON): hand-computed small tables. Needs numpy.
+  add_test(NAME train:study_protocol
+    COMMAND ${REMARL_PLOT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study_protocol_test.py ${PROJECT_SOURCE_DIR}/tools/study.py
+            ${CMAKE_CURRENT_BINARY_DIR}/study_protocol_scratch)
+  set_tests_properties(train:study_protocol PROPERTIES LABELS unit TIMEOUT 120)
   # scripts/study.sh with a stand-in remarl-train: states, fresh / --resume / skip, PID file.
   add_test(NAME train:study_sh
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_sh_test.sh ${PROJECT_SOURCE_DIR}/scripts/study.sh
