@@ -11,9 +11,9 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A network shared by all agents (MAPPO's actor, IPPO's V(o_i), FACMAC's utilities) tells the
-/// agents apart by an agent-id one-hot appended to the observation (design.md, "Parameter
-/// sharing"): input column = `[o_i ; e_i]`, `obs_dim + num_agents` rows. These two functions are
-/// the only places the one-hot is written.
+/// agents apart by an agent-id one-hot appended to the observation (docs/architecture.md,
+/// "Core decisions", Parameter sharing): input column = `[o_i ; e_i]`, `obs_dim + num_agents`
+/// rows. These two functions are the only places the one-hot is written.
 
 /// Writes `[obs ; one-hot(agent)]` into the column `dst` (`obs.size() + num_agents` rows).
 template <class Dst, class Obs>

@@ -37,7 +37,7 @@ struct MultiAgentActorSpec {
 };
 
 /// The actors of N agents as a pure function of one flat parameter vector θ (the learner owns
-/// θ; design.md "Parameter sharing"). Shared: one Mlp on `[o_i ; one-hot i]` (agent_input.hpp);
+/// θ; docs/architecture.md, "Core decisions", Parameter sharing). Shared: one Mlp on `[o_i ; one-hot i]` (agent_input.hpp);
 /// unshared: N Mlps on `o_i`, network k's parameters at `θ.segment(k·P, P)`. Continuous actions
 /// add a state-independent log σ per network at the end of θ (`log_std(θ, k)`).
 ///

@@ -17,7 +17,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// @file
 /// A *learner* owns every agent's parameters and optimiser state and runs one full update of
 /// its algorithm (all epochs and minibatches, or one gradient step) on its current data, with
-/// every agent responding to the non-self policies it is handed (design.md, "Learner concept").
+/// every agent responding to the non-self policies it is handed (docs/recursion.md, "The Learner contract").
 /// Skeleton (one comment per member; see docs/recursion.md for a complete 30-line learner):
 /// @code
 /// struct MyLearner {
@@ -92,7 +92,7 @@ concept HasPlainUpdate = requires(L& l, const typename L::Policies& p) {
 template <class L>
 concept HasUpdate = HasLevelUpdate<L> || HasPlainUpdate<L>;
 
-/// The contract of Recursion<K, Learner> and gsppm (design.md). See the file comment above.
+/// The contract of Recursion<K, Learner> and gsppm (docs/recursion.md, "The Learner contract"). See the file comment above.
 template <class L>
 concept Learner = HasState<L> && HasRestore<L> && HasPolicies<L> && HasUpdate<L>;
 

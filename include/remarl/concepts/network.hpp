@@ -14,7 +14,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 
 /// @file
 /// A *network* is a pure function of a flat parameter vector θ and a batch x (one column a
-/// sample), Flax's `apply` in C++ (design.md "Core contracts"): the object holds only the
+/// sample), Flax's `apply` in C++ (docs/architecture.md, "Core decisions"): the object holds only the
 /// architecture, activations live in an explicit `Cache`, `forward` is `const`, and the learner
 /// owns θ. The PPO pieces (MultiAgentActor, ValueCritic, PpoLearner) are templates over it, with
 /// `nn::Mlp` (nn/mlp.hpp) as the default. Skeleton (one comment per member):

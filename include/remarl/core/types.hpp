@@ -10,9 +10,9 @@
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
-/// Scalar of networks, observations and environment matrices (design.md, "Numbers").
+/// Scalar of networks, observations and environment matrices (docs/architecture.md, "Core decisions", Numbers).
 using Scalar = float;
-/// All sizes and agent indices (conventions §2.2).
+/// All sizes and agent indices (signed: docs/architecture.md, "Core decisions", Numbers).
 using Index = Eigen::Index;
 
 /// Column vector / column-major matrix of `Scalar`. Batches are `features × batch`, one column a sample.

@@ -37,7 +37,7 @@ struct AdamConfig {
 ///   m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²,  t ← t + 1,
 ///   θ ← θ − lr · (m / (1−β1^t)) / (√(v / (1−β2^t)) + eps).
 /// Its state (m, v, t) is a plain copyable `State`, so recursion levels can restart from the
-/// same moments (design.md: "level k starts from the same Adam moments as level 1").
+/// same moments (a level's snapshot holds them: docs/recursion.md, "The Learner contract").
 /// No allocation in `step`. @tparam T scalar of θ and the moments.
 template <class T>
 class BasicAdam {

@@ -81,7 +81,7 @@ void call_hook(L& learner, Out& out) {
   }
 }
 
-/// The level loop of Recursion::update and gsppm (design.md): for k = first_level, first_level+1,
+/// The level loop of Recursion::update and gsppm (docs/recursion.md): for k = first_level, first_level+1,
 /// ...: restore `*s0` (except before the first level run), `stats = update(prev, k)`,
 /// `step = ||policies() - prev||`, `stop = on_level(k, stats, step)` (stats is a
 /// `std::monostate` for a void update); then, unless stopping or at the last of `num_levels`
@@ -137,7 +137,7 @@ struct RecursionReport {
   EndStats end_stats{};
 };
 
-/// K levels of recursive reasoning around any Learner (paper eq. 1-2 and §6, design.md).
+/// K levels of recursive reasoning around any Learner (paper eq. 1-2 and §6; docs/recursion.md).
 ///
 /// Level 1 is the plain algorithm: every agent steps against the others' pre-update policies.
 /// Level k restarts from the SAME parameters and optimiser state as level 1 (one `State`
