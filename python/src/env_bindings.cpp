@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#include <ctime>
+#include <utility>
 #include <string>
 
 #include "bindings.hpp"
@@ -71,7 +73,8 @@ void random_masked(const remarl::envs::Smax& env, remarl::Rng& rng, remarl::Vect
 
 /// Batched SMAX steps per second from C++ (random masked actions drawn in C++), for
 /// benchmarks/python/env_step.py's reference figure: `steps` batch steps of `num_envs` copies.
-double cpp_smax_steps_per_second(const std::string& map, Index num_envs, std::int64_t steps, std::uint64_t seed) {
+/// Returns (per CPU second of this thread, per wall second).
+std::pair<double, double> cpp_smax_steps_per_second(const std::string& map, Index num_envs, std::int64_t steps, std::uint64_t seed) {
   py::gil_scoped_release release;
   remarl::envs::Smax env(map, num_envs);
   env.reset(seed);
@@ -81,13 +84,21 @@ double cpp_smax_steps_per_second(const std::string& map, Index num_envs, std::in
     random_masked(env, rng, actions);
     env.step(actions);
   }
+  // CPU time of this thread (the machine may be shared; wall time would count others' work).
+  const auto cpu = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  };
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = cpu();
   for (std::int64_t t = 0; t < steps; ++t) {
     random_masked(env, rng, actions);
     env.step(actions);
   }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return static_cast<double>(steps) / s;
+  const double cpu_s = cpu() - cpu_start;
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return {static_cast<double>(steps) / cpu_s, static_cast<double>(steps) / wall_s};
 }
 
 }  // namespace

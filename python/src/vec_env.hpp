@@ -63,13 +63,42 @@ inline std::string shape_text(const py::array& a) {
   return s + (a.ndim() == 1 ? ",)" : ")");
 }
 
+/// A new C-contiguous numpy array of `shape` (uninitialised), made by numpy's C API directly:
+/// a quarter of py::array_t's constructor cost, which matters at ten arrays per step.
+template <class T>
+py::array_t<T> new_array(std::initializer_list<py::ssize_t> shape) {
+  auto& api = py::detail::npy_api::get();
+  static PyObject* const descr = py::dtype::of<T>().release().ptr();  // one reference kept for the process
+  Py_INCREF(descr);  // PyArray_NewFromDescr steals one
+  PyObject* a = api.PyArray_NewFromDescr_(api.PyArray_Type_, descr, static_cast<int>(shape.size()),
+                                          const_cast<py::ssize_t*>(shape.begin()), nullptr, nullptr, 0, nullptr);
+  if (a == nullptr) throw py::error_already_set();
+  return py::reinterpret_steal<py::array_t<T>>(a);
+}
+
 /// A numpy array of `shape` holding a copy of `n` values at `src`.
 template <class T, class Src>
 py::array_t<T> copy_array(std::initializer_list<py::ssize_t> shape, const Src* src, Index n) {
-  py::array_t<T> out{std::vector<py::ssize_t>(shape)};
+  py::array_t<T> out = new_array<T>(shape);
   static_assert(sizeof(T) == sizeof(Src));
   std::memcpy(out.mutable_data(), src, static_cast<std::size_t>(n) * sizeof(T));
   return out;
+}
+
+/// The info dict's keys, made once (interned Python strings; kept for the process).
+struct InfoKeys {
+  PyObject *state, *avail_actions, *agent_active, *final_obs, *final_state, *won;
+  static const InfoKeys& get() {
+    static const InfoKeys k{PyUnicode_InternFromString("state"),     PyUnicode_InternFromString("avail_actions"),
+                            PyUnicode_InternFromString("agent_active"), PyUnicode_InternFromString("final_obs"),
+                            PyUnicode_InternFromString("final_state"), PyUnicode_InternFromString("won")};
+    return k;
+  }
+};
+
+/// info[key] = value (steals nothing).
+inline void set_item(py::dict& d, PyObject* key, const py::handle& value) {
+  if (PyDict_SetItem(d.ptr(), key, value.ptr()) != 0) throw py::error_already_set();
 }
 
 /// Env of any family satisfying remarl's MultiAgentEnv concept (SMAX, MuJoCo, Meet-up): reads
@@ -119,7 +148,8 @@ class VecEnv final : public VecEnvBase {
     }
     const Index E = num_envs, N = num_agents;
     // The shared team reward (row 0: every agent of a copy receives the same).
-    py::array_t<float> reward(E);
+    const InfoKeys& keys = InfoKeys::get();
+    py::array_t<float> reward = new_array<float>({E});
     float* r = reward.mutable_data();
     const remarl::Matrix& rw = env_->rewards();
     for (Index e = 0; e < E; ++e) r[e] = rw(0, e);
@@ -129,8 +159,8 @@ class VecEnv final : public VecEnvBase {
     common_info(info);
     // final_obs / final_state: a copy that just ended shows its last observation before the
     // automatic reset; the other rows equal obs / info["state"].
-    py::array_t<float> final_obs({E, N, obs_dim});
-    py::array_t<float> final_state({E, state_dim});
+    py::array_t<float> final_obs = new_array<float>({E, N, obs_dim});
+    py::array_t<float> final_state = new_array<float>({E, state_dim});
     const remarl::Flags& term = env_->terminated();
     const remarl::Flags& trunc = env_->truncated();
     const std::size_t ob = static_cast<std::size_t>(N * obs_dim), sb = static_cast<std::size_t>(state_dim);
@@ -141,13 +171,13 @@ class VecEnv final : public VecEnvBase {
       std::memcpy(final_obs.mutable_data() + e * ob, o.data() + e * ob, ob * sizeof(float));
       std::memcpy(final_state.mutable_data() + e * sb, s.data() + e * sb, sb * sizeof(float));
     }
-    info["final_obs"] = final_obs;
-    info["final_state"] = final_state;
+    set_item(info, keys.final_obs, final_obs);
+    set_item(info, keys.final_state, final_state);
     if constexpr (kWon) {
-      py::array_t<bool> won(E);
+      py::array_t<bool> won = new_array<bool>({E});
       bool* w = won.mutable_data();
       for (Index e = 0; e < E; ++e) w[e] = (term[e] || trunc[e]) && env_->success()[e];
-      info["won"] = won;
+      set_item(info, keys.won, won);
     }
     return py::make_tuple(observations(env_->observations()), reward, terminated, truncated, info);
   }
@@ -173,11 +203,14 @@ class VecEnv final : public VecEnvBase {
   }
 
   void common_info(py::dict& info) const {
-    info["state"] = copy_array<float>({num_envs, state_dim}, env_->state().data(), num_envs * state_dim);
+    const InfoKeys& keys = InfoKeys::get();
+    set_item(info, keys.state, copy_array<float>({num_envs, state_dim}, env_->state().data(), num_envs * state_dim));
     if constexpr (kDiscrete)
-      info["avail_actions"] = copy_array<bool>({num_envs, num_agents, n_actions}, env_->action_masks().data(),
-                                               num_envs * num_agents * n_actions);
-    info["agent_active"] = copy_array<bool>({num_envs, num_agents}, env_->agent_active().data(), num_envs * num_agents);
+      set_item(info, keys.avail_actions,
+               copy_array<bool>({num_envs, num_agents, n_actions}, env_->action_masks().data(),
+                                num_envs * num_agents * n_actions));
+    set_item(info, keys.agent_active,
+             copy_array<bool>({num_envs, num_agents}, env_->agent_active().data(), num_envs * num_agents));
   }
 
   /// Checks `actions` (shape, dtype, range, availability or finiteness) and copies it into
