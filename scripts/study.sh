@@ -64,7 +64,8 @@
 #                 item4-fig4's runs, read at 1e5).
 #   item8-27m     beyond item 8, last in the queue: the ratio_clip = self variant on 27m_vs_30m,
 #                 seeds 0-1, as item2-27m (2e6 env steps, 128 evaluation episodes), the map where
-#                 eq. 8's clip cut 55-70 % of the samples at level 2 and ReMAPPO trailed MAPPO.
+#                 55-70 % of the level-2 samples lay outside eq. 8's clip range (about a third got
+#                 no gradient) and ReMAPPO trailed MAPPO.
 #   item1-baselines  item 4's last sentence on item 1's maps: HAPPO (the reviewers' comparator)
 #                 on 2s3z, 3s5z, 5m_vs_6m, seeds 0-2 (seed 0 first; seeds 1-2 were added when
 #                 it had run in 4-8 minutes per map), paper settings, 1e7 env steps, as IPPO in
@@ -72,6 +73,11 @@
 #                 item1-paper's, binary of c317b57: the same algorithm). POLA (about 1k env
 #                 steps/s on 3s5z, 2.8 core-hours per 1e7-step run) and QMIX/VDN/IQL (under
 #                 700 steps/s) do not fit: they stay on smax:3m.
+#   row2-5seeds   issue 37 item 3: row 2's maps to 5 seeds, MAPPO and ReMAPPO (K = 2) seeds 3-4, as
+#                 item1-paper (paper settings, 1e7 env steps, 512 evaluation episodes).
+#   row5-1e7      issue 37 item 3: row 5 (27m_vs_30m) at the paper's 1e7 env steps, MAPPO and
+#                 ReMAPPO (K = 2), seeds 0-1, paper settings, 128 evaluation episodes every 5 %.
+#                 (Issue 37's other arms wait for issue 36's code: docs/results.md#compute.)
 # Estimated compute (one thread per run, from steps/s measured on this 2-core VM under a load of
 # about 2; `list` prints each job's figure): item1-paper 3.3 core-hours, item2-27m 2.9,
 # item8-variant 0.4-0.8, item3-k 2.5-3.9 (by map), item1-recipe 5.4; in all about 15-16
@@ -108,6 +114,10 @@ sps() {  # arm map algo k
     item2-27m:*:mappo:*) echo 1100 ;; item2-27m:*:remappo:*) echo 630 ;; item8-27m:*) echo 630 ;;
     item1-baselines:2s3z:*) echo 15900 ;; item1-baselines:3s5z:*) echo 11800 ;;
     item1-baselines:5m_vs_6m:*) echo 19100 ;;
+    row2-5seeds:2s3z:mappo:*) echo 29500 ;; row2-5seeds:2s3z:remappo:*) echo 15900 ;;
+    row2-5seeds:3s5z:mappo:*) echo 16800 ;; row2-5seeds:3s5z:remappo:*) echo 10900 ;;
+    row2-5seeds:5m_vs_6m:mappo:*) echo 34400 ;; row2-5seeds:5m_vs_6m:remappo:*) echo 19100 ;;
+    row5-1e7:*:mappo:*) echo 3300 ;; row5-1e7:*:remappo:*) echo 1800 ;;  # the Zen 5 runs' wall rates
     item8-variant:2s3z:*) echo 15900 ;; item8-variant:3s5z:*) echo 10900 ;; item8-variant:5m_vs_6m:*) echo 19100 ;;
     item3-k:2s3z:*:3) echo 10900 ;; item3-k:2s3z:*:4) echo 8300 ;; item3-k:2s3z:*:5) echo 6700 ;;
     item3-k:3s5z:*:3) echo 8000 ;; item3-k:3s5z:*:4) echo 6400 ;; item3-k:3s5z:*:5) echo 5300 ;;
@@ -159,6 +169,12 @@ jobs_of() {
       for s in 0 1 2; do for k in 3 4 5; do
         echo "$arm mujoco:HalfCheetah-2x3 refacmac $k $s 1e5 10 --config $here/examples/train/hc2x3_refacmac.json"
       done; done ;;
+    row2-5seeds)
+      for s in 3 4; do for m in 3s5z 2s3z 5m_vs_6m; do for a in remappo mappo; do
+        echo "$arm $m $a 0 $s 1e7 512"
+      done; done; done ;;
+    row5-1e7)
+      for s in 0 1; do for a in remappo mappo; do echo "$arm 27m_vs_30m $a 0 $s 1e7 128"; done; done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do
         echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 1e5 10 --config $here/examples/train/hc2x3_facmac.json"
@@ -167,7 +183,7 @@ jobs_of() {
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m item1-baselines"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m item1-baselines row2-5seeds row5-1e7"
 
 env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 
@@ -334,6 +350,8 @@ case "$cmd" in
         item1-baselines) [ -d "$runs/item1-paper" ] &&
           "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --baseline mappo \
             --out "$figs/$arm-with-item1" ;;
+        row2-5seeds) [ -d "$runs/item1-paper" ] &&
+          "$py" "$here/tools/study.py" report "$runs/item1-paper" "$runs/$arm" --out "$figs/$arm-with-item1" ;;
         item8-27m) [ -d "$runs/item2-27m" ] &&
           "$py" "$here/tools/study.py" report "$runs/item2-27m" "$runs/$arm" --out "$figs/$arm-with-item2" ;;
       esac

@@ -110,6 +110,16 @@ out=$(bash "$study" list item1-baselines)
 check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *happo *k=0 seed [012] 1e7 steps" <<<"$out")" = 9 ]' "item1-baselines jobs: $out"
 check '[ "$(grep "^item1-baselines" <<<"$out" | head -n 3 | grep -c " seed 0 ")" = 3 ]' "item1-baselines: seed 0 first: $out"
 check '[ "$(grep -c "^item1-baselines *\(2s3z\|3s5z\|5m_vs_6m\) *ippo *k=0 seed [12] 1e7 steps" <<<"$out")" = 6 ] && ! grep -q "ippo .*seed 0" <<<"$out"' "item1-baselines: IPPO seeds 1-2: $out"
+# Issue 37's arms that run with today's code: row 2's maps to 5 seeds, row 5 at 1e7 steps.
+out=$(bash "$study" list row2-5seeds row5-1e7)
+check '[ "$(grep -c "^row2-5seeds *\(2s3z\|3s5z\|5m_vs_6m\) *\(mappo\|remappo\) *k=0 seed [34] 1e7 steps" <<<"$out")" = 12 ] &&
+       [ "$(grep -c "^row2-5seeds" <<<"$out")" = 12 ]' "row2-5seeds: MAPPO and ReMAPPO seeds 3-4 on 3 maps: $out"
+check '[ "$(grep -c "^row5-1e7 *27m_vs_30m *\(mappo\|remappo\) *k=0 seed [01] 1e7 steps" <<<"$out")" = 4 ] &&
+       [ "$(grep -c "^row5-1e7" <<<"$out")" = 4 ]' "row5-1e7: 2 seeds each at 1e7: $out"
+check 'grep -q "estimated compute: 6 core-hours 35 min" <<<"$out"' "issue 37 arms' estimate (docs/results.md#compute: 6.6): $out"
+: > calls.log
+bash "$study" run row5-1e7   # (row2-5seeds' jobs have item1-paper's form, whose run is checked above)
+check '[ "$(grep -c -- "--algo \(mappo\|remappo\) --k 0 --env smax:27m_vs_30m --steps 1e7 --seeds [01] --eval-episodes 128 --threads 1 --progress plain --out runs/row5-1e7$" calls.log)" = 4 ]' "row5-1e7 flags: $(head -2 calls.log)"
 # A TERM to `run`'s process group (what a kill of the group, or a Ctrl-C's INT, delivers) stops its
 # trainers, although each runs in a session of its own.
 printf '#!/bin/sh\necho $$ >> "$SLEEPER_PID"\nexec sleep 60\n' > sleeper && chmod +x sleeper
