@@ -16,6 +16,8 @@
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"
 #include "remarl/algorithms/pola.hpp"
+#include "remarl/algorithms/recurrent_actor.hpp"
+#include "remarl/algorithms/recurrent_off_policy_learner.hpp"
 #include "remarl/algorithms/per_agent_adam.hpp"
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/algorithms/ppo_learner.hpp"
