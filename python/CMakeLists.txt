@@ -73,6 +73,18 @@ if(REMARL_HAVE_MUJOCO)
   target_link_libraries(remarl_python PRIVATE remarl::mujoco)
   set_source_files_properties(src/module.cpp PROPERTIES COMPILE_DEFINITIONS REMARL_PYTHON_MUJOCO=1)
 endif()
+# remarl.train: remarl-train's harness (examples/train/harness.hpp) and its plug-in objects, the
+# very objects the remarl-train binary links (made position-independent for the module), so
+# training from Python compiles nothing twice and runs the same code as the CLI.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(remarl_python PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+foreach(_lib remarl_train_plugins remarl_train_mujoco_plugins)
+  if(TARGET ${_lib})
+    set_property(TARGET ${_lib} PROPERTY POSITION_INDEPENDENT_CODE ON)
+    target_sources(remarl_python PRIVATE $<TARGET_OBJECTS:${_lib}>)
+  endif()
+endforeach()
 foreach(_f IN LISTS _remarl_py_files)
   get_filename_component(_n ${_f} NAME)
   configure_file(${_f} ${_pkg}/${_n} COPYONLY)
@@ -93,7 +105,7 @@ if(REMARL_BUILD_TESTS)
       add_test(NAME python:${_n} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${_t}
                WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
       set_tests_properties(python:${_n} PROPERTIES LABELS python TIMEOUT 600
-        ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};REMARL_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/test_scratch")
+        ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};REMARL_TEST_SCRATCH=${CMAKE_CURRENT_BINARY_DIR}/test_scratch;REMARL_TRAIN_BINARY=$<$<TARGET_EXISTS:remarl-train>:$<TARGET_FILE:remarl-train>>")
     endforeach()
   endif()
 endif()

@@ -10,9 +10,11 @@ import numpy as np
 from . import _remarl
 from ._remarl import Error, env_names
 from .spaces import Box, Discrete
+from .training import Run, algorithms, read_metrics, resume, train
 
 __version__ = _remarl.__version__
-__all__ = ["Error", "VecEnv", "ParallelEnv", "make", "parallel_env", "env_names", "Box", "Discrete"]
+__all__ = ["Error", "VecEnv", "ParallelEnv", "make", "parallel_env", "env_names", "Box", "Discrete", "train",
+           "resume", "Run", "read_metrics", "algorithms"]
 
 
 class VecEnv(_remarl.VecEnv):

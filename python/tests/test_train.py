@@ -1,0 +1,123 @@
+"""remarl.train / remarl.resume: the CLI's files bit for bit, Ctrl-C and resume, errors."""
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import remarl
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CONFIG = ROOT / "examples" / "train" / "smax3m_mappo.json"
+SCRATCH = pathlib.Path(os.environ.get("REMARL_TEST_SCRATCH", "/tmp/remarl_python_tests")) / "train"
+CLI = os.environ.get("REMARL_TRAIN_BINARY")
+# A short run of the 3m MAPPO recipe: 16 copies x 32 steps per update, 25 updates.
+SHORT = {"steps": 12800, "seeds": [0], "num_envs": 16, "rollout_length": 32, "eval_every": 2560,
+         "eval_episodes": 8, "checkpoint_every": 5, "threads": 1, "progress": "none"}
+
+
+@pytest.fixture(scope="module")
+def scratch():
+    shutil.rmtree(SCRATCH, ignore_errors=True)
+    SCRATCH.mkdir(parents=True)
+    return SCRATCH
+
+
+def cli_flags(settings):
+    out = []
+    for k, v in settings.items():
+        out += ["--" + k.replace("_", "-"), ",".join(map(str, v)) if isinstance(v, list) else str(v)]
+    return out
+
+
+def assert_same_metrics(a, b):
+    assert list(a) == list(b)
+    for col in a:
+        if col != "wall_seconds":
+            np.testing.assert_array_equal(a[col], b[col], err_msg=col)
+
+
+@pytest.fixture(scope="module")
+def cli_run(scratch):
+    if not CLI:
+        pytest.skip("REMARL_TRAIN_BINARY not set (ctest sets it)")
+    out = scratch / "cli"
+    subprocess.run([CLI, "--config", str(CONFIG), "--out", str(out)] + cli_flags(SHORT), check=True)
+    return remarl.Run(out / "smax-3m" / "mappo" / "seed-0")
+
+
+def test_train_equals_cli_bit_for_bit(scratch, cli_run):
+    run = remarl.train(CONFIG, out=scratch / "py", **SHORT)
+    assert isinstance(run, remarl.Run) and run.dir == scratch / "py" / "smax-3m" / "mappo" / "seed-0"
+    m = run.metrics
+    assert m["env_steps"].dtype == np.float64 and len(m["env_steps"]) == 6 and m["env_steps"][-1] == 12800
+    assert_same_metrics(m, cli_run.metrics)
+    a, b = run.config, cli_run.config
+    assert a.pop("out") != b.pop("out") and a == b
+    assert (run.dir / "checkpoints" / "latest.ckpt").is_file()
+
+
+def test_dict_config_and_several_seeds(scratch, cli_run):
+    cfg = json.loads(CONFIG.read_text())
+    runs = remarl.train(cfg, out=scratch / "dict", **dict(SHORT, seeds="0-1", steps=2048, eval_every=1024))
+    assert [r.dir.name for r in runs] == ["seed-0", "seed-1"]
+    assert all(len(r.metrics["env_steps"]) == 3 for r in runs)
+
+
+CHILD = """
+import sys, remarl
+remarl.train(sys.argv[1], out=sys.argv[2], **{k: v for k, v in eval(sys.argv[3]).items()})
+"""
+
+
+def test_ctrl_c_then_resume_equals_uninterrupted(scratch, cli_run):
+    out = scratch / "interrupted"
+    settings = dict(SHORT, steps=12800 * 8, eval_every=2560)  # long enough to be interrupted
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(CONFIG), str(out), repr(settings)],
+                             stderr=subprocess.PIPE, text=True)
+    metrics = out / "smax-3m" / "mappo" / "seed-0" / "metrics.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and (not metrics.exists() or len(metrics.read_text().splitlines()) < 3):
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode != 0 and "KeyboardInterrupt" in err, err
+    run = remarl.Run(out / "smax-3m" / "mappo" / "seed-0")
+    assert (run.dir / "checkpoints" / "latest.ckpt").is_file()
+    rows_at_stop = len(run.metrics["env_steps"])
+    assert rows_at_stop < 41, "the run finished before the interrupt"
+    resumed = remarl.resume(run.dir)
+    assert resumed.dir == run.dir
+    assert len(run.metrics["env_steps"]) == 41
+    # The same run uninterrupted, from the CLI: identical rows (wall time aside).
+    ref = scratch / "uninterrupted"
+    subprocess.run([CLI, "--config", str(CONFIG), "--out", str(ref)] + cli_flags(settings), check=True)
+    assert_same_metrics(run.metrics, remarl.Run(ref / "smax-3m" / "mappo" / "seed-0").metrics)
+
+
+def expect_error(fn, *words):
+    with pytest.raises(remarl.Error) as e:
+        fn()
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_train_errors(scratch, cli_run):
+    expect_error(lambda: remarl.train({"algo": "mappo", "stepz": 10}), "unknown setting 'stepz'", "steps")
+    expect_error(lambda: remarl.train({"algo": "nope"}), "'algo' = \"nope\"")
+    expect_error(lambda: remarl.train({"env": "smax:4m", "out": str(scratch / "x")}), "smax:4m")
+    expect_error(lambda: remarl.train({"steps": -5}), "'steps'", "out of range")
+    expect_error(lambda: remarl.train([1, 2]), "config is a list")
+    expect_error(lambda: remarl.train({"steps": object()}), "JSON cannot represent")
+    expect_error(lambda: remarl.train(CONFIG, out=scratch / "py", **SHORT), "already holds a run", "remarl.resume")
+    bad = scratch / "bad.json"
+    bad.write_text("{")
+    expect_error(lambda: remarl.train(bad), "not valid JSON")
+    expect_error(lambda: remarl.resume(scratch / "nothing_here"), "nothing_here")
+    assert "remappo" in remarl.algorithms() and "maddpg" in remarl.algorithms()
