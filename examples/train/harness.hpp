@@ -276,6 +276,29 @@ inline void build_cli(Cli& cli, const Settings& settings, const Registry& reg) {
 }
 
 
+/// A run's session rebuilt from its config.json with its latest checkpoint loaded (--play, and
+/// remarl.load_policy in Python), and what the checkpoint holds.
+struct TrainedSession {
+  Settings settings;
+  std::uint64_t seed = 0;
+  std::unique_ptr<remarl::TrainingSession> session;
+  remarl::CheckpointReader checkpoint;
+};
+inline TrainedSession load_trained_session(const fs::path& dir, const Registry& reg, Cli& cli,
+                                           const std::string& who = "remarl-train: --play") {
+  auto [s, seed] = load_run_settings(dir, reg, cli);
+  const auto [family, task] = reg.parse_env(s.get_string("env"));
+  auto session = reg.factory(s.get_string("algo"), family)(
+      SessionRequest{s, task, seed, static_cast<int>(s.get_int("threads"))});
+  const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
+  REMARL_CHECK(fs::exists(ckpt), who, " '", dir.string(), "' has no checkpoint at '", ckpt.string(), "' yet");
+  auto r = remarl::CheckpointReader::read_file(ckpt);
+  REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
+               ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
+  session->load(r, "session/");
+  return {std::move(s), seed, std::move(session), std::move(r)};
+}
+
 /// `--play DIR`: rebuilds the run's session from its config.json, loads its latest checkpoint
 /// (the learner through remarl::load_learner) and scores `episodes` greedy episodes on fresh env
 /// copies seeded from the run seed (the same every call, never a training or evaluation stream).
@@ -287,17 +310,7 @@ inline int play(const fs::path& dir, const Registry& reg, Cli& cli) {
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), episodes);
   REMARL_CHECK(ec == std::errc() && ptr == text.data() + text.size() && episodes >= 1 && episodes <= 10'000'000,
                "remarl-train: --episodes = \"", text, "\" is invalid; expected a whole number in [1, 10000000]");
-  const auto [s, seed] = load_run_settings(dir, reg, cli);
-  const auto [family, task] = reg.parse_env(s.get_string("env"));
-  auto session = reg.factory(s.get_string("algo"), family)(
-      SessionRequest{s, task, seed, static_cast<int>(s.get_int("threads"))});
-  const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
-  REMARL_CHECK(fs::exists(ckpt), "remarl-train: --play '", dir.string(), "' has no checkpoint at '", ckpt.string(),
-               "' yet");
-  const auto r = remarl::CheckpointReader::read_file(ckpt);
-  REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
-               ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
-  session->load(r, "session/");
+  const auto [s, seed, session, r] = load_trained_session(dir, reg, cli);
   const std::uint64_t play_seed = remarl::Rng::stream(seed, 0x9A7ULL)();
   const remarl::EvalReport e = session->evaluate(episodes, play_seed);
   nlohmann::json j{{"run", dir.string()},

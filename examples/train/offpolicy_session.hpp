@@ -78,6 +78,8 @@ class OffPolicyAlgo {
   virtual remarl::OffPolicyRunStats run(RunnerOf<Env>& runner, std::int64_t steps, double ratio) = 0;
   virtual remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) = 0;
   virtual void record(const std::string& task, const std::filesystem::path& file, std::uint64_t seed) = 0;
+  virtual void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) = 0;
+  virtual void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) = 0;
   [[nodiscard]] virtual double iteration_flops() const = 0;
   virtual std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) = 0;
   /// Spreads the learner's gradient chunks over `comm`'s ranks (nullptr: one process).
@@ -100,6 +102,10 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
   void record(const std::string& task, const std::filesystem::path& file, std::uint64_t seed) override {
     OffPolicyEnvTraits<Env>::record(task, rec_.learner(), file, seed);
   }
+  void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
+    rec_.learner().act_greedy(obs, masks, actions);
+  }
+  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override { rec_.learner().act_greedy(obs, actions); }
   [[nodiscard]] double iteration_flops() const override { return rec_.learner().iteration_flops(rec_.levels()); }
   std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) override {
     return std::make_unique<RunnerOf<Env>>(env, rec_.learner(), seed);
@@ -236,6 +242,10 @@ class OffPolicySession final : public remarl::TrainingSession {
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
     return algo_->evaluate(*eval_env_, episodes, seed);
   }
+  void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
+    algo_->act_greedy(obs, masks, actions);
+  }
+  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override { algo_->act_greedy(obs, actions); }
 
   /// One greedy episode on a single copy in the family's replay format (Traits::record).
   void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {

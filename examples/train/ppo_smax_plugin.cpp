@@ -210,6 +210,9 @@ class PpoSmaxSession final : public remarl::TrainingSession {
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
     return remarl::evaluate_episodes(*eval_env_, learner_->learner(), episodes, seed, remarl_examples::SmaxLost{});
   }
+  void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
+    learner_->learner().act_greedy(obs, masks, actions);
+  }
 
   // One greedy episode on a single copy that keeps its final frame, one JSON Lines frame per step.
   void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {

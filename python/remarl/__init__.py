@@ -10,11 +10,11 @@ import numpy as np
 from . import _remarl
 from ._remarl import Error, env_names
 from .spaces import Box, Discrete
-from .training import Run, algorithms, read_metrics, resume, train
+from .training import Run, algorithms, load_policy, read_metrics, resume, train
 
 __version__ = _remarl.__version__
 __all__ = ["Error", "VecEnv", "ParallelEnv", "make", "parallel_env", "env_names", "Box", "Discrete", "train",
-           "resume", "Run", "read_metrics", "algorithms"]
+           "resume", "Run", "read_metrics", "algorithms", "load_policy"]
 
 
 class VecEnv(_remarl.VecEnv):

@@ -85,3 +85,12 @@ def resume(directory, previous=False, progress="", threads=0):
 def algorithms():
     """The algorithm names remarl.train accepts (remarl-train's --algo values)."""
     return _remarl._algorithms()
+
+
+def load_policy(run_dir):
+    """The trained policy of a run directory (its latest checkpoint), as ``remarl-train --play``
+    loads it. ``policy.act(obs, avail_actions=None, greedy=True)`` takes batched observations
+    float32 ``[num_envs, num_agents, obs_dim]`` (and, for discrete tasks, bool avail_actions
+    ``[num_envs, num_agents, n_actions]``; None: every action available) and returns int64
+    ``[num_envs, num_agents]`` or float32 ``[num_envs, num_agents, act_dim]`` actions."""
+    return _remarl.Policy(os.fspath(run_dir))

@@ -4,7 +4,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <vector>
@@ -45,6 +48,10 @@ class InterruptibleSession final : public remarl::TrainingSession {
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override { inner_->save(w, prefix); }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override { inner_->load(r, prefix); }
   void record_episode(const fs::path& file, std::uint64_t seed) override { inner_->record_episode(file, seed); }
+  void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
+    inner_->act_greedy(obs, masks, actions);
+  }
+  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override { inner_->act_greedy(obs, actions); }
 
  private:
   std::unique_ptr<remarl::TrainingSession> inner_;
@@ -146,9 +153,119 @@ std::vector<std::string> resume(const std::string& dir, bool previous, const std
   return out;
 }
 
+/// A trained policy (remarl.load_policy): the run's session rebuilt from its config.json with
+/// its latest checkpoint, acting greedily on batched numpy observations.
+class Policy {
+ public:
+  explicit Policy(const std::string& dir) {
+    const Registry& reg = python_registry();
+    REMARL_CHECK(fs::exists(fs::path(dir) / "config.json"), "remarl.load_policy: '", dir,
+                 "' is not a run directory (no config.json); expected e.g. runs/smax-3m/remappo/seed-0");
+    remarl_train::Cli cli(remarl_train::kAbout);
+    trained_ = std::make_unique<remarl_train::TrainedSession>(
+        remarl_train::load_trained_session(dir, reg, cli, "remarl.load_policy:"));
+    const auto probe = make_env(trained_->settings.get_string("env"), 1, 0, 1);
+    env = probe->name;
+    num_agents = probe->num_agents;
+    obs_dim = probe->obs_dim;
+    discrete = probe->discrete;
+    n_actions = probe->n_actions;
+    act_dim = probe->act_dim;
+    algo = trained_->settings.get_string("algo");
+  }
+
+  py::array act(const py::object& obs_obj, const py::object& avail_obj, bool greedy) {
+    constexpr const char* who = "remarl.Policy.act";
+    REMARL_CHECK(greedy, who, ": greedy = False (sampled actions) is not available yet; expected greedy = True");
+    const auto obs = read_float(obs_obj, who, "obs");
+    REMARL_CHECK(obs.ndim() == 3 && obs.shape(1) == num_agents && obs.shape(2) == obs_dim && obs.shape(0) >= 1, who,
+                 ": obs has shape ", shape_text(obs), ", expected (num_envs, ", num_agents, ", ", obs_dim,
+                 ") for '", env, "'");
+    const Index E = obs.shape(0), cols = E * num_agents;
+    const Eigen::Map<const remarl::Matrix> o(obs.data(), obs_dim, cols);
+    const Guard guard(*this);
+    if (discrete) {
+      remarl::FlagMatrix masks = remarl::FlagMatrix::Ones(n_actions, cols);
+      if (!avail_obj.is_none()) {
+        const py::array a = py::array::ensure(avail_obj);
+        REMARL_CHECK(a && a.ndim() == 3 && a.shape(0) == E && a.shape(1) == num_agents && a.shape(2) == n_actions, who,
+                     ": avail_actions has shape ", a ? shape_text(a) : std::string("?"), ", expected (", E, ", ",
+                     num_agents, ", ", n_actions, ")");
+        REMARL_CHECK(a.dtype().kind() == 'b', who, ": avail_actions has dtype ", std::string(py::str(a.dtype())),
+                     ", expected bool");
+        const auto b = py::array_t<bool, py::array::c_style | py::array::forcecast>::ensure(a);
+        std::memcpy(masks.data(), b.data(), static_cast<std::size_t>(masks.size()));
+        for (Index c = 0; c < cols; ++c)
+          REMARL_CHECK(masks.col(c).any(), who, ": avail_actions[", c / num_agents, ", ", c % num_agents,
+                       "] has no available action; expected at least one");
+      }
+      remarl::VectorI actions(cols);
+      {
+        py::gil_scoped_release release;
+        trained_->session->act_greedy(o, masks, actions);
+      }
+      py::array_t<std::int64_t> out = new_array<std::int64_t>({E, num_agents});
+      for (Index c = 0; c < cols; ++c) out.mutable_data()[c] = actions[c];
+      return out;
+    }
+    remarl::Matrix actions;
+    {
+      py::gil_scoped_release release;
+      trained_->session->act_greedy(o, actions);
+    }
+    REMARL_CHECK(actions.rows() >= act_dim && actions.cols() == cols, who, ": the policy returned ", actions.rows(),
+                 " x ", actions.cols(), " actions, expected ", act_dim, " x ", cols);
+    py::array_t<float> out = new_array<float>({E, num_agents, act_dim});
+    for (Index c = 0; c < cols; ++c)
+      for (Index j = 0; j < act_dim; ++j) out.mutable_data()[c * act_dim + j] = actions(j, c);
+    return out;
+  }
+
+  std::string env, algo;
+  Index num_agents = 0, obs_dim = 0, n_actions = 0, act_dim = 0;
+  bool discrete = true;
+
+ private:
+  struct Guard {
+    explicit Guard(Policy& p) : lock(p.busy_, std::try_to_lock) {
+      REMARL_CHECK(lock.owns_lock(), "remarl.Policy.act: called from two threads at once; use one policy per thread");
+    }
+    std::unique_lock<std::mutex> lock;
+  };
+  static py::array_t<float, py::array::c_style | py::array::forcecast> read_float(const py::object& x, const char* who,
+                                                                                   const char* what) {
+    const py::array a = py::array::ensure(x);
+    REMARL_CHECK(a && a.dtype().kind() == 'f', who, ": ", what, " has dtype ",
+                 a ? std::string(py::str(a.dtype())) : std::string(py::str(x.get_type().attr("__name__"))),
+                 ", expected float32");
+    auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
+    const float* v = f.data();
+    for (py::ssize_t i = 0; i < f.size(); ++i)
+      REMARL_CHECK(std::isfinite(v[i]), who, ": ", what, " holds a non-finite value at flat index ", i, " (", v[i],
+                   "); expected finite observations");
+    return f;
+  }
+  std::unique_ptr<remarl_train::TrainedSession> trained_;
+  std::mutex busy_;
+};
+
 }  // namespace
 
 void bind_train(py::module_& m) {
+  py::class_<Policy>(m, "Policy", "A trained policy loaded from a run directory (remarl.load_policy)")
+      .def(py::init<const std::string&>(), py::arg("run_dir"))
+      .def("act", &Policy::act, py::arg("obs"), py::arg("avail_actions") = py::none(), py::arg("greedy") = true)
+      .def_readonly("env", &Policy::env)
+      .def_readonly("algo", &Policy::algo)
+      .def_readonly("num_agents", &Policy::num_agents)
+      .def_readonly("obs_dim", &Policy::obs_dim)
+      .def_readonly("discrete", &Policy::discrete)
+      .def_property_readonly("n_actions", [](const Policy& p) -> py::object {
+        return p.discrete ? py::object(py::int_(p.n_actions)) : py::object(py::none());
+      })
+      .def_property_readonly("act_dim", [](const Policy& p) -> py::object {
+        return p.discrete ? py::object(py::none()) : py::object(py::int_(p.act_dim));
+      });
   m.def("_train", &train, py::arg("config_json"));
   m.def("_resume", &resume, py::arg("dir"), py::arg("previous") = false, py::arg("progress") = "",
         py::arg("threads") = 0);

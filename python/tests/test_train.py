@@ -121,3 +121,30 @@ def test_train_errors(scratch, cli_run):
     expect_error(lambda: remarl.train(bad), "not valid JSON")
     expect_error(lambda: remarl.resume(scratch / "nothing_here"), "nothing_here")
     assert "remappo" in remarl.algorithms() and "maddpg" in remarl.algorithms()
+
+
+def test_load_policy_acts_on_batched_obs(scratch, cli_run):
+    policy = remarl.load_policy(scratch / "py" / "smax-3m" / "mappo" / "seed-0")
+    assert (policy.env, policy.algo, policy.num_agents, policy.discrete, policy.n_actions) == ("smax:3m", "mappo", 3, True, 8)
+    env = remarl.make("smax:3m", num_envs=8, seed=3)
+    obs, info = env.reset(seed=3)
+    for _ in range(30):
+        a = policy.act(obs, info["avail_actions"])
+        assert a.shape == (8, 3) and a.dtype == np.int64
+        assert np.take_along_axis(info["avail_actions"], a[..., None], axis=2).all()  # masks respected
+        np.testing.assert_array_equal(a, policy.act(obs, info["avail_actions"], greedy=True))  # deterministic
+        obs, reward, term, trunc, info = env.step(a)
+    # Without masks every action counts as available; a mask with one action forces it.
+    assert policy.act(obs).shape == (8, 3)
+    only = np.zeros((8, 3, 8), bool)
+    only[..., 6] = True
+    assert (policy.act(obs, only) == 6).all()
+    expect_error(lambda: policy.act(obs[:, :2]), "obs has shape (8, 2, 75)", "(num_envs, 3, 75)")
+    expect_error(lambda: policy.act(obs.astype(np.int32)), "obs has dtype int32")
+    bad = obs.copy()
+    bad[1, 1, 1] = np.nan
+    expect_error(lambda: policy.act(bad), "non-finite")
+    expect_error(lambda: policy.act(obs, only[:, :, :5]), "avail_actions has shape (8, 3, 5)")
+    expect_error(lambda: policy.act(obs, np.zeros((8, 3, 8), bool)), "avail_actions[0, 0] has no available action")
+    expect_error(lambda: policy.act(obs, greedy=False), "greedy = False")
+    expect_error(lambda: remarl.load_policy(scratch), "not a run directory")

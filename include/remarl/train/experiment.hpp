@@ -67,6 +67,18 @@ class TrainingSession {
   /// Plays one greedy episode from a reset seeded with `seed` and writes its replay to `file` in
   /// the environment family's replay format (remarl-train --play DIR --record FILE). Sessions
   /// whose environments have no replay format keep this default, which throws.
+  /// The trained policy's greedy actions for a batch of agent observations (obs_dim × columns,
+  /// agent columns as the environment writes them), e.g. for a policy loaded from a checkpoint
+  /// (remarl.load_policy in Python). Sessions that cannot act outside their own loops keep these
+  /// defaults, which throw.
+  virtual void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+    (void)obs, (void)masks, (void)actions;
+    detail::fail("remarl::TrainingSession: this session's policy cannot act on given observations (discrete actions)");
+  }
+  virtual void act_greedy(const Matrix& obs, Matrix& actions) {
+    (void)obs, (void)actions;
+    detail::fail("remarl::TrainingSession: this session's policy cannot act on given observations (continuous actions)");
+  }
   virtual void record_episode(const std::filesystem::path& file, std::uint64_t seed) {
     (void)seed;
     detail::fail("remarl::TrainingSession: this session cannot record episodes (asked to write '", file.string(),
