@@ -75,6 +75,15 @@ if(REMARL_BUILD_TESTS AND _train_plugins AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/
             ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_qmix --checkpoint-buffer true)
   set_tests_properties(train:kill_resume_binary_qmix PROPERTIES LABELS unit TIMEOUT 300
     ENVIRONMENT "KILL_RESUME_ARGS=--algo qmix --env smax:3m --steps 3e4 --num-envs 4 --rollout-length 32 --hidden 32 --mixer-embed 8 --mixer-hidden 16 --buffer-episodes 60 --batch-episodes 4 --epochs 2 --ql-learning-starts 1000 --epsilon-decay-fraction 0.2 --target-update-interval 2 --eval-every 1500 --eval-episodes 4 --checkpoint-every 4;KILL_RESUME_RUN=smax-3m/qmix/seed-0")
+  # Recurrent ReFACMAC and ReMADDPG (--recurrent true, K = 2) on smax:3m: GRU actor, critic, both
+  # Adams, hard targets, the runner's RNGs and the episode buffer resume.
+  foreach(_algo refacmac remaddpg)
+    add_test(NAME train:kill_resume_binary_${_algo}_rnn
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_resume_test.sh $<TARGET_FILE:remarl-train>
+              ${CMAKE_CURRENT_BINARY_DIR}/kill_resume_runs_${_algo}_rnn --checkpoint-buffer true)
+    set_tests_properties(train:kill_resume_binary_${_algo}_rnn PROPERTIES LABELS unit TIMEOUT 300
+      ENVIRONMENT "KILL_RESUME_ARGS=--algo ${_algo} --k 2 --recurrent true --env smax:3m --steps 2e4 --num-envs 4 --rollout-length 32 --gru-hidden 16 --critic-hidden 16,16 --mixer-embed 8 --buffer-episodes 60 --batch-episodes 4 --epochs 2 --learning-starts 500 --epsilon-anneal-steps 5000 --target-update-interval 3 --eval-every 1000 --eval-episodes 4 --checkpoint-every 4;KILL_RESUME_RUN=smax-3m/${_algo}-rnn/seed-0")
+  endforeach()
   # ReFACMAC on multi-agent MuJoCo: learner, targets, runner RNGs and the replay buffer resume.
   if(REMARL_HAVE_MUJOCO)
     add_test(NAME train:kill_resume_binary_refacmac

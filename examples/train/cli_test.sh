@@ -106,6 +106,22 @@ assert vals and all(math.isfinite(v) for v in vals), rows' \
   "$bin" --play "$dir/rnn/smax-3m/$ralgo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
   "$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
 done
+# Recurrent FACMAC and MADDPG (K = 1; their K = 2 forms resume in train:kill_resume_binary_*_rnn):
+# trained iterations with finite losses, and --play of the GRU actor's evaluation memory.
+for ralgo in facmac maddpg; do
+  rargs=(--algo "$ralgo" --env smax:3m --steps 1e3 --num-envs 4 --rollout-length 32 --eval-episodes 4
+         --checkpoint-every 4 --progress none --recurrent true --gru-hidden 8 --critic-hidden 8,8 --mixer-embed 4
+         --buffer-episodes 40 --batch-episodes 4 --epochs 2 --learning-starts 200)
+  "$bin" "${rargs[@]}" --out "$dir/rnn_off"
+  "$py" -c 'import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+its = sum(float(r["iterations"]) for r in rows if r["iterations"])
+vals = [float(r["critic_loss"]) for r in rows if r["critic_loss"] not in ("", "nan")]
+assert its > 0 and vals and all(math.isfinite(v) for v in vals), rows' \
+    "$dir/rnn_off/smax-3m/$ralgo-rnn/seed-0/metrics.csv" || fail "$ralgo-rnn metrics"
+  "$bin" --play "$dir/rnn_off/smax-3m/$ralgo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
+  "$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
+done
 for algo in happo pola qmix; do
   set +e
   "$bin" --algo "$algo" --env smax:3m --steps 1e3 --recurrent true --out "$dir/rnn_bad" --progress none 2> "$dir/rnn.err"
@@ -113,5 +129,5 @@ for algo in happo pola qmix; do
   set -e
   [ "$rc" -eq 2 ] || fail "--algo $algo --recurrent true exited $rc, expected 2"
   grep -q "'recurrent' = true is not supported by algorithm '$algo'" "$dir/rnn.err" || fail "$(cat "$dir/rnn.err")"
-  grep -q "ippo, mappo, remappo" "$dir/rnn.err" || fail "$(cat "$dir/rnn.err")"
+  grep -q "ippo, maddpg, mappo, refacmac, remaddpg, remappo" "$dir/rnn.err" || fail "$(cat "$dir/rnn.err")"
 done

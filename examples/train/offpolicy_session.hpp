@@ -333,6 +333,7 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   const auto add = [&](const std::string& name, const std::string& what, int def_k, int max_k) {
     AlgorithmInfo a{name, what, def_k, 1, max_k, offpolicy_settings(), {}};
     a.defaults = offpolicy_defaults();
+    a.recurrent = true;  // GRU actors on SMAX (Traits::make_recurrent; docs/algorithms/refacmac.md#recurrent-agents)
     a.data_parallel = true;  // replicated replay, gradient chunks over the ranks (docs/distributed.md#off-policy)
     reg.add_algorithm(std::move(a));
   };
@@ -344,6 +345,14 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   for (const char* algo : {"facmac", "refacmac", "maddpg", "remaddpg"}) {
     const bool maddpg = std::string(algo).find("maddpg") != std::string::npos;
     reg.add_factory(algo, family.prefix, [maddpg](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      if (r.settings.has("recurrent") && r.settings.get_string("recurrent") == "true") {
+        if constexpr (requires { OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg); }) {
+          return OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg);
+        } else {
+          remarl::detail::fail("remarl-train: 'recurrent' = true: the off-policy family has recurrent actors on smax "
+                               "only, not on '", r.task, "'. Drop --recurrent");
+        }
+      }
       return std::make_unique<OffPolicySession<Env>>(r.settings, r.task, r.seed, r.threads, maddpg, r.comm);
     });
   }

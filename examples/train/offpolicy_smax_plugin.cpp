@@ -7,6 +7,7 @@
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "offpolicy_session.hpp"
+#include "recurrent_offpolicy.hpp"
 #include "remarl/envs/smax.hpp"
 
 namespace remarl_train {
@@ -21,6 +22,10 @@ struct OffPolicyEnvTraits<Smax> {
     options.first_copy = first_copy;
     return remarl_examples::SmaxEnvFactory::make(
         {.task = map, .copies = copies, .options = options, .seed = 0, .pool = pool});
+  }
+  /// --recurrent true: GRU actors over episode replay (recurrent_offpolicy_smax_plugin.cpp).
+  static std::unique_ptr<remarl::TrainingSession> make_recurrent(const SessionRequest& r, bool maddpg) {
+    return make_recurrent_offpolicy_smax(r, maddpg);
   }
   static void sizes(const Smax& env, remarl::OffPolicyConfig& c) {
     c.num_agents = env.num_agents();

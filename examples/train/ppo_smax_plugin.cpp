@@ -293,8 +293,9 @@ std::vector<SettingSpec> ppo_settings() {
                 "per minibatch; off-policy transition chunks, value-based episode chunks per batch (default 1)",
                 {}, 1, 4096, g),
       make_spec("recurrent", Kind::kChoice, std::string("false"),
-                "recurrent actor (JaxMARL's Dense-GRU-Dense layout) trained on whole sequences; mappo, remappo and "
-                "ippo only, the critic stays the MLP (docs/algorithms/remappo.md#recurrent)",
+                "recurrent actor (JaxMARL's Dense-GRU-Dense layout) trained on whole sequences: mappo, remappo, ippo "
+                "(the critic stays the MLP, docs/algorithms/remappo.md#recurrent) and, on smax, the off-policy "
+                "family (episode replay, docs/algorithms/refacmac.md#recurrent-agents)",
                 {"true", "false"}, -1, 1, g),
       make_spec("gru_hidden", Kind::kInt, std::int64_t{128},
                 "with recurrent: the GRU's hidden size, also the width of the dense layers before and after it", {}, 1,

@@ -1,0 +1,266 @@
+// remarl-train plug-in: FACMAC, ReFACMAC, MADDPG and ReMADDPG with recurrent (GRU) actors on SMAX
+// (--recurrent true; episode replay, the paper's SMAC settings §5.2; docs/algorithms/refacmac.md#recurrent-agents).
+// SPDX-License-Identifier: MIT
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "../common/smax_env.hpp"
+#include "../common/smax_replay.hpp"
+#include "offpolicy_session.hpp"
+#include "recurrent_offpolicy.hpp"
+#include "registry.hpp"
+#include "remarl/algorithms/facmac.hpp"
+#include "remarl/algorithms/maddpg.hpp"
+#include "remarl/algorithms/recurrent_off_policy_learner.hpp"
+#include "remarl/envs/smax.hpp"
+#include "remarl/recursion/recursion.hpp"
+#include "remarl/train/episode_runner.hpp"
+#include "remarl/train/evaluate.hpp"
+#include "remarl/train/sharded_env.hpp"
+
+namespace remarl_train {
+namespace {
+
+using remarl::Index;
+using remarl::envs::Smax;
+using remarl_examples::SmaxEnvFactory;
+using TrainSmax = remarl::ShardedEnv<Smax>;
+
+/// What one recurrent iteration reports to EpisodeRunner (its `update` stats).
+struct IterationStats {
+  double loss = 0.0, mean_q = 0.0, grad_norm = 0.0, flops = 0.0;
+  bool finite = true;
+};
+
+/// EpisodeRunner's learner contract over Recursion<K, RecurrentOffPolicyLearner>: one runner
+/// "gradient step" is one whole iteration (critic TD step, K actor levels, target schedule), so
+/// the runner's collection, ε schedule, episode buffer, sampling streams and checkpoints serve
+/// the recurrent off-policy family unchanged. It also sums the actor losses and level steps.
+template <class Rec>
+class RecurrentIterations {
+ public:
+  template <class... Args>
+  explicit RecurrentIterations(Args&&... args) : rec_(std::forward<Args>(args)...) {}
+  [[nodiscard]] Rec& recursion() noexcept { return rec_; }
+  [[nodiscard]] const Rec& recursion() const noexcept { return rec_; }
+  [[nodiscard]] auto& learner() noexcept { return rec_.learner(); }
+  [[nodiscard]] const remarl::RecurrentOffPolicyConfig& config() const { return rec_.learner().config(); }
+  [[nodiscard]] remarl::EpisodeSpec episode_spec(Index E) const { return rec_.learner().episode_spec(E); }
+  void act(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, double eps, remarl::Rng& rng,
+           remarl::Matrix& memory, remarl::VectorI& actions) {
+    rec_.learner().act(obs, masks, eps, rng, memory, actions);
+  }
+  void set_batch(const remarl::EpisodeBatch& b) { rec_.learner().set_batch(b); }
+  [[nodiscard]] const remarl::Vector& policies() const { return rec_.learner().policies(); }
+  IterationStats update(const remarl::Vector& /*current*/, int /*level*/) {
+    const auto& rep = rec_.update();
+    IterationStats s{rep.begin_stats.critic_loss, rep.begin_stats.mean_q, rep.begin_stats.grad_norm,
+                     rec_.learner().last_flops(), rep.begin_stats.finite};
+    for (const auto& l : rep.stats) s.finite = s.finite && l.finite;
+    actor_loss_ += rep.stats.back().actor_loss;
+    if (level_steps_.size() != rep.step_sizes.size()) level_steps_.assign(rep.step_sizes.size(), 0.0);
+    for (std::size_t k = 0; k < rep.step_sizes.size(); ++k) level_steps_[k] += rep.step_sizes[k];
+    ++count_;
+    return s;
+  }
+  void finish_update() {}
+  /// The mean actor loss and level steps since the last call (NaN / empty when none ran).
+  double take(std::vector<double>& level_steps) {
+    const double n = static_cast<double>(count_);
+    const double loss = count_ > 0 ? actor_loss_ / n : std::numeric_limits<double>::quiet_NaN();
+    level_steps = level_steps_;
+    for (double& v : level_steps) v /= std::max(1.0, n);
+    actor_loss_ = 0.0;
+    level_steps_.clear();
+    count_ = 0;
+    return loss;
+  }
+
+ private:
+  Rec rec_;
+  double actor_loss_ = 0.0;
+  std::vector<double> level_steps_;
+  std::int64_t count_ = 0;
+};
+
+/// Type-erased over the critic (MADDPG's central Q, FACMAC's QMIX-mixed utilities).
+class RecurrentAlgo {
+ public:
+  virtual ~RecurrentAlgo() = default;
+  virtual remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) = 0;
+  virtual double take(std::vector<double>& level_steps) = 0;
+  virtual std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> make_runner(TrainSmax& env, std::uint64_t seed) = 0;
+  virtual remarl::EvalReport evaluate(Smax& env, std::int64_t episodes, std::uint64_t seed) = 0;
+  virtual void record(const std::string& map, const std::filesystem::path& file, std::uint64_t seed) = 0;
+  virtual void set_communicator(remarl::Communicator* comm) = 0;
+  virtual void save(remarl::CheckpointWriter& w, std::string_view prefix) const = 0;
+  virtual void load(const remarl::CheckpointReader& r, std::string_view prefix) = 0;
+};
+
+template <class Learner>
+class RecurrentAlgoOf final : public RecurrentAlgo {
+  using Rec = remarl::Recursion<remarl::Dynamic, Learner>;
+
+ public:
+  template <class... Args>
+  explicit RecurrentAlgoOf(Args&&... args) : it_(std::forward<Args>(args)...) {}
+  remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) override {
+    return runner.run(it_, steps);
+  }
+  double take(std::vector<double>& level_steps) override { return it_.take(level_steps); }
+  std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> make_runner(TrainSmax& env, std::uint64_t seed) override {
+    return std::make_unique<remarl::EpisodeRunner<TrainSmax>>(env, it_, seed);
+  }
+  remarl::EvalReport evaluate(Smax& env, std::int64_t episodes, std::uint64_t seed) override {
+    return remarl::evaluate_episodes(env, it_.learner(), episodes, seed, remarl_examples::SmaxLost{});
+  }
+  void record(const std::string& map, const std::filesystem::path& file, std::uint64_t seed) override {
+    remarl_examples::write_smax_episode(map, it_.learner(), file, seed);
+  }
+  void set_communicator(remarl::Communicator* comm) override { it_.learner().set_communicator(comm); }
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    remarl::save_learner(w, prefix, it_.recursion());
+  }
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    remarl::load_learner(r, prefix, it_.recursion());
+  }
+
+ private:
+  RecurrentIterations<Rec> it_;
+};
+
+/// One seed of recurrent FACMAC / ReFACMAC / MADDPG / ReMADDPG on a SMAX map. A session update
+/// collects `rollout_length` steps of every copy into the episode buffer (whole episodes), then,
+/// once `learning_starts` env steps are done and the buffer holds `batch_episodes` episodes,
+/// runs `epochs` iterations (each on a fresh batch of whole episodes). Resume and data-parallel
+/// runs as the value-based plug-in's (value_based_smax_plugin.cpp): the checkpoint holds the
+/// learner, the runner's counters and RNG streams and the episode buffer unless
+/// --checkpoint-buffer false; open episodes are dropped at checkpoint boundaries in the killed and
+/// the resumed run alike.
+class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
+ public:
+  RecurrentOffPolicySmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads,
+                                bool maddpg, remarl::Communicator* comm)
+      : pool_(threads), map_(map), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
+    const CopyShard shard = shard_copies(s.get_int("num_envs"), comm_);
+    remarl::envs::SmaxOptions options;
+    options.first_copy = shard.first_copy;
+    env_ = SmaxEnvFactory::make({.task = map, .copies = shard.copies, .options = options, .seed = seed, .pool = &pool_});
+    train_env_ = std::make_unique<TrainSmax>(*env_, comm_ != nullptr ? *comm_ : single_);
+    remarl::RecurrentOffPolicyConfig c;
+    c.num_agents = env_->num_agents();
+    c.obs_dim = env_->obs_dim();
+    c.state_dim = env_->state_dim();
+    c.n_actions = env_->n_actions();
+    c.max_episode_steps = env_->options().max_steps;
+    c.hidden = s.get_int("gru_hidden");
+    c.critic_hidden = offpolicy_detail::parse_layers("critic_hidden", s.get_string("critic_hidden"));
+    c.agent_id = true;  // parameter sharing: the shared actor sees the agent one-hot (paper §5.2)
+    c.batch_size = s.get_int("batch_episodes");
+    c.buffer_capacity = s.get_int("buffer_episodes");
+    c.target_update_interval = s.get_int("target_update_interval");
+    c.epochs = s.get_int("epochs");
+    c.gamma = s.get_float("gamma");
+    c.tau = s.get_float("tau");
+    c.lr = s.get_float("lr");
+    c.critic_lr = s.get_float("critic_lr");
+    c.adam_eps = s.get_float("adam_eps");
+    c.max_grad_norm = s.get_float("max_grad_norm");
+    c.epsilon_start = s.get_float("epsilon_start");
+    c.epsilon_end = s.get_float("epsilon_end");
+    c.epsilon_anneal_steps = s.get_int("epsilon_anneal_steps");
+    c.learning_starts = s.get_int("learning_starts");
+    c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
+    c.num_threads = threads;
+    c.seed = seed;
+    levels_ = static_cast<int>(s.get_int("k"));
+    if (maddpg) {
+      c.style = remarl::OffPolicyStyle::kMaddpg;
+      algo_ = std::make_unique<RecurrentAlgoOf<remarl::RecurrentOffPolicyLearner<remarl::CentralQCritic<remarl::Scalar>>>>(
+          levels_, c, remarl::make_maddpg_critic(c));
+    } else {
+      REMARL_CHECK(s.get_string("mixer") == "qmix", "remarl-train: with --recurrent, FACMAC's mixer is 'qmix' "
+                   "(the paper's SMAC setting); 'mixer' = \"", s.get_string("mixer"), "\" is not implemented there");
+      c.style = remarl::OffPolicyStyle::kFacmac;
+      algo_ = std::make_unique<
+          RecurrentAlgoOf<remarl::RecurrentOffPolicyLearner<remarl::FactoredQCritic<remarl::QmixMixer<remarl::Scalar>>>>>(
+          levels_, c, remarl::make_facmac_critic(c, s.get_int("mixer_embed"), 64, true));
+    }
+    if (comm_ != nullptr) {
+      REMARL_CHECK(c.gradient_chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", c.gradient_chunks,
+                   " over ", comm_->size(), " ranks, expected the rank count to divide gradient_chunks");
+      algo_->set_communicator(comm_);
+    }
+    runner_ = algo_->make_runner(*train_env_, seed);
+    rollout_ = s.get_int("rollout_length");
+    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
+    eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
+  }
+
+  [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
+  /// The off-policy family's columns (offpolicy_session.hpp); update_flops counts each
+  /// iteration's actual unrolled length (RecurrentOffPolicyLearner::last_flops).
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_detail::offpolicy_metrics(); }
+
+  remarl::UpdateReport update() override {
+    const remarl::EpisodeRunStats st = algo_->run(*runner_, rollout_);
+    std::vector<double> level_steps;
+    const double actor_loss = algo_->take(level_steps);
+    REMARL_CHECK(st.finite, "remarl-train: the recurrent off-policy update diverged (critic loss ", st.loss,
+                 ", actor loss ", actor_loss, "); try a smaller --lr or --critic-lr");
+    remarl::UpdateReport u;
+    u.env_steps = st.episodes.env_steps;
+    u.gradient_evaluations = st.gradient_steps * (levels_ + 1);  // one critic step and K actor steps per iteration
+    if (levels_ > 1) {
+      u.level_steps = level_steps;
+      if (u.level_steps.empty()) u.level_steps.assign(static_cast<std::size_t>(levels_), std::numeric_limits<double>::quiet_NaN());
+    }
+    u.train_episodes = st.episodes.episodes;
+    u.train_return_sum = st.episodes.mean_return * static_cast<double>(st.episodes.episodes);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const bool trained = st.gradient_steps > 0;
+    u.metrics = {trained ? st.loss : nan, trained ? st.mean_q : nan, trained ? actor_loss : nan,
+                 static_cast<double>(st.gradient_steps), st.flops};
+    return u;
+  }
+
+  remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
+    return algo_->evaluate(*eval_env_, episodes, seed);
+  }
+  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override { algo_->record(map_, file, seed); }
+  void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
+  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
+    algo_->save(w, std::string(prefix) + "learner/");
+    runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
+    algo_->load(r, std::string(prefix) + "learner/");
+    runner_->load(r, std::string(prefix) + "runner/");
+  }
+
+ private:
+  remarl::ThreadPool pool_;
+  std::string map_;
+  remarl::Communicator* comm_ = nullptr;
+  remarl::SingleProcessCommunicator single_;
+  std::unique_ptr<Smax> env_, eval_env_;
+  std::unique_ptr<TrainSmax> train_env_;
+  std::unique_ptr<RecurrentAlgo> algo_;
+  std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> runner_;
+  int levels_ = 1;
+  std::int64_t rollout_ = 64;
+  bool with_buffer_ = true;
+};
+
+}  // namespace
+
+std::unique_ptr<remarl::TrainingSession> make_recurrent_offpolicy_smax(const SessionRequest& r, bool maddpg) {
+  return std::make_unique<RecurrentOffPolicySmaxSession>(r.settings, r.task, r.seed, r.threads, maddpg, r.comm);
+}
+
+}  // namespace remarl_train
