@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Installs what remarl's build, tests, examples and plots need from Debian 12's packages.
+# Installs what remarl's build, tests, examples and plots need from Debian 12's packages (clang-16 and
+# libfuzzer-16-dev build the fuzz targets of tests/fuzz, scripts/test.sh's fourth stage).
 # As root it runs apt-get; otherwise it prints the exact command to run and fails.
 set -euo pipefail
 packages=(cmake g++ make libeigen3-dev catch2 libbenchmark-dev libmujoco-dev libcli11-dev
-          nlohmann-json3-dev python3-matplotlib python3-pil libopenmpi-dev openmpi-bin)
+          nlohmann-json3-dev python3-matplotlib python3-pil libopenmpi-dev openmpi-bin
+          clang-16 libfuzzer-16-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -3,7 +3,10 @@
 #  1. Release (warnings as errors, every optional part on, header self-containment check);
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
 #  3. Release configured without MuJoCo and without MPI, which must still configure, build and
-#     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt.
+#     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt;
+#  4. the libFuzzer targets (tests/fuzz/run.sh: clang++-16, ASan/UBSan, a fixed number of inputs
+#     per target from the committed seeds and regressions); skipped with one message without
+#     clang-16 and libfuzzer-16-dev, or with REMARL_FUZZ=0.
 # Stage 1 runs the mpi-labelled tests (mpirun -np 2 on this machine) when Open MPI is installed.
 # Build time is what CI pays for; docs/architecture.md#build-time says where it goes.
 set -euo pipefail
@@ -36,3 +39,11 @@ cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WITH_MPI=OFF
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'
 stage_done "Release without MuJoCo and MPI"
+
+echo "== remarl tests: fuzz targets (libFuzzer + ASan/UBSan) =="
+if [ "${REMARL_FUZZ:-1}" = 0 ]; then
+  echo "== fuzz stage skipped: REMARL_FUZZ=0 =="
+else
+  bash tests/fuzz/run.sh
+fi
+stage_done "fuzz targets"

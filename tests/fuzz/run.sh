@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The fuzz stage of scripts/test.sh (tests/fuzz/README.md): builds the libFuzzer targets with
+# clang++-16 under ASan + UBSan, replays every input of tests/fuzz/regressions/<target>/ (inputs
+# that once crashed: each must now pass), then fuzzes each target from its seed corpus
+# (tests/fuzz/corpus/<target>/) for a fixed number of inputs with a fixed seed, so the stage is
+# deterministic. Any crash, leak, hang (> 30 s), out-of-memory or uncaught exception fails it.
+# Skips with one message when clang++-16 or libFuzzer is not installed.
+# Environment: REMARL_FUZZ_BUILD (build directory, default build/ci-fuzz), REMARL_FUZZ_SCALE
+# (multiplies every target's input count, default 1), REMARL_FUZZ_TARGETS (names, default all).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+cxx=clang++-16
+if ! command -v "$cxx" > /dev/null || ! ls /usr/lib/llvm-16/lib/clang/16/lib/linux/libclang_rt.fuzzer-*.a > /dev/null 2>&1; then
+  echo "== fuzz stage skipped: clang++-16 and libFuzzer are not installed (Debian 12: apt-get install clang-16 libfuzzer-16-dev; scripts/deps.sh lists them) =="
+  exit 0
+fi
+build=${REMARL_FUZZ_BUILD:-build/ci-fuzz}
+scale=${REMARL_FUZZ_SCALE:-1}
+mkdir -p "$build"
+cmake -S tests/fuzz -B "$build" -DCMAKE_CXX_COMPILER="$cxx" > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
+grep "remarl" "$build/configure.log" || true
+cmake --build "$build" -j "$(nproc)"
+
+# target:inputs — chosen so each target runs for 10-30 s on one core of the CI machine.
+plan=(checkpoint_reader:20000 train_config:2000 train_resume:300 remarl_env:200 smax_replay:300 mujoco_replay:300)
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
+export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 UBSAN_OPTIONS=print_stacktrace=1
+for entry in "${plan[@]}"; do
+  t=${entry%%:*}
+  runs=$((${entry##*:} * scale))
+  if [ -n "${REMARL_FUZZ_TARGETS:-}" ] && [[ " $REMARL_FUZZ_TARGETS " != *" $t "* ]]; then continue; fi
+  bin=$build/${t}_fuzz
+  if [ ! -x "$bin" ]; then
+    echo "== fuzz $t: not built (needs MuJoCo) =="
+    continue
+  fi
+  start=$SECONDS
+  regressions=(tests/fuzz/regressions/$t/*)
+  if [ -e "${regressions[0]}" ]; then
+    "$bin" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 "${regressions[@]}" > "$scratch/$t.replay.log" 2>&1 ||
+      { tail -n 60 "$scratch/$t.replay.log"; echo "== fuzz $t: a regression input fails (above) =="; exit 1; }
+  fi
+  mkdir -p "$scratch/$t"
+  # New inputs go to the scratch corpus (first directory); the committed seeds are only read.
+  "$bin" -seed=1 -runs="$runs" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
+    -artifact_prefix="$scratch/$t-" "$scratch/$t" "tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1 ||
+    { tail -n 60 "$scratch/$t.log"; for a in "$scratch/$t"-*; do [ -e "$a" ] && { echo "input: $a"; xxd "$a" | head -n 40; }; done
+      echo "== fuzz $t: FAILED (above; the input's hex dump is printed; tests/fuzz/README.md says how to reproduce) =="; exit 1; }
+  cov=$(grep -o 'cov: [0-9]*' "$scratch/$t.log" | tail -n 1)
+  eps=$(grep -o 'average_exec_per_sec: *[0-9]*' "$scratch/$t.log" | grep -o '[0-9]*$')
+  echo "== fuzz $t: $runs inputs, ${cov:-cov: ?}, ${eps:-?} exec/s, $((SECONDS - start)) s =="
+done
