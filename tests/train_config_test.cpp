@@ -48,6 +48,19 @@ TEST_CASE("integer settings accept scientific notation only when integral", "[un
   REQUIRE_THROWS_AS(s.set_text("toy_lr", "nan", "x"), remarl::Error);
 }
 
+// Found by tests/fuzz's train_config target: a flag's text that is not UTF-8 was accepted, and
+// writing config.json (nlohmann::json::dump) then threw a type_error that ended remarl-train (exit 134).
+TEST_CASE("string settings must be UTF-8 (config.json and the fingerprint are JSON)", "[unit][train]") {
+  Settings s = fresh();
+  s.set_text("out", "runs/\xC3\xA9t\xC3\xA9-\xE2\x82\xAC-\xF0\x9F\x98\x80", "flag --out:");  // é, €, an emoji
+  CHECK(s.to_json().dump().size() > 0);
+  for (const char* bad : {"a\xE4" "b", "a\xE4", "\xC0\xAF", "\xED\xA0\x80", "\xF4\x90\x80\x80", "\x80"})
+    REQUIRE_THROWS_WITH(s.set_text("out", bad, "flag --out:"),
+                        Catch::Contains("'out'") && Catch::Contains("not UTF-8") && Catch::Contains("UTF-8 string"));
+  CHECK(s.get_string("out").rfind("runs/", 0) == 0);  // the rejected values did not replace it
+  CHECK_NOTHROW(s.to_json().dump());
+}
+
 TEST_CASE("seed lists parse commas and inclusive ranges", "[unit][train]") {
   using remarl_train::parse_seed_list;
   using L = remarl_train::SeedList;

@@ -121,10 +121,32 @@ inline std::string allowed_text(const SettingSpec& s) {
       for (const auto& x : s.choices) c += (c.empty() ? "" : ", ") + x;
       return "one of: " + c;
     }
-    case Kind::kString: return "a non-empty string";
+    case Kind::kString: return "a non-empty UTF-8 string";
     case Kind::kSeeds: return "a list of non-negative integer seeds such as 0,1,2 or 0-9 (ranges inclusive)";
   }
   return "";
+}
+
+/// True when `s` is well-formed UTF-8 (config.json and the fingerprint are JSON, which holds only
+/// UTF-8: a flag's bytes that are not would make writing them throw).
+inline bool is_utf8(const std::string& s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (n == 0 || i + n > s.size()) return false;
+    std::uint32_t cp = n == 1 ? c : c & (0x7F >> n);
+    for (std::size_t k = 1; k < n; ++k) {
+      const auto b = static_cast<unsigned char>(s[i + k]);
+      if ((b >> 6) != 0x2) return false;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    // Overlong forms, UTF-16 surrogates and code points above U+10FFFF are not UTF-8.
+    if ((n == 2 && cp < 0x80) || (n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || (cp >= 0xD800 && cp <= 0xDFFF) ||
+        cp > 0x10FFFF)
+      return false;
+    i += n;
+  }
+  return true;
 }
 
 /// Parses "0,1,2", "0-9", "0-2,7"; throws a message fragment on failure.
@@ -303,6 +325,7 @@ class Settings {
         return bad();
       case Kind::kString:
         if (text.empty()) return bad();
+        if (!is_utf8(text)) return bad(" (not UTF-8)");
         return text;
       case Kind::kSeeds: return parse_seed_list(text, where);
     }

@@ -39,10 +39,12 @@ void parse_and_read(std::vector<unsigned char> image) {
           case remarl::CheckpointType::kInt32: read_as<std::int32_t>(r, key, e); break;
           case remarl::CheckpointType::kString: (void)r.get_string(key); break;
         }
-      } catch (const remarl::Error&) {
+      } catch (const remarl::Error& e) {
+        remarl_fuzz::rejected(e);
       }
     }
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   }
 }
 

@@ -7,6 +7,9 @@
 #include <unistd.h>
 
 #include <cstddef>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -50,6 +53,13 @@ inline const std::filesystem::path& scratch_dir() {
 inline void write_bytes(const std::filesystem::path& file, const void* data, std::size_t n) {
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
   out.write(static_cast<const char*>(data), static_cast<std::streamsize>(n));
+}
+
+/// With REMARL_FUZZ_VERBOSE set, prints the remarl::Error an input was answered with (to see how
+/// far an input got when reproducing it; libFuzzer's own runs leave it unset).
+inline void rejected(const std::exception& e) {
+  static const bool verbose = std::getenv("REMARL_FUZZ_VERBOSE") != nullptr;
+  if (verbose) std::fprintf(stderr, "remarl fuzz: rejected: %s\n", e.what());
 }
 
 /// Splits the input at `sep` (the last piece may be empty).

@@ -41,7 +41,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         a.data()[i] = b == 0xFF ? in.f64() : (static_cast<double>(b) - 127.0) / 127.0;
       }
     });
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   } catch (const OutOfInput&) {
   }
   return 0;

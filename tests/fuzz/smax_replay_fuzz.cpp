@@ -43,7 +43,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const remarl::envs::Smax probe(map, 1);
     BytePolicy policy{&in, probe.n_actions()};
     remarl_examples::write_smax_episode(map, policy, remarl_fuzz::scratch_dir() / "smax.jsonl", seed);
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   } catch (const OutOfInput&) {
   }
   return 0;

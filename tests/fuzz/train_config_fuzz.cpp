@@ -45,7 +45,8 @@ void fresh_run(const fs::path& config, const std::vector<std::string>& flags) {
       (void)remarl_train::run_config(settings, reg, seed).dump(2);
       (void)remarl_train::fingerprint(settings, seed);
     }
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   }
 }
 
@@ -57,7 +58,8 @@ void resumed_run(const fs::path& dir) {
   try {
     const auto [s, seed] = remarl_train::load_run_settings(dir, reg, cli);
     (void)remarl_train::fingerprint(s, seed);
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   }
 }
 

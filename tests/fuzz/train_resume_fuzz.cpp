@@ -66,7 +66,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string fp = r.get_string("experiment/fingerprint");
     for (const auto& c : configs())
       if (c.fingerprint == fp) config = &c;
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   }
   if (config == nullptr) return 0;  // not one of the configs' checkpoints: the reader target's business
   const fs::path run = remarl_fuzz::scratch_dir() / "run";
@@ -95,7 +96,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } catch (const StopAfterTwoUpdates&) {
     }
     (void)session->evaluate(1, 7);
-  } catch (const remarl::Error&) {
+  } catch (const remarl::Error& e) {
+    remarl_fuzz::rejected(e);
   }
   return 0;
 }
