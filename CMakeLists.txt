@@ -62,7 +62,15 @@ endif()
 
 # ---- Install and package config ----------------------------------------------------------------
 install(TARGETS remarl EXPORT remarlTargets)
-install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The optional parts' headers are installed only with their components (they need MuJoCo / MPI).
+set(_remarl_header_excludes "")
+if(NOT REMARL_HAVE_MUJOCO)
+  list(APPEND _remarl_header_excludes PATTERN "mujoco.hpp" EXCLUDE PATTERN "mujoco" EXCLUDE)
+endif()
+if(NOT REMARL_HAVE_MPI)
+  list(APPEND _remarl_header_excludes PATTERN "mpi.hpp" EXCLUDE PATTERN "mpi" EXCLUDE)
+endif()
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${_remarl_header_excludes})
 install(EXPORT remarlTargets NAMESPACE remarl:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)
 configure_package_config_file(cmake/remarlConfig.cmake.in
   ${PROJECT_BINARY_DIR}/remarlConfig.cmake

@@ -74,6 +74,9 @@ endif()
 # The ABI namespace: two translation units built with different -m flags (tests/abi/).
 add_subdirectory(abi)
 
+# Compile-fail tests of the concepts' messages (tests/compile_fail/; label compile_fail).
+add_subdirectory(compile_fail)
+
 # Every public header compiles on its own (one generated TU per header, as fmt's header-only test).
 option(REMARL_HEADER_CHECK "Compile every public header alone" ON)
 if(REMARL_HEADER_CHECK)

@@ -63,24 +63,15 @@ TEST_CASE("Mlp gradients match finite differences in double for every activation
         Eigen::VectorXd theta = Eigen::VectorXd::Zero(net.num_parameters());
         net.init_uniform(theta, rng, 1.5);
         const Eigen::MatrixXd x = uniform_matrix(net.input_size(), batch, rng);
-        const Eigen::MatrixXd r = uniform_matrix(net.output_size(), batch, rng);  // L = Σ r ⊙ y
+        // remarl::check_gradients: L = Σ R ⊙ y for a random R, central differences in double.
+        const remarl::GradientReport rep = remarl::check_gradients(net, theta, x);
+        INFO(rep.describe());
+        CHECK(rep.dtheta_error < 1e-6);
+        REQUIRE(rep.analytic_dx.rows() == x.rows());
+        REQUIRE(rep.analytic_dx.cols() == x.cols());
+        CHECK(rep.dx_error < 1e-6);
         MlpD::Cache cache;
-        auto loss = [&](const Eigen::VectorXd& th, const Eigen::MatrixXd& xx) {
-          MlpD::Cache c;
-          return net.forward(th, xx, c).cwiseProduct(r).sum();
-        };
         net.forward(theta, x, cache);
-        Eigen::VectorXd dtheta = Eigen::VectorXd::Zero(net.num_parameters());
-        Eigen::MatrixXd dx;
-        net.backward(theta, cache, r, dtheta, &dx);
-        const Eigen::VectorXd fd_theta =
-            remarl_test::numerical_gradient([&](const Eigen::VectorXd& th) { return loss(th, x); }, theta);
-        const Eigen::MatrixXd fd_x =
-            remarl_test::numerical_gradient_matrix([&](const Eigen::MatrixXd& xx) { return loss(theta, xx); }, x);
-        CHECK(remarl_test::relative_error(dtheta, fd_theta) < 1e-6);
-        REQUIRE(dx.rows() == x.rows());
-        REQUIRE(dx.cols() == x.cols());
-        CHECK(remarl_test::relative_error(dx, fd_x) < 1e-6);
         // Identity-only networks have a gradient that does not depend on where it is taken;
         // make sure the relu case exercised both sides of the kink.
         if (hidden == Activation::kRelu && sizes.size() > 2) {

@@ -10,6 +10,7 @@
 #include "coordination_ppo.hpp"
 #include "remarl/algorithms/ppo.hpp"
 #include "remarl/concepts/network.hpp"
+#include "remarl/nn/gradient_check.hpp"
 #include "remarl/nn/mlp.hpp"
 #include "remarl/train.hpp"
 
@@ -113,30 +114,14 @@ TEST_CASE("TanhNet's backward matches central finite differences", "[unit][nn][a
   remarl::Rng rng(11);
   Vector theta(net.num_parameters());
   net.init(theta, rng, 1.0f);
-  Matrix x = Matrix::Random(3, 4), dy = Matrix::Random(2, 4);
-  TanhNet::Cache c;
-  net.forward(theta, x, c);
-  Vector g = Vector::Zero(theta.size());
-  Matrix dx;
-  net.backward(theta, c, dy, g, &dx);
-  // L = Σ dy ⊙ y, so ∂L/∂θ_j ≈ (L(θ + h e_j) − L(θ − h e_j)) / 2h (in double for the difference).
-  auto loss = [&](const Vector& t, const Matrix& in) {
-    TanhNet::Cache cc;
-    return (dy.cast<double>().array() * net.forward(t, in, cc).cast<double>().array()).sum();
-  };
-  const float h = 1e-2f;
-  for (Index j = 0; j < theta.size(); ++j) {
-    Vector tp = theta, tm = theta;
-    tp(j) += h;
-    tm(j) -= h;
-    CHECK(g(j) == Approx((loss(tp, x) - loss(tm, x)) / (2.0 * h)).margin(2e-3));
-  }
-  for (Index j = 0; j < x.size(); ++j) {
-    Matrix xp = x, xm = x;
-    xp(j) += h;
-    xm(j) -= h;
-    CHECK(dx(j) == Approx((loss(theta, xp) - loss(theta, xm)) / (2.0 * h)).margin(2e-3));
-  }
+  const Matrix x = Matrix::Random(3, 4);
+  // remarl::check_gradients on a float network: θ and x perturbed in float by 1e-2, L = Σ R ⊙ y
+  // summed in double; every entry of ∂L/∂θ and ∂L/∂x within 2e-3 of the difference quotient.
+  const remarl::GradientReport rep = remarl::check_gradients(net, theta, x, {.step = 1e-2});
+  INFO(rep.describe());
+  CHECK(rep.worst_abs_error < 2e-3);
+  CHECK(rep.max_dx_abs_error < 2e-3);
+  CHECK(rep.analytic_dx.size() == x.size());
 }
 
 TEST_CASE("MAPPO on a user network takes the step of the equivalent nn::Mlp", "[unit][algo]") {

@@ -95,6 +95,28 @@ void BM_MlpForwardBackwardDx(benchmark::State& state) {
   set_counters(state, batch, gemm_flops(kSizes, batch, false, true));
 }
 
+/// The same network composed from layers (nn/sequential.hpp): Dense-ReLU, Dense-ReLU, Dense, the
+/// shape and activations of nn::Mlp(kSizes), run at the same batch and block as
+/// BM_MlpForwardBackward/8192/512 (the ratio of the two is the composition's overhead).
+void BM_SequentialForwardBackward(benchmark::State& state) {
+  namespace layers = nn::layers;
+  const Index batch = state.range(0);
+  const auto net = nn::sequential(kSizes[0], layers::Dense{kSizes[1]}, layers::Relu{}, layers::Dense{kSizes[2]},
+                                  layers::Relu{}, layers::Dense{kSizes[3]});
+  Vector theta(net.num_parameters()), dtheta = Vector::Zero(net.num_parameters());
+  const Matrix x = Matrix::Random(kSizes.front(), batch), dy = Matrix::Random(kSizes.back(), batch);
+  remarl::Rng rng(1);
+  net.init(theta, rng, 1.0f);
+  decltype(net)::Cache cache;
+  for (auto _ : state) {
+    net.forward(theta, x, cache);
+    dtheta.setZero();
+    net.backward(theta, cache, dy, dtheta);
+    benchmark::DoNotOptimize(dtheta.data());
+  }
+  set_counters(state, batch, gemm_flops(kSizes, batch, false, false));
+}
+
 /// The reference: the same GEMMs as BM_MlpForwardBackward (per layer Y = W X, dW += dY Xᵀ and,
 /// for layers >= 1, dX = Wᵀ dY) as plain Eigen products on preallocated matrices, with no bias,
 /// activation or bookkeeping. This is what Eigen's kernel reaches on these shapes.
@@ -286,6 +308,7 @@ BENCHMARK(BM_MlpForwardBackward)
     ->Args({8192, 1024})
     ->Args({8192, 2048})
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SequentialForwardBackward)->ArgNames({"batch"})->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MlpForwardBackwardDx)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PlainEigenGemm)->Arg(4096)->Arg(8192)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EigenGemmSquare)->Arg(512)->Unit(benchmark::kMillisecond);

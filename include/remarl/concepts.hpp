@@ -3,6 +3,7 @@
 #ifndef REMARL_CONCEPTS_HPP
 #define REMARL_CONCEPTS_HPP
 
+#include "remarl/concepts/joint_action_critic.hpp"
 #include "remarl/concepts/learner.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/concepts/network.hpp"

@@ -4,6 +4,7 @@
 #define REMARL_CORE_HPP
 
 #include "remarl/core/communicator.hpp"
+#include "remarl/core/configure.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/norm.hpp"
 #include "remarl/core/parallel.hpp"

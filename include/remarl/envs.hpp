@@ -6,6 +6,7 @@
 #include "remarl/envs/meetup.hpp"
 #include "remarl/envs/meetup_learner.hpp"
 #include "remarl/envs/meetup_re.hpp"
+#include "remarl/envs/single_env_adapter.hpp"
 #include "remarl/envs/smax.hpp"
 #include "remarl/envs/state_with_observations.hpp"
 

@@ -10,9 +10,11 @@
 #include "remarl/nn/dense_gru_dense.hpp"
 #include "remarl/nn/flops.hpp"
 #include "remarl/nn/gaussian.hpp"
+#include "remarl/nn/gradient_check.hpp"
 #include "remarl/nn/gru.hpp"
 #include "remarl/nn/gumbel_softmax.hpp"
 #include "remarl/nn/linear_schedule.hpp"
 #include "remarl/nn/mlp.hpp"
+#include "remarl/nn/sequential.hpp"
 
 #endif  // REMARL_NN_HPP

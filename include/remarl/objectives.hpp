@@ -8,6 +8,7 @@
 #include "remarl/objectives/importance_ratio.hpp"
 #include "remarl/objectives/pola_gradient.hpp"
 #include "remarl/objectives/mixer.hpp"
+#include "remarl/objectives/network_q_critic.hpp"
 #include "remarl/objectives/ppo_loss.hpp"
 #include "remarl/objectives/qmix_mixer.hpp"
 #include "remarl/objectives/vdn_state_mixer.hpp"

@@ -3,9 +3,11 @@
 #include <catch2/catch.hpp>
 
 #include <chrono>
+#include <type_traits>
 
 #include "coordination_game.hpp"
 #include "remarl/algorithms/ppo.hpp"
+#include "remarl/nn/sequential.hpp"
 #include "remarl/train.hpp"
 
 using remarl_test::CoordinationGame;
@@ -36,10 +38,10 @@ remarl::PpoConfig config() {
                            .seed = 2024};
 }
 
-template <class Algo>
-void learn(const char* name) {
+template <class Algo, class... Nets>
+void learn(const char* name, const Nets&... nets) {
   const auto t0 = std::chrono::steady_clock::now();
-  Algo algo(config());
+  Algo algo(config(), nets...);
   CoordinationGame game(kGame), eval_game(kGame);
   const auto before = remarl::evaluate_greedy(eval_game, algo.learner(), 64, 99);
   remarl::OnPolicyRunner runner(game, 32, 7);
@@ -67,4 +69,19 @@ TEST_CASE("MAPPO learns the coordination game", "[learning][algo]") { learn<rema
 
 TEST_CASE("ReMAPPO learns the coordination game", "[learning][algo][recursion]") {
   learn<remarl::ReMappo<2>>("ReMAPPO");
+}
+
+// A new architecture composed from layers with no hand-written backward (nn/sequential.hpp): ReLU
+// then tanh hidden layers in the actor, tanh then ReLU in the critic (neither is an nn::Mlp),
+// trained by MAPPO with MAPPO's settings and the thresholds of MAPPO's test above; the baseline
+// is the same policy's greedy return at initialisation, measured in the run (learn's `before`).
+TEST_CASE("MAPPO learns the coordination game with networks composed from layers", "[learning][algo][nn]") {
+  namespace layers = remarl::nn::layers;
+  const remarl::PpoConfig c = config();
+  const auto actor = remarl::nn::sequential(c.obs_dim + c.num_agents, layers::Dense{64}, layers::Relu{},
+                                            layers::Dense{64}, layers::Tanh{}, layers::Dense{c.n_actions});
+  const auto critic = remarl::nn::sequential(c.state_dim, layers::Dense{64}, layers::Tanh{}, layers::Dense{64},
+                                             layers::Relu{}, layers::Dense{1});
+  learn<remarl::BasicMappo<std::decay_t<decltype(actor)>, std::decay_t<decltype(critic)>>>("MAPPO (Sequential)", actor,
+                                                                                          critic);
 }

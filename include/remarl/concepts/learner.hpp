@@ -96,6 +96,34 @@ concept HasUpdate = HasLevelUpdate<L> || HasPlainUpdate<L>;
 template <class L>
 concept Learner = HasState<L> && HasRestore<L> && HasPolicies<L> && HasUpdate<L>;
 
+/// The first requirement of `Learner` that L misses, as ONE static_assert stating the expected
+/// member; true when L models Learner. `Recursion<K, L>` checks its learner with it; write
+/// `static_assert(remarl::check_learner<MyLearner>());` next to a learner.
+template <class L>
+consteval bool check_learner() {
+  if constexpr (!requires { typename L::State; }) {
+    static_assert(HasState<L>,
+                  "remarl::Learner: the learner needs a nested copyable type `State` (the snapshot Recursion "
+                  "restores before each level)");
+  } else if constexpr (!HasState<L>) {
+    static_assert(HasState<L>, "remarl::Learner: `State` must be copy-constructible and `State state() const` callable");
+  } else if constexpr (!HasRestore<L>) {
+    static_assert(HasRestore<L>, "remarl::Learner: restore must be callable as `void restore(const State& s)`");
+  } else if constexpr (!requires { typename L::Policies; }) {
+    static_assert(HasPolicies<L>,
+                  "remarl::Learner: the learner needs a nested copyable type `Policies` (theta of every agent, "
+                  "what level k-1 hands to level k)");
+  } else if constexpr (!HasPolicies<L>) {
+    static_assert(HasPolicies<L>,
+                  "remarl::Learner: `Policies` must be copy-constructible and `Policies policies() const` callable");
+  } else if constexpr (!HasUpdate<L>) {
+    static_assert(HasUpdate<L>,
+                  "remarl::Learner: update must be callable as `update(const Policies& previous_level, int level)` "
+                  "or `update(const Policies& previous_level)`");
+  }
+  return Learner<L>;
+}
+
 /// The optional hook `begin_update()`, called once before the first level. Its return value (if
 /// any) lands in the report's `begin_stats`.
 template <class L>

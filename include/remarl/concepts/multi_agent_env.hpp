@@ -84,6 +84,51 @@ concept ContinuousMultiAgentEnv = MultiAgentEnv<E> && std::same_as<typename E::A
                                     { e.action_dim() } -> std::convertible_to<Index>;
                                   };
 
+/// The first requirement of `MultiAgentEnv` that E misses, as ONE static_assert stating the
+/// expected member; true when E models MultiAgentEnv. Write
+/// `static_assert(remarl::check_multi_agent_env<MyEnv>());` next to an environment.
+template <class E>
+consteval bool check_multi_agent_env() {
+  if constexpr (!HasBatchShape<E>) {
+    static_assert(HasBatchShape<E>,
+                  "remarl::MultiAgentEnv: the environment needs `Index num_envs() const`, `Index num_agents() "
+                  "const`, `Index obs_dim() const` and `Index state_dim() const`");
+  } else if constexpr (!requires { typename E::Actions; }) {
+    static_assert(HasBatchStep<E>,
+                  "remarl::MultiAgentEnv: the environment needs a nested type `Actions` (VectorI for discrete "
+                  "actions, Matrix for continuous ones)");
+  } else if constexpr (!HasBatchReset<E>) {
+    static_assert(HasBatchReset<E>, "remarl::MultiAgentEnv: reset must be callable as `void reset(std::uint64_t seed)`");
+  } else if constexpr (!HasBatchStep<E>) {
+    static_assert(HasBatchStep<E>,
+                  "remarl::MultiAgentEnv: step must be callable as `void step(const Actions& actions)` (all copies "
+                  "at once, auto-resetting the copies that end)");
+  } else if constexpr (!requires(const E& e) {
+                         { e.observations() } -> std::convertible_to<const Matrix&>;
+                         { e.state() } -> std::convertible_to<const Matrix&>;
+                         { e.rewards() } -> std::convertible_to<const Matrix&>;
+                       }) {
+    static_assert(HasBatchOutputs<E>,
+                  "remarl::MultiAgentEnv: the environment needs `const Matrix& observations() const`, `const Matrix& "
+                  "state() const` and `const Matrix& rewards() const`");
+  } else if constexpr (!requires(const E& e) {
+                         { e.terminated() } -> std::convertible_to<const Flags&>;
+                         { e.truncated() } -> std::convertible_to<const Flags&>;
+                         { e.success() } -> std::convertible_to<const Flags&>;
+                         { e.agent_active() } -> std::convertible_to<const Flags&>;
+                       }) {
+    static_assert(HasBatchOutputs<E>,
+                  "remarl::MultiAgentEnv: the environment needs `const Flags& terminated() const`, `truncated()`, "
+                  "`success()` and `agent_active()` (each const, returning const Flags&)");
+  } else if constexpr (!HasBatchOutputs<E>) {
+    static_assert(HasBatchOutputs<E>,
+                  "remarl::MultiAgentEnv: the environment needs `const Matrix& final_observations() const` and "
+                  "`const Matrix& final_state() const` (a finished copy's last observation and state before its "
+                  "automatic reset; envs/single_env_adapter.hpp manages them for a single-copy environment)");
+  }
+  return MultiAgentEnv<E>;
+}
+
 }  // namespace remarl
 
 #endif  // REMARL_CONCEPTS_MULTI_AGENT_ENV_HPP

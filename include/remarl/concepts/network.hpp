@@ -74,6 +74,60 @@ template <class N>
 concept Network = std::copy_constructible<N> && HasNetworkSizes<N> && HasNetworkInit<N> && HasNetworkForward<N> &&
                   HasNetworkBackward<N>;
 
+/// The first requirement of `Network` that N misses, as ONE static_assert stating the expected
+/// signature (the concept alone reports only "the required expression ... is invalid"); true when
+/// N models Network. Write `static_assert(remarl::check_network<MyNet>());` next to a network;
+/// BasicValueCritic and BasicMultiAgentActor check their networks with it.
+template <class N>
+consteval bool check_network() {
+  using V = Vector;
+  using M = Matrix;
+  if constexpr (!HasNetworkSizes<N>) {
+    static_assert(HasNetworkSizes<N>,
+                  "remarl::Network: the network needs `Index num_parameters() const`, `Index input_size() const` "
+                  "and `Index output_size() const`");
+  } else if constexpr (!requires { typename N::Cache; }) {
+    static_assert(HasNetworkForward<N>,
+                  "remarl::Network: the network needs a nested type `Cache` (default-constructible) that holds "
+                  "the activations of the last forward");
+  } else if constexpr (!std::default_initializable<typename N::Cache>) {
+    static_assert(HasNetworkForward<N>, "remarl::Network: `N::Cache` must be default-constructible");
+  } else if constexpr (!HasNetworkInit<N>) {
+    static_assert(HasNetworkInit<N>,
+                  "remarl::Network: init must be callable as `void init(Eigen::Ref<Vector> theta, Rng& rng, "
+                  "Scalar output_gain) const`");
+  } else if constexpr (!HasNetworkForward<N>) {
+    if constexpr (requires(N& n, Eigen::Ref<const V> t, const Eigen::Ref<const M>& x, typename N::Cache& c) {
+                    n.forward(t, x, c);
+                  }) {
+      static_assert(HasNetworkForward<N>, "remarl::Network: forward must be a const member function");
+    } else {
+      static_assert(HasNetworkForward<N>,
+                    "remarl::Network: forward must be callable as `const Matrix& forward(Eigen::Ref<const Vector> "
+                    "theta, const Eigen::Ref<const Matrix>& x, Cache& cache) const`");
+    }
+  } else if constexpr (!HasNetworkBackward<N>) {
+    if constexpr (requires(const N& n, Eigen::Ref<const V> t, typename N::Cache& c, const Eigen::Ref<const M>& dy,
+                           V& dt, M* dx) { n.backward(t, c, dy, dt, dx); }) {
+      static_assert(HasNetworkBackward<N>,
+                    "remarl::Network: backward must take `Eigen::Ref<Vector> dtheta`, not `Vector& dtheta` (the "
+                    "learners pass a segment of a larger gradient vector, which does not bind to Vector&)");
+    } else if constexpr (requires(N& n, Eigen::Ref<const V> t, typename N::Cache& c, const Eigen::Ref<const M>& dy,
+                                  Eigen::Ref<V> dt, M* dx) { n.backward(t, c, dy, dt, dx); }) {
+      static_assert(HasNetworkBackward<N>, "remarl::Network: backward must be a const member function");
+    } else {
+      static_assert(HasNetworkBackward<N>,
+                    "remarl::Network: backward must be callable as `void backward(Eigen::Ref<const Vector> theta, "
+                    "Cache& cache, const Eigen::Ref<const Matrix>& dy, Eigen::Ref<Vector> dtheta, Matrix* dx) const`");
+    }
+  } else if constexpr (!std::copy_constructible<N>) {
+    static_assert(std::copy_constructible<N>,
+                  "remarl::Network: the network must be copy-constructible (a learner keeps its own copy of the "
+                  "architecture)");
+  }
+  return Network<N>;
+}
+
 }  // namespace remarl
 
 #endif  // REMARL_CONCEPTS_NETWORK_HPP

@@ -7,57 +7,11 @@
 #include <utility>
 
 #include "remarl/core/abi.hpp"
+#include "remarl/concepts/joint_action_critic.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
-
-/// What DeterministicJointCritic hands a critic: B transitions and R joint actions per
-/// transition (R = N for the actor step, R = 1 for a plain evaluation such as the TD loss).
-/// Joint sample c = b·R + r belongs to transition b = c / R.
-template <class T>
-struct JointActionBatch {
-  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  Eigen::Ref<const Matrix> states;         ///< state_dim × B
-  Eigen::Ref<const Matrix> observations;   ///< obs_dim × B·N, column b·N + j
-  Eigen::Ref<const Matrix> joint_actions;  ///< N·action_dim × B·R, column c = [a_1; …; a_N]
-  Index replicas = 1;                      ///< R
-  [[nodiscard]] Index num_joint() const noexcept { return joint_actions.cols(); }
-};
-
-/// Sizes a joint-action critic reports.
-template <class C>
-concept HasJointCriticSizes = requires(const C& c) {
-  typename C::Scalar;
-  typename C::Workspace;
-  { c.num_agents() } -> std::convertible_to<Index>;
-  { c.action_dim() } -> std::convertible_to<Index>;
-  { c.num_parameters() } -> std::convertible_to<Index>;
-};
-
-/// `q(θ, batch, ws)`: the joint value of each of the batch's `num_joint()` joint samples.
-template <class C>
-concept HasJointQ = HasJointCriticSizes<C> &&
-    requires(const C& c, const Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, 1>& theta,
-             const JointActionBatch<typename C::Scalar>& batch, typename C::Workspace& ws) {
-  { c.q(theta, batch, ws) } -> std::convertible_to<const Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, 1>&>;
-};
-
-/// `backward(θ, ws, dq, dθ, dq_da)`: through the last `q`, dθ += Σ_c dq(c) ∂Q(c)/∂θ and
-/// dq_da (N·action_dim × num_joint) = dq(c) ∂Q(c)/∂[a_1; …; a_N] (the critic's input gradient).
-template <class C>
-concept HasJointQBackward = HasJointCriticSizes<C> &&
-    requires(const C& c, const Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, 1>& v,
-             Eigen::Ref<Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, 1>> dtheta,
-             Eigen::Matrix<typename C::Scalar, Eigen::Dynamic, Eigen::Dynamic>& dq_da, typename C::Workspace& ws) {
-  c.backward(v, ws, v, dtheta, dq_da);
-};
-
-/// A critic of joint actions, a pure function of its flat parameters θ: the centralised
-/// Q(s, a_1..a_N) of MADDPG and the mixed utilities F(s, Q_1(o_1,a_1), …, Q_N(o_N,a_N)) of FACMAC
-/// (algorithms/joint_q_critic.hpp) both model it.
-template <class C>
-concept JointActionCritic = HasJointQ<C> && HasJointQBackward<C>;
 
 namespace detail {
 template <class C>

@@ -159,7 +159,8 @@ struct RecursionReport {
 /// @tparam K        levels at compile time (>= 1), or `remarl::Dynamic` for a run-time count
 ///                  given first to the constructor
 /// @tparam L        the learner: any type modelling remarl::Learner (concepts/learner.hpp)
-template <int K, Learner L>
+template <int K, class L>
+  requires(check_learner<L>())  // Learner<L>, with one static_assert naming what is missing
 class Recursion {
   static_assert(K >= 1 || K == Dynamic,
                 "remarl::Recursion<K, Learner>: K counts reasoning levels and must be >= 1; K == 1 "

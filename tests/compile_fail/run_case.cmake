@@ -1,0 +1,28 @@
+# Compiles one wrong program (-fsyntax-only) and checks that it fails and that its FIRST error
+# line matches the case's `// expect: REGEX` line (tests/compile_fail/CMakeLists.txt).
+# -D CXX=compiler -D SOURCE=case.cpp -D INCLUDE=remarl's include dir -D EIGEN=Eigen's include dir
+file(STRINGS ${SOURCE} _expect REGEX "^// expect: " LIMIT_COUNT 1)
+string(REGEX REPLACE "^// expect: " "" _expect "${_expect}")
+if(_expect STREQUAL "")
+  message(FATAL_ERROR "${SOURCE}: no `// expect: REGEX` line")
+endif()
+execute_process(COMMAND ${CXX} -std=c++20 -fsyntax-only -I${INCLUDE} -isystem ${EIGEN} ${SOURCE}
+                RESULT_VARIABLE _rc OUTPUT_VARIABLE _out ERROR_VARIABLE _err)
+if(_rc EQUAL 0)
+  message(FATAL_ERROR "${SOURCE} compiled, but it is a wrong program that must not")
+endif()
+string(REPLACE "\n" ";" _lines "${_err}")
+set(_first "")
+set(_count 0)
+foreach(_l IN LISTS _lines)
+  if(_l MATCHES "error: ")
+    if(_first STREQUAL "")
+      set(_first "${_l}")
+    endif()
+    math(EXPR _count "${_count} + 1")
+  endif()
+endforeach()
+if(NOT _first MATCHES "${_expect}")
+  message(FATAL_ERROR "${SOURCE}: first error line\n  ${_first}\ndoes not match\n  ${_expect}\nfull output:\n${_err}")
+endif()
+message(STATUS "first of ${_count} error line(s): ${_first}")
