@@ -5,11 +5,11 @@
 Python: remarl.make(map, num_envs=64) stepped with uniformly random valid actions drawn in numpy
 from info["avail_actions"] (argmax of masked uniform noise: no per-agent loop), every array of
 the gymnasium surface built each step. C++: the same batch stepped by
-remarl._remarl._cpp_smax_steps_per_second, with random valid actions drawn in C++ (the sampler
-of benchmarks/env/smax_step_bench.cpp). Both on one thread, timed by the thread's CPU time (and
-wall time, printed too: on a shared machine wall time counts other processes' work). The two
-are run alternately, `--rounds` times, and each round's ratio is printed; the median ratio per
-CPU second is the figure to quote.
+remarl._remarl._cpp_smax_steps_per_second, with random valid actions drawn in C++
+(remarl::uniform_available per agent, the draw of benchmarks/env/smax_step_bench.cpp). Both on
+one thread, timed by the thread's CPU time (and wall time, printed too: on a shared machine wall
+time counts other processes' work). The two are run alternately, `--rounds` times, and each
+round's ratio is printed; the median ratio per CPU second is the figure to quote.
 """
 import argparse
 import statistics

@@ -12,6 +12,7 @@
 #include "bindings.hpp"
 #include "common/smax_env.hpp"
 #include "meetup_batch.hpp"
+#include "remarl/algorithms/epsilon_greedy.hpp"
 #include "remarl/core/rng.hpp"
 
 namespace remarl_python {
@@ -55,20 +56,11 @@ std::unique_ptr<VecEnvBase> make_env(const std::string& spec, Index num_envs, st
 
 namespace {
 
-/// One uniformly random available action per agent column, from the env's masks (the same
-/// sampler as benchmarks/env/smax_step_bench.cpp's, for the same figure).
+/// One uniformly random available action per agent column (remarl::uniform_available, the
+/// library's masked uniform draw, as the off-policy learners explore).
 void random_masked(const remarl::envs::Smax& env, remarl::Rng& rng, remarl::VectorI& out) {
   const auto& m = env.action_masks();
-  for (Index col = 0; col < m.cols(); ++col) {
-    const std::uint8_t* mask = m.data() + col * m.rows();
-    int count = 0;
-    for (Index a = 0; a < m.rows(); ++a) count += mask[a];
-    int pick = static_cast<int>(rng.below(static_cast<std::uint64_t>(count)));
-    Index a = 0;
-    for (;; ++a)
-      if (mask[a] && pick-- == 0) break;
-    out[col] = static_cast<int>(a);
-  }
+  for (Index col = 0; col < m.cols(); ++col) out[col] = static_cast<int>(remarl::uniform_available(m, col, rng));
 }
 
 /// Batched SMAX steps per second from C++ (random masked actions drawn in C++), for
