@@ -44,6 +44,14 @@ if(NOT pybind11_FOUND)
   return()
 endif()
 
+# remarl.train compiles remarl-train's harness, which needs CLI11 and nlohmann-json.
+find_package(CLI11 QUIET)
+find_package(nlohmann_json 3 QUIET)
+if(NOT CLI11_FOUND OR NOT nlohmann_json_FOUND)
+  message(STATUS "remarl: CLI11 or nlohmann-json not found (apt-get install libcli11-dev nlohmann-json3-dev): Python module OFF")
+  return()
+endif()
+
 # Where `cmake --install` puts the package: the prefix's Python path (Debian's python3 reads
 # <prefix>/lib/python3.X/dist-packages for prefix /usr/local; other interpreters site-packages).
 execute_process(COMMAND ${Python_EXECUTABLE} -c
@@ -76,8 +84,6 @@ endif()
 # remarl.train: remarl-train's harness (examples/train/harness.hpp) and its plug-in objects, the
 # very objects the remarl-train binary links (made position-independent for the module), so
 # training from Python compiles nothing twice and runs the same code as the CLI.
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(remarl_python PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
 foreach(_lib remarl_train_plugins remarl_train_mujoco_plugins)
   if(TARGET ${_lib})
