@@ -160,7 +160,7 @@ struct OffPolicyActorStats {
 /// Layout: agent columns `b·N + i` as the replay batch holds them. Allocation: everything is
 /// sized at construction for `batch_size`; an iteration allocates nothing.
 /// @tparam Critic a JointActionCritic over float with `init(θ, rng)` (both bundled critics).
-template <OffPolicyCritic Critic>  // every member used below (concepts/joint_action_critic.hpp)
+template <JointActionCritic Critic>
 class OffPolicyLearner {
  public:
   using Net = nn::Mlp;

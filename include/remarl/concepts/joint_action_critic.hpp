@@ -66,7 +66,8 @@ concept HasJointCriticInit = requires(const C& c, Eigen::Ref<Eigen::Matrix<typen
 
 /// FLOP counts per joint sample for `update_flops` (nn/flops.hpp's rule): `forward_flops()` (one
 /// forward), `train_flops()` (the TD step's forward and backward), `action_gradient_flops()`
-/// (the actor step's forward and dq/da); NaN when unknown.
+/// (the actor step's forward and dq/da); NaN when unknown. OffPolicyLearner's
+/// `iteration_flops()` needs them (only that member: a critic without them trains).
 template <class C>
 concept HasJointCriticFlops = requires(const C& c) {
   { c.forward_flops() } -> std::convertible_to<double>;
@@ -74,17 +75,17 @@ concept HasJointCriticFlops = requires(const C& c) {
   { c.action_gradient_flops() } -> std::convertible_to<double>;
 };
 
-/// Every member OffPolicyLearner<Critic> (algorithms/off_policy_learner.hpp) calls: a
-/// JointActionCritic over float with init and FLOP counts. Optional members it uses when present:
-/// `backward_actions(θ, ws, dq, dq_da)` (dq/da without the parameter pass) and `td_replicas()`.
+/// What OffPolicyLearner<Critic> (algorithms/off_policy_learner.hpp) needs of its critic: a
+/// JointActionCritic over float with `init(θ, rng)` (its constructor calls it). Optional members
+/// it uses when present or when asked: `backward_actions(θ, ws, dq, dq_da)` (dq/da without the
+/// parameter pass), `td_replicas()`, and the HasJointCriticFlops counts for `iteration_flops()`.
 /// `NetworkQCritic` (objectives/network_q_critic.hpp) makes one of any Network.
 template <class C>
-concept OffPolicyCritic = JointActionCritic<C> && std::same_as<typename C::Scalar, Scalar> && HasJointCriticInit<C> &&
-                          HasJointCriticFlops<C>;
+concept OffPolicyCritic = JointActionCritic<C> && std::same_as<typename C::Scalar, Scalar> && HasJointCriticInit<C>;
 
 /// The first requirement of `JointActionCritic` that C misses, as ONE static_assert stating the
 /// expected signature; true when C models it. `check_joint_action_critic<C, true>()` checks
-/// `OffPolicyCritic` (init and FLOP counts) too.
+/// `OffPolicyCritic` (float, init) too.
 template <class C, bool kOffPolicy = false>
 consteval bool check_joint_action_critic() {
   if constexpr (!requires { typename C::Scalar; typename C::Workspace; }) {
@@ -111,10 +112,6 @@ consteval bool check_joint_action_critic() {
     static_assert(HasJointCriticInit<C>,
                   "remarl::OffPolicyCritic: init must be callable as `void init(Eigen::Ref<Vector> theta, Rng& rng) "
                   "const` (OffPolicyLearner initialises the critic's theta with it)");
-  } else if constexpr (kOffPolicy && !HasJointCriticFlops<C>) {
-    static_assert(HasJointCriticFlops<C>,
-                  "remarl::OffPolicyCritic: the critic needs `double forward_flops() const`, `double train_flops() "
-                  "const` and `double action_gradient_flops() const` (per joint sample; NaN when unknown)");
   }
   if constexpr (kOffPolicy) {
     return OffPolicyCritic<C>;
