@@ -3,7 +3,10 @@
 #  1. Release (warnings as errors, every optional part on, header self-containment check);
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
 #  3. Release configured without MuJoCo and without MPI, which must still configure, build and
-#     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt.
+#     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt;
+#  4. with REMARL_FUZZ=1 (opt-in for now), the libFuzzer targets (tests/fuzz/run.sh: clang++-16,
+#     ASan/UBSan, a fixed number of inputs per target from the committed seeds and regressions);
+#     skipped with one message without clang-16 and libfuzzer-16-dev.
 # Stages 1 and 3 build the Python module and run its pytest suites (label python) when pybind11 is
 # installed; stage 2 skips it (an instrumented module would need a sanitizer-preloaded python3).
 # Stage 1 runs the mpi-labelled tests (mpirun -np 2 on this machine) when Open MPI is installed.
@@ -39,3 +42,13 @@ cmake -S . -B build/ci-release -DREMARL_WITH_MUJOCO=OFF -DREMARL_WITH_MPI=OFF
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'
 stage_done "Release without MuJoCo and MPI"
+
+echo "== remarl tests: fuzz targets (libFuzzer + ASan/UBSan) =="
+# Opt-in (REMARL_FUZZ=1) until the checkpoint validation of issue 32 item 1 lands and the stage has
+# been timed on a quiet machine: known findings (tests/fuzz/findings/) must not fail CI.
+if [ "${REMARL_FUZZ:-0}" = 1 ]; then
+  bash tests/fuzz/run.sh
+else
+  echo "== fuzz stage skipped: opt-in for now (REMARL_FUZZ=1 bash scripts/test.sh; tests/fuzz/README.md) =="
+fi
+stage_done "fuzz targets"
