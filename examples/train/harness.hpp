@@ -76,7 +76,7 @@ inline void resolve(Settings& s, const Registry& reg) {
                          a.min_k, ", ", a.max_k, "]",
                          a.name == "mappo" ? " (MAPPO is K = 1; use --algo remappo for K >= 2)" : "");
   s.put("k", k);
-  if (s.has("recurrent") && s.get_string("recurrent") == "true" && !a.recurrent) {
+  if (s.has("recurrent") && s.get_bool("recurrent") && !a.recurrent) {
     std::string supported;
     for (const auto& [n, info] : reg.algorithms())
       if (info.recurrent) supported += (supported.empty() ? "" : ", ") + n;
@@ -94,7 +94,7 @@ inline std::string run_label(const Settings& s, const Registry& reg) {
   const AlgorithmInfo& a = reg.algorithm(s.get_string("algo"));
   std::string l = a.name;
   if (s.get_int("k") != a.default_k) l += "-k" + std::to_string(s.get_int("k"));
-  if (s.has("recurrent") && s.get_string("recurrent") == "true") l += "-rnn";
+  if (s.has("recurrent") && s.get_bool("recurrent")) l += "-rnn";
   return l;
 }
 

@@ -11,6 +11,7 @@
 #include <limits>
 #include <vector>
 
+#include "config_fields.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
@@ -69,6 +70,28 @@ template <class Env>
 using TrainEnvOf = remarl::ShardedEnv<Env>;
 template <class Env>
 using RunnerOf = remarl::OffPolicyRunner<TrainEnvOf<Env>>;
+
+/// The off-policy family's settings that set an OffPolicyConfig field as they are.
+using remarl::OffPolicyConfig;
+inline constexpr ConfigField<OffPolicyConfig> kOffPolicyFields[] = {
+    field<&OffPolicyConfig::shared_actor>("shared_actor"),
+    field<&OffPolicyConfig::agent_id>("agent_id"),
+    field<&OffPolicyConfig::batch_size>("batch_size"),
+    field<&OffPolicyConfig::gamma>("gamma"),
+    field<&OffPolicyConfig::tau>("tau"),
+    field<&OffPolicyConfig::lr>("lr"),
+    field<&OffPolicyConfig::critic_lr>("critic_lr"),
+    field<&OffPolicyConfig::adam_eps>("adam_eps"),
+    field<&OffPolicyConfig::max_grad_norm>("max_grad_norm"),
+    field<&OffPolicyConfig::action_reg>("action_reg"),
+    field<&OffPolicyConfig::start_steps>("start_steps"),
+    field<&OffPolicyConfig::epsilon_start>("epsilon_start"),
+    field<&OffPolicyConfig::epsilon_end>("epsilon_end"),
+    field<&OffPolicyConfig::epsilon_anneal_steps>("epsilon_anneal_steps"),
+    field<&OffPolicyConfig::noise>("noise"),
+    field<&OffPolicyConfig::learning_starts>("learning_starts"),
+    field<&OffPolicyConfig::buffer_capacity>("buffer_size"),
+};
 
 /// Type-erased over the algorithm (its critic and mixer types) so one session serves them all.
 template <class Env>
@@ -147,30 +170,14 @@ class OffPolicySession final : public remarl::TrainingSession {
     Traits::sizes(*env_, c);
     c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
-    c.shared_actor = s.get_string("shared_actor") == "true";
-    c.agent_id = s.get_string("agent_id") == "true";
-    c.batch_size = s.get_int("batch_size");
-    c.gamma = s.get_float("gamma");
-    c.tau = s.get_float("tau");
-    c.lr = s.get_float("lr");
-    c.critic_lr = s.get_float("critic_lr");
-    c.adam_eps = s.get_float("adam_eps");
-    c.max_grad_norm = s.get_float("max_grad_norm");
-    c.action_reg = s.get_float("action_reg");
-    c.start_steps = s.get_int("start_steps");
-    c.epsilon_start = s.get_float("epsilon_start");
-    c.epsilon_end = s.get_float("epsilon_end");
-    c.epsilon_anneal_steps = s.get_int("epsilon_anneal_steps");
-    c.noise = s.get_float("noise");
-    c.learning_starts = s.get_int("learning_starts");
-    c.buffer_capacity = s.get_int("buffer_size");
+    apply_fields(s, kOffPolicyFields, c);
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
     collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_env_->num_envs());
     train_ratio_ = s.get_float("train_ratio");
-    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    with_buffer_ = s.get_bool("checkpoint_buffer");
     if (maddpg && s.get_string("maddpg_critic") == "per-agent") {
       algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::PerAgentMaddpgLearner>>>(
           levels_, remarl::maddpg_config(c), remarl::make_maddpg_per_agent_critic(c));

@@ -13,6 +13,7 @@
 
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
+#include "config_fields.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/happo.hpp"
 #include "remarl/algorithms/pola.hpp"
@@ -30,6 +31,19 @@ using remarl_examples::SmaxEnvFactory;
 using TrainSmax = remarl::ShardedEnv<remarl::envs::Smax>;
 /// SMAX whose state also carries every ally's observation (--critic-state state+obs).
 using ObsStateSmax = remarl::StateWithObservations<TrainSmax>;
+
+/// The PPO family's settings that set a PpoConfig field as they are (the others are derived below).
+using remarl::PpoConfig;
+constexpr ConfigField<PpoConfig> kPpoFields[] = {
+    field<&PpoConfig::num_steps>("rollout_length"), field<&PpoConfig::lr>("lr"),
+    field<&PpoConfig::critic_lr>("critic_lr"),       field<&PpoConfig::anneal_lr>("anneal_lr"),
+    field<&PpoConfig::num_epochs>("epochs"),         field<&PpoConfig::num_minibatches>("minibatches"),
+    field<&PpoConfig::clip_eps>("clip_eps"),         field<&PpoConfig::factor_clip>("factor_clip"),
+    field<&PpoConfig::ent_coef>("ent_coef"),         field<&PpoConfig::vf_coef>("vf_coef"),
+    field<&PpoConfig::max_grad_norm>("max_grad_norm"), field<&PpoConfig::gamma>("gamma"),
+    field<&PpoConfig::gae_lambda>("gae_lambda"),     field<&PpoConfig::value_norm>("value_norm"),
+    field<&PpoConfig::gru_hidden>("gru_hidden"),     field<&PpoConfig::sequence_length>("sequence_length"),
+};
 
 /// The PPO family's metrics.csv columns beyond the base ones: those it always had, in their
 /// order, then the joint ratio's health (issue 15 item 2), for a run of K levels:
@@ -104,26 +118,11 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     c.state_dim = env_obs_ ? env_obs_->state_dim() : env_->state_dim();
     c.n_actions = env_->n_actions();
     c.num_envs = total_envs;
-    c.num_steps = s.get_int("rollout_length");
+    apply_fields(s, kPpoFields, c);
     c.hidden.assign(static_cast<std::size_t>(s.get_int("hidden_layers")), s.get_int("hidden"));
-    c.lr = s.get_float("lr");
-    c.critic_lr = s.get_float("critic_lr");
-    c.anneal_lr = s.get_string("anneal_lr") == "true";
     const std::int64_t per_update = c.num_envs * c.num_steps;
     c.total_iterations = std::max<std::int64_t>(1, (s.get_int("steps") + per_update - 1) / per_update);
-    c.num_epochs = static_cast<int>(s.get_int("epochs"));
-    c.num_minibatches = static_cast<int>(s.get_int("minibatches"));
-    c.clip_eps = s.get_float("clip_eps");
     c.ratio_clip = s.get_string("ratio_clip") == "self" ? remarl::RatioClip::kSelfWeighted : remarl::RatioClip::kJoint;
-    c.factor_clip = s.get_float("factor_clip");
-    c.ent_coef = s.get_float("ent_coef");
-    c.vf_coef = s.get_float("vf_coef");
-    c.max_grad_norm = s.get_float("max_grad_norm");
-    c.gamma = s.get_float("gamma");
-    c.gae_lambda = s.get_float("gae_lambda");
-    c.value_norm = s.get_string("value_norm") == "true";
-    c.gru_hidden = s.get_int("gru_hidden");
-    c.sequence_length = s.get_int("sequence_length");
     // A chunk holds whole samples, or for a recurrent actor whole sequences.
     std::int64_t units = per_update;
     if constexpr (kRecurrent) {
@@ -343,7 +342,7 @@ struct Registrar {
     using remarl::RecurrentPpoLearner;
     // --recurrent true picks the recurrent actor (the harness rejects it for the other algorithms).
     const auto ppo_session = [](const SessionRequest& r, bool ippo) -> std::unique_ptr<remarl::TrainingSession> {
-      if (r.settings.get_string("recurrent") == "true")
+      if (r.settings.get_bool("recurrent"))
         return std::make_unique<PpoSmaxSession<RecurrentPpoLearner>>(r.settings, r.task, r.seed, r.threads, ippo,
                                                                      r.comm);
       return std::make_unique<PpoSmaxSession<PpoLearner>>(r.settings, r.task, r.seed, r.threads, ippo, r.comm);

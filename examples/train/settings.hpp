@@ -248,6 +248,14 @@ class Settings {
   [[nodiscard]] const std::string& get_string(const std::string& key) const {
     return std::get<std::string>(value(key));
   }
+  /// A true/false choice as a bool. @throws remarl::Error when `key` is not a true/false choice.
+  [[nodiscard]] bool get_bool(const std::string& key) const {
+    const SettingSpec& s = spec(key);
+    const bool boolean = s.kind == Kind::kChoice && s.choices.size() == 2 && s.choices[0] == "true" &&
+                         s.choices[1] == "false";
+    REMARL_CHECK(boolean, "remarl-train: setting '", key, "' is not a true/false choice");
+    return get_string(key) == "true";
+  }
   [[nodiscard]] const SeedList& get_seeds(const std::string& key) const { return std::get<SeedList>(value(key)); }
   [[nodiscard]] const Value& value(const std::string& key) const { return values_[find(key, "")]; }
   /// Overrides a value without parsing (for resolved defaults, e.g. k = 0 -> the algorithm's K).

@@ -9,6 +9,7 @@
 
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
+#include "config_fields.hpp"
 #include "registry.hpp"
 #include "remarl/algorithms/value_based.hpp"
 #include "remarl/envs/smax.hpp"
@@ -21,6 +22,29 @@ namespace {
 
 using remarl::Index;
 using remarl::envs::Smax;
+
+/// The value-based family's settings that set a ValueBasedConfig field as they are.
+using remarl::ValueBasedConfig;
+constexpr ConfigField<ValueBasedConfig> kValueBasedFields[] = {
+    field<&ValueBasedConfig::hidden>("hidden"),
+    field<&ValueBasedConfig::agent_id>("agent_id"),
+    field<&ValueBasedConfig::mixer_embed>("mixer_embed"),
+    field<&ValueBasedConfig::mixer_hidden>("mixer_hidden"),
+    field<&ValueBasedConfig::mixer_init_scale>("mixer_init_scale"),
+    field<&ValueBasedConfig::gamma>("gamma"),
+    field<&ValueBasedConfig::lr>("lr"),
+    field<&ValueBasedConfig::adam_eps>("adam_eps"),
+    field<&ValueBasedConfig::max_grad_norm>("max_grad_norm"),
+    field<&ValueBasedConfig::reward_scale>("reward_scale"),
+    field<&ValueBasedConfig::target_update_interval>("target_update_interval"),
+    field<&ValueBasedConfig::double_q>("double_q"),
+    field<&ValueBasedConfig::buffer_capacity>("buffer_episodes"),
+    field<&ValueBasedConfig::batch_size>("batch_episodes"),
+    field<&ValueBasedConfig::epochs>("epochs"),
+    field<&ValueBasedConfig::epsilon_start>("epsilon_start"),
+    field<&ValueBasedConfig::epsilon_end>("epsilon_end"),
+    field<&ValueBasedConfig::learning_starts>("ql_learning_starts"),
+};
 using remarl_examples::SmaxEnvFactory;
 /// The training copies: this rank's SMAX copies seen as the whole batch (a pass-through in one process).
 using TrainSmax = remarl::ShardedEnv<Smax>;
@@ -58,26 +82,9 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     c.state_dim = env_->state_dim();
     c.n_actions = env_->n_actions();
     c.max_episode_steps = env_->options().max_steps;
-    c.hidden = s.get_int("hidden");
-    c.agent_id = s.get_string("agent_id") == "true";
-    c.mixer_embed = s.get_int("mixer_embed");
-    c.mixer_hidden = s.get_int("mixer_hidden");
-    c.mixer_init_scale = s.get_float("mixer_init_scale");
-    c.gamma = s.get_float("gamma");
-    c.lr = s.get_float("lr");
-    c.adam_eps = s.get_float("adam_eps");
-    c.max_grad_norm = s.get_float("max_grad_norm");
-    c.reward_scale = s.get_float("reward_scale");
-    c.target_update_interval = s.get_int("target_update_interval");
-    c.double_q = s.get_string("double_q") == "true";
-    c.buffer_capacity = s.get_int("buffer_episodes");
-    c.batch_size = s.get_int("batch_episodes");
-    c.epochs = s.get_int("epochs");
-    c.epsilon_start = s.get_float("epsilon_start");
-    c.epsilon_end = s.get_float("epsilon_end");
+    apply_fields(s, kValueBasedFields, c);
     c.epsilon_decay_steps =
         static_cast<std::int64_t>(std::llround(s.get_float("epsilon_decay_fraction") * static_cast<double>(s.get_int("steps"))));
-    c.learning_starts = s.get_int("ql_learning_starts");
     // Whole episodes per chunk: at most batch_episodes chunks (as the PPO family caps its chunks).
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     c.num_threads = threads;
@@ -85,7 +92,7 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     make_learner(c);
     runner_ = std::make_unique<remarl::EpisodeRunner<TrainSmax>>(*train_env_, *learner_, seed);
     rollout_ = s.get_int("rollout_length");
-    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    with_buffer_ = s.get_bool("checkpoint_buffer");
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
   }

@@ -3,6 +3,7 @@
 #ifndef REMARL_ALGORITHMS_HAPPO_HPP
 #define REMARL_ALGORITHMS_HAPPO_HPP
 
+#include <algorithm>
 #include <cstdint>
 #include <numeric>
 #include <string>
@@ -11,7 +12,10 @@
 #include <vector>
 
 #include "remarl/algorithms/per_agent_adam.hpp"
-#include "remarl/algorithms/ppo_learner.hpp"
+#include "remarl/algorithms/ppo_checkpoint.hpp"
+#include "remarl/algorithms/ppo_family_learner.hpp"
+#include "remarl/algorithms/ppo_pipeline.hpp"
+#include "remarl/algorithms/ppo_surrogate.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
@@ -44,7 +48,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// - **Per-agent actors, per-agent optimisers.** HAPPO needs non-shared actors
 ///   (`PpoConfig::share_actor = false`, checked); each agent has its own Adam and its own
 ///   gradient-norm clip (max_grad_norm), as HARL's per-agent actor objects do.
-/// - **Everything else is PPO's**, reused from BasicPpoLearner: GAE on the team reward with the
+/// - **Everything else is PPO's**, the PPO family's pipeline (PpoPipeline): GAE on the team reward with the
 ///   critic's stored values, one minibatch layout per iteration shared by every agent (and every
 ///   level), per-minibatch advantage normalisation, the per-agent loss a mean over that agent's
 ///   live columns, the entropy bonus, the lr schedule, the clipped value loss.
@@ -61,89 +65,54 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// `update()` returns PpoStats (means over the agents of each agent's statistics; nonfinite and
 /// clamped counts summed; max_abs_log_factor the largest |log M| seen), so every PPO runner and
 /// report reads it unchanged.
-template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
-class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
-  using Base = BasicPpoLearner<ActorNet, CriticNet>;
-
+///
+/// `HappoUpdate` is the update rule; `BasicHappoLearner<A, C>` is `PpoFamilyLearner<A, C,
+/// HappoUpdate>` (algorithms/ppo_family_learner.hpp), which adds the pipeline's data, critic,
+/// rollout policy and accessors, and the rule's `last_order()`, `agent_optimizer(i)` and
+/// `actor_steps_per_level()`.
+template <class Pipe>
+class HappoUpdate {
  public:
-  using Policies = Vector;
   /// The snapshot Recursion restores before each level: PPO's (actor, its unused joint Adam,
   /// iteration, shuffle RNG) plus every agent's Adam and the order RNG.
   struct State {
-    typename Base::State ppo;
+    typename Pipe::State ppo;
     PerAgentAdam::State agent_adam;
     Rng::State order_rng{};
     std::uint64_t order_seed = 0;
   };
-  using typename Base::Actor;
-  using typename Base::Critic;
-
-  static constexpr bool kOnPolicy = true;
-  static constexpr bool kDiscreteActions = true;
+  using Stats = PpoStats;
   static constexpr bool kContinuousActions = true;
 
-  /// Networks built from `config.hidden`. @throws remarl::Error when `config.share_actor` is true.
-  explicit BasicHappoLearner(const PpoConfig& cfg)
-    requires(std::constructible_from<ActorNet, std::vector<Index>> &&
-             std::constructible_from<CriticNet, std::vector<Index>>)
-      : Base(checked(cfg)), order_rng_(Rng::stream(cfg.seed, kOrderStream)) {
-    init_agents();
+  /// @throws remarl::Error when `config.share_actor` is true.
+  static const PpoConfig& checked(const PpoConfig& config, const NoPpoRuleSettings& /*settings*/) {
+    REMARL_CHECK(!config.share_actor, "remarl::HappoLearner: share_actor is true, expected false: HAPPO updates "
+                 "each agent's own actor in turn (Kuba et al. 2022). Set PpoConfig::share_actor = false");
+    return config;
   }
-  /// User-supplied networks (as BasicPpoLearner's).
-  BasicHappoLearner(const PpoConfig& cfg, ActorNet actor_net, CriticNet critic_net)
-      : Base(checked(cfg), std::move(actor_net), std::move(critic_net)),
-        order_rng_(Rng::stream(cfg.seed, kOrderStream)) {
-    init_agents();
+  HappoUpdate(const Pipe& p, const NoPpoRuleSettings& /*settings*/)
+      : agent_adam_(p.N_, p.actor_.network_parameters(), p.actor_.log_std_offset(0),
+                    p.actor_.has_log_std() ? p.cfg_.action_dim : 0, Pipe::adam_config(p.cfg_.lr, p.cfg_.adam_eps)),
+        order_rng_(Rng::stream(p.cfg_.seed, kOrderStream)),
+        order_(static_cast<std::size_t>(p.N_)) {
+    std::iota(order_.begin(), order_.end(), Index{0});
+    logp_cur_.setZero(p.samples() * p.N_);
   }
-
-  // What HAPPO shares with PPO unchanged: data, critic, rollout policy, access.
-  using Base::act;
-  using Base::act_greedy;
-  using Base::actor;
-  using Base::actor_network;
-  using Base::actor_parameters;
-  using Base::advantages;
-  using Base::begin_update;
-  using Base::config;
-  using Base::critic;
-  using Base::critic_iteration;
-  using Base::critic_network;
-  using Base::critic_optimizer;
-  using Base::critic_parameters;
-  using Base::end_update;
-  using Base::iteration;
-  using Base::layout;
-  using Base::log_factor;
-  using Base::num_actor_networks;
-  using Base::per_agent_values;
-  using Base::permutation;
-  using Base::policies;
-  using Base::returns;
-  using Base::rollout_spec;
-  using Base::set_batch;
-  using Base::set_critic_iteration;
-  using Base::set_value_norm_stats;
-  using Base::value_norm_stats;
-  using Base::values;
 
   // ---- Learner contract ------------------------------------------------------------------
 
-  [[nodiscard]] const State& state() const {
-    save_state(snapshot_);
-    return snapshot_;
-  }
-  /// The snapshot written into `out`'s existing storage (PpoLearner::save_state).
-  void save_state(State& out) const {
-    Base::save_state(out.ppo);
+  /// The snapshot written into `out`'s existing storage (PpoPipeline::save_state).
+  void save_state(const Pipe& p, State& out) const {
+    p.save_state(out.ppo);
     agent_adam_.state_into(out.agent_adam);
     out.order_rng = order_rng_.state();
     out.order_seed = order_rng_.seed();
   }
-  void restore(const State& s) {
+  void restore(Pipe& p, const State& s) {
     REMARL_CHECK(s.agent_adam.size() == static_cast<std::size_t>(agent_adam_.agents()),
                  "remarl::HappoLearner::restore: the state has ", s.agent_adam.size(), " agent optimisers, expected ",
                  agent_adam_.agents());
-    Base::restore(s.ppo);
+    p.restore(s.ppo);
     agent_adam_.restore(s.agent_adam);
     order_rng_.set_state(s.order_rng, s.order_seed);
   }
@@ -152,14 +121,14 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   /// epochs in turn, weighted by M (class comment). At level >= 2 the not-yet-updated agents
   /// play `respond_to` (the level-(k−1) actors). @throws remarl::Error without data, when
   /// `level < 1` or `respond_to` has the wrong size.
-  PpoStats update(const Policies& respond_to, int level) {
-    REMARL_CHECK(this->batch_ != nullptr, "remarl::HappoLearner::update: no data. Call set_batch(buffer) first");
+  PpoStats update(Pipe& p, const Vector& respond_to, int level) {
+    REMARL_CHECK(p.batch_ != nullptr, "remarl::HappoLearner::update: no data. Call set_batch(buffer) first");
     REMARL_CHECK(level >= 1, "remarl::HappoLearner::update: level is ", level,
                  ", expected >= 1 (1 = HAPPO, k >= 2: the not-yet-updated agents play the level-(k-1) actors)");
-    check_shape(respond_to, this->theta_.size(), 1, "remarl::HappoLearner::update", "respond_to",
+    check_shape(respond_to, p.theta_.size(), 1, "remarl::HappoLearner::update", "respond_to",
                 "the actor's parameter count");
-    if (!this->prepared_) this->prepare();
-    const Index N = this->N_;
+    if (!p.prepared_) p.prepare();
+    const Index N = p.N_;
     // The agent order: Fisher–Yates on the order stream (one draw per position).
     std::iota(order_.begin(), order_.end(), Index{0});
     for (Index m = N - 1; m > 0; --m)
@@ -168,39 +137,35 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
     // log π_cur per agent column (buffer order): the behaviour policy at level 1, the
     // level-(k−1) actors at level k >= 2; agent i_m's entries become π_new after its epochs.
     if (level == 1) {
-      logp_cur_ = this->batch_->log_probs;
+      logp_cur_ = p.batch_->log_probs;
     } else {
-      this->only_net_ = -1;
-      this->forward_log_probs(respond_to);
-      logp_cur_ = this->logp_prev_buf_;
+      p.forward_log_probs(respond_to);
+      logp_cur_ = p.logp_prev_buf_;
     }
-    const auto lr = static_cast<Scalar>(this->schedule(this->cfg_.lr, this->iteration_));
+    const auto lr = static_cast<Scalar>(p.schedule(p.cfg_.lr, p.iteration_));
     PpoStats total;
-    this->sequential_weight_ = true;
+    const SelfClipSurrogate sur = sequential_weight_surrogate(p.cfg_.clip_eps);  // Kuba et al.'s M
     for (Index pos = 0; pos < N; ++pos) {
       const Index m = order_[static_cast<std::size_t>(pos)];
       PpoStats st;
       // M = 1 exactly for the first agent of level 1 (no pass); else log M from logp_cur.
-      this->factor_is_one_ = (level == 1 && pos == 0);
-      if (!this->factor_is_one_) st.max_abs_log_factor = this->log_factor_from(logp_cur_, st.nonfinite);
-      this->only_net_ = m;
+      p.factor_is_one_ = (level == 1 && pos == 0);
+      if (!p.factor_is_one_) st.max_abs_log_factor = p.log_factor_from(logp_cur_, st.nonfinite);
       Index live = 0;
-      for (Index ep = 0; ep < this->cfg_.num_epochs; ++ep)
-        for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb)
-          live += this->agent_mb_live_[this->mb_index(static_cast<int>(ep), mb) * static_cast<std::size_t>(N) +
-                                       static_cast<std::size_t>(m)];
-      live /= this->cfg_.num_epochs;
-      this->run_actor_epochs(st, live, [&](int ep, int mb) { return agent_step(m, ep, mb, lr); });
+      for (Index ep = 0; ep < p.cfg_.num_epochs; ++ep)
+        for (int mb = 0; mb < p.cfg_.num_minibatches; ++mb)
+          live += p.agent_mb_live_[p.mb_index(static_cast<int>(ep), mb) * static_cast<std::size_t>(N) +
+                                   static_cast<std::size_t>(m)];
+      live /= p.cfg_.num_epochs;
+      p.run_actor_epochs(st, live, [&](int ep, int mb) { return agent_step(p, sur, m, ep, mb, lr); });
       // M takes on i_m's new ratio: log π_new(a_m|o_m) into logp_cur (not needed after the last).
       if (pos + 1 < N) {
-        this->forward_log_probs(this->theta_);
-        for (Index s = 0; s < logp_cur_.size() / N; ++s) logp_cur_(s * N + m) = this->logp_prev_buf_(s * N + m);
+        p.forward_log_probs(p.theta_, m);
+        for (Index s = 0; s < logp_cur_.size() / N; ++s) logp_cur_(s * N + m) = p.logp_prev_buf_(s * N + m);
       }
       accumulate(total, st, N);
     }
-    this->only_net_ = -1;
-    this->sequential_weight_ = false;
-    ++this->iteration_;
+    ++p.iteration_;
     return total;
   }
 
@@ -213,18 +178,18 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
 
   /// PpoLearner::save's keys, then `agent<i>_adam_m/_v/_step` for every agent and `order_rng`.
   template <class Writer>
-  void save(Writer& w, std::string_view prefix) const {
-    Base::save(w, prefix);
+  void save(const Pipe& p, Writer& w, std::string_view prefix) const {
+    save_ppo_pipeline(p, w, prefix);
     agent_adam_.save(w, prefix);
     w.put(std::string(prefix) + "order_rng", order_rng_);
   }
   /// Reads what `save` wrote (into a learner built with the same config).
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
+  void load(Pipe& p, const Reader& r, std::string_view prefix) {
     PerAgentAdam::State adams;
     agent_adam_.read(r, prefix, adams);
     const Rng order = r.get_rng(std::string(prefix) + "order_rng");
-    Base::load(r, prefix);  // everything read and checked before anything changes below
+    load_ppo_pipeline(p, r, prefix);  // everything read and checked before anything changes below
     agent_adam_.restore(adams);
     order_rng_ = order;
   }
@@ -235,41 +200,25 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   /// epochs over its own columns add up to PPO's actor passes; the level-(k−1) forward at k >= 2;
   /// the critic), plus per level the forward passes that give M its new ratios, one per agent
   /// but the last: (N − 1)/N of an actor forward over the batch.
-  [[nodiscard]] double update_flops(int levels) const {
-    const double cols = static_cast<double>(this->samples());  // one agent's columns
-    return Base::update_flops(levels) +
-           levels * static_cast<double>(this->N_ - 1) * detail::forward_flops(this->actor_.network()) * cols;
+  [[nodiscard]] double update_flops(const Pipe& p, int levels) const {
+    const double cols = static_cast<double>(p.samples());  // one agent's columns
+    return p.update_flops(levels) +
+           levels * static_cast<double>(p.N_ - 1) * detail::forward_flops(p.actor_.network()) * cols;
   }
   /// Actor optimiser steps per level (each on one agent's columns): N · epochs · minibatches.
-  [[nodiscard]] std::int64_t actor_steps_per_level() const noexcept {
-    return static_cast<std::int64_t>(this->N_) * this->cfg_.num_epochs * this->cfg_.num_minibatches;
+  [[nodiscard]] std::int64_t actor_steps_per_level(const Pipe& p) const noexcept {
+    return static_cast<std::int64_t>(p.N_) * p.cfg_.num_epochs * p.cfg_.num_minibatches;
   }
 
  private:
   static constexpr std::uint64_t kOrderStream = 0x4A770;  ///< Rng stream id of the agent order
 
-  static const PpoConfig& checked(const PpoConfig& config) {
-    REMARL_CHECK(!config.share_actor, "remarl::HappoLearner: share_actor is true, expected false: HAPPO updates "
-                 "each agent's own actor in turn (Kuba et al. 2022). Set PpoConfig::share_actor = false");
-    return config;
-  }
-
-  void init_agents() {
-    const Index N = this->N_;
-    agent_adam_ = PerAgentAdam(N, this->actor_.network_parameters(), this->actor_.log_std_offset(0),
-                               this->actor_.has_log_std() ? this->cfg_.action_dim : 0,
-                               Base::adam_config(this->cfg_.lr, this->cfg_.adam_eps));
-    order_.resize(static_cast<std::size_t>(N));
-    std::iota(order_.begin(), order_.end(), Index{0});
-    logp_cur_.setZero(this->samples() * N);
-  }
-
   /// One Adam step of agent m on minibatch (ep, mb): the chunked gradient (only network m is
   /// touched), agent m's part clipped to max_grad_norm on its own, agent m's Adam.
-  double agent_step(Index m, int ep, int mb, Scalar lr) {
-    const Vector& g = this->actor_step_.sum(this->pool_.get(),
-                                            [&](Index c, Vector& gc) { this->actor_chunk(ep, mb, c, gc); });
-    return agent_adam_.step(m, g, this->theta_, lr, this->cfg_.max_grad_norm);
+  double agent_step(Pipe& p, const SelfClipSurrogate& sur, Index m, int ep, int mb, Scalar lr) {
+    const Vector& g =
+        p.actor_step_.sum(p.pool_.get(), [&](Index c, Vector& gc) { p.actor_chunk(ep, mb, c, gc, sur, m); });
+    return agent_adam_.step(m, g, p.theta_, lr, p.cfg_.max_grad_norm);
   }
 
   /// Adds agent stats `st` into the level's: means over the N agents, counts summed, max of the max.
@@ -291,8 +240,10 @@ class BasicHappoLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   Rng order_rng_;
   std::vector<Index> order_;
   Vector logp_cur_;
-  mutable State snapshot_;
 };
+
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+using BasicHappoLearner = PpoFamilyLearner<ActorNet, CriticNet, HappoUpdate>;
 
 /// HAPPO on remarl's MLPs.
 using HappoLearner = BasicHappoLearner<nn::Mlp>;

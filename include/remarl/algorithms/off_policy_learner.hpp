@@ -565,7 +565,7 @@ class OffPolicyLearner {
     return c.obs_dim + (c.shared_actor && c.agent_id ? c.num_agents : 0);
   }
   static nn::AdamConfig adam_config(double lr, double eps) {
-    return {.lr = lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};
+    return nn::learner_adam_config(lr, eps, nn::AdamRate::kStored);
   }
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
   [[nodiscard]] Index chunk_begin(int c) const noexcept { return cfg_.batch_size * c / cfg_.gradient_chunks; }

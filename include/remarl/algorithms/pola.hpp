@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "remarl/algorithms/per_agent_adam.hpp"
-#include "remarl/algorithms/ppo_learner.hpp"
+#include "remarl/algorithms/ppo_checkpoint.hpp"
+#include "remarl/algorithms/ppo_family_learner.hpp"
+#include "remarl/algorithms/ppo_pipeline.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
@@ -36,7 +38,7 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// update simultaneously (agent i's lookahead starts from the others' θ^0, not from their new
 /// parameters). The critic is PPO's (centralised V(s), GAE, clipped value loss, once per iteration).
 ///
-/// Reused from BasicPpoLearner: GAE on the team reward, the minibatch permutations, the critic,
+/// Reused from the PPO family's pipeline (PpoPipeline): GAE on the team reward, the minibatch permutations, the critic,
 /// the rollout policy, checkpoints (plus every agent's Adam: PerAgentAdam). Needs per-agent
 /// actors (`share_actor = false`), categorical actions and the centralised critic (one team
 /// advantage per sample); each is checked. Advantages are normalised per minibatch over its samples.
@@ -53,113 +55,87 @@ struct PolaStats : PpoStats {
   double lookahead_norm = 0.0;  ///< ‖θ'_−i − θ^0_−i‖, mean over agents and steps
 };
 
-template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
-class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
-  using Base = BasicPpoLearner<ActorNet, CriticNet>;
-
+/// POLA's update rule (the Rule of PpoFamilyLearner); `BasicPolaLearner<A, C>` is
+/// `PpoFamilyLearner<A, C, PolaUpdate>`, which adds `settings()`, `agent_optimizer(i)` and
+/// `gradient_evaluations_per_level()` to the family's interface.
+template <class Pipe>
+class PolaUpdate {
  public:
-  using Policies = Vector;
+  using Settings = PolaSettings;
+  using Stats = PolaStats;
   /// PPO's snapshot plus every agent's Adam.
   struct State {
-    typename Base::State ppo;
+    typename Pipe::State ppo;
     PerAgentAdam::State agent_adam;
   };
-  using typename Base::Actor;
-  using typename Base::Critic;
-
-  static constexpr bool kOnPolicy = true;
-  static constexpr bool kDiscreteActions = true;
   static constexpr bool kContinuousActions = false;
 
   /// @throws remarl::Error when the config has a shared actor, continuous actions or per-agent critics.
-  explicit BasicPolaLearner(const PpoConfig& cfg, const PolaSettings& pola = {})
-    requires(std::constructible_from<ActorNet, std::vector<Index>> &&
-             std::constructible_from<CriticNet, std::vector<Index>>)
-      : Base(checked(cfg, pola)), pola_(pola), gradient_(this->actor_.network()) {
-    init_agents();
+  static const PpoConfig& checked(const PpoConfig& c, const PolaSettings& pola) {
+    pola.validate();
+    REMARL_CHECK(!c.share_actor, "remarl::PolaLearner: share_actor is true, expected false: POLA shapes each "
+                 "agent's own actor against the others' lookahead. Set PpoConfig::share_actor = false");
+    REMARL_CHECK(c.n_actions > 0, "remarl::PolaLearner: continuous actions (action_dim ", c.action_dim,
+                 ") are not supported, expected n_actions > 0 (categorical policies)");
+    REMARL_CHECK(c.critic_input == CriticInput::kState, "remarl::PolaLearner: per-agent critics (IPPO's V(o_i)) "
+                 "give one advantage per agent, expected the centralised V(s) (critic_input = kState): the team "
+                 "surrogate weighs each joint sample by one advantage");
+    return c;
   }
-  BasicPolaLearner(const PpoConfig& cfg, const PolaSettings& pola, ActorNet actor_net, CriticNet critic_net)
-      : Base(checked(cfg, pola), std::move(actor_net), std::move(critic_net)),
-        pola_(pola),
-        gradient_(this->actor_.network()) {
-    init_agents();
+  PolaUpdate(const Pipe& p, const PolaSettings& pola)
+      : pola_(pola),
+        gradient_(p.actor_.network()),
+        agent_adam_(p.N_, p.actor_.network_parameters(), p.actor_.log_std_offset(0), 0,
+                    Pipe::adam_config(p.cfg_.lr, p.cfg_.adam_eps)) {
+    start_.assign(uz(p.N_), Vector());
+    others_.assign(uz(p.N_), Vector());
+    batches_.resize(static_cast<std::size_t>(p.cfg_.num_epochs) * static_cast<std::size_t>(p.cfg_.num_minibatches));
   }
-  // The gradient object refers to this learner's actor network: not movable.
-  BasicPolaLearner(BasicPolaLearner&&) = delete;
-
-  using Base::act;
-  using Base::act_greedy;
-  using Base::actor;
-  using Base::actor_network;
-  using Base::actor_parameters;
-  using Base::advantages;
-  using Base::config;
-  using Base::critic;
-  using Base::critic_iteration;
-  using Base::critic_network;
-  using Base::critic_parameters;
-  using Base::end_update;
-  using Base::iteration;
-  using Base::per_agent_values;
-  using Base::permutation;
-  using Base::policies;
-  using Base::returns;
-  using Base::rollout_spec;
-  using Base::set_critic_iteration;
-  using Base::set_value_norm_stats;
-  using Base::value_norm_stats;
-  using Base::values;
+  // The gradient object refers to the pipeline's actor network: not movable.
+  PolaUpdate(PolaUpdate&&) = delete;
 
   [[nodiscard]] const PolaSettings& settings() const noexcept { return pola_; }
 
-  void set_batch(const RolloutBuffer& buffer) {
-    Base::set_batch(buffer);
-    batches_ready_ = false;
-  }
-  /// PPO's preparation (GAE, permutations), then the minibatches in PolaGradient's per-agent form.
-  PpoBatchStats begin_update() {
-    PpoBatchStats s = Base::begin_update();
-    build_batches();
-    return s;
-  }
+  void on_set_batch() { batches_ready_ = false; }
+  /// After PPO's preparation (GAE, permutations): the minibatches in PolaGradient's per-agent form.
+  void on_begin_update(const Pipe& p) { build_batches(p); }
 
-  [[nodiscard]] const State& state() const {
-    snapshot_.ppo = Base::state();
-    agent_adam_.state_into(snapshot_.agent_adam);
-    return snapshot_;
+  void save_state(const Pipe& p, State& out) const {
+    p.save_state(out.ppo);
+    agent_adam_.state_into(out.agent_adam);
   }
-  void restore(const State& s) {
-    Base::restore(s.ppo);
+  void restore(Pipe& p, const State& s) {
+    p.restore(s.ppo);
     agent_adam_.restore(s.agent_adam);
   }
 
   /// Level `level` (>= 1): every agent's outer steps from θ^0 (class comment).
-  PolaStats update(const Policies& respond_to, int level) {
-    REMARL_CHECK(this->batch_ != nullptr, "remarl::PolaLearner::update: no data. Call set_batch(buffer) first");
+  PolaStats update(Pipe& p, const Vector& respond_to, int level) {
+    REMARL_CHECK(p.batch_ != nullptr, "remarl::PolaLearner::update: no data. Call set_batch(buffer) first");
     REMARL_CHECK(level >= 1, "remarl::PolaLearner::update: level is ", level, ", expected >= 1");
-    check_shape(respond_to, this->theta_.size(), 1, "remarl::PolaLearner::update", "respond_to",
+    check_shape(respond_to, p.theta_.size(), 1, "remarl::PolaLearner::update", "respond_to",
                 "the actor's parameter count");
-    if (!this->prepared_) this->prepare();
-    if (!batches_ready_) build_batches();
-    const Index N = this->N_;
-    const Vector& others = level == 1 ? this->theta_ : respond_to;
+    if (!p.prepared_) p.prepare();
+    if (!batches_ready_) build_batches(p);
+    const Index N = p.N_;
+    const Vector& others = level == 1 ? p.theta_ : respond_to;
     for (Index j = 0; j < N; ++j) {
-      start_[uz(j)] = this->actor_.parameters(this->theta_, j);
-      others_[uz(j)] = this->actor_.parameters(others, j);
+      start_[uz(j)] = p.actor_.parameters(p.theta_, j);
+      others_[uz(j)] = p.actor_.parameters(others, j);
     }
-    const auto lr = static_cast<Scalar>(this->schedule(this->cfg_.lr, this->iteration_));
+    const auto lr = static_cast<Scalar>(p.schedule(p.cfg_.lr, p.iteration_));
     PolaStats stats;
     double steps = 0.0;
     for (Index i = 0; i < N; ++i) {
       base_ = others_;
       base_[uz(i)] = start_[uz(i)];  // agent i's KL reference: its own pre-update policy
       theta_i_ = start_[uz(i)];
-      for (int ep = 0; ep < this->cfg_.num_epochs; ++ep)
-        for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb) {
+      for (int ep = 0; ep < p.cfg_.num_epochs; ++ep)
+        for (int mb = 0; mb < p.cfg_.num_minibatches; ++mb) {
           const PolaGradientStats g =
-              gradient_.loss_gradient(i, theta_i_, base_, batches_[this->mb_index(ep, mb)], pola_, grad_i_);
-          const double norm = agent_adam_.step_part(i, grad_i_, this->theta_, lr, this->cfg_.max_grad_norm);
-          theta_i_ = this->actor_.parameters(this->theta_, i);
+              gradient_.loss_gradient(i, theta_i_, base_, batches_[p.mb_index(ep, mb)], pola_, grad_i_);
+          const double norm = agent_adam_.step_part(i, grad_i_, p.theta_, lr, p.cfg_.max_grad_norm);
+          theta_i_ = p.actor_.parameters(p.theta_, i);
           stats.finite = stats.finite && std::isfinite(norm) && std::isfinite(g.objective);
           stats.policy_loss -= g.objective;
           stats.entropy += g.entropy;
@@ -175,7 +151,7 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
     for (double* f : {&stats.policy_loss, &stats.entropy, &stats.approx_kl, &stats.grad_norm, &stats.surrogate,
                       &stats.lookahead_norm})
       *f /= std::max(1.0, steps);
-    ++this->iteration_;
+    ++p.iteration_;
     return stats;
   }
 
@@ -183,15 +159,15 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   [[nodiscard]] const nn::Adam& agent_optimizer(Index i) const { return agent_adam_.optimizer(i); }
 
   template <class Writer>
-  void save(Writer& w, std::string_view prefix) const {
-    Base::save(w, prefix);
+  void save(const Pipe& p, Writer& w, std::string_view prefix) const {
+    save_ppo_pipeline(p, w, prefix);
     agent_adam_.save(w, prefix);
   }
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
+  void load(Pipe& p, const Reader& r, std::string_view prefix) {
     PerAgentAdam::State adams;
     agent_adam_.read(r, prefix, adams);
-    Base::load(r, prefix);
+    load_ppo_pipeline(p, r, prefix);
     agent_adam_.restore(adams);
   }
 
@@ -204,56 +180,36 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   /// e·mb·gradient_passes(N) per level. The lookahead's backward passes and the Hessian-vector
   /// products' gradients are in it; the forward-only passes (the JVPs' probes, the ratios, the
   /// KL references) are in update_flops.
-  [[nodiscard]] std::int64_t gradient_evaluations_per_level() const noexcept {
-    return static_cast<std::int64_t>(this->cfg_.num_epochs) * this->cfg_.num_minibatches *
-           pola_.gradient_passes(this->N_);
+  [[nodiscard]] std::int64_t gradient_evaluations_per_level(const Pipe& p) const noexcept {
+    return static_cast<std::int64_t>(p.cfg_.num_epochs) * p.cfg_.num_minibatches *
+           pola_.gradient_passes(p.N_);
   }
   /// Dense-layer FLOPs of one update with `levels` levels: per level, for each agent and each of
   /// its e·mb steps, PolaSettings::gradient_passes(N) forward + backward and
   /// PolaSettings::forward_passes(N) forward passes over one agent's minibatch columns ((2N − 1)
   /// and (4N − 2) with one inner step); plus the critic's passes (as PpoLearner::update_flops
   /// counts them).
-  [[nodiscard]] double update_flops(int levels) const {
-    const auto& net = this->actor_.network();
-    const double N = static_cast<double>(this->N_), cols = static_cast<double>(this->samples());
+  [[nodiscard]] double update_flops(const Pipe& p, int levels) const {
+    const auto& net = p.actor_.network();
+    const double N = static_cast<double>(p.N_), cols = static_cast<double>(p.samples());
     const double per_epoch =
-        N * cols * (static_cast<double>(pola_.gradient_passes(this->N_)) * detail::forward_backward_flops(net) +
-                    static_cast<double>(pola_.forward_passes(this->N_)) * detail::forward_flops(net));
-    const double critic_flops = Base::update_flops(1) - this->cfg_.num_epochs * detail::forward_backward_flops(net) *
-                                                      static_cast<double>(this->samples() * this->N_);
-    return levels * this->cfg_.num_epochs * per_epoch + critic_flops;
+        N * cols * (static_cast<double>(pola_.gradient_passes(p.N_)) * detail::forward_backward_flops(net) +
+                    static_cast<double>(pola_.forward_passes(p.N_)) * detail::forward_flops(net));
+    const double critic_flops = p.update_flops(1) - p.cfg_.num_epochs * detail::forward_backward_flops(net) *
+                                                        static_cast<double>(p.samples() * p.N_);
+    return levels * p.cfg_.num_epochs * per_epoch + critic_flops;
   }
 
  private:
   static std::size_t uz(Index k) noexcept { return static_cast<std::size_t>(k); }
-  static const PpoConfig& checked(const PpoConfig& c, const PolaSettings& pola) {
-    pola.validate();
-    REMARL_CHECK(!c.share_actor, "remarl::PolaLearner: share_actor is true, expected false: POLA shapes each "
-                 "agent's own actor against the others' lookahead. Set PpoConfig::share_actor = false");
-    REMARL_CHECK(c.n_actions > 0, "remarl::PolaLearner: continuous actions (action_dim ", c.action_dim,
-                 ") are not supported, expected n_actions > 0 (categorical policies)");
-    REMARL_CHECK(c.critic_input == CriticInput::kState, "remarl::PolaLearner: per-agent critics (IPPO's V(o_i)) "
-                 "give one advantage per agent, expected the centralised V(s) (critic_input = kState): the team "
-                 "surrogate weighs each joint sample by one advantage");
-    return c;
-  }
-  void init_agents() {
-    const Index N = this->N_;
-    agent_adam_ = PerAgentAdam(N, this->actor_.network_parameters(), this->actor_.log_std_offset(0), 0,
-                               Base::adam_config(this->cfg_.lr, this->cfg_.adam_eps));
-    start_.assign(uz(N), Vector());
-    others_.assign(uz(N), Vector());
-    batches_.resize(static_cast<std::size_t>(this->cfg_.num_epochs) * static_cast<std::size_t>(this->cfg_.num_minibatches));
-  }
-
   /// Minibatch (ep, mb) of every agent: samples permutation(ep)[mb·M, (mb+1)·M), s = t·E + e.
-  void build_batches() {
-    const RolloutBuffer& b = *this->batch_;
-    const Index N = this->N_, E = this->cfg_.num_envs, M = this->mb_samples();
-    for (int ep = 0; ep < this->cfg_.num_epochs; ++ep) {
-      const std::vector<Index>& perm = this->layout_.permutation(ep);
-      for (int mb = 0; mb < this->cfg_.num_minibatches; ++mb) {
-        PolaBatch<Scalar>& pb = batches_[this->mb_index(ep, mb)];
+  void build_batches(const Pipe& p) {
+    const RolloutBuffer& b = *p.batch_;
+    const Index N = p.N_, E = p.cfg_.num_envs, M = p.mb_samples();
+    for (int ep = 0; ep < p.cfg_.num_epochs; ++ep) {
+      const std::vector<Index>& perm = p.layout_.permutation(ep);
+      for (int mb = 0; mb < p.cfg_.num_minibatches; ++mb) {
+        PolaBatch<Scalar>& pb = batches_[p.mb_index(ep, mb)];
         pb.inputs.resize(uz(N));
         pb.actions.resize(uz(N));
         pb.masks.resize(uz(N));
@@ -261,18 +217,18 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
         pb.active.resize(uz(N));
         pb.advantages.resize(M);
         for (Index j = 0; j < N; ++j) {
-          pb.inputs[uz(j)].resize(this->actor_.input_dim(), M);
+          pb.inputs[uz(j)].resize(p.actor_.input_dim(), M);
           pb.actions[uz(j)].resize(M);
-          pb.masks[uz(j)].resize(this->cfg_.n_actions, M);
+          pb.masks[uz(j)].resize(p.cfg_.n_actions, M);
           pb.logp_old[uz(j)].resize(M);
           pb.active[uz(j)].resize(M);
         }
         for (Index q = 0; q < M; ++q) {
           const Index s = perm[static_cast<std::size_t>(mb * M + q)], t = s / E, e = s % E;
-          pb.advantages(q) = this->adv_(e, t);
+          pb.advantages(q) = p.adv_(e, t);
           for (Index j = 0; j < N; ++j) {
             const Index col = s * N + j;
-            this->actor_.write_input(pb.inputs[uz(j)].col(q), b.observations.col(col), j);
+            p.actor_.write_input(pb.inputs[uz(j)].col(q), b.observations.col(col), j);
             pb.actions[uz(j)](q) = b.actions(col);
             pb.masks[uz(j)].col(q) = b.action_masks.col(col);
             pb.logp_old[uz(j)](q) = b.log_probs(col);
@@ -286,14 +242,16 @@ class BasicPolaLearner : protected BasicPpoLearner<ActorNet, CriticNet> {
   }
 
   PolaSettings pola_;
-  PolaGradient<ActorNet> gradient_;
+  PolaGradient<typename Pipe::ActorNetwork> gradient_;
   PerAgentAdam agent_adam_;
   std::vector<PolaBatch<Scalar>> batches_;
   bool batches_ready_ = false;
   std::vector<Vector> start_, others_, base_;
   Vector theta_i_, grad_i_;
-  mutable State snapshot_;
 };
+
+template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+using BasicPolaLearner = PpoFamilyLearner<ActorNet, CriticNet, PolaUpdate>;
 
 /// POLA on remarl's MLPs.
 using PolaLearner = BasicPolaLearner<nn::Mlp>;

@@ -218,7 +218,7 @@ class BasicValueBasedLearner {
         qmix_(c.num_agents, c.state_dim, c.mixer_embed, c.mixer_hidden, true),
         agent_params_(net_.num_parameters()),
         mixer_params_(c.mixing == ValueMixing::kQmix ? qmix_.num_parameters() : 0),
-        adam_(agent_params_ + mixer_params_, nn::AdamConfig{.lr = c.lr, .eps = c.adam_eps}),
+        adam_(agent_params_ + mixer_params_, nn::learner_adam_config(c.lr, c.adam_eps, nn::AdamRate::kStored)),
         pool_(c.num_threads),
         step_(agent_params_ + mixer_params_, c.gradient_chunks),
         chunks_(static_cast<std::size_t>(c.gradient_chunks)),

@@ -32,6 +32,21 @@ struct AdamConfig {
   }
 };
 
+/// How a learner gives Adam its learning rate (learner_adam_config).
+enum class AdamRate {
+  kStored,   ///< the configured lr is the one Adam steps with (the off-policy and value-based learners)
+  kPerStep,  ///< the learner passes its (annealed) lr to every step (the PPO family); the stored
+             ///< lr is then a placeholder: the configured one, or 1 when that is 0 (which
+             ///< AdamConfig rejects and an annealed run may ask for)
+};
+
+/// The one Adam configuration of remarl's learners: β1 = 0.9, β2 = 0.999, ε and lr as
+/// configured (see AdamRate for the stored lr).
+[[nodiscard]] inline AdamConfig learner_adam_config(double lr, double eps, AdamRate rate) {
+  const bool placeholder = rate == AdamRate::kPerStep && !(lr > 0);
+  return {.lr = placeholder ? 1.0 : lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};
+}
+
 /// Adam on a flat parameter vector θ (minimises: θ ← θ − step). Bias-corrected exactly as
 /// Kingma & Ba / torch.optim.Adam:
 ///   m ← β1 m + (1−β1) g,  v ← β2 v + (1−β2) g²,  t ← t + 1,

@@ -15,7 +15,9 @@
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
-#include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
+#include "remarl/train/episode_tracker.hpp"
+#include "remarl/train/runner_config.hpp"
+#include "remarl/train/runner_state.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -45,6 +47,7 @@ template <DiscreteMultiAgentEnv Env>
 class EpisodeRunner {
  public:
   template <class Learner>
+    requires EpisodeRunnerConfig<LearnerConfigOf<Learner>>
   EpisodeRunner(Env& env, const Learner& learner, std::uint64_t seed)
       : env_(env),
         buffer_(learner.episode_spec(env.num_envs())),
@@ -78,6 +81,7 @@ class EpisodeRunner {
 
   /// Collects `steps` batched steps (steps · num_envs env steps), then trains (see the class).
   template <class Learner>
+    requires EpisodeRunnerConfig<LearnerConfigOf<Learner>>
   EpisodeRunStats run(Learner& learner, std::int64_t steps) {
     REMARL_CHECK(steps >= 1, "remarl::EpisodeRunner::run: steps is ", steps, ", expected >= 1");
     const auto& cfg = learner.config();
@@ -125,26 +129,11 @@ class EpisodeRunner {
   /// Counters, RNG streams and, when `with_buffer`, the stored episodes (then a resume is bit-exact).
   template <class Writer>
   void save(Writer& w, std::string_view prefix, bool with_buffer) const {
-    const std::string p(prefix);
-    w.put(p + "env_steps", env_steps_);
-    w.put(p + "explore_rng", explore_);
-    w.put(p + "sample_rng", sampler_);
-    w.put(p + "with_buffer", static_cast<std::int64_t>(with_buffer ? 1 : 0));
-    if (with_buffer) buffer_.save(w, p + "buffer/");
+    detail::save_runner_state(w, std::string(prefix), env_steps_, explore_, sampler_, buffer_, with_buffer);
   }
   template <class Reader>
   void load(const Reader& r, std::string_view prefix) {
-    const std::string p(prefix);
-    const auto env_steps = r.template get<std::int64_t>(p + "env_steps");
-    const Rng explore = r.get_rng(p + "explore_rng"), sampler = r.get_rng(p + "sample_rng");
-    if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
-      buffer_.load(r, p + "buffer/");
-    } else {
-      buffer_.clear();
-    }
-    env_steps_ = env_steps;
-    explore_ = explore;
-    sampler_ = sampler;
+    detail::load_runner_state(r, std::string(prefix), env_steps_, explore_, sampler_, buffer_);
   }
 
  private:

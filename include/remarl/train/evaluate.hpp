@@ -15,7 +15,7 @@
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
-#include "remarl/train/on_policy_runner.hpp"
+#include "remarl/train/episode_tracker.hpp"
 #include "remarl/train/rollout_policy.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {

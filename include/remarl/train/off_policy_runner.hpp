@@ -8,6 +8,7 @@
 #include <limits>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "remarl/core/abi.hpp"
@@ -16,7 +17,9 @@
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
-#include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
+#include "remarl/train/episode_tracker.hpp"
+#include "remarl/train/runner_config.hpp"
+#include "remarl/train/runner_state.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -60,6 +63,7 @@ class OffPolicyRunner {
   /// Resets `env` with `seed`; allocates the buffer (capacity from the learner's config) and
   /// the batch once.
   template <class Learner>
+    requires OffPolicyRunnerConfig<LearnerConfigOf<Learner>>
   OffPolicyRunner(Env& env, const Learner& learner, std::uint64_t seed)
       : env_(env),
         buffer_(learner.replay_spec(env.num_envs())),
@@ -111,6 +115,7 @@ class OffPolicyRunner {
   /// Collects `steps` batched env steps (steps · num_envs transitions), training as it goes.
   /// @param train_ratio iterations per transition collected (1 = one per env step)
   template <class Algo>
+    requires OffPolicyRunnerConfig<LearnerConfigOf<decltype(std::declval<Algo&>().learner())>>
   OffPolicyRunStats run(Algo& algo, std::int64_t steps, double train_ratio = 1.0) {
     REMARL_CHECK(steps >= 1, "remarl::OffPolicyRunner::run: steps is ", steps, ", expected >= 1");
     REMARL_CHECK(std::isfinite(train_ratio) && train_ratio > 0, "remarl::OffPolicyRunner::run: train_ratio is ",
@@ -196,30 +201,17 @@ class OffPolicyRunner {
   template <class Writer>
   void save(Writer& w, std::string_view prefix, bool with_buffer) const {
     const std::string p(prefix);
-    w.put(p + "env_steps", env_steps_);
+    detail::save_runner_state(w, p, env_steps_, explore_, sampler_, buffer_, with_buffer);
     w.put(p + "credit", credit_);
-    w.put(p + "explore_rng", explore_);
-    w.put(p + "sample_rng", sampler_);
-    w.put(p + "with_buffer", static_cast<std::int64_t>(with_buffer ? 1 : 0));
-    if (with_buffer) buffer_.save(w, p + "buffer/");
   }
 
   /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty.
   template <class Reader>
   void load(const Reader& r, std::string_view prefix) {
     const std::string p(prefix);
-    const auto env_steps = r.template get<std::int64_t>(p + "env_steps");
     const auto credit = r.template get<double>(p + "credit");
-    const Rng explore = r.get_rng(p + "explore_rng"), sampler = r.get_rng(p + "sample_rng");
-    if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
-      buffer_.load(r, p + "buffer/");
-    } else {
-      buffer_.clear();
-    }
-    env_steps_ = env_steps;
+    detail::load_runner_state(r, p, env_steps_, explore_, sampler_, buffer_);
     credit_ = credit;
-    explore_ = explore;
-    sampler_ = sampler;
   }
 
  private:
