@@ -160,7 +160,7 @@ struct OffPolicyActorStats {
 /// Layout: agent columns `b·N + i` as the replay batch holds them. Allocation: everything is
 /// sized at construction for `batch_size`; an iteration allocates nothing.
 /// @tparam Critic a JointActionCritic over float with `init(θ, rng)` (both bundled critics).
-template <OffPolicyCritic Critic>  // every member used below (concepts/joint_action_critic.hpp)
+template <JointActionCritic Critic>
 class OffPolicyLearner {
  public:
   using Net = nn::Mlp;
@@ -565,7 +565,7 @@ class OffPolicyLearner {
     return c.obs_dim + (c.shared_actor && c.agent_id ? c.num_agents : 0);
   }
   static nn::AdamConfig adam_config(double lr, double eps) {
-    return {.lr = lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};
+    return nn::learner_adam_config(lr, eps, nn::AdamRate::kStored);
   }
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
   [[nodiscard]] Index chunk_begin(int c) const noexcept { return cfg_.batch_size * c / cfg_.gradient_chunks; }
