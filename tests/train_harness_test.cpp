@@ -176,8 +176,10 @@ TEST_CASE("resume rejects a corrupt checkpoint and foreign flags with clear erro
   // Truncated.
   std::ofstream(ckpt, std::ios::binary | std::ios::trunc) << bytes.substr(0, 40);
   REQUIRE_THROWS_WITH(remarl_train::run_one(s, toy_registry(), 0, run, true), Catch::Contains("truncated"));
-  // Missing.
+  // Missing, with no previous checkpoint either (a missing latest with an intact previous one
+  // resumes from that: train_checkpoint_contents_test.cpp).
   fs::remove(ckpt);
+  fs::remove(run / "checkpoints" / "previous.ckpt");
   REQUIRE_THROWS_WITH(remarl_train::run_one(s, toy_registry(), 0, run, true), Catch::Contains("no checkpoint"));
   fs::remove_all(dir);
 }

@@ -27,6 +27,9 @@ struct EnvFamily {
   std::string prefix;
   std::string description;
   std::function<std::vector<std::string>()> tasks;
+  /// Whether its episodes can be won (SMAX) or only scored (MuJoCo): progress lines print a win
+  /// rate only for the former.
+  bool wins = true;
 };
 
 /// What a program asks an environment family for (see EnvFactory): `copies` batched copies of
@@ -62,7 +65,7 @@ inline EnvFamily smax_env_family() {
 /// Multi-agent MuJoCo (envs/mujoco, needs libmujoco to run): its tasks.
 inline EnvFamily mujoco_env_family() {
   return {"mujoco", "multi-agent MuJoCo (MaMuJoCo joint partitions)",
-          [] { return remarl::envs::mujoco::known_tasks(); }};
+          [] { return remarl::envs::mujoco::known_tasks(); }, false};
 }
 
 /// Splits FAMILY:TASK and checks both parts against `families`. Errors (remarl::Error, starting

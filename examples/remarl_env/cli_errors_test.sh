@@ -25,4 +25,6 @@ check "remarl-env: \"nope:3m\" names an unknown environment family 'nope'; expec
   nope:3m --info
 check 'remarl-env: "smax:99m" names an unknown smax task; expected one of: smax:' smax:99m --info
 check "remarl-env: nothing to do" smax:3m
+# A --record file that cannot be written: exit 2 with the prefix (was 1).
+check "remarl-env: cannot write '/nonexistent-dir/x.jsonl'" smax:3m --record /nonexistent-dir/x.jsonl
 echo "cli_errors_test: every bad argument gave a clear message and exit 2"

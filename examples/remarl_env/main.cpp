@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <charconv>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <string>
 #include <tuple>
@@ -58,6 +60,7 @@ int main(int argc, char** argv) {
   app.add_option("--num-envs", num_envs_text, "copies stepped together by --random-episodes")
       ->default_str("64")
       ->type_name("E");
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit makes --record's write fail (exit 2), not kill the process
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -91,13 +94,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "remarl-env: nothing to do; pass --info, --random-episodes N or --record FILE\n");
     return 2;
   }
-  try {
+  try {  // every error exits 2 with the program's prefix (a write failure of --record too)
     return fam->run(task, opt);
   } catch (const remarl::Error& e) {
-    std::fprintf(stderr, "%s\n", e.what());
-    return 1;
+    const bool own = std::strncmp(e.what(), "remarl-env", 10) == 0;
+    std::fprintf(stderr, "%s%s\n", own ? "" : "remarl-env: ", e.what());
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "remarl-env: %s\n", e.what());
-    return 1;
+    return 2;
   }
 }

@@ -3,7 +3,9 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -77,11 +79,16 @@ int record(const std::string& task, const Options& opt) {
   remarl::Rng rng = remarl::Rng::stream(opt.seed, 0xAC7105ULL);
   std::ofstream out(opt.record);
   if (!out) {
-    std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
-    return 1;
+    std::fprintf(stderr, "remarl-env: cannot write '%s': %s\n", opt.record.c_str(), std::strerror(errno));
+    return 2;
   }
   const auto [frames, total] = remarl_examples::write_mujoco_episode(
       env, out, [&](const Matrix&, Matrix& actions) { fill_uniform(actions, rng); });
+  out.flush();
+  if (!out) {  // e.g. a full disk or a file-size limit
+    std::fprintf(stderr, "remarl-env: cannot write '%s': %s\n", opt.record.c_str(), std::strerror(errno));
+    return 2;
+  }
   const long t = frames - 1;
   nlohmann::json summary = {{"task", task}, {"record", opt.record}, {"frames", t + 1}, {"return", total},
                             {"terminated", env.terminated()[0] != 0}};

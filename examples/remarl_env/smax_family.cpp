@@ -2,7 +2,9 @@
 // SPDX-License-Identifier: MIT
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -110,8 +112,8 @@ int record(const std::string& map, const Options& opt) {
   remarl::VectorI actions(env.num_agents());
   std::ofstream out(opt.record);
   if (!out) {
-    std::fprintf(stderr, "remarl-env: cannot write '%s'\n", opt.record.c_str());
-    return 1;
+    std::fprintf(stderr, "remarl-env: cannot write '%s': %s\n", opt.record.c_str(), std::strerror(errno));
+    return 2;
   }
   out << remarl_examples::smax_frame(env, map, 0).dump() << '\n';
   long step = 0;
@@ -121,6 +123,11 @@ int record(const std::string& map, const Options& opt) {
     ++step;
     out << remarl_examples::smax_frame(env, map, step).dump() << '\n';
     if (env.terminated()[0] || env.truncated()[0]) break;
+  }
+  out.flush();
+  if (!out) {  // e.g. a full disk or a file-size limit
+    std::fprintf(stderr, "remarl-env: cannot write '%s': %s\n", opt.record.c_str(), std::strerror(errno));
+    return 2;
   }
   std::fprintf(stderr, "remarl-env: recorded %ld steps of smax:%s to %s (%s)\n", step, map.c_str(),
                opt.record.c_str(),

@@ -96,6 +96,12 @@ if(REMARL_BUILD_TESTS AND REMARL_PLOT_PYTHON AND _train_plugins)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:remarl-train> ${CMAKE_CURRENT_BINARY_DIR}/cli_runs
             ${PROJECT_SOURCE_DIR}/tools/render_smax.py ${REMARL_PLOT_PYTHON})
   set_tests_properties(train:cli_binary PROPERTIES LABELS unit TIMEOUT 300)
+  # Untrusted input (issue 32): hostile checkpoints with valid checksums, a FIFO, the fallback to
+  # previous.ckpt, SIGINT/SIGTERM, EFBIG, the run lock, refused configurations, CLI errors.
+  add_test(NAME train:untrusted_input_binary
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/untrusted_input_test.sh $<TARGET_FILE:remarl-train>
+            ${CMAKE_CURRENT_BINARY_DIR}/untrusted_input_runs ${REMARL_PLOT_PYTHON})
+  set_tests_properties(train:untrusted_input_binary PROPERTIES LABELS unit TIMEOUT 300)
   if(REMARL_HAVE_MUJOCO)
     # FACMAC on mujoco:HalfCheetah-2x3: train, --play --episodes, --record a MuJoCo replay.
     add_test(NAME train:offpolicy_play_binary

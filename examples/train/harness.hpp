@@ -4,16 +4,25 @@
 #define REMARL_EXAMPLES_TRAIN_HARNESS_HPP
 
 #include <CLI/CLI.hpp>
+#include <fcntl.h>
 #include <nlohmann/json.hpp>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <new>
+#include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -123,6 +132,85 @@ inline std::string fingerprint(const Settings& s, std::uint64_t seed) {
   return j.dump();
 }
 
+/// The settings in which a checkpoint's fingerprint (`stored`) differs from this run's (`ours`),
+/// as "key: <checkpoint's> vs <this run's>; ...", or "" when they are not both JSON objects.
+inline std::string fingerprint_diff(const std::string& stored, const std::string& ours) {
+  nlohmann::json a, b;
+  try {
+    a = nlohmann::json::parse(stored);
+    b = nlohmann::json::parse(ours);
+  } catch (const nlohmann::json::exception&) {
+    return "";
+  }
+  if (!a.is_object() || !b.is_object()) return "";
+  std::set<std::string> keys;
+  for (const auto& [k, v] : a.items()) keys.insert(k);
+  for (const auto& [k, v] : b.items()) keys.insert(k);
+  std::string out;
+  for (const auto& k : keys) {
+    const std::string x = a.contains(k) ? a[k].dump() : "(absent)", y = b.contains(k) ? b[k].dump() : "(absent)";
+    if (x != y) out += (out.empty() ? "" : "; ") + k + ": " + x + " in the checkpoint vs " + y + " in config.json";
+  }
+  return out.empty() ? "" : "settings that differ: " + out;
+}
+
+/// Whether `dir` holds a run that started training: a checkpoint or a metrics.csv (anything at
+/// those paths, even a broken link). A directory with only config.json is an aborted start
+/// (e.g. a configuration refused before its first update): a new run may replace it and
+/// `--resume` starts it from 0.
+inline bool run_started(const fs::path& dir) {
+  std::error_code ec;
+  for (const fs::path& p : {remarl::Experiment::checkpoint_path(dir), remarl::Experiment::previous_checkpoint_path(dir),
+                            dir / "metrics.csv"})
+    if (fs::symlink_status(p, ec).type() != fs::file_type::not_found) return true;
+  return false;
+}
+
+/// An exclusive lock (flock) on a run directory, held while one process trains it, so that a
+/// second remarl-train on the same directory is refused rather than interleaving its writes.
+class RunLock {
+ public:
+  explicit RunLock(const fs::path& dir) {
+    fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    REMARL_CHECK(fd_ >= 0, "remarl-train: cannot open the run directory '", dir.string(), "': ", std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      ::close(fd_);
+      REMARL_CHECK(err != EWOULDBLOCK, "remarl-train: run directory '", dir.string(),
+                   "' is in use by another remarl-train process (it holds the directory's lock); wait for it to "
+                   "finish or stop it (Ctrl-C) before resuming");
+      remarl::detail::fail("remarl-train: cannot lock the run directory '", dir.string(), "': ", std::strerror(err));
+    }
+  }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+  ~RunLock() { ::close(fd_); }
+
+ private:
+  int fd_ = -1;
+};
+
+/// SIGINT and SIGTERM ask the running Experiment to stop after its current update with a
+/// checkpoint (remarl::request_stop); a second signal ends the process at once (the handler is
+/// reset). SIGXFSZ is ignored, so a write beyond a file-size limit fails with EFBIG and becomes
+/// an error naming the file. Installed by remarl-train's main for one-process runs only (the
+/// ranks of a data-parallel run could see a signal at different updates).
+extern "C" inline void remarl_train_on_stop_signal(int sig) { remarl::request_stop(sig); }
+inline void install_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = remarl_train_on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;  // not SA_RESTART: a blocking read returns EINTR and is retried
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  std::signal(SIGXFSZ, SIG_IGN);
+}
+
+/// The exit code of a run stopped by signal `sig`: 128 + sig (130 for SIGINT, 143 for SIGTERM),
+/// what a shell reports for a process the signal ended, so scripts (scripts/study.sh, sweeps)
+/// see the run as interrupted, not finished, although it exits cleanly with a checkpoint.
+inline int stopped_exit_code(int sig) { return sig > 0 ? 128 + sig : 130; }
+
 /// Creates `dir` (and its checkpoints/ folder) or throws a remarl::Error naming it: called for
 /// every seed's run directory before any training starts.
 inline void create_run_directory(const fs::path& dir) {
@@ -139,18 +227,22 @@ inline void write_run_config(const Settings& s, const Registry& reg, std::uint64
   fs::rename(tmp, dir / "config.json");
 }
 
-/// Trains (or resumes) one seed in `dir`. Returns 0 on success. With `comm` (data-parallel), the
-/// run is spread over its ranks: rank 0 writes the run's files, every rank takes part.
+/// Trains (or resumes) one seed in `dir`. Returns 0 on success, stopped_exit_code(signal) when
+/// a stop request (SIGINT, SIGTERM) ended it early with a checkpoint. With `comm`
+/// (data-parallel), the run is spread over its ranks: rank 0 writes the run's files, every rank
+/// takes part.
 inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, const fs::path& dir, bool resume,
                    bool resume_previous = false, remarl::Communicator* comm = nullptr, bool write_config = true) {
   const auto [family, task] = reg.parse_env(s.get_string("env"));
-  const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads")), comm};
-  auto session = reg.factory(s.get_string("algo"), family)(req);
   const bool primary = comm == nullptr || comm->rank() == 0;
   if (!resume && primary && write_config) {
     create_run_directory(dir);
     write_run_config(s, reg, seed, dir);
   }
+  std::optional<RunLock> lock;
+  if (primary) lock.emplace(dir);
+  const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads")), comm};
+  auto session = reg.factory(s.get_string("algo"), family)(req);
   remarl::ExperimentOptions opt;
   opt.total_steps = s.get_int("steps");
   opt.eval_every = s.get_int("eval_every");
@@ -161,14 +253,34 @@ inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, c
   opt.fingerprint = fingerprint(s, seed);
   opt.resume_previous = resume_previous;
   opt.primary = primary;
+  opt.fingerprint_diff = fingerprint_diff;
   if (comm != nullptr) comm->barrier();  // rank 0's config.json and directories exist
   remarl::Experiment ex(*session, opt);
+  bool wins = true;
+  for (const auto& [name, f] : reg.families())
+    if (name == family) wins = f.wins;
   ProgressReporter progress(primary ? s.get_string("progress") : std::string("none"),
-                            run_label(s, reg) + " seed " + std::to_string(seed));
-  ex.on_progress([&](const remarl::ExperimentProgress& p) { progress(p); });
+                            run_label(s, reg) + " seed " + std::to_string(seed), stderr, wins);
+  ex.on_progress([&](const remarl::ExperimentProgress& p) {
+    if (p.resumed && primary && ex.resumed_from_previous() && !resume_previous)
+      std::fprintf(stderr, "remarl-train: %s has no %s (a kill between the renames of a checkpoint write, or a "
+                   "deleted file): resuming from %s (%lld updates)\n", dir.string().c_str(),
+                   remarl::Experiment::checkpoint_path(dir).string().c_str(), ex.resumed_from().string().c_str(),
+                   static_cast<long long>(p.updates));
+    progress(p);
+  });
   if (ex.run(resume)) {
     if (progress.mode() != "none")
       std::fprintf(stderr, "remarl-train: %s is already complete\n", dir.string().c_str());
+  } else if (ex.stopped()) {
+    const int sig = remarl::stop_requested();
+    if (primary)
+      std::fprintf(stderr, "remarl-train: stopped by %s after %lld updates (%lld env steps); checkpoint written to "
+                   "%s. Continue with: remarl-train --resume %s\n",
+                   sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a stop request",
+                   static_cast<long long>(ex.updates()), static_cast<long long>(ex.env_steps()),
+                   remarl::Experiment::checkpoint_path(dir).string().c_str(), dir.string().c_str());
+    return stopped_exit_code(sig);
   } else if (progress.mode() != "none") {
     std::fprintf(stderr, "remarl-train: %s done: %s\n", dir.string().c_str(), (dir / "metrics.csv").string().c_str());
   }
@@ -208,13 +320,7 @@ struct Cli {
 inline std::pair<Settings, std::uint64_t> load_run_settings(const fs::path& d, const Registry& reg, Cli& cli) {
   Settings s(reg.all_settings(harness_settings(reg)));
   const fs::path file = d / "config.json";
-  std::ifstream in(file);
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const nlohmann::json::exception& e) {
-    remarl::detail::fail("remarl-train: '", file.string(), "' is not valid JSON: ", e.what());
-  }
+  const nlohmann::json j = read_json_file(file, "run config");
   REMARL_CHECK(j.contains("seed") && j["seed"].is_number_unsigned(), "remarl-train: '", file.string(),
                "' has no 'seed'");
   s.load_json(j, "'" + file.string() + "':", {"seed", "library_version", "run_label"});
@@ -294,7 +400,9 @@ inline int play(const fs::path& dir, const Registry& reg, Cli& cli) {
   const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
   REMARL_CHECK(fs::exists(ckpt), "remarl-train: --play '", dir.string(), "' has no checkpoint at '", ckpt.string(),
                "' yet");
-  const auto r = remarl::CheckpointReader::read_file(ckpt);
+  const auto phys = remarl::physical_memory_bytes();
+  const auto r = remarl::CheckpointReader::read_file(
+      ckpt, phys > 0 ? std::min(phys, remarl::kDefaultMaxCheckpointBytes) : remarl::kDefaultMaxCheckpointBytes);
   REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
                ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
   session->load(r, "session/");
@@ -366,8 +474,16 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg, remar
   auto& resume_dir = cli.resume_dir;
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // CLI11's own exit codes (105-115) would tell a script nothing more than "bad command line".
+    std::fprintf(stderr, "remarl-train: %s; see remarl-train --help\n", e.what());
+    return 2;
   }
   const int ranks = world == nullptr ? 1 : world->size();
   try {
@@ -403,12 +519,17 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg, remar
       }
       const Distribution d = distribution(world, jobs.front().s.get_string("distribute"), jobs.size(),
                                           reg.algorithm(jobs.front().s.get_string("algo")));
-      // A sweep's run that never reached its first checkpoint (its rank was busy with an earlier
-      // run when the sweep was killed) starts from scratch in its directory.
+      // A sweep's run that never started (its rank was busy with an earlier run when the sweep
+      // was killed: config.json only, run_started) starts from scratch in its directory, and
+      // says so. A run that started but has no checkpoint left is an error (Experiment).
       for (std::size_t i = 0; i < jobs.size(); ++i)
         if (d.mine(i)) {
-          const bool started = cli.resume_previous || fs::exists(remarl::Experiment::checkpoint_path(jobs[i].dir));
-          run_one(jobs[i].s, reg, jobs[i].seed, jobs[i].dir, started, cli.resume_previous, d.run_comm());
+          const bool started = cli.resume_previous || run_started(jobs[i].dir);
+          if (!started && d.rank() == 0)
+            std::fprintf(stderr, "remarl-train: %s never started (config.json only, no checkpoint or metrics.csv): "
+                         "starting it from 0\n", jobs[i].dir.string().c_str());
+          const int rc = run_one(jobs[i].s, reg, jobs[i].seed, jobs[i].dir, started, cli.resume_previous, d.run_comm());
+          if (rc != 0) return rc;
         }
       if (world != nullptr) world->barrier();
       return 0;
@@ -423,10 +544,13 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg, remar
         distribution(world, settings.get_string("distribute"), seeds.size(), reg.algorithm(settings.get_string("algo")));
     for (auto seed : seeds) {
       const fs::path dir = run_directory(settings, reg, seed);
-      std::error_code ec;
-      REMARL_CHECK(!fs::exists(dir / "config.json", ec), "remarl-train: run directory '", dir.string(),
+      REMARL_CHECK(!run_started(dir), "remarl-train: run directory '", dir.string(),
                    "' already holds a run; continue it with --resume ", dir.string(),
                    " or choose another --out");
+      std::error_code ec;
+      if (fs::exists(dir / "config.json", ec) && d.rank() == 0)
+        std::fprintf(stderr, "remarl-train: %s holds only the config.json of a start that never trained: "
+                     "replacing it\n", dir.string().c_str());
     }
     if (world != nullptr) world->barrier();  // every rank checked before any writes a config.json
     if (d.rank() == 0)  // every run directory and config.json before any work: --resume finds them all
@@ -436,16 +560,29 @@ inline int run_cli(int argc, const char* const* argv, const Registry& reg, remar
       }
     if (world != nullptr) world->barrier();
     for (std::size_t i = 0; i < seeds.size(); ++i)
-      if (d.mine(i)) run_one(settings, reg, seeds[i], run_directory(settings, reg, seeds[i]), false, false, d.run_comm(), false);
+      if (d.mine(i)) {
+        const int rc = run_one(settings, reg, seeds[i], run_directory(settings, reg, seeds[i]), false, false,
+                               d.run_comm(), false);
+        if (rc != 0) return rc;
+      }
     if (world != nullptr) world->barrier();
     return 0;
   } catch (const remarl::Error& e) {
+    // The library's messages start with their component ("remarl::Experiment: ..."): prefixed too.
+    const bool own = std::strncmp(e.what(), "remarl-train", 12) == 0;
     if (ranks > 1) std::fprintf(stderr, "remarl-train (rank %d of %d): %s\n", world->rank(), ranks, e.what());
-    else std::fprintf(stderr, "%s\n", e.what());
+    else std::fprintf(stderr, "%s%s\n", own ? "" : "remarl-train: ", e.what());
     return 2;
   } catch (const fs::filesystem_error& e) {  // a file-system failure the checks above did not foresee
     if (ranks > 1) std::fprintf(stderr, "remarl-train (rank %d of %d): %s\n", world->rank(), ranks, e.what());
     else std::fprintf(stderr, "remarl-train: %s\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {  // an allocation the memory estimates did not foresee
+    std::fprintf(stderr, "remarl-train: out of memory (std::bad_alloc); reduce the buffer, rollout or batch sizes "
+                 "or --num-envs\n");
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "remarl-train: %s\n", e.what());
     return 2;
   }
 }

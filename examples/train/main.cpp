@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
 #ifdef REMARL_HAVE_MPI
   remarl::MpiEnvironment mpi(&argc, &argv);
   remarl::MpiCommunicator world;
+  if (world.size() == 1) remarl_train::install_stop_signals();
   const int rc = remarl_train::run_cli(argc, argv, remarl_train::Registry::global(), &world);
   if (rc != 0 && world.size() > 1) remarl::MpiEnvironment::abort(rc);
   return rc;
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  remarl_train::install_stop_signals();
   return remarl_train::run_cli(argc, argv, remarl_train::Registry::global());
 #endif
 }

@@ -11,7 +11,10 @@ rm -rf "$dir"
 mkdir -p "$dir"
 "$bin" --algo facmac --env mujoco:HalfCheetah-2x3 --steps 3000 --start-steps 500 --learning-starts 500 \
   --actor-hidden 32,32 --critic-hidden 32,32 --batch-size 32 --eval-every 1000 --eval-episodes 2 \
-  --progress none --out "$dir/runs"
+  --progress plain --out "$dir/runs" 2> "$dir/train.err"
+# A MuJoCo episode cannot be won: the progress lines show the return, no win rate.
+grep -q "eval return" "$dir/train.err" || { echo "no progress line: $(cat "$dir/train.err")" >&2; exit 1; }
+if grep -q "win rate" "$dir/train.err"; then echo "a MuJoCo run printed a win rate" >&2; exit 1; fi
 run="$dir/runs/mujoco-HalfCheetah-2x3/facmac/seed-0"
 "$bin" --play "$run" --episodes 2 --record "$dir/replay.jsonl" > "$dir/play.json"
 "$py" - "$dir/play.json" "$dir/replay.jsonl" "$run/metrics.csv" <<'PY'

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "registry.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/train/evaluate.hpp"
@@ -168,6 +169,25 @@ class OffPolicySession final : public remarl::TrainingSession {
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
+    // Combinations that can never train, and sizes that cannot fit, before anything large is allocated.
+    REMARL_CHECK(c.batch_size <= c.buffer_capacity, "remarl-train: 'batch_size' = ", c.batch_size,
+                 " is larger than 'buffer_size' = ", c.buffer_capacity,
+                 ": a batch would repeat stored transitions; expected batch_size <= buffer_size");
+    REMARL_CHECK(c.learning_starts < c.buffer_capacity, "remarl-train: 'learning_starts' = ", c.learning_starts,
+                 " with 'buffer_size' = ", c.buffer_capacity, ": training starts once the buffer holds more than "
+                 "learning_starts transitions, which it never will; expected learning_starts < buffer_size");
+    {
+      const double N = static_cast<double>(c.num_agents), f = sizeof(remarl::Scalar);
+      const double actions = c.n_actions > 0 ? N * (4 + 2 * static_cast<double>(c.n_actions))
+                                             : N * static_cast<double>(c.action_dim) * f;
+      const double transition = 2 * (N * static_cast<double>(c.obs_dim) + static_cast<double>(c.state_dim)) * f +
+                                actions + f + 2;
+      remarl::MemoryEstimate mem;
+      mem.add("buffer_size", static_cast<double>(c.buffer_capacity), transition);
+      // The sampled batch and the learner's per-level passes over it.
+      mem.add("batch_size", static_cast<double>(c.batch_size), transition * 8);
+      mem.check_fits("remarl-train");
+    }
     collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_env_->num_envs());
     train_ratio_ = s.get_float("train_ratio");
     with_buffer_ = s.get_string("checkpoint_buffer") == "true";
@@ -250,7 +270,12 @@ class OffPolicySession final : public remarl::TrainingSession {
   }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     algo_->load(r, std::string(prefix) + "learner/");
-    runner_->load(r, std::string(prefix) + "runner/");
+    runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    (void)updates;
+    REMARL_CHECK(runner_->env_steps() == env_steps, "remarl-train: checkpoint entry 'session/runner/env_steps' is ",
+                 runner_->env_steps(), ", expected the checkpoint's ", env_steps, " env steps");
   }
 
  private:

@@ -14,6 +14,7 @@
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "registry.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/algorithms/happo.hpp"
 #include "remarl/algorithms/pola.hpp"
 #include "remarl/algorithms/re.hpp"
@@ -140,6 +141,29 @@ class PpoSmaxSession final : public remarl::TrainingSession {
     if (ippo) c = remarl::ippo_config(c);
     if constexpr (kHappo || kPola) c.share_actor = false;  // HAPPO's and POLA's per-agent actors
     levels_ = static_cast<int>(s.get_int("k"));
+    {  // Refuse a rollout that cannot fit before the learner and the buffer allocate it.
+      const double N = static_cast<double>(c.num_agents), f = sizeof(remarl::Scalar), samples =
+          static_cast<double>(c.num_steps) * static_cast<double>(c.num_envs);
+      double hidden = 0;
+      for (const auto h : c.hidden) hidden += static_cast<double>(h);
+      const double obs = static_cast<double>(c.obs_dim), state = static_cast<double>(c.state_dim);
+      // Per env step of one copy: the rollout (observations, state, actions, log-probs, rewards,
+      // values); the learner's minibatch layout of it, one per epoch (actor inputs with the agent
+      // id, masks, actions, log-probs, factors, advantages; critic inputs, returns, old values);
+      // the forward caches of a minibatch (pre- and post-activations, actor and critic, two
+      // per gradient chunk).
+      const double rollout = N * (obs * f + 5 * f) + state * f + 2;
+      const double layout = N * ((obs + N) * f + static_cast<double>(c.n_actions) + 5 * f + 2) +
+                            (state + (ippo ? obs : 0.0)) * f * (ippo ? N : 1.0) + 3 * f;
+      // These parts are a lower bound (max RSS measured: +4.0 kB per step of a copy on smax:3m,
+      // 2 epochs, 2 minibatches, hidden 16); x 1.5 for the workspaces not counted here.
+      constexpr double kUncounted = 1.5;
+      remarl::MemoryEstimate mem;
+      mem.add("rollout_length", samples, kUncounted * rollout);
+      mem.add("rollout_length", samples * static_cast<double>(c.num_epochs), kUncounted * layout);
+      mem.add("rollout_length", 2 * samples / std::max(1, c.num_minibatches), kUncounted * (N + 1) * hidden * 2 * f);
+      mem.check_fits("remarl-train");
+    }
     if constexpr (kPola) {
       const remarl::PolaSettings pola{.lr_in = s.get_float("lr_in"), .beta_out = s.get_float("beta_out"),
                                       .jvp_step = s.get_float("jvp_step"),
@@ -234,6 +258,13 @@ class PpoSmaxSession final : public remarl::TrainingSession {
 
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     remarl::load_learner(r, prefix, *learner_);
+  }
+  // One critic iteration per update (Recursion's end_update), so the two counters agree.
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    (void)env_steps;
+    const std::int64_t it = learner_->learner().critic_iteration();
+    REMARL_CHECK(it == updates, "remarl-train: checkpoint entry 'session/critic_iteration' is ", it,
+                 ", expected the checkpoint's ", updates, " updates (one critic iteration per update)");
   }
 
  private:

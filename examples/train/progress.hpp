@@ -40,7 +40,9 @@ inline std::string duration(double s) {
 /// line per evaluation otherwise ("plain"), or nothing ("none"). "auto" picks by isatty.
 class ProgressReporter {
  public:
-  ProgressReporter(std::string mode, std::string label, std::FILE* out = stderr) : label_(std::move(label)), out_(out) {
+  /// `wins`: the env family's episodes can be won (EnvFamily::wins); otherwise no win rate is shown.
+  ProgressReporter(std::string mode, std::string label, std::FILE* out = stderr, bool wins = true)
+      : label_(std::move(label)), out_(out), wins_(wins) {
     if (mode == "auto") mode = ::isatty(::fileno(out_)) ? "bar" : "plain";
     mode_ = mode;
   }
@@ -74,11 +76,12 @@ class ProgressReporter {
     const int width = 24, filled = static_cast<int>(frac * width);
     std::string bar(static_cast<std::size_t>(filled), '#');
     bar += std::string(static_cast<std::size_t>(width - filled), '.');
-    char win[32] = "-";
-    if (std::isfinite(p.last_win_rate)) std::snprintf(win, sizeof(win), "%.2f", p.last_win_rate);
-    std::fprintf(out_, "\r\033[K%s [%s] %s/%s steps  %s steps/s  ETA %s  eval win %s", label_.c_str(), bar.c_str(),
+    char win[48] = "-";
+    if (wins_ && std::isfinite(p.last_win_rate)) std::snprintf(win, sizeof(win), "%.2f", p.last_win_rate);
+    if (!wins_ && std::isfinite(p.last_return)) std::snprintf(win, sizeof(win), "%.1f", p.last_return);
+    std::fprintf(out_, "\r\033[K%s [%s] %s/%s steps  %s steps/s  ETA %s  eval %s %s", label_.c_str(), bar.c_str(),
                  si(static_cast<double>(p.env_steps)).c_str(), si(static_cast<double>(p.total_steps)).c_str(),
-                 si(rate).c_str(), duration(eta).c_str(), win);
+                 si(rate).c_str(), duration(eta).c_str(), wins_ ? "win" : "return", win);
     if (finished && p.evaluated) std::fprintf(out_, "\n");
     std::fflush(out_);
   }
@@ -89,15 +92,17 @@ class ProgressReporter {
   void line(const remarl::ExperimentProgress& p, const char* what) {
     const double dt = p.wall_seconds - resume_wall_;
     const double rate = dt > 0 ? static_cast<double>(p.env_steps - resume_steps_) / dt : 0.0;
-    std::fprintf(out_, "remarl-train: %s %s: %lld/%lld env steps, %s steps/s, eval win rate %.3f, eval return %.3f, "
-                 "elapsed %s\n",
+    char win[48] = "";
+    if (wins_) std::snprintf(win, sizeof(win), "eval win rate %.3f, ", p.last_win_rate);
+    std::fprintf(out_, "remarl-train: %s %s: %lld/%lld env steps, %s steps/s, %seval return %.3f, elapsed %s\n",
                  label_.c_str(), what, static_cast<long long>(p.env_steps), static_cast<long long>(p.total_steps),
-                 si(rate).c_str(), p.last_win_rate, p.last_return, duration(p.wall_seconds).c_str());
+                 si(rate).c_str(), win, p.last_return, duration(p.wall_seconds).c_str());
     std::fflush(out_);
   }
 
   std::string mode_, label_;
   std::FILE* out_;
+  bool wins_ = true;
   bool first_ = true;
   std::int64_t resume_steps_ = 0;
   double resume_wall_ = 0.0;

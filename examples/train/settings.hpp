@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <system_error>
 #include <limits>
 #include <map>
 #include <set>
@@ -166,6 +168,44 @@ inline SeedList parse_seed_list(const std::string& text, const std::string& wher
   return out;
 }
 
+/// Parses the JSON file `file` (`what` names it in errors: "config file"): a regular file of at
+/// most 16 MiB holding valid JSON in which no object repeats a key (nlohmann::json would keep the
+/// last one silently). Throws remarl::Error naming the file otherwise.
+inline nlohmann::json read_json_file(const std::filesystem::path& file, const std::string& what) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(file, ec);
+  REMARL_CHECK(!ec && std::filesystem::exists(st), "remarl-train: cannot open ", what, " '", file.string(), "'",
+               ec ? ": " + ec.message() : std::string(": no such file"));
+  REMARL_CHECK(std::filesystem::is_regular_file(st), "remarl-train: ", what, " '", file.string(),
+               "' is not a regular file", std::filesystem::is_directory(st) ? " (it is a directory)" : "",
+               "; expected a JSON file");
+  const auto size = std::filesystem::file_size(file, ec);
+  REMARL_CHECK(!ec && size <= (16u << 20), "remarl-train: ", what, " '", file.string(), "' is ",
+               ec ? std::string("unreadable") : std::to_string(size) + " bytes", ", expected a JSON file of at most 16 MiB");
+  std::ifstream in(file, std::ios::binary);
+  REMARL_CHECK(in.good(), "remarl-train: cannot open ", what, " '", file.string(), "'");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::set<std::string>> keys;  // one set per open object
+  std::string duplicate;
+  const auto check = [&](int, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    if (ev == E::object_start) keys.emplace_back();
+    else if (ev == E::object_end && !keys.empty()) keys.pop_back();
+    else if (ev == E::key && !keys.empty() && !keys.back().insert(parsed.get<std::string>()).second && duplicate.empty())
+      duplicate = parsed.get<std::string>();
+    return true;
+  };
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text, check);
+  } catch (const nlohmann::json::exception& e) {
+    remarl::detail::fail("remarl-train: ", what, " '", file.string(), "' is not valid JSON: ", e.what());
+  }
+  REMARL_CHECK(duplicate.empty(), "remarl-train: ", what, " '", file.string(), "' gives key '", duplicate,
+               "' twice; expected each setting once");
+  return j;
+}
+
 /// The resolved value of every setting, set in order: defaults, then the config file, then flags.
 /// Every `set_*` validates at once and throws remarl::Error naming the key, the value seen and
 /// the allowed values, so bad input is rejected before any work starts.
@@ -223,15 +263,7 @@ class Settings {
 
   /// Reads a JSON object of settings from `file`; unknown keys are errors listing the known ones.
   void load_json_file(const std::filesystem::path& file, const std::set<std::string>& ignored = {}) {
-    std::ifstream in(file);
-    REMARL_CHECK(in.good(), "remarl-train: cannot open config file '", file.string(), "'");
-    nlohmann::json j;
-    try {
-      in >> j;
-    } catch (const nlohmann::json::exception& e) {
-      remarl::detail::fail("remarl-train: config file '", file.string(), "' is not valid JSON: ", e.what());
-    }
-    load_json(j, "config file '" + file.string() + "':", ignored);
+    load_json(read_json_file(file, "config file"), "config file '" + file.string() + "':", ignored);
   }
 
   void load_json(const nlohmann::json& j, const std::string& where, const std::set<std::string>& ignored = {}) {
@@ -288,7 +320,9 @@ class Settings {
     switch (s.kind) {
       case Kind::kInt:
       case Kind::kFloat: {
-        if (text.empty()) return bad();
+        // Decimal only: strtod would also read hexadecimal ("0x10"), "inf", "nan" and leading spaces.
+        if (text.empty() || text.find_first_not_of("0123456789+-.eE") != std::string::npos)
+          return bad(" (not a decimal number)");
         char* end = nullptr;
         const double d = std::strtod(text.c_str(), &end);
         if (end != text.c_str() + text.size() || !std::isfinite(d)) return bad();

@@ -10,6 +10,7 @@
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
 #include "registry.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/algorithms/value_based.hpp"
 #include "remarl/envs/smax.hpp"
 #include "remarl/train/episode_runner.hpp"
@@ -82,6 +83,23 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     c.num_threads = threads;
     c.seed = seed;
+    // Combinations that can never train, and sizes that cannot fit, before anything large is allocated.
+    REMARL_CHECK(c.batch_size <= c.buffer_capacity, "remarl-train: 'batch_episodes' = ", c.batch_size,
+                 " is larger than 'buffer_episodes' = ", c.buffer_capacity, ": the buffer can never hold one batch, so "
+                 "the learner would never train; expected batch_episodes <= buffer_episodes");
+    {
+      const double N = static_cast<double>(c.num_agents), T = static_cast<double>(c.max_episode_steps),
+                   f = sizeof(remarl::Scalar);
+      // One stored episode: T + 1 observations, masks and states, T actions, rewards and flags.
+      const double episode = (T + 1) * (N * static_cast<double>(c.obs_dim) * f + N * static_cast<double>(c.n_actions) +
+                                        static_cast<double>(c.state_dim) * f) + T * (N * 4 + f + 2);
+      remarl::MemoryEstimate mem;
+      mem.add("buffer_episodes", static_cast<double>(c.buffer_capacity + copies), episode);
+      // The sampled batch, and the recurrent network's and mixer's per-step workspaces over it.
+      mem.add("batch_episodes", static_cast<double>(c.batch_size),
+              episode + (T + 1) * N * static_cast<double>(c.hidden) * f * 8);
+      mem.check_fits("remarl-train");
+    }
     make_learner(c);
     runner_ = std::make_unique<remarl::EpisodeRunner<TrainSmax>>(*train_env_, *learner_, seed);
     rollout_ = s.get_int("rollout_length");
@@ -143,7 +161,12 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
       make_learner(c);
     }
     remarl::load_learner(r, std::string(prefix) + "learner/", *learner_);
-    runner_->load(r, std::string(prefix) + "runner/");
+    runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    (void)updates;
+    REMARL_CHECK(runner_->env_steps() == env_steps, "remarl-train: checkpoint entry 'session/runner/env_steps' is ",
+                 runner_->env_steps(), ", expected the checkpoint's ", env_steps, " env steps");
   }
 
  private:

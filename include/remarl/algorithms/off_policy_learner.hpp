@@ -19,6 +19,7 @@
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -525,6 +526,11 @@ class OffPolicyLearner {
     const auto iterations = r.template get<std::int64_t>(p + "iterations");
     st.actor_steps = r.template get<std::int64_t>(p + "actor_steps");
     const auto critic_steps = r.template get<std::int64_t>(p + "critic_steps");
+    check_entry_finite("remarl::OffPolicyLearner::load", p + "target_actor", target);
+    check_entry_finite("remarl::OffPolicyLearner::load", p + "target_critic", target_critic);
+    for (const auto& [key, v] : {std::pair{"iterations", iterations}, {"actor_steps", st.actor_steps},
+                                 {"critic_steps", critic_steps}})
+      check_entry_range("remarl::OffPolicyLearner::load", p + key, v, 0, kMaxLoadedCounter);
     restore(st);
     critic_theta_ = critic;
     critic_adam_.restore(cs);

@@ -10,6 +10,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
@@ -109,6 +110,9 @@ class PerAgentAdam {
       r.get(k + "_m", s[i].m, s[i].m.size(), 1);
       r.get(k + "_v", s[i].v, s[i].v.size(), 1);
       s[i].step = r.template get<std::int64_t>(k + "_step");
+      check_entry_finite("remarl::PerAgentAdam::read", k + "_m", s[i].m);
+      check_entry_finite("remarl::PerAgentAdam::read", k + "_v", s[i].v);
+      check_entry_range("remarl::PerAgentAdam::read", k + "_step", s[i].step, 0, kMaxLoadedCounter);
     }
   }
 

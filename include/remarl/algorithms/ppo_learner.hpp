@@ -21,6 +21,7 @@
 #include "remarl/core/abi.hpp"
 #include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -508,6 +509,7 @@ class BasicPpoLearner {
       vn = {.mean = r.template get<double>(p + "value_norm_mean"),
             .mean_sq = r.template get<double>(p + "value_norm_mean_sq"),
             .debias = r.template get<double>(p + "value_norm_debias")};
+    check_loaded(p, st, cs, critic_iteration, vn);
     // Everything was read and checked: only now change the learner.
     set_critic_iteration(critic_iteration);
     set_value_norm_stats(vn);
@@ -766,6 +768,24 @@ class BasicPpoLearner {
     Vector logp, entropy, w_logp, w_entropy;
     FlagMatrix resets;  ///< recurrent actor: one sequence block's reset mask, B × L
   };
+
+  // A loaded state's counters and statistics (load): one update takes epochs x minibatches Adam
+  // steps per counted iteration, the ValueNorm statistics are finite EMAs of returns.
+  void check_loaded(const std::string& p, const State& st, const nn::Adam::State& cs, std::int64_t critic_iteration,
+                    const ValueNormStats& vn) const {
+    constexpr const char* where = "remarl::PpoLearner::load";
+    const std::int64_t per = std::int64_t{cfg_.num_epochs} * cfg_.num_minibatches;
+    check_entry_range(where, p + "iteration", st.iteration, 0, kMaxLoadedCounter / per);
+    check_entry_range(where, p + "critic_iteration", critic_iteration, 0, kMaxLoadedCounter / per);
+    check_entry_range(where, p + "actor_adam_step", st.adam.step, 0, st.iteration * per,
+                      "at most epochs x minibatches per iteration");
+    check_entry_range(where, p + "critic_adam_step", cs.step, 0, critic_iteration * per,
+                      "at most epochs x minibatches per critic iteration");
+    if (!cfg_.value_norm) return;
+    check_entry_real(where, p + "value_norm_debias", vn.debias, 0.0, 1.0, "an EMA of 1");
+    check_entry_real(where, p + "value_norm_mean", vn.mean, -1e300, 1e300);
+    check_entry_real(where, p + "value_norm_mean_sq", vn.mean_sq, 0.0, 1e300);
+  }
 
   static nn::AdamConfig adam_config(double lr, double eps) {
     return {.lr = lr > 0 ? lr : 1.0, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};  // lr is passed per step

@@ -21,6 +21,7 @@
 #include "remarl/core/abi.hpp"
 #include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
@@ -374,6 +375,9 @@ class BasicValueBasedLearner {
     r.get(p + "target", st.target, st.theta.size(), 1);
     st.updates = r.template get<std::int64_t>(p + "updates");
     st.grad_steps = r.template get<std::int64_t>(p + "grad_steps");
+    check_entry_finite("remarl::ValueBasedLearner::load", p + "target", st.target);
+    check_entry_range("remarl::ValueBasedLearner::load", p + "updates", st.updates, 0, kMaxLoadedCounter);
+    check_entry_range("remarl::ValueBasedLearner::load", p + "grad_steps", st.grad_steps, 0, kMaxLoadedCounter);
     restore(st);
   }
 

@@ -12,6 +12,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
@@ -309,9 +310,8 @@ class EpisodeBuffer : public EpisodeColumns {
     const auto size = r.template get<std::int64_t>(p + "size");
     const auto cursor = r.template get<std::int64_t>(p + "cursor");
     const auto added = r.template get<std::int64_t>(p + "added");
-    REMARL_CHECK(size >= 0 && size <= spec_.capacity && cursor >= 0 && cursor < spec_.capacity && added >= size,
-                 "remarl::EpisodeBuffer::load: '", p, "' holds size ", size, ", cursor ", cursor, ", added ", added,
-                 ", expected 0 <= size <= capacity ", spec_.capacity, ", 0 <= cursor < capacity, added >= size");
+    constexpr const char* where = "remarl::EpisodeBuffer::load";
+    check_ring_counters(where, p, size, cursor, added, spec_.capacity);
     const Index n = static_cast<Index>(size), t1 = spec_.max_steps + 1, T = spec_.max_steps, N = spec_.num_agents;
     Matrix o, s;
     FlagMatrix m;
@@ -326,9 +326,18 @@ class EpisodeBuffer : public EpisodeColumns {
     r.get(p + "terminated", te, n * T, 1);
     r.get(p + "filled", fi, n * T, 1);
     r.get(p + "lengths", len, n, 1);
-    for (Index c = 0; c < n; ++c)
-      REMARL_CHECK(len(c) >= 1 && len(c) <= T, "remarl::EpisodeBuffer::load: '", p, "lengths' entry ", c, " is ",
-                   len(c), ", expected 1..max_steps = ", T);
+    check_entry_indices(where, p + "lengths", len, 1, T, "1..max_steps");
+    check_entry_indices(where, p + "actions", a, 0, spec_.n_actions - 1, "action indices 0..n_actions - 1");
+    check_entry_indices(where, p + "action_masks", m, 0, 1, "flags");
+    check_entry_indices(where, p + "terminated", te, 0, 1, "flags");
+    check_entry_finite(where, p + "observations", o);
+    check_entry_finite(where, p + "states", s);
+    check_entry_finite(where, p + "rewards", rw);
+    for (Index c = 0; c < n; ++c)  // an episode fills exactly its first lengths(c) steps
+      for (Index t = 0; t < T; ++t)
+        REMARL_CHECK(fi(c * T + t) == (t < len(c) ? 1 : 0), where, ": entry '", p, "filled' element ", c * T + t,
+                     " is ", int{fi(c * T + t)}, ", expected ", t < len(c) ? 1 : 0, " (episode ", c, " has length ",
+                     len(c), ")");
     observations.leftCols(n * t1 * N) = o;
     action_masks.leftCols(n * t1 * N) = m;
     states.leftCols(n * t1) = s;

@@ -10,6 +10,7 @@
 #include "remarl/buffers/rollout.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 
@@ -262,9 +263,8 @@ class ReplayBuffer : public TransitionColumns {
     const auto size = r.template get<std::int64_t>(p + "size");
     const auto cursor = r.template get<std::int64_t>(p + "cursor");
     const auto added = r.template get<std::int64_t>(p + "added");
-    REMARL_CHECK(size >= 0 && size <= spec_.capacity && cursor >= 0 && cursor < spec_.capacity && added >= size,
-                 "remarl::ReplayBuffer::load: '", p, "' holds size ", size, ", cursor ", cursor, " and added ",
-                 added, ", expected 0 <= size <= capacity ", spec_.capacity, ", 0 <= cursor < capacity, added >= size");
+    constexpr const char* where = "remarl::ReplayBuffer::load";
+    check_ring_counters(where, p, size, cursor, added, spec_.capacity);
     const Index n = static_cast<Index>(size), na = n * spec_.num_agents;
     Matrix o, no, s, ns, ca;
     VectorI a;
@@ -285,6 +285,20 @@ class ReplayBuffer : public TransitionColumns {
     r.get(p + "rewards", rw, n, 1);
     r.get(p + "terminated", te, n, 1);
     r.get(p + "truncated", tr, n, 1);
+    if (spec_.discrete()) {
+      check_entry_indices(where, p + "actions", a, 0, spec_.n_actions - 1, "action indices 0..n_actions - 1");
+      check_entry_indices(where, p + "action_masks", m, 0, 1, "flags");
+      check_entry_indices(where, p + "next_action_masks", nm, 0, 1, "flags");
+    } else {
+      check_entry_finite(where, p + "continuous_actions", ca);
+    }
+    check_entry_finite(where, p + "observations", o);
+    check_entry_finite(where, p + "next_observations", no);
+    check_entry_finite(where, p + "states", s);
+    check_entry_finite(where, p + "next_states", ns);
+    check_entry_finite(where, p + "rewards", rw);
+    check_entry_indices(where, p + "terminated", te, 0, 1, "flags");
+    check_entry_indices(where, p + "truncated", tr, 0, 1, "flags");
     // Everything was read and checked: only now change the buffer.
     observations.leftCols(na) = o;
     next_observations.leftCols(na) = no;

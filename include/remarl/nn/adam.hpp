@@ -11,6 +11,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/types.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
@@ -153,10 +154,17 @@ void put_adam_network(Writer& w, const std::string& key, const Vec& theta, const
 /// `Reader` is duck-typed: `get(key, vector&, rows, cols)`, `get<std::int64_t>(key)`.
 template <class Reader, class Vec, class AdamState>
 void get_adam_network(const Reader& r, const std::string& key, Vec& theta, AdamState& adam) {
+  constexpr const char* where = "remarl::nn::get_adam_network";
   r.get(key, theta, theta.size(), 1);
   r.get(key + "_adam_m", adam.m, adam.m.size(), 1);
   r.get(key + "_adam_v", adam.v, adam.v.size(), 1);
   adam.step = r.template get<std::int64_t>(key + "_adam_step");
+  check_entry_finite(where, key, theta);
+  check_entry_finite(where, key + "_adam_m", adam.m);
+  check_entry_finite(where, key + "_adam_v", adam.v);
+  REMARL_CHECK(adam.v.size() == 0 || adam.v.minCoeff() >= 0, where, ": entry '", key, "_adam_v' holds ",
+               adam.v.minCoeff(), ", expected second moments >= 0");
+  check_entry_range(where, key + "_adam_step", adam.step, 0, kMaxLoadedCounter);
 }
 
 }  // namespace remarl::nn

@@ -49,6 +49,12 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// Format version written by CheckpointWriter and the only one CheckpointReader accepts.
 inline constexpr std::uint32_t kCheckpointVersion = 1;
 
+/// The size bound CheckpointReader::read_file applies when its caller knows no tighter one:
+/// 64 GiB, beyond any checkpoint remarl-train writes (its replay buffers are the largest part)
+/// and far less than an endless device or FIFO would deliver. The Experiment passes its own
+/// bound (ExperimentOptions::max_checkpoint_bytes).
+inline constexpr std::uint64_t kDefaultMaxCheckpointBytes = std::uint64_t{64} << 30;
+
 /// Element type of one checkpoint entry.
 enum class CheckpointType : std::uint8_t { kInt64 = 1, kUint64 = 2, kFloat32 = 3, kFloat64 = 4, kUint8 = 5,
                                             kString = 6, kInt32 = 7 };
@@ -181,8 +187,12 @@ class CheckpointWriter {
   }
 
   /// Writes the checkpoint to `file` atomically: `<file>.tmp`, fsync, rename, fsync(directory).
-  /// Creates the parent directory if needed. Throws remarl::Error naming the file on failure.
-  void write_file(const std::filesystem::path& file) const {
+  /// With `previous`, an existing `file` is first renamed to `previous` (after the new bytes are
+  /// on disk), so `previous` is always a whole older checkpoint and never the same file as
+  /// `file`. Creates the parent directory if needed. Throws remarl::Error naming the file and
+  /// the system's error (e.g. "File too large" under a file-size limit) on failure; no `.tmp`
+  /// is left behind.
+  void write_file(const std::filesystem::path& file, const std::filesystem::path& previous = {}) const {
     const std::string name = file.string();
     const std::filesystem::path dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
     std::error_code ec;
@@ -190,7 +200,8 @@ class CheckpointWriter {
     REMARL_CHECK(!ec, "remarl::Checkpoint: cannot create directory '", dir.string(), "': ", ec.message());
     const std::string tmp = name + ".tmp";
     const std::vector<unsigned char> image = bytes();
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    ::unlink(tmp.c_str());  // a stale one (even a FIFO or a symbolic link) is never written through
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_TRUNC | O_CLOEXEC, 0644);
     REMARL_CHECK(fd >= 0, "remarl::Checkpoint: cannot open '", tmp, "' for writing: ", std::strerror(errno));
     try {
       detail::write_all(fd, image.data(), image.size(), tmp);
@@ -200,9 +211,21 @@ class CheckpointWriter {
       ::unlink(tmp.c_str());
       throw;
     }
-    REMARL_CHECK(::close(fd) == 0, "remarl::Checkpoint: close of '", tmp, "' failed: ", std::strerror(errno));
-    REMARL_CHECK(::rename(tmp.c_str(), name.c_str()) == 0, "remarl::Checkpoint: cannot rename '", tmp, "' to '",
-                 name, "': ", std::strerror(errno));
+    if (::close(fd) != 0) {
+      const int err = errno;
+      ::unlink(tmp.c_str());
+      detail::fail("remarl::Checkpoint: close of '", tmp, "' failed: ", std::strerror(err));
+    }
+    if (!previous.empty() && ::rename(name.c_str(), previous.c_str()) != 0 && errno != ENOENT) {
+      const int err = errno;
+      ::unlink(tmp.c_str());
+      detail::fail("remarl::Checkpoint: cannot rename '", name, "' to '", previous.string(), "': ", std::strerror(err));
+    }
+    if (::rename(tmp.c_str(), name.c_str()) != 0) {
+      const int err = errno;
+      ::unlink(tmp.c_str());
+      detail::fail("remarl::Checkpoint: cannot rename '", tmp, "' to '", name, "': ", std::strerror(err));
+    }
     // The rename is durable only once the directory entry is on disk.
     const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     REMARL_CHECK(dfd >= 0, "remarl::Checkpoint: cannot open directory '", dir.string(), "': ", std::strerror(errno));
@@ -254,31 +277,61 @@ class CheckpointReader {
     parse();
   }
 
-  /// Reads `file`; throws remarl::Error naming the file when it is missing, truncated, corrupt,
-  /// not a checkpoint or of another format version.
-  [[nodiscard]] static CheckpointReader read_file(const std::filesystem::path& file) {
+  /// Reads `file`; throws remarl::Error naming the file when it is missing, not a regular file
+  /// (a FIFO, a device, a directory; a symbolic link is followed to what it names), larger than
+  /// `max_bytes`, truncated, corrupt, not a checkpoint or of another format version. The file
+  /// is opened non-blocking (a FIFO cannot stall the open) and read no further than its size at
+  /// open time + 1 byte (a file that grows while read is rejected, not read without end).
+  [[nodiscard]] static CheckpointReader read_file(const std::filesystem::path& file,
+                                                  std::uint64_t max_bytes = kDefaultMaxCheckpointBytes) {
     const std::string name = file.string();
-    const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC);
+    const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
     REMARL_CHECK(fd >= 0, "remarl::Checkpoint: cannot open '", name, "': ", std::strerror(errno));
-    std::vector<unsigned char> image;
-    unsigned char buf[1 << 16];
-    for (;;) {
-      const ssize_t r = ::read(fd, buf, sizeof(buf));
+    struct FdGuard {
+      int fd;
+      ~FdGuard() { ::close(fd); }
+    } guard{fd};
+    struct stat st{};
+    REMARL_CHECK(::fstat(fd, &st) == 0, "remarl::Checkpoint: cannot stat '", name, "': ", std::strerror(errno));
+    REMARL_CHECK(S_ISREG(st.st_mode), "remarl::Checkpoint: '", name, "' is not a regular file (",
+                 S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
+                 : S_ISDIR(st.st_mode) ? "a directory" : "a special file",
+                 "); a checkpoint is a regular file written by remarl");
+    const auto size = static_cast<std::uint64_t>(st.st_size);
+    REMARL_CHECK(size <= max_bytes, "remarl::Checkpoint: '", name, "' is ", size, " bytes, more than the ",
+                 max_bytes, " bytes a checkpoint of this run can hold; it is not this run's checkpoint");
+    std::vector<unsigned char> image(static_cast<std::size_t>(size) + 1);
+    std::size_t got = 0;
+    while (got < image.size()) {
+      const ssize_t r = ::read(fd, image.data() + got, image.size() - got);
       if (r < 0 && errno == EINTR) continue;
-      if (r < 0) {
-        const int err = errno;
-        ::close(fd);
-        detail::fail("remarl::Checkpoint: cannot read '", name, "': ", std::strerror(err));
-      }
+      REMARL_CHECK(r >= 0, "remarl::Checkpoint: cannot read '", name, "': ", std::strerror(errno));
       if (r == 0) break;
-      image.insert(image.end(), buf, buf + r);
+      got += static_cast<std::size_t>(r);
     }
-    ::close(fd);
+    REMARL_CHECK(got <= size, "remarl::Checkpoint: '", name, "' grew while it was read (more than its ", size,
+                 " bytes); another process is writing it");
+    image.resize(got);
     return CheckpointReader(std::move(image), name);
   }
 
+  /// Keys no `get`, `entry` or `has` asked for yet: after a whole load, an entry nobody read
+  /// is a section the loading program does not have (e.g. a buffer the run's settings do not
+  /// checkpoint), which the Experiment rejects.
+  [[nodiscard]] std::vector<std::string> unread_keys() const {
+    std::vector<std::string> out;
+    for (const auto& [k, e] : entries_)
+      if (read_.find(k) == read_.end()) out.push_back(k);
+    return out;
+  }
+
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
-  [[nodiscard]] bool has(std::string_view key) const { return entries_.find(key) != entries_.end(); }
+  [[nodiscard]] bool has(std::string_view key) const {
+    const auto it = entries_.find(key);
+    if (it == entries_.end()) return false;
+    read_.insert(it->first);
+    return true;
+  }
   [[nodiscard]] std::size_t size() const noexcept { return entries_.size(); }
   /// All keys, sorted.
   [[nodiscard]] std::vector<std::string> keys() const {
@@ -290,6 +343,7 @@ class CheckpointReader {
     const auto it = entries_.find(key);
     REMARL_CHECK(it != entries_.end(), "remarl::Checkpoint: '", name_, "' has no entry '", key,
                  "'; it was written by a program with other components (resume with the same settings)");
+    read_.insert(it->first);
     return it->second;
   }
 
@@ -327,6 +381,9 @@ class CheckpointReader {
     const Entry& e = typed(key, CheckpointType::kUint64, 5, 1);
     std::uint64_t words[5];
     std::memcpy(words, image_.data() + e.offset, sizeof(words));
+    // xoshiro256** never leaves the all-zero state nor reaches it: such a stream is not one remarl wrote.
+    REMARL_CHECK((words[0] | words[1] | words[2] | words[3]) != 0, "remarl::Checkpoint: '", name_, "' entry '", key,
+                 "' is an all-zero RNG state (a generator stuck at 0), expected a state remarl's Rng can reach");
     Rng rng;
     rng.set_state({words[0], words[1], words[2], words[3]}, words[4]);
     return rng;
@@ -389,6 +446,11 @@ class CheckpointReader {
       e.type = static_cast<CheckpointType>(t);
       const std::size_t es = detail::checkpoint_type_size(e.type);
       REMARL_CHECK(es > 0, "remarl::Checkpoint: '", name_, "' entry '", key, "' has unknown type ", int{t});
+      // An empty entry (rows or cols 0) passes the payload bound below with any other extent:
+      // bound both by the payload so neither wraps to a negative Index (fuzz finding F1).
+      REMARL_CHECK(e.rows <= body && e.cols <= body, "remarl::Checkpoint: '", name_, "' entry '", key,
+                   "' has shape ", e.rows, " x ", e.cols, ", expected each extent at most the payload's ", body,
+                   " bytes");
       REMARL_CHECK(e.cols == 0 || e.rows <= (body - pos) / es / e.cols, "remarl::Checkpoint: '", name_,
                    "' entry '", key, "' overruns the payload");
       e.nbytes = static_cast<std::size_t>(e.rows * e.cols) * es;
@@ -405,6 +467,7 @@ class CheckpointReader {
   std::vector<unsigned char> image_;
   std::string name_;
   std::map<std::string, Entry, std::less<>> entries_;
+  mutable std::set<std::string, std::less<>> read_;  // keys asked for (unread_keys)
 };
 
 /// A learner whose whole state (every network, optimiser, counter, normalisation statistic and

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -13,6 +14,7 @@
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
@@ -132,12 +134,15 @@ class EpisodeRunner {
     w.put(p + "with_buffer", static_cast<std::int64_t>(with_buffer ? 1 : 0));
     if (with_buffer) buffer_.save(w, p + "buffer/");
   }
+  /// Reads what `save` wrote; with `with_buffer` (the run's own setting) the checkpoint must say the same.
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
+  void load(const Reader& r, std::string_view prefix, std::optional<bool> with_buffer = std::nullopt) {
     const std::string p(prefix);
+    constexpr const char* where = "remarl::EpisodeRunner::load";
     const auto env_steps = r.template get<std::int64_t>(p + "env_steps");
+    check_entry_range(where, p + "env_steps", env_steps, 0, kMaxLoadedCounter);
     const Rng explore = r.get_rng(p + "explore_rng"), sampler = r.get_rng(p + "sample_rng");
-    if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
+    if (read_entry_flag(r, p + "with_buffer", where, with_buffer)) {
       buffer_.load(r, p + "buffer/");
     } else {
       buffer_.clear();

@@ -19,7 +19,10 @@
 #include "remarl/core/rng.hpp"
 #include "remarl/train/checkpoint.hpp"
 #include "remarl/train/evaluate.hpp"  // EvalReport
+#include "remarl/core/load_checks.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/train/metrics.hpp"
+#include "remarl/train/stop_request.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -63,7 +66,14 @@ class TrainingSession {
   /// Restarts every training env copy from `seed` (a deterministic re-seed at an update boundary).
   virtual void reseed(std::uint64_t seed) = 0;
   virtual void save(CheckpointWriter& w, std::string_view prefix) const = 0;
+  /// Reads what `save` wrote and checks it (untrusted input: throw remarl::Error naming the entry).
   virtual void load(const CheckpointReader& r, std::string_view prefix) = 0;
+  /// After `load`, with the Experiment's own counters from the same checkpoint: throws
+  /// remarl::Error when the session's counters disagree with them (e.g. a runner's env steps,
+  /// a learner's iteration count). The default checks nothing.
+  virtual void check_loaded(std::int64_t updates, std::int64_t env_steps) const {
+    (void)updates, (void)env_steps;
+  }
   /// Plays one greedy episode from a reset seeded with `seed` and writes its replay to `file` in
   /// the environment family's replay format (remarl-train --play DIR --record FILE). Sessions
   /// whose environments have no replay format keep this default, which throws.
@@ -86,6 +96,12 @@ struct ExperimentOptions {
   /// Resume from `previous.ckpt` (the checkpoint before the latest) instead of `latest.ckpt`,
   /// e.g. when the latest fails its checksum (remarl-train --resume-previous).
   bool resume_previous = false;
+  /// Size bound of the checkpoint file a resume reads (0: the smaller of physical memory and
+  /// kDefaultMaxCheckpointBytes); remarl-train derives it from the run's memory estimate.
+  std::uint64_t max_checkpoint_bytes = 0;
+  /// Describes how a checkpoint's fingerprint (`stored`) differs from this run's (`ours`), for
+  /// the mismatch error (remarl-train names the settings that differ); empty: both are printed.
+  std::function<std::string(const std::string& stored, const std::string& ours)> fingerprint_diff;
   /// False on the helper ranks of a data-parallel run (docs/distributed.md): the process takes
   /// part in every update (the session's collectives) but writes no file (metrics.csv,
   /// checkpoints) and runs no evaluation; the primary rank (0) does both. A resume reads the
@@ -157,10 +173,22 @@ class Experiment {
   /// Called after every update (and after each evaluation, with `evaluated` set).
   void on_progress(Callback cb) { progress_ = std::move(cb); }
 
+  /// True when the last run() returned early on a stop request (request_stop) after writing a
+  /// checkpoint at an update boundary: `run(true)` continues it.
+  [[nodiscard]] bool stopped() const noexcept { return stopped_; }
+  /// The checkpoint the last resume read (latest.ckpt, or previous.ckpt when asked for or when
+  /// latest.ckpt was missing: resumed_from_previous() then says so); empty before any resume.
+  [[nodiscard]] const std::filesystem::path& resumed_from() const noexcept { return resumed_from_; }
+  [[nodiscard]] bool resumed_from_previous() const noexcept {
+    return !resumed_from_.empty() && resumed_from_ == previous_checkpoint_path(opt_.run_dir);
+  }
+
   /// Trains from scratch (`resume` false) or continues from the run's checkpoint (`resume` true).
-  /// Returns true when the run was already complete (resume of a finished run).
+  /// Returns true when the run was already complete (resume of a finished run). A stop request
+  /// (stop_request.hpp) ends the loop after the current update with a checkpoint (stopped()).
   bool run(bool resume) {
     start_ = std::chrono::steady_clock::now();
+    stopped_ = false;
     const MetricsCsvWriter csv(metrics_path());
     if (resume) {
       if (load_checkpoint()) return true;
@@ -187,6 +215,15 @@ class Experiment {
       if (done || updates_ % opt_.checkpoint_every == 0) {
         save_checkpoint(done);
         if (!done) session_.reseed(boundary_seed(updates_));
+      } else if (stop_requested() != 0) {
+        // Off the checkpoint schedule: the resumed run reseeds here as the stopped one would
+        // not have, so it continues from a valid state but not bit for bit (docs/training.md).
+        save_checkpoint(false);
+        session_.reseed(boundary_seed(updates_));
+      }
+      if (!done && stop_requested() != 0) {
+        stopped_ = true;
+        return false;
       }
     }
     return false;
@@ -324,69 +361,80 @@ class Experiment {
     for (const auto& r : table_.rows()) flat.insert(flat.end(), r.begin(), r.end());
     w.put("metrics/rows", flat);
     session_.save(w, "session/");
-    keep_previous_checkpoint();
-    w.write_file(checkpoint_path(opt_.run_dir));
+    // The new checkpoint goes to latest.ckpt.tmp (fsync'ed) before latest.ckpt is renamed to
+    // previous.ckpt and the new one renamed into place: the two are never one file, and a
+    // kill between the renames leaves previous.ckpt, which a resume then reads.
+    w.write_file(checkpoint_path(opt_.run_dir), previous_checkpoint_path(opt_.run_dir));
   }
 
-  // latest.ckpt becomes previous.ckpt (a hard link renamed into place, so latest.ckpt never
-  // disappears and previous.ckpt is always a whole file); a kill anywhere leaves both usable.
-  void keep_previous_checkpoint() const {
-    namespace fs = std::filesystem;
-    const fs::path latest = checkpoint_path(opt_.run_dir), previous = previous_checkpoint_path(opt_.run_dir);
-    std::error_code ec;
-    if (!fs::exists(latest, ec)) return;
-    const fs::path tmp = previous.string() + ".tmp";
-    fs::remove(tmp, ec);
-    fs::create_hard_link(latest, tmp, ec);
-    if (ec) {  // file systems without hard links: a copy
-      ec.clear();
-      fs::copy_file(latest, tmp, fs::copy_options::overwrite_existing, ec);
-    }
-    REMARL_CHECK(!ec, "remarl::Experiment: cannot keep '", latest.string(), "' as '", previous.string(),
-                 "': ", ec.message());
-    fs::rename(tmp, previous, ec);
-    REMARL_CHECK(!ec, "remarl::Experiment: cannot rename '", tmp.string(), "' to '", previous.string(), "': ",
-                 ec.message());
+  [[nodiscard]] std::uint64_t max_checkpoint_bytes() const {
+    if (opt_.max_checkpoint_bytes > 0) return opt_.max_checkpoint_bytes;
+    const std::uint64_t phys = physical_memory_bytes();
+    return phys > 0 ? std::min(phys, kDefaultMaxCheckpointBytes) : kDefaultMaxCheckpointBytes;
   }
 
-  // Reads the checkpoint to resume from: the latest, or the previous one with resume_previous.
-  // A latest checkpoint that cannot be read names the intact previous one and the flag to use it.
-  [[nodiscard]] CheckpointReader read_resume_checkpoint() const {
+  // Reads the checkpoint to resume from: the latest, or the previous one with resume_previous
+  // or when the latest is missing (a kill between the two renames of save_checkpoint, or a
+  // deleted file). Sets resumed_from_.
+  [[nodiscard]] CheckpointReader read_resume_checkpoint() {
     const auto latest = checkpoint_path(opt_.run_dir), previous = previous_checkpoint_path(opt_.run_dir);
+    std::error_code ec;
+    const bool has_latest = std::filesystem::symlink_status(latest, ec).type() != std::filesystem::file_type::not_found;
+    const bool has_previous =
+        std::filesystem::symlink_status(previous, ec).type() != std::filesystem::file_type::not_found;
     if (opt_.resume_previous) {
-      REMARL_CHECK(std::filesystem::exists(previous), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
+      REMARL_CHECK(has_previous, "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
                    "' from its previous checkpoint: there is none at '", previous.string(),
                    "' (a run keeps one once it has written two checkpoints)");
-      return CheckpointReader::read_file(previous);
+      resumed_from_ = previous;
+      return CheckpointReader::read_file(previous, max_checkpoint_bytes());
     }
-    REMARL_CHECK(std::filesystem::exists(latest), "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
-                 "': no checkpoint at '", latest.string(), "' (the run was killed before its first checkpoint; "
-                 "start it again without --resume)");
+    REMARL_CHECK(has_latest || has_previous, "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
+                 "': no checkpoint at '", latest.string(), "' nor '", previous.string(),
+                 "' (the run was killed before its first checkpoint; delete the directory and start it again)");
+    resumed_from_ = has_latest ? latest : previous;
+    return CheckpointReader::read_file(resumed_from_, max_checkpoint_bytes());
+  }
+
+  // " The previous checkpoint ... is intact: resume from it with --resume-previous", or why not.
+  [[nodiscard]] std::string previous_offer() const {
+    const auto previous = previous_checkpoint_path(opt_.run_dir);
+    if (opt_.resume_previous || resumed_from_ == previous) return "";
     try {
-      return CheckpointReader::read_file(latest);
-    } catch (const Error& e) {
-      std::string offer = " No previous checkpoint exists; start the run again.";
-      try {
-        const CheckpointReader p = CheckpointReader::read_file(previous);
-        offer = " The previous checkpoint '" + previous.string() + "' (" +
-                std::to_string(p.get<std::int64_t>("experiment/updates")) +
-                " updates) is intact: resume from it with --resume-previous (ExperimentOptions::resume_previous).";
-      } catch (const Error&) {
-      }
-      detail::fail(e.what(), ".", offer);
+      const CheckpointReader p = CheckpointReader::read_file(previous, max_checkpoint_bytes());
+      return " The previous checkpoint '" + previous.string() + "' (" +
+             std::to_string(p.get<std::int64_t>("experiment/updates")) +
+             " updates) is intact: resume from it with --resume-previous (ExperimentOptions::resume_previous).";
+    } catch (const Error&) {
+      return " No intact previous checkpoint exists; start the run again.";
     }
   }
 
-  // Returns true when the checkpoint marks the run complete.
+  // Returns true when the checkpoint marks the run complete. A checkpoint that cannot be read,
+  // or whose contents fail a check, is a remarl::Error naming the entry; the previous
+  // checkpoint is offered when it is intact.
   bool load_checkpoint() {
-    const auto path = opt_.resume_previous ? previous_checkpoint_path(opt_.run_dir) : checkpoint_path(opt_.run_dir);
-    const CheckpointReader r = read_resume_checkpoint();
+    try {
+      CheckpointReader r = read_resume_checkpoint();
+      return load_from(r);
+    } catch (const Error& e) {
+      const std::string what = e.what(), file = resumed_from_.string();
+      detail::fail(what, file.empty() || what.find(file) != std::string::npos ? "" : " (in '" + file + "')", ".",
+                   previous_offer());
+    }
+  }
+
+  bool load_from(const CheckpointReader& r) {
+    const std::string path = resumed_from_.string();
     const std::string fp = r.get_string("experiment/fingerprint");
-    REMARL_CHECK(fp == opt_.fingerprint, "remarl::Experiment: checkpoint '", path.string(),
-                 "' was written with other settings (", fp, " vs ", opt_.fingerprint,
-                 "); resume with the run's own config.json");
-    REMARL_CHECK(r.get<std::uint64_t>("experiment/seed") == opt_.seed, "remarl::Experiment: checkpoint '",
-                 path.string(), "' belongs to seed ", r.get<std::uint64_t>("experiment/seed"), " vs ", opt_.seed);
+    if (fp != opt_.fingerprint) {
+      const std::string diff = opt_.fingerprint_diff ? opt_.fingerprint_diff(fp, opt_.fingerprint) : std::string();
+      detail::fail("remarl::Experiment: checkpoint '", path, "' was written with other settings (",
+                   diff.empty() ? fp + " vs " + opt_.fingerprint : diff, "); resume with the run's own config.json");
+    }
+    REMARL_CHECK(r.get<std::uint64_t>("experiment/seed") == opt_.seed, "remarl::Experiment: checkpoint '", path,
+                 "' belongs to seed ", r.get<std::uint64_t>("experiment/seed"), " vs ", opt_.seed);
+    const auto finished = r.get<std::int64_t>("experiment/finished");
     updates_ = r.get<std::int64_t>("experiment/updates");
     env_steps_ = r.get<std::int64_t>("experiment/env_steps");
     gradient_evaluations_ = r.get<std::int64_t>("experiment/gradient_evaluations");
@@ -396,12 +444,12 @@ class Experiment {
     last_return_ = r.get<double>("experiment/last_return");
     acc_updates_ = r.get<std::int64_t>("experiment/acc_updates");
     acc_episodes_ = r.get<std::int64_t>("experiment/acc_episodes");
-    REMARL_CHECK(r.has("experiment/acc_return"), "remarl::Experiment: checkpoint '", path.string(),
+    REMARL_CHECK(r.has("experiment/acc_return"), "remarl::Experiment: checkpoint '", path,
                  "' has no 'experiment/acc_return' (it was written by a remarl-train older than the "
                  "learner-named metrics; finish that run with the build that started it)");
     acc_return_ = r.get<double>("experiment/acc_return");
     acc_levels_ = r.get_vector<double>("experiment/acc_levels");
-    REMARL_CHECK(r.has("experiment/acc_level_counts"), "remarl::Experiment: checkpoint '", path.string(),
+    REMARL_CHECK(r.has("experiment/acc_level_counts"), "remarl::Experiment: checkpoint '", path,
                  "' has no 'experiment/acc_level_counts' (it was written by an older remarl-train; finish that "
                  "run with the build that started it)");
     acc_level_counts_ = r.get_vector<double>("experiment/acc_level_counts");
@@ -411,20 +459,85 @@ class Experiment {
       acc_metric_counts_ = r.get_vector<double>("experiment/acc_metric_counts");
       REMARL_CHECK(metric_totals_.size() == metrics_.size() && acc_metrics_.size() == metrics_.size() &&
                        acc_metric_counts_.size() == metrics_.size(),
-                   "remarl::Experiment: checkpoint '", path.string(), "' has ", metric_totals_.size(),
+                   "remarl::Experiment: checkpoint '", path, "' has ", metric_totals_.size(),
                    " session metrics vs ", metrics_.size());
     }
-    const auto ncol = static_cast<std::size_t>(r.get<std::int64_t>("metrics/num_columns"));
-    REMARL_CHECK(ncol == table_.columns().size(), "remarl::Experiment: checkpoint '", path.string(), "' has ",
-                 ncol, " metrics columns vs ", table_.columns().size());
+    const auto ncol = r.get<std::int64_t>("metrics/num_columns");
+    REMARL_CHECK(ncol == static_cast<std::int64_t>(table_.columns().size()), "remarl::Experiment: checkpoint '", path,
+                 "' entry 'metrics/num_columns' is ", ncol, ", expected ", table_.columns().size(), " metrics columns");
     const auto flat = r.get_vector<double>("metrics/rows");
-    REMARL_CHECK(flat.size() % ncol == 0, "remarl::Experiment: checkpoint '", path.string(),
+    const auto cols = static_cast<std::size_t>(ncol);
+    REMARL_CHECK(flat.size() % cols == 0, "remarl::Experiment: checkpoint '", path,
                  "' has a partial metrics row");
-    for (std::size_t i = 0; i < flat.size(); i += ncol)
+    check_loaded_counters(finished, flat, cols);
+    for (std::size_t i = 0; i < flat.size(); i += cols)
       table_.add_row(std::vector<double>(flat.begin() + static_cast<std::ptrdiff_t>(i),
-                                         flat.begin() + static_cast<std::ptrdiff_t>(i + ncol)));
+                                         flat.begin() + static_cast<std::ptrdiff_t>(i + cols)));
     session_.load(r, "session/");
-    return r.get<std::int64_t>("experiment/finished") != 0;
+    session_.check_loaded(updates_, env_steps_);
+    const std::vector<std::string> unread = r.unread_keys();
+    REMARL_CHECK(unread.empty(), "remarl::Experiment: checkpoint '", path, "' holds ", unread.size(),
+                 " entries this run does not read, the first '", unread.empty() ? "" : unread.front(),
+                 "' (a section its settings do not write, e.g. a replay buffer with checkpoint_buffer false)");
+    return finished != 0;
+  }
+
+  // The Experiment's counters of a loaded checkpoint against each other and the run's budget
+  // (ExperimentOptions), and the stored metrics rows against the evaluations they record.
+  void check_loaded_counters(std::int64_t finished, const std::vector<double>& flat, std::size_t cols) const {
+    const std::string where = "remarl::Experiment: checkpoint '" + resumed_from_.string() + "'";
+    const std::string k = "experiment/";
+    check_entry_flag(where, k + "finished", finished);
+    check_entry_range(where, k + "updates", updates_, 0, kMaxLoadedCounter);
+    // Every update collects at least one env step; an unfinished run is below its budget (the
+    // loop would not have stopped otherwise), a finished one reached it.
+    if (finished != 0)
+      check_entry_range(where, k + "env_steps", env_steps_, std::max(updates_, opt_.total_steps), kMaxLoadedCounter,
+                        "a finished run reached total_steps, at least one step per update");
+    else
+      check_entry_range(where, k + "env_steps", env_steps_, updates_, opt_.total_steps - 1,
+                        "an unfinished run is below total_steps, at least one step per update");
+    check_entry_range(where, k + "gradient_evaluations", gradient_evaluations_, 0, kMaxLoadedCounter);
+    const std::int64_t next = (env_steps_ / opt_.eval_every + 1) * opt_.eval_every;
+    check_entry_range(where, k + "next_eval", next_eval_, next, next,
+                      "the first multiple of eval_every above env_steps");
+    check_entry_real(where, k + "wall_seconds", wall_offset_, 0.0, 1e12);
+    if (!std::isnan(last_win_)) check_entry_real(where, k + "last_win_rate", last_win_, 0.0, 1.0);
+    if (!std::isnan(last_return_)) check_entry_real(where, k + "last_return", last_return_, -1e300, 1e300);
+    check_entry_range(where, k + "acc_updates", acc_updates_, 0, updates_, "updates since the last evaluation");
+    check_entry_range(where, k + "acc_episodes", acc_episodes_, 0, kMaxLoadedCounter);
+    check_entry_real(where, k + "acc_return", acc_return_, -1e300, 1e300);
+    const auto levels = static_cast<std::size_t>(session_.recursion_levels());
+    REMARL_CHECK(acc_levels_.size() == levels && acc_level_counts_.size() == levels, where, " entries '", k,
+                 "acc_levels' and '", k, "acc_level_counts' hold ", acc_levels_.size(), " and ",
+                 acc_level_counts_.size(), " values, expected ", levels, " (one per recursion level)");
+    auto check_counts = [&](const std::vector<double>& counts, const char* name) {
+      for (std::size_t i = 0; i < counts.size(); ++i)
+        REMARL_CHECK(counts[i] >= 0 && counts[i] <= static_cast<double>(acc_updates_) && counts[i] == std::floor(counts[i]),
+                     where, " entry '", k, name, "' element ", i, " is ", counts[i], ", expected a whole number in 0..",
+                     acc_updates_, " (acc_updates)");
+    };
+    check_counts(acc_level_counts_, "acc_level_counts");
+    check_counts(acc_metric_counts_, "acc_metric_counts");
+    for (std::size_t i = 0; i < levels; ++i)
+      check_entry_real(where, k + "acc_levels", acc_levels_[i], -1e300, 1e300);
+    // One row per evaluation: the first at 0 steps, then at strictly increasing env steps, the
+    // last one the evaluation that set next_eval.
+    const std::size_t rows = flat.size() / cols;
+    REMARL_CHECK(rows >= 1 && rows <= static_cast<std::size_t>(updates_) + 1, where, " entry 'metrics/rows' holds ",
+                 rows, " rows, expected 1..updates + 1 = ", updates_ + 1,
+                 " (one per evaluation, the first at 0 env steps)");
+    for (std::size_t i = 0; i < rows; ++i) {
+      const double steps = flat[i * cols];
+      const double lo = i == 0 ? 0.0 : flat[(i - 1) * cols] + 1;
+      const double hi = i == 0 ? 0.0 : static_cast<double>(env_steps_);
+      REMARL_CHECK(steps >= lo && steps <= hi, where, " entry 'metrics/rows' row ", i, " is at ", steps,
+                   " env steps, expected ", lo, "..", hi, " (evaluations at 0, then at increasing steps up to env_steps)");
+    }
+    const double last = flat[(rows - 1) * cols];
+    REMARL_CHECK(last >= static_cast<double>(next_eval_ - opt_.eval_every), where, " entry 'metrics/rows' ends at ",
+                 last, " env steps, expected >= ", next_eval_ - opt_.eval_every,
+                 " (the evaluation that set next_eval): rows are missing");
   }
 
   TrainingSession& session_;
@@ -442,6 +555,8 @@ class Experiment {
   std::vector<MetricSpec> metrics_;                 // the session's own metrics
   std::vector<std::size_t> order_;                  // their file order (metric_order)
   std::vector<double> metric_totals_, acc_metrics_, acc_metric_counts_;  // run totals (kTotal), sums since the last evaluation
+  std::filesystem::path resumed_from_;
+  bool stopped_ = false;
 };
 
 }  // namespace remarl

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/on_policy_runner.hpp"  // EpisodeStats, detail::EpisodeTracker
@@ -204,14 +206,19 @@ class OffPolicyRunner {
     if (with_buffer) buffer_.save(w, p + "buffer/");
   }
 
-  /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty.
+  /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty. With
+  /// `with_buffer` (the run's own setting) the checkpoint must say the same.
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
+  void load(const Reader& r, std::string_view prefix, std::optional<bool> with_buffer = std::nullopt) {
     const std::string p(prefix);
+    constexpr const char* where = "remarl::OffPolicyRunner::load";
     const auto env_steps = r.template get<std::int64_t>(p + "env_steps");
+    check_entry_range(where, p + "env_steps", env_steps, 0, kMaxLoadedCounter);
     const auto credit = r.template get<double>(p + "credit");
+    // After every step the owed iterations are paid down to a fraction below one.
+    check_entry_real(where, p + "credit", credit, 0.0, std::nextafter(1.0, 0.0), "the fraction of an iteration owed");
     const Rng explore = r.get_rng(p + "explore_rng"), sampler = r.get_rng(p + "sample_rng");
-    if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
+    if (read_entry_flag(r, p + "with_buffer", where, with_buffer)) {
       buffer_.load(r, p + "buffer/");
     } else {
       buffer_.clear();
