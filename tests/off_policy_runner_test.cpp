@@ -174,3 +174,33 @@ TEST_CASE("OffPolicyRunner save/load restores counters, RNG streams and (optiona
   CHECK(rc.buffer().size() == 0);
   CHECK(rc.env_steps() == ra.env_steps());
 }
+
+TEST_CASE("OffPolicyRunner::load rejects a hostile credit, env_steps and with_buffer", "[unit][offpolicy]") {
+  ScriptedContinuousEnv env_a, env_b;
+  remarl::ReFacmac<2> a(opr_config()), c(opr_config());
+  remarl::OffPolicyRunner<ScriptedContinuousEnv> ra(env_a, a.learner(), 5), rc(env_b, c.learner(), 6);
+  ra.run(a, 3);
+  // The runner's entries with one of them replaced (the checksum of the new image is valid).
+  const auto crafted = [&](const std::string& key, double credit, std::int64_t env_steps, std::int64_t with_buffer) {
+    remarl::CheckpointWriter w;
+    w.put("r/env_steps", key == "env_steps" ? env_steps : ra.env_steps());
+    w.put("r/credit", key == "credit" ? credit : 0.25);
+    w.put("r/explore_rng", remarl::Rng(1));
+    w.put("r/sample_rng", remarl::Rng(2));
+    w.put("r/with_buffer", key == "with_buffer" ? with_buffer : std::int64_t{0});
+    return remarl::CheckpointReader(w.bytes(), "crafted");
+  };
+  CHECK_NOTHROW(rc.load(crafted("", 0, 0, 0), "r/"));
+  // A credit of 1e18 iterations would train for ever in the next update; NaN never trains.
+  REQUIRE_THROWS_WITH(rc.load(crafted("credit", 1e18, 0, 0), "r/"),
+                      Catch::Matchers::Contains("entry 'r/credit' is 1e+18, expected a finite value in [0,"));
+  REQUIRE_THROWS_WITH(rc.load(crafted("credit", std::nan(""), 0, 0), "r/"),
+                      Catch::Matchers::Contains("entry 'r/credit' is nan"));
+  REQUIRE_THROWS_WITH(rc.load(crafted("env_steps", 0, -5, 0), "r/"),
+                      Catch::Matchers::Contains("entry 'r/env_steps' is -5"));
+  REQUIRE_THROWS_WITH(rc.load(crafted("with_buffer", 0, 0, 7), "r/"),
+                      Catch::Matchers::Contains("entry 'r/with_buffer' is 7, expected 0..1"));
+  // The run's own setting says the checkpoint holds the buffer: one that says otherwise is refused.
+  REQUIRE_THROWS_WITH(rc.load(crafted("", 0, 0, 0), "r/", true),
+                      Catch::Matchers::Contains("'r/with_buffer' is 0 but this run's settings say 1"));
+}
