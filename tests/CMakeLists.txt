@@ -56,6 +56,29 @@ remarl_test_binary(remarl_tests unit unit ${REMARL_UNIT_TESTS})
 # runner objects use no Eigen function).
 target_compile_definitions(remarl_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 
+# Code blocks of docs/ marked `<!-- snippet:NAME -->` become doc_snippets/NAME.inc, compiled by the
+# unit tests that include them (tests/off_policy_user_network_test.cpp): a snippet that stops
+# compiling fails the build, and editing the doc re-extracts it.
+function(remarl_doc_snippet md name)
+  file(READ ${PROJECT_SOURCE_DIR}/${md} _text)
+  set(_open "<!-- snippet:${name} -->\n```cpp\n")
+  string(FIND "${_text}" "${_open}" _begin)
+  if(_begin LESS 0)
+    message(FATAL_ERROR "${md} has no code block marked <!-- snippet:${name} -->")
+  endif()
+  string(LENGTH "${_open}" _len)
+  math(EXPR _begin "${_begin} + ${_len}")
+  string(SUBSTRING "${_text}" ${_begin} -1 _rest)
+  string(FIND "${_rest}" "\n```" _end)
+  string(SUBSTRING "${_rest}" 0 ${_end} _code)
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/doc_snippets/${name}.inc
+       CONTENT "// Extracted from ${md} by tests/CMakeLists.txt: edit it there.\n${_code}\n" @ONLY)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${md})
+endfunction()
+remarl_doc_snippet(docs/algorithms/refacmac.md refacmac_networks)
+remarl_doc_snippet(docs/algorithms/value_based.md value_based_networks)
+target_include_directories(remarl_tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/doc_snippets)
+
 # MuJoCo tests only when the optional part is on.
 file(GLOB REMARL_MUJOCO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mujoco/*_test.cpp)
 if(REMARL_HAVE_MUJOCO AND REMARL_MUJOCO_TESTS)

@@ -3,6 +3,9 @@
 #ifndef REMARL_ALGORITHMS_FACMAC_HPP
 #define REMARL_ALGORITHMS_FACMAC_HPP
 
+#include <concepts>
+#include <utility>
+
 #include "remarl/core/abi.hpp"
 #include "remarl/algorithms/joint_q_critic.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"
@@ -50,19 +53,29 @@ template <Mixer M>
                                                       monotonic));
 }
 
-/// The FACMAC learner over mixer M (QmixMixer, VdnMixer, VdnStateMixer, or a user's Mixer).
-template <Mixer M = QmixMixer<Scalar>>
-using FacmacLearner = OffPolicyLearner<FactoredQCritic<M>>;
+/// The FACMAC learner over mixer M (QmixMixer, VdnMixer, VdnStateMixer, or a user's Mixer), on
+/// actor network ActorNet and utility network UtilityNet (nn::Mlp by default, or a user's
+/// Network, concepts/network.hpp).
+template <Mixer M = QmixMixer<Scalar>, class ActorNet = nn::Mlp, class UtilityNet = nn::BasicMlp<typename M::Scalar>>
+using FacmacLearner = OffPolicyLearner<FactoredQCritic<M, UtilityNet>, ActorNet>;
 
 /// FACMAC (paper eq. 10): one level of the FACMAC learner, every agent's current action in
-/// Q_tot at once. Built from a config (QMIX mixer) or a config and a critic.
-template <Mixer M = QmixMixer<Scalar>>
-class BasicFacmac : public Recursion<1, FacmacLearner<M>>, public OffPolicyFamilyFlags<1, true> {
+/// Q_tot at once. Built from a config (QMIX mixer) or a config and a critic, or (user networks)
+/// a config, an actor network and a critic: `BasicFacmac<M, MyActor, MyUtility>(config, actor,
+/// FactoredQCritic<M, MyUtility>(utility, mixer, ...))`.
+template <Mixer M = QmixMixer<Scalar>, class ActorNet = nn::Mlp, class UtilityNet = nn::BasicMlp<typename M::Scalar>>
+class BasicFacmac : public Recursion<1, FacmacLearner<M, ActorNet, UtilityNet>>, public OffPolicyFamilyFlags<1, true> {
+  using Base = Recursion<1, FacmacLearner<M, ActorNet, UtilityNet>>;
+
  public:
-  BasicFacmac(const OffPolicyConfig& config, FactoredQCritic<M> critic)
-      : Recursion<1, FacmacLearner<M>>(facmac_config(config), std::move(critic)) {}
+  BasicFacmac(const OffPolicyConfig& config, FactoredQCritic<M, UtilityNet> critic)
+    requires std::same_as<ActorNet, nn::Mlp>
+      : Base(facmac_config(config), std::move(critic)) {}
+  BasicFacmac(const OffPolicyConfig& config, ActorNet actor, FactoredQCritic<M, UtilityNet> critic)
+      : Base(facmac_config(config), std::move(actor), std::move(critic)) {}
   explicit BasicFacmac(const OffPolicyConfig& config)
-    requires std::same_as<M, QmixMixer<Scalar>>
+    requires(std::same_as<M, QmixMixer<Scalar>> && std::same_as<ActorNet, nn::Mlp> &&
+             std::same_as<UtilityNet, nn::Mlp>)
       : BasicFacmac(config, make_facmac_critic(config)) {}
 };
 using Facmac = BasicFacmac<>;
@@ -70,23 +83,32 @@ using Facmac = BasicFacmac<>;
 /// ReFACMAC (paper eq. 12): K levels over the FACMAC learner. Level 1 is FACMAC's step; level
 /// k >= 2 gives agent i Q_tot(s, μ_i(o_i), a_-i^(k−1)) with the others' level-(k−1) actions.
 /// `ReFacmac<1>` runs FACMAC's iteration bit for bit but is its own type. `ReFacmac<Dynamic>`
-/// takes K first: `ReFacmac<Dynamic>(k, config)`.
-template <int K = 2, Mixer M = QmixMixer<Scalar>>
-class ReFacmac : public Recursion<K, FacmacLearner<M>>, public OffPolicyFamilyFlags<K, true> {
-  using Base = Recursion<K, FacmacLearner<M>>;
+/// takes K first: `ReFacmac<Dynamic>(k, config)`. User networks as BasicFacmac's:
+/// `ReFacmac<2, M, MyActor, MyUtility>(config, actor, critic)`.
+template <int K = 2, Mixer M = QmixMixer<Scalar>, class ActorNet = nn::Mlp,
+          class UtilityNet = nn::BasicMlp<typename M::Scalar>>
+class ReFacmac : public Recursion<K, FacmacLearner<M, ActorNet, UtilityNet>>, public OffPolicyFamilyFlags<K, true> {
+  using Base = Recursion<K, FacmacLearner<M, ActorNet, UtilityNet>>;
+  static constexpr bool kDefaultNets = std::same_as<ActorNet, nn::Mlp> && std::same_as<UtilityNet, nn::Mlp>;
 
  public:
-  ReFacmac(const OffPolicyConfig& config, FactoredQCritic<M> critic)
-    requires(K != Dynamic)
+  ReFacmac(const OffPolicyConfig& config, FactoredQCritic<M, UtilityNet> critic)
+    requires(K != Dynamic && std::same_as<ActorNet, nn::Mlp>)
       : Base(facmac_config(config), std::move(critic)) {}
+  ReFacmac(const OffPolicyConfig& config, ActorNet actor, FactoredQCritic<M, UtilityNet> critic)
+    requires(K != Dynamic)
+      : Base(facmac_config(config), std::move(actor), std::move(critic)) {}
   explicit ReFacmac(const OffPolicyConfig& config)
-    requires(K != Dynamic && std::same_as<M, QmixMixer<Scalar>>)
+    requires(K != Dynamic && std::same_as<M, QmixMixer<Scalar>> && kDefaultNets)
       : Base(facmac_config(config), make_facmac_critic(config)) {}
-  ReFacmac(int levels, const OffPolicyConfig& config, FactoredQCritic<M> critic)
-    requires(K == Dynamic)
+  ReFacmac(int levels, const OffPolicyConfig& config, FactoredQCritic<M, UtilityNet> critic)
+    requires(K == Dynamic && std::same_as<ActorNet, nn::Mlp>)
       : Base(levels, facmac_config(config), std::move(critic)) {}
+  ReFacmac(int levels, const OffPolicyConfig& config, ActorNet actor, FactoredQCritic<M, UtilityNet> critic)
+    requires(K == Dynamic)
+      : Base(levels, facmac_config(config), std::move(actor), std::move(critic)) {}
   ReFacmac(int levels, const OffPolicyConfig& config)
-    requires(K == Dynamic && std::same_as<M, QmixMixer<Scalar>>)
+    requires(K == Dynamic && std::same_as<M, QmixMixer<Scalar>> && kDefaultNets)
       : Base(levels, facmac_config(config), make_facmac_critic(config)) {}
 };
 

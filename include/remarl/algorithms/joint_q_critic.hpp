@@ -3,6 +3,7 @@
 #ifndef REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
 #define REMARL_ALGORITHMS_JOINT_Q_CRITIC_HPP
 
+#include <concepts>
 #include <utility>
 #include <vector>
 
@@ -11,7 +12,9 @@
 #include "remarl/core/types.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/nn/flops.hpp"
+#include "remarl/concepts/network.hpp"
 #include "remarl/nn/mlp.hpp"
+#include "remarl/nn/network_calls.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
 
@@ -41,26 +44,34 @@ void check_state_action_critic(const Net& net, Index num_agents, Index state_dim
 }
 }  // namespace detail
 
+/// A critic's network type: nn::BasicMlp<T> (the default, float or double), or a user's float
+/// Network (concepts/network.hpp).
+template <class Net, class T>
+concept CriticNetwork = std::same_as<Net, nn::BasicMlp<T>> || !std::same_as<T, Scalar> || Network<Net>;
+
 /// MADDPG's centralised critic as FACMAC's MADDPG baseline builds it: ONE network
 /// Q(s, a_1, …, a_N) with input [s; a_1; …; a_N] (cooperative: one team value), here an MLP with
 /// one output. Observations are not used. Models JointActionCritic.
 /// @tparam T float for training, double for gradient checks.
-template <class T = Scalar>
+/// @tparam NetT the network Q(s, a) (nn::BasicMlp<T>, or a user's float Network).
+template <class T = Scalar, class NetT = nn::BasicMlp<T>>
+  requires CriticNetwork<NetT, T>
 class CentralQCritic {
  public:
   using Scalar = T;
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = nn::BasicMlp<T>;
+  using Net = NetT;
   struct Workspace {
     Matrix input;  ///< (state_dim + N·action_dim) × J
-    typename Network::Cache cache;
+    typename Net::Cache cache;
     Matrix dx;
     Vector q;
+    Vector scratch;  ///< a discarded parameter gradient (backward_actions of a network without backward_input)
   };
 
   /// @param net input size must be state_dim + num_agents·action_dim, output size 1.
-  CentralQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
+  CentralQCritic(Net net, Index num_agents, Index state_dim, Index action_dim)
       : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
     detail::check_state_action_critic(net_, num_agents, state_dim, action_dim, "remarl::CentralQCritic");
   }
@@ -69,7 +80,7 @@ class CentralQCritic {
   [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
   [[nodiscard]] Index state_dim() const noexcept { return state_dim_; }
   [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters(); }
-  [[nodiscard]] const Network& network() const noexcept { return net_; }
+  [[nodiscard]] const Net& network() const noexcept { return net_; }
 
   /// Q(s_b, joint action c) for every joint sample c (transition b = c / replicas).
   const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
@@ -92,12 +103,14 @@ class CentralQCritic {
   /// As backward, for dq_da alone (no parameter gradient: an actor step's critic pass).
   void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
                         Matrix& dq_da) const {
-    net_.backward_input(theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), ws.dx);
+    detail::input_gradient(net_, theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), ws.dx,
+                           ws.scratch);
     dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
   }
 
-  /// PyTorch's default Linear init (FACMAC's MADDPGCritic): U(±1/√fan_in) for weights and biases.
-  void init(Eigen::Ref<Vector> theta, Rng& rng) const { net_.init_uniform(theta, rng); }
+  /// PyTorch's default Linear init (FACMAC's MADDPGCritic): U(±1/√fan_in) for weights and biases
+  /// (a user's network: its own init with output gain 1).
+  void init(Eigen::Ref<Vector> theta, Rng& rng) const { detail::init_default(net_, theta, rng); }
 
   /// Dense-layer FLOPs of one joint sample's forward (nn/flops.hpp's rule).
   [[nodiscard]] double forward_flops() const { return detail::forward_flops(net_); }
@@ -108,7 +121,7 @@ class CentralQCritic {
   [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
 
  private:
-  Network net_;
+  Net net_;
   Index num_agents_, state_dim_, action_dim_;
 };
 
@@ -120,24 +133,27 @@ class CentralQCritic {
 /// times there (OffPolicyLearner does), each critic then fitting its own target
 /// y_i = r + γ(1 − term) Q_i'(s', μ'(o')). Models JointActionCritic.
 /// @tparam T float for training, double for gradient checks.
-template <class T = Scalar>
+/// @tparam NetT each agent's critic network (nn::BasicMlp<T>, or a user's float Network).
+template <class T = Scalar, class NetT = nn::BasicMlp<T>>
+  requires CriticNetwork<NetT, T>
 class PerAgentQCritic {
  public:
   using Scalar = T;
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = nn::BasicMlp<T>;
+  using Net = NetT;
   struct Workspace {
     std::vector<Matrix> input;  ///< per critic: (state_dim + N·action_dim) × its joint samples
-    std::vector<typename Network::Cache> cache;
+    std::vector<typename Net::Cache> cache;
     std::vector<Matrix> dx;
     Matrix dq_i;                ///< 1 × a critic's joint samples
     Vector q;
+    Vector scratch;             ///< a discarded parameter gradient (see CentralQCritic)
     Index joint = 0;
   };
 
   /// @param net one critic's architecture: input state_dim + num_agents·action_dim, output 1.
-  PerAgentQCritic(Network net, Index num_agents, Index state_dim, Index action_dim)
+  PerAgentQCritic(Net net, Index num_agents, Index state_dim, Index action_dim)
       : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
     detail::check_state_action_critic(net_, num_agents, state_dim, action_dim, "remarl::PerAgentQCritic");
   }
@@ -148,7 +164,7 @@ class PerAgentQCritic {
   [[nodiscard]] Index num_parameters() const noexcept { return num_agents_ * net_.num_parameters(); }
   /// The TD step replicates each transition once per critic.
   [[nodiscard]] Index td_replicas() const noexcept { return num_agents_; }
-  [[nodiscard]] const Network& network() const noexcept { return net_; }
+  [[nodiscard]] const Net& network() const noexcept { return net_; }
 
   /// Q_{c mod N}(s_b, joint action c) for every joint sample c; `replicas` must be N.
   const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
@@ -191,7 +207,7 @@ class PerAgentQCritic {
   void init(Eigen::Ref<Vector> theta, Rng& rng) const {
     check_theta(theta, "remarl::PerAgentQCritic::init");
     const Index P = net_.num_parameters();
-    for (Index i = 0; i < num_agents_; ++i) net_.init_uniform(theta.segment(i * P, P), rng);
+    for (Index i = 0; i < num_agents_; ++i) detail::init_default(net_, theta.segment(i * P, P), rng);
   }
 
   /// Per joint sample (one critic scores it): the nn/flops.hpp counts of one network.
@@ -218,13 +234,13 @@ class PerAgentQCritic {
       if (dtheta != nullptr) {
         net_.backward(theta.segment(i * P, P), cache, ws.dq_i, dtheta->segment(i * P, P), &dx);
       } else {
-        net_.backward_input(theta.segment(i * P, P), cache, ws.dq_i, dx);
+        detail::input_gradient(net_, theta.segment(i * P, P), cache, ws.dq_i, dx, ws.scratch);
       }
       for (Index b = 0; b < n; ++b) dq_da.col(b * N + i) = dx.col(b).tail(N * action_dim_);
     }
   }
 
-  Network net_;
+  Net net_;
   Index num_agents_, state_dim_, action_dim_;
 };
 
@@ -235,17 +251,19 @@ class PerAgentQCritic {
 /// Every joint sample evaluates its N utilities, so the actor step runs N·B·N utility columns
 /// (the j ≠ i ones repeat across i; deduplicating them to 2·N·B is a possible optimisation).
 /// @tparam MixerT a Mixer (VdnMixer<T>, or a QMIX-style monotonic mixer).
-template <Mixer MixerT>
+/// @tparam NetT the utility network U (nn::BasicMlp of the mixer's scalar, or a user's float Network).
+template <Mixer MixerT, class NetT = nn::BasicMlp<typename MixerT::Scalar>>
+  requires CriticNetwork<NetT, typename MixerT::Scalar>
 class FactoredQCritic {
  public:
   using Scalar = typename MixerT::Scalar;
   using T = Scalar;
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = nn::BasicMlp<T>;
+  using Net = NetT;
   struct Workspace {
     Matrix input;   ///< (obs_dim + action_dim) × J·N, column c·N + j = [o_{b(c),j}; a_j of c]
-    typename Network::Cache cache;
+    typename Net::Cache cache;
     Matrix utilities;  ///< N × J
     Matrix states;     ///< state_dim × J: the states repeated per joint sample, for a mixer without replicas
     typename MixerT::Workspace mixer;
@@ -253,10 +271,11 @@ class FactoredQCritic {
     Matrix dx;
     Vector q;
     Vector mixer_scratch;  ///< the mixer's discarded parameter gradient in backward_actions
+    Vector scratch;        ///< the utility's discarded one (a network without backward_input)
   };
 
   /// @param utility input obs_dim + action_dim, output 1.
-  FactoredQCritic(Network utility, MixerT mixer, Index num_agents, Index obs_dim, Index state_dim, Index action_dim)
+  FactoredQCritic(Net utility, MixerT mixer, Index num_agents, Index obs_dim, Index state_dim, Index action_dim)
       : net_(std::move(utility)), mixer_(std::move(mixer)), num_agents_(num_agents), obs_dim_(obs_dim),
         state_dim_(state_dim), action_dim_(action_dim) {
     REMARL_CHECK(num_agents >= 1 && obs_dim >= 1 && state_dim >= 1 && action_dim >= 1,
@@ -270,7 +289,7 @@ class FactoredQCritic {
   [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
   [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
   [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters() + mixer_.num_parameters(); }
-  [[nodiscard]] const Network& utility() const noexcept { return net_; }
+  [[nodiscard]] const Net& utility() const noexcept { return net_; }
   [[nodiscard]] const MixerT& mixer() const noexcept { return mixer_; }
 
   const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
@@ -324,8 +343,8 @@ class FactoredQCritic {
       ws.mixer_scratch.setZero(mixer_.num_parameters());
       mixer_.backward(theta.tail(mixer_.num_parameters()), ws.mixer, dq, ws.mixer_scratch, ws.dutil);
     }
-    net_.backward_input(theta.head(net_.num_parameters()), ws.cache,
-                        Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), ws.dx);
+    detail::input_gradient(net_, theta.head(net_.num_parameters()), ws.cache,
+                           Eigen::Map<const Matrix>(ws.dutil.data(), 1, J * N), ws.dx, ws.scratch);
     gather_action_gradient(ws, J, dq_da);
   }
 
@@ -333,7 +352,7 @@ class FactoredQCritic {
   /// init when it has parameters (QmixMixer, VdnStateMixer).
   void init(Eigen::Ref<Vector> theta, Rng& rng) const {
     check_theta(theta, "init");
-    net_.init_uniform(theta.head(net_.num_parameters()), rng);
+    detail::init_default(net_, theta.head(net_.num_parameters()), rng);
     if constexpr (requires(Eigen::Ref<Vector> t) { mixer_.init(t, rng); }) {
       if (mixer_.num_parameters() > 0) mixer_.init(theta.tail(mixer_.num_parameters()), rng);
     }
@@ -364,7 +383,7 @@ class FactoredQCritic {
                  mixer_.num_parameters(), ")");
   }
 
-  Network net_;
+  Net net_;
   MixerT mixer_;
   Index num_agents_, obs_dim_, state_dim_, action_dim_;
 };

@@ -33,7 +33,12 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
       config.num_agents, config.state_dim, config.action_width());
 }
 
-using MaddpgLearner = OffPolicyLearner<CentralQCritic<Scalar>>;
+/// The MADDPG learner on actor network ActorNet and critic network CriticNet (nn::Mlp by
+/// default, or a user's Network): `Recursion<K, BasicMaddpgLearner<MyActor, MyCritic>>(
+/// maddpg_config(c), actor, CentralQCritic<Scalar, MyCritic>(critic, N, state_dim, action_dim))`.
+template <class ActorNet = nn::Mlp, class CriticNet = nn::Mlp>
+using BasicMaddpgLearner = OffPolicyLearner<CentralQCritic<Scalar, CriticNet>, ActorNet>;
+using MaddpgLearner = BasicMaddpgLearner<>;
 /// MADDPG with per-agent critics: `Recursion<K, PerAgentMaddpgLearner>(maddpg_config(c),
 /// make_maddpg_per_agent_critic(c))` is ReMADDPG over the original algorithm.
 using PerAgentMaddpgLearner = OffPolicyLearner<PerAgentQCritic<Scalar>>;

@@ -27,6 +27,7 @@
 #include "remarl/nn/flops.hpp"
 #include "remarl/nn/gumbel_softmax.hpp"
 #include "remarl/nn/mlp.hpp"
+#include "remarl/nn/network_calls.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
@@ -159,11 +160,17 @@ struct OffPolicyActorStats {
 ///
 /// Layout: agent columns `b·N + i` as the replay batch holds them. Allocation: everything is
 /// sized at construction for `batch_size`; an iteration allocates nothing.
-/// @tparam Critic a JointActionCritic over float with `init(θ, rng)` (both bundled critics).
-template <JointActionCritic Critic>
+/// @tparam Critic a JointActionCritic over float with `init(θ, rng)` (both bundled critics, over
+/// their default MLPs or a user's Network).
+/// @tparam ActorNet each agent's actor network (concepts/network.hpp): input obs_dim (+ N with
+/// `shared_actor && agent_id`), output action_width() (the learner applies no output squashing:
+/// nn::Mlp's default has a tanh output for continuous actions, a user's network brings its own).
+/// Initialised with `init_uniform` when it has one (PyTorch's Linear init), else `init(θ, rng, 1)`.
+template <JointActionCritic Critic, class ActorNet = nn::Mlp>
+  requires Network<ActorNet>
 class OffPolicyLearner {
  public:
-  using Net = nn::Mlp;
+  using Net = ActorNet;
   using Actor = BasicMultiAgentActor<Net>;
   /// What the other agents respond to: the actors' flat parameters θ_μ.
   using Policies = Vector;
@@ -174,12 +181,17 @@ class OffPolicyLearner {
     std::int64_t actor_steps = 0;
   };
 
+  /// The default actor, an MLP from `config.actor_hidden` (ReLU; tanh output, or logits).
   /// @throws remarl::Error when the config is invalid or the critic's sizes do not fit it.
   OffPolicyLearner(const OffPolicyConfig& config, Critic critic)
+    requires std::same_as<ActorNet, nn::Mlp>
+      : OffPolicyLearner(config, default_actor(config), std::move(critic)) {}
+
+  /// A user's actor network (`config.actor_hidden` is not read).
+  /// @throws remarl::Error when the config is invalid or the network's or critic's sizes do not fit it.
+  OffPolicyLearner(const OffPolicyConfig& config, ActorNet actor_net, Critic critic)
       : cfg_((config.validate(), config)),
-        actor_(actor_spec(config),
-               Net(nn::layer_sizes(actor_input(config), config.actor_hidden, config.action_width()),
-                   nn::Activation::kRelu, config.discrete() ? nn::Activation::kIdentity : nn::Activation::kTanh)),
+        actor_(actor_spec(config), std::move(actor_net)),
         critic_(std::move(critic)),
         pool_(config.num_threads),
         adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
@@ -192,7 +204,8 @@ class OffPolicyLearner {
                  cfg_.action_width(), cfg_.discrete() ? " (n_actions: the critic sees one-hot actions)" : "");
     Rng init(cfg_.seed);
     theta_.setZero(actor_.num_parameters());
-    for (Index k = 0; k < actor_.num_networks(); ++k) actor_.network().init_uniform(actor_.parameters(theta_, k), init);
+    for (Index k = 0; k < actor_.num_networks(); ++k)
+      detail::init_default(actor_.network(), actor_.parameters(theta_, k), init);
     critic_theta_.setZero(critic_.num_parameters());
     critic_.init(critic_theta_, init);
     target_theta_ = theta_;
@@ -557,6 +570,11 @@ class OffPolicyLearner {
     Matrix next_joint, now_joint;  ///< the TD step's joint actions, replicated per critic (td_replicas > 1)
   };
 
+  static nn::Mlp default_actor(const OffPolicyConfig& c) {
+    c.validate();
+    return nn::Mlp(nn::layer_sizes(actor_input(c), c.actor_hidden, c.action_width()), nn::Activation::kRelu,
+                   c.discrete() ? nn::Activation::kIdentity : nn::Activation::kTanh);
+  }
   static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
     return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = c.n_actions,
             .action_dim = c.action_dim, .shared = c.shared_actor, .agent_id = c.agent_id, .log_std = false};

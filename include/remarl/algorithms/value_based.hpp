@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <concepts>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -18,6 +19,7 @@
 #include "remarl/algorithms/recurrent_q_network.hpp"
 #include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/concepts/learner.hpp"
+#include "remarl/concepts/sequence_network.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/communicator.hpp"
 #include "remarl/core/error.hpp"
@@ -176,12 +178,17 @@ struct ValueBasedStats {
 /// action choice), so "level k against θ^(k−1)" would be the same step repeated
 /// (docs/algorithms/value_based.md#recursion).
 /// @tparam T float for training, double for gradient checks.
-template <class T = Scalar>
+/// @tparam QNet the agent Q-network: BasicRecurrentQNetwork<T> (the default), or a user's float
+/// SequenceNetwork (concepts/sequence_network.hpp) with input `config.input_size()`, output
+/// `n_actions`, and a one-step `step(θ, x, h, cache)` for acting (StepSequenceNetwork); it is
+/// built by the user and passed to the constructor, and initialised by its own `init(θ, rng)`.
+template <class T = Scalar, class QNet = BasicRecurrentQNetwork<T>>
+  requires(std::same_as<QNet, BasicRecurrentQNetwork<T>> || !std::same_as<T, Scalar> || StepSequenceNetwork<QNet>)
 class BasicValueBasedLearner {
  public:
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = BasicRecurrentQNetwork<T>;
+  using Network = QNet;
   using Adam = nn::BasicAdam<T>;
   static constexpr bool kOnPolicy = false;
   static constexpr bool kDiscreteActions = true;
@@ -212,9 +219,16 @@ class BasicValueBasedLearner {
     Index steps = 0;     ///< L = max_length of the batch
   };
 
+  /// The default network, BasicRecurrentQNetwork(input_size, hidden, n_actions).
   explicit BasicValueBasedLearner(const ValueBasedConfig& c)
+    requires std::same_as<QNet, BasicRecurrentQNetwork<T>>
+      : BasicValueBasedLearner(c, QNet(validated(c).input_size(), c.hidden, c.n_actions)) {}
+
+  /// A user's Q-network (`config.hidden` is not read: the state has `net.hidden_size()` rows).
+  /// @throws remarl::Error when the config is invalid or the network's sizes do not fit it.
+  BasicValueBasedLearner(const ValueBasedConfig& c, QNet net)
       : cfg_(validated(c)),
-        net_(c.input_size(), c.hidden, c.n_actions),
+        net_(checked_network(std::move(net), c)),
         qmix_(c.num_agents, c.state_dim, c.mixer_embed, c.mixer_hidden, true),
         agent_params_(net_.num_parameters()),
         mixer_params_(c.mixing == ValueMixing::kQmix ? qmix_.num_parameters() : 0),
@@ -336,7 +350,8 @@ class BasicValueBasedLearner {
 
   /// Greedy (masked argmax) actions with the learner's own evaluation memory (see reset_memory).
   void act_greedy(const remarl::Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
-    if (eval_hidden_.rows() != cfg_.hidden || eval_hidden_.cols() != obs.cols()) eval_hidden_.setZero(cfg_.hidden, obs.cols());
+    if (eval_hidden_.rows() != hidden_rows() || eval_hidden_.cols() != obs.cols())
+      eval_hidden_.setZero(hidden_rows(), obs.cols());
     const Matrix& q = step_q(obs, eval_hidden_);
     if (actions.size() != q.cols()) actions.resize(q.cols());
     for (Index c = 0; c < q.cols(); ++c) actions(c) = static_cast<int>(masked_argmax(q, masks, c));
@@ -382,6 +397,15 @@ class BasicValueBasedLearner {
     c.validate("remarl::ValueBasedLearner");
     return c;
   }
+  static QNet checked_network(QNet net, const ValueBasedConfig& c) {
+    REMARL_CHECK(net.input_size() == c.input_size() && net.output_size() == c.n_actions,
+                 "remarl::ValueBasedLearner: the Q-network maps ", net.input_size(), " -> ", net.output_size(),
+                 " vs expected ", c.input_size(), " -> ", c.n_actions, " (obs_dim",
+                 c.agent_id ? " + num_agents (agent id)" : "", " -> n_actions)");
+    return net;
+  }
+  /// Rows of the agents' recurrent state.
+  [[nodiscard]] Index hidden_rows() const { return static_cast<Index>(net_.hidden_size()); }
   void sync_adam() const { state_.adam = adam_.state(); }
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
 
@@ -436,11 +460,17 @@ class BasicValueBasedLearner {
       ws.x.bottomRows(N).setZero();
       for (Index c = 0; c < cols; ++c) ws.x(D + c % N, c) = T(1);
     }
-    ws.h0.setZero(cfg_.hidden, nN);
+    ws.h0.setZero(hidden_rows(), nN);
     const auto online = theta.head(agent_params_);
     const auto target = state_.target.head(agent_params_);
-    ws.q = net_.forward(online, ws.x, ws.h0, w.cache);
-    ws.q_target = net_.forward(target, ws.x, ws.h0, w.target_cache);
+    if constexpr (requires { net_.forward(online, ws.x, ws.h0, w.cache); }) {
+      ws.q = net_.forward(online, ws.x, ws.h0, w.cache);
+      ws.q_target = net_.forward(target, ws.x, ws.h0, w.target_cache);
+    } else {  // the SequenceNetwork call: every sequence starts at h0, no reset inside the window
+      const FlagMatrix no_resets = FlagMatrix::Zero(nN, S);
+      ws.q = net_.forward(online, ws.x, ws.h0, no_resets, w.cache);
+      ws.q_target = net_.forward(target, ws.x, ws.h0, no_resets, w.target_cache);
+    }
     const auto& masks = batch.action_masks;
     ws.q_taken.resize(N, ln);
     ws.v_next.resize(N, ln);
@@ -457,8 +487,12 @@ class BasicValueBasedLearner {
     const auto discount = [&](Index g) { return batch.terminated(g) != 0 ? T(0) : gamma; };
     ws.dq.setZero(N, ln);
     double loss = 0, qsum = 0, ysum = 0;
-    const double net_fwd = 2.0 * static_cast<double>(net_.multiply_adds()) * static_cast<double>(cols);
-    rec[3] = 2.0 * net_fwd + 2.0 * static_cast<double>(net_.backward_multiply_adds()) * static_cast<double>(cols);
+    if constexpr (requires { net_.multiply_adds(); net_.backward_multiply_adds(); }) {
+      const double net_fwd = 2.0 * static_cast<double>(net_.multiply_adds()) * static_cast<double>(cols);
+      rec[3] = 2.0 * net_fwd + 2.0 * static_cast<double>(net_.backward_multiply_adds()) * static_cast<double>(cols);
+    } else {
+      rec[3] = std::numeric_limits<double>::quiet_NaN();  // a network without FLOP counts (nn/flops.hpp)
+    }
     if (cfg_.mixing == ValueMixing::kIql) {
       ws.targets.resize(N, ln);
       for (Index j = 0; j < ln; ++j) {
@@ -524,7 +558,7 @@ class BasicValueBasedLearner {
           ws.dq_all(batch.actions(batch_col(col)), col) += ws.dq(i, t * n + e);
         }
     auto dagent = grad.head(agent_params_);
-    net_.backward(online, w.cache, ws.dq_all, dagent);
+    net_.backward(online, w.cache, ws.dq_all, dagent, nullptr, nullptr);
     return rec;
   }
 
@@ -533,7 +567,7 @@ class BasicValueBasedLearner {
     check_shape(obs, D, -1, "remarl::ValueBasedLearner::act", "observations", "obs_dim x num_envs*num_agents");
     REMARL_CHECK(obs.cols() % N == 0, "remarl::ValueBasedLearner::act: ", obs.cols(),
                  " observation columns, expected a multiple of num_agents = ", N);
-    if (hidden.rows() != cfg_.hidden || hidden.cols() != obs.cols()) hidden.setZero(cfg_.hidden, obs.cols());
+    if (hidden.rows() != hidden_rows() || hidden.cols() != obs.cols()) hidden.setZero(hidden_rows(), obs.cols());
     act_x_.resize(cfg_.input_size(), obs.cols());
     act_x_.topRows(D) = obs.template cast<T>();
     if (cfg_.agent_id) {

@@ -84,6 +84,16 @@ template <class N>
 concept SequenceNetwork = std::copy_constructible<N> && HasNetworkSizes<N> && HasHiddenSize<N> &&
     HasSequenceInit<N> && HasSequenceForward<N> && HasSequenceBackward<N>;
 
+/// A SequenceNetwork that also acts one step at a time: `step(theta, x, h, cache)` returns y
+/// (output_size × B) for inputs x (input_size × B) from state h (hidden_size × B), which it
+/// replaces by the new state (nn::DenseGruDense::step; the value-based learners act through it).
+template <class N>
+concept StepSequenceNetwork = SequenceNetwork<N> && requires(const N& n, Eigen::Ref<const Vector> theta,
+                                                             const Eigen::Ref<const Matrix>& x, Matrix& h,
+                                                             typename N::Cache& cache) {
+  { n.step(theta, x, h, cache) } -> std::convertible_to<const Matrix&>;
+};
+
 }  // namespace remarl
 
 #endif  // REMARL_CONCEPTS_SEQUENCE_NETWORK_HPP

@@ -4,14 +4,17 @@
 #define REMARL_OBJECTIVES_QMIX_MIXER_HPP
 
 #include <cmath>
+#include <concepts>
 #include <utility>
 #include <vector>
 
+#include "remarl/concepts/network.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/mlp.hpp"
+#include "remarl/nn/network_calls.hpp"
 #include "remarl/objectives/mixer.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
@@ -27,15 +30,21 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
 /// |·| makes ∂Q_tot/∂q_j ≥ 0 (monotonic); `monotonic = false` drops it (FACMAC's
 /// `qmix-nonmonotonic`). θ_F = [θ_w1; θ_b1; θ_wf; θ_V]. Models Mixer.
 /// @tparam T float for training, double for gradient checks.
-template <class T = Scalar>
+/// @tparam HyperNet the hypernetworks' type: nn::BasicMlp<T> built from the sizes above, or a
+/// user's float Network (concepts/network.hpp), four of them passed to the constructor with
+/// those input and output sizes (their hidden layers are theirs).
+template <class T = Scalar, class HyperNet = nn::BasicMlp<T>>
+  requires(std::same_as<HyperNet, nn::BasicMlp<T>> || !std::same_as<T, remarl::Scalar> || Network<HyperNet>)
 class QmixMixer {
  public:
   using Scalar = T;
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = nn::BasicMlp<T>;
+  using Hypernet = HyperNet;
   struct Workspace {
-    typename Network::Cache w1, b1, wf, v;  ///< the four hypernetworks' forward passes
+    typename Hypernet::Cache w1, b1, wf, v;  ///< the four hypernetworks' forward passes
+    const Matrix* hw1 = nullptr;             ///< hyper_w1's output of the last forward (in `w1`)
+    const Matrix* hwf = nullptr;             ///< hyper_wf's output of the last forward (in `wf`)
     Matrix q;                               ///< N × J utilities of the last forward
     Index replicas = 1;                     ///< utility columns per state column of the last forward
     Matrix pre, hidden;                     ///< E × J: W_1ᵀ q + b_1 and its ELU
@@ -48,9 +57,25 @@ class QmixMixer {
 
   /// @param embed E (FACMAC: 64 on MAMuJoCo, 32 on SMAC); @param hypernet_hidden H (64).
   QmixMixer(Index num_agents, Index state_dim, Index embed = 64, Index hypernet_hidden = 64, bool monotonic = true)
+    requires std::same_as<HyperNet, nn::BasicMlp<T>>
       : n_(num_agents), e_(embed), monotonic_(monotonic), w1_(checked({state_dim, hypernet_hidden, embed * num_agents})),
         b1_({state_dim, embed}), wf_({state_dim, hypernet_hidden, embed}), v_({state_dim, embed, 1}) {
     REMARL_CHECK(num_agents >= 1, "remarl::QmixMixer: num_agents is ", num_agents, ", expected >= 1");
+  }
+  /// User hypernetworks: hyper_w1 S → E·N, hyper_b1 S → E, hyper_wf S → E, V S → 1.
+  /// @throws remarl::Error when their sizes do not fit (S = hyper_w1's input size).
+  QmixMixer(Index num_agents, Index embed, HyperNet hyper_w1, HyperNet hyper_b1, HyperNet hyper_wf, HyperNet v,
+            bool monotonic = true)
+      : n_(num_agents), e_(embed), monotonic_(monotonic), w1_(std::move(hyper_w1)), b1_(std::move(hyper_b1)),
+        wf_(std::move(hyper_wf)), v_(std::move(v)) {
+    REMARL_CHECK(num_agents >= 1 && embed >= 1, "remarl::QmixMixer: num_agents ", num_agents, ", embed ", embed,
+                 ", expected both >= 1");
+    const Index S = w1_.input_size();
+    const Index outs[4] = {embed * num_agents, embed, embed, 1};
+    for (int k = 0; k < 4; ++k)
+      REMARL_CHECK(net(k).input_size() == S && net(k).output_size() == outs[k], "remarl::QmixMixer: hypernetwork ",
+                   k, " maps ", net(k).input_size(), " -> ", net(k).output_size(), " vs expected ", S, " -> ",
+                   outs[k], " (hyper_w1: E*N, hyper_b1: E, hyper_wf: E, V: 1 outputs from the state)");
   }
 
   [[nodiscard]] Index num_parameters() const noexcept {
@@ -62,13 +87,15 @@ class QmixMixer {
   /// PyTorch's default Linear init for the four hypernetworks.
   void init(Eigen::Ref<Vector> theta, Rng& rng) const {
     check_shape(theta, num_parameters(), 1, "remarl::QmixMixer::init", "theta", "num_parameters() x 1");
-    for (int k = 0; k < 4; ++k) net(k).init_uniform(part(theta, k), rng);
+    for (int k = 0; k < 4; ++k) detail::init_default(net(k), part(theta, k), rng);
   }
 
   /// JaxMARL's QMIX init (`MixingNetwork(init_scale)`): every kernel of the four hypernetworks
   /// orthogonal with gain `kernel_scale` (the paper's 1e-3 on SMAX), every bias 0. The mixing
   /// weights |W_1(s)|, |W_2(s)| then start near 0, so Q_tot starts near V(s) ≈ 0.
-  void init_orthogonal(Eigen::Ref<Vector> theta, Rng& rng, T kernel_scale) const {
+  void init_orthogonal(Eigen::Ref<Vector> theta, Rng& rng, T kernel_scale) const
+    requires std::same_as<HyperNet, nn::BasicMlp<T>>
+  {
     check_shape(theta, num_parameters(), 1, "remarl::QmixMixer::init_orthogonal", "theta", "num_parameters() x 1");
     REMARL_CHECK(std::isfinite(static_cast<double>(kernel_scale)) && kernel_scale > T(0),
                  "remarl::QmixMixer::init_orthogonal: kernel_scale is ", kernel_scale, ", expected > 0");
@@ -76,7 +103,9 @@ class QmixMixer {
   }
 
   /// Multiply-adds of one forward column: the four hypernetworks and the mixing (N·E + E).
-  [[nodiscard]] Index multiply_adds() const noexcept {
+  [[nodiscard]] Index multiply_adds() const noexcept
+    requires requires(const HyperNet& h) { h.multiply_adds(); }
+  {
     return w1_.multiply_adds() + b1_.multiply_adds() + wf_.multiply_adds() + v_.multiply_adds() + n_ * e_ + e_;
   }
 
@@ -94,6 +123,8 @@ class QmixMixer {
     const Matrix& hb1 = b1_.forward(part(theta, 1), states, ws.b1);
     const Matrix& hwf = wf_.forward(part(theta, 2), states, ws.wf);
     const Matrix& hv = v_.forward(part(theta, 3), states, ws.v);
+    ws.hw1 = &hw1;
+    ws.hwf = &hwf;
     ws.q = q;
     ws.replicas = R;
     // The mixing weights |W_1(s)|, |W_2(s)| (or W_1, W_2 when not monotonic), once per state column.
@@ -121,8 +152,8 @@ class QmixMixer {
   void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq_tot,
                 Eigen::Ref<Vector> dtheta, Matrix& dq) const {
     const Index J = check_backward(ws, dq_tot), R = ws.replicas, S = J / R;
-    const Matrix& hw1 = ws.w1.act.back();
-    const Matrix& hwf = ws.wf.act.back();
+    const Matrix& hw1 = *ws.hw1;
+    const Matrix& hwf = *ws.hwf;
     pre_gradient(ws, dq_tot, dq);
     slopes(hw1, ws.sw1);
     slopes(hwf, ws.swf);
@@ -142,10 +173,10 @@ class QmixMixer {
       for (Index j = 0; j < n_; ++j)
         ws.d_w1.col(b).segment(j * e_, e_).array() += dpre * ws.q(j, c) * ws.sw1.col(b).segment(j * e_, e_).array();
     }
-    w1_.backward(part(theta, 0), ws.w1, ws.d_w1, part(dtheta, 0));
-    b1_.backward(part(theta, 1), ws.b1, ws.d_b1, part(dtheta, 1));
-    wf_.backward(part(theta, 2), ws.wf, ws.d_wf, part(dtheta, 2));
-    v_.backward(part(theta, 3), ws.v, ws.d_v, part(dtheta, 3));
+    w1_.backward(part(theta, 0), ws.w1, ws.d_w1, part(dtheta, 0), nullptr);
+    b1_.backward(part(theta, 1), ws.b1, ws.d_b1, part(dtheta, 1), nullptr);
+    wf_.backward(part(theta, 2), ws.wf, ws.d_wf, part(dtheta, 2), nullptr);
+    v_.backward(part(theta, 3), ws.v, ws.d_v, part(dtheta, 3), nullptr);
   }
 
   /// As backward, for dq = ∂L/∂q alone: no hypernetwork backward (an actor step's critic pass,
@@ -187,8 +218,8 @@ class QmixMixer {
   /// with ELU'(x) = 1 (x > 0) or e^x = ELU(x) + 1.
   void pre_gradient(Workspace& ws, const Eigen::Ref<const Vector>& dq_tot, Matrix& dq) const {
     const Index J = ws.q.cols(), R = ws.replicas;
-    const Matrix& w1 = monotonic_ ? ws.aw1 : ws.w1.act.back();
-    const Matrix& wf = monotonic_ ? ws.awf : ws.wf.act.back();
+    const Matrix& w1 = monotonic_ ? ws.aw1 : *ws.hw1;
+    const Matrix& wf = monotonic_ ? ws.awf : *ws.hwf;
     ws.dpre = (ws.pre.array() > T(0)).select(T(1), ws.hidden.array() + T(1));
     if (dq.rows() != n_ || dq.cols() != J) dq.resize(n_, J);
     for (Index c = 0; c < J; ++c) {
@@ -197,7 +228,7 @@ class QmixMixer {
       for (Index j = 0; j < n_; ++j) dq(j, c) = ws.dpre.col(c).dot(w1.col(b).segment(j * e_, e_));
     }
   }
-  [[nodiscard]] const Network& net(int k) const { return k == 0 ? w1_ : k == 1 ? b1_ : k == 2 ? wf_ : v_; }
+  [[nodiscard]] const Hypernet& net(int k) const { return k == 0 ? w1_ : k == 1 ? b1_ : k == 2 ? wf_ : v_; }
   [[nodiscard]] Index offset(int k) const {
     Index off = 0;
     for (int i = 0; i < k; ++i) off += net(i).num_parameters();
@@ -210,7 +241,7 @@ class QmixMixer {
 
   Index n_, e_;
   bool monotonic_;
-  Network w1_, b1_, wf_, v_;
+  Hypernet w1_, b1_, wf_, v_;
 };
 
 static_assert(Mixer<QmixMixer<float>> && Mixer<QmixMixer<double>>);
