@@ -47,6 +47,9 @@ class InterruptibleSession final : public remarl::TrainingSession {
   void reseed(std::uint64_t seed) override { inner_->reseed(seed); }
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override { inner_->save(w, prefix); }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override { inner_->load(r, prefix); }
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    inner_->check_loaded(updates, env_steps);
+  }
   void record_episode(const fs::path& file, std::uint64_t seed) override { inner_->record_episode(file, seed); }
   void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
     inner_->act_greedy(obs, masks, actions);
@@ -144,7 +147,7 @@ std::vector<std::string> resume(const std::string& dir, bool previous, const std
   }
   run_released([&] {
     for (std::size_t i = 0; i < jobs.size(); ++i) {
-      const bool started = previous || fs::exists(remarl::Experiment::checkpoint_path(dirs[i]));
+      const bool started = previous || remarl_train::run_started(dirs[i]);
       remarl_train::run_one(jobs[i].first, reg, jobs[i].second, dirs[i], started, previous, nullptr);
     }
   });

@@ -9,6 +9,7 @@
 
 #include "remarl/algorithms/value_critic.hpp"
 #include "remarl/core/abi.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
@@ -63,6 +64,21 @@ void load_ppo_pipeline(Pipe& pipe, const Reader& r, std::string_view prefix) {
     vn = {.mean = r.template get<double>(p + "value_norm_mean"),
           .mean_sq = r.template get<double>(p + "value_norm_mean_sq"),
           .debias = r.template get<double>(p + "value_norm_debias")};
+  // Untrusted input (core/load_checks.hpp): one update takes epochs x minibatches Adam steps per
+  // counted iteration; the ValueNorm statistics are finite EMAs of returns.
+  constexpr const char* where = "remarl::PpoLearner::load";
+  const std::int64_t per = std::int64_t{pipe.cfg_.num_epochs} * pipe.cfg_.num_minibatches;
+  check_entry_range(where, p + "iteration", st.iteration, 0, kMaxLoadedCounter / per);
+  check_entry_range(where, p + "critic_iteration", critic_iteration, 0, kMaxLoadedCounter / per);
+  check_entry_range(where, p + "actor_adam_step", st.adam.step, 0, st.iteration * per,
+                    "at most epochs x minibatches per iteration");
+  check_entry_range(where, p + "critic_adam_step", cs.step, 0, critic_iteration * per,
+                    "at most epochs x minibatches per critic iteration");
+  if (pipe.cfg_.value_norm) {
+    check_entry_real(where, p + "value_norm_debias", vn.debias, 0.0, 1.0, "an EMA of 1");
+    check_entry_real(where, p + "value_norm_mean", vn.mean, -1e300, 1e300);
+    check_entry_real(where, p + "value_norm_mean_sq", vn.mean_sq, 0.0, 1e300);
+  }
   // Everything was read and checked: only now change the learner.
   pipe.set_critic_iteration(critic_iteration);
   pipe.set_value_norm_stats(vn);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -13,6 +14,7 @@
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/episode_tracker.hpp"
@@ -131,9 +133,11 @@ class EpisodeRunner {
   void save(Writer& w, std::string_view prefix, bool with_buffer) const {
     detail::save_runner_state(w, std::string(prefix), env_steps_, explore_, sampler_, buffer_, with_buffer);
   }
+  /// Reads what `save` wrote; with `with_buffer` (the run's own setting) the checkpoint must say the same.
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
-    detail::load_runner_state(r, std::string(prefix), env_steps_, explore_, sampler_, buffer_);
+  void load(const Reader& r, std::string_view prefix, std::optional<bool> with_buffer = std::nullopt) {
+    detail::load_runner_state(r, std::string(prefix), env_steps_, explore_, sampler_, buffer_,
+                              "remarl::EpisodeRunner::load", with_buffer);
   }
 
  private:

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -15,6 +16,7 @@
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/concepts/multi_agent_env.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/train/episode_tracker.hpp"
@@ -205,12 +207,16 @@ class OffPolicyRunner {
     w.put(p + "credit", credit_);
   }
 
-  /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty.
+  /// Reads what `save` wrote; a checkpoint without the buffer leaves this buffer empty. With
+  /// `with_buffer` (the run's own setting) the checkpoint must say the same.
   template <class Reader>
-  void load(const Reader& r, std::string_view prefix) {
+  void load(const Reader& r, std::string_view prefix, std::optional<bool> with_buffer = std::nullopt) {
     const std::string p(prefix);
+    constexpr const char* where = "remarl::OffPolicyRunner::load";
     const auto credit = r.template get<double>(p + "credit");
-    detail::load_runner_state(r, p, env_steps_, explore_, sampler_, buffer_);
+    // After every step the owed iterations are paid down to a fraction below one.
+    check_entry_real(where, p + "credit", credit, 0.0, std::nextafter(1.0, 0.0), "the fraction of an iteration owed");
+    detail::load_runner_state(r, p, env_steps_, explore_, sampler_, buffer_, where, with_buffer);
     credit_ = credit;
   }
 

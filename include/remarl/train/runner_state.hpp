@@ -4,9 +4,12 @@
 #define REMARL_TRAIN_RUNNER_STATE_HPP
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "remarl/core/abi.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/rng.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
@@ -29,13 +32,16 @@ void save_runner_state(Writer& w, const std::string& p, std::int64_t env_steps, 
 
 /// Reads what save_runner_state wrote: the buffer is loaded (or, for a checkpoint without it,
 /// cleared), then the counter and streams are assigned; nothing is assigned when a key is
-/// missing or the buffer does not load.
+/// missing, a value fails its check (errors start with `where`) or the buffer does not load.
+/// With `with_buffer` (the run's own setting) the stored flag must say the same.
 template <class Reader, class Buffer>
 void load_runner_state(const Reader& r, const std::string& p, std::int64_t& env_steps, Rng& explore, Rng& sampler,
-                       Buffer& buffer) {
+                       Buffer& buffer, std::string_view where = "remarl::load_runner_state",
+                       std::optional<bool> with_buffer = std::nullopt) {
   const auto steps = r.template get<std::int64_t>(p + "env_steps");
+  check_entry_range(where, p + "env_steps", steps, 0, kMaxLoadedCounter);
   const Rng e = r.get_rng(p + "explore_rng"), s = r.get_rng(p + "sample_rng");
-  if (r.template get<std::int64_t>(p + "with_buffer") != 0) {
+  if (read_entry_flag(r, p + "with_buffer", where, with_buffer)) {
     buffer.load(r, p + "buffer/");
   } else {
     buffer.clear();
