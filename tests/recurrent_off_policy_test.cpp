@@ -488,7 +488,7 @@ TEST_CASE("recurrent off-policy: acting carries the GRU state and the last actio
   remarl::CheckpointWriter bad;
   nan.save(bad, "l/");
   const remarl::CheckpointReader rb2(bad.bytes(), "bad");
-  CHECK_THROWS_WITH(b.load(rb2, "l/"), Catch::Contains("'l/actor' is not a valid value"));
+  CHECK_THROWS_WITH(b.load(rb2, "l/"), Catch::Contains("'l/actor'"));  // get_adam_network's or this loader's check
   remarl::CheckpointWriter bad2;
   NegativeIterations neg{bad2};
   a.save(neg, "l/");
