@@ -199,6 +199,29 @@ void opl_check_gradients(Learner& learner, const OffPolicyConfig& cfg) {
   // (FACMAC's level 1 already uses the current actions, and θ^(1) is one small Adam step away;
   // with QMIX the others reach ∂Q_tot/∂q_i only through the mixer's ELU, see the VDN test.)
   if (cfg.style == OffPolicyStyle::kMaddpg) CHECK(remarl_test::relative_error(fd1, fd2) > 1e-3);
+
+  // Level 2 against far-away others (θ + N(0, 1) per parameter): the others' actions differ by
+  // O(1), so the level must differ from level 1 by far more than float noise, for QMIX's mixer
+  // and for the central critic alike, and still match the finite differences of its loss.
+  // (An implementation that ignores `others`, or evaluates them at θ, fails here.) QMIX's
+  // others act only through its ELU, nearly linear at the default init (fd_far differs from
+  // fd1 by about 3e-5 there, docs/algorithms/refacmac.md#levels): the critic's parameters are
+  // tripled first, which moves the ELUs into their curved part.
+  if (cfg.style == OffPolicyStyle::kFacmac) learner.critic_parameters() *= 3.0f;
+  const VecD theta_q3 = opl_d(learner.critic_parameters());
+  const VecD fd1_far = remarl_test::numerical_gradient(
+      [&](const VecD& th) { return opl_actor_loss(ref, b, th, theta_q3, nullptr); }, theta0, 1e-6);
+  learner.restore(s0);
+  Vector far = s0.actor;
+  Rng far_rng(4242);
+  for (Index k = 0; k < far.size(); ++k) far(k) += static_cast<float>(far_rng.normal());
+  const VecD prev_far = opl_d(far);
+  const auto a_far = learner.update(far, 2);
+  const VecD fd_far = remarl_test::numerical_gradient(
+      [&](const VecD& th) { return opl_actor_loss(ref, b, th, theta_q3, &prev_far); }, theta0, 1e-6);
+  CHECK(remarl_test::relative_error(learner.actor_gradient(), fd_far) < 2e-3);
+  CHECK(remarl_test::relative_error(fd_far, fd1_far) > 1e-3);
+  CHECK(a_far.actor_loss == Approx(opl_actor_loss(ref, b, theta0, theta_q3, &prev_far)).epsilon(1e-4));
 }
 
 }  // namespace
@@ -251,8 +274,28 @@ TEST_CASE("ReFACMAC with a VDN mixer: every level's actor gradient is level 1's 
   learner.restore(s0);
   Vector far = learner.policies();
   far.setConstant(0.3f);  // others far from the current actors
-  learner.update(far, 2);
+  const auto s2 = learner.update(far, 2);
   CHECK(remarl_test::relative_error(learner.actor_gradient(), g1) < 1e-5);
+  // The gradient cannot tell whether level 2 read `others`; its value can: Q_tot of the joint
+  // sample (b, i) is U(o_i, μ(o_i)) + Σ_{j≠i} U(o_j, μ_far(o_j)), computed here in double.
+  const MlpD actor(remarl::nn::layer_sizes(cfg.obs_dim, cfg.actor_hidden, cfg.action_dim), Activation::kRelu,
+                   Activation::kTanh);
+  const MlpD utility(remarl::nn::layer_sizes(cfg.obs_dim + cfg.action_dim, cfg.critic_hidden, 1));
+  MlpD::Cache cache;
+  const MatD obs = opl_d(b.observations);
+  const MatD mu = actor.forward(opl_d(s0.actor), obs, cache), mu_far = actor.forward(opl_d(far), obs, cache);
+  const VecD theta_u = opl_d(learner.critic_parameters());
+  const auto u = [&](const MatD& actions) {
+    MatD x(cfg.obs_dim + cfg.action_dim, actions.cols());
+    x << obs, actions;
+    return MatD(utility.forward(theta_u, x, cache));
+  };
+  const MatD u_own = u(mu), u_far = u(mu_far);
+  double q_sum = 0;
+  for (Index t = 0; t < kOplB; ++t)
+    for (Index i = 0; i < kOplN; ++i)
+      for (Index j = 0; j < kOplN; ++j) q_sum += (j == i ? u_own : u_far)(0, t * kOplN + j);
+  CHECK(s2.mean_q == Approx(q_sum / static_cast<double>(kOplB * kOplN)).epsilon(1e-4));
 }
 
 TEST_CASE("Off-policy end_update is Polyak averaging with tau, by hand", "[unit][offpolicy]") {
@@ -527,6 +570,27 @@ TEST_CASE("A user-written linear critic trains in ReMADDPG<2>: its TD gradient w
   REQUIRE(report.step_sizes.size() == 2);
   CHECK(report.step_sizes[0] > 0);
   CHECK(report.step_sizes[1] == 0.0);
+  // Level 2's value does depend on the others: mean over (b, i) of wᵀ[s_b; a] + c with a_i =
+  // μ(o_i) and a_-i = μ_far(o_-i), by hand; an implementation ignoring `others` fails here.
+  l.set_batch(b);
+  l.begin_update();
+  const VecD wq = opl_d(l.critic_parameters());
+  auto actor = l.actor();
+  const Matrix mu = actor.forward(l.actor_parameters(), b.observations);
+  Vector far = l.actor_parameters();
+  for (Index k = 0; k < far.size(); ++k) far(k) = 0.5f - far(k);
+  const Matrix mu_far = actor.forward(far, b.observations);
+  const auto s2 = l.update(far, 2);
+  double q_sum = 0;
+  for (Index t = 0; t < kOplB; ++t)
+    for (Index i = 0; i < kOplN; ++i) {
+      double q = wq(kOplS + kOplN * kOplA);
+      for (Index r = 0; r < kOplS; ++r) q += wq(r) * b.states(r, t);
+      for (Index j = 0; j < kOplN; ++j)
+        for (Index r = 0; r < kOplA; ++r) q += wq(kOplS + j * kOplA + r) * (j == i ? mu : mu_far)(r, t * kOplN + j);
+      q_sum += q;
+    }
+  CHECK(s2.mean_q == Approx(q_sum / static_cast<double>(kOplB * kOplN)).epsilon(1e-4));
 }
 
 // ---- Discrete actions (SMAX): one-hot critic inputs, straight-through Gumbel-softmax actors ----
@@ -745,6 +809,52 @@ TEST_CASE("Discrete off-policy acting never picks an unavailable action (greedy,
   const auto& report = algo.update();
   CHECK(report.begin_stats.finite);
   CHECK((l.actor_parameters() - before).norm() > 0);
+
+  // Level 2's straight-through gradient, by value: L = −(1/(B·N)) Σ_{b,i} Q(s_b, h_i, h^(1)_-i)
+  // with the hard Gumbel samples h = onehot(argmax(logits_θ + g)) and h^(1) of the level-1 actor
+  // (the same noise g, the learner's documented stream); the gradient is that of θ ↦
+  // Σ_c ⟨∂L/∂h_c, softmax((logits_θ,c + g_c)/τ)⟩ with ∂L/∂h_c (agent c's own action) by central
+  // differences of the critic, held at h.
+  const Index N = kOplN, n = kOplActions, B = kOplB;
+  l.set_batch(b);
+  l.begin_update();
+  const auto s0 = l.state();
+  l.update(l.policies(), 1);
+  const Vector theta1f = l.policies();
+  const VecD theta1 = opl_d(theta1f);
+  l.restore(s0);
+  Rng stream = l.gumbel_stream(0);
+  MatD g(n, B * N);
+  for (Index i = 0; i < g.size(); ++i) g.data()[i] = stream.gumbel();
+  l.update(theta1f, 2);
+  const MlpD actor(remarl::nn::layer_sizes(kOplO, cfg.actor_hidden, n));
+  const remarl::CentralQCritic<double> critic(MlpD(remarl::nn::layer_sizes(kOplS + N * n, cfg.critic_hidden, 1)), N,
+                                              kOplS, n);
+  const VecD theta0 = opl_d(s0.actor), theta_q = opl_d(l.critic_parameters());
+  MlpD::Cache cache;
+  const MatD obs_d = opl_d(b.observations);
+  const MatD h = opl_one_hot_argmax(opl_masked_log_softmax(actor.forward(theta0, obs_d, cache) + g, b.action_masks));
+  const MatD h1 = opl_one_hot_argmax(opl_masked_log_softmax(actor.forward(theta1, obs_d, cache) + g, b.action_masks));
+  MatD joint(N * n, B * N);  // joint sample b·N + i: agent i's own h, the others' h^(1)
+  for (Index t = 0; t < B; ++t)
+    for (Index i = 0; i < N; ++i)
+      for (Index j = 0; j < N; ++j) joint.col(t * N + i).segment(j * n, n) = (j == i ? h : h1).col(t * N + j);
+  const MatD dq_dj = remarl_test::numerical_gradient_matrix(
+      [&](const MatD& jm) {
+        decltype(critic)::Workspace ws;
+        return critic.q(theta_q, remarl::JointActionBatch<double>{opl_d(b.states), obs_d, jm, N}, ws).sum();
+      },
+      joint, 1e-6);
+  MatD dl_dh(n, B * N);
+  for (Index c = 0; c < B * N; ++c) dl_dh.col(c) = -dq_dj.col(c).segment((c % N) * n, n) / static_cast<double>(B * N);
+  auto surrogate = [&](const VecD& th) {
+    MlpD::Cache c2;
+    const MatD soft =
+        opl_masked_log_softmax((actor.forward(th, obs_d, c2) + g) / cfg.gumbel_tau, b.action_masks).array().exp().matrix();
+    return dl_dh.cwiseProduct(soft).sum();
+  };
+  CHECK(remarl_test::relative_error(l.actor_gradient(), remarl_test::numerical_gradient(surrogate, theta0, 1e-6)) <
+        2e-3);
 }
 
 // ---- MADDPG's original per-agent critics --------------------------------------------------

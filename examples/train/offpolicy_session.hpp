@@ -5,6 +5,7 @@
 #define REMARL_EXAMPLES_TRAIN_OFFPOLICY_SESSION_HPP
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -56,14 +57,32 @@ inline std::vector<Index> parse_layers(const std::string& key, const std::string
   return out;
 }
 
-/// The off-policy family's metrics.csv columns beyond the base ones.
-inline std::vector<remarl::MetricSpec> offpolicy_metrics() {
+/// The off-policy family's metrics.csv columns beyond the base ones; with K >= 2 levels, per
+/// level k >= 2 `level_grad_change_k` and `level_others_change_k` (OffPolicyActorStats).
+inline std::vector<remarl::MetricSpec> offpolicy_metrics(int levels) {
   using Kind = remarl::MetricSpec::Kind;
-  return {{"critic_loss", Kind::kMean, true},
-          {"mean_q", Kind::kMean, true},
-          {"actor_loss", Kind::kMean, true},
-          {"iterations", Kind::kTotal, false},
-          {"update_flops", Kind::kTotal, false}};
+  std::vector<remarl::MetricSpec> m{{"critic_loss", Kind::kMean, true},
+                                    {"mean_q", Kind::kMean, true},
+                                    {"actor_loss", Kind::kMean, true},
+                                    {"iterations", Kind::kTotal, false},
+                                    {"update_flops", Kind::kTotal, false}};
+  for (int k = 2; k <= levels; ++k) {
+    m.push_back({"level_grad_change_" + std::to_string(k), Kind::kMean, false});
+    m.push_back({"level_others_change_" + std::to_string(k), Kind::kMean, false});
+  }
+  return m;
+}
+
+/// The float32 resolution of `theta`: the RMS over its entries of the spacing of floats at each
+/// (std::nextafter away from zero), the smallest per-parameter change a step can make on average.
+inline double float_resolution(const remarl::Vector& theta) {
+  double sq = 0.0;
+  for (Index j = 0; j < theta.size(); ++j) {
+    const float a = std::abs(theta(j));
+    const double ulp = static_cast<double>(std::nextafter(a, std::numeric_limits<float>::infinity()) - a);
+    sq += ulp * ulp;
+  }
+  return theta.size() > 0 ? std::sqrt(sq / static_cast<double>(theta.size())) : 0.0;
 }
 
 /// The training copies: this rank's copies seen as the whole batch (a pass-through in one process).
@@ -105,6 +124,7 @@ class OffPolicyAlgo {
   virtual void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) = 0;
   virtual void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) = 0;
   [[nodiscard]] virtual double iteration_flops() const = 0;
+  [[nodiscard]] virtual const remarl::Vector& actor_parameters() const = 0;
   virtual std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) = 0;
   /// Spreads the learner's gradient chunks over `comm`'s ranks (nullptr: one process).
   virtual void set_communicator(remarl::Communicator* comm) = 0;
@@ -131,6 +151,7 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
   }
   void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override { rec_.learner().act_greedy(obs, actions); }
   [[nodiscard]] double iteration_flops() const override { return rec_.learner().iteration_flops(rec_.levels()); }
+  [[nodiscard]] const remarl::Vector& actor_parameters() const override { return rec_.learner().actor_parameters(); }
   std::unique_ptr<RunnerOf<Env>> make_runner(TrainEnvOf<Env>& env, std::uint64_t seed) override {
     return std::make_unique<RunnerOf<Env>>(env, rec_.learner(), seed);
   }
@@ -179,6 +200,11 @@ class OffPolicySession final : public remarl::TrainingSession {
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
     apply_fields(s, kOffPolicyFields, c);
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
+    c.level_step = s.get_string("level_step") == "gradient" ? remarl::LevelStep::kGradient : remarl::LevelStep::kOptimizer;
+    c.level_lr = s.get_float("level_lr");
+    c.level_inner_steps = static_cast<int>(s.get_int("level_inner_steps"));
+    c.maddpg_others = s.get_string("maddpg_others") == "policy" ? remarl::MaddpgOthers::kPolicy
+                                                                 : remarl::MaddpgOthers::kBuffer;
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
@@ -242,7 +268,8 @@ class OffPolicySession final : public remarl::TrainingSession {
   /// (means over the iterations since the last evaluation), the training iterations run and
   /// their dense-layer FLOPs (OffPolicyLearner::iteration_flops: critic step, all K actor
   /// levels, the level-(k−1) forward passes), a compute-fair x axis.
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_metrics(); }
+  /// With K >= 2: each level's gradient change and others' action change (offpolicy_metrics).
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_metrics(levels_); }
 
   remarl::UpdateReport update() override {
     const remarl::OffPolicyRunStats st = algo_->run(*runner_, collect_steps_, train_ratio_);
@@ -262,6 +289,12 @@ class OffPolicySession final : public remarl::TrainingSession {
     const bool trained = st.iterations > 0;
     u.metrics = {trained ? st.critic_loss : nan, trained ? st.mean_q : nan, trained ? st.actor_loss : nan,
                  static_cast<double>(st.iterations), static_cast<double>(st.iterations) * algo_->iteration_flops()};
+    for (int k = 2; k <= levels_; ++k) {
+      const auto at = [&](const std::vector<double>& v) { return v.size() >= std::size_t(k) ? v[std::size_t(k - 1)] : nan; };
+      u.metrics.push_back(at(st.level_grad_changes));
+      u.metrics.push_back(at(st.level_others_changes));
+    }
+    if (levels_ > 1 && trained) warn_inert_levels(st.level_steps);
     return u;
   }
 
@@ -296,6 +329,26 @@ class OffPolicySession final : public remarl::TrainingSession {
   }
 
  private:
+  /// Says once per level (on stderr, rank 0) when its step ||θ^(k) − θ^(k−1)|| spread over the
+  /// actor's P parameters, ||·||/√P, is below the float32 resolution of those parameters: the
+  /// level then moves the actor by rounding noise only (docs/algorithms/refacmac.md#levels).
+  void warn_inert_levels(const std::vector<double>& steps) {
+    if (warned_.size() != steps.size()) warned_.assign(steps.size(), false);
+    if (std::all_of(warned_.begin(), warned_.end(), [](bool w) { return w; })) return;
+    const remarl::Vector& theta = algo_->actor_parameters();
+    const double res = float_resolution(theta), root_p = std::sqrt(static_cast<double>(theta.size()));
+    for (std::size_t k = 0; k < steps.size(); ++k) {
+      const double per = steps[k] / root_p;
+      if (warned_[k] || !(per < res)) continue;
+      warned_[k] = true;
+      if (comm_ == nullptr || comm_->rank() == 0)
+        std::fprintf(stderr,
+                     "remarl-train: level %zu's step is %.3g per actor parameter (level_step_%zu = %.3g over %lld "
+                     "parameters), %.3g of their float32 resolution %.3g: below rounding, the level is inert\n",
+                     k + 1, per, k + 1, steps[k], static_cast<long long>(theta.size()), per / res, res);
+    }
+  }
+
   remarl::ThreadPool pool_;
   std::string task_;
   remarl::Communicator* comm_ = nullptr;  // null: one process
@@ -308,6 +361,7 @@ class OffPolicySession final : public remarl::TrainingSession {
   std::int64_t collect_steps_ = 1000;
   double train_ratio_ = 1.0;
   bool with_buffer_ = true;
+  std::vector<bool> warned_;  ///< per level: the inert-level line was written
 };
 
 inline std::vector<SettingSpec> offpolicy_settings() {
@@ -322,6 +376,16 @@ inline std::vector<SettingSpec> offpolicy_settings() {
       make_spec("maddpg_critic", Kind::kChoice, std::string("shared"),
                 "MADDPG's critic: one team Q(s, a) (FACMAC's baseline) or one Q_i(s, a) per agent (Lowe et al.)",
                 {"shared", "per-agent"}, -1, 1, g),
+      make_spec("maddpg_others", Kind::kChoice, std::string("buffer"),
+                "MADDPG's level-1 others' actions: the buffer's (as published) or their current policy's",
+                {"buffer", "policy"}, -1, 1, g),
+      make_spec("level_step", Kind::kChoice, std::string("optimizer"),
+                "levels below K: the training optimiser's step (optimizer) or eq. 2's plain gradient step of "
+                "size level_lr (gradient); level K always takes the optimiser's step",
+                {"optimizer", "gradient"}, -1, 1, g),
+      make_spec("level_lr", Kind::kFloat, 1e-3, "eta_look of --level-step gradient", {}, 1e-12, 1e6, g),
+      make_spec("level_inner_steps", Kind::kInt, std::int64_t{1}, "plain gradient steps per level below K (gradient)",
+                {}, 1, 1000, g),
       make_spec("mixer_embed", Kind::kInt, std::int64_t{64}, "QMIX / VDN-S embedding width", {}, 1, 4096, g),
       make_spec("shared_actor", Kind::kChoice, std::string("true"), "one actor network for all agents",
                 {"true", "false"}, -1, 1, g),

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -44,6 +45,24 @@ enum class OffPolicyStyle {
   kFacmac,
 };
 
+/// How an off-policy level k below the last forms θ^(k), the actors the next level's others play
+/// (docs/algorithms/refacmac.md#level-step).
+enum class LevelStep {
+  /// Every level takes the training optimiser's step (clipped Adam from the same θ and moments):
+  /// today's rule, the default.
+  kOptimizer,
+  /// The paper's eq. 2: a level below the last is a plain gradient step θ^(k) = θ − η_look ∇L(θ;
+  /// θ^(k−1)) (`level_inner_steps` of them, each at the new θ against the same others; no clip,
+  /// no Adam); the last level takes the optimiser's step against the level-(K−1) actors.
+  kGradient,
+};
+
+/// Which actions MADDPG's level 1 gives the other agents.
+enum class MaddpgOthers {
+  kBuffer,  ///< the buffer's (the replayed behaviour actions; MADDPG as published, the default)
+  kPolicy,  ///< the others' current policy actions μ_θ(o_-i) (no gradient through them)
+};
+
 /// Settings of an OffPolicyLearner. Defaults are the paper's MAMuJoCo settings (§5.2: 400-300
 /// MLPs) on FACMAC's facmac_mamujoco.yaml (specs/offpolicy.md).
 struct OffPolicyConfig {
@@ -66,6 +85,11 @@ struct OffPolicyConfig {
   bool shared_actor = true;  ///< one actor network for all agents (FACMAC), or one per agent
   bool agent_id = false;     ///< a shared actor also sees the agent-id one-hot (FACMAC's MAMuJoCo: no)
   OffPolicyStyle style = OffPolicyStyle::kFacmac;
+  MaddpgOthers maddpg_others = MaddpgOthers::kBuffer;  ///< MADDPG's level-1 others (not read by FACMAC)
+  // Levels (Recursion over this learner).
+  LevelStep level_step = LevelStep::kOptimizer;  ///< how the levels below the last step
+  double level_lr = 1e-3;                        ///< η_look of LevelStep::kGradient
+  int level_inner_steps = 1;                     ///< plain gradient steps per level below the last (kGradient)
   // Optimisation.
   Index batch_size = 100;      ///< transitions per iteration
   double gamma = 0.99;         ///< discount
@@ -113,6 +137,8 @@ struct OffPolicyConfig {
     REMARL_CHECK(gradient_chunks >= 1 && gradient_chunks <= batch_size, w, "gradient_chunks is ", gradient_chunks,
                  ", expected in [1, batch_size = ", batch_size, "]");
     REMARL_CHECK(num_threads >= 1, w, "num_threads is ", num_threads, ", expected >= 1");
+    REMARL_CHECK(std::isfinite(level_lr) && level_lr > 0, w, "level_lr is ", level_lr, ", expected > 0");
+    REMARL_CHECK(level_inner_steps >= 1, w, "level_inner_steps is ", level_inner_steps, ", expected >= 1");
   }
   [[nodiscard]] bool discrete() const noexcept { return n_actions > 0; }
   /// Rows of one agent's action as the critic sees it: action_dim, or the one-hot's n_actions.
@@ -139,6 +165,12 @@ struct OffPolicyActorStats {
   double actor_loss = 0.0;  ///< −weighted mean Q + action_reg · mean(μ²)
   double mean_q = 0.0;      ///< mean Q of the joint actions this level evaluated
   double grad_norm = 0.0;   ///< pre-clip gradient norm
+  /// Level k >= 2: ‖g_k − g_1‖ / ‖g_1‖ of the pre-clip actor gradients at θ (summed in double;
+  /// NaN at level 1, or when level 1 did not run in this iteration).
+  double grad_change = std::numeric_limits<double>::quiet_NaN();
+  /// Level k >= 2: the RMS change of the others' actions it responded to against level 1's
+  /// (over every action entry of the batch; NaN at level 1).
+  double others_change = std::numeric_limits<double>::quiet_NaN();
   bool finite = true;
 };
 
@@ -157,7 +189,10 @@ struct OffPolicyActorStats {
 /// Level 1 (MADDPG): a_-i from the buffer; (FACMAC): every action μ(o) at once. Level k >= 2:
 /// a_-i = μ_{θ^(k-1)}(o_-i), the others' level-(k−1) actions, through DeterministicJointCritic.
 /// The critic and targets are untouched by the levels, so the level snapshot (`State`) is the
-/// actor's parameters, its Adam moments and its step count alone.
+/// actor's parameters, its Adam moments and its step count alone. With `level_step = kGradient`
+/// the levels below the last (Recursion says which, `plan_levels`) take plain gradient steps
+/// instead of Adam's (eq. 2; docs/algorithms/refacmac.md#level-step). Levels k >= 2 report
+/// `grad_change` and `others_change` against level 1 of the same iteration.
 ///
 /// Layout: agent columns `b·N + i` as the replay batch holds them. Allocation: everything is
 /// sized at construction for `batch_size`; an iteration allocates nothing.
@@ -257,6 +292,10 @@ class OffPolicyLearner {
     critic_step_.set_communicator(comm);
     actor_step_.set_communicator(comm);
   }
+  /// Recursion's hook: `last` is the last level of the coming update (with LevelStep::kGradient
+  /// the levels below it take plain gradient steps; without this call every level is the last).
+  void plan_levels(int last) noexcept { last_level_ = last; }
+
   /// Completed iterations (end_update calls).
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
 
@@ -368,65 +407,109 @@ class OffPolicyLearner {
                                                                 : Scalar(1) / static_cast<Scalar>(B * N);
     const double action_reg = cfg_.discrete() ? 0.0 : cfg_.action_reg;
     const Scalar reg = static_cast<Scalar>(2.0 * action_reg / static_cast<double>(B * N * A));
+    // A level below the last under LevelStep::kGradient: plain gradient steps (eq. 2).
+    const bool look = cfg_.level_step == LevelStep::kGradient && level < last_level_;
+    // Level 1 keeps its gradient and the others' actions for the diagnostics of levels k >= 2.
+    const bool keep = level == 1 && last_level_ != 1;
+    if (level == 1) level1_valid_ = false;
+    bool store = keep;  // the others' actions of level 1's first step (at θ) only
     // Every level of an iteration starts from the same θ_μ (Recursion restores it), sees the same
     // batch and draws the same Gumbel noise, so μ(o) and its caches are level 1's: reuse them when
     // θ_μ is bit for bit the one level 1 ran at (any other change of θ_μ recomputes them).
-    const bool reuse_own = level >= 2 && own_valid_ &&
-                           std::memcmp(own_theta_.data(), theta_.data(),
-                                       static_cast<std::size_t>(theta_.size()) * sizeof(Scalar)) == 0;
+    bool reuse_own = level >= 2 && own_valid_ &&
+                     std::memcmp(own_theta_.data(), theta_.data(),
+                                 static_cast<std::size_t>(theta_.size()) * sizeof(Scalar)) == 0;
     if (level == 1) {
       own_valid_ = false;  // until this level's passes are complete
       own_theta_ = theta_;
     }
-    const double norm = actor_step_.step(
-        pool(),
-        [&](Index c, Vector& g) {
-          Chunk& w = chunks_[static_cast<std::size_t>(c)];
-          const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
-          const auto obs = b.observations.middleCols(b0 * N, n * N);
-          const auto states = b.states.middleCols(b0, n);
-          // Discrete: every level draws the same Gumbel noise (one stream per iteration and chunk).
-          const auto masks = masks_of(b.action_masks, b0, n);
-          Rng noise = gumbel_stream(c);
-          if (!reuse_own) actor_forward(theta_, obs, w.own, masks, &noise);
-          double q_sum = 0.0;
-          if (centralised) {
-            const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
-            const Vector& q = critic_.q(critic_theta_, joint, w.critic);
-            q_sum = q.sum();
-            w.dq.setConstant(n, -weight);
-            critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
-            w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
+    const auto chunk_gradient = [&](Index c, Vector& g) {
+      Chunk& w = chunks_[static_cast<std::size_t>(c)];
+      const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
+      const auto obs = b.observations.middleCols(b0 * N, n * N);
+      const auto states = b.states.middleCols(b0, n);
+      // Discrete: every level draws the same Gumbel noise (one stream per iteration and chunk).
+      const auto masks = masks_of(b.action_masks, b0, n);
+      Rng noise = gumbel_stream(c);
+      if (!reuse_own) actor_forward(theta_, obs, w.own, masks, &noise);
+      double q_sum = 0.0, others_sq = 0.0;
+      if (centralised) {
+        const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
+        const Vector& q = critic_.q(critic_theta_, joint, w.critic);
+        q_sum = q.sum();
+        w.dq.setConstant(n, -weight);
+        critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
+        w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
+        if (store) w.others1 = w.own.y;
+      } else {
+        if (level == 1) {
+          if (cfg_.maddpg_others == MaddpgOthers::kPolicy) {
+            w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.own.y);
+            if (store) w.others1 = w.own.y;
           } else {
-            if (level == 1) {
-              w.djc->evaluate(critic_theta_, states, obs, w.own.y, buffer_actions(b, b0, n, w));
-            } else {
-              Rng same = gumbel_stream(c);
-              actor_forward(others, obs, w.prev, masks, &same);
-              w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
-            }
-            q_sum = w.djc->q().sum();
-            w.da = -weight * w.djc->action_gradient();
+            const auto buffer = buffer_actions(b, b0, n, w);
+            w.djc->evaluate(critic_theta_, states, obs, w.own.y, buffer);
+            if (store) w.others1 = buffer;
           }
-          if (!cfg_.discrete()) w.da += reg * w.own.y;
-          chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum,
-                                                       w.own.y.squaredNorm()};
-          actor_backward(theta_, w.own, w.da, g);
-        },
-        theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
-    if (level == 1) own_valid_ = true;
-    actor_step_.share(chunk_stats_);
+        } else {
+          Rng same = gumbel_stream(c);
+          actor_forward(others, obs, w.prev, masks, &same);
+          w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
+          if (level1_valid_) others_sq = squared_distance(w.prev.y, w.others1);
+        }
+        q_sum = w.djc->q().sum();
+        w.da = -weight * w.djc->action_gradient();
+      }
+      if (!cfg_.discrete()) w.da += reg * w.own.y;
+      chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum, w.own.y.squaredNorm(),
+                                                   others_sq};
+      actor_backward(theta_, w.own, w.da, g);
+    };
+    double norm = 0.0;
+    if (look) {
+      // θ ← θ − η_look ∇L, level_inner_steps times (each at the new θ, against the same others).
+      const Scalar eta = static_cast<Scalar>(cfg_.level_lr);
+      for (int step = 0; step < cfg_.level_inner_steps; ++step) {
+        Vector& g = actor_step_.sum(pool(), chunk_gradient);
+        if (step == 0) {
+          norm = g.norm();
+          actor_step_.share(chunk_stats_);  // the statistics of the step at θ
+          record_level_gradient(g, level, keep);
+          if (cfg_.level_inner_steps > 1) stats_ws_ = chunk_stats_;
+        }
+        theta_.noalias() -= eta * g;
+        reuse_own = false;  // θ moved: the next inner step runs the actors afresh
+        store = false;
+      }
+      if (cfg_.level_inner_steps > 1) {
+        chunk_stats_ = stats_ws_;
+        own_valid_ = false;  // the `own` passes are no longer at own_theta_
+      } else if (level == 1) {
+        own_valid_ = true;
+      }
+    } else {
+      norm = actor_step_.step(pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
+      if (level == 1) own_valid_ = true;
+      actor_step_.share(chunk_stats_);
+      record_level_gradient(actor_step_.gradient(), level, keep);
+    }
     OffPolicyActorStats s;
-    double q_sum = 0.0, mu_sq = 0.0;
+    double q_sum = 0.0, mu_sq = 0.0, others_sq = 0.0;
     for (const auto& st : chunk_stats_) {
       s.actor_loss += st[0];
       q_sum += st[1];
       mu_sq += st[2];
+      others_sq += st[3];
     }
     s.actor_loss += action_reg * mu_sq / static_cast<double>(B * N * A);
     s.mean_q = q_sum / static_cast<double>(centralised ? B : B * N);
     s.grad_norm = norm;
+    if (level >= 2 && level1_valid_) {
+      s.grad_change = level_grad_change_;
+      s.others_change = std::sqrt(others_sq / static_cast<double>(B * N * A));
+    }
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
+    if (keep) level1_valid_ = true;
     ++actor_steps_;
     return s;
   }
@@ -574,12 +657,37 @@ class OffPolicyLearner {
     Matrix dq_da, da;
     Matrix one_hot;  ///< discrete: the buffer's actions as one-hot columns
     Matrix next_joint, now_joint;  ///< the TD step's joint actions, replicated per critic (td_replicas > 1)
+    Matrix others1;  ///< the others' actions level 1 responded to (diagnostics of levels k >= 2)
   };
 
   static nn::Mlp default_actor(const OffPolicyConfig& c) {
     c.validate();
     return nn::Mlp(nn::layer_sizes(actor_input(c), c.actor_hidden, c.action_width()), nn::Activation::kRelu,
                    c.discrete() ? nn::Activation::kIdentity : nn::Activation::kTanh);
+  }
+  /// Σ (a − b)² in double (no temporaries).
+  static double squared_distance(const Matrix& a, const Matrix& b) {
+    double sq = 0.0;
+    for (Index j = 0; j < a.size(); ++j) {
+      const double d = static_cast<double>(a.data()[j]) - static_cast<double>(b.data()[j]);
+      sq += d * d;
+    }
+    return sq;
+  }
+  /// Level 1 (`keep`): g_1 = g. Level k >= 2 after a kept level 1: ‖g − g_1‖ / ‖g_1‖ in double.
+  void record_level_gradient(const Vector& g, int level, bool keep) {
+    if (keep) {
+      g1_ = g;
+      return;
+    }
+    if (level < 2 || !level1_valid_) return;
+    double diff = 0.0, base = 0.0;
+    for (Index j = 0; j < g.size(); ++j) {
+      const double a = static_cast<double>(g(j)), b = static_cast<double>(g1_(j));
+      diff += (a - b) * (a - b);
+      base += b * b;
+    }
+    level_grad_change_ = base > 0.0 ? std::sqrt(diff / base) : std::numeric_limits<double>::quiet_NaN();
   }
   static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
     return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = c.n_actions,
@@ -730,7 +838,8 @@ class OffPolicyLearner {
   ThreadPool pool_;
   Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
   mutable State snapshot_;  // state()'s storage, reused
-  std::vector<std::array<double, 3>> chunk_stats_;  ///< per chunk: the loss terms of the last step (shared over ranks)
+  std::vector<std::array<double, 4>> chunk_stats_;  ///< per chunk: the loss terms of the last step (shared over ranks)
+  std::vector<std::array<double, 4>> stats_ws_;     ///< a look level's first-step statistics (inner steps > 1)
   nn::Adam adam_, critic_adam_;
   ChunkedGradient actor_step_, critic_step_;
   std::vector<Chunk> chunks_;
@@ -739,6 +848,10 @@ class OffPolicyLearner {
   std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
   Vector own_theta_;        ///< θ_μ of this iteration's level-1 actor forward (the chunks' `own` passes)
   bool own_valid_ = false;  ///< those passes are this iteration's and batch's
+  int last_level_ = 0;      ///< the coming update's last level (plan_levels; 0: unknown, every level is last)
+  Vector g1_;               ///< level 1's pre-clip gradient (the diagnostics of levels k >= 2)
+  bool level1_valid_ = false;  ///< g1_ and the chunks' others1 are this iteration's level 1
+  double level_grad_change_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace remarl

@@ -274,8 +274,12 @@ class Recursion {
   }
 
   const Report& run(const Policies& respond_to, int first_level) {
-    detail::call_hook<false>(learner_, report_.begin_stats);
     const int k_max = levels();
+    // Optional: tell the learner which level is this update's last (a learner whose levels
+    // below the last differ from it, OffPolicyLearner's `level_step = kGradient`).
+    if constexpr (requires { learner_.plan_levels(first_level + k_max - 1); })
+      learner_.plan_levels(first_level + k_max - 1);
+    detail::call_hook<false>(learner_, report_.begin_stats);
     const bool snapshot = k_max > 1;
     if (snapshot) {
       if constexpr (HasSaveState<L>) {

@@ -36,6 +36,9 @@ struct OffPolicyRunStats {
   bool finite = true;  ///< every iteration's losses and gradient norms were finite
   /// Mean over the iterations of each level's step ||θ^(k) − θ^(k−1)|| (Recursion's report).
   std::vector<double> level_steps;
+  /// Mean over the iterations of each level's `grad_change` and `others_change` (the learner's
+  /// OffPolicyActorStats; NaN for level 1, and when the learner does not report them).
+  std::vector<double> level_grad_changes, level_others_changes;
 };
 
 /// The off-policy loop of FACMAC's `runner_scope: transition` (specs/offpolicy.md): every env
@@ -182,6 +185,16 @@ class OffPolicyRunner {
         actor += a.actor_loss;
         if (out.level_steps.size() != report.step_sizes.size()) out.level_steps.assign(report.step_sizes.size(), 0.0);
         for (std::size_t k = 0; k < report.step_sizes.size(); ++k) out.level_steps[k] += report.step_sizes[k];
+        if constexpr (requires { a.grad_change; a.others_change; }) {
+          if (out.level_grad_changes.size() != report.stats.size()) {
+            out.level_grad_changes.assign(report.stats.size(), 0.0);
+            out.level_others_changes.assign(report.stats.size(), 0.0);
+          }
+          for (std::size_t k = 0; k < report.stats.size(); ++k) {
+            out.level_grad_changes[k] += report.stats[k].grad_change;
+            out.level_others_changes[k] += report.stats[k].others_change;
+          }
+        }
         out.finite = out.finite && c.finite && a.finite;
         ++out.iterations;
       }
@@ -193,6 +206,8 @@ class OffPolicyRunner {
       out.mean_q = q / n;
       out.actor_loss = actor / n;
       for (double& v : out.level_steps) v /= n;
+      for (double& v : out.level_grad_changes) v /= n;
+      for (double& v : out.level_others_changes) v /= n;
     }
     return out;
   }

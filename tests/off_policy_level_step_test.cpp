@@ -1,0 +1,158 @@
+// The off-policy level step as an option (issue 36 items 1, 2, 4): LevelStep::kGradient (the
+// paper's eq. 2 for the levels below K, the optimiser's step at K) against a hand-sequenced
+// optimiser-mode learner, bit for bit; K = 1 unchanged; the level diagnostics (grad_change,
+// others_change) against their definitions; MaddpgOthers::kPolicy.
+// SPDX-License-Identifier: MIT
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "remarl/algorithms/facmac.hpp"
+#include "remarl/algorithms/maddpg.hpp"
+#include "remarl/buffers/replay_buffer.hpp"
+#include "remarl/core/rng.hpp"
+
+using remarl::Index;
+using remarl::Matrix;
+using remarl::OffPolicyConfig;
+using remarl::ReplayBatch;
+using remarl::Rng;
+using remarl::Vector;
+
+namespace {
+
+constexpr Index kOlsN = 2, kOlsO = 3, kOlsS = 4, kOlsA = 2, kOlsB = 8;
+
+OffPolicyConfig ols_config(remarl::LevelStep step) {
+  OffPolicyConfig c;
+  c.num_agents = kOlsN;
+  c.obs_dim = kOlsO;
+  c.state_dim = kOlsS;
+  c.action_dim = kOlsA;
+  c.actor_hidden = {8, 6};
+  c.critic_hidden = {8, 6};
+  c.batch_size = kOlsB;
+  c.max_grad_norm = 0.5;
+  c.tau = 0.1;
+  c.seed = 19;
+  c.level_step = step;
+  c.level_lr = 0.3;
+  return remarl::facmac_config(c);
+}
+
+ReplayBatch ols_batch(std::uint64_t seed) {
+  const remarl::ReplaySpec spec{.capacity = 100, .num_envs = 1, .num_agents = kOlsN, .obs_dim = kOlsO,
+                                .state_dim = kOlsS, .n_actions = 0, .action_dim = kOlsA};
+  ReplayBatch b(spec, kOlsB);
+  Rng rng(seed);
+  for (Matrix* m : {&b.observations, &b.next_observations, &b.states, &b.next_states, &b.continuous_actions})
+    for (Index i = 0; i < m->size(); ++i) m->data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Index t = 0; t < kOlsB; ++t) {
+    b.rewards(t) = static_cast<float>(rng.uniform(-1, 1));
+    b.terminated(t) = t % 3 == 0 ? 1 : 0;
+  }
+  return b;
+}
+
+remarl::FacmacLearner<> ols_learner(const OffPolicyConfig& c) { return {c, remarl::make_facmac_critic(c, 4, 5)}; }
+
+double ols_norm(const Vector& v) {
+  double sq = 0;
+  for (Index j = 0; j < v.size(); ++j) sq += static_cast<double>(v(j)) * static_cast<double>(v(j));
+  return std::sqrt(sq);
+}
+
+}  // namespace
+
+TEST_CASE("Level step 'gradient' with K = 1 is the optimiser's step, bit for bit", "[unit][offpolicy]") {
+  remarl::Recursion<1, remarl::FacmacLearner<>> opt(ols_config(remarl::LevelStep::kOptimizer),
+                                                     remarl::make_facmac_critic(ols_config(remarl::LevelStep::kOptimizer), 4, 5));
+  remarl::Recursion<1, remarl::FacmacLearner<>> grad(ols_config(remarl::LevelStep::kGradient),
+                                                      remarl::make_facmac_critic(ols_config(remarl::LevelStep::kGradient), 4, 5));
+  for (std::uint64_t it = 0; it < 3; ++it) {
+    const ReplayBatch b = ols_batch(it);
+    opt.learner().set_batch(b);
+    grad.learner().set_batch(b);
+    opt.update();
+    grad.update();
+  }
+  CHECK(opt.learner().actor_parameters() == grad.learner().actor_parameters());
+  CHECK(opt.learner().critic_parameters() == grad.learner().critic_parameters());
+}
+
+TEST_CASE("Level step 'gradient', K = 2: level 1 is theta - eta grad, level 2 the optimiser's step against it",
+          "[unit][offpolicy]") {
+  for (const int inner : {1, 2}) {
+    CAPTURE(inner);
+    OffPolicyConfig cg = ols_config(remarl::LevelStep::kGradient);
+    cg.level_inner_steps = inner;
+    remarl::Recursion<2, remarl::FacmacLearner<>> re(cg, remarl::make_facmac_critic(cg, 4, 5));
+    remarl::FacmacLearner<> bare = ols_learner(ols_config(remarl::LevelStep::kOptimizer));  // the same init
+    REQUIRE(bare.actor_parameters() == re.learner().actor_parameters());
+    const ReplayBatch b = ols_batch(7);
+    re.learner().set_batch(b);
+    bare.set_batch(b);
+    const auto& report = re.update();
+    // By hand with the optimiser-mode learner: its level-1 gradient at θ (the pre-clip sum,
+    // whatever step follows), θ^(1) = θ − η g(θ) (then, with two inner steps, − η g(θ')), with
+    // FACMAC's level 1 at every θ' (every agent's current action), then level 2's Adam step.
+    bare.begin_update();
+    const auto s0 = bare.state();
+    const auto eta = static_cast<float>(cg.level_lr);
+    Vector theta1 = s0.actor;
+    Vector g1;
+    for (int k = 0; k < inner; ++k) {
+      bare.restore(s0);
+      bare.actor_parameters() = theta1;
+      bare.update(bare.policies(), 1);
+      if (k == 0) g1 = bare.actor_gradient();
+      theta1.noalias() -= eta * bare.actor_gradient();
+    }
+    bare.restore(s0);
+    bare.update(theta1, 2);
+    const Vector g2 = bare.actor_gradient();
+    bare.end_update();
+    CHECK(re.learner().actor_parameters() == bare.actor_parameters());
+    CHECK(re.learner().target_actor_parameters() == bare.target_actor_parameters());
+    REQUIRE(report.step_sizes.size() == 2);
+    Vector d1 = theta1 - s0.actor;
+    CHECK(report.step_sizes[0] == Approx(ols_norm(d1)).epsilon(1e-5));
+    // One Adam step in all (level 1 took none).
+    CHECK(re.learner().state().adam.step == 1);
+    // Diagnostics: ‖g_2 − g_1‖/‖g_1‖ and the RMS change of the others' actions, μ_θ1(o) − μ_θ(o).
+    const auto& st = report.stats;
+    CHECK(std::isnan(st[0].grad_change));
+    CHECK(std::isnan(st[0].others_change));
+    const Vector dg = g2 - g1;
+    CHECK(st[1].grad_change == Approx(ols_norm(dg) / ols_norm(g1)).epsilon(1e-5));
+    CHECK(st[1].grad_change > 0);
+    auto actor = re.learner().actor();
+    const Matrix mu0 = actor.forward(s0.actor, b.observations), mu1 = actor.forward(theta1, b.observations);
+    const Matrix da = mu1 - mu0;
+    CHECK(st[1].others_change == Approx(ols_norm(Eigen::Map<const Vector>(da.data(), da.size())) /
+                                        std::sqrt(static_cast<double>(da.size())))
+                                     .epsilon(1e-5));
+  }
+}
+
+TEST_CASE("MADDPG's level 1 with the others' policy actions is level 2 against the current actors", "[unit][offpolicy]") {
+  OffPolicyConfig c = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
+  OffPolicyConfig cp = c;
+  cp.maddpg_others = remarl::MaddpgOthers::kPolicy;
+  remarl::MaddpgLearner buffer(c, remarl::make_maddpg_critic(c)), policy(cp, remarl::make_maddpg_critic(cp));
+  const ReplayBatch b = ols_batch(3);
+  buffer.set_batch(b);
+  policy.set_batch(b);
+  buffer.begin_update();
+  policy.begin_update();
+  const auto s0 = buffer.state();
+  buffer.update(buffer.policies(), 1);
+  const Vector g_buffer = buffer.actor_gradient();
+  buffer.restore(s0);
+  buffer.update(s0.actor, 2);  // level 2 against θ itself: a_-i = μ_θ(o_-i)
+  policy.update(policy.policies(), 1);
+  CHECK(policy.actor_gradient() == buffer.actor_gradient());
+  CHECK(policy.actor_parameters() == buffer.actor_parameters());
+  const Vector d = policy.actor_gradient() - g_buffer;
+  CHECK(ols_norm(d) > 1e-3 * ols_norm(g_buffer));  // the buffer-to-policy switch changes the step
+}
