@@ -204,10 +204,12 @@ void opl_check_gradients(Learner& learner, const OffPolicyConfig& cfg) {
   // O(1), so the level must differ from level 1 by far more than float noise, for QMIX's mixer
   // and for the central critic alike, and still match the finite differences of its loss.
   // (An implementation that ignores `others`, or evaluates them at θ, fails here.) QMIX's
-  // others act only through its ELU, nearly linear at the default init (fd_far differs from
-  // fd1 by about 3e-5 there, docs/algorithms/refacmac.md#levels): the critic's parameters are
-  // tripled first, which moves the ELUs into their curved part.
-  if (cfg.style == OffPolicyStyle::kFacmac) learner.critic_parameters() *= 3.0f;
+  // others act only through its ELU, nearly linear here at the init (mostly positive inputs:
+  // fd_far differs from fd1_far by 2.7e-5, docs/algorithms/refacmac.md#levels; scaling the whole
+  // critic by 3 makes it 3e-9): the utility network's parameters are scaled by −3 first, which
+  // makes the utilities negative and puts the ELUs in their curved part (5e-2 then).
+  if constexpr (requires { learner.critic().utility(); })
+    learner.critic_parameters().head(learner.critic().utility().num_parameters()) *= -3.0f;
   const VecD theta_q3 = opl_d(learner.critic_parameters());
   const VecD fd1_far = remarl_test::numerical_gradient(
       [&](const VecD& th) { return opl_actor_loss(ref, b, th, theta_q3, nullptr); }, theta0, 1e-6);

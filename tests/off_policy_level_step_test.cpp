@@ -156,3 +156,35 @@ TEST_CASE("MADDPG's level 1 with the others' policy actions is level 2 against t
   const Vector d = policy.actor_gradient() - g_buffer;
   CHECK(ols_norm(d) > 1e-3 * ols_norm(g_buffer));  // the buffer-to-policy switch changes the step
 }
+
+TEST_CASE("Level diagnostics compare pre-clip gradients when the clip is active", "[unit][offpolicy]") {
+  // The clip scales the summed gradient in place; level 1 of `gradient` is never clipped and
+  // level 2 (Adam's step) is: the diagnostics must compare the gradients before the clip.
+  constexpr double kClip = 1e-4;
+  // (MADDPG: its central critic makes g_2 differ from g_1 by O(1), far above the float rounding
+  // of the pre-clip reconstruction below.)
+  OffPolicyConfig cg = remarl::maddpg_config(ols_config(remarl::LevelStep::kGradient));
+  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
+  cg.max_grad_norm = co.max_grad_norm = kClip;
+  remarl::Recursion<2, remarl::MaddpgLearner> re(cg, remarl::make_maddpg_critic(cg));
+  remarl::MaddpgLearner bare(co, remarl::make_maddpg_critic(co));
+  const ReplayBatch b = ols_batch(5);
+  re.learner().set_batch(b);
+  bare.set_batch(b);
+  const auto& report = re.update();
+  // By hand: the pre-clip gradients are the clipped ones times grad_norm / max_grad_norm.
+  bare.begin_update();
+  const auto s0 = bare.state();
+  const auto a1 = bare.update(bare.policies(), 1);
+  REQUIRE(a1.grad_norm > 10 * kClip);  // the clip is active
+  const Eigen::VectorXd g1 = bare.actor_gradient().cast<double>() * (a1.grad_norm / kClip);
+  const Vector theta1 = (s0.actor.cast<double>() - cg.level_lr * g1).cast<float>();
+  bare.restore(s0);
+  const auto a2 = bare.update(theta1, 2);
+  REQUIRE(a2.grad_norm > 10 * kClip);
+  const Eigen::VectorXd g2 = bare.actor_gradient().cast<double>() * (a2.grad_norm / kClip);
+  CHECK(report.stats[0].grad_norm == Approx(g1.norm()).epsilon(1e-4));
+  CHECK(report.step_sizes[0] == Approx(cg.level_lr * g1.norm()).epsilon(1e-4));
+  CHECK(report.stats[1].grad_change > 1e-2);
+  CHECK(report.stats[1].grad_change == Approx((g2 - g1).norm() / g1.norm()).epsilon(1e-3));
+}

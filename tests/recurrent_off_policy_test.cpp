@@ -452,6 +452,80 @@ TEST_CASE("recurrent off-policy: MADDPG's level 2 against far-away others differ
   CHECK((l.actor_gradient() - g1).norm() / g1.norm() > 0.05);  // the central critic sees the others' actions directly
 }
 
+TEST_CASE("recurrent off-policy: level step 'gradient', K = 2, is theta - eta grad then the optimiser's step; "
+          "diagnostics", "[recurrent_offpolicy]") {
+  RecurrentOffPolicyConfig c = ro_config(OffPolicyStyle::kFacmac);
+  RoData data(9, c);
+  RecurrentOffPolicyConfig cg = c;
+  cg.level_step = remarl::LevelStep::kGradient;
+  {  // η_look such that the level-1 step ‖η g_1‖ is 5: the others' hard samples then change somewhere
+    RoFacmac probe = make_facmac(c);
+    probe.set_batch(data.batch);
+    probe.begin_update();
+    probe.update(probe.policies(), 1);
+    cg.level_lr = 5.0 / probe.actor_gradient().cast<double>().norm();
+  }
+  remarl::Recursion<2, RoFacmac> re(cg, remarl::make_facmac_critic(cg, 3, 4));
+  RoFacmac bare = make_facmac(c);  // the same init, optimiser mode, sequenced by hand
+  REQUIRE(bare.actor_parameters() == re.learner().actor_parameters());
+  re.learner().set_batch(data.batch);
+  bare.set_batch(data.batch);
+  const auto& report = re.update();
+  bare.begin_update();
+  const auto s0 = bare.state();
+  bare.update(bare.policies(), 1);
+  const Vector g1 = bare.actor_gradient();  // pre-clip (max_grad_norm is 1e9 here anyway)
+  Vector theta1 = s0.actor;
+  theta1.noalias() -= static_cast<float>(cg.level_lr) * g1;
+  bare.restore(s0);
+  bare.update(theta1, 2);
+  const Vector g2 = bare.actor_gradient();
+  bare.end_update();
+  CHECK(re.learner().actor_parameters() == bare.actor_parameters());
+  CHECK(re.learner().critic_parameters() == bare.critic_parameters());
+  CHECK(re.learner().state().adam.step == 1);  // level 1 took no Adam step
+  REQUIRE(report.step_sizes.size() == 2);
+  CHECK(report.step_sizes[0] == Approx((theta1 - s0.actor).cast<double>().norm()).epsilon(1e-5));
+  const auto& st = report.stats;
+  CHECK(std::isnan(st[0].grad_change));
+  CHECK(st[1].grad_change == Approx((g2 - g1).cast<double>().norm() / g1.cast<double>().norm()).epsilon(1e-5));
+  CHECK(st[1].others_change > 0);  // the level-1 actor's samples differ from θ's somewhere
+  CHECK(st[1].others_change <= std::sqrt(2.0 / kRoA));  // one-hot changes: at most 2 entries of A per column
+  // Against θ itself (optimiser mode, FACMAC): the others play level 1's own samples, unchanged.
+  remarl::Recursion<2, RoFacmac> same(c, remarl::make_facmac_critic(c, 3, 4));
+  same.learner().set_batch(data.batch);
+  same.learner().plan_levels(2);
+  same.learner().begin_update();
+  const auto t0 = same.learner().state();
+  same.learner().update(same.learner().policies(), 1);
+  same.learner().restore(t0);
+  const auto at_theta = same.learner().update(t0.actor, 2);
+  CHECK(at_theta.others_change == 0.0);
+  CHECK(at_theta.grad_change < 1e-5);
+}
+
+TEST_CASE("recurrent off-policy: MADDPG's level 1 with the others' policy actions is level 2 against theta",
+          "[recurrent_offpolicy]") {
+  const RecurrentOffPolicyConfig c = ro_config(OffPolicyStyle::kMaddpg);
+  RecurrentOffPolicyConfig cp = c;
+  cp.maddpg_others = remarl::MaddpgOthers::kPolicy;
+  RoData data(9, c);
+  RoMaddpg buffer = make_maddpg(c), policy = make_maddpg(cp);
+  buffer.set_batch(data.batch);
+  policy.set_batch(data.batch);
+  buffer.begin_update();
+  policy.begin_update();
+  const auto s0 = buffer.state();
+  buffer.update(buffer.policies(), 1);
+  const Vector g_buffer = buffer.actor_gradient();
+  buffer.restore(s0);
+  buffer.update(s0.actor, 2);
+  policy.update(policy.policies(), 1);
+  CHECK(policy.actor_gradient() == buffer.actor_gradient());
+  CHECK(policy.actor_parameters() == buffer.actor_parameters());
+  CHECK((policy.actor_gradient() - g_buffer).norm() > 1e-3f * g_buffer.norm());
+}
+
 TEST_CASE("recurrent off-policy: acting carries the GRU state and the last action; save/load round-trips and checks",
           "[recurrent_offpolicy]") {
   const RecurrentOffPolicyConfig c = ro_config(OffPolicyStyle::kMaddpg);

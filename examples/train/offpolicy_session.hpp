@@ -85,6 +85,40 @@ inline double float_resolution(const remarl::Vector& theta) {
   return theta.size() > 0 ? std::sqrt(sq / static_cast<double>(theta.size())) : 0.0;
 }
 
+/// The level settings of the off-policy family (docs/algorithms/refacmac.md#level-step) into `c`.
+inline void apply_level_settings(const Settings& s, remarl::OffPolicyConfig& c) {
+  c.level_step = s.get_string("level_step") == "gradient" ? remarl::LevelStep::kGradient : remarl::LevelStep::kOptimizer;
+  c.level_lr = s.get_float("level_lr");
+  c.level_inner_steps = static_cast<int>(s.get_int("level_inner_steps"));
+  c.maddpg_others = s.get_string("maddpg_others") == "policy" ? remarl::MaddpgOthers::kPolicy
+                                                               : remarl::MaddpgOthers::kBuffer;
+}
+
+/// Says once per level (on stderr, rank 0) when its step ||θ^(k) − θ^(k−1)|| spread over the
+/// actor's P parameters, ||·||/√P, is below the float32 resolution of those parameters: the
+/// level then moves the actor by rounding noise only (docs/algorithms/refacmac.md#levels).
+class InertLevelWarning {
+ public:
+  void check(const std::vector<double>& steps, const remarl::Vector& theta, bool speak) {
+    if (warned_.size() != steps.size()) warned_.assign(steps.size(), false);
+    if (std::all_of(warned_.begin(), warned_.end(), [](bool w) { return w; })) return;
+    const double res = float_resolution(theta), root_p = std::sqrt(static_cast<double>(theta.size()));
+    for (std::size_t k = 0; k < steps.size(); ++k) {
+      const double per = steps[k] / root_p;
+      if (warned_[k] || !(per < res)) continue;
+      warned_[k] = true;
+      if (speak)
+        std::fprintf(stderr,
+                     "remarl-train: level %zu's step is %.3g per actor parameter (level_step_%zu = %.3g over %lld "
+                     "parameters), %.3g of their float32 resolution %.3g: below rounding, the level is inert\n",
+                     k + 1, per, k + 1, steps[k], static_cast<long long>(theta.size()), per / res, res);
+    }
+  }
+
+ private:
+  std::vector<bool> warned_;  ///< per level: the line was written
+};
+
 /// The training copies: this rank's copies seen as the whole batch (a pass-through in one process).
 template <class Env>
 using TrainEnvOf = remarl::ShardedEnv<Env>;
@@ -200,11 +234,7 @@ class OffPolicySession final : public remarl::TrainingSession {
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
     apply_fields(s, kOffPolicyFields, c);
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
-    c.level_step = s.get_string("level_step") == "gradient" ? remarl::LevelStep::kGradient : remarl::LevelStep::kOptimizer;
-    c.level_lr = s.get_float("level_lr");
-    c.level_inner_steps = static_cast<int>(s.get_int("level_inner_steps"));
-    c.maddpg_others = s.get_string("maddpg_others") == "policy" ? remarl::MaddpgOthers::kPolicy
-                                                                 : remarl::MaddpgOthers::kBuffer;
+    apply_level_settings(s, c);
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
@@ -294,7 +324,7 @@ class OffPolicySession final : public remarl::TrainingSession {
       u.metrics.push_back(at(st.level_grad_changes));
       u.metrics.push_back(at(st.level_others_changes));
     }
-    if (levels_ > 1 && trained) warn_inert_levels(st.level_steps);
+    if (levels_ > 1 && trained) inert_.check(st.level_steps, algo_->actor_parameters(), comm_ == nullptr || comm_->rank() == 0);
     return u;
   }
 
@@ -329,26 +359,6 @@ class OffPolicySession final : public remarl::TrainingSession {
   }
 
  private:
-  /// Says once per level (on stderr, rank 0) when its step ||θ^(k) − θ^(k−1)|| spread over the
-  /// actor's P parameters, ||·||/√P, is below the float32 resolution of those parameters: the
-  /// level then moves the actor by rounding noise only (docs/algorithms/refacmac.md#levels).
-  void warn_inert_levels(const std::vector<double>& steps) {
-    if (warned_.size() != steps.size()) warned_.assign(steps.size(), false);
-    if (std::all_of(warned_.begin(), warned_.end(), [](bool w) { return w; })) return;
-    const remarl::Vector& theta = algo_->actor_parameters();
-    const double res = float_resolution(theta), root_p = std::sqrt(static_cast<double>(theta.size()));
-    for (std::size_t k = 0; k < steps.size(); ++k) {
-      const double per = steps[k] / root_p;
-      if (warned_[k] || !(per < res)) continue;
-      warned_[k] = true;
-      if (comm_ == nullptr || comm_->rank() == 0)
-        std::fprintf(stderr,
-                     "remarl-train: level %zu's step is %.3g per actor parameter (level_step_%zu = %.3g over %lld "
-                     "parameters), %.3g of their float32 resolution %.3g: below rounding, the level is inert\n",
-                     k + 1, per, k + 1, steps[k], static_cast<long long>(theta.size()), per / res, res);
-    }
-  }
-
   remarl::ThreadPool pool_;
   std::string task_;
   remarl::Communicator* comm_ = nullptr;  // null: one process
@@ -361,7 +371,7 @@ class OffPolicySession final : public remarl::TrainingSession {
   std::int64_t collect_steps_ = 1000;
   double train_ratio_ = 1.0;
   bool with_buffer_ = true;
-  std::vector<bool> warned_;  ///< per level: the inert-level line was written
+  InertLevelWarning inert_;
 };
 
 inline std::vector<SettingSpec> offpolicy_settings() {

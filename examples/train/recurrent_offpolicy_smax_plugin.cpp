@@ -64,18 +64,32 @@ class RecurrentIterations {
     actor_loss_ += rep.stats.back().actor_loss;
     if (level_steps_.size() != rep.step_sizes.size()) level_steps_.assign(rep.step_sizes.size(), 0.0);
     for (std::size_t k = 0; k < rep.step_sizes.size(); ++k) level_steps_[k] += rep.step_sizes[k];
+    if (grad_changes_.size() != rep.stats.size()) grad_changes_.assign(rep.stats.size(), 0.0);
+    if (others_changes_.size() != rep.stats.size()) others_changes_.assign(rep.stats.size(), 0.0);
+    for (std::size_t k = 0; k < rep.stats.size(); ++k) {
+      grad_changes_[k] += rep.stats[k].grad_change;
+      others_changes_[k] += rep.stats[k].others_change;
+    }
     ++count_;
     return s;
   }
   void finish_update() {}
-  /// The mean actor loss and level steps since the last call (NaN / empty when none ran).
-  double take(std::vector<double>& level_steps) {
+  /// The mean actor loss, level steps and level diagnostics (`diag`: per level k its
+  /// grad_change, then its others_change) since the last call (NaN / empty when none ran).
+  double take(std::vector<double>& level_steps, std::vector<double>& diag) {
     const double n = static_cast<double>(count_);
     const double loss = count_ > 0 ? actor_loss_ / n : std::numeric_limits<double>::quiet_NaN();
     level_steps = level_steps_;
     for (double& v : level_steps) v /= std::max(1.0, n);
+    diag.clear();
+    for (std::size_t k = 0; k < grad_changes_.size(); ++k) {
+      diag.push_back(grad_changes_[k] / std::max(1.0, n));
+      diag.push_back(others_changes_[k] / std::max(1.0, n));
+    }
     actor_loss_ = 0.0;
     level_steps_.clear();
+    grad_changes_.clear();
+    others_changes_.clear();
     count_ = 0;
     return loss;
   }
@@ -83,7 +97,7 @@ class RecurrentIterations {
  private:
   Rec rec_;
   double actor_loss_ = 0.0;
-  std::vector<double> level_steps_;
+  std::vector<double> level_steps_, grad_changes_, others_changes_;
   std::int64_t count_ = 0;
 };
 
@@ -92,7 +106,8 @@ class RecurrentAlgo {
  public:
   virtual ~RecurrentAlgo() = default;
   virtual remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) = 0;
-  virtual double take(std::vector<double>& level_steps) = 0;
+  virtual double take(std::vector<double>& level_steps, std::vector<double>& diag) = 0;
+  [[nodiscard]] virtual const remarl::Vector& actor_parameters() const = 0;
   virtual std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> make_runner(TrainSmax& env, std::uint64_t seed) = 0;
   virtual remarl::EvalReport evaluate(Smax& env, std::int64_t episodes, std::uint64_t seed) = 0;
   virtual void record(const std::string& map, const std::filesystem::path& file, std::uint64_t seed) = 0;
@@ -111,7 +126,10 @@ class RecurrentAlgoOf final : public RecurrentAlgo {
   remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) override {
     return runner.run(it_, steps);
   }
-  double take(std::vector<double>& level_steps) override { return it_.take(level_steps); }
+  double take(std::vector<double>& level_steps, std::vector<double>& diag) override {
+    return it_.take(level_steps, diag);
+  }
+  [[nodiscard]] const remarl::Vector& actor_parameters() const override { return it_.recursion().learner().actor_parameters(); }
   std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> make_runner(TrainSmax& env, std::uint64_t seed) override {
     return std::make_unique<remarl::EpisodeRunner<TrainSmax>>(env, it_, seed);
   }
@@ -175,6 +193,7 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
     c.epsilon_anneal_steps = s.get_int("epsilon_anneal_steps");
     c.learning_starts = s.get_int("learning_starts");
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
+    offpolicy_detail::apply_level_settings(s, c);
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
@@ -205,12 +224,15 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
   /// The off-policy family's columns (offpolicy_session.hpp); update_flops counts each
   /// iteration's actual unrolled length (RecurrentOffPolicyLearner::last_flops).
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_detail::offpolicy_metrics(); }
+  /// With K >= 2 each level's gradient and others' action changes too.
+  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
+    return offpolicy_detail::offpolicy_metrics(levels_);
+  }
 
   remarl::UpdateReport update() override {
     const remarl::EpisodeRunStats st = algo_->run(*runner_, rollout_);
-    std::vector<double> level_steps;
-    const double actor_loss = algo_->take(level_steps);
+    std::vector<double> level_steps, diag;
+    const double actor_loss = algo_->take(level_steps, diag);
     REMARL_CHECK(st.finite, "remarl-train: the recurrent off-policy update diverged (critic loss ", st.loss,
                  ", actor loss ", actor_loss, "); try a smaller --lr or --critic-lr");
     remarl::UpdateReport u;
@@ -226,6 +248,12 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
     const bool trained = st.gradient_steps > 0;
     u.metrics = {trained ? st.loss : nan, trained ? st.mean_q : nan, trained ? actor_loss : nan,
                  static_cast<double>(st.gradient_steps), st.flops};
+    for (int k = 2; k <= levels_; ++k)
+      for (int j = 0; j < 2; ++j) {
+        const auto at = static_cast<std::size_t>(2 * (k - 1) + j);
+        u.metrics.push_back(trained && at < diag.size() ? diag[at] : nan);
+      }
+    if (levels_ > 1 && trained) inert_.check(level_steps, algo_->actor_parameters(), comm_ == nullptr || comm_->rank() == 0);
     return u;
   }
 
@@ -253,6 +281,7 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
   std::unique_ptr<RecurrentAlgo> algo_;
   std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> runner_;
   int levels_ = 1;
+  offpolicy_detail::InertLevelWarning inert_;
   std::int64_t rollout_ = 64;
   bool with_buffer_ = true;
 };

@@ -18,6 +18,7 @@
 #include "remarl/core/abi.hpp"
 #include "remarl/algorithms/chunked_gradient.hpp"
 #include "remarl/algorithms/multi_agent_actor.hpp"
+#include "remarl/algorithms/off_policy_levels.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/load_checks.hpp"
@@ -43,18 +44,6 @@ enum class OffPolicyStyle {
   /// FACMAC: level 1 evaluates Q_tot(s, μ_1(o_1), …, μ_N(o_N)) with every agent's **current**
   /// action at once (the centralised policy gradient); the loss averages over the B transitions.
   kFacmac,
-};
-
-/// How an off-policy level k below the last forms θ^(k), the actors the next level's others play
-/// (docs/algorithms/refacmac.md#level-step).
-enum class LevelStep {
-  /// Every level takes the training optimiser's step (clipped Adam from the same θ and moments):
-  /// today's rule, the default.
-  kOptimizer,
-  /// The paper's eq. 2: a level below the last is a plain gradient step θ^(k) = θ − η_look ∇L(θ;
-  /// θ^(k−1)) (`level_inner_steps` of them, each at the new θ against the same others; no clip,
-  /// no Adam); the last level takes the optimiser's step against the level-(K−1) actors.
-  kGradient,
 };
 
 /// Which actions MADDPG's level 1 gives the other agents.
@@ -294,7 +283,7 @@ class OffPolicyLearner {
   }
   /// Recursion's hook: `last` is the last level of the coming update (with LevelStep::kGradient
   /// the levels below it take plain gradient steps; without this call every level is the last).
-  void plan_levels(int last) noexcept { last_level_ = last; }
+  void plan_levels(int last) noexcept { levels_.plan(last); }
 
   /// Completed iterations (end_update calls).
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
@@ -408,10 +397,10 @@ class OffPolicyLearner {
     const double action_reg = cfg_.discrete() ? 0.0 : cfg_.action_reg;
     const Scalar reg = static_cast<Scalar>(2.0 * action_reg / static_cast<double>(B * N * A));
     // A level below the last under LevelStep::kGradient: plain gradient steps (eq. 2).
-    const bool look = cfg_.level_step == LevelStep::kGradient && level < last_level_;
+    const bool look = levels_.look(cfg_.level_step, level);
     // Level 1 keeps its gradient and the others' actions for the diagnostics of levels k >= 2.
-    const bool keep = level == 1 && last_level_ != 1;
-    if (level == 1) level1_valid_ = false;
+    const bool keep = levels_.keep(level);
+    levels_.begin(level);
     bool store = keep;  // the others' actions of level 1's first step (at θ) only
     // Every level of an iteration starts from the same θ_μ (Recursion restores it), sees the same
     // batch and draws the same Gumbel noise, so μ(o) and its caches are level 1's: reuse them when
@@ -455,7 +444,7 @@ class OffPolicyLearner {
           Rng same = gumbel_stream(c);
           actor_forward(others, obs, w.prev, masks, &same);
           w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
-          if (level1_valid_) others_sq = squared_distance(w.prev.y, w.others1);
+          if (levels_.valid()) others_sq = squared_distance(w.prev.y, w.others1);
         }
         q_sum = w.djc->q().sum();
         w.da = -weight * w.djc->action_gradient();
@@ -468,19 +457,17 @@ class OffPolicyLearner {
     double norm = 0.0;
     if (look) {
       // θ ← θ − η_look ∇L, level_inner_steps times (each at the new θ, against the same others).
-      const Scalar eta = static_cast<Scalar>(cfg_.level_lr);
-      for (int step = 0; step < cfg_.level_inner_steps; ++step) {
-        Vector& g = actor_step_.sum(pool(), chunk_gradient);
-        if (step == 0) {
-          norm = g.norm();
-          actor_step_.share(chunk_stats_);  // the statistics of the step at θ
-          record_level_gradient(g, level, keep);
-          if (cfg_.level_inner_steps > 1) stats_ws_ = chunk_stats_;
-        }
-        theta_.noalias() -= eta * g;
-        reuse_own = false;  // θ moved: the next inner step runs the actors afresh
-        store = false;
-      }
+      norm = OffPolicyLevels::plain_steps(
+          actor_step_, pool(), chunk_gradient, theta_, cfg_.level_lr, cfg_.level_inner_steps,
+          [&](const Vector& g) {
+            actor_step_.share(chunk_stats_);  // the statistics of the step at θ
+            levels_.record(g, level, keep);
+            if (cfg_.level_inner_steps > 1) stats_ws_ = chunk_stats_;
+          },
+          [&] {
+            reuse_own = false;  // θ moved: the next inner step runs the actors afresh
+            store = false;
+          });
       if (cfg_.level_inner_steps > 1) {
         chunk_stats_ = stats_ws_;
         own_valid_ = false;  // the `own` passes are no longer at own_theta_
@@ -488,10 +475,10 @@ class OffPolicyLearner {
         own_valid_ = true;
       }
     } else {
-      norm = actor_step_.step(pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
+      norm = levels_.optimizer_step(actor_step_, pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr),
+                                    cfg_.max_grad_norm, level, keep);
       if (level == 1) own_valid_ = true;
       actor_step_.share(chunk_stats_);
-      record_level_gradient(actor_step_.gradient(), level, keep);
     }
     OffPolicyActorStats s;
     double q_sum = 0.0, mu_sq = 0.0, others_sq = 0.0;
@@ -504,12 +491,9 @@ class OffPolicyLearner {
     s.actor_loss += action_reg * mu_sq / static_cast<double>(B * N * A);
     s.mean_q = q_sum / static_cast<double>(centralised ? B : B * N);
     s.grad_norm = norm;
-    if (level >= 2 && level1_valid_) {
-      s.grad_change = level_grad_change_;
-      s.others_change = std::sqrt(others_sq / static_cast<double>(B * N * A));
-    }
+    levels_.report(s, level, others_sq, static_cast<double>(B * N * A));
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
-    if (keep) level1_valid_ = true;
+    levels_.end(keep);
     ++actor_steps_;
     return s;
   }
@@ -576,7 +560,8 @@ class OffPolicyLearner {
   /// critic step (target actor forward, target critic forward, critic forward + backward), each
   /// level's critic action-gradient pass (N·B joint samples, or B for FACMAC's level 1), level
   /// 1's actor forward + backward, and for levels k >= 2 the level-(k−1) actor forward and the
-  /// actor backward (their own forward is level 1's, reused: θ_μ is restored between levels).
+  /// actor backward (their own forward is level 1's, reused: θ_μ is restored between levels);
+  /// with LevelStep::kGradient each level below the last counts its level_inner_steps passes.
   [[nodiscard]] double iteration_flops(int levels) const {
     const double B = static_cast<double>(cfg_.batch_size), N = static_cast<double>(cfg_.num_agents);
     // (The Gumbel-softmax and one-hot work of discrete actions is O(n_actions) per column: not counted.)
@@ -588,7 +573,12 @@ class OffPolicyLearner {
     for (int k = 1; k <= levels; ++k) {
       const bool centralised = k == 1 && cfg_.style == OffPolicyStyle::kFacmac;
       // k >= 2: the level-(k−1) forward replaces the reused own forward, so the actor costs the same.
-      total += actor_train + critic_.action_gradient_flops() * (centralised ? B : B * N);
+      double level = actor_train + critic_.action_gradient_flops() * (centralised ? B : B * N);
+      // LevelStep::kGradient: a level below the last runs level_inner_steps passes, each after
+      // the first with its own actor forward (θ moved).
+      if (cfg_.level_step == LevelStep::kGradient && k < levels)
+        level += static_cast<double>(cfg_.level_inner_steps - 1) * (level + actor_fwd);
+      total += level;
     }
     return total;
   }
@@ -673,21 +663,6 @@ class OffPolicyLearner {
       sq += d * d;
     }
     return sq;
-  }
-  /// Level 1 (`keep`): g_1 = g. Level k >= 2 after a kept level 1: ‖g − g_1‖ / ‖g_1‖ in double.
-  void record_level_gradient(const Vector& g, int level, bool keep) {
-    if (keep) {
-      g1_ = g;
-      return;
-    }
-    if (level < 2 || !level1_valid_) return;
-    double diff = 0.0, base = 0.0;
-    for (Index j = 0; j < g.size(); ++j) {
-      const double a = static_cast<double>(g(j)), b = static_cast<double>(g1_(j));
-      diff += (a - b) * (a - b);
-      base += b * b;
-    }
-    level_grad_change_ = base > 0.0 ? std::sqrt(diff / base) : std::numeric_limits<double>::quiet_NaN();
   }
   static MultiAgentActorSpec actor_spec(const OffPolicyConfig& c) {
     return {.num_agents = c.num_agents, .obs_dim = c.obs_dim, .hidden = c.actor_hidden, .n_actions = c.n_actions,
@@ -848,10 +823,7 @@ class OffPolicyLearner {
   std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
   Vector own_theta_;        ///< θ_μ of this iteration's level-1 actor forward (the chunks' `own` passes)
   bool own_valid_ = false;  ///< those passes are this iteration's and batch's
-  int last_level_ = 0;      ///< the coming update's last level (plan_levels; 0: unknown, every level is last)
-  Vector g1_;               ///< level 1's pre-clip gradient (the diagnostics of levels k >= 2)
-  bool level1_valid_ = false;  ///< g1_ and the chunks' others1 are this iteration's level 1
-  double level_grad_change_ = std::numeric_limits<double>::quiet_NaN();
+  OffPolicyLevels levels_;  ///< the coming update's last level, level 1's gradient (diagnostics of levels k >= 2)
 };
 
 }  // namespace remarl

@@ -15,6 +15,7 @@
 
 #include "remarl/algorithms/chunked_gradient.hpp"
 #include "remarl/algorithms/off_policy_learner.hpp"  // OffPolicyConfig, OffPolicyStyle, the stats
+#include "remarl/algorithms/off_policy_levels.hpp"
 #include "remarl/algorithms/recurrent_actor.hpp"
 #include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/core/abi.hpp"
@@ -170,6 +171,8 @@ class RecurrentOffPolicyLearner {
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
   /// Dense-layer FLOPs of the last begin_update and actor levels (nn/flops.hpp's rule).
   [[nodiscard]] double last_flops() const noexcept { return flops_; }
+  /// Recursion's hook (OffPolicyLearner::plan_levels): the coming update's last level.
+  void plan_levels(int last) noexcept { levels_.plan(last); }
   /// See OffPolicyLearner::set_communicator (replicated buffer, same batches on every rank).
   void set_communicator(Communicator* comm) {
     critic_step_.set_communicator(comm);
@@ -275,7 +278,9 @@ class RecurrentOffPolicyLearner {
   /// 1): OffPolicyLearner::update's step with the actor unrolled over the episodes. The loss is
   /// −(mean over filled steps of Q_tot) for FACMAC, −(mean over filled steps and agents of
   /// Q(s, a^(i))) for MADDPG. Every level draws the same Gumbel noise (one stream per iteration
-  /// and chunk), the others' level-(k−1) actions included.
+  /// and chunk), the others' level-(k−1) actions included. `level_step`, `level_lr`,
+  /// `level_inner_steps` and `maddpg_others` act as in OffPolicyLearner::update; levels k >= 2
+  /// report grad_change and others_change (the RMS over the filled steps' action entries).
   OffPolicyActorStats update(const Policies& others, int level) {
     const EpisodeBatch& b = checked_batch("update");
     REMARL_CHECK(level >= 1, "remarl::RecurrentOffPolicyLearner::update: level is ", level, ", expected >= 1");
@@ -286,57 +291,83 @@ class RecurrentOffPolicyLearner {
     const double count = filled_count(b);
     const auto weight = static_cast<Scalar>(cfg_.style == OffPolicyStyle::kFacmac ? 1.0 / count
                                                                                    : 1.0 / (count * static_cast<double>(N)));
-    const double norm = actor_step_.step(
-        pool(),
-        [&](Index c, Vector& g) {
-          Chunk& w = prepared(static_cast<int>(c));
-          const Index n = w.n, nN = n * N, T = L * n;
-          const auto masks = w.masks.leftCols(T * N);
-          Rng noise = gumbel_stream(c);
-          w.own.forward(net_, theta_, w.x, L, nN);
-          w.own.sample(masks, noise);
-          double q_sum = 0.0;
-          if (centralised) {
-            const JointActionBatch<Scalar> joint{w.states.leftCols(T), w.obs.leftCols(T * N), joint_view(w.own.y), 1};
-            const Vector& q = critic_.q(critic_theta_, joint, w.critic);
-            w.dq.resize(T);
-            for (Index j = 0; j < T; ++j) {
-              w.dq(j) = -weight * w.weight(j);
-              q_sum += static_cast<double>(w.weight(j) * q(j));
-            }
-            critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
-            w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, T * N);
-          } else {
-            if (level == 1) {
-              w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.one_hot);
-            } else {
-              Rng same = gumbel_stream(c);
-              w.prev.forward(net_, others, w.x, L, nN);
-              w.prev.sample(masks, same);
-              w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.prev.y);
-            }
-            w.da.resize(A, T * N);
-            for (Index k = 0; k < T * N; ++k) {
-              const Scalar m = w.weight(k / N);
-              w.da.col(k) = (-weight * m) * w.djc->action_gradient().col(k);
-              q_sum += static_cast<double>(m * w.djc->q()(k));
-            }
-          }
-          chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum, 0.0};
-          w.own.backward(net_, theta_, w.da, g);
-        },
-        theta_, adam_, static_cast<Scalar>(cfg_.lr), cfg_.max_grad_norm);
-    actor_step_.share(chunk_stats_);
+    const bool look = levels_.look(cfg_.level_step, level), keep = levels_.keep(level);
+    levels_.begin(level);
+    bool store = keep;  // the others' actions of level 1's first step (at θ) only
+    const auto chunk_gradient = [&](Index c, Vector& g) {
+      Chunk& w = prepared(static_cast<int>(c));
+      const Index n = w.n, nN = n * N, T = L * n;
+      const auto masks = w.masks.leftCols(T * N);
+      Rng noise = gumbel_stream(c);
+      w.own.forward(net_, theta_, w.x, L, nN);
+      w.own.sample(masks, noise);
+      double q_sum = 0.0, others_sq = 0.0;
+      if (centralised) {
+        const JointActionBatch<Scalar> joint{w.states.leftCols(T), w.obs.leftCols(T * N), joint_view(w.own.y), 1};
+        const Vector& q = critic_.q(critic_theta_, joint, w.critic);
+        w.dq.resize(T);
+        for (Index j = 0; j < T; ++j) {
+          w.dq(j) = -weight * w.weight(j);
+          q_sum += static_cast<double>(w.weight(j) * q(j));
+        }
+        critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
+        w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, T * N);
+        if (store) w.others1 = w.own.y;
+      } else {
+        if (level == 1) {
+          const Matrix& a_others = cfg_.maddpg_others == MaddpgOthers::kPolicy ? w.own.y : w.one_hot;
+          w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, a_others);
+          if (store) w.others1 = a_others;
+        } else {
+          Rng same = gumbel_stream(c);
+          w.prev.forward(net_, others, w.x, L, nN);
+          w.prev.sample(masks, same);
+          w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.prev.y);
+          if (levels_.valid())
+            for (Index k = 0; k < T * N; ++k)
+              if (w.weight(k / N) != 0)
+                others_sq += (w.prev.y.col(k) - w.others1.col(k)).template cast<double>().squaredNorm();
+        }
+        w.da.resize(A, T * N);
+        for (Index k = 0; k < T * N; ++k) {
+          const Scalar m = w.weight(k / N);
+          w.da.col(k) = (-weight * m) * w.djc->action_gradient().col(k);
+          q_sum += static_cast<double>(m * w.djc->q()(k));
+        }
+      }
+      chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum, others_sq};
+      w.own.backward(net_, theta_, w.da, g);
+    };
+    double norm = 0.0;
+    const int inner = look ? cfg_.level_inner_steps : 1;
+    if (look) {
+      norm = OffPolicyLevels::plain_steps(
+          actor_step_, pool(), chunk_gradient, theta_, cfg_.level_lr, inner,
+          [&](const Vector& g) {
+            actor_step_.share(chunk_stats_);  // the statistics of the step at θ
+            levels_.record(g, level, keep);
+            stats_ws_ = chunk_stats_;
+          },
+          [&] { store = false; });
+      chunk_stats_ = stats_ws_;
+    } else {
+      norm = levels_.optimizer_step(actor_step_, pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr),
+                                    cfg_.max_grad_norm, level, keep);
+      actor_step_.share(chunk_stats_);
+    }
     OffPolicyActorStats s;
-    double q_sum = 0.0;
+    double q_sum = 0.0, others_sq = 0.0;
     for (const auto& st : chunk_stats_) {
       s.actor_loss += st[0];
       q_sum += st[1];
+      others_sq += st[2];
     }
     s.mean_q = q_sum / (centralised ? count : count * static_cast<double>(N));
     s.grad_norm = norm;
+    levels_.report(s, level, others_sq, count * static_cast<double>(N * A));
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
-    flops_ += actor_level_flops(L, level);
+    levels_.end(keep);
+    flops_ += static_cast<double>(inner) * actor_level_flops(L, level);
     ++actor_steps_;
     return s;
   }
@@ -395,7 +426,10 @@ class RecurrentOffPolicyLearner {
   /// backward through time, the critic's action-gradient pass, the level-(k−1) actor forward.
   [[nodiscard]] double iteration_flops(int levels, Index steps) const {
     double total = critic_step_flops(steps);
-    for (int k = 1; k <= levels; ++k) total += actor_level_flops(steps, k);
+    for (int k = 1; k <= levels; ++k) {
+      const bool look = cfg_.level_step == LevelStep::kGradient && k < levels;  // level_inner_steps passes
+      total += static_cast<double>(look ? cfg_.level_inner_steps : 1) * actor_level_flops(steps, k);
+    }
     return total;
   }
 
@@ -464,6 +498,7 @@ class RecurrentOffPolicyLearner {
     std::optional<DeterministicJointCritic<Critic>> djc;
     Vector y, dq, scratch;
     Matrix dq_da, da, next_joint, now_joint;
+    Matrix others1;  ///< the others' actions level 1 responded to (diagnostics of levels k >= 2)
   };
 
   static nn::AdamConfig adam_config(double lr, double eps) { return {.lr = lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps}; }
@@ -579,7 +614,9 @@ class RecurrentOffPolicyLearner {
   nn::Adam adam_, critic_adam_;
   ChunkedGradient actor_step_, critic_step_;
   std::vector<Chunk> chunks_;
-  std::vector<std::array<double, 3>> chunk_stats_;
+  std::vector<std::array<double, 3>> chunk_stats_;  ///< per chunk: loss, Q sum, the others' squared change
+  std::vector<std::array<double, 3>> stats_ws_;     ///< a plain-step level's first-step statistics
+  OffPolicyLevels levels_;
   const EpisodeBatch* batch_ = nullptr;
   std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
   double flops_ = 0.0;
