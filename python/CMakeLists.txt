@@ -65,7 +65,7 @@ message(STATUS "remarl: Python ${Python_VERSION} (${Python_EXECUTABLE}), pybind1
 # PYTHONPATH=<build>/python finds it.
 set(_pkg ${CMAKE_CURRENT_BINARY_DIR}/remarl)
 file(GLOB _remarl_py_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/remarl/*.py)
-set(_srcs src/module.cpp src/env_bindings.cpp src/train_bindings.cpp)
+set(_srcs src/module.cpp src/env_bindings.cpp src/train_bindings.cpp src/py_env_sessions.cpp)
 if(REMARL_HAVE_MUJOCO)
   list(APPEND _srcs src/mujoco_bindings.cpp)
 endif()

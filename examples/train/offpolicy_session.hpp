@@ -234,7 +234,9 @@ class OffPolicySession final : public remarl::TrainingSession {
     }
     runner_ = algo_->make_runner(*train_env_, seed);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
-    eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
+    // A family whose evaluation env is not built like its training copies (a Python env) has make_eval.
+    if constexpr (requires { Traits::make_eval(task, eval_envs); }) eval_env_ = Traits::make_eval(task, eval_envs);
+    else eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }

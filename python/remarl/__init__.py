@@ -2,19 +2,21 @@
 
 See docs/python.md. ``remarl.make("smax:3m", num_envs=64, seed=0)`` returns a batched env with the
 gymnasium vector-env surface; ``remarl.parallel_env("smax:3m")`` one copy with PettingZoo's
-ParallelEnv API; ``remarl.train(config)`` runs remarl-train in-process.
+ParallelEnv API; ``remarl.train(config)`` runs remarl-train in-process, ``remarl.train(config,
+env=my_env)`` on an environment written in Python (``remarl.from_parallel_env`` batches PettingZoo-style ones).
 """
 
 import numpy as np
 
 from . import _remarl
 from ._remarl import Error, env_names
+from .parallel import ParallelVecEnv, from_parallel_env
 from .spaces import Box, Discrete
 from .training import Run, algorithms, load_policy, read_metrics, resume, train
 
 __version__ = _remarl.__version__
 __all__ = ["Error", "VecEnv", "ParallelEnv", "make", "parallel_env", "env_names", "Box", "Discrete", "train",
-           "resume", "Run", "read_metrics", "algorithms", "load_policy"]
+           "resume", "Run", "read_metrics", "algorithms", "load_policy", "from_parallel_env", "ParallelVecEnv"]
 
 
 class VecEnv(_remarl.VecEnv):
