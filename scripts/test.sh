@@ -4,9 +4,9 @@
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
 #  3. Release configured without MuJoCo and without MPI, which must still configure, build and
 #     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt;
-#  4. with REMARL_FUZZ=1 (opt-in for now), the libFuzzer targets (tests/fuzz/run.sh: clang++-16,
-#     ASan/UBSan, a fixed number of inputs per target from the committed seeds and regressions);
-#     skipped with one message without clang-16 and libfuzzer-16-dev.
+#  4. the libFuzzer targets (tests/fuzz/run.sh: clang++-16, ASan/UBSan, the regression inputs, then
+#     a fixed number of inputs per target from the committed seeds); skipped with one message
+#     without clang-16 and libfuzzer-16-dev, or with REMARL_FUZZ=0.
 # Stages 1 and 3 build the Python module and run its pytest suites (label python) when pybind11 is
 # installed; stage 2 skips it (an instrumented module would need a sanitizer-preloaded python3).
 # Stage 1 runs the mpi-labelled tests (mpirun -np 2 on this machine) when Open MPI is installed.
@@ -44,11 +44,9 @@ ctest --test-dir build/ci-release "${ctest_args[@]}" -LE 'learning'
 stage_done "Release without MuJoCo and MPI"
 
 echo "== remarl tests: fuzz targets (libFuzzer + ASan/UBSan) =="
-# Opt-in (REMARL_FUZZ=1) until the checkpoint validation of issue 32 item 1 lands and the stage has
-# been timed on a quiet machine: known findings (tests/fuzz/findings/) must not fail CI.
-if [ "${REMARL_FUZZ:-0}" = 1 ]; then
-  bash tests/fuzz/run.sh
+if [ "${REMARL_FUZZ:-1}" = 0 ]; then
+  echo "== fuzz stage skipped: REMARL_FUZZ=0 =="
 else
-  echo "== fuzz stage skipped: opt-in for now (REMARL_FUZZ=1 bash scripts/test.sh; tests/fuzz/README.md) =="
+  bash tests/fuzz/run.sh
 fi
 stage_done "fuzz targets"

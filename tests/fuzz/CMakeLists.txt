@@ -43,24 +43,44 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 # Every object is instrumented for coverage (fuzzer-no-link), ASan and UBSan (any UB report is
-# fatal); the targets link libFuzzer's main. -O1 -g1: fast enough to fuzz, stacks with lines.
-# NDEBUG stays undefined, so REMARL_ASSERT and Eigen's range assertions are checked too.
+# fatal); the targets link libFuzzer's main. -g1: stacks with lines. NDEBUG stays undefined, so
+# REMARL_ASSERT and Eigen's range assertions are checked too.
+# The small targets (checkpoint_reader and the replay writers) are built -O1 with all of UBSan.
+# REMARL_FUZZ_QUICK_BUILD (CI's default) builds the heavy objects (remarl-train's plug-ins and the
+# train and remarl-env harnesses: 11 of the 14 objects, over 4/5 of the build's CPU time) -O0, without
+# debug info (stacks name functions, not lines) and without UBSan's alignment, null,
+# pointer-overflow, object-size, vptr and function checks: that cuts the build, most of the fuzz
+# stage's time, to under half. ASan still catches what those checks would reach through a bad
+# pointer (null, out of bounds) when it is dereferenced; every check of values (integer overflow,
+# float-to-int casts, shifts, division, enums, bools, bounds) stays. OFF: those objects -O1 -g1
+# with all of UBSan, for long runs and for reproducing a finding with line numbers (README.md).
+option(REMARL_FUZZ_QUICK_BUILD "Heavy fuzz objects -O0 with UBSan's value checks only (CI)" ON)
 set(_san -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 add_library(remarl_fuzz_flags INTERFACE)
-target_compile_options(remarl_fuzz_flags INTERFACE -O1 -g1 -UNDEBUG -fsanitize=fuzzer-no-link ${_san})
+target_compile_options(remarl_fuzz_flags INTERFACE -g1 -UNDEBUG -fsanitize=fuzzer-no-link ${_san})
 target_link_options(remarl_fuzz_flags INTERFACE ${_san})
 target_link_libraries(remarl_fuzz_flags INTERFACE remarl::remarl CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_features(remarl_fuzz_flags INTERFACE cxx_std_20)
+add_library(remarl_fuzz_light INTERFACE)
+target_compile_options(remarl_fuzz_light INTERFACE -O1)
+add_library(remarl_fuzz_heavy INTERFACE)
+if(REMARL_FUZZ_QUICK_BUILD)
+  target_compile_options(remarl_fuzz_heavy INTERFACE -O0 -g0 -fno-sanitize=alignment,null,pointer-overflow,object-size,vptr,function)
+  message(STATUS "remarl fuzz: REMARL_FUZZ_QUICK_BUILD=ON: plug-ins and harnesses -O0 -g0 with UBSan's value checks (CI)")
+else()
+  target_compile_options(remarl_fuzz_heavy INTERFACE -O1)
+  message(STATUS "remarl fuzz: REMARL_FUZZ_QUICK_BUILD=OFF: every object -O1 with all of UBSan")
+endif()
 
 set(_examples ${CMAKE_CURRENT_SOURCE_DIR}/../../examples)
-function(remarl_fuzz_target name)
+function(remarl_fuzz_target name weight)
   add_executable(${name}_fuzz ${name}_fuzz.cpp ${ARGN})
-  target_link_libraries(${name}_fuzz PRIVATE remarl_fuzz_flags)
+  target_link_libraries(${name}_fuzz PRIVATE remarl_fuzz_flags remarl_fuzz_${weight})
   target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
 endfunction()
 
-remarl_fuzz_target(checkpoint_reader)
-remarl_fuzz_target(smax_replay)
+remarl_fuzz_target(checkpoint_reader light)
+remarl_fuzz_target(smax_replay light)
 
 # remarl-train's plug-ins, compiled once for both train targets (they register themselves).
 file(GLOB _plugins ${_examples}/train/*_plugin.cpp)
@@ -68,9 +88,9 @@ if(NOT REMARL_FUZZ_MUJOCO)
   list(FILTER _plugins EXCLUDE REGEX "_mujoco_plugin\\.cpp$")
 endif()
 add_library(remarl_fuzz_train_plugins OBJECT ${_plugins})
-target_link_libraries(remarl_fuzz_train_plugins PRIVATE remarl_fuzz_flags $<$<BOOL:${REMARL_FUZZ_MUJOCO}>:remarl::mujoco>)
+target_link_libraries(remarl_fuzz_train_plugins PRIVATE remarl_fuzz_flags remarl_fuzz_heavy $<$<BOOL:${REMARL_FUZZ_MUJOCO}>:remarl::mujoco>)
 foreach(_t train_resume train_config)
-  remarl_fuzz_target(${_t} $<TARGET_OBJECTS:remarl_fuzz_train_plugins>)
+  remarl_fuzz_target(${_t} heavy $<TARGET_OBJECTS:remarl_fuzz_train_plugins>)
   if(REMARL_FUZZ_MUJOCO)
     target_link_libraries(${_t}_fuzz PRIVATE remarl::mujoco)
   endif()
@@ -83,11 +103,11 @@ set(_env_sources ${_env}/main.cpp ${_env}/smax_family.cpp)
 if(REMARL_FUZZ_MUJOCO)
   list(APPEND _env_sources ${_env}/mujoco_family.cpp)
 endif()
-remarl_fuzz_target(remarl_env ${_env_sources})
+remarl_fuzz_target(remarl_env heavy ${_env_sources})
 set_source_files_properties(${_env}/main.cpp PROPERTIES COMPILE_DEFINITIONS main=remarl_env_main)
 target_compile_definitions(remarl_env_fuzz PRIVATE REMARL_ENV_HAVE_SMAX=1 $<$<BOOL:${REMARL_FUZZ_MUJOCO}>:REMARL_ENV_HAVE_MUJOCO=1>)
 if(REMARL_FUZZ_MUJOCO)
   target_link_libraries(remarl_env_fuzz PRIVATE remarl::mujoco)
-  remarl_fuzz_target(mujoco_replay)
+  remarl_fuzz_target(mujoco_replay light)
   target_link_libraries(mujoco_replay_fuzz PRIVATE remarl::mujoco)
 endif()

@@ -3,7 +3,8 @@
 # clang++-16 under ASan + UBSan, replays every input of tests/fuzz/regressions/<target>/ (inputs
 # that once crashed: each must now pass), then fuzzes each target from its seed corpus
 # (tests/fuzz/corpus/<target>/) for a fixed number of inputs with a fixed seed, so the stage is
-# deterministic. Any crash, leak, hang (> 30 s), out-of-memory or uncaught exception fails it.
+# deterministic (nproc targets at a time). Any crash, leak, hang (> 30 s), out-of-memory or
+# uncaught exception fails it.
 # Skips with one message when clang++-16 or libFuzzer is not installed.
 # Environment: REMARL_FUZZ_BUILD (build directory, default build/ci-fuzz), REMARL_FUZZ_SCALE
 # (multiplies every target's input count, default 1), REMARL_FUZZ_TARGETS (names, default all).
@@ -21,25 +22,20 @@ cmake -S tests/fuzz -B "$build" -DCMAKE_CXX_COMPILER="$cxx" > "$build/configure.
 grep "remarl" "$build/configure.log" || true
 cmake --build "$build" -j "$(nproc)"
 
-# target:inputs — about 10-20 s of CPU each on this machine (AMD Zen 5, measured under ASan).
-# train_resume:0 runs its seeds only (a resume of each learner family), no mutations, until the
-# checkpoint content validation of issue 32 item 1 lands: mutated checkpoints still crash the
-# loaders then (tests/fuzz/findings/), and CI must not fail on known findings.
-plan=(checkpoint_reader:30000 train_config:1500 train_resume:0 remarl_env:4000 smax_replay:600 mujoco_replay:600)
+# target:inputs, the fixed budget of each target (-runs, not wall time, so the stage's work and
+# result are the same on every run); the counts are set for about 5-15 s of CPU each on this
+# machine (AMD Zen 5; tests/fuzz/README.md has the measured figures). Targets run $(nproc) at a time.
+plan=(checkpoint_reader:30000 train_config:800 train_resume:1000 remarl_env:4000 smax_replay:300 mujoco_replay:300)
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 UBSAN_OPTIONS=print_stacktrace=1
-for entry in "${plan[@]}"; do
-  t=${entry%%:*}
-  runs=$((${entry##*:} * scale))
-  if [ -n "${REMARL_FUZZ_TARGETS:-}" ] && [[ " $REMARL_FUZZ_TARGETS " != *" $t "* ]]; then continue; fi
-  bin=$build/${t}_fuzz
-  if [ ! -x "$bin" ]; then
-    echo "== fuzz $t: not built (needs MuJoCo) =="
-    continue
-  fi
-  start=$SECONDS
-  regressions=()
+
+# One target: replays its regressions (and, for train_resume, its seeds, each of which must match
+# a configs/*.json file), then fuzzes. Writes $scratch/$t.result, or $scratch/$t.failed with the
+# lines to print. Runs in a subshell of its own.
+fuzz_one() {
+  local t=$1 runs=$2 bin=$build/${1}_fuzz start=$SECONDS r
+  local regressions=()
   for r in tests/fuzz/regressions/$t/*; do
     [ -e "$r" ] || continue
     if [[ $r == *.recipe ]]; then  # a hostile checkpoint written as "BASE KEY FORMAT VALUE"
@@ -48,17 +44,43 @@ for entry in "${plan[@]}"; do
     fi
     regressions+=("$r")
   done
-  if [ ${#regressions[@]} -gt 0 ]; then
-    "$bin" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 "${regressions[@]}" > "$scratch/$t.replay.log" 2>&1 ||
-      { tail -n 60 "$scratch/$t.replay.log"; echo "== fuzz $t: a regression input fails (above) =="; exit 1; }
+  if [ "$t" = train_resume ]; then regressions+=(tests/fuzz/corpus/train_resume/*); fi
+  if [ ${#regressions[@]} -gt 0 ] &&
+    ! REMARL_FUZZ_REQUIRE_CONFIG=1 "$bin" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 "${regressions[@]}" > "$scratch/$t.replay.log" 2>&1; then
+    { tail -n 60 "$scratch/$t.replay.log"; echo "== fuzz $t: a regression or seed input fails (above) =="; } > "$scratch/$t.failed"
+    return
   fi
   mkdir -p "$scratch/$t"
   # New inputs go to the scratch corpus (first directory); the committed seeds are only read.
-  "$bin" -seed=1 -runs="$runs" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
-    -artifact_prefix="$scratch/$t-" "$scratch/$t" "tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1 ||
+  if ! "$bin" -seed=1 -runs="$runs" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
+    -artifact_prefix="$scratch/$t-" "$scratch/$t" "tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1; then
     { tail -n 60 "$scratch/$t.log"; for a in "$scratch/$t"-*; do [ -e "$a" ] && { echo "input: $a"; xxd "$a" | head -n 40; }; done
-      echo "== fuzz $t: FAILED (above; the input's hex dump is printed; tests/fuzz/README.md says how to reproduce) =="; exit 1; }
-  cov=$(grep -o 'cov: [0-9]*' "$scratch/$t.log" | tail -n 1)
-  eps=$(grep -o 'average_exec_per_sec: *[0-9]*' "$scratch/$t.log" | grep -o '[0-9]*$')
-  echo "== fuzz $t: $runs inputs, ${cov:-cov: ?}, ${eps:-?} exec/s, $((SECONDS - start)) s =="
+      echo "== fuzz $t: FAILED (above; the input's hex dump is printed; tests/fuzz/README.md says how to reproduce) =="; } > "$scratch/$t.failed"
+    return
+  fi
+  local last eps
+  last=$(grep -o 'cov: [0-9]* ft: [0-9]* corp: [0-9]*' "$scratch/$t.log" | tail -n 1 || true)
+  eps=$(grep -o 'average_exec_per_sec: *[0-9]*' "$scratch/$t.log" | grep -o '[0-9]*$' || true)
+  echo "== fuzz $t: ${#regressions[@]} regression/seed inputs pass; $runs inputs: ${last:-cov: ?}, ${eps:-?} exec/s, $((SECONDS - start)) s ==" > "$scratch/$t.result"
+}
+
+targets=()
+for entry in "${plan[@]}"; do
+  t=${entry%%:*}
+  if [ -n "${REMARL_FUZZ_TARGETS:-}" ] && [[ " $REMARL_FUZZ_TARGETS " != *" $t "* ]]; then continue; fi
+  if [ ! -x "$build/${t}_fuzz" ]; then
+    echo "== fuzz $t: not built (needs MuJoCo) =="
+    continue
+  fi
+  while [ "$(jobs -rp | wc -l)" -ge "$(nproc)" ]; do wait -n || true; done
+  fuzz_one "$t" $((${entry##*:} * scale)) &
+  targets+=("$t")
 done
+wait
+status=0
+for t in "${targets[@]}"; do
+  if [ -e "$scratch/$t.failed" ]; then cat "$scratch/$t.failed"; status=1
+  elif [ -e "$scratch/$t.result" ]; then cat "$scratch/$t.result"
+  else echo "== fuzz $t: no result (the harness of run.sh failed) =="; status=1; fi
+done
+exit $status

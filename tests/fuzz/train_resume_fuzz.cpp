@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -69,7 +71,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const remarl::Error& e) {
     remarl_fuzz::rejected(e);
   }
-  if (config == nullptr) return 0;  // not one of the configs' checkpoints: the reader target's business
+  if (config == nullptr) {  // not one of the configs' checkpoints: the reader target's business
+    // run.sh replays the seeds and regressions with REMARL_FUZZ_REQUIRE_CONFIG=1: a seed that
+    // matches no config (a stale corpus: make_corpus.sh) would otherwise test nothing silently.
+    static const bool require = std::getenv("REMARL_FUZZ_REQUIRE_CONFIG") != nullptr;
+    if (require) {
+      std::fprintf(stderr, "remarl fuzz: this checkpoint's fingerprint matches no tests/fuzz/configs/*.json "
+                           "(regenerate the corpus: tests/fuzz/make_corpus.sh)\n");
+      std::abort();
+    }
+    return 0;
+  }
   const fs::path run = remarl_fuzz::scratch_dir() / "run";
   std::error_code ec;
   fs::remove_all(run, ec);
