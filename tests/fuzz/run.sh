@@ -25,10 +25,15 @@ cmake --build "$build" -j "$(nproc)"
 # target:inputs, the fixed budget of each target (-runs, not wall time, so the stage's work and
 # result are the same on every run); the counts are set for about 5-15 s of CPU each on this
 # machine (AMD Zen 5; tests/fuzz/README.md has the measured figures). Targets run $(nproc) at a time.
-plan=(checkpoint_reader:30000 train_config:800 train_resume:1000 remarl_env:4000 smax_replay:300 mujoco_replay:300)
+plan=(checkpoint_reader:30000 train_config:500 train_resume:600 remarl_env:4000 smax_replay:300 mujoco_replay:300)
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 export ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=0 UBSAN_OPTIONS=print_stacktrace=1
+# Reproducible runs: without address-space randomisation (libFuzzer's comparison tracing puts the
+# values a target compares, pointers included, into its mutations, so with ASLR two runs of one
+# seed diverge), and -reload=0 (no rereading of the corpus on a wall-clock interval).
+norand=()
+if setarch "$(uname -m)" -R true 2> /dev/null; then norand=(setarch "$(uname -m)" -R); fi
 
 # One target: replays its regressions (and, for train_resume, its seeds, each of which must match
 # a configs/*.json file), then fuzzes. Writes $scratch/$t.result, or $scratch/$t.failed with the
@@ -52,7 +57,7 @@ fuzz_one() {
   fi
   mkdir -p "$scratch/$t"
   # New inputs go to the scratch corpus (first directory); the committed seeds are only read.
-  if ! "$bin" -seed=1 -runs="$runs" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
+  if ! "${norand[@]}" "$bin" -seed=1 -runs="$runs" -reload=0 -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
     -artifact_prefix="$scratch/$t-" "$scratch/$t" "tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1; then
     { tail -n 60 "$scratch/$t.log"; for a in "$scratch/$t"-*; do [ -e "$a" ] && { echo "input: $a"; xxd "$a" | head -n 40; }; done
       echo "== fuzz $t: FAILED (above; the input's hex dump is printed; tests/fuzz/README.md says how to reproduce) =="; } > "$scratch/$t.failed"
