@@ -104,7 +104,7 @@ OnePass one_pass(const remarl::ValueBasedLearner& l, const Vec& theta, const Vec
   x.bottomRows(N).setZero();
   for (Index c = 0; c < cols; ++c) x(D + c % N, c) = 1.0f;
   const Mat h0 = Mat::Zero(cfg.hidden, BN);
-  remarl::ValueBasedLearner::Network::Cache cache, target_cache;
+  remarl::ValueBasedLearner::QNetwork::Cache cache, target_cache;
   const Mat q = l.network().forward(theta.head(pa), x, h0, cache);
   const Mat qt = l.network().forward(target.head(pa), x, h0, target_cache);
   Mat taken(N, lb), v_next(N, lb);

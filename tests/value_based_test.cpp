@@ -55,7 +55,7 @@ EpisodeBatch two_episodes() {
 /// from a zero state (independent of the learner's batching and time-major indexing).
 MatD sequence_q(const Learner& l, const VecD& theta, const EpisodeBatch& batch, Index b, Index i) {
   const auto& net = l.network();
-  Learner::Network::Cache cache;
+  Learner::QNetwork::Cache cache;
   MatD h = MatD::Zero(kH, 1), out(kA, kT + 1);
   for (Index t = 0; t <= kT; ++t) {
     MatD x = MatD::Zero(kD + kN, 1);

@@ -122,12 +122,8 @@ class HappoUpdate {
   /// play `respond_to` (the level-(k−1) actors). @throws remarl::Error without data, when
   /// `level < 1` or `respond_to` has the wrong size.
   PpoStats update(Pipe& p, const Vector& respond_to, int level) {
-    REMARL_CHECK(p.batch_ != nullptr, "remarl::HappoLearner::update: no data. Call set_batch(buffer) first");
-    REMARL_CHECK(level >= 1, "remarl::HappoLearner::update: level is ", level,
-                 ", expected >= 1 (1 = HAPPO, k >= 2: the not-yet-updated agents play the level-(k-1) actors)");
-    check_shape(respond_to, p.theta_.size(), 1, "remarl::HappoLearner::update", "respond_to",
-                "the actor's parameter count");
-    if (!p.prepared_) p.prepare();
+    p.check_and_prepare(respond_to, level, "remarl::HappoLearner::update",
+                   " (1 = HAPPO, k >= 2: the not-yet-updated agents play the level-(k-1) actors)");
     const Index N = p.N_;
     // The agent order: Fisher–Yates on the order stream (one draw per position).
     std::iota(order_.begin(), order_.end(), Index{0});

@@ -17,6 +17,7 @@
 #include "remarl/nn/network_calls.hpp"
 #include "remarl/objectives/deterministic_joint_critic.hpp"
 #include "remarl/objectives/mixer.hpp"
+#include "remarl/objectives/network_q_critic.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -51,78 +52,19 @@ concept CriticNetwork = std::same_as<Net, nn::BasicMlp<T>> || !std::same_as<T, S
 
 /// MADDPG's centralised critic as FACMAC's MADDPG baseline builds it: ONE network
 /// Q(s, a_1, …, a_N) with input [s; a_1; …; a_N] (cooperative: one team value), here an MLP with
-/// one output. Observations are not used. Models JointActionCritic.
+/// one output. Observations are not used. Models JointActionCritic. The implementation is
+/// NetworkQCritic's (objectives/network_q_critic.hpp); this name keeps MADDPG's vocabulary and
+/// its error messages.
 /// @tparam T float for training, double for gradient checks.
 /// @tparam NetT the network Q(s, a) (nn::BasicMlp<T>, or a user's float Network).
 template <class T = Scalar, class NetT = nn::BasicMlp<T>>
   requires CriticNetwork<NetT, T>
-class CentralQCritic {
+class CentralQCritic : public NetworkQCritic<NetT, T> {
  public:
-  using Scalar = T;
-  using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
-  using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
   using Net = NetT;
-  struct Workspace {
-    Matrix input;  ///< (state_dim + N·action_dim) × J
-    typename Net::Cache cache;
-    Matrix dx;
-    Vector q;
-    Vector scratch;  ///< a discarded parameter gradient (backward_actions of a network without backward_input)
-  };
-
   /// @param net input size must be state_dim + num_agents·action_dim, output size 1.
   CentralQCritic(Net net, Index num_agents, Index state_dim, Index action_dim)
-      : net_(std::move(net)), num_agents_(num_agents), state_dim_(state_dim), action_dim_(action_dim) {
-    detail::check_state_action_critic(net_, num_agents, state_dim, action_dim, "remarl::CentralQCritic");
-  }
-
-  [[nodiscard]] Index num_agents() const noexcept { return num_agents_; }
-  [[nodiscard]] Index action_dim() const noexcept { return action_dim_; }
-  [[nodiscard]] Index state_dim() const noexcept { return state_dim_; }
-  [[nodiscard]] Index num_parameters() const noexcept { return net_.num_parameters(); }
-  [[nodiscard]] const Net& network() const noexcept { return net_; }
-
-  /// Q(s_b, joint action c) for every joint sample c (transition b = c / replicas).
-  const Vector& q(const Eigen::Ref<const Vector>& theta, const JointActionBatch<T>& batch, Workspace& ws) const {
-    detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, 0, "remarl::CentralQCritic::q");
-    const Index J = batch.num_joint(), R = batch.replicas;
-    if (ws.input.rows() != net_.input_size() || ws.input.cols() != J) ws.input.resize(net_.input_size(), J);
-    for (Index c = 0; c < J; ++c) ws.input.col(c).head(state_dim_) = batch.states.col(c / R);
-    ws.input.bottomRows(num_agents_ * action_dim_) = batch.joint_actions;
-    ws.q = net_.forward(theta, ws.input, ws.cache).transpose();
-    return ws.q;
-  }
-
-  /// dθ += Σ_c dq(c) ∂Q(c)/∂θ; dq_da = dq(c) ∂Q(c)/∂[a_1; …; a_N] (N·action_dim × J).
-  void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
-                Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
-    net_.backward(theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), dtheta, &ws.dx);
-    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
-  }
-
-  /// As backward, for dq_da alone (no parameter gradient: an actor step's critic pass).
-  void backward_actions(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
-                        Matrix& dq_da) const {
-    detail::input_gradient(net_, theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), ws.dx,
-                           ws.scratch);
-    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
-  }
-
-  /// PyTorch's default Linear init (FACMAC's MADDPGCritic): U(±1/√fan_in) for weights and biases
-  /// (a user's network: its own init with output gain 1).
-  void init(Eigen::Ref<Vector> theta, Rng& rng) const { detail::init_default(net_, theta, rng); }
-
-  /// Dense-layer FLOPs of one joint sample's forward (nn/flops.hpp's rule).
-  [[nodiscard]] double forward_flops() const { return detail::forward_flops(net_); }
-  /// FLOPs of one joint sample's forward + backward with parameter gradients (the TD step).
-  /// (forward, weight gradients, input gradients: 3 forwards; the TD step asks for dq_da too).
-  [[nodiscard]] double train_flops() const { return 3.0 * forward_flops(); }
-  /// FLOPs of one joint sample's forward + action-gradient backward (the actor step).
-  [[nodiscard]] double action_gradient_flops() const { return 2.0 * forward_flops(); }
-
- private:
-  Net net_;
-  Index num_agents_, state_dim_, action_dim_;
+      : NetworkQCritic<NetT, T>(std::move(net), num_agents, state_dim, action_dim, "remarl::CentralQCritic") {}
 };
 
 /// Original MADDPG's critics (Lowe et al. 2017): agent i has its OWN centralised critic

@@ -111,11 +111,7 @@ class PolaUpdate {
 
   /// Level `level` (>= 1): every agent's outer steps from θ^0 (class comment).
   PolaStats update(Pipe& p, const Vector& respond_to, int level) {
-    REMARL_CHECK(p.batch_ != nullptr, "remarl::PolaLearner::update: no data. Call set_batch(buffer) first");
-    REMARL_CHECK(level >= 1, "remarl::PolaLearner::update: level is ", level, ", expected >= 1");
-    check_shape(respond_to, p.theta_.size(), 1, "remarl::PolaLearner::update", "respond_to",
-                "the actor's parameter count");
-    if (!p.prepared_) p.prepare();
+    p.check_and_prepare(respond_to, level, "remarl::PolaLearner::update", "");
     if (!batches_ready_) build_batches(p);
     const Index N = p.N_;
     const Vector& others = level == 1 ? p.theta_ : respond_to;

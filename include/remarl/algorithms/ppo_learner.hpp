@@ -39,12 +39,8 @@ class PpoUpdate {
   void restore(Pipe& p, const State& s) const { p.restore(s); }
 
   PpoStats update(Pipe& p, const Vector& respond_to, int level) const {
-    REMARL_CHECK(p.batch_ != nullptr, "remarl::PpoLearner::update: no data. Call set_batch(buffer) first");
-    REMARL_CHECK(level >= 1, "remarl::PpoLearner::update: level is ", level,
-                 ", expected >= 1 (1 = plain MAPPO, k >= 2 responds to the level-(k-1) actor)");
-    check_shape(respond_to, p.theta_.size(), 1, "remarl::PpoLearner::update", "respond_to",
-                "the actor's parameter count");
-    if (!p.prepared_) p.prepare();
+    p.check_and_prepare(respond_to, level, "remarl::PpoLearner::update",
+                   " (1 = plain MAPPO, k >= 2 responds to the level-(k-1) actor)");
     PpoStats stats;
     // Non-self factor Π_{j≠i} π^(k−1)_j / π_j, once per level (eq. 7-8). At level 1 π^(0) = π.
     p.factor_is_one_ = (level == 1);

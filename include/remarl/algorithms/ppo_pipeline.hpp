@@ -340,6 +340,14 @@ class PpoPipeline {
 #endif
   }
 
+  /// Every update rule's first checks (data, level >= 1, respond_to's size), then prepare() once.
+  void check_and_prepare(const Vector& respond_to, int level, const char* who, const char* levels) {
+    REMARL_CHECK(batch_ != nullptr, who, ": no data. Call set_batch(buffer) first");
+    REMARL_CHECK(level >= 1, who, ": level is ", level, ", expected >= 1", levels);
+    check_shape(respond_to, theta_.size(), 1, who, "respond_to", "the actor's parameter count");
+    if (!prepared_) prepare();
+  }
+
   /// GAE, permutations and the per-epoch minibatch layout (once per iteration).
   void prepare() {
     const RolloutBuffer& b = *batch_;

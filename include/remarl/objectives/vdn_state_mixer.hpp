@@ -22,9 +22,9 @@ class VdnStateMixer {
   using Scalar = T;
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-  using Network = nn::BasicMlp<T>;
+  using StateNetwork = nn::BasicMlp<T>;  ///< V(s)'s network (not named `Network`: that is the concept)
   struct Workspace {
-    typename Network::Cache v;  ///< V(s)'s forward pass
+    typename StateNetwork::Cache v;  ///< V(s)'s forward pass
     Vector q_tot;               ///< J: the last forward's Q_tot
     Matrix dv;                  ///< 1 × J seed of V's backward
     Index num_agents = -1;
@@ -82,7 +82,7 @@ class VdnStateMixer {
 
  private:
   Index n_;
-  Network v_;
+  StateNetwork v_;
 };
 
 static_assert(Mixer<VdnStateMixer<float>> && Mixer<VdnStateMixer<double>>);
