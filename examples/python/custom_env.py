@@ -11,9 +11,10 @@ import remarl
 
 
 class Rendezvous:
-    """Two agents on a line of 8 cells must meet on the cell the team is shown (a random target).
-    Each step an agent moves left, stays or moves right; the team scores 1 per step both stand on
-    the target, 0.25 per step one does. The line ends in walls: moving right is unavailable on
+    """Two agents on a line of 8 cells must meet on a random target cell that only agent 0 sees
+    (agent 1 sees both positions, so it has to read the target from agent 0's moves). Each step an
+    agent moves left, stays or moves right; the team scores 1 per step both stand on the target,
+    0.25 per step one does. The line ends in walls: moving right is unavailable on
     the last cell (info["avail_actions"]). Episodes last 12 steps (truncated)."""
 
     num_agents, obs_dim, state_dim, n_actions, discrete, cells, length = 2, 24, 24, 3, True, 8, 12
@@ -25,11 +26,12 @@ class Rendezvous:
         E, C = self.num_envs, self.cells
         own = np.eye(C, dtype=np.float32)[self.pos]                    # (E, 2, C)
         other = own[:, ::-1]
-        goal = np.repeat(np.eye(C, dtype=np.float32)[self.goal][:, None], 2, axis=1)
+        goal = np.zeros((E, 2, C), np.float32)
+        goal[:, 0] = np.eye(C, dtype=np.float32)[self.goal]            # agent 0 only
         obs = np.concatenate([own, other, goal], axis=2)              # (E, 2, 3C)
         avail = np.ones((E, 2, 3), bool)
         avail[..., 2] = self.pos != C - 1                              # the wall
-        return obs, {"state": obs[:, 0].copy(), "avail_actions": avail}
+        return obs, {"state": obs[:, 0].copy(), "avail_actions": avail}  # the critic sees the goal
 
     def _start(self, idx):
         self.pos[idx] = self.rng.integers(0, self.cells, (len(idx), 2))
@@ -58,14 +60,20 @@ class Rendezvous:
 
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--steps", type=int, default=300_000, help="env steps per algorithm (about a minute each)")
+parser.add_argument("--steps", type=int, default=2_000_000, help="env steps per algorithm (~30 s each)")
 parser.add_argument("--out", default="runs/custom_env")
 args = parser.parse_args()
 
 config = {"steps": args.steps, "rollout_length": 32, "hidden": 64, "lr": 3e-3, "critic_lr": 3e-3, "epochs": 4,
           "minibatches": 2, "ent_coef": 0.01, "eval_episodes": 64, "progress": "plain", "seeds": [0]}
+# Upper bound: both agents told the target walk straight to it (expected return over starts and targets).
+d = np.abs(np.arange(8)[:, None] - np.arange(8)[None, :])          # distance |start - target|
+t = np.arange(1, Rendezvous.length + 1)
+at = (t[None, None, :] >= d[:, :, None])                           # [start, target, step]: on target
+both = at[:, None] & at[None, :]                                   # [start0, start1, target, step]
+oracle = np.where(both, 1.0, 0.25 * (at[:, None].astype(float) + at[None, :])).sum(axis=3).mean()
+print(f"if both agents saw the target: expected return {oracle:.3f}")
 for algo in ("remappo", "mappo"):
     run = remarl.train(dict(config, algo=algo), out=args.out, env=Rendezvous(32), eval_env=Rendezvous(64, seed=1))
     returns = run.metrics["eval_return"]
-    print(f"{algo}: greedy return {returns[-1]:.3f} (first evaluation {returns[0]:.3f}, best possible 12; "
-          f"run directory {run.dir})")
+    print(f"{algo}: greedy return {returns[-1]:.3f} over 64 episodes (first evaluation {returns[0]:.3f}; {run.dir})")

@@ -8,7 +8,7 @@
 #include <pybind11/pybind11.h>
 
 #include <atomic>
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -67,8 +67,10 @@ struct PyEnvSpec {
   }
 };
 
-/// Time spent in the Python env's reset and step calls (with the GIL wait and the checks),
-/// summed over every PyEnv of the process (remarl._python_env_stats; benchmarks/python/env_step.py).
+/// CPU time of the calling thread spent in the Python env's reset and step calls (taking the GIL,
+/// the env's own work, the checks and copies), summed over every PyEnv of the process
+/// (remarl._python_env_stats; benchmarks/python/env_step.py). CPU time, not wall time: on a shared
+/// machine wall time also counts other processes' work.
 struct PyEnvStats {
   std::atomic<std::int64_t> steps{0}, nanoseconds{0};
   static PyEnvStats& get() {
@@ -179,9 +181,15 @@ class PyEnv {
 
   /// Runs `fn` with the GIL held; Python exceptions become remarl::Error (KeyboardInterrupt:
   /// Interrupted). The time taken counts in PyEnvStats.
+  static std::int64_t thread_ns() noexcept {
+    timespec t{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+  }
+
   template <class Fn>
   void call(Fn&& fn) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const std::int64_t t0 = thread_ns();
     {
       py::gil_scoped_acquire gil;
       try {
@@ -198,8 +206,7 @@ class PyEnv {
     }
     auto& st = PyEnvStats::get();
     st.steps.fetch_add(1, std::memory_order_relaxed);
-    st.nanoseconds.fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count(),
-                             std::memory_order_relaxed);
+    st.nanoseconds.fetch_add(thread_ns() - t0, std::memory_order_relaxed);
   }
 
   [[nodiscard]] py::object method(const char* name) const {
@@ -220,31 +227,36 @@ class PyEnv {
   /// error naming `field` with the type, dtype or shape seen and the one expected.
   [[nodiscard]] py::array checked(const py::handle& x, const std::string& field, char kind,
                                   std::initializer_list<Index> shape, const char* dims) const {
-    std::string want = "(";
-    for (std::size_t d = 0; d < shape.size(); ++d) want += (d ? ", " : "") + std::to_string(shape.begin()[d]);
-    want += shape.size() == 1 ? ",)" : ")";
     const char* dtype = kind == 'f' ? "float32" : "bool";
+    const auto want = [&] {
+      std::string w = "(";
+      for (std::size_t d = 0; d < shape.size(); ++d) w += (d ? ", " : "") + std::to_string(shape.begin()[d]);
+      return w + (shape.size() == 1 ? ",)" : ")");
+    };
     REMARL_CHECK(py::isinstance<py::array>(x), who(), ": ", field, " is a ", std::string(py::str(x.get_type().attr("__name__"))),
-                 "; expected a numpy ", dtype, " array of shape ", want, " = ", dims);
+                 "; expected a numpy ", dtype, " array of shape ", want(), " = ", dims);
     const auto a = py::reinterpret_borrow<py::array>(x);
     bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
     for (std::size_t d = 0; ok && d < shape.size(); ++d) ok = a.shape(static_cast<py::ssize_t>(d)) == shape.begin()[d];
-    REMARL_CHECK(ok, who(), ": ", field, " has shape ", shape_text(a), "; expected ", want, " = ", dims);
+    REMARL_CHECK(ok, who(), ": ", field, " has shape ", shape_text(a), "; expected ", want(), " = ", dims);
     REMARL_CHECK(a.dtype().kind() == kind && (kind != 'f' || a.dtype().itemsize() == 4), who(), ": ", field,
                  " has dtype ", std::string(py::str(a.dtype())), "; expected ", dtype,
                  kind == 'f' ? " (e.g. x.astype(np.float32))" : "");
     return a;
   }
 
-  /// Copies a checked float32 array into `out` (same element order) and checks it is finite.
+  /// Copies a checked float32 array into `out` (same element order; a view of a C-contiguous
+  /// array is read in place) and checks it is finite (Eigen's vectorised allFinite; the slow
+  /// search for the entry only on failure).
   void copy_finite(const py::array& a, const std::string& field, float* out, Index n, Index row) const {
     const auto f = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
-    const float* v = f.data();
+    std::memcpy(out, f.data(), static_cast<std::size_t>(n) * sizeof(float));
+    if (Eigen::Map<const Eigen::ArrayXf>(out, n).allFinite()) [[likely]]
+      return;
     for (Index j = 0; j < n; ++j)
-      if (!std::isfinite(v[j])) [[unlikely]]
-        remarl::detail::fail(who(), ": ", field, " holds ", v[j], " at flat index ", j, " (copy ", j / row,
+      if (!std::isfinite(out[j]))
+        remarl::detail::fail(who(), ": ", field, " holds ", out[j], " at flat index ", j, " (copy ", j / row,
                              "); expected finite values");
-    std::memcpy(out, v, static_cast<std::size_t>(n) * sizeof(float));
   }
 
   void read_obs(const py::handle& x, const std::string& field, remarl::Matrix& out) const {
