@@ -14,6 +14,7 @@
 
 #include "config_fields.hpp"
 #include "registry.hpp"
+#include "sampled_actions.hpp"
 #include "remarl/algorithms/happo.hpp"
 #include "remarl/algorithms/pola.hpp"
 #include "remarl/algorithms/re.hpp"
@@ -37,6 +38,7 @@ namespace remarl_train {
 /// @endcode
 template <class Env>
 struct PpoEnvTraits;
+
 
 namespace ppo_detail {
 
@@ -99,7 +101,7 @@ inline std::vector<remarl::MetricSpec> ppo_metrics(int levels) {
 /// segment starts from is zero in uninterrupted and resumed runs alike and the checkpoint needs
 /// nothing beyond the learner (docs/algorithms/remappo.md#recurrent).
 template <class Inner, class Env>
-class PpoSession final : public remarl::TrainingSession {
+class PpoSession final : public remarl::TrainingSession, public SampledActions {
   using Traits = PpoEnvTraits<Env>;
   /// The training copies: this rank's copies seen as the whole batch (a pass-through in one process).
   using TrainEnv = remarl::ShardedEnv<Env>;
@@ -247,6 +249,17 @@ class PpoSession final : public remarl::TrainingSession {
   }
   void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
     learner_->learner().act_greedy(obs, masks, actions);
+  }
+  void act_sampled(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::Rng& rng,
+                   remarl::VectorI& actions) override {
+    if constexpr (kRecurrent) {
+      (void)obs, (void)masks, (void)rng, (void)actions;
+      remarl::detail::fail("remarl: sampled actions of a recurrent actor need its hidden state across calls, which "
+                           "policy.act does not keep yet; use greedy=True");
+    } else {
+      remarl::Vector log_probs;
+      learner_->learner().act(obs, masks, rng, actions, log_probs);
+    }
   }
 
   // One greedy episode in the family's replay format (PpoEnvTraits::record).

@@ -134,10 +134,12 @@ def algorithms():
     return _remarl._algorithms()
 
 
-def load_policy(run_dir):
+def load_policy(run_dir, seed=0):
     """The trained policy of a run directory (its latest checkpoint), as ``remarl-train --play``
     loads it. ``policy.act(obs, avail_actions=None, greedy=True)`` takes batched observations
     float32 ``[num_envs, num_agents, obs_dim]`` (and, for discrete tasks, bool avail_actions
     ``[num_envs, num_agents, n_actions]``; None: every action available) and returns int64
-    ``[num_envs, num_agents]`` or float32 ``[num_envs, num_agents, act_dim]`` actions."""
-    return _remarl.Policy(os.fspath(run_dir))
+    ``[num_envs, num_agents]`` or float32 ``[num_envs, num_agents, act_dim]`` actions.
+    ``greedy=False`` samples from the policy instead (the PPO family's discrete actions), drawing
+    from the policy's own random stream started from ``seed``."""
+    return _remarl.Policy(os.fspath(run_dir), seed)

@@ -19,6 +19,7 @@
 #include "py_env_family.hpp"
 #include "remarl/train/stop_request.hpp"
 #include "train/harness.hpp"
+#include "train/sampled_actions.hpp"
 
 namespace remarl_python {
 
@@ -46,6 +47,7 @@ struct PendingError {
 class InterruptibleSession final : public remarl::TrainingSession {
  public:
   explicit InterruptibleSession(std::unique_ptr<remarl::TrainingSession> inner) : inner_(std::move(inner)) {}
+  [[nodiscard]] remarl::TrainingSession& inner() noexcept { return *inner_; }
   [[nodiscard]] int recursion_levels() const override { return inner_->recursion_levels(); }
   [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return inner_->metrics(); }
   remarl::UpdateReport update() override {
@@ -308,7 +310,7 @@ std::vector<std::string> resume(const std::string& dir, bool previous, const std
 /// its latest checkpoint, acting greedily on batched numpy observations.
 class Policy {
  public:
-  explicit Policy(const std::string& dir) {
+  Policy(const std::string& dir, std::uint64_t seed) : rng_(seed) {
     const Registry& reg = python_registry();
     REMARL_CHECK(fs::exists(fs::path(dir) / "config.json"), "remarl.load_policy: '", dir,
                  "' is not a run directory (no config.json); expected e.g. runs/smax-3m/remappo/seed-0");
@@ -344,7 +346,6 @@ class Policy {
 
   py::array act(const py::object& obs_obj, const py::object& avail_obj, bool greedy) {
     constexpr const char* who = "remarl.Policy.act";
-    REMARL_CHECK(greedy, who, ": greedy = False (sampled actions) is not available yet; expected greedy = True");
     const auto obs = read_float(obs_obj, who, "obs");
     REMARL_CHECK(obs.ndim() == 3 && obs.shape(1) == num_agents && obs.shape(2) == obs_dim && obs.shape(0) >= 1, who,
                  ": obs has shape ", shape_text(obs), ", expected (num_envs, ", num_agents, ", ", obs_dim,
@@ -368,14 +369,25 @@ class Policy {
                        "] has no available action; expected at least one");
       }
       remarl::VectorI actions(cols);
+      remarl_train::SampledActions* sampler = nullptr;
+      if (!greedy) {
+        auto* wrapped = dynamic_cast<InterruptibleSession*>(trained_->session.get());
+        sampler = dynamic_cast<remarl_train::SampledActions*>(wrapped != nullptr ? &wrapped->inner()
+                                                                                  : trained_->session.get());
+        REMARL_CHECK(sampler != nullptr, who, ": greedy = False (sampled actions) is available for the PPO family "
+                     "(mappo, remappo, ippo, happo, pola), not for '", algo, "'; expected greedy = True");
+      }
       {
         py::gil_scoped_release release;
-        trained_->session->act_greedy(o, masks, actions);
+        if (sampler != nullptr) sampler->act_sampled(o, masks, rng_, actions);
+        else trained_->session->act_greedy(o, masks, actions);
       }
       py::array_t<std::int64_t> out = new_array<std::int64_t>({E, num_agents});
       for (Index c = 0; c < cols; ++c) out.mutable_data()[c] = actions[c];
       return out;
     }
+    REMARL_CHECK(greedy, who, ": greedy = False (sampled actions) is available for discrete actions (the PPO "
+                 "family), not for the continuous actions of '", algo, "'; expected greedy = True");
     remarl::Matrix actions;
     {
       py::gil_scoped_release release;
@@ -414,6 +426,7 @@ class Policy {
     return f;
   }
   std::unique_ptr<remarl_train::TrainedSession> trained_;
+  remarl::Rng rng_;  // greedy = False: the draws (load_policy's seed)
   std::mutex busy_;
 };
 
@@ -421,7 +434,7 @@ class Policy {
 
 void bind_train(py::module_& m) {
   py::class_<Policy>(m, "Policy", "A trained policy loaded from a run directory (remarl.load_policy)")
-      .def(py::init<const std::string&>(), py::arg("run_dir"))
+      .def(py::init<const std::string&, std::uint64_t>(), py::arg("run_dir"), py::arg("seed") = 0)
       .def("act", &Policy::act, py::arg("obs"), py::arg("avail_actions") = py::none(), py::arg("greedy") = true)
       .def_readonly("env", &Policy::env)
       .def_readonly("algo", &Policy::algo)

@@ -182,6 +182,14 @@ def test_step_exception_keeps_last_checkpoint_and_resumes(scratch):
     # 300 steps of 16 per update: the failure came in update 19; the checkpoint of update 18 stays.
     run = remarl.resume(d, env=Match(8), eval_env=Match(8))
     assert run.metrics["env_steps"][-1] >= 4096 and ckpt.read_bytes() != before
+    # The env is reset from the run's seeds at every checkpoint boundary, so the resumed run has
+    # the rows of the same run never interrupted (wall time aside).
+    ref = remarl.train(settings, out=scratch / "boom_ref", env=Match(8), eval_env=Match(8)).metrics
+    m = run.metrics
+    assert list(m) == list(ref)
+    for col in m:
+        if col != "wall_seconds":
+            np.testing.assert_array_equal(m[col], ref[col], err_msg=col)
 
 
 BAD = [
@@ -243,6 +251,8 @@ def test_continuous_python_env_trains(scratch, algo, k):
     obs, _ = Reach(3).reset(seed=2)
     a = policy.act(obs)
     assert a.shape == (3, 2, 1) and a.dtype == np.float32 and (np.abs(a) <= 1).all()
+    with pytest.raises(remarl.Error, match="greedy = False"):
+        policy.act(obs, greedy=False)
 
 
 class MatchParallel:

@@ -153,5 +153,16 @@ def test_load_policy_acts_on_batched_obs(scratch, cli_run):
     expect_error(lambda: policy.act(bad), "non-finite")
     expect_error(lambda: policy.act(obs, only[:, :, :5]), "avail_actions has shape (8, 3, 5)")
     expect_error(lambda: policy.act(obs, np.zeros((8, 3, 8), bool)), "avail_actions[0, 0] has no available action")
-    expect_error(lambda: policy.act(obs, greedy=False), "greedy = False")
+    # greedy=False samples from the policy: masks respected, reproducible from load_policy's seed.
+    two = np.zeros((8, 3, 8), bool)
+    two[..., [1, 6]] = True
+    draws = np.stack([policy.act(obs, two, greedy=False) for _ in range(40)])
+    assert draws.dtype == np.int64 and np.isin(draws, [1, 6]).all()
+    again = remarl.load_policy(scratch / "py" / "smax-3m" / "mappo" / "seed-0")
+    np.testing.assert_array_equal(draws, np.stack([again.act(obs, two, greedy=False) for _ in range(40)]))
+    other = remarl.load_policy(scratch / "py" / "smax-3m" / "mappo" / "seed-0", seed=1)
+    assert not np.array_equal(draws, np.stack([other.act(obs, two, greedy=False) for _ in range(40)]))
+    sampled = np.stack([policy.act(obs, info["avail_actions"], greedy=False) for _ in range(40)])
+    assert np.take_along_axis(info["avail_actions"][None], sampled[..., None], axis=3).all()
+    assert (sampled != policy.act(obs, info["avail_actions"])[None]).any()  # not the greedy actions every time
     expect_error(lambda: remarl.load_policy(scratch), "not a run directory")
