@@ -332,3 +332,34 @@ def test_from_parallel_env_trains(scratch):
     assert np.isfinite(run.metrics["eval_return"]).all()
     with pytest.raises(remarl.Error, match="num_envs = 0"):
         remarl.from_parallel_env(MatchParallel, 0)
+
+
+CHILD = """
+import sys, test_custom_env as t, remarl
+remarl.train(dict(t.PPO, steps=30720, checkpoint_every=2), out=sys.argv[1], env=t.Match(8), eval_env=t.Match(8))
+"""
+
+
+def test_ctrl_c_on_a_python_env_then_resume(scratch):
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = scratch / "ctrl_c"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(pathlib.Path(__file__).parent),
+                                                      os.environ.get("PYTHONPATH", "")]))
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(out)], stderr=subprocess.PIPE, text=True, env=env)
+    d = out / "python-Match" / "mappo" / "seed-0"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (d / "checkpoints" / "previous.ckpt").exists():
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode != 0 and "KeyboardInterrupt" in err, err
+    assert (d / "checkpoints" / "latest.ckpt").is_file()
+    rows = len(remarl.Run(d).metrics["env_steps"])
+    assert rows < 16, "the run finished before the interrupt"
+    # The checkpoint left (at the stop, or the last scheduled one when the signal came inside
+    # step) continues with the same env to the end: 15 evaluations and the one at 0 steps.
+    run = remarl.resume(d, env=Match(8), eval_env=Match(8))
+    assert run.dir == d and len(run.metrics["env_steps"]) == 16 and run.metrics["env_steps"][-1] == 30720
