@@ -182,6 +182,14 @@ def test_step_exception_keeps_last_checkpoint_and_resumes(scratch):
     # 300 steps of 16 per update: the failure came in update 19; the checkpoint of update 18 stays.
     run = remarl.resume(d, env=Match(8), eval_env=Match(8))
     assert run.metrics["env_steps"][-1] >= 4096 and ckpt.read_bytes() != before
+    # The env is reset from the run's seeds at every checkpoint boundary, so the resumed run has
+    # the rows of the same run never interrupted (wall time aside).
+    ref = remarl.train(settings, out=scratch / "boom_ref", env=Match(8), eval_env=Match(8)).metrics
+    m = run.metrics
+    assert list(m) == list(ref)
+    for col in m:
+        if col != "wall_seconds":
+            np.testing.assert_array_equal(m[col], ref[col], err_msg=col)
 
 
 BAD = [
@@ -243,6 +251,8 @@ def test_continuous_python_env_trains(scratch, algo, k):
     obs, _ = Reach(3).reset(seed=2)
     a = policy.act(obs)
     assert a.shape == (3, 2, 1) and a.dtype == np.float32 and (np.abs(a) <= 1).all()
+    with pytest.raises(remarl.Error, match="greedy = False"):
+        policy.act(obs, greedy=False)
 
 
 class MatchParallel:
@@ -322,3 +332,34 @@ def test_from_parallel_env_trains(scratch):
     assert np.isfinite(run.metrics["eval_return"]).all()
     with pytest.raises(remarl.Error, match="num_envs = 0"):
         remarl.from_parallel_env(MatchParallel, 0)
+
+
+CHILD = """
+import sys, test_custom_env as t, remarl
+remarl.train(dict(t.PPO, steps=30720, checkpoint_every=2), out=sys.argv[1], env=t.Match(8), eval_env=t.Match(8))
+"""
+
+
+def test_ctrl_c_on_a_python_env_then_resume(scratch):
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = scratch / "ctrl_c"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(pathlib.Path(__file__).parent),
+                                                      os.environ.get("PYTHONPATH", "")]))
+    child = subprocess.Popen([sys.executable, "-c", CHILD, str(out)], stderr=subprocess.PIPE, text=True, env=env)
+    d = out / "python-Match" / "mappo" / "seed-0"
+    deadline = time.time() + 60
+    while time.time() < deadline and not (d / "checkpoints" / "previous.ckpt").exists():
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode != 0 and "KeyboardInterrupt" in err, err
+    assert (d / "checkpoints" / "latest.ckpt").is_file()
+    rows = len(remarl.Run(d).metrics["env_steps"])
+    assert rows < 16, "the run finished before the interrupt"
+    # The checkpoint left (at the stop, or the last scheduled one when the signal came inside
+    # step) continues with the same env to the end: 15 evaluations and the one at 0 steps.
+    run = remarl.resume(d, env=Match(8), eval_env=Match(8))
+    assert run.dir == d and len(run.metrics["env_steps"]) == 16 and run.metrics["env_steps"][-1] == 30720
