@@ -31,6 +31,21 @@ include(cmake/RemarlMujoco.cmake)
 # ---- Optional MPI part (remarl::mpi) -----------------------------------------------------------
 include(cmake/RemarlMpi.cmake)
 
+# ---- Optional JSON config reader (remarl::json): algorithms/config_json.hpp needs nlohmann-json --
+find_package(nlohmann_json 3 QUIET)
+set(REMARL_HAVE_JSON ${nlohmann_json_FOUND})
+if(REMARL_HAVE_JSON)
+  add_library(remarl_json INTERFACE)
+  add_library(remarl::json ALIAS remarl_json)
+  set_target_properties(remarl_json PROPERTIES EXPORT_NAME json)
+  target_link_libraries(remarl_json INTERFACE remarl nlohmann_json::nlohmann_json)
+  install(TARGETS remarl_json EXPORT remarlJsonTargets)
+  install(EXPORT remarlJsonTargets NAMESPACE remarl:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)
+  message(STATUS "remarl: nlohmann-json ${nlohmann_json_VERSION} found: configs from JSON (remarl::json) ON")
+else()
+  message(STATUS "remarl: nlohmann-json not found (apt-get install nlohmann-json3-dev): configs from JSON (remarl::json) OFF")
+endif()
+
 # ---- Flags for the project's own programs only (never exported) --------------------------------
 add_library(remarl_warnings INTERFACE)
 target_compile_options(remarl_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -45,6 +60,24 @@ target_compile_options(remarl_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
   $<$<AND:$<BOOL:${REMARL_NATIVE}>,$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-uninitialized -Wno-maybe-uninitialized>)
 target_link_options(remarl_warnings INTERFACE
   $<$<BOOL:${REMARL_SANITIZE}>:-fsanitize=address,undefined>)
+# ---- Optional compiled mode (remarl::compiled), in the manner of fmt ----------------------------
+# Header-only stays the default. With REMARL_COMPILED=ON, remarl::compiled is a static library
+# holding explicit instantiations of the default learners (src/*.cpp); it defines REMARL_COMPILED
+# for its users, whose translation units then see `extern template` declarations of them and
+# compile their declarations only (docs/architecture.md#compiled-mode). Its code is compiled for
+# one instruction set, so it passes -march=native to its users when REMARL_NATIVE is ON (their
+# translation units must compile remarl into the same ABI namespace, core/abi.hpp).
+option(REMARL_COMPILED "Also build remarl::compiled: the default learners compiled once (faster user builds)" OFF)
+if(REMARL_COMPILED)
+  add_library(remarl_compiled STATIC src/ppo_learner.cpp src/recurrent_ppo_learner.cpp src/value_based.cpp)
+  add_library(remarl::compiled ALIAS remarl_compiled)
+  set_target_properties(remarl_compiled PROPERTIES EXPORT_NAME compiled POSITION_INDEPENDENT_CODE ON)
+  target_link_libraries(remarl_compiled PUBLIC remarl PRIVATE $<BUILD_INTERFACE:remarl_warnings>)
+  target_compile_definitions(remarl_compiled PUBLIC REMARL_COMPILED=1)
+  target_compile_options(remarl_compiled PUBLIC $<$<BOOL:${REMARL_NATIVE}>:-march=native>)
+endif()
+message(STATUS "remarl: compiled mode (remarl::compiled) ${REMARL_COMPILED}")
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEVEL)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -63,6 +96,9 @@ add_subdirectory(python)  # the optional Python module (docs/python.md)
 
 # ---- Install and package config ----------------------------------------------------------------
 install(TARGETS remarl EXPORT remarlTargets)
+if(REMARL_COMPILED)
+  install(TARGETS remarl_compiled EXPORT remarlTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
 # The optional parts' headers are installed only with their components (they need MuJoCo / MPI).
 set(_remarl_header_excludes "")
 if(NOT REMARL_HAVE_MUJOCO)
@@ -70,6 +106,9 @@ if(NOT REMARL_HAVE_MUJOCO)
 endif()
 if(NOT REMARL_HAVE_MPI)
   list(APPEND _remarl_header_excludes PATTERN "mpi.hpp" EXCLUDE PATTERN "mpi" EXCLUDE)
+endif()
+if(NOT REMARL_HAVE_JSON)
+  list(APPEND _remarl_header_excludes PATTERN "config_json.hpp" EXCLUDE)
 endif()
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${_remarl_header_excludes})
 install(EXPORT remarlTargets NAMESPACE remarl:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/remarl)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test job: installs what is missing, then builds and runs the whole test suite three times:
-#  1. Release (warnings as errors, every optional part on, header self-containment check);
+#  1. Release (warnings as errors, every optional part on, the compiled mode remarl::compiled, header self-containment check);
 #  2. Debug with AddressSanitizer and UndefinedBehaviorSanitizer (the unit and MuJoCo tests);
 #  3. Release configured without MuJoCo and without MPI, which must still configure, build and
 #     pass: stage 1's build tree reconfigured, so only what differs without them is rebuilt;
@@ -21,7 +21,7 @@ stage_done "installing what is missing"
 ctest_args=(--output-on-failure -j "$jobs" --timeout 900)
 
 echo "== remarl tests: Release =="
-cmake -S . -B build/ci-release -DCMAKE_BUILD_TYPE=Release -DREMARL_WERROR=ON
+cmake -S . -B build/ci-release -DCMAKE_BUILD_TYPE=Release -DREMARL_WERROR=ON -DREMARL_COMPILED=ON
 cmake --build build/ci-release -j "$jobs"
 ctest --test-dir build/ci-release "${ctest_args[@]}"
 stage_done "Release"

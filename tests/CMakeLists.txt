@@ -50,7 +50,13 @@ endfunction()
 
 # Unit tests: every tests/*_test.cpp joins one binary.
 file(GLOB REMARL_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+if(NOT REMARL_HAVE_JSON)  # the configs' JSON reader is optional (remarl::json)
+  list(FILTER REMARL_UNIT_TESTS EXCLUDE REGEX "config_json_test\\.cpp$")
+endif()
 remarl_test_binary(remarl_tests unit unit ${REMARL_UNIT_TESTS})
+if(REMARL_HAVE_JSON)
+  target_link_libraries(remarl_tests PRIVATE remarl::json)
+endif()
 # Lets [no-malloc] tests forbid Eigen heap allocation with set_is_malloc_allowed(false); active
 # where eigen_assert is (the Debug/sanitizer build). Defined for the whole binary (ODR; the shared
 # runner objects use no Eigen function).
@@ -125,7 +131,7 @@ if(REMARL_HEADER_CHECK)
   set(_header_tus_mpi "")
   foreach(_h IN LISTS REMARL_HEADERS)
     if(_h MATCHES "/detail/" OR (_h MATCHES "mujoco" AND NOT REMARL_HAVE_MUJOCO)
-       OR (_h MATCHES "remarl/mpi" AND NOT REMARL_HAVE_MPI))
+       OR (_h MATCHES "remarl/mpi" AND NOT REMARL_HAVE_MPI) OR (_h MATCHES "config_json" AND NOT REMARL_HAVE_JSON))
       continue()
     endif()
     string(MAKE_C_IDENTIFIER "${_h}" _id)
@@ -187,6 +193,18 @@ add_test(NAME package:add_subdirectory
                     -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
     --test-command remarl_consumer)
 set_tests_properties(package:add_subdirectory PROPERTIES FIXTURES_REQUIRED remarl_package_clean LABELS package)
+if(TARGET remarl::compiled)
+  add_test(NAME package:find_package_compiled
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+      ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_compiled ${CMAKE_CURRENT_BINARY_DIR}/package/find_package_compiled
+      --build-generator ${CMAKE_GENERATOR}
+      --build-options -DCMAKE_PREFIX_PATH=${_pkg_prefix} -DCMAKE_BUILD_TYPE=Release
+                      -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+                      -DREMARL_QUICKSTART_SOURCE=${PROJECT_SOURCE_DIR}/examples/quickstart/main.cpp
+      --test-command remarl_consumer_compiled --iterations 1)
+  set_tests_properties(package:find_package_compiled PROPERTIES FIXTURES_REQUIRED remarl_installed LABELS package
+                       PASS_REGULAR_EXPRESSION "greedy win rate [01]\\.[0-9]+")
+endif()
 if(REMARL_HAVE_MUJOCO)
   add_test(NAME package:find_package_mujoco
     COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test

@@ -5,7 +5,10 @@
 #include <cstdio>
 #include <string>
 
-#include "remarl/remarl.hpp"
+// The lighter umbrella for on-policy training and the one environment used (remarl/remarl.hpp,
+// everything, parses in about a third more time: docs/architecture.md#compiled-mode).
+#include "remarl/envs/smax.hpp"
+#include "remarl/on_policy.hpp"
 
 int main(int argc, char** argv) {
   long iterations = 150;

@@ -54,7 +54,7 @@ struct MultiAgentActorSpec {
 /// @tparam Net the network of each agent (concepts/network.hpp or concepts/sequence_network.hpp);
 /// `MultiAgentActor` is `BasicMultiAgentActor<nn::Mlp>`, whose networks are built from `spec.hidden`.
 template <class Net>
-  requires(Network<Net> || SequenceNetwork<Net>)
+  requires(check_actor_network<Net>())  // Network or SequenceNetwork, with one static_assert naming what is missing
 class BasicMultiAgentActor {
  public:
   /// True when Net is a recurrent SequenceNetwork (acting needs a hidden state).

@@ -36,7 +36,7 @@ struct PpoFamilyFlags {
 /// so that the type's flags say what it is.)
 /// `BasicMappo<ActorNet, CriticNet>` runs it on user networks (concepts/network.hpp), built as
 /// `BasicMappo<MyNet>(config, actor_net, critic_net)`; `Mappo` is the MLP default.
-template <class ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+template <class ActorNet = nn::Mlp, class CriticNet = ActorNet>
 class BasicMappo : public Recursion<1, BasicPpoLearner<ActorNet, CriticNet>>, public PpoFamilyFlags<1, true> {
  public:
   using Recursion<1, BasicPpoLearner<ActorNet, CriticNet>>::Recursion;
@@ -49,7 +49,7 @@ using Mappo = BasicMappo<>;
 /// consumes through ImportanceRatio. `ReMappo<1>` runs MAPPO's update bit for bit but is its own
 /// type (flagged kRecursive = false by K, a distinct type for dispatch and logging).
 /// `ReMappo<K, MyNet>(config, actor_net, critic_net)` runs it on user networks.
-template <int K = 2, class ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+template <int K = 2, class ActorNet = nn::Mlp, class CriticNet = ActorNet>
 class ReMappo : public Recursion<K, BasicPpoLearner<ActorNet, CriticNet>>, public PpoFamilyFlags<K, true> {
  public:
   using Recursion<K, BasicPpoLearner<ActorNet, CriticNet>>::Recursion;

@@ -123,7 +123,8 @@ struct ValueCriticSpec {
 ///
 /// @tparam Net the value network (concepts/network.hpp), one output; `ValueCritic` is
 /// `BasicValueCritic<nn::Mlp>`, built from `spec.hidden`.
-template <Network Net>
+template <class Net>
+  requires(check_network<Net>())  // Network<Net>, with one static_assert naming what is missing
 class BasicValueCritic {
  public:
   /// The network built from `spec.hidden` (Net constructible from the layer sizes, as nn::Mlp is).

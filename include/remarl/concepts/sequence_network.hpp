@@ -84,6 +84,64 @@ template <class N>
 concept SequenceNetwork = std::copy_constructible<N> && HasNetworkSizes<N> && HasHiddenSize<N> &&
     HasSequenceInit<N> && HasSequenceForward<N> && HasSequenceBackward<N>;
 
+/// The first requirement of `SequenceNetwork` that N misses, as ONE static_assert stating the
+/// expected signature (as check_network does for Network); true when N models SequenceNetwork.
+template <class N>
+consteval bool check_sequence_network() {
+  using V = Vector;
+  using M = Matrix;
+  if constexpr (!HasNetworkSizes<N>) {
+    static_assert(HasNetworkSizes<N>,
+                  "remarl::SequenceNetwork: the network needs `Index num_parameters() const`, `Index input_size() "
+                  "const` and `Index output_size() const`");
+  } else if constexpr (!HasHiddenSize<N>) {
+    static_assert(HasHiddenSize<N>, "remarl::SequenceNetwork: the network needs `Index hidden_size() const` (rows "
+                                    "of its hidden state)");
+  } else if constexpr (!requires { typename N::Cache; }) {
+    static_assert(HasSequenceForward<N>, "remarl::SequenceNetwork: the network needs a nested type `Cache` "
+                                         "(default-constructible) that holds the activations of the last forward");
+  } else if constexpr (!HasSequenceInit<N>) {
+    static_assert(HasSequenceInit<N>, "remarl::SequenceNetwork: init must be callable as `void "
+                                      "init(Eigen::Ref<Vector> theta, Rng& rng) const`");
+  } else if constexpr (!HasSequenceForward<N>) {
+    static_assert(HasSequenceForward<N>,
+                  "remarl::SequenceNetwork: forward must be callable as `const Matrix& forward(Eigen::Ref<const "
+                  "Vector> theta, const Eigen::Ref<const Matrix>& x, const Eigen::Ref<const Matrix>& h0, const "
+                  "Eigen::Ref<const FlagMatrix>& resets, Cache& cache) const` (Cache default-constructible)");
+  } else if constexpr (!HasSequenceBackward<N>) {
+    if constexpr (requires(const N& n, Eigen::Ref<const V> t, typename N::Cache& c, const Eigen::Ref<const M>& dy,
+                           V& dt, M* dx, M* dh0) { n.backward(t, c, dy, dt, dx, dh0); }) {
+      static_assert(HasSequenceBackward<N>,
+                    "remarl::SequenceNetwork: backward must take `Eigen::Ref<Vector> dtheta`, not `Vector& dtheta` "
+                    "(the learners pass a segment of a larger gradient vector, which does not bind to Vector&)");
+    } else {
+      static_assert(HasSequenceBackward<N>,
+                    "remarl::SequenceNetwork: backward must be callable as `void backward(Eigen::Ref<const Vector> "
+                    "theta, Cache& cache, const Eigen::Ref<const Matrix>& dy, Eigen::Ref<Vector> dtheta, Matrix* "
+                    "dx, Matrix* dh0) const`");
+    }
+  } else if constexpr (!std::copy_constructible<N>) {
+    static_assert(std::copy_constructible<N>, "remarl::SequenceNetwork: the network must be copy-constructible (a "
+                                              "learner keeps its own copy of the architecture)");
+  }
+  return SequenceNetwork<N>;
+}
+
+/// What the PPO family's actors accept: a Network, or a SequenceNetwork (a recurrent actor). A
+/// type that models neither fails with the first requirement it misses: as a SequenceNetwork when
+/// it has `hidden_size()` (it means to be recurrent), as a Network otherwise. BasicMultiAgentActor
+/// and BasicPpoLearner check their actor network with it.
+template <class N>
+consteval bool check_actor_network() {
+  if constexpr (Network<N> || SequenceNetwork<N>) {
+    return true;
+  } else if constexpr (HasHiddenSize<N>) {
+    return check_sequence_network<N>();
+  } else {
+    return check_network<N>();
+  }
+}
+
 }  // namespace remarl
 
 #endif  // REMARL_CONCEPTS_SEQUENCE_NETWORK_HPP

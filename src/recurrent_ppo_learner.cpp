@@ -1,0 +1,10 @@
+// src/recurrent_ppo_learner.cpp — compiled mode (remarl::compiled): RecurrentPpoLearner, compiled once.
+// SPDX-License-Identifier: MIT
+#ifndef REMARL_COMPILED
+#error "src/recurrent_ppo_learner.cpp is part of remarl::compiled, which defines REMARL_COMPILED (CMake option REMARL_COMPILED)"
+#endif
+#include "remarl/algorithms/ppo_learner.hpp"
+
+namespace remarl::inline REMARL_ABI_NAMESPACE {
+REMARL_PPO_LEARNER_INSTANTIATIONS_(, RecurrentPpoLearner)
+}  // namespace remarl
