@@ -11,7 +11,9 @@
 #include <limits>
 #include <vector>
 
+#include "config_fields.hpp"
 #include "registry.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/train/evaluate.hpp"
@@ -69,6 +71,28 @@ template <class Env>
 using TrainEnvOf = remarl::ShardedEnv<Env>;
 template <class Env>
 using RunnerOf = remarl::OffPolicyRunner<TrainEnvOf<Env>>;
+
+/// The off-policy family's settings that set an OffPolicyConfig field as they are.
+using remarl::OffPolicyConfig;
+inline constexpr ConfigField<OffPolicyConfig> kOffPolicyFields[] = {
+    field<&OffPolicyConfig::shared_actor>("shared_actor"),
+    field<&OffPolicyConfig::agent_id>("agent_id"),
+    field<&OffPolicyConfig::batch_size>("batch_size"),
+    field<&OffPolicyConfig::gamma>("gamma"),
+    field<&OffPolicyConfig::tau>("tau"),
+    field<&OffPolicyConfig::lr>("lr"),
+    field<&OffPolicyConfig::critic_lr>("critic_lr"),
+    field<&OffPolicyConfig::adam_eps>("adam_eps"),
+    field<&OffPolicyConfig::max_grad_norm>("max_grad_norm"),
+    field<&OffPolicyConfig::action_reg>("action_reg"),
+    field<&OffPolicyConfig::start_steps>("start_steps"),
+    field<&OffPolicyConfig::epsilon_start>("epsilon_start"),
+    field<&OffPolicyConfig::epsilon_end>("epsilon_end"),
+    field<&OffPolicyConfig::epsilon_anneal_steps>("epsilon_anneal_steps"),
+    field<&OffPolicyConfig::noise>("noise"),
+    field<&OffPolicyConfig::learning_starts>("learning_starts"),
+    field<&OffPolicyConfig::buffer_capacity>("buffer_size"),
+};
 
 /// Type-erased over the algorithm (its critic and mixer types) so one session serves them all.
 template <class Env>
@@ -153,30 +177,33 @@ class OffPolicySession final : public remarl::TrainingSession {
     Traits::sizes(*env_, c);
     c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
-    c.shared_actor = s.get_string("shared_actor") == "true";
-    c.agent_id = s.get_string("agent_id") == "true";
-    c.batch_size = s.get_int("batch_size");
-    c.gamma = s.get_float("gamma");
-    c.tau = s.get_float("tau");
-    c.lr = s.get_float("lr");
-    c.critic_lr = s.get_float("critic_lr");
-    c.adam_eps = s.get_float("adam_eps");
-    c.max_grad_norm = s.get_float("max_grad_norm");
-    c.action_reg = s.get_float("action_reg");
-    c.start_steps = s.get_int("start_steps");
-    c.epsilon_start = s.get_float("epsilon_start");
-    c.epsilon_end = s.get_float("epsilon_end");
-    c.epsilon_anneal_steps = s.get_int("epsilon_anneal_steps");
-    c.noise = s.get_float("noise");
-    c.learning_starts = s.get_int("learning_starts");
-    c.buffer_capacity = s.get_int("buffer_size");
+    apply_fields(s, kOffPolicyFields, c);
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     c.num_threads = threads;
     c.seed = seed;
     levels_ = static_cast<int>(s.get_int("k"));
+    // Combinations that can never train, and sizes that cannot fit, before anything large is allocated.
+    REMARL_CHECK(c.batch_size <= c.buffer_capacity, "remarl-train: 'batch_size' = ", c.batch_size,
+                 " is larger than 'buffer_size' = ", c.buffer_capacity,
+                 ": a batch would repeat stored transitions; expected batch_size <= buffer_size");
+    REMARL_CHECK(c.learning_starts < c.buffer_capacity, "remarl-train: 'learning_starts' = ", c.learning_starts,
+                 " with 'buffer_size' = ", c.buffer_capacity, ": training starts once the buffer holds more than "
+                 "learning_starts transitions, which it never will; expected learning_starts < buffer_size");
+    {
+      const double N = static_cast<double>(c.num_agents), f = sizeof(remarl::Scalar);
+      const double actions = c.n_actions > 0 ? N * (4 + 2 * static_cast<double>(c.n_actions))
+                                             : N * static_cast<double>(c.action_dim) * f;
+      const double transition = 2 * (N * static_cast<double>(c.obs_dim) + static_cast<double>(c.state_dim)) * f +
+                                actions + f + 2;
+      remarl::MemoryEstimate mem;
+      mem.add("buffer_size", static_cast<double>(c.buffer_capacity), transition);
+      // The sampled batch and the learner's per-level passes over it.
+      mem.add("batch_size", static_cast<double>(c.batch_size), transition * 8);
+      mem.check_fits("remarl-train");
+    }
     collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_env_->num_envs());
     train_ratio_ = s.get_float("train_ratio");
-    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    with_buffer_ = s.get_bool("checkpoint_buffer");
     if (maddpg && s.get_string("maddpg_critic") == "per-agent") {
       algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::PerAgentMaddpgLearner>>>(
           levels_, remarl::maddpg_config(c), remarl::make_maddpg_per_agent_critic(c));
@@ -207,7 +234,9 @@ class OffPolicySession final : public remarl::TrainingSession {
     }
     runner_ = algo_->make_runner(*train_env_, seed);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
-    eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
+    // A family whose evaluation env is not built like its training copies (a Python env) has make_eval.
+    if constexpr (requires { Traits::make_eval(task, eval_envs); }) eval_env_ = Traits::make_eval(task, eval_envs);
+    else eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
@@ -260,7 +289,12 @@ class OffPolicySession final : public remarl::TrainingSession {
   }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     algo_->load(r, std::string(prefix) + "learner/");
-    runner_->load(r, std::string(prefix) + "runner/");
+    runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    (void)updates;
+    REMARL_CHECK(runner_->env_steps() == env_steps, "remarl-train: checkpoint entry 'session/runner/env_steps' is ",
+                 runner_->env_steps(), ", expected the checkpoint's ", env_steps, " env steps");
   }
 
  private:
@@ -333,6 +367,7 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   const auto add = [&](const std::string& name, const std::string& what, int def_k, int max_k) {
     AlgorithmInfo a{name, what, def_k, 1, max_k, offpolicy_settings(), {}};
     a.defaults = offpolicy_defaults();
+    a.recurrent = true;  // GRU actors on SMAX (Traits::make_recurrent; docs/algorithms/refacmac.md#recurrent-agents)
     a.data_parallel = true;  // replicated replay, gradient chunks over the ranks (docs/distributed.md#off-policy)
     reg.add_algorithm(std::move(a));
   };
@@ -344,6 +379,14 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   for (const char* algo : {"facmac", "refacmac", "maddpg", "remaddpg"}) {
     const bool maddpg = std::string(algo).find("maddpg") != std::string::npos;
     reg.add_factory(algo, family.prefix, [maddpg](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
+      if (r.settings.has("recurrent") && r.settings.get_string("recurrent") == "true") {
+        if constexpr (requires { OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg); }) {
+          return OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg);
+        } else {
+          remarl::detail::fail("remarl-train: 'recurrent' = true: the off-policy family has recurrent actors on smax "
+                               "only, not on '", r.task, "'. Drop --recurrent");
+        }
+      }
       return std::make_unique<OffPolicySession<Env>>(r.settings, r.task, r.seed, r.threads, maddpg, r.comm);
     });
   }

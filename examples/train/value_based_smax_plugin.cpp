@@ -9,7 +9,9 @@
 
 #include "../common/smax_env.hpp"
 #include "../common/smax_replay.hpp"
+#include "config_fields.hpp"
 #include "registry.hpp"
+#include "remarl/train/memory_budget.hpp"
 #include "remarl/algorithms/value_based.hpp"
 #include "remarl/envs/smax.hpp"
 #include "remarl/train/episode_runner.hpp"
@@ -21,6 +23,29 @@ namespace {
 
 using remarl::Index;
 using remarl::envs::Smax;
+
+/// The value-based family's settings that set a ValueBasedConfig field as they are.
+using remarl::ValueBasedConfig;
+constexpr ConfigField<ValueBasedConfig> kValueBasedFields[] = {
+    field<&ValueBasedConfig::hidden>("hidden"),
+    field<&ValueBasedConfig::agent_id>("agent_id"),
+    field<&ValueBasedConfig::mixer_embed>("mixer_embed"),
+    field<&ValueBasedConfig::mixer_hidden>("mixer_hidden"),
+    field<&ValueBasedConfig::mixer_init_scale>("mixer_init_scale"),
+    field<&ValueBasedConfig::gamma>("gamma"),
+    field<&ValueBasedConfig::lr>("lr"),
+    field<&ValueBasedConfig::adam_eps>("adam_eps"),
+    field<&ValueBasedConfig::max_grad_norm>("max_grad_norm"),
+    field<&ValueBasedConfig::reward_scale>("reward_scale"),
+    field<&ValueBasedConfig::target_update_interval>("target_update_interval"),
+    field<&ValueBasedConfig::double_q>("double_q"),
+    field<&ValueBasedConfig::buffer_capacity>("buffer_episodes"),
+    field<&ValueBasedConfig::batch_size>("batch_episodes"),
+    field<&ValueBasedConfig::epochs>("epochs"),
+    field<&ValueBasedConfig::epsilon_start>("epsilon_start"),
+    field<&ValueBasedConfig::epsilon_end>("epsilon_end"),
+    field<&ValueBasedConfig::learning_starts>("ql_learning_starts"),
+};
 using remarl_examples::SmaxEnvFactory;
 /// The training copies: this rank's SMAX copies seen as the whole batch (a pass-through in one process).
 using TrainSmax = remarl::ShardedEnv<Smax>;
@@ -58,34 +83,34 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     c.state_dim = env_->state_dim();
     c.n_actions = env_->n_actions();
     c.max_episode_steps = env_->options().max_steps;
-    c.hidden = s.get_int("hidden");
-    c.agent_id = s.get_string("agent_id") == "true";
-    c.mixer_embed = s.get_int("mixer_embed");
-    c.mixer_hidden = s.get_int("mixer_hidden");
-    c.mixer_init_scale = s.get_float("mixer_init_scale");
-    c.gamma = s.get_float("gamma");
-    c.lr = s.get_float("lr");
-    c.adam_eps = s.get_float("adam_eps");
-    c.max_grad_norm = s.get_float("max_grad_norm");
-    c.reward_scale = s.get_float("reward_scale");
-    c.target_update_interval = s.get_int("target_update_interval");
-    c.double_q = s.get_string("double_q") == "true";
-    c.buffer_capacity = s.get_int("buffer_episodes");
-    c.batch_size = s.get_int("batch_episodes");
-    c.epochs = s.get_int("epochs");
-    c.epsilon_start = s.get_float("epsilon_start");
-    c.epsilon_end = s.get_float("epsilon_end");
+    apply_fields(s, kValueBasedFields, c);
     c.epsilon_decay_steps =
         static_cast<std::int64_t>(std::llround(s.get_float("epsilon_decay_fraction") * static_cast<double>(s.get_int("steps"))));
-    c.learning_starts = s.get_int("ql_learning_starts");
     // Whole episodes per chunk: at most batch_episodes chunks (as the PPO family caps its chunks).
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     c.num_threads = threads;
     c.seed = seed;
+    // Combinations that can never train, and sizes that cannot fit, before anything large is allocated.
+    REMARL_CHECK(c.batch_size <= c.buffer_capacity, "remarl-train: 'batch_episodes' = ", c.batch_size,
+                 " is larger than 'buffer_episodes' = ", c.buffer_capacity, ": the buffer can never hold one batch, so "
+                 "the learner would never train; expected batch_episodes <= buffer_episodes");
+    {
+      const double N = static_cast<double>(c.num_agents), T = static_cast<double>(c.max_episode_steps),
+                   f = sizeof(remarl::Scalar);
+      // One stored episode: T + 1 observations, masks and states, T actions, rewards and flags.
+      const double episode = (T + 1) * (N * static_cast<double>(c.obs_dim) * f + N * static_cast<double>(c.n_actions) +
+                                        static_cast<double>(c.state_dim) * f) + T * (N * 4 + f + 2);
+      remarl::MemoryEstimate mem;
+      mem.add("buffer_episodes", static_cast<double>(c.buffer_capacity + copies), episode);
+      // The sampled batch, and the recurrent network's and mixer's per-step workspaces over it.
+      mem.add("batch_episodes", static_cast<double>(c.batch_size),
+              episode + (T + 1) * N * static_cast<double>(c.hidden) * f * 8);
+      mem.check_fits("remarl-train");
+    }
     make_learner(c);
     runner_ = std::make_unique<remarl::EpisodeRunner<TrainSmax>>(*train_env_, *learner_, seed);
     rollout_ = s.get_int("rollout_length");
-    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
+    with_buffer_ = s.get_bool("checkpoint_buffer");
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
     eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
   }
@@ -143,7 +168,12 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
       make_learner(c);
     }
     remarl::load_learner(r, std::string(prefix) + "learner/", *learner_);
-    runner_->load(r, std::string(prefix) + "runner/");
+    runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
+  }
+  void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
+    (void)updates;
+    REMARL_CHECK(runner_->env_steps() == env_steps, "remarl-train: checkpoint entry 'session/runner/env_steps' is ",
+                 runner_->env_steps(), ", expected the checkpoint's ", env_steps, " env steps");
   }
 
  private:

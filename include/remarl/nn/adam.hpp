@@ -11,6 +11,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/error.hpp"
+#include "remarl/core/load_checks.hpp"
 #include "remarl/core/types.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
@@ -31,6 +32,21 @@ struct AdamConfig {
     REMARL_CHECK(std::isfinite(eps) && eps > 0, "remarl::AdamConfig: eps = ", eps, ", expected a finite value > 0");
   }
 };
+
+/// How a learner gives Adam its learning rate (learner_adam_config).
+enum class AdamRate {
+  kStored,   ///< the configured lr is the one Adam steps with (the off-policy and value-based learners)
+  kPerStep,  ///< the learner passes its (annealed) lr to every step (the PPO family); the stored
+             ///< lr is then a placeholder: the configured one, or 1 when that is 0 (which
+             ///< AdamConfig rejects and an annealed run may ask for)
+};
+
+/// The one Adam configuration of remarl's learners: β1 = 0.9, β2 = 0.999, ε and lr as
+/// configured (see AdamRate for the stored lr).
+[[nodiscard]] inline AdamConfig learner_adam_config(double lr, double eps, AdamRate rate) {
+  const bool placeholder = rate == AdamRate::kPerStep && !(lr > 0);
+  return {.lr = placeholder ? 1.0 : lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps};
+}
 
 /// Adam on a flat parameter vector θ (minimises: θ ← θ − step). Bias-corrected exactly as
 /// Kingma & Ba / torch.optim.Adam:
@@ -153,10 +169,17 @@ void put_adam_network(Writer& w, const std::string& key, const Vec& theta, const
 /// `Reader` is duck-typed: `get(key, vector&, rows, cols)`, `get<std::int64_t>(key)`.
 template <class Reader, class Vec, class AdamState>
 void get_adam_network(const Reader& r, const std::string& key, Vec& theta, AdamState& adam) {
+  constexpr const char* where = "remarl::nn::get_adam_network";
   r.get(key, theta, theta.size(), 1);
   r.get(key + "_adam_m", adam.m, adam.m.size(), 1);
   r.get(key + "_adam_v", adam.v, adam.v.size(), 1);
   adam.step = r.template get<std::int64_t>(key + "_adam_step");
+  check_entry_finite(where, key, theta);
+  check_entry_finite(where, key + "_adam_m", adam.m);
+  check_entry_finite(where, key + "_adam_v", adam.v);
+  REMARL_CHECK(adam.v.size() == 0 || adam.v.minCoeff() >= 0, where, ": entry '", key, "_adam_v' holds ",
+               adam.v.minCoeff(), ", expected second moments >= 0");
+  check_entry_range(where, key + "_adam_step", adam.step, 0, kMaxLoadedCounter);
 }
 
 }  // namespace remarl::nn
