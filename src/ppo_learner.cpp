@@ -7,5 +7,5 @@
 #include "remarl/algorithms/ppo_learner.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
-REMARL_PPO_LEARNER_INSTANTIATIONS_(, PpoLearner)
+REMARL_PPO_FAMILY_INSTANTIATIONS_(, PpoLearner, nn::Mlp, nn::Mlp)
 }  // namespace remarl

@@ -6,5 +6,5 @@
 #include "remarl/algorithms/ppo_learner.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
-REMARL_PPO_LEARNER_INSTANTIATIONS_(, RecurrentPpoLearner)
+REMARL_PPO_FAMILY_INSTANTIATIONS_(, RecurrentPpoLearner, nn::DenseGruDense, nn::Mlp)
 }  // namespace remarl

@@ -242,7 +242,8 @@ class HappoUpdate {
   Vector logp_cur_;
 };
 
-template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+template <class ActorNet = nn::Mlp, class CriticNet = ActorNet>
+  requires(check_network<ActorNet>() && check_network<CriticNet>())  // one static_assert naming what is missing
 using BasicHappoLearner = PpoFamilyLearner<ActorNet, CriticNet, HappoUpdate>;
 
 /// HAPPO on remarl's MLPs.

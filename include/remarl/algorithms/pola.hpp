@@ -250,7 +250,8 @@ class PolaUpdate {
   Vector theta_i_, grad_i_;
 };
 
-template <Network ActorNet = nn::Mlp, Network CriticNet = ActorNet>
+template <class ActorNet = nn::Mlp, class CriticNet = ActorNet>
+  requires(check_network<ActorNet>() && check_network<CriticNet>())  // one static_assert naming what is missing
 using BasicPolaLearner = PpoFamilyLearner<ActorNet, CriticNet, PolaUpdate>;
 
 /// POLA on remarl's MLPs.

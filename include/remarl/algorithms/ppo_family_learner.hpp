@@ -84,19 +84,12 @@ class PpoFamilyLearner {
   /// Actor and critic networks built from the config (`config.hidden`; a recurrent actor's
   /// `ppo_actor` factory with H = config.gru_hidden).
   explicit PpoFamilyLearner(const PpoConfig& config, const Settings& settings = {})
-    requires(PpoBuildableActor<ActorNet> && std::constructible_from<CriticNet, std::vector<Index>>)
-      : pipe_(UpdateRule::checked(config, settings), [&] { return make_actor(config); },
-              [&] { return Critic(Pipeline::critic_spec(config)); }),
-        rule_(pipe_, settings) {}
+    requires(PpoBuildableActor<ActorNet> && std::constructible_from<CriticNet, std::vector<Index>>);
   /// User-supplied networks (`config.hidden` is not read). Their sizes are checked against the
   /// config (remarl::Error naming the expected sizes).
   PpoFamilyLearner(const PpoConfig& config, ActorNet actor_net, CriticNet critic_net)
       : PpoFamilyLearner(config, Settings{}, std::move(actor_net), std::move(critic_net)) {}
-  PpoFamilyLearner(const PpoConfig& config, const Settings& settings, ActorNet actor_net, CriticNet critic_net)
-      : pipe_(UpdateRule::checked(config, settings),
-              [&] { return Actor(Pipeline::actor_spec(config), std::move(actor_net)); },
-              [&] { return Critic(Pipeline::critic_spec(config), std::move(critic_net)); }),
-        rule_(pipe_, settings) {}
+  PpoFamilyLearner(const PpoConfig& config, const Settings& settings, ActorNet actor_net, CriticNet critic_net);
 
   PpoFamilyLearner(PpoFamilyLearner&&) = default;
   PpoFamilyLearner& operator=(PpoFamilyLearner&&) = default;
@@ -137,19 +130,13 @@ class PpoFamilyLearner {
   }
   /// Once per iteration, before level 1: GAE with the stored (old-critic) values, the epochs'
   /// minibatch permutations, and the batch laid out in minibatch order.
-  PpoBatchStats begin_update() {
-    PpoBatchStats s = pipe_.begin_update();
-    if constexpr (requires { rule_.on_begin_update(pipe_); }) rule_.on_begin_update(pipe_);
-    return s;
-  }
+  PpoBatchStats begin_update();
   /// Recursion level `level` (>= 1) of the rule's actor update, against `respond_to`, the
   /// level-(k−1) actors. @throws remarl::Error without data, when `level < 1` or `respond_to`
   /// has the wrong size.
-  typename UpdateRule::Stats update(const Policies& respond_to, int level) {
-    return rule_.update(pipe_, respond_to, level);
-  }
+  typename UpdateRule::Stats update(const Policies& respond_to, int level);
   /// Once per iteration, after the last level: the critic's epochs × minibatches.
-  PpoCriticStats end_update() { return ppo_critic_update(pipe_); }
+  PpoCriticStats end_update();
 
   /// Data-parallel updates (docs/distributed.md): with `comm` of P > 1 ranks, every rank holds
   /// the whole batch (the same set_batch) and computes only its block of each minibatch's
@@ -179,21 +166,10 @@ class PpoFamilyLearner {
   /// True for IPPO's V(o_i) (one value per agent column), false for MAPPO's V(s).
   [[nodiscard]] bool per_agent_values() const noexcept { return pipe_.per_agent_values(); }
   /// The critic's values of a batch: `state` (state_dim × E) for V(s), or `obs` (obs_dim × E·N).
-  void values(const Matrix& obs, const Matrix& state, Vector& out) { pipe_.values(obs, state, out); }
+  void values(const Matrix& obs, const Matrix& state, Vector& out);
 
   /// Samples discrete actions for a batch of agent columns (obs_dim × E·N), with their log-probs.
-  void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
-    REMARL_CHECK(pipe_.discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
-                 "act(obs, rng, actions, log_probs)");
-    if constexpr (kRecurrent) {
-      (void)obs, (void)masks, (void)rng, (void)actions, (void)log_probs;
-      REMARL_CHECK(false, "remarl::PpoLearner::act: the actor is recurrent; call act(obs, masks, rng, hidden, "
-                   "actions, log_probs) with the agents' hidden state (OnPolicyRunner does, for a buffer built "
-                   "with RolloutBuffer(learner.rollout_spec()))");
-    } else {
-      pipe_.actor_.sample(pipe_.theta_, obs, masks, rng, actions, log_probs);
-    }
-  }
+  void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs);
   /// Recurrent actor: samples discrete actions from the agents' hidden state `hidden`
   /// (hidden_size() × columns, zero at an episode start), which advances one step.
   void act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, Matrix& hidden, VectorI& actions,
@@ -205,16 +181,7 @@ class PpoFamilyLearner {
   /// Greedy discrete actions: the most probable available action. A recurrent actor keeps its
   /// own evaluation memory (zero after `reset_memory`, zeroed per copy by `observe_episode_ends`:
   /// the hooks evaluate_greedy / evaluate_episodes call), separate from the rollout's.
-  void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
-    REMARL_CHECK(pipe_.discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
-    if constexpr (kRecurrent) {
-      if (eval_hidden_.rows() != hidden_size() || eval_hidden_.cols() != obs.cols())
-        eval_hidden_.setZero(hidden_size(), obs.cols());
-      pipe_.actor_.greedy(pipe_.theta_, obs, masks, eval_hidden_, actions);
-    } else {
-      pipe_.actor_.greedy(pipe_.theta_, obs, masks, actions);
-    }
-  }
+  void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions);
   /// Recurrent actor: forgets the evaluation memory (every copy starts an episode).
   void reset_memory()
     requires kRecurrent
@@ -231,15 +198,9 @@ class PpoFamilyLearner {
       if (terminated(e) != 0 || truncated(e) != 0) eval_hidden_.middleCols(e * N, N).setZero();
   }
   /// Samples raw Gaussian actions (action_dim × E·N, before clipping to [-1, 1]) and log-probs.
-  void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
-    REMARL_CHECK(!pipe_.discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
-    if constexpr (!kRecurrent) pipe_.actor_.sample(pipe_.theta_, obs, rng, actions, log_probs);
-  }
+  void act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs);
   /// Greedy continuous actions: the Gaussian mean.
-  void act_greedy(const Matrix& obs, Matrix& actions) {
-    REMARL_CHECK(!pipe_.discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
-    if constexpr (!kRecurrent) pipe_.actor_.greedy(pipe_.theta_, obs, actions);
-  }
+  void act_greedy(const Matrix& obs, Matrix& actions);
 
   // ---- Cost --------------------------------------------------------------------------------
 
@@ -339,6 +300,86 @@ class PpoFamilyLearner {
   mutable State snapshot_;
   Matrix eval_hidden_;  ///< a recurrent actor's evaluation memory (act_greedy)
 };
+
+// ---- Out-of-line members --------------------------------------------------------------------
+// Defined after the class (templates, not inline) so that a compiled-mode translation unit,
+// which sees their `extern template` declarations (algorithms/ppo_learner.hpp), compiles none of
+// what they call (docs/architecture.md#compiled-mode). Header-only use is unchanged.
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+PpoFamilyLearner<ActorNet, CriticNet, Rule>::PpoFamilyLearner(const PpoConfig& config, const Settings& settings)
+  requires(PpoBuildableActor<ActorNet> && std::constructible_from<CriticNet, std::vector<Index>>)
+    : pipe_(UpdateRule::checked(config, settings), [&] { return make_actor(config); },
+            [&] { return Critic(Pipeline::critic_spec(config)); }),
+      rule_(pipe_, settings) {}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+PpoFamilyLearner<ActorNet, CriticNet, Rule>::PpoFamilyLearner(const PpoConfig& config, const Settings& settings, ActorNet actor_net,
+                                                      CriticNet critic_net)
+    : pipe_(UpdateRule::checked(config, settings),
+            [&] { return Actor(Pipeline::actor_spec(config), std::move(actor_net)); },
+            [&] { return Critic(Pipeline::critic_spec(config), std::move(critic_net)); }),
+      rule_(pipe_, settings) {}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+PpoBatchStats PpoFamilyLearner<ActorNet, CriticNet, Rule>::begin_update() {
+  PpoBatchStats s = pipe_.begin_update();
+  if constexpr (requires { rule_.on_begin_update(pipe_); }) rule_.on_begin_update(pipe_);
+  return s;
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+auto PpoFamilyLearner<ActorNet, CriticNet, Rule>::update(const Policies& respond_to, int level) -> typename UpdateRule::Stats {
+  return rule_.update(pipe_, respond_to, level);
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+PpoCriticStats PpoFamilyLearner<ActorNet, CriticNet, Rule>::end_update() {
+  return ppo_critic_update(pipe_);
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+void PpoFamilyLearner<ActorNet, CriticNet, Rule>::values(const Matrix& obs, const Matrix& state, Vector& out) {
+  pipe_.values(obs, state, out);
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+void PpoFamilyLearner<ActorNet, CriticNet, Rule>::act(const Matrix& obs, const FlagMatrix& masks, Rng& rng, VectorI& actions, Vector& log_probs) {
+  REMARL_CHECK(pipe_.discrete_, "remarl::PpoLearner::act: this learner has continuous actions; call "
+               "act(obs, rng, actions, log_probs)");
+  if constexpr (kRecurrent) {
+    (void)obs, (void)masks, (void)rng, (void)actions, (void)log_probs;
+    REMARL_CHECK(false, "remarl::PpoLearner::act: the actor is recurrent; call act(obs, masks, rng, hidden, "
+                 "actions, log_probs) with the agents' hidden state (OnPolicyRunner does, for a buffer built "
+                 "with RolloutBuffer(learner.rollout_spec()))");
+  } else {
+    pipe_.actor_.sample(pipe_.theta_, obs, masks, rng, actions, log_probs);
+  }
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+void PpoFamilyLearner<ActorNet, CriticNet, Rule>::act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+  REMARL_CHECK(pipe_.discrete_, "remarl::PpoLearner::act_greedy: this learner has continuous actions");
+  if constexpr (kRecurrent) {
+    if (eval_hidden_.rows() != hidden_size() || eval_hidden_.cols() != obs.cols())
+      eval_hidden_.setZero(hidden_size(), obs.cols());
+    pipe_.actor_.greedy(pipe_.theta_, obs, masks, eval_hidden_, actions);
+  } else {
+    pipe_.actor_.greedy(pipe_.theta_, obs, masks, actions);
+  }
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+void PpoFamilyLearner<ActorNet, CriticNet, Rule>::act(const Matrix& obs, Rng& rng, Matrix& actions, Vector& log_probs) {
+  REMARL_CHECK(!pipe_.discrete_, "remarl::PpoLearner::act: this learner has discrete actions; pass the action masks");
+  if constexpr (!kRecurrent) pipe_.actor_.sample(pipe_.theta_, obs, rng, actions, log_probs);
+}
+
+template <class ActorNet, class CriticNet, template <class> class Rule>
+void PpoFamilyLearner<ActorNet, CriticNet, Rule>::act_greedy(const Matrix& obs, Matrix& actions) {
+  REMARL_CHECK(!pipe_.discrete_, "remarl::PpoLearner::act_greedy: this learner has discrete actions; pass the masks");
+  if constexpr (!kRecurrent) pipe_.actor_.greedy(pipe_.theta_, obs, actions);
+}
 
 }  // namespace remarl
 

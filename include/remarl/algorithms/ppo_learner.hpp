@@ -135,8 +135,8 @@ class PpoUpdate {
 ///
 /// @tparam ActorNet  each agent's policy network (a Network, or a SequenceNetwork for a recurrent actor)
 /// @tparam CriticNet the value network (defaults to ActorNet)
-template <class ActorNet = nn::Mlp, Network CriticNet = ActorNet>
-  requires(Network<ActorNet> || SequenceNetwork<ActorNet>)
+template <class ActorNet = nn::Mlp, class CriticNet = ActorNet>
+  requires(check_actor_network<ActorNet>() && check_network<CriticNet>())  // one static_assert naming what is missing
 using BasicPpoLearner = PpoFamilyLearner<ActorNet, CriticNet, PpoUpdate>;
 
 /// The PPO learner on remarl's MLPs (actor and critic built from `PpoConfig::hidden`).
@@ -144,6 +144,30 @@ using PpoLearner = BasicPpoLearner<nn::Mlp>;
 /// The PPO learner with JaxMARL's recurrent actor (Dense-GRU-Dense, H = PpoConfig::gru_hidden)
 /// and the feed-forward MLP critic; `Recursion<K, RecurrentPpoLearner>` is the recurrent ReMAPPO.
 using RecurrentPpoLearner = BasicPpoLearner<nn::DenseGruDense, nn::Mlp>;
+
+/// Compiled mode (docs/architecture.md#compiled-mode): the members PpoFamilyLearner defines out
+/// of line, instantiated for the learner type `L` with actor network `A` and critic network `C`
+/// (`KW` = `extern` declares them, empty defines them). Members, not the whole class: an explicit
+/// class instantiation would also instantiate the members that only compile for one kind of actor.
+#define REMARL_PPO_FAMILY_INSTANTIATIONS_(KW, L, A, C)                                  \
+  KW template L::PpoFamilyLearner(const PpoConfig&, const L::Settings&);               \
+  KW template L::PpoFamilyLearner(const PpoConfig&, const L::Settings&, A, C);         \
+  KW template PpoBatchStats L::begin_update();                                         \
+  KW template L::UpdateRule::Stats L::update(const Vector&, int);                      \
+  KW template PpoCriticStats L::end_update();                                          \
+  KW template void L::values(const Matrix&, const Matrix&, Vector&);                   \
+  KW template void L::act(const Matrix&, const FlagMatrix&, Rng&, VectorI&, Vector&);  \
+  KW template void L::act_greedy(const Matrix&, const FlagMatrix&, VectorI&);          \
+  KW template void L::act(const Matrix&, Rng&, Matrix&, Vector&);                      \
+  KW template void L::act_greedy(const Matrix&, Matrix&);
+
+#ifdef REMARL_COMPILED
+// The CMake target remarl::compiled defines REMARL_COMPILED: these two learners' out-of-line
+// members are compiled once, into the library (src/ppo_learner.cpp, src/recurrent_ppo_learner.cpp),
+// and a translation unit that uses them compiles their declarations only.
+REMARL_PPO_FAMILY_INSTANTIATIONS_(extern, PpoLearner, nn::Mlp, nn::Mlp)
+REMARL_PPO_FAMILY_INSTANTIATIONS_(extern, RecurrentPpoLearner, nn::DenseGruDense, nn::Mlp)
+#endif
 
 }  // namespace remarl
 

@@ -297,33 +297,7 @@ class BasicValueBasedLearner {
   }
 
   /// One gradient step on the batch (level 1 only; see the class comment for why).
-  ValueBasedStats update(const Policies& /*others*/, int level = 1) {
-    REMARL_CHECK(level == 1, "remarl::ValueBasedLearner::update: level ", level,
-                 " requested; IQL, VDN and QMIX have no recursive form (K must be 1). "
-                 "See docs/algorithms/value_based.md#recursion");
-    REMARL_CHECK(batch_ != nullptr, "remarl::ValueBasedLearner::update: no batch; call set_batch first");
-    const EpisodeBatch& batch = *batch_;
-    const Index B = batch.batch_size(), C = cfg_.gradient_chunks;
-    REMARL_CHECK(B >= C, "remarl::ValueBasedLearner::update: the batch holds ", B, " episodes for ", C,
-                 " gradient chunks, expected at least one episode per chunk");
-    const double count = normaliser(batch);
-    // Chunk c: episodes [B·c/C, B·(c+1)/C) into its own buffer; summed in chunk order.
-    Vector& g = step_.sum(pool(), [&](Index c, Vector& chunk_grad) {
-      const Index b0 = B * c / C, b1 = B * (c + 1) / C;
-      records_[static_cast<std::size_t>(c)] =
-          chunk_loss_and_gradient(state_.theta, batch, b0, b1 - b0, count, chunk_grad, chunks_[static_cast<std::size_t>(c)]);
-    });
-    step_.share(records_);  // the loss terms of the chunks other ranks computed (no-op in one process)
-    ChunkRecord total{0.0, 0.0, 0.0, 0.0};
-    for (const ChunkRecord& r : records_)
-      for (std::size_t k = 0; k < total.size(); ++k) total[k] += r[k];
-    ValueBasedStats st = stats_of(total, count);
-    st.grad_norm = nn::clip_grad_norm({Eigen::Ref<Vector>(g)}, cfg_.max_grad_norm);
-    st.finite = std::isfinite(st.loss) && std::isfinite(st.grad_norm);
-    if (st.finite) adam_.step(state_.theta, g);
-    ++state_.grad_steps;
-    return st;
-  }
+  ValueBasedStats update(const Policies& /*others*/, int level = 1);
 
   /// Ends one update (`epochs` gradient steps): counts it, and copies θ into θ⁻ every
   /// `target_update_interval` updates (JaxMARL: n_updates % TARGET_UPDATE_INTERVAL == 0).
@@ -335,28 +309,16 @@ class BasicValueBasedLearner {
   /// The loss of the batch at parameters `theta` (targets from θ⁻), adding ∂L/∂θ to `grad`
   /// (the targets held constant): one pass over the whole batch (the step of gradient_chunks = 1).
   /// Public for finite-difference tests.
-  ValueBasedStats loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Vector& grad) {
-    const double count = normaliser(batch);
-    return stats_of(chunk_loss_and_gradient(theta, batch, 0, batch.batch_size(), count, grad, chunks_[0]), count);
-  }
+  ValueBasedStats loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Vector& grad);
 
   // --- acting ---------------------------------------------------------------------------------------
   /// ε-greedy actions for one env step: obs obs_dim × E·N, masks n_actions × E·N; `hidden`
   /// (H × E·N, zero at an episode start; the caller zeroes finished copies' columns) advances.
   void act(const remarl::Matrix& obs, const FlagMatrix& masks, double epsilon, Rng& rng, Matrix& hidden,
-           VectorI& actions) {
-    const Matrix& q = step_q(obs, hidden);
-    epsilon_greedy(q, masks, epsilon, rng, actions);
-  }
+           VectorI& actions);
 
   /// Greedy (masked argmax) actions with the learner's own evaluation memory (see reset_memory).
-  void act_greedy(const remarl::Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
-    if (eval_hidden_.rows() != hidden_rows() || eval_hidden_.cols() != obs.cols())
-      eval_hidden_.setZero(hidden_rows(), obs.cols());
-    const Matrix& q = step_q(obs, eval_hidden_);
-    if (actions.size() != q.cols()) actions.resize(q.cols());
-    for (Index c = 0; c < q.cols(); ++c) actions(c) = static_cast<int>(masked_argmax(q, masks, c));
-  }
+  void act_greedy(const remarl::Matrix& obs, const FlagMatrix& masks, VectorI& actions);
   /// Forgets the evaluation memory (every copy starts a new episode): evaluate_episodes calls
   /// it after each env reset.
   void reset_memory() { eval_hidden_.resize(0, 0); }
@@ -597,9 +559,71 @@ class BasicValueBasedLearner {
   Matrix act_x_, eval_hidden_;
 };
 
+// Out of line (templates, not inline): a compiled-mode translation unit, which sees the `extern
+// template` declaration below, compiles none of what they call (docs/architecture.md#compiled-mode).
+template <class T, class QNet>
+  requires(std::same_as<QNet, BasicRecurrentQNetwork<T>> || !std::same_as<T, Scalar> || StepSequenceNetwork<QNet>)
+ValueBasedStats BasicValueBasedLearner<T, QNet>::update(const Policies& /*others*/, int level) {
+  REMARL_CHECK(level == 1, "remarl::ValueBasedLearner::update: level ", level,
+               " requested; IQL, VDN and QMIX have no recursive form (K must be 1). "
+               "See docs/algorithms/value_based.md#recursion");
+  REMARL_CHECK(batch_ != nullptr, "remarl::ValueBasedLearner::update: no batch; call set_batch first");
+  const EpisodeBatch& batch = *batch_;
+  const Index B = batch.batch_size(), C = cfg_.gradient_chunks;
+  REMARL_CHECK(B >= C, "remarl::ValueBasedLearner::update: the batch holds ", B, " episodes for ", C,
+               " gradient chunks, expected at least one episode per chunk");
+  const double count = normaliser(batch);
+  // Chunk c: episodes [B·c/C, B·(c+1)/C) into its own buffer; summed in chunk order.
+  Vector& g = step_.sum(pool(), [&](Index c, Vector& chunk_grad) {
+    const Index b0 = B * c / C, b1 = B * (c + 1) / C;
+    records_[static_cast<std::size_t>(c)] =
+        chunk_loss_and_gradient(state_.theta, batch, b0, b1 - b0, count, chunk_grad, chunks_[static_cast<std::size_t>(c)]);
+  });
+  step_.share(records_);  // the loss terms of the chunks other ranks computed (no-op in one process)
+  ChunkRecord total{0.0, 0.0, 0.0, 0.0};
+  for (const ChunkRecord& r : records_)
+    for (std::size_t k = 0; k < total.size(); ++k) total[k] += r[k];
+  ValueBasedStats st = stats_of(total, count);
+  st.grad_norm = nn::clip_grad_norm({Eigen::Ref<Vector>(g)}, cfg_.max_grad_norm);
+  st.finite = std::isfinite(st.loss) && std::isfinite(st.grad_norm);
+  if (st.finite) adam_.step(state_.theta, g);
+  ++state_.grad_steps;
+  return st;
+}
+
+template <class T, class QNet>
+  requires(std::same_as<QNet, BasicRecurrentQNetwork<T>> || !std::same_as<T, Scalar> || StepSequenceNetwork<QNet>)
+ValueBasedStats BasicValueBasedLearner<T, QNet>::loss_and_gradient(const Vector& theta, const EpisodeBatch& batch, Vector& grad) {
+  const double count = normaliser(batch);
+  return stats_of(chunk_loss_and_gradient(theta, batch, 0, batch.batch_size(), count, grad, chunks_[0]), count);
+}
+
+template <class T, class QNet>
+  requires(std::same_as<QNet, BasicRecurrentQNetwork<T>> || !std::same_as<T, Scalar> || StepSequenceNetwork<QNet>)
+void BasicValueBasedLearner<T, QNet>::act(const remarl::Matrix& obs, const FlagMatrix& masks, double epsilon, Rng& rng, Matrix& hidden,
+         VectorI& actions) {
+  const Matrix& q = step_q(obs, hidden);
+  epsilon_greedy(q, masks, epsilon, rng, actions);
+}
+
+template <class T, class QNet>
+  requires(std::same_as<QNet, BasicRecurrentQNetwork<T>> || !std::same_as<T, Scalar> || StepSequenceNetwork<QNet>)
+void BasicValueBasedLearner<T, QNet>::act_greedy(const remarl::Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
+  if (eval_hidden_.rows() != hidden_rows() || eval_hidden_.cols() != obs.cols())
+    eval_hidden_.setZero(hidden_rows(), obs.cols());
+  const Matrix& q = step_q(obs, eval_hidden_);
+  if (actions.size() != q.cols()) actions.resize(q.cols());
+  for (Index c = 0; c < q.cols(); ++c) actions(c) = static_cast<int>(masked_argmax(q, masks, c));
+}
+
 using ValueBasedLearner = BasicValueBasedLearner<Scalar>;
 
 static_assert(Learner<ValueBasedLearner>, "remarl::ValueBasedLearner must model remarl::Learner (concepts/learner.hpp)");
+
+#ifdef REMARL_COMPILED
+// Compiled mode (remarl::compiled; docs/architecture.md#compiled-mode): compiled once, in src/value_based.cpp.
+extern template class BasicValueBasedLearner<Scalar>;
+#endif
 
 }  // namespace remarl
 
