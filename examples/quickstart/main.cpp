@@ -6,7 +6,7 @@
 #include <string>
 
 // The lighter umbrella for on-policy training and the one environment used (remarl/remarl.hpp,
-// everything, parses in about a third more time: docs/architecture.md#compiled-mode).
+// everything, takes about 4 s more to parse: docs/architecture.md#compiled-mode).
 #include "remarl/envs/smax.hpp"
 #include "remarl/on_policy.hpp"
 

@@ -4,9 +4,9 @@
 #define REMARL_ON_POLICY_HPP
 
 // What a program that trains MAPPO, IPPO or ReMAPPO needs besides its environment (the
-// quickstart includes this and remarl/envs/smax.hpp). It parses in about three quarters of
-// remarl/remarl.hpp's time (the off-policy and value-based families, HAPPO, POLA, checkpoints and
-// experiments are left out): docs/architecture.md#compiled-mode.
+// quickstart includes this and remarl/envs/smax.hpp). It leaves out the off-policy and
+// value-based families, HAPPO, POLA, checkpoints and experiments, which took about 4 s of
+// remarl/remarl.hpp's parsing in the quickstart (docs/architecture.md#compiled-mode).
 #include "remarl/algorithms/ppo_learner.hpp"
 #include "remarl/algorithms/re.hpp"
 #include "remarl/buffers/rollout.hpp"
