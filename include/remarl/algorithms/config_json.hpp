@@ -78,6 +78,16 @@ struct JsonEnumNames<OffPolicyStyle> {
       {{OffPolicyStyle::kMaddpg, "maddpg"}, {OffPolicyStyle::kFacmac, "facmac"}}};
 };
 template <>
+struct JsonEnumNames<MaddpgOthers> {
+  static constexpr std::array<std::pair<MaddpgOthers, std::string_view>, 2> kNames{
+      {{MaddpgOthers::kBuffer, "buffer"}, {MaddpgOthers::kPolicy, "policy"}}};
+};
+template <>
+struct JsonEnumNames<LevelStep> {
+  static constexpr std::array<std::pair<LevelStep, std::string_view>, 2> kNames{
+      {{LevelStep::kOptimizer, "optimizer"}, {LevelStep::kGradient, "gradient"}}};
+};
+template <>
 struct JsonEnumNames<ValueMixing> {
   static constexpr std::array<std::pair<ValueMixing, std::string_view>, 3> kNames{
       {{ValueMixing::kIql, "iql"}, {ValueMixing::kVdn, "vdn"}, {ValueMixing::kQmix, "qmix"}}};
@@ -216,7 +226,9 @@ void config_to_json(nlohmann::json& j, const C& config, const Fields& fields) {
                     json_field("epsilon_anneal_steps", &C::epsilon_anneal_steps),
                     json_field("actor_hidden", &C::actor_hidden), json_field("critic_hidden", &C::critic_hidden),
                     json_field("shared_actor", &C::shared_actor), json_field("agent_id", &C::agent_id),
-                    json_field("style", &C::style), json_field("batch_size", &C::batch_size),
+                    json_field("style", &C::style), json_field("maddpg_others", &C::maddpg_others),
+                    json_field("level_step", &C::level_step), json_field("level_lr", &C::level_lr),
+                    json_field("level_inner_steps", &C::level_inner_steps), json_field("batch_size", &C::batch_size),
                     json_field("gamma", &C::gamma), json_field("tau", &C::tau), json_field("lr", &C::lr),
                     json_field("critic_lr", &C::critic_lr), json_field("adam_eps", &C::adam_eps),
                     json_field("max_grad_norm", &C::max_grad_norm), json_field("action_reg", &C::action_reg),
