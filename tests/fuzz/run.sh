@@ -18,6 +18,7 @@ fi
 build=${REMARL_FUZZ_BUILD:-build/ci-fuzz}
 scale=${REMARL_FUZZ_SCALE:-1}
 mkdir -p "$build"
+build=$(cd "$build" && pwd) root=$PWD
 cmake -S tests/fuzz -B "$build" -DCMAKE_CXX_COMPILER="$cxx" > "$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
 grep "remarl" "$build/configure.log" || true
 cmake --build "$build" -j "$(nproc)"
@@ -41,15 +42,18 @@ if setarch "$(uname -m)" -R true 2> /dev/null; then norand=(setarch "$(uname -m)
 fuzz_one() {
   local t=$1 runs=$2 bin=$build/${1}_fuzz start=$SECONDS r
   local regressions=()
-  for r in tests/fuzz/regressions/$t/*; do
+  # The targets run in the scratch directory: MuJoCo appends its warnings (a fuzzed replay's NaN
+  # state) to MUJOCO_LOG.TXT in the working directory, which must not be the source tree.
+  mkdir -p "$scratch/$t.cwd" && cd "$scratch/$t.cwd"
+  for r in "$root"/tests/fuzz/regressions/$t/*; do
     [ -e "$r" ] || continue
     if [[ $r == *.recipe ]]; then  # a hostile checkpoint written as "BASE KEY FORMAT VALUE"
-      /usr/bin/python3 tests/fuzz/set_entry.py --recipe "$r" "tests/fuzz/corpus/$t" "$scratch/$(basename "$r" .recipe).ckpt"
+      /usr/bin/python3 "$root/tests/fuzz/set_entry.py" --recipe "$r" "$root/tests/fuzz/corpus/$t" "$scratch/$(basename "$r" .recipe).ckpt"
       r=$scratch/$(basename "$r" .recipe).ckpt
     fi
     regressions+=("$r")
   done
-  if [ "$t" = train_resume ]; then regressions+=(tests/fuzz/corpus/train_resume/*); fi
+  if [ "$t" = train_resume ]; then regressions+=("$root"/tests/fuzz/corpus/train_resume/*); fi
   if [ ${#regressions[@]} -gt 0 ] &&
     ! REMARL_FUZZ_REQUIRE_CONFIG=1 "$bin" -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 "${regressions[@]}" > "$scratch/$t.replay.log" 2>&1; then
     { tail -n 60 "$scratch/$t.replay.log"; echo "== fuzz $t: a regression or seed input fails (above) =="; } > "$scratch/$t.failed"
@@ -58,7 +62,7 @@ fuzz_one() {
   mkdir -p "$scratch/$t"
   # New inputs go to the scratch corpus (first directory); the committed seeds are only read.
   if ! "${norand[@]}" "$bin" -seed=1 -runs="$runs" -reload=0 -close_fd_mask=3 -timeout=30 -rss_limit_mb=4096 -print_final_stats=1 \
-    -artifact_prefix="$scratch/$t-" "$scratch/$t" "tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1; then
+    -artifact_prefix="$scratch/$t-" "$scratch/$t" "$root/tests/fuzz/corpus/$t" > "$scratch/$t.log" 2>&1; then
     { tail -n 60 "$scratch/$t.log"; for a in "$scratch/$t"-*; do [ -e "$a" ] && { echo "input: $a"; xxd "$a" | head -n 40; }; done
       echo "== fuzz $t: FAILED (above; the input's hex dump is printed; tests/fuzz/README.md says how to reproduce) =="; } > "$scratch/$t.failed"
     return
