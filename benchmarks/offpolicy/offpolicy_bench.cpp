@@ -1,6 +1,8 @@
 // remarl-bench-offpolicy — milliseconds per off-policy training iteration (sample a batch, the
 // critic's TD step, K actor levels, Polyak) for FACMAC / ReFACMAC and MADDPG / ReMADDPG, and one
-// exploration act call, on HalfCheetah-2x3 sizes with the paper's 400-300 networks.
+// exploration act call, on HalfCheetah-2x3 sizes with the paper's 400-300 networks; and one
+// recurrent FACMAC / ReFACMAC iteration (GRU actors on whole episodes, issue 36 item 5) on
+// smax:3s5z_vs_3s6z sizes with the paper's SMAC settings (§5.2).
 // SPDX-License-Identifier: MIT
 // GCC 12 false positive inside its AVX-512 intrinsics when Eigen packets are inlined (PR 105593).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -14,7 +16,10 @@
 #include "../common/fma_peak.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
+#include "remarl/algorithms/recurrent_off_policy_learner.hpp"
+#include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
+#include "remarl/recursion/recursion.hpp"
 
 namespace {
 
@@ -120,5 +125,67 @@ void BM_OffPolicyAct(benchmark::State& state) {
   remarl_bench::add_peak_fraction(state, flops);
 }
 BENCHMARK(BM_OffPolicyAct)->Unit(benchmark::kMicrosecond);
+
+// One recurrent FACMAC iteration (K = 1) / ReFACMAC (K = 2) on smax:3s5z_vs_3s6z's sizes (8 agents,
+// observation 218, state 204, 14 actions; docs/envs/smax.md), the paper's SMAC settings: GRU actor
+// 64 wide with the agent one-hot, critic utility 2 x 64, QMIX mixer, a batch of 32 whole episodes,
+// here all 100 steps long (the longest batch, no padding): the critic's TD step through the
+// target actor over 101 steps, then K actor levels through time. The buffer holds 64 random
+// episodes (masks with every action available, uniform actions).
+using RecurrentFacmac = remarl::RecurrentOffPolicyLearner<remarl::FactoredQCritic<remarl::QmixMixer<float>>>;
+
+void BM_RecurrentFacmacIteration(benchmark::State& state) {
+  remarl::RecurrentOffPolicyConfig c;
+  c.num_agents = 8;
+  c.obs_dim = 218;
+  c.state_dim = 204;
+  c.n_actions = 14;
+  c.max_episode_steps = 100;
+  c.hidden = 64;
+  c.critic_hidden = {64, 64};
+  c.agent_id = true;
+  c.batch_size = 32;
+  c.buffer_capacity = 64;
+  c.style = remarl::OffPolicyStyle::kFacmac;
+  c.seed = 42;
+  remarl::Recursion<remarl::Dynamic, RecurrentFacmac> algo(static_cast<int>(state.range(0)), c,
+                                                           remarl::make_facmac_critic(c));
+  remarl::EpisodeBuffer buffer(c.episode_spec(1));
+  remarl::EpisodeBatch batch(buffer.spec(), c.batch_size);
+  remarl::Rng rng(1234);
+  remarl::Matrix obs(c.obs_dim, c.num_agents), st(c.state_dim, 1);
+  remarl::FlagMatrix masks = remarl::FlagMatrix::Ones(c.n_actions, c.num_agents);
+  remarl::VectorI actions(c.num_agents);
+  remarl::Vector reward(1);
+  remarl::Flags term(1), trunc(1);
+  auto normal = [&](remarl::Matrix& m) {
+    for (Index j = 0; j < m.size(); ++j) m.data()[j] = static_cast<float>(rng.normal());
+  };
+  for (Index ep = 0; ep < c.buffer_capacity; ++ep)
+    for (Index t = 0; t < c.max_episode_steps; ++t) {
+      normal(obs);
+      normal(st);
+      for (Index i = 0; i < c.num_agents; ++i) actions(i) = static_cast<int>(rng.below(static_cast<std::uint64_t>(c.n_actions)));
+      reward(0) = static_cast<float>(rng.uniform());
+      term(0) = 0;
+      trunc(0) = t + 1 == c.max_episode_steps ? 1 : 0;
+      buffer.add_step(obs, masks, st, actions, reward, term, trunc, obs, st, masks);
+    }
+  for (int w = 0; w < 2; ++w) {  // warm-up: sizes every workspace
+    buffer.sample(rng, batch);
+    algo.learner().set_batch(batch);
+    algo.update();
+  }
+  for (auto _ : state) {
+    buffer.sample(rng, batch);
+    algo.learner().set_batch(batch);
+    benchmark::DoNotOptimize(algo.update().step_sizes.data());
+  }
+  const double flops = algo.learner().iteration_flops(algo.levels(), batch.max_length);
+  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["MFLOP/iter"] = flops * 1e-6;
+  remarl_bench::add_peak_fraction(state, flops);
+}
+BENCHMARK(BM_RecurrentFacmacIteration)->ArgName("k")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 }  // namespace

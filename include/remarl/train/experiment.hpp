@@ -109,7 +109,8 @@ struct ExperimentOptions {
   /// e.g. when the latest fails its checksum (remarl-train --resume-previous).
   bool resume_previous = false;
   /// Size bound of the checkpoint file a resume reads (0: the smaller of physical memory and
-  /// kDefaultMaxCheckpointBytes); remarl-train derives it from the run's memory estimate.
+  /// kDefaultMaxCheckpointBytes). remarl-train leaves it 0 today: a bound derived from the run's
+  /// settings (buffers, parameters, optimiser state) is not implemented yet (issue 32).
   std::uint64_t max_checkpoint_bytes = 0;
   /// Describes how a checkpoint's fingerprint (`stored`) differs from this run's (`ours`), for
   /// the mismatch error (remarl-train names the settings that differ); empty: both are printed.
