@@ -70,13 +70,12 @@ remarl::ReplayBuffer filled_buffer(const remarl::OffPolicyConfig& c) {
   return buffer;
 }
 
-template <class Algo>
-void run_iteration(benchmark::State& state, Algo& algo) {
-  const remarl::OffPolicyConfig& c = algo.learner().config();
-  const remarl::ReplayBuffer buffer = filled_buffer(c);
-  remarl::ReplayBatch batch(buffer.spec(), c.batch_size);
-  remarl::Rng rng(7);
-  for (int w = 0; w < 3; ++w) {  // warm-up: sizes every workspace
+/// Times Recursion's update on fresh batches sampled from `buffer` (ReplayBuffer or EpisodeBuffer),
+/// after `warmups` untimed ones that size every workspace.
+template <class Algo, class Buffer, class Batch>
+void time_updates(benchmark::State& state, Algo& algo, const Buffer& buffer, Batch& batch, remarl::Rng& rng,
+                  int warmups) {
+  for (int w = 0; w < warmups; ++w) {
     buffer.sample(rng, batch);
     algo.learner().set_batch(batch);
     algo.update();
@@ -86,11 +85,24 @@ void run_iteration(benchmark::State& state, Algo& algo) {
     algo.learner().set_batch(batch);
     benchmark::DoNotOptimize(algo.update().step_sizes.data());
   }
-  const double flops = algo.learner().iteration_flops(algo.levels());
+}
+
+/// GFLOP/s, MFLOP/iter and the fraction of BM_FmaPeak for `flops` per iteration.
+void report_flops(benchmark::State& state, double flops) {
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["MFLOP/iter"] = flops * 1e-6;
-  state.counters["bytes/transition"] = static_cast<double>(buffer.spec().bytes_per_transition());
   remarl_bench::add_peak_fraction(state, flops);
+}
+
+template <class Algo>
+void run_iteration(benchmark::State& state, Algo& algo) {
+  const remarl::OffPolicyConfig& c = algo.learner().config();
+  const remarl::ReplayBuffer buffer = filled_buffer(c);
+  remarl::ReplayBatch batch(buffer.spec(), c.batch_size);
+  remarl::Rng rng(7);
+  time_updates(state, algo, buffer, batch, rng, 3);
+  report_flops(state, algo.learner().iteration_flops(algo.levels()));
+  state.counters["bytes/transition"] = static_cast<double>(buffer.spec().bytes_per_transition());
 }
 
 BENCHMARK(remarl_bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
@@ -171,20 +183,8 @@ void BM_RecurrentFacmacIteration(benchmark::State& state) {
       trunc(0) = t + 1 == c.max_episode_steps ? 1 : 0;
       buffer.add_step(obs, masks, st, actions, reward, term, trunc, obs, st, masks);
     }
-  for (int w = 0; w < 2; ++w) {  // warm-up: sizes every workspace
-    buffer.sample(rng, batch);
-    algo.learner().set_batch(batch);
-    algo.update();
-  }
-  for (auto _ : state) {
-    buffer.sample(rng, batch);
-    algo.learner().set_batch(batch);
-    benchmark::DoNotOptimize(algo.update().step_sizes.data());
-  }
-  const double flops = algo.learner().iteration_flops(algo.levels(), batch.max_length);
-  state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["MFLOP/iter"] = flops * 1e-6;
-  remarl_bench::add_peak_fraction(state, flops);
+  time_updates(state, algo, buffer, batch, rng, 2);
+  report_flops(state, algo.learner().iteration_flops(algo.levels(), batch.max_length));
 }
 BENCHMARK(BM_RecurrentFacmacIteration)->ArgName("k")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
