@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <climits>
 #include <cstring>
 #include <cmath>
@@ -158,6 +159,41 @@ TEST_CASE("ReplayBuffer::load rejects out-of-range discrete actions, bad flags a
   REQUIRE_THROWS_WITH(b.load(with<std::int64_t>(good, "r/cursor", 1), "r/"), Contains("cursor 1"));
 }
 
+// The checkpoint bound's growth terms (issue 32 item 1): a buffer saved at full capacity holds
+// capacity x bytes_per_* more bytes than the same buffer saved empty (its entries' framing is
+// written either way), and bytes_per_* is the hand count of every stored value.
+TEST_CASE("buffers at full capacity outgrow their empty checkpoint by capacity x bytes_per_*",
+          "[unit][train][checkpoint]") {
+  const auto saved = [](const auto& buffer) {
+    remarl::CheckpointWriter w;
+    buffer.save(w, "b/");
+    return w.file_size();
+  };
+  // Episodes (kT = 3 steps, kN = 2 agents, kD = 3, kS = 2, kA = 4): (T+1) N D + (T+1) S + T
+  // float32, (T+1) N A uint8 masks, T N int32 actions, 2 T uint8 flags, one int32 length.
+  const remarl::EpisodeBuffer full = filled_episode_buffer();
+  REQUIRE(full.size() == full.spec().capacity);
+  const remarl::Index episode = 4 * (4 * kN * kD + 4 * kS + kT) + 4 * kN * kA + 4 * kT * kN + 2 * kT + 4;
+  CHECK(full.spec().bytes_per_episode() == episode);
+  CHECK(saved(full) - saved(remarl::EpisodeBuffer(full.spec())) ==
+        static_cast<std::uint64_t>(full.spec().capacity * episode));
+  // Transitions (N = 2, obs 2, state 1, 5 actions): o, o', s, s', the reward as float32, N int32
+  // actions, 2 N x 5 uint8 masks, two uint8 flags.
+  const remarl::ReplaySpec spec{.capacity = 4, .num_envs = 1, .num_agents = 2, .obs_dim = 2, .state_dim = 1,
+                                .n_actions = 5, .action_dim = 0};
+  remarl::ReplayBuffer replay(spec);
+  const remarl::Matrix obs = remarl::Matrix::Ones(2, 2), st = remarl::Matrix::Ones(1, 1);
+  const remarl::FlagMatrix masks = remarl::FlagMatrix::Ones(5, 2);
+  const remarl::VectorI act = remarl::VectorI::Zero(2);
+  const remarl::Vector rw = remarl::Vector::Ones(1);
+  const remarl::Flags no = remarl::Flags::Zero(1);
+  for (int t = 0; t < 6; ++t) replay.add(obs, st, act, masks, rw, no, no, obs, st, masks);
+  REQUIRE(replay.size() == spec.capacity);
+  const remarl::Index transition = 4 * (2 * 2 * 2 + 2 * 1 + 1) + 2 * 4 + 2 * 2 * 5 + 2;
+  CHECK(spec.bytes_per_transition() == transition);
+  CHECK(saved(replay) - saved(remarl::ReplayBuffer(spec)) == static_cast<std::uint64_t>(spec.capacity * transition));
+}
+
 // ---- the reader -----------------------------------------------------------------------------
 
 TEST_CASE("a checkpoint is read only from a regular file within its size bound", "[unit][train][checkpoint]") {
@@ -218,13 +254,14 @@ int cli(std::vector<std::string> args) {
   return remarl_train::run_cli(static_cast<int>(argv.size()), argv.data(), remarl_train::toy_registry());
 }
 
-// A toy run of `steps` env steps (40 per update; checkpoints every 3 updates).
-ToyRun toy_run(const std::string& name, const std::string& steps = "400") {
+// A toy run of `steps` env steps (40 per update; checkpoints every 3 updates by default).
+ToyRun toy_run(const std::string& name, const std::string& steps = "400", const std::string& eval_every = "100",
+               const std::string& checkpoint_every = "3") {
   ToyRun t{scratch(name), {}, remarl_train::Settings(remarl_train::toy_registry().all_settings(
                                   remarl_train::harness_settings(remarl_train::toy_registry())))};
   REQUIRE(cli({"--algo", "toy", "--env", "toy:match", "--k", "2", "--steps", steps, "--num-envs", "5", "--eval-every",
-               "100", "--eval-episodes", "4", "--checkpoint-every", "3", "--progress", "none", "--out",
-               (t.root / "runs").string()}) == 0);
+               eval_every, "--eval-episodes", "4", "--checkpoint-every", checkpoint_every, "--progress", "none",
+               "--out", (t.root / "runs").string()}) == 0);
   t.run = t.root / "runs" / "toy-match" / "toy-k2" / "seed-0";
   nlohmann::json j;
   std::ifstream(t.run / "config.json") >> j;
@@ -301,6 +338,43 @@ TEST_CASE("a resume rejects hostile counters, metrics rows and sections naming t
   }
   put_latest(t, mid);
   CHECK_NOTHROW(resume(t));
+  fs::remove_all(t.root);
+}
+
+TEST_CASE("the checkpoint bound covers what a run writes within 2x + 64 KiB, and is applied before reading",
+          "[unit][train][checkpoint]") {
+  // 2000 updates of 40 env steps, a metrics row after each: the rows are most of the checkpoint.
+  const ToyRun t = toy_run("bound", "80000", "40", "100000");
+  const fs::path latest = remarl::Experiment::checkpoint_path(t.run);
+  const std::uint64_t real = fs::file_size(latest);
+  auto [family, task] = remarl_train::toy_registry().parse_env("toy:match");
+  auto session = remarl_train::toy_registry().factory("toy", family)(remarl_train::SessionRequest{t.settings, task, 0, 1});
+  const remarl::CheckpointBound bound =
+      remarl::Experiment(*session, remarl_train::experiment_options(t.settings, 0, t.run)).checkpoint_bound();
+  // Hand count of the values it holds: 2001 rows (0, 40, ..., 80000 steps) of the metrics.csv
+  // columns (float64), the toy's 4 x 3 policy and 4 values (float64), its RNG (5 uint64).
+  std::ifstream csv(t.run / "metrics.csv");
+  std::string header;
+  std::getline(csv, header);
+  const auto cols = static_cast<std::uint64_t>(std::count(header.begin(), header.end(), ',') + 1);
+  const std::uint64_t hand = 8 * 2001 * cols + 8 * (12 + 4) + 8 * 5;
+  REQUIRE(real >= hand);
+  CHECK(bound.bytes >= real);      // a true bound of what the run wrote
+  CHECK(bound.bytes >= 2 * hand);  // every part counted, times the factor 2
+  CHECK(bound.bytes <= 2 * real + 64 * 1024);  // not loose
+  CHECK_THAT(bound.source, Contains("at most 2001 metrics rows ('steps' / 'eval_every' + 2)"));
+  // One byte beyond it: refused before it is read, naming the file, its size, the bound and what
+  // sets it; the previous checkpoint (update 0) is offered. A sparse file: no disk space.
+  fs::resize_file(latest, bound.bytes + 1);
+  try {
+    resume(t);
+    FAIL("no error");
+  } catch (const remarl::Error& e) {
+    CHECK_THAT(e.what(), Contains("'" + latest.string() + "' is " + std::to_string(bound.bytes + 1) +
+                                  " bytes, more than the " + std::to_string(bound.bytes) +
+                                  " bytes a checkpoint of this run can hold (" + bound.source + ")"));
+    CHECK_THAT(e.what(), Contains("previous.ckpt' (0 updates) is intact"));
+  }
   fs::remove_all(t.root);
 }
 

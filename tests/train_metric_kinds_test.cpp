@@ -34,6 +34,7 @@ class ScriptedSession final : public remarl::TrainingSession {
   remarl::EvalReport evaluate(std::int64_t, std::uint64_t) override { return {}; }
   void reseed(std::uint64_t) override {}
   void save(remarl::CheckpointWriter&, std::string_view) const override {}
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override { return {}; }
   void load(const remarl::CheckpointReader&, std::string_view) override {}
 
  private:

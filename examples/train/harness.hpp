@@ -227,6 +227,19 @@ inline void write_run_config(const Settings& s, const Registry& reg, std::uint64
   fs::rename(tmp, dir / "config.json");
 }
 
+/// The Experiment's options of one seed's run in `dir` from its settings.
+inline remarl::ExperimentOptions experiment_options(const Settings& s, std::uint64_t seed, const fs::path& dir) {
+  remarl::ExperimentOptions opt;
+  opt.total_steps = s.get_int("steps");
+  opt.eval_every = s.get_int("eval_every");
+  opt.eval_episodes = s.get_int("eval_episodes");
+  opt.checkpoint_every = s.get_int("checkpoint_every");
+  opt.seed = seed;
+  opt.run_dir = dir;
+  opt.fingerprint = fingerprint(s, seed);
+  return opt;
+}
+
 /// Trains (or resumes) one seed in `dir`. Returns 0 on success, stopped_exit_code(signal) when
 /// a stop request (SIGINT, SIGTERM) ended it early with a checkpoint. With `comm`
 /// (data-parallel), the run is spread over its ranks: rank 0 writes the run's files, every rank
@@ -243,14 +256,7 @@ inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, c
   if (primary) lock.emplace(dir);
   const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads")), comm};
   auto session = reg.factory(s.get_string("algo"), family)(req);
-  remarl::ExperimentOptions opt;
-  opt.total_steps = s.get_int("steps");
-  opt.eval_every = s.get_int("eval_every");
-  opt.eval_episodes = s.get_int("eval_episodes");
-  opt.checkpoint_every = s.get_int("checkpoint_every");
-  opt.seed = seed;
-  opt.run_dir = dir;
-  opt.fingerprint = fingerprint(s, seed);
+  remarl::ExperimentOptions opt = experiment_options(s, seed, dir);
   opt.resume_previous = resume_previous;
   opt.primary = primary;
   opt.fingerprint_diff = fingerprint_diff;
@@ -398,9 +404,9 @@ inline TrainedSession load_trained_session(const fs::path& dir, const Registry& 
       SessionRequest{s, task, seed, static_cast<int>(s.get_int("threads"))});
   const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
   REMARL_CHECK(fs::exists(ckpt), who, " '", dir.string(), "' has no checkpoint at '", ckpt.string(), "' yet");
-  const auto phys = remarl::physical_memory_bytes();
-  auto r = remarl::CheckpointReader::read_file(
-      ckpt, phys > 0 ? std::min(phys, remarl::kDefaultMaxCheckpointBytes) : remarl::kDefaultMaxCheckpointBytes);
+  // The bound a resume of this run applies (the session is as built: nothing loaded yet).
+  const remarl::CheckpointBound bound = remarl::Experiment(*session, experiment_options(s, seed, dir)).checkpoint_bound();
+  auto r = remarl::CheckpointReader::read_file(ckpt, bound.bytes, bound.source);
   REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
                ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
   session->load(r, "session/");

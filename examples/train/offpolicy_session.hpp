@@ -251,7 +251,20 @@ class OffPolicySession final : public remarl::TrainingSession {
                                              : N * static_cast<double>(c.action_dim) * f;
       const double transition = 2 * (N * static_cast<double>(c.obs_dim) + static_cast<double>(c.state_dim)) * f +
                                 actions + f + 2;
+      // The networks, each with its target, gradient and Adam's two moments (the actor once more
+      // per level and per gradient chunk): the actor (per agent unless shared), the critic (an
+      // upper count over MADDPG's Q(s, a) and FACMAC's per-agent utility) and FACMAC's mixer
+      // (about (state + 1) x embed x (N + 3) for QMIX's hypernetworks).
+      const double act = static_cast<double>(c.n_actions > 0 ? c.n_actions : c.action_dim);
+      const double obs = static_cast<double>(c.obs_dim), state = static_cast<double>(c.state_dim);
+      const double actor = (c.shared_actor ? 1.0 : N) *
+                           remarl::mlp_parameters(obs + (c.shared_actor && c.agent_id ? N : 0.0), c.actor_hidden, act);
+      const double critic = remarl::mlp_parameters(state + obs + N * act, c.critic_hidden, 1.0) +
+                            (maddpg ? 0.0 : (state + 1.0) * static_cast<double>(s.get_int("mixer_embed")) * (N + 3.0));
+      const double chunks = static_cast<double>(c.gradient_chunks);
       remarl::MemoryEstimate mem;
+      mem.add("actor_hidden", actor, (5.0 + static_cast<double>(levels_) + chunks) * f);
+      mem.add("critic_hidden", critic, (5.0 + chunks) * f);
       mem.add("buffer_size", static_cast<double>(c.buffer_capacity), transition);
       // The sampled batch and the learner's per-level passes over it.
       mem.add("batch_size", static_cast<double>(c.batch_size), transition * 8);
@@ -349,6 +362,12 @@ class OffPolicySession final : public remarl::TrainingSession {
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
     algo_->save(w, std::string(prefix) + "learner/");
     runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
+  }
+  /// The replay buffer at full capacity, when checkpointed (ReplaySpec::bytes_per_transition each).
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override {
+    const remarl::ReplaySpec& b = runner_->buffer().spec();
+    return {with_buffer_ ? static_cast<double>(b.capacity) * static_cast<double>(b.bytes_per_transition()) : 0.0,
+            "buffer_size"};
   }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     algo_->load(r, std::string(prefix) + "learner/");

@@ -170,7 +170,17 @@ class PpoSession final : public remarl::TrainingSession, public SampledActions {
       // These parts are a lower bound (max RSS measured: +4.0 kB per step of a copy on smax:3m,
       // 2 epochs, 2 minibatches, hidden 16); x 1.5 for the workspaces not counted here.
       constexpr double kUncounted = 1.5;
+      // The networks: actor (per agent for HAPPO and POLA) and critic, each with its gradient and
+      // Adam's two moments, the actor once more per level (θ^(k)) and per gradient chunk.
+      const double actor_in = obs + (c.share_actor ? N : 0.0), n_act = static_cast<double>(c.n_actions);
+      const double actor = (c.share_actor ? 1.0 : N) *
+                           (kRecurrent ? remarl::dense_gru_dense_parameters(actor_in, static_cast<double>(c.gru_hidden), n_act)
+                                       : remarl::mlp_parameters(actor_in, c.hidden, n_act));
+      const double critic = remarl::mlp_parameters(ippo ? obs + N : state, c.hidden, 1.0);
+      const double chunks = static_cast<double>(c.gradient_chunks);
       remarl::MemoryEstimate mem;
+      mem.add("hidden", actor, (4.0 + static_cast<double>(levels_) + chunks) * f);
+      mem.add("hidden", critic, (4.0 + chunks) * f);
       mem.add("rollout_length", samples, kUncounted * rollout);
       mem.add("rollout_length", samples * static_cast<double>(c.num_epochs), kUncounted * layout);
       mem.add("rollout_length", 2 * samples / std::max(1, c.num_minibatches), kUncounted * (N + 1) * hidden * 2 * f);
@@ -286,6 +296,8 @@ class PpoSession final : public remarl::TrainingSession, public SampledActions {
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     remarl::load_learner(r, prefix, *learner_);
   }
+  // Nothing grows: the rollout is collected anew after every checkpoint boundary and never saved.
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override { return {}; }
   // One critic iteration per update (Recursion's end_update), so the two counters agree.
   void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
     (void)env_steps;

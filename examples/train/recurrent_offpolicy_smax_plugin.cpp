@@ -266,6 +266,12 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
     algo_->save(w, std::string(prefix) + "learner/");
     runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
   }
+  /// The episode buffer at full capacity, when checkpointed (EpisodeSpec::bytes_per_episode each).
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override {
+    const remarl::EpisodeSpec& b = runner_->buffer().spec();
+    return {with_buffer_ ? static_cast<double>(b.capacity) * static_cast<double>(b.bytes_per_episode()) : 0.0,
+            "buffer_episodes"};
+  }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     algo_->load(r, std::string(prefix) + "learner/");
     runner_->load(r, std::string(prefix) + "runner/");

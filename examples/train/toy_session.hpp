@@ -143,6 +143,7 @@ class ToySession final : public remarl::TrainingSession {
     w.put(p + "value", value_);
     w.put(p + "learner_rng", learner_rng_);
   }
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override { return {}; }  // fixed-size state only
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
     const std::string p(prefix);
     r.get(p + "theta", theta_, theta_.size(), 1);

@@ -30,7 +30,7 @@ qbase=(--algo qmix --env smax:3m --steps 2e3 --num-envs 2 --rollout-length 32 --
 qmix=("${qbase[@]}" --buffer-episodes 20 --batch-episodes 2)
 fbase=(--algo facmac --env smax:3m --steps 1200 --num-envs 2 --actor-hidden 16 --critic-hidden 16 --start-steps 100
        --collect-steps 100 --eval-every 600 --eval-episodes 2 --checkpoint-every 4 --progress none)
-facmac=("${fbase[@]}" --batch-size 16 --buffer-size 2000 --learning-starts 100)
+facmac=("${fbase[@]}" --batch-size 16 --buffer-size 1000 --learning-starts 100)  # 1200 steps fill the buffer
 
 # 1. Hostile contents behind valid checksums: exit 2 naming the entry and the value, no crash.
 "$bin" "${qmix[@]}" --out "$dir/q" || fail "qmix run failed"
@@ -65,6 +65,49 @@ expect 0 "resuming from $dir/q3/checkpoints/previous.ckpt" "$bin" --resume "$dir
 [ "$(stat -c %h "$dir/q3/checkpoints/latest.ckpt")" = 1 ] || fail "latest.ckpt has more than one link"
 rm "$dir/q3/checkpoints/latest.ckpt" "$dir/q3/checkpoints/previous.ckpt"
 expect 2 "no checkpoint at '$dir/q3/checkpoints/latest.ckpt'" "$bin" --resume "$dir/q3"
+
+# 3b. The size bound: a latest.ckpt beyond the bound the run's settings give is refused before it
+#     is read (exit 2, naming the file, its size, the bound and the setting that sizes it; the
+#     previous checkpoint is offered, and --resume-previous continues from it). The bound B is
+#     checked against the real checkpoint (written with full buffers: B >= it, and B <= 2.05 x it
+#     + 64 KiB, not loose) and against HAND, the closed form of its buffers or parameters below
+#     (B >= 2 x HAND, the bound's factor 2; docs/training.md#checkpoint-size-bound).
+check_bound() {
+  local run=$1 setting=$2 hand=$3 c="$dir/bound"
+  rm -rf "$c"
+  cp -r "$run" "$c"
+  local real
+  real=$(stat -c %s "$c/checkpoints/latest.ckpt")
+  truncate -s 256M "$c/checkpoints/latest.ckpt"  # sparse: no disk space
+  expect 2 "latest.ckpt' is 268435456 bytes, more than the " "$bin" --resume "$c"
+  grep -qF "metrics rows ('steps' / 'eval_every' + 2)" "$dir/err.txt" || fail "the bound's message: $(cat "$dir/err.txt")"
+  [ -z "$setting" ] || grep -qF "at full '$setting'" "$dir/err.txt" ||
+    fail "the bound's message names no '$setting': $(cat "$dir/err.txt")"
+  grep -qF "previous.ckpt' (" "$dir/err.txt" || fail "no offer of the previous checkpoint: $(cat "$dir/err.txt")"
+  local b
+  b=$(sed -n 's/.* more than the \([0-9]*\) bytes a checkpoint of this run can hold.*/\1/p' "$dir/err.txt")
+  "$py" -c "import sys; b, real, hand = map(int, sys.argv[1:]); sys.exit(not (b >= real and b >= 2 * hand and b <= 2.05 * real + 65536))" \
+    "$b" "$real" "$hand" || fail "$run: bound $b vs the real checkpoint's $real bytes and 2 x $hand hand-computed"
+  expect 0 "" "$bin" --resume "$c" --resume-previous
+}
+# smax:3m: N = 3 agents, obs_dim 75, state_dim 72, 8 actions, episodes of at most T = 100 steps.
+# An episode: (T+1) N obs and T+1 states (float32), T rewards (float32), (T+1) N masks (uint8),
+# T N actions (int32), T terminated and T filled flags, its length (int32).
+episode=$(( 101 * 3 * 75 * 4 + 101 * 72 * 4 + 100 * 4 + 101 * 3 * 8 + 100 * 3 * 4 + 2 * 100 + 4 ))
+# A transition: o, o' (float32), s, s', the reward, N actions (int32), N masks and N next masks, two flags.
+transition=$(( 2 * 3 * 75 * 4 + 2 * 72 * 4 + 4 + 3 * 4 + 2 * 3 * 8 + 2 ))
+check_bound "$q" buffer_episodes $(( 20 * episode ))
+check_bound "$f" buffer_size $(( 1000 * transition ))
+"$bin" --algo facmac --recurrent true --env smax:3m --steps 3000 --num-envs 2 --rollout-length 32 --gru-hidden 16 \
+  --critic-hidden 16,16 --mixer-embed 8 --buffer-episodes 10 --batch-episodes 2 --epochs 1 --learning-starts 200 \
+  --eval-every 1500 --eval-episodes 2 --checkpoint-every 4 --progress none --out "$dir/rf" || fail "recurrent facmac run failed"
+check_bound "$dir/rf/smax-3m/facmac-rnn/seed-0" buffer_episodes $(( 10 * episode ))
+# MAPPO, hidden 256 x 2: the actor sees obs + agent id (78 -> 256 -> 256 -> 8), the critic the
+# state (72 -> 256 -> 256 -> 1); parameters, Adam's m and v (float32) of both.
+params=$(( 78 * 256 + 256 + 256 * 256 + 256 + 256 * 8 + 8 + 72 * 256 + 256 + 256 * 256 + 256 + 256 + 1 ))
+"$bin" --algo mappo --env smax:3m --num-envs 4 --hidden 256 --rollout-length 16 --steps 192 --eval-every 64 \
+  --eval-episodes 2 --checkpoint-every 1 --progress none --out "$dir/pm" || fail "mappo hidden 256 run failed"
+check_bound "$dir/pm/smax-3m/mappo/seed-0" "" $(( 3 * 4 * params ))
 
 # 4. SIGINT / SIGTERM: the current update ends, a checkpoint is written, the resume command named;
 #    exit 128 + signal; no .tmp left; the resumed run finishes. A second process is refused (lock).

@@ -100,7 +100,19 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
       // One stored episode: T + 1 observations, masks and states, T actions, rewards and flags.
       const double episode = (T + 1) * (N * static_cast<double>(c.obs_dim) * f + N * static_cast<double>(c.n_actions) +
                                         static_cast<double>(c.state_dim) * f) + T * (N * 4 + f + 2);
+      // The networks, each with its target, gradient and Adam's two moments (and a gradient per
+      // chunk): the shared recurrent agent network and QMIX's hypernetworks (about two state ->
+      // mixer_hidden layers and mixer_hidden -> embed x (N + 1) heads).
+      const double state = static_cast<double>(c.state_dim), embed = static_cast<double>(c.mixer_embed),
+                   mh = static_cast<double>(c.mixer_hidden);
+      const double agent = remarl::dense_gru_dense_parameters(static_cast<double>(c.input_size()),
+                                                              static_cast<double>(c.hidden),
+                                                              static_cast<double>(c.n_actions));
+      const double mixer = c.mixing == remarl::ValueMixing::kQmix
+                               ? 2.0 * (state + 1.0) * mh + (mh + 1.0) * embed * (N + 1.0) + (state + 1.0) * embed
+                               : 0.0;
       remarl::MemoryEstimate mem;
+      mem.add("hidden", agent + mixer, (5.0 + static_cast<double>(c.gradient_chunks)) * f);
       mem.add("buffer_episodes", static_cast<double>(c.buffer_capacity + copies), episode);
       // The sampled batch, and the recurrent network's and mixer's per-step workspaces over it.
       mem.add("batch_episodes", static_cast<double>(c.batch_size),
@@ -169,6 +181,12 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
     }
     remarl::load_learner(r, std::string(prefix) + "learner/", *learner_);
     runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
+  }
+  /// The episode buffer at full capacity, when checkpointed (EpisodeSpec::bytes_per_episode each).
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override {
+    const remarl::EpisodeSpec& b = runner_->buffer().spec();
+    return {with_buffer_ ? static_cast<double>(b.capacity) * static_cast<double>(b.bytes_per_episode()) : 0.0,
+            "buffer_episodes"};
   }
   void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
     (void)updates;

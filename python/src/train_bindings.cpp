@@ -66,6 +66,7 @@ class InterruptibleSession final : public remarl::TrainingSession {
   }
   void reseed(std::uint64_t seed) override { inner_->reseed(seed); }
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override { inner_->save(w, prefix); }
+  [[nodiscard]] remarl::CheckpointGrowth checkpoint_growth() const override { return inner_->checkpoint_growth(); }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override { inner_->load(r, prefix); }
   void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
     inner_->check_loaded(updates, env_steps);

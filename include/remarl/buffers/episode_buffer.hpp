@@ -44,12 +44,13 @@ struct EpisodeSpec {
   friend bool operator==(const EpisodeSpec&, const EpisodeSpec&) = default;
 
   /// Bytes one stored episode occupies: floats for (T+1) observations per agent, (T+1) states
-  /// and T rewards; uint8 masks for (T+1) steps per agent; int32 actions; two uint8 flags per step.
+  /// and T rewards; uint8 masks for (T+1) steps per agent; int32 actions; two uint8 flags per
+  /// step; its int32 length.
   [[nodiscard]] Index bytes_per_episode() const noexcept {
     const Index t1 = max_steps + 1;
     const Index floats = t1 * num_agents * obs_dim + t1 * state_dim + max_steps;
     return floats * static_cast<Index>(sizeof(Scalar)) + t1 * num_agents * n_actions +
-           max_steps * num_agents * static_cast<Index>(sizeof(std::int32_t)) + 2 * max_steps;
+           (max_steps * num_agents + 1) * static_cast<Index>(sizeof(std::int32_t)) + 2 * max_steps;
   }
 };
 

@@ -51,8 +51,8 @@ inline constexpr std::uint32_t kCheckpointVersion = 1;
 
 /// The size bound CheckpointReader::read_file applies when its caller knows no tighter one:
 /// 64 GiB, beyond any checkpoint remarl-train writes (its replay buffers are the largest part)
-/// and far less than an endless device or FIFO would deliver. The Experiment passes its own
-/// bound (ExperimentOptions::max_checkpoint_bytes).
+/// and far less than an endless device or FIFO would deliver. The Experiment passes the bound
+/// derived from its run's settings instead (Experiment::checkpoint_bound).
 inline constexpr std::uint64_t kDefaultMaxCheckpointBytes = std::uint64_t{64} << 30;
 
 /// Element type of one checkpoint entry.
@@ -169,6 +169,10 @@ class CheckpointWriter {
 
   /// Number of entries added so far.
   [[nodiscard]] std::size_t size() const noexcept { return count_; }
+  /// Bytes of the file `write_file` would write now (header, entries, checksum).
+  [[nodiscard]] std::uint64_t file_size() const noexcept {
+    return detail::kCheckpointHeader + payload_.size() + 8;
+  }
 
   /// The complete file image (header, entries, checksum).
   [[nodiscard]] std::vector<unsigned char> bytes() const {
@@ -279,11 +283,13 @@ class CheckpointReader {
 
   /// Reads `file`; throws remarl::Error naming the file when it is missing, not a regular file
   /// (a FIFO, a device, a directory; a symbolic link is followed to what it names), larger than
-  /// `max_bytes`, truncated, corrupt, not a checkpoint or of another format version. The file
+  /// `max_bytes` (checked before any byte is read; `bound_source`, when given, says what sets the
+  /// bound and is quoted in that message), truncated, corrupt, not a checkpoint or of another format version. The file
   /// is opened non-blocking (a FIFO cannot stall the open) and read no further than its size at
   /// open time + 1 byte (a file that grows while read is rejected, not read without end).
   [[nodiscard]] static CheckpointReader read_file(const std::filesystem::path& file,
-                                                  std::uint64_t max_bytes = kDefaultMaxCheckpointBytes) {
+                                                  std::uint64_t max_bytes = kDefaultMaxCheckpointBytes,
+                                                  std::string_view bound_source = {}) {
     const std::string name = file.string();
     const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
     REMARL_CHECK(fd >= 0, "remarl::Checkpoint: cannot open '", name, "': ", std::strerror(errno));
@@ -299,7 +305,9 @@ class CheckpointReader {
                  "); a checkpoint is a regular file written by remarl");
     const auto size = static_cast<std::uint64_t>(st.st_size);
     REMARL_CHECK(size <= max_bytes, "remarl::Checkpoint: '", name, "' is ", size, " bytes, more than the ",
-                 max_bytes, " bytes a checkpoint of this run can hold; it is not this run's checkpoint");
+                 max_bytes, " bytes a checkpoint of this run can hold",
+                 bound_source.empty() ? std::string() : " (" + std::string(bound_source) + ")",
+                 "; it is not this run's checkpoint");
     std::vector<unsigned char> image(static_cast<std::size_t>(size) + 1);
     std::size_t got = 0;
     while (got < image.size()) {

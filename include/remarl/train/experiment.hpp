@@ -18,9 +18,9 @@
 #include "remarl/core/error.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/train/checkpoint.hpp"
+#include "remarl/train/checkpoint_bound.hpp"
 #include "remarl/train/evaluate.hpp"  // EvalReport
 #include "remarl/core/load_checks.hpp"
-#include "remarl/train/memory_budget.hpp"
 #include "remarl/train/metrics.hpp"
 #include "remarl/train/stop_request.hpp"
 
@@ -66,6 +66,11 @@ class TrainingSession {
   /// Restarts every training env copy from `seed` (a deterministic re-seed at an update boundary).
   virtual void reseed(std::uint64_t seed) = 0;
   virtual void save(CheckpointWriter& w, std::string_view prefix) const = 0;
+  /// The bytes by which `save` can outgrow what it writes for the session as constructed: replay
+  /// or episode buffers at full capacity ({0, ""} when everything saved has a fixed size:
+  /// parameters, optimiser moments, target networks, counters, RNG streams). Every session
+  /// reports it: it sizes the bound of the checkpoint a resume reads (Experiment::checkpoint_bound).
+  [[nodiscard]] virtual CheckpointGrowth checkpoint_growth() const = 0;
   /// Reads what `save` wrote and checks it (untrusted input: throw remarl::Error naming the entry).
   virtual void load(const CheckpointReader& r, std::string_view prefix) = 0;
   /// After `load`, with the Experiment's own counters from the same checkpoint: throws
@@ -108,9 +113,8 @@ struct ExperimentOptions {
   /// Resume from `previous.ckpt` (the checkpoint before the latest) instead of `latest.ckpt`,
   /// e.g. when the latest fails its checksum (remarl-train --resume-previous).
   bool resume_previous = false;
-  /// Size bound of the checkpoint file a resume reads (0: the smaller of physical memory and
-  /// kDefaultMaxCheckpointBytes). remarl-train leaves it 0 today: a bound derived from the run's
-  /// settings (buffers, parameters, optimiser state) is not implemented yet (issue 32).
+  /// Size bound of the checkpoint file a resume reads; 0 (remarl-train's choice): the bound
+  /// derived from the run's settings and the session's sizes (Experiment::checkpoint_bound).
   std::uint64_t max_checkpoint_bytes = 0;
   /// Describes how a checkpoint's fingerprint (`stored`) differs from this run's (`ours`), for
   /// the mismatch error (remarl-train names the settings that differ); empty: both are printed.
@@ -194,6 +198,17 @@ class Experiment {
   [[nodiscard]] const std::filesystem::path& resumed_from() const noexcept { return resumed_from_; }
   [[nodiscard]] bool resumed_from_previous() const noexcept {
     return !resumed_from_.empty() && resumed_from_ == previous_checkpoint_path(opt_.run_dir);
+  }
+
+  /// An upper bound on this run's checkpoint file (what a resume reads is refused above it,
+  /// before it is read) and what sets it: kCheckpointBoundFactor × (the checkpoint of the run as
+  /// built, the session's buffers at full capacity, the metrics rows of total_steps /
+  /// eval_every evaluations) + kCheckpointBoundSlack; ExperimentOptions::max_checkpoint_bytes
+  /// when set. Computed at the first call, which must come before the session is trained or
+  /// loaded (run(true) calls it first).
+  [[nodiscard]] const CheckpointBound& checkpoint_bound() const {
+    if (bound_.bytes == 0) bound_ = compute_checkpoint_bound();
+    return bound_;
   }
 
   /// Trains from scratch (`resume` false) or continues from the run's checkpoint (`resume` true).
@@ -348,6 +363,13 @@ class Experiment {
 
   void save_checkpoint(bool finished) {
     if (!opt_.primary) return;
+    // The new checkpoint goes to latest.ckpt.tmp (fsync'ed) before latest.ckpt is renamed to
+    // previous.ckpt and the new one renamed into place: the two are never one file, and a
+    // kill between the renames leaves previous.ckpt, which a resume then reads.
+    checkpoint_image(finished).write_file(checkpoint_path(opt_.run_dir), previous_checkpoint_path(opt_.run_dir));
+  }
+
+  [[nodiscard]] CheckpointWriter checkpoint_image(bool finished) const {
     CheckpointWriter w;
     w.put_string("experiment/fingerprint", opt_.fingerprint);
     w.put("experiment/seed", opt_.seed);
@@ -374,16 +396,16 @@ class Experiment {
     for (const auto& r : table_.rows()) flat.insert(flat.end(), r.begin(), r.end());
     w.put("metrics/rows", flat);
     session_.save(w, "session/");
-    // The new checkpoint goes to latest.ckpt.tmp (fsync'ed) before latest.ckpt is renamed to
-    // previous.ckpt and the new one renamed into place: the two are never one file, and a
-    // kill between the renames leaves previous.ckpt, which a resume then reads.
-    w.write_file(checkpoint_path(opt_.run_dir), previous_checkpoint_path(opt_.run_dir));
+    return w;
   }
 
-  [[nodiscard]] std::uint64_t max_checkpoint_bytes() const {
-    if (opt_.max_checkpoint_bytes > 0) return opt_.max_checkpoint_bytes;
-    const std::uint64_t phys = physical_memory_bytes();
-    return phys > 0 ? std::min(phys, kDefaultMaxCheckpointBytes) : kDefaultMaxCheckpointBytes;
+  [[nodiscard]] CheckpointBound compute_checkpoint_bound() const {
+    if (opt_.max_checkpoint_bytes > 0)
+      return {opt_.max_checkpoint_bytes, detail::concat("ExperimentOptions::max_checkpoint_bytes = ",
+                                                        opt_.max_checkpoint_bytes)};
+    return make_checkpoint_bound(static_cast<double>(checkpoint_image(false).file_size()), session_.checkpoint_growth(),
+                                 max_metrics_rows(opt_.total_steps, opt_.eval_every), table_.columns().size(),
+                                 session_.recursion_levels());
   }
 
   // Reads the checkpoint to resume from: the latest, or the previous one with resume_previous
@@ -400,13 +422,13 @@ class Experiment {
                    "' from its previous checkpoint: there is none at '", previous.string(),
                    "' (a run keeps one once it has written two checkpoints)");
       resumed_from_ = previous;
-      return CheckpointReader::read_file(previous, max_checkpoint_bytes());
+      return CheckpointReader::read_file(previous, checkpoint_bound().bytes, checkpoint_bound().source);
     }
     REMARL_CHECK(has_latest || has_previous, "remarl::Experiment: cannot resume '", opt_.run_dir.string(),
                  "': no checkpoint at '", latest.string(), "' nor '", previous.string(),
                  "' (the run was killed before its first checkpoint; delete the directory and start it again)");
     resumed_from_ = has_latest ? latest : previous;
-    return CheckpointReader::read_file(resumed_from_, max_checkpoint_bytes());
+    return CheckpointReader::read_file(resumed_from_, checkpoint_bound().bytes, checkpoint_bound().source);
   }
 
   // " The previous checkpoint ... is intact: resume from it with --resume-previous", or why not.
@@ -414,7 +436,7 @@ class Experiment {
     const auto previous = previous_checkpoint_path(opt_.run_dir);
     if (opt_.resume_previous || resumed_from_ == previous) return "";
     try {
-      const CheckpointReader p = CheckpointReader::read_file(previous, max_checkpoint_bytes());
+      const CheckpointReader p = CheckpointReader::read_file(previous, checkpoint_bound().bytes, checkpoint_bound().source);
       return " The previous checkpoint '" + previous.string() + "' (" +
              std::to_string(p.get<std::int64_t>("experiment/updates")) +
              " updates) is intact: resume from it with --resume-previous (ExperimentOptions::resume_previous).";
@@ -569,6 +591,7 @@ class Experiment {
   std::vector<std::size_t> order_;                  // their file order (metric_order)
   std::vector<double> metric_totals_, acc_metrics_, acc_metric_counts_;  // run totals (kTotal), sums since the last evaluation
   std::filesystem::path resumed_from_;
+  mutable CheckpointBound bound_;  // checkpoint_bound, once computed
   bool stopped_ = false;
 };
 

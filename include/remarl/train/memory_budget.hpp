@@ -38,6 +38,23 @@ namespace remarl::inline REMARL_ABI_NAMESPACE {
   return static_cast<std::uint64_t>(kb) * 1024;
 }
 
+/// Weights and biases of a dense network `in` -> `hidden`... -> `out` (the parameter part of a
+/// memory estimate; `hidden` is any range of layer widths).
+template <class Layers>
+[[nodiscard]] double mlp_parameters(double in, const Layers& hidden, double out) {
+  double n = 0.0, prev = in;
+  for (const auto h : hidden) {
+    n += (prev + 1.0) * static_cast<double>(h);
+    prev = static_cast<double>(h);
+  }
+  return n + (prev + 1.0) * out;
+}
+
+/// Parameters of a Dense(in -> g)-GRU(g)-Dense(g -> out) network (the recurrent actors and agent networks).
+[[nodiscard]] inline double dense_gru_dense_parameters(double in, double g, double out) {
+  return (in + 1.0) * g + 6.0 * g * g + 6.0 * g + (g + 1.0) * out;
+}
+
 /// A run's memory estimate: named parts (the setting that sizes each, its bytes), summed with
 /// saturation so that absurd settings cannot wrap around.
 class MemoryEstimate {
