@@ -2,6 +2,9 @@
 // SPDX-License-Identifier: MIT
 #include <cstdio>
 #include <cstdlib>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "harness.hpp"
 #ifdef REMARL_HAVE_MPI
@@ -14,7 +17,31 @@
 // Under mpirun (a build with the optional remarl::mpi part) the ranks share the work
 // (docs/distributed.md). A rank whose command fails ends the whole job (MPI_Abort), so no
 // rank waits forever for it in a collective.
+namespace {
+
+// The recurrent off-policy learners size their workspaces to each batch's longest episode, so
+// the largest temporaries (up to about 200 MB for recurrent ReFACMAC on smax:3s5z_vs_3s6z) change
+// size at every iteration. glibc serves blocks above its mmap threshold with mmap and returns
+// them with munmap, so each iteration touched fresh pages again: a quarter of the run's time went
+// to page faults, and the sys time was a third of the total. Keeping freed memory in the heap
+// (mmap only above 1 GiB, never trim) makes those runs 2.5 times cheaper in CPU time and costs
+// about 10 % more peak memory; the arithmetic is unchanged (docs/architecture.md#freed-memory).
+// A user's own MALLOC_* settings win; REMARL_KEEP_FREED_MEMORY=0 turns this off.
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  const char* off = std::getenv("REMARL_KEEP_FREED_MEMORY");
+  if (off != nullptr && off[0] == '0') return;
+  for (const char* var : {"MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "GLIBC_TUNABLES"})
+    if (std::getenv(var) != nullptr) return;
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 0x7fffffff);
+#endif
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  keep_freed_memory();
 #ifdef REMARL_HAVE_MPI
   remarl::MpiEnvironment mpi(&argc, &argv);
   remarl::MpiCommunicator world;
