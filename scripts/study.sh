@@ -125,6 +125,11 @@ sps() {  # arm map algo k
     item4-*:*:facmac:*) echo 143 ;; item4-*:*:refacmac:3) echo 50 ;; item4-*:*:refacmac:4) echo 38 ;;
     item4-*:*:refacmac:5) echo 31 ;; item4-*:*:refacmac:*) echo 71 ;;
     item4-*:*:maddpg:*) echo 175 ;; item4-*:*:remaddpg:*) echo 95 ;;
+    maddpg-policy:*:maddpg:*) echo 305 ;; maddpg-policy:*:remaddpg:*) echo 192 ;;  # item4-maddpg's Zen 5 rates
+    levelstep-hc-*) echo 129 ;;  # ReFACMAC K = 2 on Walker2d-2x3 (item4-fig4, Zen 5), the same networks
+    # fig3-smax: 10240-step runs of 2b54381 per CPU second, times 0.85 for the untrained buffer fill
+    fig3-smax:3s5z_vs_3s6z:facmac:*) echo 460 ;; fig3-smax:3s5z_vs_3s6z:refacmac:*) echo 207 ;;
+    fig3-smax:6h_vs_8z:facmac:*) echo 725 ;; fig3-smax:6h_vs_8z:refacmac:*) echo 375 ;;
     *) echo 10000 ;;
   esac
 }
@@ -175,6 +180,19 @@ jobs_of() {
       done; done; done ;;
     row5-1e7)
       for s in 0 1; do for a in remappo mappo; do echo "$arm 27m_vs_30m $a 0 $s 1e7 128"; done; done ;;
+    maddpg-policy)  # row 10c with the others' current policy actions: recursion is the only difference
+      for s in 0 1 2; do for a in remaddpg maddpg; do
+        echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 1e5 10 --config $here/examples/train/hc2x3_facmac.json --maddpg-others policy"
+      done; done ;;
+    levelstep-hc-1e-2|levelstep-hc-3e-2)  # eq. 2's level step at eta_look = the arm's suffix, row 10's budget
+      for s in 0 1 2; do
+        echo "$arm mujoco:HalfCheetah-2x3 refacmac 0 $s 3e5 10 --config $here/examples/train/hc2x3_refacmac.json --level-step gradient --level-lr ${arm#levelstep-hc-}"
+      done ;;
+    fig3-smax)  # the paper's Figure 3 on SMAX, recurrent agents, the paper's SMAC settings, 1e6 of the
+                # paper's 2e6 steps (the cut: docs/results.md#compute)
+      for s in 0 1 2; do for m in 3s5z_vs_3s6z 6h_vs_8z; do for a in refacmac facmac; do
+        echo "$arm $m $a 0 $s 1e6 32 --config $here/examples/train/smax_${a}_paper.json"
+      done; done; done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do
         echo "$arm mujoco:HalfCheetah-2x3 $a 0 $s 1e5 10 --config $here/examples/train/hc2x3_facmac.json"
@@ -183,7 +201,7 @@ jobs_of() {
   esac
 }
 
-all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m item1-baselines row2-5seeds row5-1e7"
+all_arms="item1-paper item2-27m item8-variant item3-k item1-recipe item4-fig4 item4-maddpg item4-k item8-27m item1-baselines row2-5seeds row5-1e7 maddpg-policy levelstep-hc-1e-2 levelstep-hc-3e-2 fig3-smax"
 
 env_of() { case "$1" in *:*) echo "$1" ;; *) echo "smax:$1" ;; esac; }  # MAP -> FAMILY:TASK
 
@@ -200,6 +218,7 @@ pick_map() {
 run_dir() {  # arm map algo k seed (as remarl-train names it: <out>/<family>-<task>/<label>/seed-<seed>)
   local label=$3 env
   [ "$4" != 0 ] && label="$3-k$4"
+  case "$1" in fig3-smax) label="$label-rnn" ;; esac   # its configs say --recurrent true
   env=$(env_of "$2")
   echo "$runs/$1/${env//:/-}/$label/seed-$5"
 }
@@ -329,9 +348,13 @@ case "$cmd" in
     for arm in $arms; do
       [ -d "$runs/$arm" ] || continue
       case "$arm" in
-        item4-*)  # MuJoCo: the test return; item4-k and item4-maddpg beside item4-fig4's K = 1, 2
-          base=facmac; [ "$arm" = item4-maddpg ] && base=maddpg
-          extra=""; [ "$arm" = item4-k ] && [ -d "$runs/item4-fig4" ] && extra="$runs/item4-fig4"
+        item4-*|maddpg-policy|levelstep-hc-*)
+          # MuJoCo: the test return; item4-k and the level-step arms beside item4-fig4's K = 1, 2
+          # (its HalfCheetah-2x3 runs: `restore item4-fig4`), maddpg-policy beside item4-maddpg's
+          base=facmac; case "$arm" in item4-maddpg|maddpg-policy) base=maddpg ;; esac
+          extra=""
+          case "$arm" in item4-k|levelstep-hc-*) [ -d "$runs/item4-fig4" ] && extra="$runs/item4-fig4" ;; esac
+          [ "$arm" = maddpg-policy ] && [ -d "$runs/item4-maddpg" ] && extra="$runs/item4-maddpg"
           # shellcheck disable=SC2086
           "$py" "$here/tools/study.py" report "$runs/$arm" $extra --y eval_return --baseline "$base" \
             --out "$figs/$arm"

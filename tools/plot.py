@@ -192,6 +192,14 @@ def run_label(cfg):
         extra.append("%s clip, factor_clip %g" % (cfg["ratio_clip"], float(cfg.get("factor_clip", 0.2))))
     if str(cfg.get("recurrent", "false")).lower() in ("true", "1"):  # remarl-train writes "true"
         extra.append("GRU %d" % int(cfg.get("gru_hidden", 128)))
+    # The off-policy level step (docs/algorithms/refacmac.md#level-step) and MADDPG's others
+    # (buffer actions by default): runs that differ in them are never grouped together.
+    if cfg.get("level_step", "optimizer") != "optimizer":
+        extra.append("%s level step, eta_look %g" % (cfg["level_step"], float(cfg.get("level_lr", 1e-3))))
+        if int(cfg.get("level_inner_steps", 1)) != 1:
+            extra.append("%d inner steps" % int(cfg["level_inner_steps"]))
+    if cfg.get("maddpg_others", "buffer") != "buffer" and algo in ("maddpg", "remaddpg"):
+        extra.append("others' %s actions" % cfg["maddpg_others"])
     return name + (" (%s)" % ", ".join(extra) if extra else "")
 
 

@@ -263,6 +263,13 @@ check(v.get("final_mean") == repr(0.4) and v.get("vs") == "ReMAPPO (K=2)", "vari
 check(fin["ReMAPPO (K=2)"]["seeds_final"] == "2", "eq. 8 group unchanged by the variant run")
 check(fin["MAPPO"].get("vs") == "ReMAPPO (K=2)", "MAPPO compared with the label baseline")
 shutil.rmtree(os.path.dirname(d))
+# The off-policy level step and MADDPG's others' actions make groups of their own (tools/plot.py).
+for cfg, want in [({"algo": "refacmac", "k": 2, "level_step": "gradient", "level_lr": 0.03},
+                   "ReFACMAC (K=2, gradient level step, eta_look 0.03)"),
+                  ({"algo": "refacmac", "k": 2, "level_step": "optimizer", "level_lr": 0.03}, "ReFACMAC (K=2)"),
+                  ({"algo": "maddpg", "k": 1, "maddpg_others": "policy"}, "MADDPG (others' policy actions)"),
+                  ({"algo": "remaddpg", "k": 2, "maddpg_others": "buffer"}, "ReMADDPG (K=2)")]:
+    check(study.plot.run_label(cfg) == want, "run_label %r: %r" % (cfg, study.plot.run_label(cfg)))
 # A recurrent-actor run is its own group too (remarl-train writes "recurrent": "true").
 d = os.path.join(scratch, "runs", "smax-2s3z", "remappo-rnn", "seed-0")
 os.makedirs(d)

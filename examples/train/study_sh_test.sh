@@ -159,5 +159,20 @@ out=$(bash "$study" list item1-paper item4-fig4)
 check '[ "$(grep -c " done" <<<"$out")" = 22 ] && grep -q "2s3z  *mappo  *k=0 seed 1 .*partial" <<<"$out" &&
        grep -q "HalfCheetah-2x3 refacmac k=0 seed 1 3e5 steps .*done" <<<"$out"' "restored runs are done: $out"
 
+# Issue 37's off-policy arms: job counts, the flags that make them what they are, and the
+# recurrent arm's run directories (remarl-train labels its runs facmac-rnn / refacmac-rnn).
+out=$(bash "$study" list maddpg-policy levelstep-hc-1e-2 levelstep-hc-3e-2 fig3-smax)
+check '[ "$(grep -c "^maddpg-policy " <<<"$out")" = 6 ] && [ "$(grep -c "^levelstep-hc-1e-2 " <<<"$out")" = 3 ] &&
+       [ "$(grep -c "^levelstep-hc-3e-2 " <<<"$out")" = 3 ] && [ "$(grep -c "^fig3-smax " <<<"$out")" = 12 ]' "new arms' jobs: $out"
+r=runs2/fig3-smax/smax-6h_vs_8z/refacmac-rnn/seed-1
+mkdir -p $r/checkpoints && : > $r/checkpoints/latest.ckpt && printf 'env_steps,x\n0,0\n20000,1\n' > $r/metrics.csv
+out=$(bash "$study" list fig3-smax)
+check 'grep -q "6h_vs_8z  *refacmac  *k=0 seed 1 1e6 steps .*partial" <<<"$out" &&
+       [ "$(grep -c "todo" <<<"$out")" = 11 ]' "fig3-smax finds its -rnn run directories: $out"
+: > calls.log
+bash "$study" run levelstep-hc-3e-2 maddpg-policy
+check 'grep -q -- "--algo refacmac --k 0 --env mujoco:HalfCheetah-2x3 --steps 3e5 --seeds 2 .*--out runs2/levelstep-hc-3e-2 --config .*hc2x3_refacmac.json --level-step gradient --level-lr 3e-2$" calls.log' "level-step flags: $(head -2 calls.log)"
+check '[ "$(grep -c -- "--maddpg-others policy$" calls.log)" = 6 ]' "maddpg-policy flags"
+
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
