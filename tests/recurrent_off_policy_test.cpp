@@ -273,9 +273,11 @@ VecD actor_gradient_reference(L& learner, const EpisodeBatch& b, int level, cons
 }
 
 /// A checkpoint writer that stores "l/iterations" as -3 (a damaged counter).
-struct NegativeIterations {
+struct BadCounter {
   remarl::CheckpointWriter& w;
-  void put(std::string_view key, std::int64_t v) { w.put(key, key == "l/iterations" ? std::int64_t{-3} : v); }
+  std::string_view bad_key;
+  std::int64_t bad_value;
+  void put(std::string_view key, std::int64_t v) { w.put(key, key == bad_key ? bad_value : v); }
   template <class M>
   void put(std::string_view key, const M& m) {
     w.put(key, m);
@@ -564,9 +566,15 @@ TEST_CASE("recurrent off-policy: acting carries the GRU state and the last actio
   const remarl::CheckpointReader rb2(bad.bytes(), "bad");
   CHECK_THROWS_WITH(b.load(rb2, "l/"), Catch::Contains("'l/actor'"));  // get_adam_network's or this loader's check
   remarl::CheckpointWriter bad2;
-  NegativeIterations neg{bad2};
+  BadCounter neg{bad2, "l/iterations", -3};
   a.save(neg, "l/");
   const remarl::CheckpointReader rb3(bad2.bytes(), "bad");
-  CHECK_THROWS_WITH(b.load(rb3, "l/"), Catch::Contains("iterations"));
+  CHECK_THROWS_WITH(b.load(rb3, "l/"), Catch::Contains("entry 'l/iterations' is -3, expected 0..9007199254740992"));
+  // A counter beyond any run (above 2^53, OffPolicyParameters::load's bound) is refused too.
+  remarl::CheckpointWriter bad3;
+  BadCounter huge{bad3, "l/critic_steps", (std::int64_t{1} << 53) + 1};
+  a.save(huge, "l/");
+  const remarl::CheckpointReader rb4(bad3.bytes(), "bad");
+  CHECK_THROWS_WITH(b.load(rb4, "l/"), Catch::Contains("entry 'l/critic_steps' is 9007199254740993"));
   CHECK(b.actor_parameters() == a.actor_parameters());
 }

@@ -16,10 +16,12 @@
 #include <vector>
 
 #include "remarl/core/abi.hpp"
-#include "remarl/algorithms/chunked_gradient.hpp"
+#include "remarl/algorithms/actor_pass.hpp"
+#include "remarl/algorithms/joint_action_layout.hpp"
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/off_policy_config.hpp"
 #include "remarl/algorithms/off_policy_levels.hpp"
+#include "remarl/algorithms/off_policy_parameters.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/load_checks.hpp"
@@ -73,11 +75,7 @@ class OffPolicyLearner {
   /// What the other agents respond to: the actors' flat parameters θ_μ.
   using Policies = Vector;
   /// The level snapshot: what a level changes.
-  struct State {
-    Vector actor;
-    nn::Adam::State adam;
-    std::int64_t actor_steps = 0;
-  };
+  using State = OffPolicyParameters::State;
 
   /// The default actor, an MLP from `config.actor_hidden` (ReLU; tanh output, or logits).
   /// @throws remarl::Error when the config is invalid or the critic's sizes do not fit it.
@@ -92,22 +90,16 @@ class OffPolicyLearner {
         actor_(actor_spec(config), std::move(actor_net)),
         critic_(std::move(critic)),
         pool_(config.num_threads),
-        adam_(actor_.num_parameters(), adam_config(config.lr, config.adam_eps)),
-        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
-        actor_step_(actor_.num_parameters(), config.gradient_chunks),
-        critic_step_(critic_.num_parameters(), config.gradient_chunks) {
+        p_(actor_.num_parameters(), critic_.num_parameters(), config, "remarl::OffPolicyLearner") {
     REMARL_CHECK(critic_.num_agents() == cfg_.num_agents && critic_.action_dim() == cfg_.action_width(),
                  "remarl::OffPolicyLearner: the critic is for ", critic_.num_agents(), " agents of action_dim ",
                  critic_.action_dim(), " vs the config's ", cfg_.num_agents, " agents of action_dim ",
                  cfg_.action_width(), cfg_.discrete() ? " (n_actions: the critic sees one-hot actions)" : "");
     Rng init(cfg_.seed);
-    theta_.setZero(actor_.num_parameters());
     for (Index k = 0; k < actor_.num_networks(); ++k)
-      detail::init_default(actor_.network(), actor_.parameters(theta_, k), init);
-    critic_theta_.setZero(critic_.num_parameters());
-    critic_.init(critic_theta_, init);
-    target_theta_ = theta_;
-    target_critic_theta_ = critic_theta_;
+      detail::init_default(actor_.network(), actor_.parameters(p_.actor, k), init);
+    critic_.init(p_.critic, init);
+    p_.copy_targets();
     const int C = cfg_.gradient_chunks;
     chunks_.resize(static_cast<std::size_t>(C));
     chunk_stats_.assign(static_cast<std::size_t>(C), {});
@@ -115,11 +107,7 @@ class OffPolicyLearner {
       const Index n = chunk_end(c) - chunk_begin(c);
       Chunk& w = chunks_[static_cast<std::size_t>(c)];
       w.djc.emplace(critic_, n);
-      if (cfg_.discrete())
-        for (ActorPass* p : {&w.own, &w.prev, &w.target}) p->gs = nn::GumbelSoftmax(static_cast<Scalar>(cfg_.gumbel_tau));
-      w.own.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
-      w.prev.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
-      w.target.caches.resize(static_cast<std::size_t>(actor_.num_networks()));
+      for (Pass* p : {&w.own, &w.prev, &w.target}) p->prepare(actor_, cfg_.gumbel_tau);
     }
   }
 
@@ -134,56 +122,40 @@ class OffPolicyLearner {
   }
 
   // ---- parameters ----------------------------------------------------------------------------
-  [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
-  [[nodiscard]] const Vector& actor_parameters() const noexcept { return theta_; }
-  [[nodiscard]] Vector& critic_parameters() noexcept { return critic_theta_; }
-  [[nodiscard]] const Vector& critic_parameters() const noexcept { return critic_theta_; }
-  [[nodiscard]] Vector& target_actor_parameters() noexcept { return target_theta_; }
-  [[nodiscard]] const Vector& target_actor_parameters() const noexcept { return target_theta_; }
-  [[nodiscard]] Vector& target_critic_parameters() noexcept { return target_critic_theta_; }
-  [[nodiscard]] const Vector& target_critic_parameters() const noexcept { return target_critic_theta_; }
+  [[nodiscard]] Vector& actor_parameters() noexcept { return p_.actor; }
+  [[nodiscard]] const Vector& actor_parameters() const noexcept { return p_.actor; }
+  [[nodiscard]] Vector& critic_parameters() noexcept { return p_.critic; }
+  [[nodiscard]] const Vector& critic_parameters() const noexcept { return p_.critic; }
+  [[nodiscard]] Vector& target_actor_parameters() noexcept { return p_.target_actor; }
+  [[nodiscard]] const Vector& target_actor_parameters() const noexcept { return p_.target_actor; }
+  [[nodiscard]] Vector& target_critic_parameters() noexcept { return p_.target_critic; }
+  [[nodiscard]] const Vector& target_critic_parameters() const noexcept { return p_.target_critic; }
   /// The last critic step's summed gradient (after clipping) and the last actor level's.
-  [[nodiscard]] const Vector& critic_gradient() const noexcept { return critic_step_.gradient(); }
-  [[nodiscard]] const Vector& actor_gradient() const noexcept { return actor_step_.gradient(); }
+  [[nodiscard]] const Vector& critic_gradient() const noexcept { return p_.critic_step.gradient(); }
+  [[nodiscard]] const Vector& actor_gradient() const noexcept { return p_.actor_step.gradient(); }
   /// Spreads the critic's and the actor's gradient chunks over `comm`'s ranks (nullptr or one
   /// rank: all here; ChunkedGradient). Every rank must hold the same parameters and sample the
   /// same batches (a replicated replay buffer, as remarl-train's data-parallel runs keep); the
   /// steps, and so the parameters, are then bit-identical to one process.
   /// @throws remarl::Error when the rank count does not divide gradient_chunks.
-  void set_communicator(Communicator* comm) {
-    critic_step_.set_communicator(comm);
-    actor_step_.set_communicator(comm);
-  }
+  void set_communicator(Communicator* comm) { p_.set_communicator(comm); }
   /// Recursion's hook: `last` is the last level of the coming update (with LevelStep::kGradient
   /// the levels below it take plain gradient steps; without this call every level is the last).
   void plan_levels(int last) noexcept { levels_.plan(last); }
 
   /// Completed iterations (end_update calls).
-  [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
+  [[nodiscard]] std::int64_t iterations() const noexcept { return p_.iterations; }
 
   // ---- Learner contract ----------------------------------------------------------------------
   /// Snapshot into storage kept across iterations (returned by reference, as the PPO learner's):
   /// a snapshot by value would allocate θ_μ and both Adam moments afresh every iteration, fresh
   /// pages that a K >= 2 iteration paid for in page faults.
-  [[nodiscard]] const State& state() const {
-    save_state(snapshot_);
-    return snapshot_;
-  }
+  [[nodiscard]] const State& state() const { return p_.state(); }
   /// The snapshot written into `out` (same-size vectors: copied into its existing storage):
   /// Recursion's level-0 snapshot then costs one copy of θ_μ and both moments, not two.
-  void save_state(State& out) const {
-    out.actor = theta_;
-    out.adam = adam_.state();
-    out.actor_steps = actor_steps_;
-  }
-  void restore(const State& s) {
-    REMARL_CHECK(s.actor.size() == theta_.size(), "remarl::OffPolicyLearner::restore: the snapshot holds ",
-                 s.actor.size(), " actor parameters vs expected ", theta_.size());
-    theta_ = s.actor;
-    adam_.restore(s.adam);
-    actor_steps_ = s.actor_steps;
-  }
-  [[nodiscard]] const Policies& policies() const noexcept { return theta_; }
+  void save_state(State& out) const { p_.save_state(out); }
+  void restore(const State& s) { p_.restore(s); }
+  [[nodiscard]] const Policies& policies() const noexcept { return p_.actor; }
 
   /// The batch the next iteration trains on (kept by pointer: it must outlive the iteration).
   /// @throws remarl::Error when its spec or batch size does not fit this learner.
@@ -208,34 +180,34 @@ class OffPolicyLearner {
     own_valid_ = false;  // a new iteration: level 1 computes the actors' forward afresh
     const Index N = cfg_.num_agents, B = cfg_.batch_size, R = td_replicas();
     const Scalar gamma = static_cast<Scalar>(cfg_.gamma), scale = Scalar(2) / static_cast<Scalar>(B);
-    const double norm = critic_step_.step(
+    const double norm = p_.critic_step.step(
         pool(),
         [&](Index c, Vector& g) {
           Chunk& w = chunks_[static_cast<std::size_t>(c)];
           const Index b0 = chunk_begin(static_cast<int>(c)), n = chunk_end(static_cast<int>(c)) - b0;
           // Target: the target actors' noise-free actions at o', the target critic at (s', o', a').
-          actor_forward(target_theta_, b.next_observations.middleCols(b0 * N, n * N), w.target,
-                        masks_of(b.next_action_masks, b0, n), nullptr);
+          w.target.forward(actor_, p_.target_actor, b.next_observations.middleCols(b0 * N, n * N),
+                           masks_of(b.next_action_masks, b0, n), nullptr);
           const JointActionBatch<Scalar> next{b.next_states.middleCols(b0, n),
                                               b.next_observations.middleCols(b0 * N, n * N),
-                                              replicated(joint_view(w.target.y), R, w.next_joint), R};
-          const Vector& q_next = critic_.q(target_critic_theta_, next, w.critic);
+                                              detail::replicated(joint_view(w.target.y), R, w.next_joint), R};
+          const Vector& q_next = critic_.q(p_.target_critic, next, w.critic);
           w.y.resize(n * R);
           for (Index t = 0; t < n; ++t)
             w.y.segment(t * R, R) = (b.rewards(b0 + t) + gamma * (Scalar(1) - static_cast<Scalar>(b.terminated(b0 + t))) *
                                                              q_next.segment(t * R, R).array())
                                         .matrix();
           const JointActionBatch<Scalar> now{b.states.middleCols(b0, n), b.observations.middleCols(b0 * N, n * N),
-                                             replicated(joint_view(buffer_actions(b, b0, n, w)), R, w.now_joint), R};
-          const Vector& q = critic_.q(critic_theta_, now, w.critic);
+                                             detail::replicated(joint_view(buffer_actions(b, b0, n, w)), R, w.now_joint), R};
+          const Vector& q = critic_.q(p_.critic, now, w.critic);
           // The gradient of Σ_r mean_b (Q_r − y_r)²: every critic of a per-agent family fits its
           // own target as if alone (R = 1: the one critic's mean squared TD error).
           w.dq = scale * (q - w.y);
           chunk_stats_[static_cast<std::size_t>(c)] = {(q - w.y).squaredNorm(), q.sum(), w.y.sum()};
-          critic_.backward(critic_theta_, w.critic, w.dq, g, w.dq_da);
+          critic_.backward(p_.critic, w.critic, w.dq, g, w.dq_da);
         },
-        critic_theta_, critic_adam_, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
-    critic_step_.share(chunk_stats_);  // the chunks other ranks computed (no-op in one process)
+        p_.critic, p_.critic_adam, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
+    p_.critic_step.share(chunk_stats_);  // the chunks other ranks computed (no-op in one process)
     OffPolicyCriticStats s;
     for (const auto& st : chunk_stats_) {
       s.critic_loss += st[0];
@@ -248,7 +220,7 @@ class OffPolicyLearner {
     s.mean_target /= samples;
     s.grad_norm = norm;
     s.finite = std::isfinite(norm) && std::isfinite(s.critic_loss);
-    ++critic_steps_;
+    ++p_.critic_steps;
     return s;
   }
 
@@ -259,8 +231,8 @@ class OffPolicyLearner {
   OffPolicyActorStats update(const Policies& others, int level) {
     const ReplayBatch& b = checked_batch("update");
     REMARL_CHECK(level >= 1, "remarl::OffPolicyLearner::update: level is ", level, ", expected >= 1");
-    REMARL_CHECK(level == 1 || others.size() == theta_.size(), "remarl::OffPolicyLearner::update: the level-",
-                 level - 1, " policies hold ", others.size(), " parameters vs expected ", theta_.size());
+    REMARL_CHECK(level == 1 || others.size() == p_.actor.size(), "remarl::OffPolicyLearner::update: the level-",
+                 level - 1, " policies hold ", others.size(), " parameters vs expected ", p_.actor.size());
     const Index N = cfg_.num_agents, A = cfg_.action_width(), B = cfg_.batch_size;
     const bool centralised = level == 1 && cfg_.style == OffPolicyStyle::kFacmac;
     // FACMAC's loss is a mean over transitions (each transition's Q_tot carries all N actions),
@@ -279,11 +251,11 @@ class OffPolicyLearner {
     // batch and draws the same Gumbel noise, so μ(o) and its caches are level 1's: reuse them when
     // θ_μ is bit for bit the one level 1 ran at (any other change of θ_μ recomputes them).
     bool reuse_own = level >= 2 && own_valid_ &&
-                     std::memcmp(own_theta_.data(), theta_.data(),
-                                 static_cast<std::size_t>(theta_.size()) * sizeof(Scalar)) == 0;
+                     std::memcmp(own_theta_.data(), p_.actor.data(),
+                                 static_cast<std::size_t>(p_.actor.size()) * sizeof(Scalar)) == 0;
     if (level == 1) {
       own_valid_ = false;  // until this level's passes are complete
-      own_theta_ = theta_;
+      own_theta_ = p_.actor;
     }
     const auto chunk_gradient = [&](Index c, Vector& g) {
       Chunk& w = chunks_[static_cast<std::size_t>(c)];
@@ -293,30 +265,30 @@ class OffPolicyLearner {
       // Discrete: every level draws the same Gumbel noise (one stream per iteration and chunk).
       const auto masks = masks_of(b.action_masks, b0, n);
       Rng noise = gumbel_stream(c);
-      if (!reuse_own) actor_forward(theta_, obs, w.own, masks, &noise);
+      if (!reuse_own) w.own.forward(actor_, p_.actor, obs, masks, &noise);
       double q_sum = 0.0, others_sq = 0.0;
       if (centralised) {
         const JointActionBatch<Scalar> joint{states, obs, joint_view(w.own.y), 1};
-        const Vector& q = critic_.q(critic_theta_, joint, w.critic);
+        const Vector& q = critic_.q(p_.critic, joint, w.critic);
         q_sum = q.sum();
         w.dq.setConstant(n, -weight);
-        critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
+        critic_action_gradient(critic_, p_.critic, w.critic, w.dq, w.dq_da, w.scratch);
         w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, n * N);
         if (store) w.others1 = w.own.y;
       } else {
         if (level == 1) {
           if (cfg_.maddpg_others == MaddpgOthers::kPolicy) {
-            w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.own.y);
+            w.djc->evaluate(p_.critic, states, obs, w.own.y, w.own.y);
             if (store) w.others1 = w.own.y;
           } else {
             const auto buffer = buffer_actions(b, b0, n, w);
-            w.djc->evaluate(critic_theta_, states, obs, w.own.y, buffer);
+            w.djc->evaluate(p_.critic, states, obs, w.own.y, buffer);
             if (store) w.others1 = buffer;
           }
         } else {
           Rng same = gumbel_stream(c);
-          actor_forward(others, obs, w.prev, masks, &same);
-          w.djc->evaluate(critic_theta_, states, obs, w.own.y, w.prev.y);
+          w.prev.forward(actor_, others, obs, masks, &same);
+          w.djc->evaluate(p_.critic, states, obs, w.own.y, w.prev.y);
           if (levels_.valid()) others_sq = squared_distance(w.prev.y, w.others1);
         }
         q_sum = w.djc->q().sum();
@@ -325,15 +297,15 @@ class OffPolicyLearner {
       if (!cfg_.discrete()) w.da += reg * w.own.y;
       chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum, w.own.y.squaredNorm(),
                                                    others_sq};
-      actor_backward(theta_, w.own, w.da, g);
+      w.own.backward(actor_, p_.actor, w.da, g);
     };
     double norm = 0.0;
     if (look) {
       // θ ← θ − η_look ∇L, level_inner_steps times (each at the new θ, against the same others).
       norm = OffPolicyLevels::plain_steps(
-          actor_step_, pool(), chunk_gradient, theta_, cfg_.level_lr, cfg_.level_inner_steps,
+          p_.actor_step, pool(), chunk_gradient, p_.actor, cfg_.level_lr, cfg_.level_inner_steps,
           [&](const Vector& g) {
-            actor_step_.share(chunk_stats_);  // the statistics of the step at θ
+            p_.actor_step.share(chunk_stats_);  // the statistics of the step at θ
             levels_.record(g, level, keep);
             if (cfg_.level_inner_steps > 1) stats_ws_ = chunk_stats_;
           },
@@ -348,10 +320,10 @@ class OffPolicyLearner {
         own_valid_ = true;
       }
     } else {
-      norm = levels_.optimizer_step(actor_step_, pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr),
+      norm = levels_.optimizer_step(p_.actor_step, pool(), chunk_gradient, p_.actor, p_.actor_adam, static_cast<Scalar>(cfg_.lr),
                                     cfg_.max_grad_norm, level, keep);
       if (level == 1) own_valid_ = true;
-      actor_step_.share(chunk_stats_);
+      p_.actor_step.share(chunk_stats_);
     }
     OffPolicyActorStats s;
     double q_sum = 0.0, mu_sq = 0.0, others_sq = 0.0;
@@ -367,25 +339,23 @@ class OffPolicyLearner {
     levels_.report(s, level, others_sq, static_cast<double>(B * N * A));
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
     levels_.end(keep);
-    ++actor_steps_;
+    ++p_.actor_steps;
     return s;
   }
 
   /// After the last level: Polyak averaging of the target actor and critic, θ' ← (1 − τ)θ' + τθ.
   void end_update() {
-    const Scalar tau = static_cast<Scalar>(cfg_.tau);
-    target_theta_ = (Scalar(1) - tau) * target_theta_ + tau * theta_;
-    target_critic_theta_ = (Scalar(1) - tau) * target_critic_theta_ + tau * critic_theta_;
+    p_.polyak(cfg_.tau);
     own_valid_ = false;
-    ++iterations_;
+    ++p_.iterations;
   }
 
   // ---- acting (train/off_policy_runner.hpp) -------------------------------------------------
   /// Noise-free actions μ(o) (action_dim × columns, in [-1, 1]): test episodes and evaluation.
-  void act_greedy(const Matrix& obs, Matrix& actions) { actions = actor_.forward(theta_, obs); }
+  void act_greedy(const Matrix& obs, Matrix& actions) { actions = actor_.forward(p_.actor, obs); }
   /// Exploration: μ(o) + N(0, noise²) per entry, clamped to [-1, 1] (FACMAC's cqmix controller).
   void act(const Matrix& obs, Rng& rng, Matrix& actions) {
-    actions = actor_.forward(theta_, obs);
+    actions = actor_.forward(p_.actor, obs);
     const double sigma = cfg_.noise;
     for (Index c = 0; c < actions.cols(); ++c)
       for (Index r = 0; r < actions.rows(); ++r)
@@ -394,7 +364,7 @@ class OffPolicyLearner {
   /// Discrete behaviour: with probability ε a uniform available action, otherwise a sample of
   /// the masked softmax of the logits (FACMAC's ε-mixed softmax sampling on SMAC).
   void act(const Matrix& obs, const FlagMatrix& masks, double epsilon, Rng& rng, VectorI& actions) {
-    cat_.compute(actor_.forward(theta_, obs), masks);
+    cat_.compute(actor_.forward(p_.actor, obs), masks);
     actions.resize(obs.cols());
     cat_.sample(rng, actions);
     for (Index c = 0; c < actions.size(); ++c)
@@ -402,7 +372,7 @@ class OffPolicyLearner {
   }
   /// Discrete evaluation: the masked argmax of the logits (an unavailable action is never chosen).
   void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
-    cat_.compute(actor_.forward(theta_, obs), masks);
+    cat_.compute(actor_.forward(p_.actor, obs), masks);
     actions.resize(obs.cols());
     cat_.greedy(actions);
   }
@@ -422,11 +392,7 @@ class OffPolicyLearner {
   /// (entry by entry, column-major over its n_actions × chunk-columns logits, nn::GumbelSoftmax):
   /// the same for every level of an iteration (levels restore the actor, not this stream),
   /// different across iterations.
-  [[nodiscard]] Rng gumbel_stream(Index c) const {
-    return Rng::stream(cfg_.seed ^ 0x6B3D5EULL,
-                       static_cast<std::uint64_t>(iterations_) * static_cast<std::uint64_t>(cfg_.gradient_chunks) +
-                           static_cast<std::uint64_t>(c));
-  }
+  [[nodiscard]] Rng gumbel_stream(Index c) const { return p_.gumbel_stream(c); }
 
   // ---- cost ------------------------------------------------------------------------------------
   /// Dense-layer FLOPs of one iteration with `levels` actor levels (nn/flops.hpp's rule): the
@@ -461,59 +427,22 @@ class OffPolicyLearner {
   /// states, both targets, the counters. `Writer` as PpoLearner::save's (use save_learner).
   template <class Writer>
   void save(Writer& w, std::string_view prefix) const {
-    const std::string p(prefix);
-    nn::put_adam_network(w, p + "actor", theta_, adam_.state());
-    nn::put_adam_network(w, p + "critic", critic_theta_, critic_adam_.state());
-    w.put(p + "target_actor", target_theta_);
-    w.put(p + "target_critic", target_critic_theta_);
-    w.put(p + "iterations", iterations_);
-    w.put(p + "actor_steps", actor_steps_);
-    w.put(p + "critic_steps", critic_steps_);
+    p_.save(w, prefix);
   }
 
-  /// Reads what `save` wrote (every key and shape is checked before the learner changes).
+  /// Reads what `save` wrote (every key, shape, float and counter is checked before the learner
+  /// changes: OffPolicyParameters::load).
   template <class Reader>
   void load(const Reader& r, std::string_view prefix) {
-    const std::string p(prefix);
-    State st = state();
-    nn::get_adam_network(r, p + "actor", st.actor, st.adam);
-    Vector critic = critic_theta_, target = target_theta_, target_critic = target_critic_theta_;
-    nn::Adam::State cs = critic_adam_.state();
-    nn::get_adam_network(r, p + "critic", critic, cs);
-    r.get(p + "target_actor", target, target.size(), 1);
-    r.get(p + "target_critic", target_critic, target_critic.size(), 1);
-    const auto iterations = r.template get<std::int64_t>(p + "iterations");
-    st.actor_steps = r.template get<std::int64_t>(p + "actor_steps");
-    const auto critic_steps = r.template get<std::int64_t>(p + "critic_steps");
-    check_entry_finite("remarl::OffPolicyLearner::load", p + "target_actor", target);
-    check_entry_finite("remarl::OffPolicyLearner::load", p + "target_critic", target_critic);
-    for (const auto& [key, v] : {std::pair{"iterations", iterations}, {"actor_steps", st.actor_steps},
-                                 {"critic_steps", critic_steps}})
-      check_entry_range("remarl::OffPolicyLearner::load", p + key, v, 0, kMaxLoadedCounter);
-    restore(st);
-    critic_theta_ = critic;
-    critic_adam_.restore(cs);
-    target_theta_ = target;
-    target_critic_theta_ = target_critic;
-    iterations_ = iterations;
-    critic_steps_ = critic_steps;
+    p_.load(r, prefix);
     own_valid_ = false;  // a loaded iteration count draws other Gumbel noise: no level-1 forward to reuse
   }
 
  private:
-  /// One actor pass over agent columns: inputs, a cache per network, outputs A × columns.
-  struct ActorPass {
-    Matrix x;
-    std::vector<typename Net::Cache> caches;
-    Matrix y;   ///< the actions: tanh outputs, or (discrete) one-hot samples of the logits below
-    Matrix dy;  ///< one network's output gradient (per-agent actors)
-    Matrix logits, dlogits;  ///< discrete: the network outputs and their gradient
-    nn::GumbelSoftmax gs;    ///< discrete: the straight-through sample of the last forward
-    nn::Categorical cat;     ///< discrete: the masked argmax of test-mode (target) actions
-  };
+  using Pass = ActorPass<Net>;
   /// Per-chunk workspaces (chunk c handles transitions chunk_begin(c) … chunk_end(c) − 1).
   struct Chunk {
-    ActorPass own, prev, target;
+    Pass own, prev, target;
     typename Critic::Workspace critic;
     std::optional<DeterministicJointCritic<Critic>> djc;
     Vector y, dq, scratch;
@@ -544,9 +473,6 @@ class OffPolicyLearner {
   static Index actor_input(const OffPolicyConfig& c) {
     return c.obs_dim + (c.shared_actor && c.agent_id ? c.num_agents : 0);
   }
-  static nn::AdamConfig adam_config(double lr, double eps) {
-    return nn::learner_adam_config(lr, eps, nn::AdamRate::kStored);
-  }
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
   [[nodiscard]] Index chunk_begin(int c) const noexcept { return cfg_.batch_size * c / cfg_.gradient_chunks; }
   [[nodiscard]] Index chunk_end(int c) const noexcept { return cfg_.batch_size * (c + 1) / cfg_.gradient_chunks; }
@@ -560,26 +486,9 @@ class OffPolicyLearner {
   /// An action_width × n·N agent-column matrix read as the N·action_width × n joint actions.
   template <class M>
   [[nodiscard]] Eigen::Map<const Matrix> joint_view(const M& agent_columns) const {
-    return {agent_columns.data(), cfg_.num_agents * cfg_.action_width(), agent_columns.cols() / cfg_.num_agents};
+    return detail::joint_view(agent_columns, cfg_.num_agents, cfg_.action_width());
   }
-
-  /// Joint samples per transition in the TD step: the critic's `td_replicas()` (one per agent
-  /// for MADDPG's per-agent critics), else 1.
-  [[nodiscard]] Index td_replicas() const {
-    if constexpr (requires { critic_.td_replicas(); }) {
-      return static_cast<Index>(critic_.td_replicas());
-    } else {
-      return 1;
-    }
-  }
-
-  /// `joint` (N·A × n) itself when R = 1, else its columns repeated R times each into `out`.
-  static Eigen::Map<const Matrix> replicated(const Eigen::Map<const Matrix>& joint, Index R, Matrix& out) {
-    if (R == 1) return joint;
-    out.resize(joint.rows(), joint.cols() * R);
-    for (Index t = 0; t < joint.cols(); ++t) out.middleCols(t * R, R).colwise() = joint.col(t);
-    return {out.data(), out.rows(), out.cols()};
-  }
+  [[nodiscard]] Index td_replicas() const { return detail::td_replicas(critic_); }
 
   /// The buffer's actions of transitions b0 … b0+n−1 as the critic reads them: the continuous
   /// columns, or one-hot columns of the discrete actions (written into w.one_hot).
@@ -607,93 +516,16 @@ class OffPolicyLearner {
     return 0;
   }
 
-  /// y = μ_θ(o) for agent columns `obs` (obs_dim × n·N), kept in `p` for a backward. Discrete:
-  /// `noise` given: y = the straight-through Gumbel-softmax one-hot sample under `masks`;
-  /// `noise` null: y = the one-hot of the masked argmax (the target actors' test-mode actions).
-  template <class Obs>
-  void actor_forward(const Vector& theta, const Obs& obs, ActorPass& p,
-                     const std::optional<Eigen::Ref<const FlagMatrix>>& masks = std::nullopt, Rng* noise = nullptr) const {
-    network_forward(theta, obs, p);
-    if (!cfg_.discrete()) return;
-    p.logits.swap(p.y);
-    if (noise != nullptr) {
-      p.y = p.gs.sample(p.logits, *masks, *noise);
-      return;
-    }
-    p.cat.compute(p.logits, *masks);
-    p.y.setZero(p.logits.rows(), p.logits.cols());
-    for (Index c = 0; c < p.logits.cols(); ++c) {
-      Index j = 0;
-      p.cat.log_probs().col(c).maxCoeff(&j);  // masked entries are −inf: never chosen
-      p.y(j, c) = Scalar(1);
-    }
-  }
-
-  template <class Obs>
-  void network_forward(const Vector& theta, const Obs& obs, ActorPass& p) const {
-    const Net& net = actor_.network();
-    const Index N = cfg_.num_agents, cols = obs.cols();
-    if (actor_.shared()) {
-      if (!actor_.one_hot()) {
-        p.y = net.forward(actor_.parameters(theta, 0), obs, p.caches[0]);
-        return;
-      }
-      p.x.resize(actor_.input_dim(), cols);
-      for (Index c = 0; c < cols; ++c) actor_.write_input(p.x.col(c), obs.col(c), c % N);
-      p.y = net.forward(actor_.parameters(theta, 0), p.x, p.caches[0]);
-      return;
-    }
-    const Index n = cols / N;
-    p.x.resize(actor_.input_dim(), n);
-    p.y.resize(cfg_.action_width(), cols);
-    for (Index k = 0; k < N; ++k) {
-      for (Index t = 0; t < n; ++t) p.x.col(t) = obs.col(t * N + k);
-      const Matrix& y = net.forward(actor_.parameters(theta, k), p.x, p.caches[static_cast<std::size_t>(k)]);
-      for (Index t = 0; t < n; ++t) p.y.col(t * N + k) = y.col(t);
-    }
-  }
-
-  /// g += ∂/∂θ of Σ dy ⊙ μ_θ(o) through the last actor_forward on `p` (discrete: through the
-  /// straight-through estimator, dlogits = (1/τ) s ⊙ (dy − ⟨dy, s⟩)).
-  void actor_backward(const Vector& theta, ActorPass& p, const Matrix& dy, Vector& g) const {
-    if (cfg_.discrete()) {
-      p.dlogits.setZero(dy.rows(), dy.cols());
-      p.gs.backward(dy, p.dlogits);
-      network_backward(theta, p, p.dlogits, g);
-      return;
-    }
-    network_backward(theta, p, dy, g);
-  }
-
-  void network_backward(const Vector& theta, ActorPass& p, const Matrix& dy, Vector& g) const {
-    const Net& net = actor_.network();
-    if (actor_.shared()) {
-      net.backward(actor_.parameters(theta, 0), p.caches[0], dy, actor_.parameters(g, 0), nullptr);
-      return;
-    }
-    const Index N = cfg_.num_agents, n = dy.cols() / N;
-    p.dy.resize(cfg_.action_width(), n);
-    for (Index k = 0; k < N; ++k) {
-      for (Index t = 0; t < n; ++t) p.dy.col(t) = dy.col(t * N + k);
-      net.backward(actor_.parameters(theta, k), p.caches[static_cast<std::size_t>(k)], p.dy, actor_.parameters(g, k),
-                   nullptr);
-    }
-  }
-
   OffPolicyConfig cfg_;
   Actor actor_;
   Critic critic_;
   ThreadPool pool_;
-  Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
-  mutable State snapshot_;  // state()'s storage, reused
   std::vector<std::array<double, 4>> chunk_stats_;  ///< per chunk: the loss terms of the last step (shared over ranks)
   std::vector<std::array<double, 4>> stats_ws_;     ///< a look level's first-step statistics (inner steps > 1)
-  nn::Adam adam_, critic_adam_;
-  ChunkedGradient actor_step_, critic_step_;
+  OffPolicyParameters p_;  ///< θ_μ, θ_Q, targets, Adam states, gradient steps, counters
   std::vector<Chunk> chunks_;
   const ReplayBatch* batch_ = nullptr;
   nn::Categorical cat_;  ///< discrete acting
-  std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
   Vector own_theta_;        ///< θ_μ of this iteration's level-1 actor forward (the chunks' `own` passes)
   bool own_valid_ = false;  ///< those passes are this iteration's and batch's
   OffPolicyLevels levels_;  ///< the coming update's last level, level 1's gradient (diagnostics of levels k >= 2)

@@ -13,9 +13,10 @@
 #include <utility>
 #include <vector>
 
-#include "remarl/algorithms/chunked_gradient.hpp"
-#include "remarl/algorithms/off_policy_learner.hpp"  // OffPolicyConfig, OffPolicyStyle, the stats
+#include "remarl/algorithms/joint_action_layout.hpp"
+#include "remarl/algorithms/off_policy_config.hpp"
 #include "remarl/algorithms/off_policy_levels.hpp"
+#include "remarl/algorithms/off_policy_parameters.hpp"
 #include "remarl/algorithms/recurrent_actor.hpp"
 #include "remarl/buffers/episode_buffer.hpp"
 #include "remarl/core/abi.hpp"
@@ -109,11 +110,7 @@ class RecurrentOffPolicyLearner {
  public:
   using Policies = Vector;
   using Network = Net;
-  struct State {
-    Vector actor;
-    nn::Adam::State adam;
-    std::int64_t actor_steps = 0;
-  };
+  using State = OffPolicyParameters::State;
 
   /// @throws remarl::Error when the config is invalid or the networks' sizes do not fit it.
   RecurrentOffPolicyLearner(const RecurrentOffPolicyConfig& config, Critic critic, Net net)
@@ -122,10 +119,7 @@ class RecurrentOffPolicyLearner {
         net_(std::move(net)),
         critic_(std::move(critic)),
         pool_(config.num_threads),
-        adam_(net_.num_parameters(), adam_config(config.lr, config.adam_eps)),
-        critic_adam_(critic_.num_parameters(), adam_config(config.critic_lr, config.adam_eps)),
-        actor_step_(net_.num_parameters(), config.gradient_chunks),
-        critic_step_(critic_.num_parameters(), config.gradient_chunks),
+        p_(net_.num_parameters(), critic_.num_parameters(), config, "remarl::RecurrentOffPolicyLearner"),
         chunks_(static_cast<std::size_t>(config.gradient_chunks)),
         chunk_stats_(static_cast<std::size_t>(config.gradient_chunks)) {
     constexpr const char* who = "remarl::RecurrentOffPolicyLearner: ";
@@ -136,12 +130,9 @@ class RecurrentOffPolicyLearner {
                  "the critic is for ", critic_.num_agents(), " agents of action_dim ", critic_.action_dim(),
                  " vs expected ", cfg_.num_agents, " agents of one-hot width n_actions = ", cfg_.n_actions);
     Rng init(cfg_.seed);
-    theta_.setZero(net_.num_parameters());
-    net_.init(theta_, init);
-    critic_theta_.setZero(critic_.num_parameters());
-    critic_.init(critic_theta_, init);
-    target_theta_ = theta_;
-    target_critic_theta_ = critic_theta_;
+    net_.init(p_.actor, init);
+    critic_.init(p_.critic, init);
+    p_.copy_targets();
     const auto tau = static_cast<Scalar>(cfg_.gumbel_tau);
     for (Chunk& w : chunks_) {
       w.djc.emplace(critic_, 0);
@@ -159,44 +150,28 @@ class RecurrentOffPolicyLearner {
   [[nodiscard]] const Net& network() const noexcept { return net_; }
   [[nodiscard]] const Critic& critic() const noexcept { return critic_; }
   [[nodiscard]] EpisodeSpec episode_spec(Index num_envs) const { return cfg_.episode_spec(num_envs); }
-  [[nodiscard]] Vector& actor_parameters() noexcept { return theta_; }
-  [[nodiscard]] const Vector& actor_parameters() const noexcept { return theta_; }
-  [[nodiscard]] Vector& critic_parameters() noexcept { return critic_theta_; }
-  [[nodiscard]] const Vector& critic_parameters() const noexcept { return critic_theta_; }
-  [[nodiscard]] const Vector& target_actor_parameters() const noexcept { return target_theta_; }
-  [[nodiscard]] const Vector& target_critic_parameters() const noexcept { return target_critic_theta_; }
+  [[nodiscard]] Vector& actor_parameters() noexcept { return p_.actor; }
+  [[nodiscard]] const Vector& actor_parameters() const noexcept { return p_.actor; }
+  [[nodiscard]] Vector& critic_parameters() noexcept { return p_.critic; }
+  [[nodiscard]] const Vector& critic_parameters() const noexcept { return p_.critic; }
+  [[nodiscard]] const Vector& target_actor_parameters() const noexcept { return p_.target_actor; }
+  [[nodiscard]] const Vector& target_critic_parameters() const noexcept { return p_.target_critic; }
   /// The last critic step's and actor level's summed gradient (after clipping).
-  [[nodiscard]] const Vector& critic_gradient() const noexcept { return critic_step_.gradient(); }
-  [[nodiscard]] const Vector& actor_gradient() const noexcept { return actor_step_.gradient(); }
-  [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
+  [[nodiscard]] const Vector& critic_gradient() const noexcept { return p_.critic_step.gradient(); }
+  [[nodiscard]] const Vector& actor_gradient() const noexcept { return p_.actor_step.gradient(); }
+  [[nodiscard]] std::int64_t iterations() const noexcept { return p_.iterations; }
   /// Dense-layer FLOPs of the last begin_update and actor levels (nn/flops.hpp's rule).
   [[nodiscard]] double last_flops() const noexcept { return flops_; }
   /// Recursion's hook (OffPolicyLearner::plan_levels): the coming update's last level.
   void plan_levels(int last) noexcept { levels_.plan(last); }
   /// See OffPolicyLearner::set_communicator (replicated buffer, same batches on every rank).
-  void set_communicator(Communicator* comm) {
-    critic_step_.set_communicator(comm);
-    actor_step_.set_communicator(comm);
-  }
+  void set_communicator(Communicator* comm) { p_.set_communicator(comm); }
 
   // ---- Learner contract ----------------------------------------------------------------------
-  [[nodiscard]] const State& state() const {
-    save_state(snapshot_);
-    return snapshot_;
-  }
-  void save_state(State& out) const {
-    out.actor = theta_;
-    out.adam = adam_.state();
-    out.actor_steps = actor_steps_;
-  }
-  void restore(const State& s) {
-    REMARL_CHECK(s.actor.size() == theta_.size(), "remarl::RecurrentOffPolicyLearner::restore: the snapshot holds ",
-                 s.actor.size(), " actor parameters vs expected ", theta_.size());
-    theta_ = s.actor;
-    adam_.restore(s.adam);
-    actor_steps_ = s.actor_steps;
-  }
-  [[nodiscard]] const Policies& policies() const noexcept { return theta_; }
+  [[nodiscard]] const State& state() const { return p_.state(); }
+  void save_state(State& out) const { p_.save_state(out); }
+  void restore(const State& s) { p_.restore(s); }
+  [[nodiscard]] const Policies& policies() const noexcept { return p_.actor; }
 
   /// The batch of the next iteration (kept by pointer: it must outlive the iteration).
   void set_batch(const EpisodeBatch& batch) {
@@ -224,16 +199,16 @@ class RecurrentOffPolicyLearner {
     const double count = filled_count(b);
     const auto gamma = static_cast<Scalar>(cfg_.gamma);
     const auto scale = static_cast<Scalar>(2.0 / count);
-    const double norm = critic_step_.step(
+    const double norm = p_.critic_step.step(
         pool(),
         [&](Index c, Vector& g) {
           Chunk& w = prepared(static_cast<int>(c));
           const Index n = w.n, nN = n * N, T = L * n;
-          w.target.forward(net_, target_theta_, w.x, L + 1, nN);
+          w.target.forward(net_, p_.target_actor, w.x, L + 1, nN);
           w.target.greedy(w.masks.middleCols(nN, T * N), nN);
           const JointActionBatch<Scalar> next{w.states.middleCols(n, T), w.obs.middleCols(nN, T * N),
-                                              replicated(joint_view(w.target.y), R, w.next_joint), R};
-          const Vector& q_next = critic_.q(target_critic_theta_, next, w.critic);
+                                              detail::replicated(joint_view(w.target.y), R, w.next_joint), R};
+          const Vector& q_next = critic_.q(p_.target_critic, next, w.critic);
           w.y.resize(T * R);
           for (Index j = 0; j < T; ++j) {
             const Index e = entry(b, w, j);
@@ -241,8 +216,8 @@ class RecurrentOffPolicyLearner {
             w.y.segment(j * R, R) = (b.rewards(e) + bootstrap * q_next.segment(j * R, R).array()).matrix();
           }
           const JointActionBatch<Scalar> now{w.states.leftCols(T), w.obs.leftCols(T * N),
-                                             replicated(joint_view(w.one_hot), R, w.now_joint), R};
-          const Vector& q = critic_.q(critic_theta_, now, w.critic);
+                                             detail::replicated(joint_view(w.one_hot), R, w.now_joint), R};
+          const Vector& q = critic_.q(p_.critic, now, w.critic);
           w.dq.resize(T * R);
           std::array<double, 3> st{0.0, 0.0, 0.0};
           for (Index k = 0; k < T * R; ++k) {
@@ -253,10 +228,10 @@ class RecurrentOffPolicyLearner {
             st[2] += static_cast<double>(m * w.y(k));
           }
           chunk_stats_[static_cast<std::size_t>(c)] = st;
-          critic_.backward(critic_theta_, w.critic, w.dq, g, w.dq_da);
+          critic_.backward(p_.critic, w.critic, w.dq, g, w.dq_da);
         },
-        critic_theta_, critic_adam_, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
-    critic_step_.share(chunk_stats_);
+        p_.critic, p_.critic_adam, static_cast<Scalar>(cfg_.critic_lr), cfg_.max_grad_norm);
+    p_.critic_step.share(chunk_stats_);
     OffPolicyCriticStats s;
     for (const auto& st : chunk_stats_) {
       s.critic_loss += st[0];
@@ -270,7 +245,7 @@ class RecurrentOffPolicyLearner {
     s.grad_norm = norm;
     s.finite = std::isfinite(norm) && std::isfinite(s.critic_loss);
     flops_ += critic_step_flops(L);
-    ++critic_steps_;
+    ++p_.critic_steps;
     return s;
   }
 
@@ -284,8 +259,8 @@ class RecurrentOffPolicyLearner {
   OffPolicyActorStats update(const Policies& others, int level) {
     const EpisodeBatch& b = checked_batch("update");
     REMARL_CHECK(level >= 1, "remarl::RecurrentOffPolicyLearner::update: level is ", level, ", expected >= 1");
-    REMARL_CHECK(level == 1 || others.size() == theta_.size(), "remarl::RecurrentOffPolicyLearner::update: the level-",
-                 level - 1, " policies hold ", others.size(), " parameters vs expected ", theta_.size());
+    REMARL_CHECK(level == 1 || others.size() == p_.actor.size(), "remarl::RecurrentOffPolicyLearner::update: the level-",
+                 level - 1, " policies hold ", others.size(), " parameters vs expected ", p_.actor.size());
     const Index N = cfg_.num_agents, L = b.max_length, A = cfg_.n_actions;
     const bool centralised = level == 1 && cfg_.style == OffPolicyStyle::kFacmac;
     const double count = filled_count(b);
@@ -299,30 +274,30 @@ class RecurrentOffPolicyLearner {
       const Index n = w.n, nN = n * N, T = L * n;
       const auto masks = w.masks.leftCols(T * N);
       Rng noise = gumbel_stream(c);
-      w.own.forward(net_, theta_, w.x, L, nN);
+      w.own.forward(net_, p_.actor, w.x, L, nN);
       w.own.sample(masks, noise);
       double q_sum = 0.0, others_sq = 0.0;
       if (centralised) {
         const JointActionBatch<Scalar> joint{w.states.leftCols(T), w.obs.leftCols(T * N), joint_view(w.own.y), 1};
-        const Vector& q = critic_.q(critic_theta_, joint, w.critic);
+        const Vector& q = critic_.q(p_.critic, joint, w.critic);
         w.dq.resize(T);
         for (Index j = 0; j < T; ++j) {
           w.dq(j) = -weight * w.weight(j);
           q_sum += static_cast<double>(w.weight(j) * q(j));
         }
-        critic_action_gradient(critic_, critic_theta_, w.critic, w.dq, w.dq_da, w.scratch);
+        critic_action_gradient(critic_, p_.critic, w.critic, w.dq, w.dq_da, w.scratch);
         w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, T * N);
         if (store) w.others1 = w.own.y;
       } else {
         if (level == 1) {
           const Matrix& a_others = cfg_.maddpg_others == MaddpgOthers::kPolicy ? w.own.y : w.one_hot;
-          w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, a_others);
+          w.djc->evaluate(p_.critic, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, a_others);
           if (store) w.others1 = a_others;
         } else {
           Rng same = gumbel_stream(c);
           w.prev.forward(net_, others, w.x, L, nN);
           w.prev.sample(masks, same);
-          w.djc->evaluate(critic_theta_, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.prev.y);
+          w.djc->evaluate(p_.critic, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.prev.y);
           if (levels_.valid())
             for (Index k = 0; k < T * N; ++k)
               if (w.weight(k / N) != 0)
@@ -336,24 +311,24 @@ class RecurrentOffPolicyLearner {
         }
       }
       chunk_stats_[static_cast<std::size_t>(c)] = {-static_cast<double>(weight) * q_sum, q_sum, others_sq};
-      w.own.backward(net_, theta_, w.da, g);
+      w.own.backward(net_, p_.actor, w.da, g);
     };
     double norm = 0.0;
     const int inner = look ? cfg_.level_inner_steps : 1;
     if (look) {
       norm = OffPolicyLevels::plain_steps(
-          actor_step_, pool(), chunk_gradient, theta_, cfg_.level_lr, inner,
+          p_.actor_step, pool(), chunk_gradient, p_.actor, cfg_.level_lr, inner,
           [&](const Vector& g) {
-            actor_step_.share(chunk_stats_);  // the statistics of the step at θ
+            p_.actor_step.share(chunk_stats_);  // the statistics of the step at θ
             levels_.record(g, level, keep);
             stats_ws_ = chunk_stats_;
           },
           [&] { store = false; });
       chunk_stats_ = stats_ws_;
     } else {
-      norm = levels_.optimizer_step(actor_step_, pool(), chunk_gradient, theta_, adam_, static_cast<Scalar>(cfg_.lr),
+      norm = levels_.optimizer_step(p_.actor_step, pool(), chunk_gradient, p_.actor, p_.actor_adam, static_cast<Scalar>(cfg_.lr),
                                     cfg_.max_grad_norm, level, keep);
-      actor_step_.share(chunk_stats_);
+      p_.actor_step.share(chunk_stats_);
     }
     OffPolicyActorStats s;
     double q_sum = 0.0, others_sq = 0.0;
@@ -368,30 +343,23 @@ class RecurrentOffPolicyLearner {
     s.finite = std::isfinite(norm) && std::isfinite(s.actor_loss);
     levels_.end(keep);
     flops_ += static_cast<double>(inner) * actor_level_flops(L, level);
-    ++actor_steps_;
+    ++p_.actor_steps;
     return s;
   }
 
   /// After the last level: the hard target copy every target_update_interval iterations (0:
   /// Polyak averaging θ' ← (1 − τ)θ' + τθ every iteration).
   void end_update() {
-    ++iterations_;
+    ++p_.iterations;
     if (cfg_.target_update_interval == 0) {
-      const auto tau = static_cast<Scalar>(cfg_.tau);
-      target_theta_ = (Scalar(1) - tau) * target_theta_ + tau * theta_;
-      target_critic_theta_ = (Scalar(1) - tau) * target_critic_theta_ + tau * critic_theta_;
-    } else if (iterations_ % cfg_.target_update_interval == 0) {
-      target_theta_ = theta_;
-      target_critic_theta_ = critic_theta_;
+      p_.polyak(cfg_.tau);
+    } else if (p_.iterations % cfg_.target_update_interval == 0) {
+      p_.copy_targets();
     }
   }
 
   /// The Gumbel stream of chunk c in the current iteration (see OffPolicyLearner::gumbel_stream).
-  [[nodiscard]] Rng gumbel_stream(Index c) const {
-    return Rng::stream(cfg_.seed ^ 0x6B3D5EULL,
-                       static_cast<std::uint64_t>(iterations_) * static_cast<std::uint64_t>(cfg_.gradient_chunks) +
-                           static_cast<std::uint64_t>(c));
-  }
+  [[nodiscard]] Rng gumbel_stream(Index c) const { return p_.gumbel_stream(c); }
 
   // ---- acting ----------------------------------------------------------------------------------
   /// Behaviour actions of one env step (EpisodeRunner's contract): ε-mixed softmax sampling.
@@ -434,53 +402,15 @@ class RecurrentOffPolicyLearner {
   }
 
   // ---- checkpoints -------------------------------------------------------------------------------
+  /// OffPolicyLearner's layout (OffPolicyParameters::save / load: every key, shape, float and
+  /// counter is checked before the learner changes).
   template <class Writer>
   void save(Writer& w, std::string_view prefix) const {
-    const std::string p(prefix);
-    nn::put_adam_network(w, p + "actor", theta_, adam_.state());
-    nn::put_adam_network(w, p + "critic", critic_theta_, critic_adam_.state());
-    w.put(p + "target_actor", target_theta_);
-    w.put(p + "target_critic", target_critic_theta_);
-    w.put(p + "iterations", iterations_);
-    w.put(p + "actor_steps", actor_steps_);
-    w.put(p + "critic_steps", critic_steps_);
+    p_.save(w, prefix);
   }
-  /// Reads what `save` wrote; every key, shape, counter (>= 0) and float (finite; Adam's second
-  /// moments >= 0) is checked before the learner changes.
   template <class Reader>
   void load(const Reader& r, std::string_view prefix) {
-    const std::string p(prefix);
-    State st = state();
-    nn::get_adam_network(r, p + "actor", st.actor, st.adam);
-    Vector critic = critic_theta_, target = target_theta_, target_critic = target_critic_theta_;
-    nn::Adam::State cs = critic_adam_.state();
-    nn::get_adam_network(r, p + "critic", critic, cs);
-    r.get(p + "target_actor", target, target.size(), 1);
-    r.get(p + "target_critic", target_critic, target_critic.size(), 1);
-    const auto iterations = r.template get<std::int64_t>(p + "iterations");
-    st.actor_steps = r.template get<std::int64_t>(p + "actor_steps");
-    const auto critic_steps = r.template get<std::int64_t>(p + "critic_steps");
-    const auto bad = [&](const char* what) {
-      detail::fail("remarl::RecurrentOffPolicyLearner::load: '", p, what,
-                   "' is not a valid value (expected finite floats, Adam second moments >= 0, counters >= 0); "
-                   "the checkpoint is damaged or not this learner's");
-    };
-    for (const auto& [name, v] : {std::pair{"actor", &st.actor}, {"critic", &critic}, {"target_actor", &target},
-                                  {"target_critic", &target_critic}, {"actor_adam_m", &st.adam.m},
-                                  {"critic_adam_m", &cs.m}})
-      if (!v->allFinite()) bad(name);
-    if (!st.adam.v.allFinite() || (st.adam.v.array() < 0).any()) bad("actor_adam_v");
-    if (!cs.v.allFinite() || (cs.v.array() < 0).any()) bad("critic_adam_v");
-    if (iterations < 0) bad("iterations");
-    if (st.actor_steps < 0) bad("actor_steps");
-    if (critic_steps < 0) bad("critic_steps");
-    restore(st);
-    critic_theta_ = critic;
-    critic_adam_.restore(cs);
-    target_theta_ = target;
-    target_critic_theta_ = target_critic;
-    iterations_ = iterations;
-    critic_steps_ = critic_steps;
+    p_.load(r, prefix);
   }
 
  private:
@@ -501,7 +431,6 @@ class RecurrentOffPolicyLearner {
     Matrix others1;  ///< the others' actions level 1 responded to (diagnostics of levels k >= 2)
   };
 
-  static nn::AdamConfig adam_config(double lr, double eps) { return {.lr = lr, .beta1 = 0.9, .beta2 = 0.999, .eps = eps}; }
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
 
   const EpisodeBatch& checked_batch(const char* where) const {
@@ -554,21 +483,9 @@ class RecurrentOffPolicyLearner {
 
   /// An n_actions × T·N agent-column matrix read as the N·n_actions × T joint actions.
   [[nodiscard]] Eigen::Map<const Matrix> joint_view(const Matrix& agent_columns) const {
-    return {agent_columns.data(), cfg_.num_agents * cfg_.n_actions, agent_columns.cols() / cfg_.num_agents};
+    return detail::joint_view(agent_columns, cfg_.num_agents, cfg_.n_actions);
   }
-  [[nodiscard]] Index td_replicas() const {
-    if constexpr (requires { critic_.td_replicas(); }) {
-      return static_cast<Index>(critic_.td_replicas());
-    } else {
-      return 1;
-    }
-  }
-  static Eigen::Map<const Matrix> replicated(const Eigen::Map<const Matrix>& joint, Index R, Matrix& out) {
-    if (R == 1) return joint;
-    out.resize(joint.rows(), joint.cols() * R);
-    for (Index t = 0; t < joint.cols(); ++t) out.middleCols(t * R, R).colwise() = joint.col(t);
-    return {out.data(), out.rows(), out.cols()};
-  }
+  [[nodiscard]] Index td_replicas() const { return detail::td_replicas(critic_); }
 
   const Matrix& step_logits(const Matrix& obs, Matrix& memory) {
     const Index H = net_.hidden_size(), A = cfg_.n_actions, cols = obs.cols();
@@ -576,7 +493,7 @@ class RecurrentOffPolicyLearner {
     in_.write_step(obs, memory.bottomRows(A), act_x_);
     act_h_ = memory.topRows(H);
     if (act_resets_.rows() != cols) act_resets_.setZero(cols, 1);
-    const Matrix& logits = net_.forward(theta_, act_x_, act_h_, act_resets_, act_cache_);
+    const Matrix& logits = net_.forward(p_.actor, act_x_, act_h_, act_resets_, act_cache_);
     memory.topRows(H) = net_.final_state(act_cache_);
     return logits;
   }
@@ -609,16 +526,12 @@ class RecurrentOffPolicyLearner {
   Net net_;
   Critic critic_;
   ThreadPool pool_;
-  Vector theta_, critic_theta_, target_theta_, target_critic_theta_;
-  mutable State snapshot_;
-  nn::Adam adam_, critic_adam_;
-  ChunkedGradient actor_step_, critic_step_;
+  OffPolicyParameters p_;  ///< θ_μ, θ_Q, targets, Adam states, gradient steps, counters
   std::vector<Chunk> chunks_;
   std::vector<std::array<double, 3>> chunk_stats_;  ///< per chunk: loss, Q sum, the others' squared change
   std::vector<std::array<double, 3>> stats_ws_;     ///< a plain-step level's first-step statistics
   OffPolicyLevels levels_;
   const EpisodeBatch* batch_ = nullptr;
-  std::int64_t iterations_ = 0, actor_steps_ = 0, critic_steps_ = 0;
   double flops_ = 0.0;
   // Acting.
   Matrix act_x_, act_h_, eval_memory_;
