@@ -395,14 +395,7 @@ TEST_CASE("previous.ckpt is never latest.ckpt's file, and a missing latest resum
   {
     auto [family, task] = remarl_train::toy_registry().parse_env("toy:match");
     auto session = remarl_train::toy_registry().factory("toy", family)(remarl_train::SessionRequest{t.settings, task, 0, 1});
-    remarl::ExperimentOptions opt;
-    opt.total_steps = t.settings.get_int("steps");
-    opt.eval_every = t.settings.get_int("eval_every");
-    opt.eval_episodes = t.settings.get_int("eval_episodes");
-    opt.checkpoint_every = t.settings.get_int("checkpoint_every");
-    opt.run_dir = t.run;
-    opt.fingerprint = remarl_train::fingerprint(t.settings, 0);
-    remarl::Experiment ex(*session, opt);
+    remarl::Experiment ex(*session, remarl_train::experiment_options(t.settings, 0, t.run));
     CHECK_FALSE(ex.run(true));  // previous.ckpt is update 9 of 10: the run finishes
     CHECK(ex.resumed_from_previous());
     CHECK(ex.updates() == 10);
