@@ -104,7 +104,7 @@ TEST_CASE("OffPolicyRunner stores each step's transition with the final observat
   ScriptedContinuousEnv env;
   remarl::ReFacmac<1> algo(opr_config());
   remarl::OffPolicyRunner<ScriptedContinuousEnv> runner(env, algo.learner(), 5);
-  const auto stats = runner.run(algo, 6);  // 12 transitions
+  const auto stats = runner.run(algo, remarl::BatchedSteps{6});  // 12 transitions
   const remarl::ReplayBuffer& b = runner.buffer();
   REQUIRE(b.size() == 12);
   CHECK(runner.env_steps() == 12);
@@ -131,13 +131,46 @@ TEST_CASE("OffPolicyRunner stores each step's transition with the final observat
   CHECK(stats.episodes.mean_return == Approx(((0 + 1 + 2) * 2 + (1 + 2 + 3 + 4 + 5)) / 3.0));
 }
 
+TEST_CASE("OffPolicyRunner counts batched steps and transitions apart and rounds a transition budget up",
+          "[unit][offpolicy]") {
+  // batched_steps_for: ceil(n / num_envs).
+  CHECK(remarl::batched_steps_for(remarl::Transitions{7}, 3).count == 3);
+  CHECK(remarl::batched_steps_for(remarl::Transitions{6}, 3).count == 2);
+  CHECK(remarl::batched_steps_for(remarl::Transitions{1}, 3).count == 1);
+  CHECK(remarl::batched_steps_for(remarl::Transitions{5}, 1).count == 5);
+  REQUIRE_THROWS_WITH(remarl::batched_steps_for(remarl::Transitions{0}, 3),
+                      Catch::Matchers::Contains("0 transitions, expected >= 1"));
+  ScriptedContinuousEnv env;
+  env.E = 3;
+  env.reset(0);
+  remarl::ReFacmac<1> algo(opr_config());  // learning_starts 9: trains once 10 or more are stored
+  remarl::OffPolicyRunner<ScriptedContinuousEnv> runner(env, algo.learner(), 5);
+  // 7 transitions from 3 copies: ceil(7 / 3) = 3 batched steps, 9 transitions (2 over budget).
+  auto st = runner.run(algo, remarl::Transitions{7});
+  CHECK(runner.env_steps() == 9);
+  CHECK(st.episodes.env_steps == 9);
+  CHECK(runner.buffer().size() == 9);
+  CHECK(st.iterations == 0);  // 9 stored, not more than learning_starts
+  // 2 batched steps are 2 · 3 = 6 transitions; each step stores 12 then 15 (> 9): 3 + 3 iterations.
+  st = runner.run(algo, remarl::BatchedSteps{2});
+  CHECK(runner.env_steps() == 15);
+  CHECK(st.episodes.env_steps == 6);
+  CHECK(runner.buffer().size() == 15);
+  CHECK(st.iterations == 6);
+  // A budget that is a multiple of num_envs is met exactly.
+  st = runner.run(algo, remarl::Transitions{3});
+  CHECK(runner.env_steps() == 18);
+  CHECK(st.iterations == 3);
+  REQUIRE_THROWS_WITH(runner.run(algo, remarl::BatchedSteps{0}), Catch::Matchers::Contains("0 batched steps"));
+}
+
 TEST_CASE("OffPolicyRunner acts uniformly before start_steps and with μ(o) after it", "[unit][offpolicy]") {
   ScriptedContinuousEnv env;
   remarl::OffPolicyConfig c = opr_config();
   c.learning_starts = 1000;  // no training: the actor stays at its initial parameters
   remarl::ReFacmac<1> algo(c);
   remarl::OffPolicyRunner<ScriptedContinuousEnv> runner(env, algo.learner(), 5);
-  runner.run(algo, 6);
+  runner.run(algo, remarl::BatchedSteps{6});
   const remarl::ReplayBuffer& b = runner.buffer();
   Matrix mu;
   algo.learner().act_greedy(b.observations.leftCols(24), mu);
@@ -152,7 +185,7 @@ TEST_CASE("OffPolicyRunner save/load restores counters, RNG streams and (optiona
   ScriptedContinuousEnv env_a, env_b;
   remarl::ReFacmac<2> a(opr_config()), c(opr_config());
   remarl::OffPolicyRunner<ScriptedContinuousEnv> ra(env_a, a.learner(), 5), rc(env_b, c.learner(), 6);
-  ra.run(a, 7);
+  ra.run(a, remarl::BatchedSteps{7});
   remarl::CheckpointWriter w;
   remarl::save_learner(w, "l/", a);
   ra.save(w, "r/", true);
@@ -161,8 +194,8 @@ TEST_CASE("OffPolicyRunner save/load restores counters, RNG streams and (optiona
   rc.load(r, "r/");
   ra.reseed(9);
   rc.reseed(9);
-  ra.run(a, 5);
-  rc.run(c, 5);
+  ra.run(a, remarl::BatchedSteps{5});
+  rc.run(c, remarl::BatchedSteps{5});
   CHECK(a.learner().actor_parameters() == c.learner().actor_parameters());
   CHECK(a.learner().critic_parameters() == c.learner().critic_parameters());
   CHECK(rc.env_steps() == ra.env_steps());
@@ -179,7 +212,7 @@ TEST_CASE("OffPolicyRunner::load rejects a hostile credit, env_steps and with_bu
   ScriptedContinuousEnv env_a, env_b;
   remarl::ReFacmac<2> a(opr_config()), c(opr_config());
   remarl::OffPolicyRunner<ScriptedContinuousEnv> ra(env_a, a.learner(), 5), rc(env_b, c.learner(), 6);
-  ra.run(a, 3);
+  ra.run(a, remarl::BatchedSteps{3});
   // The runner's entries with one of them replaced (the checksum of the new image is valid).
   const auto crafted = [&](const std::string& key, double credit, std::int64_t env_steps, std::int64_t with_buffer) {
     remarl::CheckpointWriter w;

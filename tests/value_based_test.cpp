@@ -8,9 +8,11 @@
 #include <cmath>
 #include <set>
 
+#include "coordination_game.hpp"
 #include "remarl/algorithms/value_based.hpp"
 #include "remarl/recursion/recursion.hpp"
 #include "remarl/train/checkpoint.hpp"
+#include "remarl/train/episode_runner.hpp"
 
 namespace value_based_test {
 
@@ -326,6 +328,29 @@ TEST_CASE("Value-based learner: checkpoint and restore give the same next step; 
   bad.mixing = ValueMixing::kVdn;
   remarl::ValueBasedLearner v(bad);
   REQUIRE_THROWS_WITH(v.load(r, "vb/"), Catch::Matchers::Contains("mixing' is 2"));
+}
+
+TEST_CASE("EpisodeRunner counts batched steps and transitions apart and rounds a transition budget up",
+          "[unit][offpolicy]") {
+  const remarl_test::CoordinationGame::Config g{.num_envs = 3, .num_agents = 2, .contexts = 2, .n_actions = 3,
+                                                .horizon = 2, .terminate_on_miscoordination = false};
+  remarl_test::CoordinationGame game(g);
+  remarl::ValueBasedLearner learner(remarl::ValueBasedConfig{
+      .num_agents = 2, .obs_dim = game.obs_dim(), .state_dim = game.state_dim(), .n_actions = 3,
+      .max_episode_steps = 2, .hidden = 4, .mixer_embed = 2, .mixer_hidden = 2, .buffer_capacity = 16,
+      .batch_size = 2, .epochs = 3, .learning_starts = 12, .seed = 1});
+  remarl::EpisodeRunner runner(game, learner, 4);
+  // 7 transitions from 3 copies: ceil(7 / 3) = 3 batched steps, 9 transitions: below
+  // learning_starts (12 env steps), so no gradient step.
+  auto st = runner.run(learner, remarl::Transitions{7});
+  CHECK(runner.env_steps() == 9);
+  CHECK(st.episodes.env_steps == 9);
+  CHECK(st.gradient_steps == 0);
+  // 2 batched steps: 6 transitions, 15 in all (>= 12; 6 whole 2-step episodes stored): 3 epochs.
+  st = runner.run(learner, remarl::BatchedSteps{2});
+  CHECK(runner.env_steps() == 15);
+  CHECK(st.episodes.env_steps == 6);
+  CHECK(st.gradient_steps == 3);
 }
 
 }  // namespace value_based_test

@@ -172,7 +172,7 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
   template <class... Args>
   explicit OffPolicyAlgoOf(Args&&... args) : rec_(std::forward<Args>(args)...) {}
   remarl::OffPolicyRunStats run(RunnerOf<Env>& runner, std::int64_t steps, double ratio) override {
-    return runner.run(rec_, steps, ratio);
+    return runner.run(rec_, remarl::BatchedSteps{steps}, ratio);
   }
   remarl::EvalReport evaluate(Env& env, std::int64_t episodes, std::uint64_t seed) override {
     return OffPolicyEnvTraits<Env>::evaluate(env, rec_.learner(), episodes, seed);

@@ -124,7 +124,7 @@ class RecurrentAlgoOf final : public RecurrentAlgo {
   template <class... Args>
   explicit RecurrentAlgoOf(Args&&... args) : it_(std::forward<Args>(args)...) {}
   remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) override {
-    return runner.run(it_, steps);
+    return runner.run(it_, remarl::BatchedSteps{steps});
   }
   double take(std::vector<double>& level_steps, std::vector<double>& diag) override {
     return it_.take(level_steps, diag);

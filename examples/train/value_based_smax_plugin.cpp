@@ -127,7 +127,7 @@ class ValueBasedSmaxSession final : public remarl::TrainingSession {
   }
 
   remarl::UpdateReport update() override {
-    const remarl::EpisodeRunStats st = runner_->run(*learner_, rollout_);
+    const remarl::EpisodeRunStats st = runner_->run(*learner_, remarl::BatchedSteps{rollout_});
     REMARL_CHECK(st.finite, "remarl-train: the ", remarl::mixing_name(learner_->config().mixing),
                  " update diverged (TD loss ", st.loss, "); try a smaller --lr or --reward-scale");
     remarl::UpdateReport u;

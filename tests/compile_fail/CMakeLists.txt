@@ -12,3 +12,13 @@ foreach(_case IN LISTS _cases)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_case.cmake)
   set_tests_properties(compile_fail:${_name} PROPERTIES LABELS compile_fail)
 endforeach()
+# Compiled mode: a translation unit in another ABI namespace than remarl::compiled's is told so
+# by core/abi.hpp, which reads the build's remarl/compiled_abi.hpp (cmake/RemarlCompiledAbi.cmake).
+if(REMARL_COMPILED)
+  add_test(NAME compile_fail:compiled_abi_mismatch
+           COMMAND ${CMAKE_COMMAND} -D CXX=${CMAKE_CXX_COMPILER}
+                   -D SOURCE=${CMAKE_CURRENT_SOURCE_DIR}/compiled/compiled_abi_mismatch.cpp
+                   -D INCLUDE=${PROJECT_SOURCE_DIR}/include -D EIGEN=${_eigen}
+                   -D EXTRA_INCLUDE=${PROJECT_BINARY_DIR}/include -P ${CMAKE_CURRENT_SOURCE_DIR}/run_case.cmake)
+  set_tests_properties(compile_fail:compiled_abi_mismatch PROPERTIES LABELS compile_fail)
+endif()

@@ -1,12 +1,17 @@
 # Compiles one wrong program (-fsyntax-only) and checks that it fails and that its FIRST error
 # line matches the case's `// expect: REGEX` line (tests/compile_fail/CMakeLists.txt).
 # -D CXX=compiler -D SOURCE=case.cpp -D INCLUDE=remarl's include dir -D EIGEN=Eigen's include dir
+# [-D EXTRA_INCLUDE=dir]
 file(STRINGS ${SOURCE} _expect REGEX "^// expect: " LIMIT_COUNT 1)
 string(REGEX REPLACE "^// expect: " "" _expect "${_expect}")
 if(_expect STREQUAL "")
   message(FATAL_ERROR "${SOURCE}: no `// expect: REGEX` line")
 endif()
-execute_process(COMMAND ${CXX} -std=c++20 -fsyntax-only -I${INCLUDE} -isystem ${EIGEN} ${SOURCE}
+set(_extra "")
+if(DEFINED EXTRA_INCLUDE)  # -D EXTRA_INCLUDE=dir: one more include directory (a build's generated headers)
+  set(_extra -I${EXTRA_INCLUDE})
+endif()
+execute_process(COMMAND ${CXX} -std=c++20 -fsyntax-only -I${INCLUDE} ${_extra} -isystem ${EIGEN} ${SOURCE}
                 RESULT_VARIABLE _rc OUTPUT_VARIABLE _out ERROR_VARIABLE _err)
 if(_rc EQUAL 0)
   message(FATAL_ERROR "${SOURCE} compiled, but it is a wrong program that must not")

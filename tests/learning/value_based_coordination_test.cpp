@@ -51,7 +51,7 @@ void vb_learn(remarl::ValueMixing m) {
   remarl::EpisodeRunner runner(game, learner, 7);
   std::int64_t grad_steps = 0;
   for (int u = 0; u < kVbUpdates; ++u) {
-    const auto st = runner.run(learner, 8);
+    const auto st = runner.run(learner, remarl::BatchedSteps{8});
     REQUIRE(st.finite);
     grad_steps += st.gradient_steps;
   }

@@ -118,4 +118,29 @@ inline constexpr const char* kAbiNamespace = REMARL_ABI_STRINGIZE(REMARL_ABI_NAM
 
 }  // namespace remarl::REMARL_ABI_NAMESPACE
 
+// ---- Compiled mode: the translation unit's ABI namespace must be the library's ----------------
+// remarl::compiled (REMARL_COMPILED) holds its instantiations in the ABI namespace of the flags it
+// was built with, recorded by remarl's CMake build in remarl/compiled_abi.hpp; a translation unit
+// compiled for other instruction sets would declare them in another namespace and fail to link.
+#ifdef REMARL_COMPILED
+#if !__has_include("remarl/compiled_abi.hpp")
+#error "REMARL_COMPILED is defined but remarl/compiled_abi.hpp (written by remarl's CMake build of remarl::compiled) is not on the include path: link the CMake target remarl::compiled rather than defining REMARL_COMPILED"
+#else
+#include "remarl/compiled_abi.hpp"
+namespace remarl::inline REMARL_ABI_NAMESPACE::detail {
+constexpr bool same_abi_name(const char* a, const char* b) noexcept {
+  for (; *a != '\0' && *a == *b; ++a, ++b) {
+  }
+  return *a == *b;
+}
+}  // namespace remarl::REMARL_ABI_NAMESPACE::detail
+static_assert(remarl::detail::same_abi_name(remarl::kAbiNamespace, REMARL_COMPILED_ABI_NAME),
+              "remarl::compiled was built for the ABI namespace " REMARL_COMPILED_ABI_NAME
+              ", but this translation unit compiles remarl into " REMARL_ABI_STRINGIZE(REMARL_ABI_NAMESPACE)
+              " (other instruction-set flags, core/abi.hpp), so it would not link: compile it with the flags the "
+              "library was built with (" REMARL_COMPILED_ABI_FLAGS "), or build remarl::compiled with your flags "
+              "(cmake -DCMAKE_CXX_FLAGS=..., -DREMARL_NATIVE=OFF for the compiler's default instruction sets)");
+#endif
+#endif  // REMARL_COMPILED
+
 #endif  // REMARL_CORE_ABI_HPP

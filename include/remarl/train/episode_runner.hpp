@@ -4,6 +4,7 @@
 #define REMARL_TRAIN_EPISODE_RUNNER_HPP
 
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -20,6 +21,7 @@
 #include "remarl/train/episode_tracker.hpp"
 #include "remarl/train/runner_config.hpp"
 #include "remarl/train/runner_state.hpp"
+#include "remarl/train/step_count.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -35,8 +37,8 @@ struct EpisodeRunStats {
   bool finite = true;
 };
 
-/// The loop of JaxMARL's Q-learning baselines (paper §5.1): one `run` collects `steps` batched
-/// env steps with ε-greedy recurrent agents (ε from the learner's config, by env steps; each
+/// The loop of JaxMARL's Q-learning baselines (paper §5.1): `run(learner, BatchedSteps{n})` collects
+/// n batched env steps with ε-greedy recurrent agents (ε from the learner's config, by env steps; each
 /// copy's agent state zeroed at its episode start) into an EpisodeBuffer of whole episodes;
 /// then, once `learn_after()` env steps are done and the buffer holds `batch_size` episodes, it
 /// runs `epochs` gradient steps on freshly sampled batches and calls `finish_update` (the hard
@@ -79,13 +81,16 @@ class EpisodeRunner {
   }
 
   [[nodiscard]] const EpisodeBuffer& buffer() const noexcept { return buffer_; }
+  /// Transitions (env steps of one copy, summed over the copies) collected so far.
   [[nodiscard]] std::int64_t env_steps() const noexcept { return env_steps_; }
 
-  /// Collects `steps` batched steps (steps · num_envs env steps), then trains (see the class).
+  /// Collects `batched.count` batched steps (batched.count · num_envs transitions), then trains
+  /// (see the class).
   template <class Learner>
     requires EpisodeRunnerConfig<LearnerConfigOf<Learner>>
-  EpisodeRunStats run(Learner& learner, std::int64_t steps) {
-    REMARL_CHECK(steps >= 1, "remarl::EpisodeRunner::run: steps is ", steps, ", expected >= 1");
+  EpisodeRunStats run(Learner& learner, BatchedSteps batched) {
+    const std::int64_t steps = batched.count;
+    REMARL_CHECK(steps >= 1, "remarl::EpisodeRunner::run: ", steps, " batched steps, expected >= 1");
     const auto& cfg = learner.config();
     const Index E = env_.num_envs(), N = env_.num_agents();
     EpisodeRunStats out;
@@ -126,6 +131,21 @@ class EpisodeRunner {
     out.mean_q = q / n;
     out.grad_norm = gn / n;
     return out;
+  }
+
+  /// Collects at least `n.count` transitions in whole batched steps (batched_steps_for: a
+  /// budget that is not a multiple of num_envs is rounded up), then trains.
+  template <class Learner>
+    requires EpisodeRunnerConfig<LearnerConfigOf<Learner>>
+  EpisodeRunStats run(Learner& learner, Transitions n) {
+    return run(learner, batched_steps_for(n, env_.num_envs()));
+  }
+
+  /// A bare integer does not say whether it counts batched steps or transitions.
+  template <class Learner, std::integral I>
+  EpisodeRunStats run(Learner&, I) {
+    static_assert(sizeof(I) == 0, REMARL_STEP_COUNT_UNNAMED_("remarl::EpisodeRunner::run"));
+    return {};
   }
 
   /// Counters, RNG streams and, when `with_buffer`, the stored episodes (then a resume is bit-exact).

@@ -4,6 +4,7 @@
 #define REMARL_TRAIN_OFF_POLICY_RUNNER_HPP
 
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -22,6 +23,7 @@
 #include "remarl/train/episode_tracker.hpp"
 #include "remarl/train/runner_config.hpp"
 #include "remarl/train/runner_state.hpp"
+#include "remarl/train/step_count.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -117,12 +119,14 @@ class OffPolicyRunner {
   /// Env steps (transitions) collected so far, over every copy.
   [[nodiscard]] std::int64_t env_steps() const noexcept { return env_steps_; }
 
-  /// Collects `steps` batched env steps (steps · num_envs transitions), training as it goes.
+  /// Collects `batched.count` batched env steps (batched.count · num_envs transitions),
+  /// training as it goes; `env_steps()` grows by the transitions.
   /// @param train_ratio iterations per transition collected (1 = one per env step)
   template <class Algo>
     requires OffPolicyRunnerConfig<LearnerConfigOf<decltype(std::declval<Algo&>().learner())>>
-  OffPolicyRunStats run(Algo& algo, std::int64_t steps, double train_ratio = 1.0) {
-    REMARL_CHECK(steps >= 1, "remarl::OffPolicyRunner::run: steps is ", steps, ", expected >= 1");
+  OffPolicyRunStats run(Algo& algo, BatchedSteps batched, double train_ratio = 1.0) {
+    const std::int64_t steps = batched.count;
+    REMARL_CHECK(steps >= 1, "remarl::OffPolicyRunner::run: ", steps, " batched steps, expected >= 1");
     REMARL_CHECK(std::isfinite(train_ratio) && train_ratio > 0, "remarl::OffPolicyRunner::run: train_ratio is ",
                  train_ratio, ", expected > 0");
     auto& learner = algo.learner();
@@ -210,6 +214,22 @@ class OffPolicyRunner {
       for (double& v : out.level_others_changes) v /= n;
     }
     return out;
+  }
+
+  /// Collects at least `n.count` transitions, in whole batched steps: batched_steps_for(n,
+  /// num_envs), so a budget that is not a multiple of num_envs is rounded up (by at most
+  /// num_envs − 1 transitions; `env_steps()` and the stats' `episodes.env_steps` say how many).
+  template <class Algo>
+    requires OffPolicyRunnerConfig<LearnerConfigOf<decltype(std::declval<Algo&>().learner())>>
+  OffPolicyRunStats run(Algo& algo, Transitions n, double train_ratio = 1.0) {
+    return run(algo, batched_steps_for(n, env_.num_envs()), train_ratio);
+  }
+
+  /// A bare integer does not say whether it counts batched steps or transitions.
+  template <class Algo, std::integral I>
+  OffPolicyRunStats run(Algo&, I, double = 1.0) {
+    static_assert(sizeof(I) == 0, REMARL_STEP_COUNT_UNNAMED_("remarl::OffPolicyRunner::run"));
+    return {};
   }
 
   /// Writes the counters and RNG streams under `prefix`, and the buffer's contents when
