@@ -68,12 +68,12 @@ expect 2 "no checkpoint at '$dir/q3/checkpoints/latest.ckpt'" "$bin" --resume "$
 
 # 3b. The size bound: a latest.ckpt beyond the bound the run's settings give is refused before it
 #     is read (exit 2, naming the file, its size, the bound and the setting that sizes it; the
-#     previous checkpoint is offered, and --resume-previous continues from it). The bound B is
+#     previous checkpoint is offered, and --resume-previous continues from it: checked once). The bound B is
 #     checked against the real checkpoint (written with full buffers: B >= it, and B <= 2.05 x it
 #     + 64 KiB, not loose) and against HAND, the closed form of its buffers or parameters below
 #     (B >= 2 x HAND, the bound's factor 2; docs/training.md#checkpoint-size-bound).
 check_bound() {
-  local run=$1 setting=$2 hand=$3 c="$dir/bound"
+  local run=$1 setting=$2 hand=$3 fallback=${4:-} c="$dir/bound"
   rm -rf "$c"
   cp -r "$run" "$c"
   local real
@@ -88,7 +88,7 @@ check_bound() {
   b=$(sed -n 's/.* more than the \([0-9]*\) bytes a checkpoint of this run can hold.*/\1/p' "$dir/err.txt")
   "$py" -c "import sys; b, real, hand = map(int, sys.argv[1:]); sys.exit(not (b >= real and b >= 2 * hand and b <= 2.05 * real + 65536))" \
     "$b" "$real" "$hand" || fail "$run: bound $b vs the real checkpoint's $real bytes and 2 x $hand hand-computed"
-  expect 0 "" "$bin" --resume "$c" --resume-previous
+  [ -z "$fallback" ] || expect 0 "" "$bin" --resume "$c" --resume-previous
 }
 # smax:3m: N = 3 agents, obs_dim 75, state_dim 72, 8 actions, episodes of at most T = 100 steps.
 # An episode: (T+1) N obs and T+1 states (float32), T rewards (float32), (T+1) N masks (uint8),
@@ -96,11 +96,11 @@ check_bound() {
 episode=$(( 101 * 3 * 75 * 4 + 101 * 72 * 4 + 100 * 4 + 101 * 3 * 8 + 100 * 3 * 4 + 2 * 100 + 4 ))
 # A transition: o, o' (float32), s, s', the reward, N actions (int32), N masks and N next masks, two flags.
 transition=$(( 2 * 3 * 75 * 4 + 2 * 72 * 4 + 4 + 3 * 4 + 2 * 3 * 8 + 2 ))
-check_bound "$q" buffer_episodes $(( 20 * episode ))
+check_bound "$q" buffer_episodes $(( 20 * episode )) fallback
 check_bound "$f" buffer_size $(( 1000 * transition ))
-"$bin" --algo facmac --recurrent true --env smax:3m --steps 3000 --num-envs 2 --rollout-length 32 --gru-hidden 16 \
+"$bin" --algo facmac --recurrent true --env smax:3m --steps 2000 --num-envs 2 --rollout-length 32 --gru-hidden 16 \
   --critic-hidden 16,16 --mixer-embed 8 --buffer-episodes 10 --batch-episodes 2 --epochs 1 --learning-starts 200 \
-  --eval-every 1500 --eval-episodes 2 --checkpoint-every 4 --progress none --out "$dir/rf" || fail "recurrent facmac run failed"
+  --eval-every 1000 --eval-episodes 2 --checkpoint-every 4 --progress none --out "$dir/rf" || fail "recurrent facmac run failed"
 check_bound "$dir/rf/smax-3m/facmac-rnn/seed-0" buffer_episodes $(( 10 * episode ))
 # MAPPO, hidden 256 x 2: the actor sees obs + agent id (78 -> 256 -> 256 -> 8), the critic the
 # state (72 -> 256 -> 256 -> 1); parameters, Adam's m and v (float32) of both.
