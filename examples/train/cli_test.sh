@@ -122,6 +122,20 @@ assert its > 0 and vals and all(math.isfinite(v) for v in vals), rows' \
   "$bin" --play "$dir/rnn_off/smax-3m/$ralgo-rnn/seed-0" --episodes 4 > "$dir/rnn_play.json"
   "$py" -c 'import json, sys; j = json.load(open(sys.argv[1])); assert j["episodes"] == 4, j' "$dir/rnn_play.json"
 done
+# The recurrent session is OffPolicySession's: a checkpoint whose runner holds other env steps than
+# the experiment's (the unfinished previous.ckpt, 512 steps, with 7) is refused, exit 2.
+r="$dir/rnn_off/smax-3m/maddpg-rnn/seed-0"
+mkdir -p "$dir/rnn_steps/checkpoints"
+cp "$r/config.json" "$r/metrics.csv" "$dir/rnn_steps/"
+"$py" "$(dirname "$0")/../../tests/fuzz/set_entry.py" "$r/checkpoints/previous.ckpt" session/runner/env_steps '<q' 7 \
+    "$dir/rnn_steps/checkpoints/latest.ckpt"
+set +e
+"$bin" --resume "$dir/rnn_steps" --progress none 2> "$dir/rnn_steps.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "a recurrent checkpoint with runner env_steps 7 resumed (exit $rc), expected exit 2"
+grep -q "checkpoint entry 'session/runner/env_steps' is 7, expected the checkpoint's 512" "$dir/rnn_steps.err" \
+    || fail "$(cat "$dir/rnn_steps.err")"
 for algo in happo pola qmix; do
   set +e
   "$bin" --algo "$algo" --env smax:3m --steps 1e3 --recurrent true --out "$dir/rnn_bad" --progress none 2> "$dir/rnn.err"

@@ -227,6 +227,21 @@ inline void write_run_config(const Settings& s, const Registry& reg, std::uint64
   fs::rename(tmp, dir / "config.json");
 }
 
+/// The Experiment options of seed `seed`'s run in `dir` under settings `s`: steps, evaluation
+/// and checkpoint schedules, seed, run directory, fingerprint (run_one's; the train_resume fuzz
+/// target, tests/fuzz/train_resume_fuzz.cpp, resumes with the same).
+inline remarl::ExperimentOptions experiment_options(const Settings& s, std::uint64_t seed, const fs::path& dir) {
+  remarl::ExperimentOptions opt;
+  opt.total_steps = s.get_int("steps");
+  opt.eval_every = s.get_int("eval_every");
+  opt.eval_episodes = s.get_int("eval_episodes");
+  opt.checkpoint_every = s.get_int("checkpoint_every");
+  opt.seed = seed;
+  opt.run_dir = dir;
+  opt.fingerprint = fingerprint(s, seed);
+  return opt;
+}
+
 /// Trains (or resumes) one seed in `dir`. Returns 0 on success, stopped_exit_code(signal) when
 /// a stop request (SIGINT, SIGTERM) ended it early with a checkpoint. With `comm`
 /// (data-parallel), the run is spread over its ranks: rank 0 writes the run's files, every rank
@@ -243,14 +258,7 @@ inline int run_one(const Settings& s, const Registry& reg, std::uint64_t seed, c
   if (primary) lock.emplace(dir);
   const SessionRequest req{s, task, seed, static_cast<int>(s.get_int("threads")), comm};
   auto session = reg.factory(s.get_string("algo"), family)(req);
-  remarl::ExperimentOptions opt;
-  opt.total_steps = s.get_int("steps");
-  opt.eval_every = s.get_int("eval_every");
-  opt.eval_episodes = s.get_int("eval_episodes");
-  opt.checkpoint_every = s.get_int("checkpoint_every");
-  opt.seed = seed;
-  opt.run_dir = dir;
-  opt.fingerprint = fingerprint(s, seed);
+  remarl::ExperimentOptions opt = experiment_options(s, seed, dir);
   opt.resume_previous = resume_previous;
   opt.primary = primary;
   opt.fingerprint_diff = fingerprint_diff;

@@ -201,35 +201,48 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
   Rec rec_;
 };
 
-/// One seed of an off-policy learner on an env family's copies. A session update collects
-/// `collect_steps` env steps (one transition per copy per step) and trains `train_ratio`
-/// iterations per transition once the buffer holds `learning_starts` transitions.
-///
-/// Resume: the checkpoint holds the learner's whole state (remarl::save_learner), the runner's
-/// counters and RNG streams, and the replay buffer unless --checkpoint-buffer false. The
-/// Experiment re-seeds the env copies at checkpoint boundaries (the buffer's transitions stay
-/// valid: each stores its own next observation), in the killed and the resumed run alike.
-///
-/// Data-parallel (a communicator of P > 1 ranks, docs/distributed.md#off-policy): this rank
-/// steps copies [r·E/P, (r+1)·E/P) of the E = num_envs copies, ShardedEnv gathers every rank's
-/// outputs each step, so every rank's runner sees the whole batch, acts on it from the same RNG
-/// streams and appends the same transitions to its replay buffer (a replica, not a shard); the
-/// learner samples the same minibatch on every rank and spreads its gradient chunks over the
-/// ranks (ChunkedGradient). Every rank then holds the one-process learner and buffer bit for
-/// bit, so the checkpoint rank 0 writes is the whole run's state.
+/// What one session update trained (OffPolicySession::update reports it): the episodes that
+/// ended, the iterations and their dense-layer FLOPs, the mean losses, and per level its mean
+/// step and (levels k >= 2) the mean grad_change / others_change (empty when none ran).
+struct OffPolicyTrained {
+  remarl::EpisodeStats episodes;
+  std::int64_t iterations = 0;
+  double critic_loss = 0.0, mean_q = 0.0, actor_loss = 0.0, flops = 0.0;
+  bool finite = true;
+  std::vector<double> level_steps, grad_changes, others_changes;
+};
+
+/// OffPolicySession's feed-forward actors (its default `Actors` part; the GRU actors on SMAX are
+/// recurrent_offpolicy_smax_plugin.cpp's): the env family's copies (OffPolicyEnvTraits), the
+/// OffPolicyConfig from the settings, the learner behind OffPolicyAlgo, its OffPolicyRunner, and
+/// one session update: `collect_steps` env steps (one transition per copy per step) with
+/// `train_ratio` iterations per transition once the buffer holds `learning_starts` transitions.
 template <class Env>
-class OffPolicySession final : public remarl::TrainingSession {
+class FeedForwardActors {
   using Traits = OffPolicyEnvTraits<Env>;
 
  public:
-  OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg,
-                   remarl::Communicator* comm)
-      : pool_(threads), task_(task), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
-    const CopyShard shard = shard_copies(s.get_int("num_envs"), comm_);
-    env_ = Traits::make(task, shard.copies, threads > 1 ? &pool_ : nullptr, shard.first_copy);
-    train_env_ = std::make_unique<TrainEnvOf<Env>>(*env_, comm_ != nullptr ? *comm_ : single_);
+  using Algo = OffPolicyAlgo<Env>;
+  using Runner = RunnerOf<Env>;
+  static constexpr const char* kUpdate = "off-policy";
+
+  /// The training copies (`pool` used when `threads` > 1).
+  static std::unique_ptr<Env> make_env(const std::string& task, const CopyShard& shard, std::uint64_t /*seed*/,
+                                       remarl::ThreadPool& pool, int threads) {
+    return Traits::make(task, shard.copies, threads > 1 ? &pool : nullptr, shard.first_copy);
+  }
+  /// A family whose evaluation env is not built like its training copies (a Python env) has make_eval.
+  static std::unique_ptr<Env> make_eval_env(const std::string& task, Index copies, std::uint64_t /*seed*/,
+                                            remarl::ThreadPool& pool, int threads) {
+    if constexpr (requires { Traits::make_eval(task, copies); }) return Traits::make_eval(task, copies);
+    else return Traits::make(task, copies, threads > 1 ? &pool : nullptr);
+  }
+
+  FeedForwardActors(const Settings& s, const Env& env, Index train_envs, std::uint64_t seed, int threads, bool maddpg,
+                    int levels)
+      : levels_(levels) {
     remarl::OffPolicyConfig c;
-    Traits::sizes(*env_, c);
+    Traits::sizes(env, c);
     c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
     apply_fields(s, kOffPolicyFields, c);
@@ -237,7 +250,7 @@ class OffPolicySession final : public remarl::TrainingSession {
     apply_level_settings(s, c);
     c.num_threads = threads;
     c.seed = seed;
-    levels_ = static_cast<int>(s.get_int("k"));
+    gradient_chunks_ = c.gradient_chunks;
     // Combinations that can never train, and sizes that cannot fit, before anything large is allocated.
     REMARL_CHECK(c.batch_size <= c.buffer_capacity, "remarl-train: 'batch_size' = ", c.batch_size,
                  " is larger than 'buffer_size' = ", c.buffer_capacity,
@@ -257,9 +270,8 @@ class OffPolicySession final : public remarl::TrainingSession {
       mem.add("batch_size", static_cast<double>(c.batch_size), transition * 8);
       mem.check_fits("remarl-train");
     }
-    collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_env_->num_envs());
+    collect_steps_ = std::max<std::int64_t>(1, s.get_int("collect_steps") / train_envs);
     train_ratio_ = s.get_float("train_ratio");
-    with_buffer_ = s.get_bool("checkpoint_buffer");
     if (maddpg && s.get_string("maddpg_critic") == "per-agent") {
       algo_ = std::make_unique<OffPolicyAlgoOf<Env, remarl::Recursion<remarl::Dynamic, remarl::PerAgentMaddpgLearner>>>(
           levels_, remarl::maddpg_config(c), remarl::make_maddpg_per_agent_critic(c));
@@ -283,29 +295,84 @@ class OffPolicySession final : public remarl::TrainingSession {
             levels_, f, remarl::make_facmac_critic(f, M(c.num_agents, c.state_dim, embed)));
       }
     }
+  }
+
+  [[nodiscard]] Algo& algo() noexcept { return *algo_; }
+  [[nodiscard]] const Algo& algo() const noexcept { return *algo_; }
+  [[nodiscard]] int gradient_chunks() const noexcept { return gradient_chunks_; }
+
+  OffPolicyTrained train(Runner& runner) {
+    remarl::OffPolicyRunStats st = algo_->run(runner, collect_steps_, train_ratio_);
+    return {.episodes = st.episodes, .iterations = st.iterations, .critic_loss = st.critic_loss, .mean_q = st.mean_q,
+            .actor_loss = st.actor_loss, .flops = static_cast<double>(st.iterations) * algo_->iteration_flops(),
+            .finite = st.finite, .level_steps = std::move(st.level_steps),
+            .grad_changes = std::move(st.level_grad_changes), .others_changes = std::move(st.level_others_changes)};
+  }
+  void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) {
+    algo_->act_greedy(obs, masks, actions);
+  }
+  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) { algo_->act_greedy(obs, actions); }
+
+ private:
+  std::unique_ptr<Algo> algo_;
+  int levels_ = 1, gradient_chunks_ = 1;
+  std::int64_t collect_steps_ = 1000;
+  double train_ratio_ = 1.0;
+};
+
+/// One seed of an off-policy learner on an env family's copies; `Actors` is what differs between
+/// the feed-forward actors (FeedForwardActors, the default) and the GRU actors over episode
+/// replay on SMAX (recurrent_offpolicy_smax_plugin.cpp): the env factories, the config and
+/// learner behind its `Algo`, its `Runner`, and `train(runner)`, one session update's training.
+/// The session (settings, env copies over ranks, evaluation, checkpoints, metrics) is this one.
+///
+/// Resume: the checkpoint holds the learner's whole state (remarl::save_learner), the runner's
+/// counters and RNG streams, and the replay buffer unless --checkpoint-buffer false. The
+/// Experiment re-seeds the env copies at checkpoint boundaries (the buffer's transitions stay
+/// valid: each stores its own next observation), in the killed and the resumed run alike.
+///
+/// Data-parallel (a communicator of P > 1 ranks, docs/distributed.md#off-policy): this rank
+/// steps copies [r·E/P, (r+1)·E/P) of the E = num_envs copies, ShardedEnv gathers every rank's
+/// outputs each step, so every rank's runner sees the whole batch, acts on it from the same RNG
+/// streams and appends the same transitions to its replay buffer (a replica, not a shard); the
+/// learner samples the same minibatch on every rank and spreads its gradient chunks over the
+/// ranks (ChunkedGradient). Every rank then holds the one-process learner and buffer bit for
+/// bit, so the checkpoint rank 0 writes is the whole run's state.
+template <class Env, class Actors = FeedForwardActors<Env>>
+class OffPolicySession final : public remarl::TrainingSession {
+ public:
+  OffPolicySession(const Settings& s, const std::string& task, std::uint64_t seed, int threads, bool maddpg,
+                   remarl::Communicator* comm)
+      : pool_(threads), task_(task), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
+    const CopyShard shard = shard_copies(s.get_int("num_envs"), comm_);
+    env_ = Actors::make_env(task, shard, seed, pool_, threads);
+    train_env_ = std::make_unique<TrainEnvOf<Env>>(*env_, comm_ != nullptr ? *comm_ : single_);
+    levels_ = static_cast<int>(s.get_int("k"));
+    actors_ = std::make_unique<Actors>(s, *env_, train_env_->num_envs(), seed, threads, maddpg, levels_);
+    with_buffer_ = s.get_bool("checkpoint_buffer");
     if (comm_ != nullptr) {
-      REMARL_CHECK(c.gradient_chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", c.gradient_chunks,
-                   " over ", comm_->size(), " ranks, expected the rank count to divide gradient_chunks");
-      algo_->set_communicator(comm_);
+      const int chunks = actors_->gradient_chunks();
+      REMARL_CHECK(chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", chunks, " over ", comm_->size(),
+                   " ranks, expected the rank count to divide gradient_chunks");
+      actors_->algo().set_communicator(comm_);
     }
-    runner_ = algo_->make_runner(*train_env_, seed);
+    runner_ = actors_->algo().make_runner(*train_env_, seed);
     const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
-    // A family whose evaluation env is not built like its training copies (a Python env) has make_eval.
-    if constexpr (requires { Traits::make_eval(task, eval_envs); }) eval_env_ = Traits::make_eval(task, eval_envs);
-    else eval_env_ = Traits::make(task, eval_envs, threads > 1 ? &pool_ : nullptr);
+    eval_env_ = Actors::make_eval_env(task, eval_envs, seed, pool_, threads);
   }
 
   [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
   /// The critic's TD loss and mean Q of the buffer's actions, the last level's actor loss
   /// (means over the iterations since the last evaluation), the training iterations run and
-  /// their dense-layer FLOPs (OffPolicyLearner::iteration_flops: critic step, all K actor
-  /// levels, the level-(k−1) forward passes), a compute-fair x axis.
+  /// their dense-layer FLOPs (the learner's iteration_flops: critic step, all K actor levels,
+  /// the level-(k−1) forward passes; the recurrent learner's count of each iteration's
+  /// unrolled length), a compute-fair x axis.
   /// With K >= 2: each level's gradient change and others' action change (offpolicy_metrics).
   [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override { return offpolicy_metrics(levels_); }
 
   remarl::UpdateReport update() override {
-    const remarl::OffPolicyRunStats st = algo_->run(*runner_, collect_steps_, train_ratio_);
-    REMARL_CHECK(st.finite, "remarl-train: the off-policy update diverged (critic loss ", st.critic_loss,
+    const OffPolicyTrained st = actors_->train(*runner_);
+    REMARL_CHECK(st.finite, "remarl-train: the ", Actors::kUpdate, " update diverged (critic loss ", st.critic_loss,
                  ", actor loss ", st.actor_loss, "); try a smaller --lr or --critic-lr");
     remarl::UpdateReport u;
     u.env_steps = st.episodes.env_steps;
@@ -320,38 +387,43 @@ class OffPolicySession final : public remarl::TrainingSession {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     const bool trained = st.iterations > 0;
     u.metrics = {trained ? st.critic_loss : nan, trained ? st.mean_q : nan, trained ? st.actor_loss : nan,
-                 static_cast<double>(st.iterations), static_cast<double>(st.iterations) * algo_->iteration_flops()};
+                 static_cast<double>(st.iterations), st.flops};
     for (int k = 2; k <= levels_; ++k) {
       const auto at = [&](const std::vector<double>& v) { return v.size() >= std::size_t(k) ? v[std::size_t(k - 1)] : nan; };
-      u.metrics.push_back(at(st.level_grad_changes));
-      u.metrics.push_back(at(st.level_others_changes));
+      u.metrics.push_back(at(st.grad_changes));
+      u.metrics.push_back(at(st.others_changes));
     }
-    if (levels_ > 1 && trained) inert_.check(st.level_steps, algo_->actor_parameters(), comm_ == nullptr || comm_->rank() == 0);
+    if (levels_ > 1 && trained)
+      inert_.check(st.level_steps, actors_->algo().actor_parameters(), comm_ == nullptr || comm_->rank() == 0);
     return u;
   }
 
-  /// Noise-free actions on separate copies, exactly one episode per copy (remarl::evaluate_episodes).
+  /// Greedy actions on separate copies, exactly one episode per copy (remarl::evaluate_episodes).
   remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
-    return algo_->evaluate(*eval_env_, episodes, seed);
+    return actors_->algo().evaluate(*eval_env_, episodes, seed);
   }
   void act_greedy(const remarl::Matrix& obs, const remarl::FlagMatrix& masks, remarl::VectorI& actions) override {
-    algo_->act_greedy(obs, masks, actions);
+    if constexpr (requires { actors_->act_greedy(obs, masks, actions); }) actors_->act_greedy(obs, masks, actions);
+    else remarl::TrainingSession::act_greedy(obs, masks, actions);
   }
-  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override { algo_->act_greedy(obs, actions); }
+  void act_greedy(const remarl::Matrix& obs, remarl::Matrix& actions) override {
+    if constexpr (requires { actors_->act_greedy(obs, actions); }) actors_->act_greedy(obs, actions);
+    else remarl::TrainingSession::act_greedy(obs, actions);
+  }
 
-  /// One greedy episode on a single copy in the family's replay format (Traits::record).
+  /// One greedy episode on a single copy in the family's replay format.
   void record_episode(const std::filesystem::path& file, std::uint64_t seed) override {
-    algo_->record(task_, file, seed);
+    actors_->algo().record(task_, file, seed);
   }
 
   void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
 
   void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
-    algo_->save(w, std::string(prefix) + "learner/");
+    actors_->algo().save(w, std::string(prefix) + "learner/");
     runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
   }
   void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
-    algo_->load(r, std::string(prefix) + "learner/");
+    actors_->algo().load(r, std::string(prefix) + "learner/");
     runner_->load(r, std::string(prefix) + "runner/", with_buffer_);
   }
   void check_loaded(std::int64_t updates, std::int64_t env_steps) const override {
@@ -367,11 +439,9 @@ class OffPolicySession final : public remarl::TrainingSession {
   remarl::SingleProcessCommunicator single_;
   std::unique_ptr<Env> env_, eval_env_;
   std::unique_ptr<TrainEnvOf<Env>> train_env_;
-  std::unique_ptr<OffPolicyAlgo<Env>> algo_;
-  std::unique_ptr<RunnerOf<Env>> runner_;
+  std::unique_ptr<Actors> actors_;
+  std::unique_ptr<typename Actors::Runner> runner_;
   int levels_ = 1;
-  std::int64_t collect_steps_ = 1000;
-  double train_ratio_ = 1.0;
   bool with_buffer_ = true;
   InertLevelWarning inert_;
 };

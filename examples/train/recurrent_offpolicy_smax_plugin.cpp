@@ -151,30 +151,41 @@ class RecurrentAlgoOf final : public RecurrentAlgo {
   RecurrentIterations<Rec> it_;
 };
 
-/// One seed of recurrent FACMAC / ReFACMAC / MADDPG / ReMADDPG on a SMAX map. A session update
-/// collects `rollout_length` steps of every copy into the episode buffer (whole episodes), then,
-/// once `learning_starts` env steps are done and the buffer holds `batch_episodes` episodes,
-/// runs `epochs` iterations (each on a fresh batch of whole episodes). Resume and data-parallel
-/// runs as the value-based plug-in's (value_based_smax_plugin.cpp): the checkpoint holds the
-/// learner, the runner's counters and RNG streams and the episode buffer unless
-/// --checkpoint-buffer false; open episodes are dropped at checkpoint boundaries in the killed and
-/// the resumed run alike.
-class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
+/// OffPolicySession's part for recurrent FACMAC / ReFACMAC / MADDPG / ReMADDPG on a SMAX map
+/// (offpolicy_session.hpp: the session, its evaluation, checkpoints and metrics are the
+/// feed-forward family's). A session update collects `rollout_length` steps of every copy into
+/// the episode buffer (whole episodes), then, once `learning_starts` env steps are done and the
+/// buffer holds `batch_episodes` episodes, runs `epochs` iterations (each on a fresh batch of
+/// whole episodes). Resume and data-parallel runs as the value-based plug-in's
+/// (value_based_smax_plugin.cpp): the checkpoint holds the learner, the runner's counters and
+/// RNG streams and the episode buffer unless --checkpoint-buffer false; open episodes are
+/// dropped at checkpoint boundaries in the killed and the resumed run alike. update_flops counts
+/// each iteration's actual unrolled length (RecurrentOffPolicyLearner::last_flops).
+class RecurrentSmaxActors {
  public:
-  RecurrentOffPolicySmaxSession(const Settings& s, const std::string& map, std::uint64_t seed, int threads,
-                                bool maddpg, remarl::Communicator* comm)
-      : pool_(threads), map_(map), comm_(comm != nullptr && comm->size() > 1 ? comm : nullptr) {
-    const CopyShard shard = shard_copies(s.get_int("num_envs"), comm_);
+  using Algo = RecurrentAlgo;
+  using Runner = remarl::EpisodeRunner<TrainSmax>;
+  static constexpr const char* kUpdate = "recurrent off-policy";
+
+  static std::unique_ptr<Smax> make_env(const std::string& map, const CopyShard& shard, std::uint64_t seed,
+                                        remarl::ThreadPool& pool, int /*threads*/) {
     remarl::envs::SmaxOptions options;
     options.first_copy = shard.first_copy;
-    env_ = SmaxEnvFactory::make({.task = map, .copies = shard.copies, .options = options, .seed = seed, .pool = &pool_});
-    train_env_ = std::make_unique<TrainSmax>(*env_, comm_ != nullptr ? *comm_ : single_);
+    return SmaxEnvFactory::make({.task = map, .copies = shard.copies, .options = options, .seed = seed, .pool = &pool});
+  }
+  static std::unique_ptr<Smax> make_eval_env(const std::string& map, Index copies, std::uint64_t seed,
+                                             remarl::ThreadPool& pool, int /*threads*/) {
+    return SmaxEnvFactory::make({.task = map, .copies = copies, .seed = seed, .pool = &pool});
+  }
+
+  RecurrentSmaxActors(const Settings& s, const Smax& env, Index /*train_envs*/, std::uint64_t seed, int threads,
+                      bool maddpg, int levels) {
     remarl::RecurrentOffPolicyConfig c;
-    c.num_agents = env_->num_agents();
-    c.obs_dim = env_->obs_dim();
-    c.state_dim = env_->state_dim();
-    c.n_actions = env_->n_actions();
-    c.max_episode_steps = env_->options().max_steps;
+    c.num_agents = env.num_agents();
+    c.obs_dim = env.obs_dim();
+    c.state_dim = env.state_dim();
+    c.n_actions = env.n_actions();
+    c.max_episode_steps = env.options().max_steps;
     c.hidden = s.get_int("gru_hidden");
     c.critic_hidden = offpolicy_detail::parse_layers("critic_hidden", s.get_string("critic_hidden"));
     c.agent_id = true;  // parameter sharing: the shared actor sees the agent one-hot (paper §5.2)
@@ -196,100 +207,55 @@ class RecurrentOffPolicySmaxSession final : public remarl::TrainingSession {
     offpolicy_detail::apply_level_settings(s, c);
     c.num_threads = threads;
     c.seed = seed;
-    levels_ = static_cast<int>(s.get_int("k"));
+    gradient_chunks_ = c.gradient_chunks;
     if (maddpg) {
       c.style = remarl::OffPolicyStyle::kMaddpg;
       algo_ = std::make_unique<RecurrentAlgoOf<remarl::RecurrentOffPolicyLearner<remarl::CentralQCritic<remarl::Scalar>>>>(
-          levels_, c, remarl::make_maddpg_critic(c));
+          levels, c, remarl::make_maddpg_critic(c));
     } else {
       REMARL_CHECK(s.get_string("mixer") == "qmix", "remarl-train: with --recurrent, FACMAC's mixer is 'qmix' "
                    "(the paper's SMAC setting); 'mixer' = \"", s.get_string("mixer"), "\" is not implemented there");
       c.style = remarl::OffPolicyStyle::kFacmac;
       algo_ = std::make_unique<
           RecurrentAlgoOf<remarl::RecurrentOffPolicyLearner<remarl::FactoredQCritic<remarl::QmixMixer<remarl::Scalar>>>>>(
-          levels_, c, remarl::make_facmac_critic(c, s.get_int("mixer_embed"), 64, true));
+          levels, c, remarl::make_facmac_critic(c, s.get_int("mixer_embed"), 64, true));
     }
-    if (comm_ != nullptr) {
-      REMARL_CHECK(c.gradient_chunks % comm_->size() == 0, "remarl-train: gradient_chunks = ", c.gradient_chunks,
-                   " over ", comm_->size(), " ranks, expected the rank count to divide gradient_chunks");
-      algo_->set_communicator(comm_);
-    }
-    runner_ = algo_->make_runner(*train_env_, seed);
     rollout_ = s.get_int("rollout_length");
-    with_buffer_ = s.get_string("checkpoint_buffer") == "true";
-    const Index eval_envs = std::min<Index>(s.get_int("eval_episodes"), 64);
-    eval_env_ = SmaxEnvFactory::make({.task = map, .copies = eval_envs, .seed = seed, .pool = &pool_});
   }
 
-  [[nodiscard]] int recursion_levels() const override { return levels_ > 1 ? levels_ : 0; }
-  /// The off-policy family's columns (offpolicy_session.hpp); update_flops counts each
-  /// iteration's actual unrolled length (RecurrentOffPolicyLearner::last_flops).
-  /// With K >= 2 each level's gradient and others' action changes too.
-  [[nodiscard]] std::vector<remarl::MetricSpec> metrics() const override {
-    return offpolicy_detail::offpolicy_metrics(levels_);
-  }
+  [[nodiscard]] Algo& algo() noexcept { return *algo_; }
+  [[nodiscard]] const Algo& algo() const noexcept { return *algo_; }
+  [[nodiscard]] int gradient_chunks() const noexcept { return gradient_chunks_; }
 
-  remarl::UpdateReport update() override {
-    const remarl::EpisodeRunStats st = algo_->run(*runner_, rollout_);
-    std::vector<double> level_steps, diag;
-    const double actor_loss = algo_->take(level_steps, diag);
-    REMARL_CHECK(st.finite, "remarl-train: the recurrent off-policy update diverged (critic loss ", st.loss,
-                 ", actor loss ", actor_loss, "); try a smaller --lr or --critic-lr");
-    remarl::UpdateReport u;
-    u.env_steps = st.episodes.env_steps;
-    u.gradient_evaluations = st.gradient_steps * (levels_ + 1);  // one critic step and K actor steps per iteration
-    if (levels_ > 1) {
-      u.level_steps = level_steps;
-      if (u.level_steps.empty()) u.level_steps.assign(static_cast<std::size_t>(levels_), std::numeric_limits<double>::quiet_NaN());
+  offpolicy_detail::OffPolicyTrained train(Runner& runner) {
+    const remarl::EpisodeRunStats st = algo_->run(runner, rollout_);
+    offpolicy_detail::OffPolicyTrained t;
+    t.episodes = st.episodes;
+    t.iterations = st.gradient_steps;
+    t.critic_loss = st.loss;
+    t.mean_q = st.mean_q;
+    t.flops = st.flops;
+    t.finite = st.finite;
+    std::vector<double> diag;  // per level: grad_change, others_change
+    t.actor_loss = algo_->take(t.level_steps, diag);
+    for (std::size_t k = 0; k + 1 < diag.size(); k += 2) {
+      t.grad_changes.push_back(diag[k]);
+      t.others_changes.push_back(diag[k + 1]);
     }
-    u.train_episodes = st.episodes.episodes;
-    u.train_return_sum = st.episodes.mean_return * static_cast<double>(st.episodes.episodes);
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    const bool trained = st.gradient_steps > 0;
-    u.metrics = {trained ? st.loss : nan, trained ? st.mean_q : nan, trained ? actor_loss : nan,
-                 static_cast<double>(st.gradient_steps), st.flops};
-    for (int k = 2; k <= levels_; ++k)
-      for (int j = 0; j < 2; ++j) {
-        const auto at = static_cast<std::size_t>(2 * (k - 1) + j);
-        u.metrics.push_back(trained && at < diag.size() ? diag[at] : nan);
-      }
-    if (levels_ > 1 && trained) inert_.check(level_steps, algo_->actor_parameters(), comm_ == nullptr || comm_->rank() == 0);
-    return u;
-  }
-
-  remarl::EvalReport evaluate(std::int64_t episodes, std::uint64_t seed) override {
-    return algo_->evaluate(*eval_env_, episodes, seed);
-  }
-  void record_episode(const std::filesystem::path& file, std::uint64_t seed) override { algo_->record(map_, file, seed); }
-  void reseed(std::uint64_t seed) override { runner_->reseed(seed); }
-  void save(remarl::CheckpointWriter& w, std::string_view prefix) const override {
-    algo_->save(w, std::string(prefix) + "learner/");
-    runner_->save(w, std::string(prefix) + "runner/", with_buffer_);
-  }
-  void load(const remarl::CheckpointReader& r, std::string_view prefix) override {
-    algo_->load(r, std::string(prefix) + "learner/");
-    runner_->load(r, std::string(prefix) + "runner/");
+    return t;
   }
 
  private:
-  remarl::ThreadPool pool_;
-  std::string map_;
-  remarl::Communicator* comm_ = nullptr;
-  remarl::SingleProcessCommunicator single_;
-  std::unique_ptr<Smax> env_, eval_env_;
-  std::unique_ptr<TrainSmax> train_env_;
-  std::unique_ptr<RecurrentAlgo> algo_;
-  std::unique_ptr<remarl::EpisodeRunner<TrainSmax>> runner_;
-  int levels_ = 1;
-  offpolicy_detail::InertLevelWarning inert_;
+  std::unique_ptr<Algo> algo_;
+  int gradient_chunks_ = 1;
   std::int64_t rollout_ = 64;
-  bool with_buffer_ = true;
 };
 
 }  // namespace
 
 std::unique_ptr<remarl::TrainingSession> make_recurrent_offpolicy_smax(const SessionRequest& r, bool maddpg) {
-  return std::make_unique<RecurrentOffPolicySmaxSession>(r.settings, r.task, r.seed, r.threads, maddpg, r.comm);
+  return std::make_unique<offpolicy_detail::OffPolicySession<Smax, RecurrentSmaxActors>>(r.settings, r.task, r.seed,
+                                                                                         r.threads, maddpg, r.comm);
 }
 
 }  // namespace remarl_train

@@ -91,13 +91,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     auto session = Registry::global().factory(s.get_string("algo"), config->family)(
         remarl_train::SessionRequest{s, config->task, 0, 1, nullptr});
-    remarl::ExperimentOptions opt;
-    opt.total_steps = s.get_int("steps");
-    opt.eval_every = s.get_int("eval_every");
-    opt.eval_episodes = s.get_int("eval_episodes");
-    opt.checkpoint_every = s.get_int("checkpoint_every");
-    opt.run_dir = run;
-    opt.fingerprint = config->fingerprint;
+    const remarl::ExperimentOptions opt = remarl_train::experiment_options(s, 0, run);  // fingerprint(s, 0): the config's
     remarl::Experiment ex(*session, opt);
     int calls = 0;  // after the resumed one: one per update, one more per evaluation
     ex.on_progress([&calls](const remarl::ExperimentProgress& p) {
