@@ -227,9 +227,7 @@ inline void write_run_config(const Settings& s, const Registry& reg, std::uint64
   fs::rename(tmp, dir / "config.json");
 }
 
-/// The Experiment options of seed `seed`'s run in `dir` under settings `s`: steps, evaluation
-/// and checkpoint schedules, seed, run directory, fingerprint (run_one's; the train_resume fuzz
-/// target, tests/fuzz/train_resume_fuzz.cpp, resumes with the same).
+/// The Experiment's options of one seed's run in `dir` from its settings.
 inline remarl::ExperimentOptions experiment_options(const Settings& s, std::uint64_t seed, const fs::path& dir) {
   remarl::ExperimentOptions opt;
   opt.total_steps = s.get_int("steps");
@@ -406,9 +404,9 @@ inline TrainedSession load_trained_session(const fs::path& dir, const Registry& 
       SessionRequest{s, task, seed, static_cast<int>(s.get_int("threads"))});
   const fs::path ckpt = remarl::Experiment::checkpoint_path(dir);
   REMARL_CHECK(fs::exists(ckpt), who, " '", dir.string(), "' has no checkpoint at '", ckpt.string(), "' yet");
-  const auto phys = remarl::physical_memory_bytes();
-  auto r = remarl::CheckpointReader::read_file(
-      ckpt, phys > 0 ? std::min(phys, remarl::kDefaultMaxCheckpointBytes) : remarl::kDefaultMaxCheckpointBytes);
+  // The bound a resume of this run applies (the session is as built: nothing loaded yet).
+  const remarl::CheckpointBound bound = remarl::Experiment(*session, experiment_options(s, seed, dir)).checkpoint_bound();
+  auto r = remarl::CheckpointReader::read_file(ckpt, bound.bytes, bound.source);
   REMARL_CHECK(r.get_string("experiment/fingerprint") == fingerprint(s, seed), "remarl-train: checkpoint '",
                ckpt.string(), "' was written with other settings than '", (dir / "config.json").string(), "'");
   session->load(r, "session/");

@@ -124,7 +124,7 @@ class RecurrentAlgoOf final : public RecurrentAlgo {
   template <class... Args>
   explicit RecurrentAlgoOf(Args&&... args) : it_(std::forward<Args>(args)...) {}
   remarl::EpisodeRunStats run(remarl::EpisodeRunner<TrainSmax>& runner, std::int64_t steps) override {
-    return runner.run(it_, steps);
+    return runner.run(it_, remarl::BatchedSteps{steps});
   }
   double take(std::vector<double>& level_steps, std::vector<double>& diag) override {
     return it_.take(level_steps, diag);
@@ -243,6 +243,12 @@ class RecurrentSmaxActors {
       t.others_changes.push_back(diag[k + 1]);
     }
     return t;
+  }
+  /// The episode buffer at full capacity, when checkpointed (EpisodeSpec::bytes_per_episode each).
+  static remarl::CheckpointGrowth checkpoint_growth(const Runner& runner, bool with_buffer) {
+    const remarl::EpisodeSpec& b = runner.buffer().spec();
+    return {with_buffer ? static_cast<double>(b.capacity) * static_cast<double>(b.bytes_per_episode()) : 0.0,
+            "buffer_episodes"};
   }
 
  private:
