@@ -51,8 +51,8 @@ class OnPolicyRunner {
                 "remarl::OnPolicyRunner<Env>: Env must model DiscreteMultiAgentEnv (Actions = VectorI, "
                 "n_actions(), action_masks()) or ContinuousMultiAgentEnv (Actions = Matrix, action_dim()).");
 
-  /// Resets `env` with `seed` (its copies then draw from Rng::stream(seed, e)); actions are
-  /// sampled from the runner's own stream derived from `seed`.
+  /// `num_steps`: batched steps per `collect` (each copy's rollout length T: T · num_envs transitions).
+  /// Resets `env` with `seed` (copies draw from Rng::stream(seed, e)); actions from the runner's own stream.
   OnPolicyRunner(Env& env, Index num_steps, std::uint64_t seed)
       : env_(env), num_steps_(num_steps), sampler_(Rng::stream(seed, 0x5A3D1E)) {
     REMARL_CHECK(num_steps >= 1, "remarl::OnPolicyRunner: num_steps is ", num_steps, ", expected >= 1");
