@@ -546,7 +546,7 @@ void register_offpolicy(Registry& reg, const remarl_examples::EnvFamily& family)
   for (const char* algo : {"facmac", "refacmac", "maddpg", "remaddpg"}) {
     const bool maddpg = std::string(algo).find("maddpg") != std::string::npos;
     reg.add_factory(algo, family.prefix, [maddpg](const SessionRequest& r) -> std::unique_ptr<remarl::TrainingSession> {
-      if (r.settings.has("recurrent") && r.settings.get_string("recurrent") == "true") {
+      if (r.settings.has("recurrent") && r.settings.get_bool("recurrent")) {
         if constexpr (requires { OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg); }) {
           return OffPolicyEnvTraits<Env>::make_recurrent(r, maddpg);
         } else {
