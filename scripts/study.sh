@@ -191,7 +191,7 @@ jobs_of() {
     fig3-smax)  # the paper's Figure 3 on SMAX, recurrent agents, the paper's SMAC settings, 1e6 of the
                 # paper's 2e6 steps (the cut: docs/results.md#compute)
       for s in 0 1 2; do for m in 3s5z_vs_3s6z 6h_vs_8z; do for a in refacmac facmac; do
-        echo "$arm $m $a 0 $s 1e6 32 --config $here/examples/train/smax_${a}_paper.json"
+        echo "$arm $m $a 0 $s 1e6 32 --config $here/examples/train/smax_${a}_paper.json --recurrent true"
       done; done; done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do
@@ -215,10 +215,10 @@ pick_map() {
     { echo "study.sh: no finished item1-paper runs to pick the map from; set $1" >&2; echo "pending"; }
 }
 
-run_dir() {  # arm map algo k seed (as remarl-train names it: <out>/<family>-<task>/<label>/seed-<seed>)
+run_dir() {  # arm map algo k seed [job flags] (as remarl-train names it: <out>/<family>-<task>/<label>/seed-<seed>)
   local label=$3 env
   [ "$4" != 0 ] && label="$3-k$4"
-  case "$1" in fig3-smax) label="$label-rnn" ;; esac   # its configs say --recurrent true
+  case " ${*:6} " in *" --recurrent true "*) label="$label-rnn" ;; esac   # remarl-train's run_label
   env=$(env_of "$2")
   echo "$runs/$1/${env//:/-}/$label/seed-$5"
 }
@@ -288,7 +288,7 @@ job() {
   [ "$map" = pending ] && return 0
   local bin d st
   bin=$(ensure_bin "$arm")
-  d=$(run_dir "$arm" "$map" "$algo" "$k" "$seed")
+  d=$(run_dir "$arm" "$map" "$algo" "$k" "$seed" "$@")
   mkdir -p "$(dirname "$d")"
   # One trainer per run directory, even across `run` invocations: the lock's descriptor is
   # inherited by remarl-train, so it is held until the run exits.
@@ -328,7 +328,7 @@ case "$cmd" in
         secs=$(( steps / $(sps "$a" "$m" "$al" "$k") ))
         total=$(( total + secs ))
         printf '%-13s %-11s %-8s k=%s seed %s %s steps ~%5d s  %s\n' "$a" "$m" "$al" "$k" "$s" "$st" \
-          "$secs" "$(state_of "$(run_dir "$a" "$m" "$al" "$k" "$s")" "$st")"
+          "$secs" "$(state_of "$(run_dir "$a" "$m" "$al" "$k" "$s" $rest)" "$st")"
       done < <(jobs_of "$arm")
     done
     echo "estimated compute: $(( total / 3600 )) core-hours $(( total % 3600 / 60 )) min; wall with $jobs_n at a time: about $(( total / jobs_n / 60 )) min"
