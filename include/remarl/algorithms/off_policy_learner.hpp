@@ -17,6 +17,7 @@
 
 #include "remarl/core/abi.hpp"
 #include "remarl/algorithms/actor_pass.hpp"
+#include "remarl/algorithms/epsilon_greedy.hpp"
 #include "remarl/algorithms/joint_action_layout.hpp"
 #include "remarl/algorithms/multi_agent_actor.hpp"
 #include "remarl/algorithms/off_policy_config.hpp"
@@ -368,7 +369,7 @@ class OffPolicyLearner {
     actions.resize(obs.cols());
     cat_.sample(rng, actions);
     for (Index c = 0; c < actions.size(); ++c)
-      if (rng.uniform() < epsilon) actions(c) = uniform_available(masks, c, rng);
+      if (rng.uniform() < epsilon) actions(c) = static_cast<int>(uniform_available(masks, c, rng));
   }
   /// Discrete evaluation: the masked argmax of the logits (an unavailable action is never chosen).
   void act_greedy(const Matrix& obs, const FlagMatrix& masks, VectorI& actions) {
@@ -379,7 +380,7 @@ class OffPolicyLearner {
   /// Discrete: a uniform available action per column.
   void act_uniform(const FlagMatrix& masks, Rng& rng, VectorI& actions) const {
     actions.resize(masks.cols());
-    for (Index c = 0; c < masks.cols(); ++c) actions(c) = uniform_available(masks, c, rng);
+    for (Index c = 0; c < masks.cols(); ++c) actions(c) = static_cast<int>(uniform_available(masks, c, rng));
   }
   /// Uniform random actions in [-1, 1] (the first start_steps env steps); `columns` agent columns.
   void act_uniform(Index columns, Rng& rng, Matrix& actions) const {
@@ -504,16 +505,6 @@ class OffPolicyLearner {
   std::optional<Eigen::Ref<const FlagMatrix>> masks_of(const FlagMatrix& m, Index b0, Index n) const {
     if (!cfg_.discrete()) return std::nullopt;
     return Eigen::Ref<const FlagMatrix>(m.middleCols(b0 * cfg_.num_agents, n * cfg_.num_agents));
-  }
-
-  static int uniform_available(const FlagMatrix& masks, Index c, Rng& rng) {
-    Index available = 0;
-    for (Index j = 0; j < masks.rows(); ++j) available += masks(j, c) != 0 ? 1 : 0;
-    REMARL_CHECK(available > 0, "remarl::OffPolicyLearner: agent column ", c, " has no available action");
-    auto pick = static_cast<Index>(rng.below(static_cast<std::uint64_t>(available)));
-    for (Index j = 0; j < masks.rows(); ++j)
-      if (masks(j, c) != 0 && pick-- == 0) return static_cast<int>(j);
-    return 0;
   }
 
   OffPolicyConfig cfg_;
