@@ -75,7 +75,7 @@ TEST_CASE("Mlp gradients match finite differences in double for every activation
         // Identity-only networks have a gradient that does not depend on where it is taken;
         // make sure the relu case exercised both sides of the kink.
         if (hidden == Activation::kRelu && sizes.size() > 2) {
-          const auto& h = cache.act[1];
+          const auto h = cache.act[1].view();
           CHECK((h.array() == 0).any());
           CHECK((h.array() > 0).any());
         }

@@ -98,7 +98,7 @@ TEST_CASE("Sequential with mixed activations and a module: backward matches fini
   // The ReLU layer was on both sides of its kink.
   decltype(net)::Cache c;
   net.forward(theta, x, c);
-  const auto& h = c.dense[0].act[1];
+  const auto h = c.dense[0].act[1].view();
   CHECK((h.array() == 0).any());
   CHECK((h.array() > 0).any());
 }

@@ -3,16 +3,19 @@
 // and through the critic against central finite differences in double (networks rebuilt here in
 // double, the critic's action gradient itself by finite differences), the TD gradient likewise,
 // padded steps changing nothing (bit for bit), K = 1 of Recursion bit-identical to the plain
-// iteration, level 2 against far-away others differing from level 1, save/load and its checks.
+// iteration, level 2 against far-away others differing from level 1, save/load and its checks, and
+// the workspaces keeping their largest size (no large allocation once the longest episode was seen).
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string_view>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "gradient_check.hpp"
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
@@ -577,4 +580,119 @@ TEST_CASE("recurrent off-policy: acting carries the GRU state and the last actio
   const remarl::CheckpointReader rb4(bad3.bytes(), "bad");
   CHECK_THROWS_WITH(b.load(rb4, "l/"), Catch::Contains("entry 'l/critic_steps' is 9007199254740993"));
   CHECK(b.actor_parameters() == a.actor_parameters());
+}
+
+namespace {
+/// An episode buffer of `episodes` episodes with lengths 1..max_steps (random data as RoData's),
+/// for the workspace test below.
+EpisodeBuffer varied_length_buffer(const RecurrentOffPolicyConfig& c, Index episodes, std::uint64_t seed) {
+  EpisodeBuffer buffer(c.episode_spec(1));
+  Rng rng(seed);
+  const Index N = c.num_agents, A = c.n_actions;
+  Matrix obs(c.obs_dim, N), state(c.state_dim, 1);
+  FlagMatrix masks = FlagMatrix::Ones(A, N);
+  remarl::VectorI actions(N);
+  Vector reward(1);
+  remarl::Flags term(1), trunc(1);
+  for (Index ep = 0; ep < episodes; ++ep) {
+    const Index len = 1 + (ep * 7) % c.max_episode_steps;
+    for (Index t = 0; t < len; ++t) {
+      for (Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+      for (Index i = 0; i < state.size(); ++i) state.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+      for (Index i = 0; i < N; ++i) actions(i) = static_cast<int>(rng.below(A));
+      reward(0) = static_cast<float>(rng.uniform(-1, 1));
+      term(0) = t + 1 == len && ep % 2 == 0 ? 1 : 0;
+      trunc(0) = t + 1 == len && ep % 2 == 1 ? 1 : 0;
+      buffer.add_step(obs, masks, state, actions, reward, term, trunc, obs, state, masks);
+    }
+  }
+  return buffer;
+}
+
+/// Runs K = 2 iterations on batches of varying longest episodes: once a batch of the longest
+/// episode has been trained on, batches of that length or shorter request no heap block of
+/// kLargeBlock bytes or more (docs/architecture.md#freed-memory).
+///
+/// What that covers, with workspace_config's sizes (SMAX-like: observations and states much
+/// wider than the actor's hidden layer and the action one-hots): the buffers whose rows are
+/// observation or state features or the critic's hidden units, i.e. the critic's batched
+/// inputs, hidden activations and input gradients in the actor step's one batched pass over
+/// N·B·N joint samples and in the TD step, the learner's chunk inputs (actor inputs, states,
+/// observations) and the actor's input layer (17-140 KB each at the longest episode here;
+/// the critic's are 50-190 MB on smax:3s5z_vs_3s6z). Grow-only too but below the threshold
+/// here: the DeterministicJointCritic's joint actions, the GRU's input copy. Still reallocated
+/// when the length changes, all below 16 KB here (the largest 15.4 KB, the N·n_actions × J
+/// action gradients): what the networks and critics return by `const Matrix&` or write into a
+/// caller's `Matrix&` under their contracts (a network's output, the GRU's states, Q values,
+/// action gradients), of at most max(hidden, N·n_actions) rows.
+template <class Rec>
+void check_no_large_allocation(Rec& rec, const RecurrentOffPolicyConfig& c) {
+  constexpr std::size_t kLargeBlock = 16384;
+  const EpisodeBuffer buffer = varied_length_buffer(c, 3 * c.max_episode_steps, 31);
+  EpisodeBatch batch(buffer.spec(), c.batch_size);
+  Rng sampler(5);
+  const auto iterate = [&] {
+    rec.learner().set_batch(batch);
+    rec.update();
+  };
+  // Warm up: a batch holding the longest episode.
+  do buffer.sample(sampler, batch);
+  while (batch.max_length != c.max_episode_steps);
+  {
+    const remarl_test::LargeAllocationScope warm(kLargeBlock);
+    iterate();
+    if (remarl_test::counts_malloc()) CHECK(warm.count() > 0);  // the counter sees the first sizing
+  }
+  std::vector<Index> lengths;
+  std::uint64_t large = 0;
+  std::size_t largest = 0;
+  for (int it = 0; it < 12; ++it) {
+    buffer.sample(sampler, batch);
+    lengths.push_back(batch.max_length);
+    const remarl_test::LargeAllocationScope scope(kLargeBlock);
+    iterate();
+    large += scope.count();
+    largest = std::max(largest, scope.largest());
+  }
+  // The lengths did vary (the buffer holds episodes of 1..max_steps steps).
+  CHECK(*std::min_element(lengths.begin(), lengths.end()) < *std::max_element(lengths.begin(), lengths.end()));
+  CHECK(rec.learner().iterations() == 13);
+  if (!remarl_test::counts_malloc()) {
+    WARN("malloc is not counted in this build (AddressSanitizer); the allocation check is skipped");
+    return;
+  }
+  INFO("large blocks " << large << ", the largest " << largest << " bytes");
+  CHECK(large == 0);
+}
+
+RecurrentOffPolicyConfig workspace_config(OffPolicyStyle style) {
+  RecurrentOffPolicyConfig c;
+  c.num_agents = 4;
+  c.obs_dim = 48;
+  c.state_dim = 64;
+  c.n_actions = 6;
+  c.max_episode_steps = 10;
+  c.hidden = 8;
+  c.critic_hidden = {32, 32};
+  c.batch_size = 8;
+  c.buffer_capacity = 64;
+  c.gradient_chunks = 2;
+  c.style = style;
+  c.seed = 3;
+  return c;
+}
+}  // namespace
+
+TEST_CASE("recurrent off-policy: the workspaces keep their largest size across iterations (FACMAC and MADDPG, K = 2)",
+          "[recurrent_offpolicy][offpolicy]") {
+  SECTION("FACMAC") {
+    const RecurrentOffPolicyConfig c = workspace_config(OffPolicyStyle::kFacmac);
+    remarl::Recursion<2, RoFacmac> rec(c, remarl::make_facmac_critic(c, 3, 4));
+    check_no_large_allocation(rec, c);
+  }
+  SECTION("MADDPG") {
+    const RecurrentOffPolicyConfig c = workspace_config(OffPolicyStyle::kMaddpg);
+    remarl::Recursion<2, RoMaddpg> rec(c, remarl::make_maddpg_critic(c));
+    check_no_large_allocation(rec, c);
+  }
 }

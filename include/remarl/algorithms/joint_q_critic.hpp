@@ -85,9 +85,9 @@ class PerAgentQCritic {
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
   using Net = NetT;
   struct Workspace {
-    std::vector<Matrix> input;  ///< per critic: (state_dim + N·action_dim) × its joint samples
+    std::vector<nn::GrowMatrix<T>> input;  ///< per critic: (state_dim + N·action_dim) × its joint samples
     std::vector<typename Net::Cache> cache;
-    std::vector<Matrix> dx;
+    std::vector<detail::InputGradientBuffer<Net, T>> dx;
     Matrix dq_i;                ///< 1 × a critic's joint samples
     Vector q;
     Vector scratch;             ///< a discarded parameter gradient (see CentralQCritic)
@@ -122,8 +122,9 @@ class PerAgentQCritic {
     ws.q.resize(J);
     ws.joint = J;
     for (Index i = 0; i < N; ++i) {
-      Matrix& x = ws.input[static_cast<std::size_t>(i)];
-      x.resize(net_.input_size(), n);
+      nn::GrowMatrix<T>& xs = ws.input[static_cast<std::size_t>(i)];
+      xs.resize(net_.input_size(), n);
+      auto x = xs.view();
       for (Index b = 0; b < n; ++b) {
         x.col(b).head(state_dim_) = batch.states.col(b);
         x.col(b).tail(N * action_dim_) = batch.joint_actions.col(b * N + i);
@@ -172,13 +173,14 @@ class PerAgentQCritic {
     for (Index i = 0; i < N; ++i) {
       for (Index b = 0; b < n; ++b) ws.dq_i(0, b) = dq(b * N + i);
       auto& cache = ws.cache[static_cast<std::size_t>(i)];
-      Matrix& dx = ws.dx[static_cast<std::size_t>(i)];
+      auto& dx = ws.dx[static_cast<std::size_t>(i)];
       if (dtheta != nullptr) {
         net_.backward(theta.segment(i * P, P), cache, ws.dq_i, dtheta->segment(i * P, P), &dx);
       } else {
         detail::input_gradient(net_, theta.segment(i * P, P), cache, ws.dq_i, dx, ws.scratch);
       }
-      for (Index b = 0; b < n; ++b) dq_da.col(b * N + i) = dx.col(b).tail(N * action_dim_);
+      const auto& dxv = nn::view(dx);
+      for (Index b = 0; b < n; ++b) dq_da.col(b * N + i) = dxv.col(b).tail(N * action_dim_);
     }
   }
 
@@ -203,14 +205,15 @@ class FactoredQCritic {
   using Vector = Eigen::Matrix<T, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
   using Net = NetT;
+  /// The J·N-column buffers (input, its gradient) keep the largest batch's storage (nn::GrowMatrix).
   struct Workspace {
-    Matrix input;   ///< (obs_dim + action_dim) × J·N, column c·N + j = [o_{b(c),j}; a_j of c]
+    nn::GrowMatrix<T> input;  ///< (obs_dim + action_dim) × J·N, column c·N + j = [o_{b(c),j}; a_j of c]
     typename Net::Cache cache;
     Matrix utilities;  ///< N × J
     Matrix states;     ///< state_dim × J: the states repeated per joint sample, for a mixer without replicas
     typename MixerT::Workspace mixer;
     Matrix dutil;      ///< N × J
-    Matrix dx;
+    detail::InputGradientBuffer<Net, T> dx;
     Vector q;
     Vector mixer_scratch;  ///< the mixer's discarded parameter gradient in backward_actions
     Vector scratch;        ///< the utility's discarded one (a network without backward_input)
@@ -238,15 +241,16 @@ class FactoredQCritic {
     detail::check_joint_batch(batch, num_agents_, action_dim_, state_dim_, obs_dim_, "remarl::FactoredQCritic::q");
     check_theta(theta, "q");
     const Index J = batch.num_joint(), R = batch.replicas, N = num_agents_, A = action_dim_;
-    if (ws.input.cols() != J * N) ws.input.resize(obs_dim_ + A, J * N);
+    ws.input.resize(obs_dim_ + A, J * N);
+    auto input = ws.input.view();
     for (Index c = 0; c < J; ++c) {
       const Index b = c / R;
       for (Index j = 0; j < N; ++j) {
-        ws.input.col(c * N + j).head(obs_dim_) = batch.observations.col(b * N + j);
-        ws.input.col(c * N + j).tail(A) = batch.joint_actions.col(c).segment(j * A, A);
+        input.col(c * N + j).head(obs_dim_) = batch.observations.col(b * N + j);
+        input.col(c * N + j).tail(A) = batch.joint_actions.col(c).segment(j * A, A);
       }
     }
-    const Matrix& u = net_.forward(theta.head(net_.num_parameters()), ws.input, ws.cache);  // 1 × J·N
+    const Matrix& u = net_.forward(theta.head(net_.num_parameters()), input, ws.cache);  // 1 × J·N
     ws.utilities = Eigen::Map<const Matrix>(u.data(), N, J);
     const auto theta_f = theta.tail(mixer_.num_parameters());
     if constexpr (MixerTakesReplicas<MixerT>) {
@@ -315,8 +319,9 @@ class FactoredQCritic {
   void gather_action_gradient(const Workspace& ws, Index J, Matrix& dq_da) const {
     const Index N = num_agents_, A = action_dim_;
     if (dq_da.rows() != N * A || dq_da.cols() != J) dq_da.resize(N * A, J);
+    const auto& dx = nn::view(ws.dx);
     for (Index c = 0; c < J; ++c)
-      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = ws.dx.col(c * N + j).tail(A);
+      for (Index j = 0; j < N; ++j) dq_da.col(c).segment(j * A, A) = dx.col(c * N + j).tail(A);
   }
 
   void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {

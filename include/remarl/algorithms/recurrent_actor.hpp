@@ -13,6 +13,7 @@
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/categorical.hpp"
+#include "remarl/nn/grow_matrix.hpp"
 #include "remarl/nn/gumbel_softmax.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
@@ -34,14 +35,19 @@ struct RecurrentActorInput {
   /// Writes the inputs of steps 0 … S−1 of episodes b0 … b0+n−1 of `batch` into `x`
   /// (size() × S·n·N, chunk-local time-major: column (t·n + e)·N + i) and their action masks
   /// into `masks` (n_actions × S·n·N). Step t's last action is the buffer's a_{t−1} where step
-  /// t−1 is filled, else zero.
-  void write(const EpisodeBatch& batch, Index b0, Index n, Index S, Matrix& x, FlagMatrix& masks) const {
+  /// t−1 is filled, else zero. `x` and `masks` are Eigen matrices or grow-only nn::GrowMatrix
+  /// workspaces (which keep the largest chunk's storage).
+  template <class X, class Masks>
+  void write(const EpisodeBatch& batch, Index b0, Index n, Index S, X& xs, Masks& ms) const {
     const Index B = batch.batch_size(), N = num_agents, nN = n * N, BN = B * N, D = obs_dim, A = n_actions;
     REMARL_CHECK(S >= 1 && S <= batch.spec().max_steps + 1 && b0 >= 0 && n >= 1 && b0 + n <= B,
                  "remarl::RecurrentActorInput::write: steps ", S, ", episodes [", b0, ", ", b0 + n,
                  ") do not fit the batch's ", batch.spec().max_steps + 1, " steps and ", B, " episodes");
-    x.setZero(size(), S * nN);
-    masks.resize(A, S * nN);
+    nn::fit(xs, size(), S * nN);
+    nn::fit(ms, A, S * nN);
+    auto&& x = nn::view(xs);
+    auto&& masks = nn::view(ms);
+    x.setZero();
     for (Index t = 0; t < S; ++t) {
       x.topRows(D).middleCols(t * nN, nN) = batch.observations.middleCols(t * BN + b0 * N, nN);
       masks.middleCols(t * nN, nN) = batch.action_masks.middleCols(t * BN + b0 * N, nN);
@@ -94,7 +100,8 @@ struct RecurrentActorPass {
   nn::Categorical cat;
 
   /// logits of steps 0 … steps−1 (x: input × at least steps·sequences columns).
-  void forward(const Net& net, const Eigen::Ref<const Vector>& theta, const Matrix& x, Index steps, Index sequences) {
+  void forward(const Net& net, const Eigen::Ref<const Vector>& theta, const Eigen::Ref<const Matrix>& x, Index steps,
+               Index sequences) {
     if (h0.rows() != net.hidden_size() || h0.cols() != sequences) h0.setZero(net.hidden_size(), sequences);
     if (resets.rows() != sequences || resets.cols() != steps) resets.setZero(sequences, steps);
     logits = net.forward(theta, x.leftCols(steps * sequences), h0, resets, cache);

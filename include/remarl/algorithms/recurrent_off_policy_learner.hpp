@@ -204,9 +204,9 @@ class RecurrentOffPolicyLearner {
         [&](Index c, Vector& g) {
           Chunk& w = prepared(static_cast<int>(c));
           const Index n = w.n, nN = n * N, T = L * n;
-          w.target.forward(net_, p_.target_actor, w.x, L + 1, nN);
-          w.target.greedy(w.masks.middleCols(nN, T * N), nN);
-          const JointActionBatch<Scalar> next{w.states.middleCols(n, T), w.obs.middleCols(nN, T * N),
+          w.target.forward(net_, p_.target_actor, w.x.view(), L + 1, nN);
+          w.target.greedy(w.masks.view().middleCols(nN, T * N), nN);
+          const JointActionBatch<Scalar> next{w.states.view().middleCols(n, T), w.obs.view().middleCols(nN, T * N),
                                               detail::replicated(joint_view(w.target.y), R, w.next_joint), R};
           const Vector& q_next = critic_.q(p_.target_critic, next, w.critic);
           w.y.resize(T * R);
@@ -215,7 +215,7 @@ class RecurrentOffPolicyLearner {
             const Scalar bootstrap = b.terminated(e) != 0 ? Scalar(0) : gamma;
             w.y.segment(j * R, R) = (b.rewards(e) + bootstrap * q_next.segment(j * R, R).array()).matrix();
           }
-          const JointActionBatch<Scalar> now{w.states.leftCols(T), w.obs.leftCols(T * N),
+          const JointActionBatch<Scalar> now{w.states.view().leftCols(T), w.obs.view().leftCols(T * N),
                                              detail::replicated(joint_view(w.one_hot), R, w.now_joint), R};
           const Vector& q = critic_.q(p_.critic, now, w.critic);
           w.dq.resize(T * R);
@@ -272,13 +272,13 @@ class RecurrentOffPolicyLearner {
     const auto chunk_gradient = [&](Index c, Vector& g) {
       Chunk& w = prepared(static_cast<int>(c));
       const Index n = w.n, nN = n * N, T = L * n;
-      const auto masks = w.masks.leftCols(T * N);
+      const auto masks = w.masks.view().leftCols(T * N);
       Rng noise = gumbel_stream(c);
-      w.own.forward(net_, p_.actor, w.x, L, nN);
+      w.own.forward(net_, p_.actor, w.x.view(), L, nN);
       w.own.sample(masks, noise);
       double q_sum = 0.0, others_sq = 0.0;
       if (centralised) {
-        const JointActionBatch<Scalar> joint{w.states.leftCols(T), w.obs.leftCols(T * N), joint_view(w.own.y), 1};
+        const JointActionBatch<Scalar> joint{w.states.view().leftCols(T), w.obs.view().leftCols(T * N), joint_view(w.own.y), 1};
         const Vector& q = critic_.q(p_.critic, joint, w.critic);
         w.dq.resize(T);
         for (Index j = 0; j < T; ++j) {
@@ -287,21 +287,23 @@ class RecurrentOffPolicyLearner {
         }
         critic_action_gradient(critic_, p_.critic, w.critic, w.dq, w.dq_da, w.scratch);
         w.da = Eigen::Map<const Matrix>(w.dq_da.data(), A, T * N);
-        if (store) w.others1 = w.own.y;
+        if (store) keep_others(w, w.own.y);
       } else {
         if (level == 1) {
-          const Matrix& a_others = cfg_.maddpg_others == MaddpgOthers::kPolicy ? w.own.y : w.one_hot;
-          w.djc->evaluate(p_.critic, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, a_others);
-          if (store) w.others1 = a_others;
+          const Eigen::Ref<const Matrix> a_others = cfg_.maddpg_others == MaddpgOthers::kPolicy
+                                                        ? Eigen::Ref<const Matrix>(w.own.y)
+                                                        : Eigen::Ref<const Matrix>(w.one_hot.view());
+          w.djc->evaluate(p_.critic, w.states.view().leftCols(T), w.obs.view().leftCols(T * N), w.own.y, a_others);
+          if (store) keep_others(w, a_others);
         } else {
           Rng same = gumbel_stream(c);
-          w.prev.forward(net_, others, w.x, L, nN);
+          w.prev.forward(net_, others, w.x.view(), L, nN);
           w.prev.sample(masks, same);
-          w.djc->evaluate(p_.critic, w.states.leftCols(T), w.obs.leftCols(T * N), w.own.y, w.prev.y);
+          w.djc->evaluate(p_.critic, w.states.view().leftCols(T), w.obs.view().leftCols(T * N), w.own.y, w.prev.y);
           if (levels_.valid())
             for (Index k = 0; k < T * N; ++k)
               if (w.weight(k / N) != 0)
-                others_sq += (w.prev.y.col(k) - w.others1.col(k)).template cast<double>().squaredNorm();
+                others_sq += (w.prev.y.col(k) - w.others1.view().col(k)).template cast<double>().squaredNorm();
         }
         w.da.resize(A, T * N);
         for (Index k = 0; k < T * N; ++k) {
@@ -418,17 +420,18 @@ class RecurrentOffPolicyLearner {
   struct Chunk {
     Index b0 = 0, n = 0;
     bool ready = false;  ///< the inputs below are the current batch's
-    Matrix x;            ///< actor inputs, steps 0..L
-    FlagMatrix masks;    ///< n_actions × (L+1)·n·N
-    Matrix states, obs;  ///< state_dim × (L+1)·n, obs_dim × (L+1)·n·N
-    Matrix one_hot;      ///< n_actions × L·n·N: the buffer's actions
+    // The inputs keep the longest batch's storage (nn::GrowMatrix; docs/architecture.md#freed-memory).
+    nn::GrowMatrix<Scalar> x;            ///< actor inputs, steps 0..L
+    nn::GrowMatrix<std::uint8_t> masks;  ///< n_actions × (L+1)·n·N
+    nn::GrowMatrix<Scalar> states, obs;  ///< state_dim × (L+1)·n, obs_dim × (L+1)·n·N
+    nn::GrowMatrix<Scalar> one_hot;      ///< n_actions × L·n·N: the buffer's actions
     Vector weight;       ///< L·n: 1 where the step is filled, else 0
     RecurrentActorPass<Net> own, prev, target;
     typename Critic::Workspace critic;
     std::optional<DeterministicJointCritic<Critic>> djc;
     Vector y, dq, scratch;
     Matrix dq_da, da, next_joint, now_joint;
-    Matrix others1;  ///< the others' actions level 1 responded to (diagnostics of levels k >= 2)
+    nn::GrowMatrix<Scalar> others1;  ///< the others' actions level 1 responded to (diagnostics of levels k >= 2)
   };
 
   [[nodiscard]] ThreadPool* pool() noexcept { return cfg_.num_threads > 1 ? &pool_ : nullptr; }
@@ -462,10 +465,11 @@ class RecurrentOffPolicyLearner {
     w.states.resize(cfg_.state_dim, S * n);
     w.obs.resize(cfg_.obs_dim, S * nN);
     for (Index t = 0; t < S; ++t) {
-      w.states.middleCols(t * n, n) = b.states.middleCols(t * B + w.b0, n);
-      w.obs.middleCols(t * nN, nN) = b.observations.middleCols(t * BN + w.b0 * N, nN);
+      w.states.view().middleCols(t * n, n) = b.states.middleCols(t * B + w.b0, n);
+      w.obs.view().middleCols(t * nN, nN) = b.observations.middleCols(t * BN + w.b0 * N, nN);
     }
     w.one_hot.setZero(cfg_.n_actions, L * nN);
+    auto one_hot = w.one_hot.view();
     w.weight.resize(L * n);
     for (Index j = 0; j < L * n; ++j) {
       const Index e = entry(b, w, j);
@@ -474,15 +478,21 @@ class RecurrentOffPolicyLearner {
         const Index a = b.actions(e * N + i);
         REMARL_CHECK(a >= 0 && a < cfg_.n_actions, "remarl::RecurrentOffPolicyLearner: a stored action is ", a,
                      ", expected 0 <= a < n_actions = ", cfg_.n_actions);
-        if (w.weight(j) != 0) w.one_hot(a, j * N + i) = Scalar(1);
+        if (w.weight(j) != 0) one_hot(a, j * N + i) = Scalar(1);
       }
     }
     w.ready = true;
     return w;
   }
 
+  static void keep_others(Chunk& w, const Eigen::Ref<const Matrix>& a) {
+    w.others1.resize(a.rows(), a.cols());
+    w.others1.view() = a;
+  }
+
   /// An n_actions × T·N agent-column matrix read as the N·n_actions × T joint actions.
-  [[nodiscard]] Eigen::Map<const Matrix> joint_view(const Matrix& agent_columns) const {
+  template <class M>
+  [[nodiscard]] Eigen::Map<const Matrix> joint_view(const M& agent_columns) const {
     return detail::joint_view(agent_columns, cfg_.num_agents, cfg_.n_actions);
   }
   [[nodiscard]] Index td_replicas() const { return detail::td_replicas(critic_); }

@@ -15,6 +15,7 @@
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/gemm.hpp"
+#include "remarl/nn/grow_matrix.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
@@ -87,17 +88,18 @@ class BasicGru {
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
 
   /// Activations of the last forward window and the workspaces of backward. Reused across calls;
-  /// allocation happens only when (B, T) changes. Read-only for users (public for tests).
+  /// the internal buffers keep the largest window's storage (nn::GrowMatrix), so only the
+  /// outputs h are reallocated when (B, T) changes. Read-only for users (public for tests).
   struct Cache {
-    Matrix x;           ///< copy of the inputs, I × (T·B)
-    Matrix gates;       ///< r, z, n of every step (rows [0, H), [H, 2H), [2H, 3H)), 3H × (T·B)
-    Matrix hn;          ///< W_hn h' + b_hn of every step, H × (T·B)
-    Matrix hprev;       ///< h' (the previous state after the reset) of every step, H × (T·B)
-    Matrix h;           ///< the outputs h_t, H × (T·B)
-    FlagMatrix resets;  ///< copy of the reset flags, B × T (zeros when none were given)
-    Matrix gh;          ///< forward step scratch: W_hh h' + b_hh, 3H × B
+    GrowMatrix<T> x;            ///< copy of the inputs, I × (T·B)
+    GrowMatrix<T> gates;        ///< r, z, n of every step (rows [0, H), [H, 2H), [2H, 3H)), 3H × (T·B)
+    GrowMatrix<T> hn;           ///< W_hn h' + b_hn of every step, H × (T·B)
+    GrowMatrix<T> hprev;        ///< h' (the previous state after the reset) of every step, H × (T·B)
+    Matrix h;                   ///< the outputs h_t, H × (T·B)
+    GrowMatrix<std::uint8_t> resets;  ///< copy of the reset flags, B × T (zeros when none were given)
+    Matrix gh;                  ///< forward step scratch: W_hh h' + b_hh, 3H × B
     /// backward, one chunk of c steps: ∂L/∂(W_ih x + b_ih) and ∂L/∂(W_hh h' + b_hh), 3H × (c·B)
-    Matrix dgi, dgh;
+    GrowMatrix<T> dgi, dgh;
     Matrix dh, carry;       ///< backward step scratch: ∂L/∂h_t and ∂L/∂h_{t-1}, H × B
     Vector pack_a, pack_b;  ///< GEMM packing workspaces (nn/gemm.hpp)
     Vector packed_w_hh;     ///< W_hh (forward) or W_hhᵀ (backward) packed once for all steps
@@ -331,22 +333,22 @@ class BasicGru {
                   "batch x steps: resets(b, t) = 1 zeroes sample b's state before step t");
     prepare(cache, batch, steps);
     cache.batch = -1;  // invalid until this forward completes
-    cache.x = x;
+    cache.x.view() = x;
     // Σ 0·v is 0 iff every v is finite (vectorised, as in BasicMlp).
-    if (!((cache.x.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
+    if (!((cache.x.view().array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
       check_finite(x, "remarl::Gru::forward", "input x");
     if (!((h0.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
       check_finite(h0, "remarl::Gru::forward", "initial state h0");
     if (resets != nullptr)
-      cache.resets = *resets;
+      cache.resets.view() = *resets;
     else
-      cache.resets.setZero();
+      cache.resets.view().setZero();
     // The input projection of every step in one product: gates = W_ih x + b_ih (3H × T·B).
     product<Eigen::ColMajor, Eigen::ColMajor>(h3, cols, in_, theta.data() + offset_w_ih(), h3, cache.x.data(),
                                               in_, cache.gates.data(), h3, theta.data() + offset_b_ih(),
                                               false, cache);
-    cache.hprev.leftCols(batch) = h0;
-    zero_reset_columns(cache.hprev.leftCols(batch), cache.resets, 0);
+    cache.hprev.view().leftCols(batch) = h0;
+    zero_reset_columns(cache.hprev.view().leftCols(batch), cache.resets, 0);
     const T* w_hh_p = theta.data() + offset_w_hh();
     const T* b_hh_p = theta.data() + offset_b_hh();
     const bool packed = pack_recurrent<Eigen::ColMajor>(h3, hid_, w_hh_p, cache);
@@ -357,7 +359,7 @@ class BasicGru {
                         h3, b_hh_p, false, cache);
       // The gates column by column; the next step's h' is written on the way.
       for (Index b = 0; b < batch; ++b) {
-        const int next = t + 1 == steps ? -1 : cache.resets(b, t + 1) != 0 ? 0 : 1;
+        const int next = t + 1 == steps ? -1 : cache.resets.view()(b, t + 1) != 0 ? 0 : 1;
         gate_forward(cache, c0 + b, b, batch, next);
       }
     }
@@ -421,9 +423,10 @@ class BasicGru {
   }
 
   template <class Block>
-  static void zero_reset_columns(Block&& m, const FlagMatrix& resets, Index t) {
+  static void zero_reset_columns(Block&& m, const GrowMatrix<std::uint8_t>& resets, Index t) {
+    const auto flags = resets.view();
     for (Index b = 0; b < m.cols(); ++b)
-      if (resets(b, t) != 0) m.col(b).setZero();
+      if (flags(b, t) != 0) m.col(b).setZero();
   }
 
   void check_theta(const Eigen::Ref<const Vector>& theta, const char* where) const {
@@ -447,7 +450,7 @@ class BasicGru {
       cache.gates.resize(h3, cols);
       cache.hn.resize(hid_, cols);
       cache.hprev.resize(hid_, cols);
-      cache.h.resize(hid_, cols);
+      if (cache.h.rows() != hid_ || cache.h.cols() != cols) cache.h.resize(hid_, cols);
       cache.resets.resize(batch, steps);
       cache.gh.resize(h3, batch);
       cache.sized_batch = batch;
@@ -478,8 +481,9 @@ class BasicGru {
       need(h3, in_, w);   // dW_ih
       need(in_, w, h3);   // dx
     }
-    cache.pack_a.resize(need_a);
-    cache.pack_b.resize(need_b);
+    // Grow-only: a smaller window keeps the larger buffers (the kernels take any size >= need).
+    if (cache.pack_a.size() < need_a) cache.pack_a.resize(need_a);
+    if (cache.pack_b.size() < need_b) cache.pack_b.resize(need_b);
     Index need_packed = 0;
 #if REMARL_NN_OWN_SGEMM
     if constexpr (std::is_same_v<T, float>) {
@@ -488,7 +492,7 @@ class BasicGru {
         need_packed = std::max(need_packed, nn::detail::packed_lhs_size(hid_, h3));
     }
 #endif
-    cache.packed_w_hh.resize(need_packed);
+    if (cache.packed_w_hh.size() != need_packed) cache.packed_w_hh.resize(need_packed);
     cache.sized_chunk = chunk;
   }
 
@@ -496,8 +500,8 @@ class BasicGru {
   void prepare_backward(Cache& cache) const {
     size_workspaces(cache);
     const Index cols = cache.sized_batch * cache.sized_chunk, h3 = 3 * hid_;
-    if (cache.dgi.rows() != h3 || cache.dgi.cols() != cols) cache.dgi.resize(h3, cols);
-    if (cache.dgh.rows() != h3 || cache.dgh.cols() != cols) cache.dgh.resize(h3, cols);
+    cache.dgi.resize(h3, cols);
+    cache.dgh.resize(h3, cols);
     if (cache.dh.rows() != hid_ || cache.dh.cols() != cache.sized_batch)
       cache.dh.resize(hid_, cache.sized_batch);
     if (cache.carry.rows() != hid_ || cache.carry.cols() != cache.sized_batch)

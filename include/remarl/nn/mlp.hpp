@@ -7,6 +7,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "remarl/core/types.hpp"
 #include "remarl/nn/activation.hpp"
 #include "remarl/nn/gemm.hpp"
+#include "remarl/nn/grow_matrix.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE::nn {
 
@@ -49,14 +51,17 @@ class BasicMlp {
   using Matrix = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
 
   /// Per-layer activations of the last `forward` and the workspaces of `backward`.
-  /// Reused across calls; allocation happens only when the batch size changes.
+  /// Reused across calls; the input copy and hidden activations keep the largest batch's
+  /// storage (nn::GrowMatrix), the output is reallocated when the batch size changes.
   /// Treat the members as read-only; they are public for inspection in tests.
   struct Cache {
-    std::vector<Matrix> act;   ///< act[0] = copy of the input, act[l+1] = output of layer l
-    std::vector<Matrix> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l) of one column block
+    /// act[0] = copy of the input, act[l+1] = output of layer l for every layer but the last
+    std::vector<GrowMatrix<T>> act;
+    Matrix out;                ///< output of the last layer (what forward returns)
+    std::vector<GrowMatrix<T>> grad;  ///< grad[l] = ∂L/∂(pre-activation of layer l) of one column block
     Matrix dw_t;               ///< scratch for a transposed weight gradient (layers with out < in)
-    Matrix out_t;              ///< scratch for a thin layer's transposed forward (block × out)
-    Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp)
+    Matrix out_t;              ///< scratch for a thin layer's transposed forward (block × out; rows only grow)
+    Vector pack_a, pack_b;     ///< GEMM packing workspaces (see nn/gemm.hpp; only grow)
     Index batch = -1;          ///< batch size of the last forward (-1: none yet)
     Index sized_for = -1;      ///< batch size the buffers are sized for
     Index sized_block = -1;    ///< column block the GEMM workspaces are sized for
@@ -112,15 +117,15 @@ class BasicMlp {
     const Index block = block_for(batch);
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
-      auto x0 = cache.act[0].middleCols(c0, nc);
+      auto x0 = act_cols(cache, 0, c0, nc);
       x0 = x.middleCols(c0, nc);  // kept for layer 0's dW
       // Finite check on the freshly copied (cache-hot) block: Σ 0·x is 0 iff every x is finite
       // (inf·0 and NaN·0 are NaN), a vectorised sum instead of Eigen's scalar allFinite loop.
       if (!((x0.array() * Scalar(0)).sum() == Scalar(0))) [[unlikely]]
         check_finite(x, "remarl::Mlp::forward", "input x");
       for (Index l = 0; l < num_layers(); ++l) {
-        auto a = cache.act[l + 1].middleCols(c0, nc);
-        const Scalar* a_prev = cache.act[l].data() + c0 * in(l);
+        auto a = act_cols(cache, l + 1, c0, nc);
+        const Scalar* a_prev = act_data(cache, l) + c0 * in(l);
 #if REMARL_NN_OWN_SGEMM
         if constexpr (std::is_same_v<Scalar, float>) {
           if (thin_forward(l, nc)) {
@@ -166,7 +171,7 @@ class BasicMlp {
       }
     }
     cache.batch = batch;
-    return cache.act.back();
+    return cache.out;
   }
 
   /// Back-propagates `dy` = ∂L/∂y through the last forward on `cache`.
@@ -179,12 +184,28 @@ class BasicMlp {
                 "num_parameters() x 1");
     backward_impl(theta, cache, dy, &dtheta, dx);
   }
+  void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                Eigen::Ref<Vector> dtheta, std::nullptr_t) const {
+    backward(theta, cache, dy, dtheta, static_cast<Matrix*>(nullptr));
+  }
+  /// The same with ∂L/∂x into a grow-only workspace (nn::GrowMatrix: no allocation for a batch
+  /// no larger than an earlier one).
+  void backward(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                Eigen::Ref<Vector> dtheta, GrowMatrix<T>* dx) const {
+    check_shape(dtheta, num_parameters(), 1, "remarl::Mlp::backward", "dtheta",
+                "num_parameters() x 1");
+    backward_impl(theta, cache, dy, &dtheta, dx);
+  }
 
   /// Back-propagates `dy` through the last forward on `cache` for the input gradient alone:
   /// writes ∂L/∂x (input_size × batch) to `dx` and computes no parameter gradient (a critic's
   /// action gradient in a DDPG-style actor step costs one forward's FLOPs instead of two).
   void backward_input(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
                       Matrix& dx) const {
+    backward_impl(theta, cache, dy, nullptr, &dx);
+  }
+  void backward_input(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
+                      GrowMatrix<T>& dx) const {
     backward_impl(theta, cache, dy, nullptr, &dx);
   }
 
@@ -198,8 +219,9 @@ class BasicMlp {
 
  private:
   /// backward and backward_input: parameter gradients into `*dtheta` unless it is null.
+  template <class Dx>
   void backward_impl(Eigen::Ref<const Vector> theta, Cache& cache, const Eigen::Ref<const Matrix>& dy,
-                     Eigen::Ref<Vector>* dtheta, Matrix* dx) const {
+                     Eigen::Ref<Vector>* dtheta, Dx* dx) const {
     check_theta(theta, "backward");
     REMARL_CHECK(holds_forward(cache),
                  "remarl::Mlp::backward: the cache holds no forward pass of this network. Call "
@@ -208,7 +230,7 @@ class BasicMlp {
                 "output_size x batch of the last forward");
     const Index last = num_layers() - 1;
     const Index batch = cache.batch;
-    if (dx != nullptr && (dx->rows() != input_size() || dx->cols() != batch)) dx->resize(input_size(), batch);
+    if (dx != nullptr) fit(*dx, input_size(), batch);
     const Index block = block_for(batch);
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
@@ -222,18 +244,18 @@ class BasicMlp {
           g = dy.data() + c0 * dy.outerStride();
           ldg = dy.outerStride();
         } else {
-          auto gl = cache.grad[l].leftCols(nc);  // block-sized workspace: stays in cache
+          auto gl = cache.grad[l].view().leftCols(nc);  // block-sized workspace: stays in cache
           if (l == last) gl = dy.middleCols(c0, nc);
-          const auto al = cache.act[l + 1].middleCols(c0, nc);
+          const auto al = act_cols(cache, l + 1, c0, nc);
           if (!gated) detail::activation_backward(gl, al, activation(l));
           g = gl.data();
           gated = false;
         }
         const StridedMap gmap(g, out(l), nc, Eigen::OuterStride<>(ldg));
-        if (dtheta != nullptr) accumulate(l, gmap, cache.act[l].data() + c0 * in(l), cache, *dtheta);
+        if (dtheta != nullptr) accumulate(l, gmap, act_data(cache, l) + c0 * in(l), cache, *dtheta);
         // ∂L/∂a_{l-1} = W_lᵀ g_l (into the next layer's workspace, or dx for layer 0).
         if (l == 0 && dx == nullptr) continue;
-        auto t = l > 0 ? cache.grad[l - 1].leftCols(nc) : dx->middleCols(c0, nc);
+        Eigen::Map<Matrix> t(l > 0 ? cache.grad[l - 1].data() : dx->data() + c0 * in(l), in(l), nc);
 #if REMARL_NN_OWN_SGEMM
         if constexpr (std::is_same_v<Scalar, float>) {
           if (detail::uses_own_sgemm<float>(in(l))) {
@@ -242,7 +264,7 @@ class BasicMlp {
             const bool gate = l > 0 && hidden_ == Activation::kRelu;
             detail::gemm_fused<Eigen::RowMajor, Eigen::ColMajor>(
                 in(l), nc, out(l), theta.data() + offsets_[l], out(l), g, ldg, t.data(), in(l),
-                {.accumulate = false, .gate = gate ? cache.act[l].data() + c0 * in(l) : nullptr, .ldgate = in(l)},
+                {.accumulate = false, .gate = gate ? act_data(cache, l) + c0 * in(l) : nullptr, .ldgate = in(l)},
                 cache.pack_a.data(), cache.pack_a.size());
             gated = gate;
             continue;
@@ -356,18 +378,16 @@ class BasicMlp {
   }
 
   [[nodiscard]] bool holds_forward(const Cache& cache) const {
-    if (cache.batch < 0 || cache.act.size() != sizes_.size()) return false;
-    for (std::size_t i = 0; i < sizes_.size(); ++i)
-      if (cache.act[i].rows() != sizes_[i] || cache.act[i].cols() != cache.batch) return false;
-    return true;
+    return cache.batch >= 0 && holds_shapes(cache, cache.batch);
   }
 
   /// Sizes the cache's buffers for `batch` columns (no-op when they already fit this network).
   void prepare(Cache& cache, Index batch) const {
     if (cache.sized_for == batch && cache.sized_block == block_ && holds_shapes(cache, batch)) return;
-    cache.act.assign(sizes_.size(), Matrix());
-    cache.grad.assign(sizes_.size() - 1, Matrix());
-    for (std::size_t i = 0; i < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
+    cache.act.resize(sizes_.size() - 1);
+    cache.grad.resize(sizes_.size() - 1);
+    for (std::size_t i = 0; i + 1 < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
+    if (cache.out.rows() != sizes_.back() || cache.out.cols() != batch) cache.out.resize(sizes_.back(), batch);
     const Index nc = std::min(block_for(batch), batch);
     for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], nc);
     Index need_a = 0, need_b = 0, dw_t = 0, out_t = 0;
@@ -395,18 +415,29 @@ class BasicMlp {
         }
       }
     }
-    cache.pack_a.resize(need_a);
-    cache.pack_b.resize(need_b);
-    cache.dw_t.resize(dw_t, 1);
-    cache.out_t.resize(out_t > 0 ? nc : 0, out_t);
+    // Grow-only: a smaller batch keeps the larger buffers (the kernels take any size >= need).
+    if (cache.pack_a.size() < need_a) cache.pack_a.resize(need_a);
+    if (cache.pack_b.size() < need_b) cache.pack_b.resize(need_b);
+    if (cache.dw_t.size() != dw_t) cache.dw_t.resize(dw_t, 1);
+    if (out_t > 0 && (cache.out_t.rows() < nc || cache.out_t.cols() != out_t)) cache.out_t.resize(nc, out_t);
     cache.sized_for = batch;
     cache.sized_block = block_;
   }
   [[nodiscard]] bool holds_shapes(const Cache& cache, Index batch) const {
-    if (cache.act.size() != sizes_.size() || cache.grad.size() + 1 != sizes_.size()) return false;
-    for (std::size_t i = 0; i < sizes_.size(); ++i)
+    if (cache.act.size() + 1 != sizes_.size() || cache.grad.size() + 1 != sizes_.size()) return false;
+    for (std::size_t i = 0; i + 1 < sizes_.size(); ++i)
       if (cache.act[i].rows() != sizes_[i] || cache.act[i].cols() != batch) return false;
-    return true;
+    return cache.out.rows() == sizes_.back() && cache.out.cols() == batch;
+  }
+
+  /// Activation i (0: the input copy, num_layers(): the output) of the last forward, and its
+  /// columns [c0, c0 + nc) (contiguous: leading dimension = the layer's width).
+  [[nodiscard]] Scalar* act_data(Cache& cache, Index i) const {
+    return i == num_layers() ? cache.out.data() : cache.act[static_cast<std::size_t>(i)].data();
+  }
+  [[nodiscard]] Eigen::Map<Matrix> act_cols(Cache& cache, Index i, Index c0, Index nc) const {
+    return Eigen::Map<Matrix>(act_data(cache, i) + c0 * sizes_[static_cast<std::size_t>(i)],
+                              sizes_[static_cast<std::size_t>(i)], nc);
   }
 
   /// Whether layer l's forward on an nc-column block runs transposed (see forward): float on

@@ -4,10 +4,12 @@
 #define REMARL_NN_NETWORK_CALLS_HPP
 
 #include <Eigen/Core>
+#include <type_traits>
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/rng.hpp"
 #include "remarl/core/types.hpp"
+#include "remarl/nn/grow_matrix.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 namespace detail {
@@ -36,6 +38,21 @@ void input_gradient(const Net& net, const Theta& theta, Cache& cache, const Dy& 
     net.backward(theta, cache, dy, scratch, &dx);
   }
 }
+
+/// Whether Net writes ∂L/∂x into an nn::GrowMatrix (nn::Mlp's backward and backward_input).
+template <class Net, class T>
+concept WritesGrowingInputGradient =
+    requires(const Net& net, const Eigen::Matrix<T, Eigen::Dynamic, 1>& theta, Eigen::Matrix<T, Eigen::Dynamic, 1>& g,
+             typename Net::Cache& cache, const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>& dy,
+             nn::GrowMatrix<T>& dx) {
+      net.backward_input(theta, cache, dy, dx);
+      net.backward(theta, cache, dy, g, &dx);
+    };
+/// The ∂L/∂x workspace a critic keeps for Net: a grow-only nn::GrowMatrix where Net writes one
+/// (its storage then keeps the largest batch's size), else a Matrix. Read it through nn::view.
+template <class Net, class T>
+using InputGradientBuffer = std::conditional_t<WritesGrowingInputGradient<Net, T>, nn::GrowMatrix<T>,
+                                               Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>>;
 
 }  // namespace detail
 }  // namespace remarl

@@ -10,6 +10,7 @@
 #include "remarl/concepts/joint_action_critic.hpp"
 #include "remarl/core/error.hpp"
 #include "remarl/core/types.hpp"
+#include "remarl/nn/grow_matrix.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
 
@@ -87,13 +88,14 @@ class DeterministicJointCritic {
     // Agent column block b·N … b·N+N−1 of an action_dim × B·N matrix is transition b's stacked
     // joint action [a_1; …; a_N], so column b·N + i of `joint_` starts as others(b) and then
     // gets own_i in rows i·A … i·A+A−1.
+    auto joint = joint_.view();
     for (Index b = 0; b < B; ++b) {
       for (Index i = 0; i < N; ++i) {
-        auto col = joint_.col(b * N + i);
+        auto col = joint.col(b * N + i);
         for (Index j = 0; j < N; ++j) col.segment(j * A, A) = (j == i ? own : others).col(b * N + j);
       }
     }
-    const JointActionBatch<Scalar> batch{states, observations, joint_, N};
+    const JointActionBatch<Scalar> batch{states, observations, joint, N};
     q_ = critic_.q(theta, batch, ws_);
     // ∂Q(c)/∂(joint action c) with a unit seed per joint sample; θ's gradient is not needed.
     critic_action_gradient(critic_, theta, ws_, ones_, dq_da_, dtheta_);
@@ -105,7 +107,7 @@ class DeterministicJointCritic {
   /// action_dim × B·N: column b·N + i is ∂Q(s_b, a^(i))/∂a_i at a_i = own.
   [[nodiscard]] const Matrix& action_gradient() const noexcept { return grad_; }
   /// N·action_dim × B·N: the joint actions of the last evaluate (column b·N + i = a^(i)).
-  [[nodiscard]] const Matrix& joint_actions() const noexcept { return joint_; }
+  [[nodiscard]] typename nn::GrowMatrix<Scalar>::ConstView joint_actions() const noexcept { return joint_.view(); }
 
  private:
   void prepare(Index B) {
@@ -120,7 +122,7 @@ class DeterministicJointCritic {
 
   Critic critic_;
   typename Critic::Workspace ws_;
-  Matrix joint_;
+  nn::GrowMatrix<Scalar> joint_;  ///< keeps the largest B's storage (N·action_dim × B·N, the largest buffer here)
   Vector q_;
   Vector ones_;
   Vector dtheta_;  ///< scratch of critic_action_gradient (critics without backward_actions)

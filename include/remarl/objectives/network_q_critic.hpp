@@ -51,10 +51,11 @@ class NetworkQCritic {
   using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
   using QNetwork = Net;  ///< the wrapped network type (not named `Network`: that is the concept)
+  /// The J-column buffers (input, its gradient) keep the largest batch's storage (nn::GrowMatrix).
   struct Workspace {
-    Matrix input;  ///< (state_dim + N·action_dim) × J
+    nn::GrowMatrix<Scalar> input;  ///< (state_dim + N·action_dim) × J
     typename Net::Cache cache;
-    Matrix dx;
+    detail::InputGradientBuffer<Net, Scalar> dx;
     Vector q;
     Vector scratch;  ///< a discarded parameter gradient (backward_actions of a network without backward_input)
   };
@@ -84,10 +85,11 @@ class NetworkQCritic {
     check_shape(batch.joint_actions, num_agents_ * action_dim_, batch.states.cols() * batch.replicas, who_,
                 "joint actions", "num_agents*action_dim x B*replicas");
     const Index J = batch.num_joint(), R = batch.replicas;
-    if (ws.input.rows() != net_.input_size() || ws.input.cols() != J) ws.input.resize(net_.input_size(), J);
-    for (Index c = 0; c < J; ++c) ws.input.col(c).head(state_dim_) = batch.states.col(c / R);
-    ws.input.bottomRows(num_agents_ * action_dim_) = batch.joint_actions;
-    ws.q = net_.forward(theta, ws.input, ws.cache).transpose();
+    ws.input.resize(net_.input_size(), J);
+    auto input = ws.input.view();
+    for (Index c = 0; c < J; ++c) input.col(c).head(state_dim_) = batch.states.col(c / R);
+    input.bottomRows(num_agents_ * action_dim_) = batch.joint_actions;
+    ws.q = net_.forward(theta, input, ws.cache).transpose();
     return ws.q;
   }
 
@@ -95,7 +97,7 @@ class NetworkQCritic {
   void backward(const Eigen::Ref<const Vector>& theta, Workspace& ws, const Eigen::Ref<const Vector>& dq,
                 Eigen::Ref<Vector> dtheta, Matrix& dq_da) const {
     net_.backward(theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), dtheta, &ws.dx);
-    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
+    dq_da = nn::view(ws.dx).bottomRows(num_agents_ * action_dim_);
   }
 
   /// As backward, for dq_da alone (no parameter gradient: an actor step's critic pass; a network
@@ -104,7 +106,7 @@ class NetworkQCritic {
                         Matrix& dq_da) const {
     detail::input_gradient(net_, theta, ws.cache, Eigen::Map<const Matrix>(dq.data(), 1, dq.size()), ws.dx,
                            ws.scratch);
-    dq_da = ws.dx.bottomRows(num_agents_ * action_dim_);
+    dq_da = nn::view(ws.dx).bottomRows(num_agents_ * action_dim_);
   }
 
   /// PyTorch's default Linear init (FACMAC's MADDPGCritic) for nn::Mlp: U(±1/√fan_in) for weights
