@@ -515,6 +515,21 @@ def collect(args):
 # ---- the aggregate protocol (rliable, marl-eval; tools/protocol.py) --------------------------------
 
 PLAIN_OF = {"remappo": "mappo", "refacmac": "facmac", "remaddpg": "maddpg"}  # recursive -> plain algo
+# Settings that only the recursion has (levels, the level step, eq. 8's clip variant): the plain learner a
+# recursive run is compared with has the run's other settings (recurrent agents, MADDPG's others) and none
+# of these.
+RECURSION_ONLY = ("k", "level_step", "level_lr", "level_inner_steps", "ratio_clip", "factor_clip")
+
+
+def plain_label(cfg):
+    """The label of the plain learner that a recursive run's config pairs with, or None: "FACMAC (GRU 64)"
+    for a recurrent ReFACMAC run, "MADDPG (others' policy actions)" for ReMADDPG with those others."""
+    plain_algo = PLAIN_OF.get(cfg.get("algo"))
+    if not plain_algo:
+        return None
+    plain = {key: v for key, v in cfg.items() if key not in RECURSION_ONLY}
+    plain["algo"] = plain_algo
+    return plot.run_label(plain)
 
 
 def named_dirs(specs):
@@ -576,8 +591,7 @@ def pair_readings(runs):
     for (setting, env), groups in sorted(tasks.items()):
         y = score_column(env)
         for label, rs in sorted(groups.items()):
-            plain_algo = PLAIN_OF.get(rs[0]["algo"])
-            plain = plot.run_label({"algo": plain_algo}) if plain_algo else None
+            plain = plain_label(rs[0]["cfg"])
             if plain not in groups:
                 continue
             ps = groups[plain]

@@ -103,14 +103,15 @@ except ImportError:
 HEAD = "env_steps,wall_seconds,gradient_evaluations,eval_win_rate,eval_return,update_flops"
 
 
-def make_run(root, env, algo, k, seed, vals, flops_per_row):
+def make_run(root, env, algo, k, seed, vals, flops_per_row, extra=None, label=""):
     """Evaluations at 0, 100, ..., 100 (n - 1) env steps (the budget): win rate / return vals[i],
-    update_flops flops_per_row * i."""
+    update_flops flops_per_row * i; extra: more config entries (label names the run's directory)."""
     fam = env.replace(":", "-")
-    d = os.path.join(scratch, root, fam, algo if k == 1 else "%s-k%d" % (algo, k), "seed-%d" % seed)
+    d = os.path.join(scratch, root, fam, (algo if k == 1 else "%s-k%d" % (algo, k)) + label, "seed-%d" % seed)
     os.makedirs(d)
     with open(os.path.join(d, "config.json"), "w") as f:
-        json.dump({"algo": algo, "k": k, "env": env, "seed": seed, "steps": 100 * (len(vals) - 1)}, f)
+        json.dump(dict({"algo": algo, "k": k, "env": env, "seed": seed, "steps": 100 * (len(vals) - 1)},
+                       **(extra or {})), f)
     with open(os.path.join(d, "metrics.csv"), "w") as f:
         f.write(HEAD + "\n")
         for i, v in enumerate(vals):
@@ -191,6 +192,33 @@ check("| ReMAPPO (K=2) vs MAPPO | equal env steps | 3 (6, 6) |" in r.stdout, "Ma
 # One run directory under one setting twice is an error.
 r = study("aggregate", os.path.join(scratch, "a"), os.path.join(scratch, "a"), "--out", out + "x", "--no-plots")
 check(r.returncode != 0 and "both" in r.stderr, "the same runs twice: " + r.stderr)
+
+# A recursive run pairs with the plain runs of its own other settings: recurrent ReFACMAC with recurrent
+# FACMAC, not with the feed-forward FACMAC of the same task; ReMADDPG against the others' policy actions
+# with MADDPG against them; the level step and its step size are the recursion's own and do not split.
+rnn = {"recurrent": "true", "gru_hidden": 64}
+make_run("c", "smax:3s5z_vs_3s6z", "facmac", 1, 0, [0, 0.2, 0.2, 0.2, 0.2], 10, rnn, "-rnn")
+make_run("c", "smax:3s5z_vs_3s6z", "facmac", 1, 0, [0, 0.9, 0.9, 0.9, 0.9], 10)  # feed-forward: not the pair
+make_run("c", "smax:3s5z_vs_3s6z", "refacmac", 2, 0, [0, 0.4, 0.4, 0.4, 0.4], 20,
+         dict(rnn, level_step="gradient", level_lr=0.03), "-rnn")
+pol = {"maddpg_others": "policy"}
+make_run("c", "mujoco:HalfCheetah-2x3", "maddpg", 1, 0, [0, 10, 10, 10, 10], 10, pol, "-policy")
+make_run("c", "mujoco:HalfCheetah-2x3", "maddpg", 1, 1, [0, 30, 30, 30, 30], 10, pol, "-policy")
+make_run("c", "mujoco:HalfCheetah-2x3", "remaddpg", 2, 0, [0, 20, 20, 20, 20], 20, pol, "-policy")
+make_run("c", "mujoco:HalfCheetah-2x3", "remaddpg", 2, 1, [0, 40, 40, 40, 40], 20, pol, "-policy")
+make_run("c", "mujoco:HalfCheetah-2x3", "maddpg", 1, 0, [0, 99, 99, 99, 99], 10)  # buffer actions: not the pair
+out_c = os.path.join(scratch, "out", "aggc")
+r = study("aggregate", "C=" + os.path.join(scratch, "c"), "--out", out_c, "--reps", "2000", "--no-plots")
+check(r.returncode == 0, "aggregate of the variants exits 0: " + r.stderr)
+with open(out_c + ".csv") as f:
+    rows = {(x["recursive"], x["plain"], x["reading"]): x for x in csv.DictReader(f)}
+s = rows.get(("ReFACMAC (K=2, GRU 64, gradient level step, eta_look 0.03)", "FACMAC (GRU 64)", "equal env steps"), {})
+check(s.get("tasks") == "1" and close(float(s.get("iqm_plain", "nan")), 0.2) and close(float(s.get("poi", "nan")), 1.0),
+      "recurrent ReFACMAC against recurrent FACMAC (0.4 > 0.2): %r" % sorted(rows))
+s = rows.get(("ReMADDPG (K=2, others' policy actions)", "MADDPG (others' policy actions)", "equal env steps"), {})
+check(s.get("runs_plain") == "2" and close(float(s.get("poi", "nan")), 0.75),
+      "ReMADDPG against MADDPG, both with the others' policy actions (20 > 10, 40 > 10, 40 > 30): %r" % s)
+check(len(rows) == 4, "no pair with the feed-forward FACMAC or MADDPG's buffer actions: %r" % sorted(rows))
 
 # ---- export --format marl-eval -------------------------------------------------------------------
 js = os.path.join(scratch, "out", "marl.json")
