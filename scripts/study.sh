@@ -335,10 +335,20 @@ case "$cmd" in
     ;;
   run)
     pid_prune
-    # Arm by arm, so that item3-k / item8-variant pick their map once item1-paper has finished.
+    # The jobs of consecutive arms share one xargs, so that no core idles at the end of an arm while
+    # the next one waits; item3-k and item8-variant start after every arm before them has finished,
+    # since they pick their map from item1-paper's finished runs (jobs_of runs when a batch starts).
+    batch=""
+    run_batch() {
+      [ -n "$batch" ] || return 0
+      for a in $batch; do jobs_of "$a"; done | xargs -P "$jobs_n" -L 1 bash "$self" _job
+      batch=""
+    }
     for arm in $arms; do
-      jobs_of "$arm" | xargs -P "$jobs_n" -L 1 bash "$self" _job
+      case "$arm" in item3-k|item8-variant) run_batch ;; esac
+      batch="$batch $arm"
     done
+    run_batch
     ;;
   _job) job "$@" ;;
   plot)

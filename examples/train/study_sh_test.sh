@@ -173,6 +173,24 @@ check 'grep -q "6h_vs_8z  *refacmac  *k=0 seed 1 1e6 steps .*partial" <<<"$out" 
 bash "$study" run levelstep-hc-3e-2 maddpg-policy
 check 'grep -q -- "--algo refacmac --k 0 --env mujoco:HalfCheetah-2x3 --steps 3e5 --seeds 2 .*--out runs2/levelstep-hc-3e-2 --config .*hc2x3_refacmac.json --level-step gradient --level-lr 3e-2$" calls.log' "level-step flags: $(head -2 calls.log)"
 check '[ "$(grep -c -- "--maddpg-others policy$" calls.log)" = 6 ]' "maddpg-policy flags"
+# Consecutive arms share the two slots: the next arm's first run starts as soon as a slot is free,
+# not when the last run of the arm before it ends. Seed s sleeps (0.1 + 0.4 s) seconds: levelstep-hc-3e-2's seeds
+# 0 and 1 start at once, seed 2 at 0.1 s (it ends at 1.0 s), and levelstep-hc-1e-2's seed 0 at 0.5 s.
+cat > timed <<'TIMED'
+#!/usr/bin/env bash
+s=""; lr=""
+while [ $# -gt 0 ]; do case $1 in --seeds) s=$2 ;; --level-lr) lr=$2 ;; esac; shift; done
+echo "start $lr $s" >> "$ORDER_LOG"
+sleep "$(awk "BEGIN { print 0.1 + 0.4 * $s }")"
+echo "end $lr $s" >> "$ORDER_LOG"
+TIMED
+chmod +x timed
+: > order.log
+STUDY_RUNS=runs-order STUDY_BIN=$scratch/timed STUDY_PIDS= ORDER_LOG=$scratch/order.log \
+  bash "$study" run levelstep-hc-3e-2 levelstep-hc-1e-2 > /dev/null 2>&1
+check '[ "$(grep -c start order.log)" = 6 ] &&
+       [ "$(grep -n "start 1e-2 0" order.log | cut -d: -f1)" -lt "$(grep -n "end 3e-2 2" order.log | cut -d: -f1)" ]' \
+  "the next arm starts in a free slot before the arm before it has finished: $(tr '\n' ' ' < order.log)"
 
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
