@@ -19,13 +19,13 @@
 // rank waits forever for it in a collective.
 namespace {
 
-// The recurrent off-policy learners size their workspaces to each batch's longest episode, so
-// the largest temporaries (up to about 200 MB for recurrent ReFACMAC on smax:3s5z_vs_3s6z) change
-// size at every iteration. glibc serves blocks above its mmap threshold with mmap and returns
-// them with munmap, so each iteration touched fresh pages again: a quarter of the run's time went
-// to page faults, and the sys time was a third of the total. Keeping freed memory in the heap
-// (mmap only above 1 GiB, never trim) makes those runs 2.5 times cheaper in CPU time and costs
-// about 10 % more peak memory; the arithmetic is unchanged (docs/architecture.md#freed-memory).
+// The recurrent off-policy learners size their workspaces to each batch's longest episode. Their
+// largest ones (up to about 200 MB for recurrent ReFACMAC on smax:3s5z_vs_3s6z) keep their
+// largest size (nn::GrowMatrix), but smaller buffers (network outputs, action gradients) still
+// change size with every batch. Keeping freed memory in the heap (mmap only above 1 GiB, never
+// trim) still saves about 12 % of such a run's CPU time for about 4 % more peak memory (it
+// saved 2.5 times before the workspaces kept their size); the arithmetic is unchanged
+// (docs/architecture.md#freed-memory).
 // A user's own MALLOC_* settings win; REMARL_KEEP_FREED_MEMORY=0 turns this off.
 void keep_freed_memory() {
 #if defined(__GLIBC__)
