@@ -189,9 +189,10 @@ jobs_of() {
         echo "$arm mujoco:HalfCheetah-2x3 refacmac 0 $s 3e5 10 --config $here/examples/train/hc2x3_refacmac.json --level-step gradient --level-lr ${arm#levelstep-hc-}"
       done ;;
     fig3-smax)  # the paper's Figure 3 on SMAX, recurrent agents, the paper's SMAC settings, 1e6 of the
-                # paper's 2e6 steps (the cut: docs/results.md#compute)
+                # paper's 2e6 steps (the cut: docs/results.md#compute); a checkpoint every 100 updates,
+                # not 10: each boundary cuts the copies' episodes, and each checkpoint holds the buffer
       for s in 0 1 2; do for m in 3s5z_vs_3s6z 6h_vs_8z; do for a in refacmac facmac; do
-        echo "$arm $m $a 0 $s 1e6 32 --config $here/examples/train/smax_${a}_paper.json --recurrent true"
+        echo "$arm $m $a 0 $s 1e6 32 --config $here/examples/train/smax_${a}_paper.json --recurrent true --checkpoint-every 100"
       done; done; done ;;
     item4-maddpg)
       for s in 0 1 2; do for a in remaddpg maddpg; do

@@ -170,9 +170,11 @@ out=$(bash "$study" list fig3-smax)
 check 'grep -q "6h_vs_8z  *refacmac  *k=0 seed 1 1e6 steps .*partial" <<<"$out" &&
        [ "$(grep -c "todo" <<<"$out")" = 11 ]' "fig3-smax finds its -rnn run directories: $out"
 : > calls.log
-bash "$study" run levelstep-hc-3e-2 maddpg-policy
+bash "$study" run levelstep-hc-3e-2 maddpg-policy fig3-smax
 check 'grep -q -- "--algo refacmac --k 0 --env mujoco:HalfCheetah-2x3 --steps 3e5 --seeds 2 .*--out runs2/levelstep-hc-3e-2 --config .*hc2x3_refacmac.json --level-step gradient --level-lr 3e-2$" calls.log' "level-step flags: $(head -2 calls.log)"
 check '[ "$(grep -c -- "--maddpg-others policy$" calls.log)" = 6 ]' "maddpg-policy flags"
+check '[ "$(grep -c -- "--env smax:\(3s5z_vs_3s6z\|6h_vs_8z\) --steps 1e6 .*smax_\(re\)\?facmac_paper.json --recurrent true --checkpoint-every 100$" calls.log)" = 11 ] &&
+       grep -q -- "--resume runs2/fig3-smax/smax-6h_vs_8z/refacmac-rnn/seed-1 " calls.log' "fig3-smax flags (11 fresh, 1 resumed): $(grep smax calls.log | head -2)"
 # Consecutive arms share the two slots: the next arm's first run starts as soon as a slot is free,
 # not when the last run of the arm before it ends. Seed s sleeps (0.1 + 0.4 s) seconds: levelstep-hc-3e-2's seeds
 # 0 and 1 start at once, seed 2 at 0.1 s (it ends at 1.0 s), and levelstep-hc-1e-2's seed 0 at 0.5 s.
