@@ -1,6 +1,6 @@
 // Tests of remarl/nn/grow_matrix.hpp: the storage keeps its largest size (no allocation when a
 // workspace shrinks or grows back), views are contiguous rows × cols matrices over it, aligned
-// as a Matrix, and code written through nn::view / nn::fit runs on a Matrix and a GrowMatrix alike.
+// as a Matrix, and code written through nn::view and resize runs on a Matrix and a GrowMatrix alike.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
 
@@ -52,7 +52,7 @@ TEST_CASE("GrowMatrix keeps its largest storage; views are contiguous and aligne
   CHECK_THROWS_WITH(m.resize(-1, 3), Catch::Contains("expected non-negative sizes"));
 }
 
-TEST_CASE("GrowMatrix views give a Matrix's results; nn::view and nn::fit serve both types", "[unit][nn]") {
+TEST_CASE("GrowMatrix views give a Matrix's results; nn::view serves both types", "[unit][nn]") {
   remarl::Matrix a = remarl::Matrix::Random(9, 37);
   GrowMatrix<float> g(20, 40);  // larger first: the view below is over part of the storage
   g.resize(9, 37);
@@ -63,7 +63,7 @@ TEST_CASE("GrowMatrix views give a Matrix's results; nn::view and nn::fit serve 
   CHECK(a.sum() == g.view().sum());
   CHECK(a.colwise().sum() == g.view().colwise().sum());
   const auto write = [](auto& m) {
-    remarl::nn::fit(m, 4, 6);
+    m.resize(4, 6);
     auto&& v = remarl::nn::view(m);
     v.setConstant(2.0f);
     v(3, 5) = 7.0f;

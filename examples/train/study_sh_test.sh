@@ -176,14 +176,14 @@ check '[ "$(grep -c -- "--maddpg-others policy$" calls.log)" = 6 ]' "maddpg-poli
 check '[ "$(grep -c -- "--env smax:\(3s5z_vs_3s6z\|6h_vs_8z\) --steps 1e6 .*smax_\(re\)\?facmac_paper.json --recurrent true --checkpoint-every 100$" calls.log)" = 11 ] &&
        grep -q -- "--resume runs2/fig3-smax/smax-6h_vs_8z/refacmac-rnn/seed-1 " calls.log' "fig3-smax flags (11 fresh, 1 resumed): $(grep smax calls.log | head -2)"
 # Consecutive arms share the two slots: the next arm's first run starts as soon as a slot is free,
-# not when the last run of the arm before it ends. Seed s sleeps (0.1 + 0.4 s) seconds: levelstep-hc-3e-2's seeds
-# 0 and 1 start at once, seed 2 at 0.1 s (it ends at 1.0 s), and levelstep-hc-1e-2's seed 0 at 0.5 s.
+# not when the last run of the arm before it ends. Seed s sleeps (0.1 + 0.4 s²) seconds: levelstep-hc-3e-2's
+# seeds 0 and 1 start at once, seed 2 at 0.1 s (it ends at 1.8 s), and levelstep-hc-1e-2's seed 0 at 0.5 s.
 cat > timed <<'TIMED'
 #!/usr/bin/env bash
 s=""; lr=""
 while [ $# -gt 0 ]; do case $1 in --seeds) s=$2 ;; --level-lr) lr=$2 ;; esac; shift; done
 echo "start $lr $s" >> "$ORDER_LOG"
-sleep "$(awk "BEGIN { print 0.1 + 0.4 * $s }")"
+sleep "$(awk "BEGIN { print 0.1 + 0.4 * $s * $s }")"
 echo "end $lr $s" >> "$ORDER_LOG"
 TIMED
 chmod +x timed

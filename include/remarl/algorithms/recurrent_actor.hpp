@@ -43,8 +43,8 @@ struct RecurrentActorInput {
     REMARL_CHECK(S >= 1 && S <= batch.spec().max_steps + 1 && b0 >= 0 && n >= 1 && b0 + n <= B,
                  "remarl::RecurrentActorInput::write: steps ", S, ", episodes [", b0, ", ", b0 + n,
                  ") do not fit the batch's ", batch.spec().max_steps + 1, " steps and ", B, " episodes");
-    nn::fit(xs, size(), S * nN);
-    nn::fit(ms, A, S * nN);
+    xs.resize(size(), S * nN);
+    ms.resize(A, S * nN);
     auto&& x = nn::view(xs);
     auto&& masks = nn::view(ms);
     x.setZero();

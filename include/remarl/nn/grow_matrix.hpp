@@ -87,11 +87,6 @@ template <class T>
 [[nodiscard]] typename GrowMatrix<T>::ConstView view(const GrowMatrix<T>& m) noexcept {
   return m.view();
 }
-/// Sizes a workspace to rows × cols: Matrix::resize when its shape differs, GrowMatrix::resize.
-template <class M>
-void fit(M& m, Index rows, Index cols) {
-  if (m.rows() != rows || m.cols() != cols) m.resize(rows, cols);
-}
 
 }  // namespace remarl::nn
 

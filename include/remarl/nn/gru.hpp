@@ -450,7 +450,7 @@ class BasicGru {
       cache.gates.resize(h3, cols);
       cache.hn.resize(hid_, cols);
       cache.hprev.resize(hid_, cols);
-      if (cache.h.rows() != hid_ || cache.h.cols() != cols) cache.h.resize(hid_, cols);
+      cache.h.resize(hid_, cols);
       cache.resets.resize(batch, steps);
       cache.gh.resize(h3, batch);
       cache.sized_batch = batch;
@@ -492,7 +492,7 @@ class BasicGru {
         need_packed = std::max(need_packed, nn::detail::packed_lhs_size(hid_, h3));
     }
 #endif
-    if (cache.packed_w_hh.size() != need_packed) cache.packed_w_hh.resize(need_packed);
+    cache.packed_w_hh.resize(need_packed);
     cache.sized_chunk = chunk;
   }
 

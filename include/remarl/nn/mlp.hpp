@@ -230,7 +230,7 @@ class BasicMlp {
                 "output_size x batch of the last forward");
     const Index last = num_layers() - 1;
     const Index batch = cache.batch;
-    if (dx != nullptr) fit(*dx, input_size(), batch);
+    if (dx != nullptr) dx->resize(input_size(), batch);
     const Index block = block_for(batch);
     for (Index c0 = 0; c0 < batch; c0 += block) {
       const Index nc = std::min(block, batch - c0);
@@ -387,7 +387,7 @@ class BasicMlp {
     cache.act.resize(sizes_.size() - 1);
     cache.grad.resize(sizes_.size() - 1);
     for (std::size_t i = 0; i + 1 < sizes_.size(); ++i) cache.act[i].resize(sizes_[i], batch);
-    if (cache.out.rows() != sizes_.back() || cache.out.cols() != batch) cache.out.resize(sizes_.back(), batch);
+    cache.out.resize(sizes_.back(), batch);
     const Index nc = std::min(block_for(batch), batch);
     for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) cache.grad[l].resize(sizes_[l + 1], nc);
     Index need_a = 0, need_b = 0, dw_t = 0, out_t = 0;
@@ -418,7 +418,7 @@ class BasicMlp {
     // Grow-only: a smaller batch keeps the larger buffers (the kernels take any size >= need).
     if (cache.pack_a.size() < need_a) cache.pack_a.resize(need_a);
     if (cache.pack_b.size() < need_b) cache.pack_b.resize(need_b);
-    if (cache.dw_t.size() != dw_t) cache.dw_t.resize(dw_t, 1);
+    cache.dw_t.resize(dw_t, 1);
     if (out_t > 0 && (cache.out_t.rows() < nc || cache.out_t.cols() != out_t)) cache.out_t.resize(nc, out_t);
     cache.sized_for = batch;
     cache.sized_block = block_;
