@@ -10,6 +10,8 @@
 #
 # Usage: bash scripts/bit_identity.sh BINARY_A BINARY_B [OUT_DIR]
 #   BIT_ONLY=REGEX runs only the configurations whose name matches (e.g. BIT_ONLY='_hc|_pa').
+#   BIT_NEW_COLUMNS=REGEX leaves out, besides wall_seconds, the columns whose name matches in
+#   full, for a binary that adds diagnostic columns (e.g. BIT_NEW_COLUMNS='level_effect_[0-9]+').
 #   exit 0: every run matched; 1: a run differs or is missing; 2: usage or a run failed.
 set -euo pipefail
 [ $# -ge 2 ] || { echo "usage: bash scripts/bit_identity.sh BINARY_A BINARY_B [OUT_DIR]" >&2; exit 2; }
@@ -70,12 +72,12 @@ while read -r name flags; do
 done < <(runs)
 
 py=/usr/bin/python3; [ -x "$py" ] || py=python3
-"$py" - "$OUT/a" "$OUT/b" <<'EOF' || status=1
-import csv, os, sys
-a, b = sys.argv[1], sys.argv[2]
+"$py" - "$OUT/a" "$OUT/b" "${BIT_NEW_COLUMNS:-}" <<'EOF' || status=1
+import csv, os, re, sys
+a, b, new = sys.argv[1], sys.argv[2], sys.argv[3]
 def rows(p):
     r = list(csv.reader(open(p, newline="")))
-    keep = [i for i, c in enumerate(r[0]) if c != "wall_seconds"]
+    keep = [i for i, c in enumerate(r[0]) if c != "wall_seconds" and not (new and re.fullmatch(new, c))]
     return [[row[i] for i in keep] for row in r]
 bad = n = 0
 for root, _, files in sorted(os.walk(a)):
@@ -88,7 +90,7 @@ for root, _, files in sorted(os.walk(a)):
         same = os.path.exists(q) and rows(p) == rows(q)
         bad += not same
         print(("same    " if same else "DIFFERS ") + os.path.relpath(p, a), f"({len(rows(p)) - 1} rows)")
-print(f"{n - bad} of {n} metrics.csv files bit-identical (wall_seconds aside)")
+print(f"{n - bad} of {n} metrics.csv files bit-identical (wall_seconds" + (f" and /{new}/" if new else "") + " aside)")
 sys.exit(1 if bad or n == 0 else 0)
 EOF
 exit $status

@@ -1,7 +1,7 @@
 // The off-policy level step as an option (issue 36 items 1, 2, 4): LevelStep::kGradient (the
 // paper's eq. 2 for the levels below K, the optimiser's step at K) against a hand-sequenced
 // optimiser-mode learner, bit for bit; K = 1 unchanged; the level diagnostics (grad_change,
-// others_change) against their definitions; MaddpgOthers::kPolicy.
+// others_change, effect) against their definitions; MaddpgOthers::kPolicy.
 // SPDX-License-Identifier: MIT
 #include <catch2/catch.hpp>
 
@@ -11,6 +11,7 @@
 #include "remarl/algorithms/maddpg.hpp"
 #include "remarl/buffers/replay_buffer.hpp"
 #include "remarl/core/rng.hpp"
+#include "remarl/train/checkpoint.hpp"
 
 using remarl::Index;
 using remarl::Matrix;
@@ -132,7 +133,49 @@ TEST_CASE("Level step 'gradient', K = 2: level 1 is theta - eta grad, level 2 th
     CHECK(st[1].others_change == Approx(ols_norm(Eigen::Map<const Vector>(da.data(), da.size())) /
                                         std::sqrt(static_cast<double>(da.size())))
                                      .epsilon(1e-5));
+    // The effect of recursion on the committed step: against the plain learner's step on this
+    // batch, FACMAC's level 1 with the optimiser from the same θ and moments (g_1, clipped).
+    // (A second optimiser-mode learner of the same init and batch: its critic step is bare's.)
+    remarl::FacmacLearner<> fresh = ols_learner(ols_config(remarl::LevelStep::kOptimizer));
+    fresh.set_batch(b);
+    fresh.begin_update();
+    fresh.update(fresh.policies(), 1);
+    const Vector plain = fresh.actor_parameters();
+    const Vector theta2 = re.learner().actor_parameters();
+    CHECK(std::isnan(st[0].effect));
+    const Vector gap = theta2 - plain, plain_step = plain - s0.actor;
+    CHECK(st[1].effect == Approx(ols_norm(gap) / ols_norm(plain_step)).epsilon(1e-5));
+    CHECK(st[1].effect > 0);
   }
+}
+
+TEST_CASE("Level effect under the optimiser rule is level_step_k / level_step_1 at K = 2, and K = 3's levels",
+          "[unit][offpolicy]") {
+  // With LevelStep::kOptimizer every level is the optimiser's step from θ and the same moments,
+  // so θ^(1) is θ^plain: level 2's effect is ‖θ^(2) − θ^(1)‖ / ‖θ^(1) − θ‖ from Recursion's own
+  // step sizes (summed independently, in double). At K = 3 level 3's effect is its distance to
+  // θ^(1), which the triangle inequality bounds by level_step_2 + level_step_3. MADDPG's central
+  // critic makes the levels differ by far more than float rounding.
+  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
+  remarl::Recursion<3, remarl::MaddpgLearner> re(co, remarl::make_maddpg_critic(co));
+  for (std::uint64_t it = 0; it < 2; ++it) {
+    const ReplayBatch b = ols_batch(11 + it);
+    re.learner().set_batch(b);
+    const auto& report = re.update();
+    REQUIRE(report.step_sizes.size() == 3);
+    const auto& st = report.stats;
+    CHECK(std::isnan(st[0].effect));
+    CHECK(st[1].effect == Approx(report.step_sizes[1] / report.step_sizes[0]).epsilon(1e-5));
+    CHECK(st[1].effect > 1e-3);
+    CHECK(st[2].effect > 0);
+    CHECK(st[2].effect * report.step_sizes[0] <= (report.step_sizes[1] + report.step_sizes[2]) * (1 + 1e-6));
+  }
+  // Recursion<2> under the optimiser rule: level 2 is the last level there.
+  remarl::Recursion<2, remarl::MaddpgLearner> re2(co, remarl::make_maddpg_critic(co));
+  const ReplayBatch b = ols_batch(3);
+  re2.learner().set_batch(b);
+  const auto& r2 = re2.update();
+  CHECK(r2.stats[1].effect == Approx(r2.step_sizes[1] / r2.step_sizes[0]).epsilon(1e-5));
 }
 
 TEST_CASE("MADDPG's level 1 with the others' policy actions is level 2 against the current actors", "[unit][offpolicy]") {
@@ -187,4 +230,40 @@ TEST_CASE("Level diagnostics compare pre-clip gradients when the clip is active"
   CHECK(report.step_sizes[0] == Approx(cg.level_lr * g1.norm()).epsilon(1e-4));
   CHECK(report.stats[1].grad_change > 1e-2);
   CHECK(report.stats[1].grad_change == Approx((g2 - g1).norm() / g1.norm()).epsilon(1e-3));
+}
+
+TEST_CASE("Level effect against the plain learner's step mid-training, with the clip active", "[unit][offpolicy]") {
+  // After two iterations Adam's moments are not zero, so its step depends on the gradient's
+  // scale and the clip matters: θ^plain must be the optimiser's step with g_1 clipped by its own
+  // norm. The plain learner here is an optimiser-mode MADDPG (K = 1) loaded from the recursive
+  // learner's checkpoint before the third iteration (same critic step, same moments).
+  constexpr double kClip = 1e-3;
+  OffPolicyConfig cg = remarl::maddpg_config(ols_config(remarl::LevelStep::kGradient));
+  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
+  cg.max_grad_norm = co.max_grad_norm = kClip;
+  remarl::Recursion<2, remarl::MaddpgLearner> re(cg, remarl::make_maddpg_critic(cg));
+  for (std::uint64_t it = 0; it < 2; ++it) {
+    const ReplayBatch b = ols_batch(21 + it);
+    re.learner().set_batch(b);
+    re.update();
+  }
+  // The whole learner (critic, targets, both Adam states, counters) through a checkpoint.
+  remarl::CheckpointWriter w;
+  remarl::save_learner(w, "learner/", re);
+  remarl::Recursion<1, remarl::MaddpgLearner> plain_learner(co, remarl::make_maddpg_critic(co));
+  const remarl::CheckpointReader r(w.bytes(), "in-memory checkpoint");
+  remarl::load_learner(r, "learner/", plain_learner);
+  const ReplayBatch b = ols_batch(23);
+  re.learner().set_batch(b);
+  plain_learner.learner().set_batch(b);
+  const Vector theta = re.learner().actor_parameters();
+  const auto& report = re.update();
+  const auto& p1 = plain_learner.update();
+  REQUIRE(p1.stats[0].grad_norm > 10 * kClip);  // the clip is active
+  // The same critic, batch and g_1 (level 1 of `gradient` takes its norm in float, the clip in double).
+  CHECK(p1.stats[0].grad_norm == Approx(report.stats[0].grad_norm).epsilon(1e-6));
+  const Vector plain = plain_learner.learner().actor_parameters();
+  const Vector gap = re.learner().actor_parameters() - plain, plain_step = plain - theta;
+  CHECK(report.stats[1].effect == Approx(ols_norm(gap) / ols_norm(plain_step)).epsilon(1e-5));
+  CHECK(report.stats[1].effect > 1e-3);
 }

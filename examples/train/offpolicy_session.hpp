@@ -58,7 +58,8 @@ inline std::vector<Index> parse_layers(const std::string& key, const std::string
 }
 
 /// The off-policy family's metrics.csv columns beyond the base ones; with K >= 2 levels, per
-/// level k >= 2 `level_grad_change_k` and `level_others_change_k` (OffPolicyActorStats).
+/// level k >= 2 `level_grad_change_k`, `level_others_change_k` and `level_effect_k`
+/// (OffPolicyActorStats: grad_change, others_change, effect).
 inline std::vector<remarl::MetricSpec> offpolicy_metrics(int levels) {
   using Kind = remarl::MetricSpec::Kind;
   std::vector<remarl::MetricSpec> m{{"critic_loss", Kind::kMean, true},
@@ -69,6 +70,7 @@ inline std::vector<remarl::MetricSpec> offpolicy_metrics(int levels) {
   for (int k = 2; k <= levels; ++k) {
     m.push_back({"level_grad_change_" + std::to_string(k), Kind::kMean, false});
     m.push_back({"level_others_change_" + std::to_string(k), Kind::kMean, false});
+    m.push_back({"level_effect_" + std::to_string(k), Kind::kMean, false});
   }
   return m;
 }
@@ -203,13 +205,13 @@ class OffPolicyAlgoOf final : public OffPolicyAlgo<Env> {
 
 /// What one session update trained (OffPolicySession::update reports it): the episodes that
 /// ended, the iterations and their dense-layer FLOPs, the mean losses, and per level its mean
-/// step and (levels k >= 2) the mean grad_change / others_change (empty when none ran).
+/// step and (levels k >= 2) the mean grad_change / others_change / effect (empty when none ran).
 struct OffPolicyTrained {
   remarl::EpisodeStats episodes;
   std::int64_t iterations = 0;
   double critic_loss = 0.0, mean_q = 0.0, actor_loss = 0.0, flops = 0.0;
   bool finite = true;
-  std::vector<double> level_steps, grad_changes, others_changes;
+  std::vector<double> level_steps, grad_changes, others_changes, effects;
 };
 
 /// OffPolicySession's feed-forward actors (its default `Actors` part; the GRU actors on SMAX are
@@ -319,7 +321,8 @@ class FeedForwardActors {
     return {.episodes = st.episodes, .iterations = st.iterations, .critic_loss = st.critic_loss, .mean_q = st.mean_q,
             .actor_loss = st.actor_loss, .flops = static_cast<double>(st.iterations) * algo_->iteration_flops(),
             .finite = st.finite, .level_steps = std::move(st.level_steps),
-            .grad_changes = std::move(st.level_grad_changes), .others_changes = std::move(st.level_others_changes)};
+            .grad_changes = std::move(st.level_grad_changes), .others_changes = std::move(st.level_others_changes),
+            .effects = std::move(st.level_effects)};
   }
   /// The replay buffer at full capacity, when checkpointed (ReplaySpec::bytes_per_transition each).
   static remarl::CheckpointGrowth checkpoint_growth(const Runner& runner, bool with_buffer) {
@@ -411,6 +414,7 @@ class OffPolicySession final : public remarl::TrainingSession {
       const auto at = [&](const std::vector<double>& v) { return v.size() >= std::size_t(k) ? v[std::size_t(k - 1)] : nan; };
       u.metrics.push_back(at(st.grad_changes));
       u.metrics.push_back(at(st.others_changes));
+      u.metrics.push_back(at(st.effects));
     }
     if (levels_ > 1 && trained)
       inert_.check(st.level_steps, actors_->algo().actor_parameters(), comm_ == nullptr || comm_->rank() == 0);

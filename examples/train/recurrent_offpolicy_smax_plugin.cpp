@@ -66,16 +66,18 @@ class RecurrentIterations {
     for (std::size_t k = 0; k < rep.step_sizes.size(); ++k) level_steps_[k] += rep.step_sizes[k];
     if (grad_changes_.size() != rep.stats.size()) grad_changes_.assign(rep.stats.size(), 0.0);
     if (others_changes_.size() != rep.stats.size()) others_changes_.assign(rep.stats.size(), 0.0);
+    if (effects_.size() != rep.stats.size()) effects_.assign(rep.stats.size(), 0.0);
     for (std::size_t k = 0; k < rep.stats.size(); ++k) {
       grad_changes_[k] += rep.stats[k].grad_change;
       others_changes_[k] += rep.stats[k].others_change;
+      effects_[k] += rep.stats[k].effect;
     }
     ++count_;
     return s;
   }
   void finish_update() {}
   /// The mean actor loss, level steps and level diagnostics (`diag`: per level k its
-  /// grad_change, then its others_change) since the last call (NaN / empty when none ran).
+  /// grad_change, its others_change, then its effect) since the last call (NaN / empty when none ran).
   double take(std::vector<double>& level_steps, std::vector<double>& diag) {
     const double n = static_cast<double>(count_);
     const double loss = count_ > 0 ? actor_loss_ / n : std::numeric_limits<double>::quiet_NaN();
@@ -85,11 +87,13 @@ class RecurrentIterations {
     for (std::size_t k = 0; k < grad_changes_.size(); ++k) {
       diag.push_back(grad_changes_[k] / std::max(1.0, n));
       diag.push_back(others_changes_[k] / std::max(1.0, n));
+      diag.push_back(effects_[k] / std::max(1.0, n));
     }
     actor_loss_ = 0.0;
     level_steps_.clear();
     grad_changes_.clear();
     others_changes_.clear();
+    effects_.clear();
     count_ = 0;
     return loss;
   }
@@ -97,7 +101,7 @@ class RecurrentIterations {
  private:
   Rec rec_;
   double actor_loss_ = 0.0;
-  std::vector<double> level_steps_, grad_changes_, others_changes_;
+  std::vector<double> level_steps_, grad_changes_, others_changes_, effects_;
   std::int64_t count_ = 0;
 };
 
@@ -236,11 +240,12 @@ class RecurrentSmaxActors {
     t.mean_q = st.mean_q;
     t.flops = st.flops;
     t.finite = st.finite;
-    std::vector<double> diag;  // per level: grad_change, others_change
+    std::vector<double> diag;  // per level: grad_change, others_change, effect
     t.actor_loss = algo_->take(t.level_steps, diag);
-    for (std::size_t k = 0; k + 1 < diag.size(); k += 2) {
+    for (std::size_t k = 0; k + 2 < diag.size(); k += 3) {
       t.grad_changes.push_back(diag[k]);
       t.others_changes.push_back(diag[k + 1]);
+      t.effects.push_back(diag[k + 2]);
     }
     return t;
   }

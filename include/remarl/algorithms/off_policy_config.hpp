@@ -141,6 +141,12 @@ struct OffPolicyActorStats {
   /// Level k >= 2: the RMS change of the others' actions it responded to against level 1's
   /// (over every action entry of the batch; NaN at level 1).
   double others_change = std::numeric_limits<double>::quiet_NaN();
+  /// Level k >= 2 that takes the optimiser's step: how much recursion changed the committed
+  /// step, ‖θ^(k) − θ^plain‖ / ‖θ^plain − θ‖, where θ^plain is the optimiser's step from the same
+  /// θ and moments with level 1's gradient g_1: the plain learner's step on this batch (with
+  /// LevelStep::kOptimizer and K = 2 it is level_step_2 / level_step_1; NaN at level 1, at a level
+  /// of eq. 2's plain steps, or when level 1 did not run in this iteration).
+  double effect = std::numeric_limits<double>::quiet_NaN();
   bool finite = true;
 };
 

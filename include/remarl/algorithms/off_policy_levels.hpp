@@ -5,10 +5,12 @@
 
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "remarl/core/abi.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/types.hpp"
+#include "remarl/nn/adam.hpp"
 #include "remarl/nn/clip_grad_norm.hpp"
 
 namespace remarl::inline REMARL_ABI_NAMESPACE {
@@ -28,7 +30,10 @@ enum class LevelStep {
 /// The level bookkeeping of an off-policy learner (OffPolicyLearner, RecurrentOffPolicyLearner):
 /// which level of the coming update is the last (Recursion's `plan_levels` hook), whether a level
 /// takes eq. 2's plain steps, and level 1's pre-clip gradient g_1, against which levels k >= 2
-/// report ‖g_k − g_1‖ / ‖g_1‖ (summed in double).
+/// report ‖g_k − g_1‖ / ‖g_1‖ (summed in double) and, at a level that takes the optimiser's step,
+/// its effect ‖θ^(k) − θ^plain‖ / ‖θ^plain − θ‖: θ^plain is the optimiser's step from the same θ
+/// and moments with g_1 (clipped as the real step is), the step the plain learner takes on this
+/// batch (docs/algorithms/refacmac.md#level-effect).
 class OffPolicyLevels {
  public:
   /// `last`: the coming update's last level (0, the default: unknown, every level is the last).
@@ -42,6 +47,7 @@ class OffPolicyLevels {
   /// Call at the start of every level: level 1 invalidates the last iteration's records.
   void begin(int level) noexcept {
     if (level == 1) valid_ = false;
+    effect_ = std::numeric_limits<double>::quiet_NaN();
   }
   /// Level 1's records are this iteration's (set by `end` of a kept level 1).
   [[nodiscard]] bool valid() const noexcept { return valid_; }
@@ -71,6 +77,7 @@ class OffPolicyLevels {
     if (level < 2 || !valid_) return;
     s.grad_change = grad_change_;
     s.others_change = std::sqrt(others_sq / entries);
+    if constexpr (requires { s.effect; }) s.effect = effect_;
   }
 
   /// The optimiser's level: ChunkedGradient::step's sum, global-norm clip and Adam step (the same
@@ -82,9 +89,24 @@ class OffPolicyLevels {
                         double max_grad_norm, int level, bool keep) {
     Vector& g = step.sum(pool, fn);
     record(g, level, keep);
+    const bool effect = level >= 2 && valid_;
+    if constexpr (std::is_same_v<Optimizer, nn::Adam>) {
+      if (effect) plain_step(theta, optimizer, lr, max_grad_norm);
+    }
     double factor = 1.0;
     const double norm = nn::clip_grad_norm_factor({g}, max_grad_norm, factor);
     optimizer.step_scaled(theta, g, lr, static_cast<Scalar>(factor));
+    if constexpr (std::is_same_v<Optimizer, nn::Adam>) {
+      if (effect) {
+        double gap = 0.0, plain = 0.0;
+        for (Index j = 0; j < theta.size(); ++j) {
+          const double p = static_cast<double>(plain_(j));
+          gap += (static_cast<double>(theta(j)) - p) * (static_cast<double>(theta(j)) - p);
+          plain += (p - static_cast<double>(theta0_(j))) * (p - static_cast<double>(theta0_(j)));
+        }
+        effect_ = plain > 0.0 ? std::sqrt(gap / plain) : std::numeric_limits<double>::quiet_NaN();
+      }
+    }
     return norm;
   }
 
@@ -110,8 +132,27 @@ class OffPolicyLevels {
   }
 
  private:
+  /// θ^plain: the optimiser's step from θ with g_1 (its own clip factor), taken on copies; the
+  /// optimiser's state is put back bit for bit, so the real step that follows is unchanged. The
+  /// workspaces keep their size across iterations (no allocation after the first).
+  void plain_step(const Vector& theta, nn::Adam& optimizer, Scalar lr, double max_grad_norm) {
+    theta0_ = theta;
+    plain_ = theta;
+    g1_scaled_ = g1_;
+    const auto& s = optimizer.state();
+    snapshot_.m = s.m;
+    snapshot_.v = s.v;
+    snapshot_.step = s.step;
+    double factor = 1.0;
+    nn::clip_grad_norm_factor({g1_scaled_}, max_grad_norm, factor);
+    optimizer.step_scaled(plain_, g1_scaled_, lr, static_cast<Scalar>(factor));
+    optimizer.restore(snapshot_);
+  }
+
   int last_ = 0;
-  Vector g1_;
+  Vector g1_, g1_scaled_, theta0_, plain_;
+  nn::Adam::State snapshot_;
+  double effect_ = std::numeric_limits<double>::quiet_NaN();
   bool valid_ = false;
   double grad_change_ = std::numeric_limits<double>::quiet_NaN();
 };

@@ -41,6 +41,8 @@ struct OffPolicyRunStats {
   /// Mean over the iterations of each level's `grad_change` and `others_change` (the learner's
   /// OffPolicyActorStats; NaN for level 1, and when the learner does not report them).
   std::vector<double> level_grad_changes, level_others_changes;
+  /// Mean over the iterations of each level's `effect` (the same; NaN where it is not defined).
+  std::vector<double> level_effects;
 };
 
 /// The off-policy loop of FACMAC's `runner_scope: transition` (specs/offpolicy.md): every env
@@ -199,6 +201,10 @@ class OffPolicyRunner {
             out.level_others_changes[k] += report.stats[k].others_change;
           }
         }
+        if constexpr (requires { a.effect; }) {
+          if (out.level_effects.size() != report.stats.size()) out.level_effects.assign(report.stats.size(), 0.0);
+          for (std::size_t k = 0; k < report.stats.size(); ++k) out.level_effects[k] += report.stats[k].effect;
+        }
         out.finite = out.finite && c.finite && a.finite;
         ++out.iterations;
       }
@@ -212,6 +218,7 @@ class OffPolicyRunner {
       for (double& v : out.level_steps) v /= n;
       for (double& v : out.level_grad_changes) v /= n;
       for (double& v : out.level_others_changes) v /= n;
+      for (double& v : out.level_effects) v /= n;
     }
     return out;
   }
