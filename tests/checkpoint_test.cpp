@@ -216,3 +216,70 @@ TEST_CASE("checkpoint writes replace the old file atomically", "[unit][train][ch
   REQUIRE_THROWS_AS(a.write_file(dir / "plainfile" / "x.ckpt"), remarl::Error);
   fs::remove_all(dir);
 }
+
+TEST_CASE("checkpoint entries of views keep their values: strided, row-major, blocks, maps", "[unit][train][checkpoint]") {
+  // put() copies contiguous column-major storage straight into the payload and everything else
+  // through a column-major copy: each view must read back as the dense matrix it shows.
+  Eigen::Matrix<float, 4, 5> base;
+  for (int j = 0; j < 5; ++j)
+    for (int i = 0; i < 4; ++i) base(i, j) = static_cast<float>(10 * i + j);
+  const remarl::Matrix full = base;
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> row_major = full;
+  const Eigen::Map<const remarl::Matrix, 0, Eigen::OuterStride<>> strided(full.data(), 2, 3, Eigen::OuterStride<>(4));
+  remarl::CheckpointWriter w;
+  w.put("full", full);
+  w.put("row_major", row_major);
+  w.put("row_major_row", row_major.row(1));
+  w.put("row_major_col", row_major.col(2));
+  w.put("inner_block", full.block(1, 1, 2, 3));  // not contiguous: outer stride 4, not 2
+  w.put("columns", full.middleCols(1, 3));       // contiguous
+  w.put("row", full.row(2));                     // stride 4 between entries
+  w.put("transposed", full.transpose());
+  w.put("strided_map", strided);
+  const remarl::CheckpointReader r(w.bytes(), "views");
+  const auto back = [&](const char* key, Eigen::Index rows, Eigen::Index cols) {
+    remarl::Matrix m;
+    r.get(key, m, rows, cols);
+    return m;
+  };
+  CHECK(back("full", 4, 5) == full);
+  CHECK(back("row_major", 4, 5) == full);
+  CHECK(back("row_major_row", 1, 5) == full.row(1));
+  CHECK(back("row_major_col", 4, 1) == full.col(2));
+  CHECK(back("inner_block", 2, 3) == full.block(1, 1, 2, 3));
+  CHECK(back("columns", 4, 3) == full.middleCols(1, 3));
+  CHECK(back("row", 1, 5) == full.row(2));
+  CHECK(back("transposed", 5, 4) == full.transpose());
+  CHECK(back("strided_map", 2, 3) == full.block(0, 0, 2, 3));
+}
+
+TEST_CASE("a checkpoint larger than one payload block writes the same bytes as its image", "[unit][train][checkpoint]") {
+  // The payload is kept in 64 MiB blocks (an entry larger than that gets its own): entries
+  // before, across and after a block boundary, written to a file and as bytes(), must be one
+  // image, and read back bit for bit.
+  const fs::path dir = scratch_dir("blocks");
+  remarl::VectorI small(1000), large((std::size_t{1} << 26) / sizeof(int) + 17);  // > 64 MiB
+  for (Eigen::Index i = 0; i < small.size(); ++i) small(i) = static_cast<int>(3 * i + 1);
+  for (Eigen::Index i = 0; i < large.size(); ++i) large(i) = static_cast<int>(i ^ 0x5A5A5A);
+  remarl::CheckpointWriter w;
+  w.put("a/small", small);
+  w.put("b/large", large);
+  w.put("c/small", small);
+  w.put("d/count", std::int64_t{7});
+  w.write_file(dir / "x.ckpt");
+  const auto file = read_bytes(dir / "x.ckpt");
+  const auto image = w.bytes();
+  REQUIRE(file.size() == w.file_size());
+  CHECK(file == image);
+  std::uint64_t sum;
+  std::memcpy(&sum, file.data() + file.size() - 8, 8);
+  CHECK(sum == reference_fnv1a(file, file.size() - 8));
+  const auto r = remarl::CheckpointReader::read_file(dir / "x.ckpt");
+  remarl::VectorI got;
+  r.get("b/large", got);
+  CHECK(got == large);
+  r.get("c/small", got);
+  CHECK(got == small);
+  CHECK(r.get<std::int64_t>("d/count") == 7);
+  fs::remove_all(dir);
+}

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
@@ -145,9 +146,23 @@ class CheckpointWriter {
   template <class Derived>
   void put(std::string_view key, const Eigen::DenseBase<Derived>& m) {
     using T = typename Derived::Scalar;
+    const auto rows = static_cast<std::uint64_t>(m.rows()), cols = static_cast<std::uint64_t>(m.cols());
+    const std::size_t nbytes = sizeof(T) * static_cast<std::size_t>(m.size());
+    // Contiguous column-major storage (a Matrix, a Vector, a whole-column Map or block) is copied
+    // straight into the payload: no temporary of the entry's size (a replay buffer's columns
+    // are gigabytes). Anything else goes through a column-major copy.
+    if constexpr (requires { m.derived().data(); m.derived().innerStride(); m.derived().outerStride(); }) {
+      const auto& d = m.derived();
+      // Element (i, j) sits at i·si + j·sj; column-major contiguous is si = 1 and sj = rows.
+      const Eigen::Index si = Derived::IsRowMajor ? d.outerStride() : d.innerStride();
+      const Eigen::Index sj = Derived::IsRowMajor ? d.innerStride() : d.outerStride();
+      if (d.size() <= 1 || ((d.rows() == 1 || si == 1) && (d.cols() == 1 || sj == d.rows()))) {
+        add(key, detail::checkpoint_type_of<T>(), rows, cols, d.data(), nbytes);
+        return;
+      }
+    }
     const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic> dense = m;  // column-major copy
-    add(key, detail::checkpoint_type_of<T>(), static_cast<std::uint64_t>(dense.rows()),
-        static_cast<std::uint64_t>(dense.cols()), dense.data(), sizeof(T) * static_cast<std::size_t>(dense.size()));
+    add(key, detail::checkpoint_type_of<T>(), rows, cols, dense.data(), nbytes);
   }
   /// Stores a std::vector of scalars as an n × 1 array.
   template <class T>
@@ -171,22 +186,14 @@ class CheckpointWriter {
   [[nodiscard]] std::size_t size() const noexcept { return count_; }
   /// Bytes of the file `write_file` would write now (header, entries, checksum).
   [[nodiscard]] std::uint64_t file_size() const noexcept {
-    return detail::kCheckpointHeader + payload_.size() + 8;
+    return detail::kCheckpointHeader + payload_size_ + 8;
   }
 
   /// The complete file image (header, entries, checksum).
   [[nodiscard]] std::vector<unsigned char> bytes() const {
-    const std::size_t body = detail::kCheckpointHeader + payload_.size();
-    std::vector<unsigned char> out(body + 8);
-    std::memcpy(out.data(), detail::kCheckpointMagic, 8);
-    const std::uint32_t version = kCheckpointVersion, count = static_cast<std::uint32_t>(count_);
-    const std::uint64_t payload = payload_.size();
-    std::memcpy(out.data() + 8, &version, 4);
-    std::memcpy(out.data() + 12, &count, 4);
-    std::memcpy(out.data() + 16, &payload, 8);
-    if (!payload_.empty()) std::memcpy(out.data() + detail::kCheckpointHeader, payload_.data(), payload_.size());
-    const std::uint64_t h = detail::fnv1a64(out.data(), body);
-    std::memcpy(out.data() + body, &h, 8);
+    std::vector<unsigned char> out;
+    out.reserve(static_cast<std::size_t>(file_size()));
+    emit([&](const unsigned char* p, std::size_t n) { out.insert(out.end(), p, p + n); });
     return out;
   }
 
@@ -203,12 +210,13 @@ class CheckpointWriter {
     std::filesystem::create_directories(dir, ec);
     REMARL_CHECK(!ec, "remarl::Checkpoint: cannot create directory '", dir.string(), "': ", ec.message());
     const std::string tmp = name + ".tmp";
-    const std::vector<unsigned char> image = bytes();
     ::unlink(tmp.c_str());  // a stale one (even a FIFO or a symbolic link) is never written through
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_TRUNC | O_CLOEXEC, 0644);
     REMARL_CHECK(fd >= 0, "remarl::Checkpoint: cannot open '", tmp, "' for writing: ", std::strerror(errno));
     try {
-      detail::write_all(fd, image.data(), image.size(), tmp);
+      // Header, payload blocks and checksum go to the file as they are: no image of the whole
+      // file is built, so writing takes no memory beyond the payload already held.
+      emit([&](const unsigned char* p, std::size_t n) { detail::write_all(fd, p, n, tmp); });
       REMARL_CHECK(::fsync(fd) == 0, "remarl::Checkpoint: fsync of '", tmp, "' failed: ", std::strerror(errno));
     } catch (...) {
       ::close(fd);
@@ -256,12 +264,46 @@ class CheckpointWriter {
     append(data, nbytes);
     ++count_;
   }
+  /// The payload lives in blocks of at least kBlock bytes (an entry larger than that gets a
+  /// block of its own size): growing it never copies what is already there, so a checkpoint of
+  /// P payload bytes holds P bytes, not the up to 3P of a doubling vector's reallocation.
+  static constexpr std::size_t kBlock = std::size_t{1} << 26;  // 64 MiB
+
   void append(const void* p, std::size_t n) {
     const auto* b = static_cast<const unsigned char*>(p);
-    payload_.insert(payload_.end(), b, b + n);
+    if (blocks_.empty() || blocks_.back().capacity() - blocks_.back().size() < n) {
+      blocks_.emplace_back();
+      blocks_.back().reserve(std::max(kBlock, n));
+    }
+    blocks_.back().insert(blocks_.back().end(), b, b + n);
+    payload_size_ += n;
   }
 
-  std::vector<unsigned char> payload_;
+  /// Hands the file's bytes in order to `out(const unsigned char*, std::size_t)`: the header,
+  /// the payload blocks, then the FNV-1a checksum of everything before it.
+  template <class Out>
+  void emit(Out&& out) const {
+    unsigned char header[detail::kCheckpointHeader];
+    std::memcpy(header, detail::kCheckpointMagic, 8);
+    const std::uint32_t version = kCheckpointVersion, count = static_cast<std::uint32_t>(count_);
+    const std::uint64_t payload = payload_size_;
+    std::memcpy(header + 8, &version, 4);
+    std::memcpy(header + 12, &count, 4);
+    std::memcpy(header + 16, &payload, 8);
+    std::uint64_t h = detail::fnv1a64(header, sizeof(header));
+    out(header, sizeof(header));
+    for (const auto& block : blocks_) {
+      if (block.empty()) continue;
+      h = detail::fnv1a64(block.data(), block.size(), h);
+      out(block.data(), block.size());
+    }
+    unsigned char tail[8];
+    std::memcpy(tail, &h, 8);
+    out(tail, 8);
+  }
+
+  std::vector<std::vector<unsigned char>> blocks_;
+  std::uint64_t payload_size_ = 0;
   std::set<std::string, std::less<>> keys_;
   std::size_t count_ = 0;
 };
