@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <utility>
 
 #include "remarl/algorithms/facmac.hpp"
 #include "remarl/algorithms/maddpg.hpp"
@@ -53,6 +54,14 @@ ReplayBatch ols_batch(std::uint64_t seed) {
     b.terminated(t) = t % 3 == 0 ? 1 : 0;
   }
   return b;
+}
+
+/// MADDPG's configs under the gradient and the optimizer level step, both with max_grad_norm = `clip`.
+std::pair<OffPolicyConfig, OffPolicyConfig> ols_maddpg_clipped(double clip) {
+  OffPolicyConfig cg = remarl::maddpg_config(ols_config(remarl::LevelStep::kGradient));
+  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
+  cg.max_grad_norm = co.max_grad_norm = clip;
+  return {cg, co};
 }
 
 remarl::FacmacLearner<> ols_learner(const OffPolicyConfig& c) { return {c, remarl::make_facmac_critic(c, 4, 5)}; }
@@ -206,9 +215,7 @@ TEST_CASE("Level diagnostics compare pre-clip gradients when the clip is active"
   constexpr double kClip = 1e-4;
   // (MADDPG: its central critic makes g_2 differ from g_1 by O(1), far above the float rounding
   // of the pre-clip reconstruction below.)
-  OffPolicyConfig cg = remarl::maddpg_config(ols_config(remarl::LevelStep::kGradient));
-  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
-  cg.max_grad_norm = co.max_grad_norm = kClip;
+  const auto [cg, co] = ols_maddpg_clipped(kClip);
   remarl::Recursion<2, remarl::MaddpgLearner> re(cg, remarl::make_maddpg_critic(cg));
   remarl::MaddpgLearner bare(co, remarl::make_maddpg_critic(co));
   const ReplayBatch b = ols_batch(5);
@@ -238,9 +245,7 @@ TEST_CASE("Level effect against the plain learner's step mid-training, with the 
   // norm. The plain learner here is an optimiser-mode MADDPG (K = 1) loaded from the recursive
   // learner's checkpoint before the third iteration (same critic step, same moments).
   constexpr double kClip = 1e-3;
-  OffPolicyConfig cg = remarl::maddpg_config(ols_config(remarl::LevelStep::kGradient));
-  OffPolicyConfig co = remarl::maddpg_config(ols_config(remarl::LevelStep::kOptimizer));
-  cg.max_grad_norm = co.max_grad_norm = kClip;
+  const auto [cg, co] = ols_maddpg_clipped(kClip);
   remarl::Recursion<2, remarl::MaddpgLearner> re(cg, remarl::make_maddpg_critic(cg));
   for (std::uint64_t it = 0; it < 2; ++it) {
     const ReplayBatch b = ols_batch(21 + it);

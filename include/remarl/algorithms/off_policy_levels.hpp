@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "remarl/core/abi.hpp"
+#include "remarl/core/norm.hpp"
 #include "remarl/core/parallel.hpp"
 #include "remarl/core/types.hpp"
 #include "remarl/nn/adam.hpp"
@@ -89,23 +90,18 @@ class OffPolicyLevels {
                         double max_grad_norm, int level, bool keep) {
     Vector& g = step.sum(pool, fn);
     record(g, level, keep);
-    const bool effect = level >= 2 && valid_;
-    if constexpr (std::is_same_v<Optimizer, nn::Adam>) {
-      if (effect) plain_step(theta, optimizer, lr, max_grad_norm);
+    constexpr bool kAdam = std::is_same_v<Optimizer, nn::Adam>;
+    const bool effect = kAdam && level >= 2 && valid_;
+    double plain_sq = 0.0;  // ‖θ^plain − θ‖²
+    if constexpr (kAdam) {
+      if (effect) plain_sq = plain_step(theta, optimizer, lr, max_grad_norm);
     }
     double factor = 1.0;
     const double norm = nn::clip_grad_norm_factor({g}, max_grad_norm, factor);
     optimizer.step_scaled(theta, g, lr, static_cast<Scalar>(factor));
-    if constexpr (std::is_same_v<Optimizer, nn::Adam>) {
-      if (effect) {
-        double gap = 0.0, plain = 0.0;
-        for (Index j = 0; j < theta.size(); ++j) {
-          const double p = static_cast<double>(plain_(j));
-          gap += (static_cast<double>(theta(j)) - p) * (static_cast<double>(theta(j)) - p);
-          plain += (p - static_cast<double>(theta0_(j))) * (p - static_cast<double>(theta0_(j)));
-        }
-        effect_ = plain > 0.0 ? std::sqrt(gap / plain) : std::numeric_limits<double>::quiet_NaN();
-      }
+    if (effect) {
+      const double gap_sq = squared_distance(theta.data(), plain_.data(), theta.size());
+      effect_ = plain_sq > 0.0 ? std::sqrt(gap_sq / plain_sq) : std::numeric_limits<double>::quiet_NaN();
     }
     return norm;
   }
@@ -132,25 +128,23 @@ class OffPolicyLevels {
   }
 
  private:
-  /// θ^plain: the optimiser's step from θ with g_1 (its own clip factor), taken on copies; the
-  /// optimiser's state is put back bit for bit, so the real step that follows is unchanged. The
-  /// workspaces keep their size across iterations (no allocation after the first).
-  void plain_step(const Vector& theta, nn::Adam& optimizer, Scalar lr, double max_grad_norm) {
-    theta0_ = theta;
+  /// θ^plain (into plain_): the optimiser's step from θ with g_1 (its own clip factor), taken on
+  /// copies; the optimiser's state is put back bit for bit, so the real step that follows is
+  /// unchanged. The workspaces keep their size across iterations (same-size assignments do not
+  /// allocate). @return ‖θ^plain − θ‖² in double.
+  double plain_step(const Vector& theta, nn::Adam& optimizer, Scalar lr, double max_grad_norm) {
     plain_ = theta;
     g1_scaled_ = g1_;
-    const auto& s = optimizer.state();
-    snapshot_.m = s.m;
-    snapshot_.v = s.v;
-    snapshot_.step = s.step;
+    snapshot_ = optimizer.state();
     double factor = 1.0;
     nn::clip_grad_norm_factor({g1_scaled_}, max_grad_norm, factor);
     optimizer.step_scaled(plain_, g1_scaled_, lr, static_cast<Scalar>(factor));
     optimizer.restore(snapshot_);
+    return squared_distance(plain_.data(), theta.data(), theta.size());
   }
 
   int last_ = 0;
-  Vector g1_, g1_scaled_, theta0_, plain_;
+  Vector g1_, g1_scaled_, plain_;
   nn::Adam::State snapshot_;
   double effect_ = std::numeric_limits<double>::quiet_NaN();
   bool valid_ = false;
