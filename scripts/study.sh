@@ -6,7 +6,10 @@
 #   bash scripts/study.sh list  [ARM...]            jobs, their state and the estimated compute
 #   bash scripts/study.sh run   [ARM...]            train every job of the arms that is not finished:
 #                                                   fresh where no run directory exists, --resume
-#                                                   where a killed run left a checkpoint
+#                                                   where a killed run left a checkpoint;
+#                                                   $STUDY_JOBS at a time, never two heavy ones
+#                                                   (heavy(): fig3-smax's 3s5z_vs_3s6z runs), and
+#                                                   a finished run's previous.ckpt is removed
 #   bash scripts/study.sh plot  [ARM...]            figures + CSVs (tools/study.py) into $STUDY_FIGS
 #   bash scripts/study.sh all                       build, run every arm, plot
 #   bash scripts/study.sh collect [ARM...]          copy every finished run into
@@ -282,7 +285,59 @@ yielding() {  # (always called with &: the exec replaces the background subshell
                 exec nice -n 19 "$0" "$@"' "$@"
 }
 
-# One job (called through xargs by `run`).
+# Runs that need more than half of this machine's memory at a checkpoint (docs/results.md#compute:
+# a recurrent smax:3s5z_vs_3s6z run holds 6-7 GB, and writing its 3-4 GB checkpoint copies the
+# buffer once more): two of them side by side were killed by the kernel on 23 GiB, so `run`
+# never starts one while another is training (the lock $runs/.heavy.lock; an orphaned trainer
+# of an earlier `run` still holds it, and the next heavy job waits for it).
+heavy() { case "$1:$2" in fig3-smax:3s5z_vs_3s6z) return 0 ;; esac; return 1; }
+
+# Job lines on stdin -> $jobs_n workers that each take the first line they may run (a heavy one
+# only while no other heavy one runs), in order, until none is left.
+pool() {
+  local q
+  q=$(mktemp "${TMPDIR:-/tmp}/study-queue.XXXXXX")
+  cat > "$q"
+  local w
+  for w in $(seq "$jobs_n"); do worker "$q" & done
+  wait
+  rm -f "$q" "$q.lock"
+}
+take() {  # queue -> prints and removes the first line this worker may run; fails when none is
+  local q=$1 n=0 found="" l
+  exec 7>"$q.lock"
+  flock 7
+  while IFS= read -r l; do
+    n=$((n + 1))
+    # shellcheck disable=SC2086
+    set -- $l
+    if heavy "$1" "$2"; then flock -n 8 || continue; fi   # held on fd 8 for the whole job
+    found=$n
+    break
+  done < "$q"
+  [ -n "$found" ] && { sed -n "${found}p" "$q"; sed -i "${found}d" "$q"; }
+  exec 7>&-
+  [ -n "$found" ]
+}
+worker() {
+  local q=$1 line
+  mkdir -p "$runs"
+  exec 8>"$runs/.heavy.lock"
+  while [ -s "$q" ]; do
+    if line=$(take "$q"); then
+      # shellcheck disable=SC2086
+      set -- $line
+      heavy "$1" "$2" || flock -u 8   # (a wait below may have left it held)
+      # shellcheck disable=SC2086
+      bash "$self" _job $line   # (its trainer inherits fd 8: an orphan keeps a heavy lock)
+      flock -u 8
+    else
+      flock 8   # only heavy jobs are left and one runs: wait for it, then look again
+    fi
+  done
+}
+
+# One job (called by `run`'s workers).
 job() {
   local arm=$1 map=$2 algo=$3 k=$4 seed=$5 steps=$6 eps=$7
   shift 7
@@ -314,6 +369,10 @@ job() {
   wait "$pid" || rc=$?
   pid_del "$pid"
   echo "study.sh: $arm $map $algo k=$k seed $seed exited with $rc ($(date -u +%FT%TZ))" >>"$log"
+  # A finished run keeps latest.ckpt (to extend it) but not previous.ckpt: an off-policy
+  # checkpoint holds the replay buffer (up to 4 GB on fig3-smax), and 12 runs' pairs would not
+  # fit the disk.
+  [ "$(state_of "$d" "$steps")" = done ] && rm -f "$d/checkpoints/previous.ckpt"
   return 0
 }
 
@@ -336,13 +395,13 @@ case "$cmd" in
     ;;
   run)
     pid_prune
-    # The jobs of consecutive arms share one xargs, so that no core idles at the end of an arm while
+    # The jobs of consecutive arms share one pool, so that no core idles at the end of an arm while
     # the next one waits; item3-k and item8-variant start after every arm before them has finished,
     # since they pick their map from item1-paper's finished runs (jobs_of runs when a batch starts).
     batch=""
     run_batch() {
       [ -n "$batch" ] || return 0
-      for a in $batch; do jobs_of "$a"; done | xargs -P "$jobs_n" -L 1 bash "$self" _job
+      for a in $batch; do jobs_of "$a"; done | pool
       batch=""
     }
     for arm in $arms; do
