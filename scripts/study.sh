@@ -329,7 +329,7 @@ worker() {
       set -- $line
       heavy "$1" "$2" || flock -u 8   # (a wait below may have left it held)
       # shellcheck disable=SC2086
-      bash "$self" _job $line   # (its trainer inherits fd 8: an orphan keeps a heavy lock)
+      bash "$self" _job $line || true   # (its trainer inherits fd 8: an orphan keeps a heavy lock)
       flock -u 8
     else
       flock 8   # only heavy jobs are left and one runs: wait for it, then look again

@@ -194,5 +194,45 @@ check '[ "$(grep -c start order.log)" = 6 ] &&
        [ "$(grep -n "start 1e-2 0" order.log | cut -d: -f1)" -lt "$(grep -n "end 3e-2 2" order.log | cut -d: -f1)" ]' \
   "the next arm starts in a free slot before the arm before it has finished: $(tr '\n' ' ' < order.log)"
 
+# Never two heavy runs at once (fig3-smax's smax:3s5z_vs_3s6z: two side by side were killed for
+# memory), while light ones fill the other slot; a finished run keeps latest.ckpt, not previous.ckpt.
+cat > mem <<'MEM'
+#!/usr/bin/env bash
+e=""; a=""; s=""; o=""; st=""; r=""
+while [ $# -gt 0 ]; do case $1 in --env) e=${2//:/-} ;; --algo) a=$2 ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; --recurrent) r=-rnn ;; esac; shift; done
+id=$e/$a/$s
+echo "start $(date +%s.%N) $id" >> "$MEM_LOG"
+case $e in *3s5z_vs_3s6z) sleep 0.4 ;; *) sleep 0.15 ;; esac
+d=$o/$e/$a$r/seed-$s
+mkdir -p "$d/checkpoints" && : > "$d/checkpoints/latest.ckpt" && : > "$d/checkpoints/previous.ckpt"
+printf 'env_steps,x\n0,0\n%.0f,1\n' "$st" > "$d/metrics.csv"
+echo "end $(date +%s.%N) $id" >> "$MEM_LOG"
+MEM
+chmod +x mem
+most() {  # log -> the largest number of runs (heavy ones with $2 = heavy) running at one time
+  sort -k2,2n "$1" | awk -v h="${2:-}" '{ if (h == "" || $3 ~ /3s5z_vs_3s6z/) { n += ($1 == "start") ? 1 : -1; if (n > m) m = n } } END { print m + 0 }'
+}
+for jobs in 2 3; do
+  : > mem.log
+  STUDY_RUNS=runs-mem$jobs STUDY_BIN=$scratch/mem STUDY_PIDS= STUDY_JOBS=$jobs MEM_LOG=$scratch/mem.log \
+    bash "$study" run fig3-smax row5-1e7 > /dev/null 2>&1
+  check '[ "$(grep -c start mem.log)" = 16 ] && [ "$(most mem.log heavy)" = 1 ] && [ "$(most mem.log)" = "$jobs" ]' \
+    "STUDY_JOBS=$jobs: 16 runs, $jobs at a time, one heavy at a time: $(grep -c start mem.log) runs, at most $(most mem.log) together, $(most mem.log heavy) heavy"
+done
+check '[ "$(find runs-mem2 -name latest.ckpt | wc -l)" = 16 ] && [ "$(find runs-mem2 -name previous.ckpt | wc -l)" = 0 ]' \
+  "finished runs keep latest.ckpt and lose previous.ckpt: $(find runs-mem2 -name '*.ckpt' | wc -l) checkpoints"
+# A heavy lock held elsewhere (an orphaned trainer of an earlier run) makes the heavy runs wait.
+: > mem.log
+mkdir -p runs-mem4
+( flock runs-mem4/.heavy.lock sleep 1.5 ) &
+holder=$!
+sleep 0.2
+STUDY_RUNS=runs-mem4 STUDY_BIN=$scratch/mem STUDY_PIDS= MEM_LOG=$scratch/mem.log bash "$study" run fig3-smax > /dev/null 2>&1 &
+sleep 0.9
+check '[ "$(grep -c "start .*3s5z_vs_3s6z" mem.log)" = 0 ] && [ "$(grep -c "start .*6h_vs_8z" mem.log)" -ge 1 ]' \
+  "heavy runs wait for a heavy lock held elsewhere, light ones run: $(grep start mem.log | cut -d' ' -f3 | tr '\n' ' ')"
+wait
+check '[ "$(grep -c start mem.log)" = 12 ]' "all 12 fig3-smax runs once the lock is free"
+
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
