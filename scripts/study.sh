@@ -130,9 +130,10 @@ sps() {  # arm map algo k
     item4-*:*:maddpg:*) echo 175 ;; item4-*:*:remaddpg:*) echo 95 ;;
     maddpg-policy:*:maddpg:*) echo 305 ;; maddpg-policy:*:remaddpg:*) echo 192 ;;  # item4-maddpg's Zen 5 rates
     levelstep-hc-*) echo 129 ;;  # ReFACMAC K = 2 on Walker2d-2x3 (item4-fig4, Zen 5), the same networks
-    # fig3-smax: 10240-step runs of 2b54381 per CPU second, times 0.85 for the untrained buffer fill
-    fig3-smax:3s5z_vs_3s6z:facmac:*) echo 460 ;; fig3-smax:3s5z_vs_3s6z:refacmac:*) echo 207 ;;
-    fig3-smax:6h_vs_8z:facmac:*) echo 725 ;; fig3-smax:6h_vs_8z:refacmac:*) echo 375 ;;
+    # fig3-smax: the long runs' own rates on an idle Zen 5 (docs/results.md#compute, 2026-12-25 12:49-12:59;
+    # the plan's 10240-step runs had given 460 / 207 / 725 / 375)
+    fig3-smax:3s5z_vs_3s6z:facmac:*) echo 650 ;; fig3-smax:3s5z_vs_3s6z:refacmac:*) echo 440 ;;
+    fig3-smax:6h_vs_8z:facmac:*) echo 850 ;; fig3-smax:6h_vs_8z:refacmac:*) echo 456 ;;
     *) echo 10000 ;;
   esac
 }
