@@ -311,10 +311,46 @@ TEST_CASE("recurrent off-policy: actor gradient through the unrolled GRU and the
   check(make_facmac(ro_config(OffPolicyStyle::kFacmac)), 2, "FACMAC level 2 (far-away others)");
 }
 
+/// The λ-return of every filled step by the forward view (Sutton & Barto eq. 12.3, episodic):
+/// G^λ_t = (1 − λ) Σ_{n=1}^{H−1} λ^{n−1} G^(n)_t + λ^{H−1} G^(H)_t over the H = length − t steps left,
+/// G^(n)_t = Σ_{k<n} γ^k r_{t+k} + γ^n Q'(s_{t+n}) (0 after a terminated last step); qn(j) is
+/// Q'(s_{t+1}) of entry j = t·B + b. Padded entries get the one-step value (they weigh 0).
+VecD lambda_returns(const EpisodeBatch& b, const VecD& qn, double gamma, double lambda) {
+  const Index B = b.batch_size(), Lm = b.max_length;
+  VecD y(Lm * B);
+  for (Index bb = 0; bb < B; ++bb) {
+    const Index len = b.lengths(bb);
+    for (Index t = 0; t < Lm; ++t) {
+      const Index j = t * B + bb;
+      if (t >= len) {
+        y(j) = b.rewards(j) + (b.terminated(j) != 0 ? 0.0 : gamma) * qn(j);
+        continue;
+      }
+      const Index H = len - t;
+      double total = 0;
+      for (Index n = 1; n <= H; ++n) {
+        double g = 0;
+        for (Index k = 0; k < n; ++k) g += std::pow(gamma, static_cast<double>(k)) * b.rewards((t + k) * B + bb);
+        const Index last = (t + n - 1) * B + bb;
+        g += std::pow(gamma, static_cast<double>(n)) * (b.terminated(last) != 0 ? 0.0 : qn(last));
+        const double w = n < H ? (1 - lambda) * std::pow(lambda, static_cast<double>(n - 1))
+                               : std::pow(lambda, static_cast<double>(H - 1));
+        total += w * g;
+      }
+      y(j) = total;
+    }
+  }
+  return y;
+}
+
 TEST_CASE("recurrent off-policy: the TD gradient over the filled steps matches finite differences",
           "[recurrent_offpolicy]") {
+  // One-step targets and TD(λ) (FACMAC's 0.8, and 1: Monte Carlo to the episode's end or bootstrap).
+  for (const double lambda : {0.0, 0.8, 1.0})
   for (const auto style : {OffPolicyStyle::kMaddpg, OffPolicyStyle::kFacmac}) {
+    CAPTURE(lambda, style == OffPolicyStyle::kMaddpg);
     RecurrentOffPolicyConfig c = ro_config(style);
+    c.td_lambda = lambda;
     const auto run = [&](auto learner) {
       RoData data(5, learner.config());
       learner.set_batch(data.batch);
@@ -328,8 +364,7 @@ TEST_CASE("recurrent off-policy: the TD gradient over the filled steps matches f
       const RoSteps now(b, 0), later(b, 1);
       const VecD qn = critic.q(learner.target_critic_parameters().template cast<double>(), later.states, later.obs,
                                Eigen::Map<const MatD>(next.data(), N * kRoA, Lm * B));
-      VecD y(Lm * B);
-      for (Index j = 0; j < Lm * B; ++j) y(j) = b.rewards(j) + (b.terminated(j) != 0 ? 0.0 : c.gamma) * qn(j);
+      const VecD y = lambda_returns(b, qn, c.gamma, lambda);
       const auto loss = [&](const VecD& phi) {
         const VecD q = critic.q(phi, now.states, now.obs, Eigen::Map<const MatD>(now.one_hot.data(), N * kRoA, Lm * B));
         return (now.w.array() * (q - y).array().square()).sum() / now.count;
@@ -338,11 +373,16 @@ TEST_CASE("recurrent off-policy: the TD gradient over the filled steps matches f
       const VecD want = remarl_test::numerical_gradient(loss, phi0);
       const auto st = learner.begin_update();
       CHECK(std::abs(st.critic_loss - loss(phi0)) < 1e-5 * (1.0 + loss(phi0)));
+      const double mean_y = (now.w.array() * y.array()).sum() / now.count;
+      CHECK(std::abs(st.mean_target - mean_y) < 1e-5 * (1.0 + std::abs(mean_y)));
       CHECK(remarl_test::relative_error(learner.critic_gradient().template cast<double>(), want) < 1e-3);
     };
     if (style == OffPolicyStyle::kMaddpg) run(make_maddpg(c));
     else run(make_facmac(c));
   }
+  RecurrentOffPolicyConfig bad = ro_config(OffPolicyStyle::kFacmac);
+  bad.td_lambda = 1.5;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("td_lambda is 1.5, expected 0 <= td_lambda <= 1"));
 }
 
 TEST_CASE("recurrent off-policy: a padded step changes nothing (bit for bit)", "[recurrent_offpolicy]") {

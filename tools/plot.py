@@ -198,6 +198,8 @@ def run_label(cfg):
         extra.append("%s level step, eta_look %g" % (cfg["level_step"], float(cfg.get("level_lr", 1e-3))))
         if int(cfg.get("level_inner_steps", 1)) != 1:
             extra.append("%d inner steps" % int(cfg["level_inner_steps"]))
+    if float(cfg.get("td_lambda", 0) or 0) != 0:  # TD(lambda) critic targets (recurrent off-policy)
+        extra.append("TD(lambda) %g" % float(cfg["td_lambda"]))
     if cfg.get("maddpg_others", "buffer") != "buffer" and algo in ("maddpg", "remaddpg"):
         extra.append("others' %s actions" % cfg["maddpg_others"])
     return name + (" (%s)" % ", ".join(extra) if extra else "")

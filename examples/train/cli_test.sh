@@ -136,6 +136,13 @@ set -e
 [ "$rc" -eq 2 ] || fail "a recurrent checkpoint with runner env_steps 7 resumed (exit $rc), expected exit 2"
 grep -q "checkpoint entry 'session/runner/env_steps' is 7, expected the checkpoint's 512" "$dir/rnn_steps.err" \
     || fail "$(cat "$dir/rnn_steps.err")"
+# TD(lambda) targets need whole episodes: the feed-forward (transition replay) learner refuses them.
+set +e
+"$bin" --algo facmac --env smax:3m --steps 1e3 --td-lambda 0.8 --out "$dir/tdl_bad" --progress none 2> "$dir/tdl.err"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "feed-forward facmac with --td-lambda 0.8 exited $rc, expected 2"
+grep -q "'td_lambda' = 0.8: TD(lambda) targets need whole episodes" "$dir/tdl.err" || fail "$(cat "$dir/tdl.err")"
 for algo in happo pola qmix; do
   set +e
   "$bin" --algo "$algo" --env smax:3m --steps 1e3 --recurrent true --out "$dir/rnn_bad" --progress none 2> "$dir/rnn.err"

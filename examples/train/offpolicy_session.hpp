@@ -248,6 +248,9 @@ class FeedForwardActors {
     c.actor_hidden = parse_layers("actor_hidden", s.get_string("actor_hidden"));
     c.critic_hidden = parse_layers("critic_hidden", s.get_string("critic_hidden"));
     apply_fields(s, kOffPolicyFields, c);
+    REMARL_CHECK(s.get_float("td_lambda") == 0.0, "remarl-train: 'td_lambda' = ", s.get_float("td_lambda"),
+                 ": TD(lambda) targets need whole episodes, which only the recurrent learner replays; expected "
+                 "td_lambda = 0 here, or --recurrent true on a smax map");
     c.gradient_chunks = static_cast<int>(std::min<std::int64_t>(s.get_int("gradient_chunks"), c.batch_size));
     apply_level_settings(s, c);
     c.num_threads = threads;
@@ -493,6 +496,10 @@ inline std::vector<SettingSpec> offpolicy_settings() {
                 "size level_lr (gradient); level K always takes the optimiser's step",
                 {"optimizer", "gradient"}, -1, 1, g),
       make_spec("level_lr", Kind::kFloat, 1e-3, "eta_look of --level-step gradient", {}, 1e-12, 1e6, g),
+      make_spec("td_lambda", Kind::kFloat, 0.0,
+                "with --recurrent true: lambda of the critic's TD(lambda) targets over each episode (FACMAC's SMAC "
+                "setting: 0.8; 0: one-step targets)",
+                {}, 0, 1, g),
       make_spec("level_inner_steps", Kind::kInt, std::int64_t{1}, "plain gradient steps per level below K (gradient)",
                 {}, 1, 1000, g),
       make_spec("mixer_embed", Kind::kInt, std::int64_t{64}, "QMIX / VDN-S embedding width", {}, 1, 4096, g),

@@ -198,6 +198,7 @@ class RecurrentSmaxActors {
     c.target_update_interval = s.get_int("target_update_interval");
     c.epochs = s.get_int("epochs");
     c.gamma = s.get_float("gamma");
+    c.td_lambda = s.get_float("td_lambda");
     c.tau = s.get_float("tau");
     c.lr = s.get_float("lr");
     c.critic_lr = s.get_float("critic_lr");

@@ -268,7 +268,11 @@ for cfg, want in [({"algo": "refacmac", "k": 2, "level_step": "gradient", "level
                    "ReFACMAC (K=2, gradient level step, eta_look 0.03)"),
                   ({"algo": "refacmac", "k": 2, "level_step": "optimizer", "level_lr": 0.03}, "ReFACMAC (K=2)"),
                   ({"algo": "maddpg", "k": 1, "maddpg_others": "policy"}, "MADDPG (others' policy actions)"),
-                  ({"algo": "remaddpg", "k": 2, "maddpg_others": "buffer"}, "ReMADDPG (K=2)")]:
+                  ({"algo": "remaddpg", "k": 2, "maddpg_others": "buffer"}, "ReMADDPG (K=2)"),
+                  ({"algo": "facmac", "k": 1, "recurrent": "true", "gru_hidden": 64, "td_lambda": 0.8},
+                   "FACMAC (GRU 64, TD(lambda) 0.8)"),
+                  ({"algo": "facmac", "k": 1, "recurrent": "true", "gru_hidden": 64, "td_lambda": 0.0},
+                   "FACMAC (GRU 64)")]:
     check(study.plot.run_label(cfg) == want, "run_label %r: %r" % (cfg, study.plot.run_label(cfg)))
 # A recurrent-actor run is its own group too (remarl-train writes "recurrent": "true").
 d = os.path.join(scratch, "runs", "smax-2s3z", "remappo-rnn", "seed-0")

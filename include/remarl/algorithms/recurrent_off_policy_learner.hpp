@@ -43,6 +43,9 @@ struct RecurrentOffPolicyConfig : OffPolicyConfig {
   Index target_update_interval = 200;  ///< hard target copy every this many iterations (0: Polyak τ each one)
   bool last_action = true;             ///< the actor also sees its previous action (one-hot)
   Index epochs = 1;                    ///< iterations per EpisodeRunner::run (train/episode_runner.hpp)
+  /// λ of the critic's TD(λ) targets over each stored episode (FACMAC's facmac_smac.yaml: 0.8);
+  /// 0 is the one-step target r_t + γ(1 − d_t) Q'(t+1).
+  double td_lambda = 0.0;
 
   RecurrentOffPolicyConfig() {
     n_actions = 2;
@@ -69,6 +72,8 @@ struct RecurrentOffPolicyConfig : OffPolicyConfig {
                  max_episode_steps, ", epochs ", epochs, ", expected all >= 1");
     REMARL_CHECK(target_update_interval >= 0, w, "target_update_interval is ", target_update_interval,
                  ", expected >= 0 (0: Polyak averaging with tau)");
+    REMARL_CHECK(td_lambda >= 0.0 && td_lambda <= 1.0, w, "td_lambda is ", td_lambda,
+                 ", expected 0 <= td_lambda <= 1 (0: one-step targets)");
   }
   /// Env steps before the first iteration (EpisodeRunner's contract).
   [[nodiscard]] std::int64_t learn_after() const noexcept { return learning_starts; }
@@ -91,7 +96,8 @@ struct RecurrentOffPolicyConfig : OffPolicyConfig {
 /// One iteration on an EpisodeBatch (B episodes, longest L; `set_batch`):
 /// @code
 /// begin_update();        // TD step over the L·B steps: y_t = r_t + γ(1 − d_t) Q'(s_{t+1}, ā'_{t+1}),
-///                        // ā' the target actor's masked argmax, unrolled over steps 0..L
+///                        // ā' the target actor's masked argmax, unrolled over steps 0..L; with
+///                        // td_lambda = λ > 0 the TD(λ) target of each episode instead (td_targets)
 /// update(p, k) k = 1..K  // actor level k: the actor unrolled over steps 0..L−1 from h = 0,
 ///                        // straight-through Gumbel-softmax actions, others as OffPolicyLearner's
 /// end_update();          // hard target copy every target_update_interval iterations
@@ -209,12 +215,7 @@ class RecurrentOffPolicyLearner {
           const JointActionBatch<Scalar> next{w.states.view().middleCols(n, T), w.obs.view().middleCols(nN, T * N),
                                               detail::replicated(joint_view(w.target.y), R, w.next_joint), R};
           const Vector& q_next = critic_.q(p_.target_critic, next, w.critic);
-          w.y.resize(T * R);
-          for (Index j = 0; j < T; ++j) {
-            const Index e = entry(b, w, j);
-            const Scalar bootstrap = b.terminated(e) != 0 ? Scalar(0) : gamma;
-            w.y.segment(j * R, R) = (b.rewards(e) + bootstrap * q_next.segment(j * R, R).array()).matrix();
-          }
+          td_targets(b, w, q_next, R, gamma);
           const JointActionBatch<Scalar> now{w.states.view().leftCols(T), w.obs.view().leftCols(T * N),
                                              detail::replicated(joint_view(w.one_hot), R, w.now_joint), R};
           const Vector& q = critic_.q(p_.critic, now, w.critic);
@@ -446,6 +447,27 @@ class RecurrentOffPolicyLearner {
     for (Index j = 0; j < b.max_length * b.batch_size(); ++j) filled += b.filled(j) != 0 ? 1.0 : 0.0;
     REMARL_CHECK(filled >= 1, "remarl::RecurrentOffPolicyLearner: the batch has no filled step");
     return filled;
+  }
+  /// w.y = the TD targets of chunk w's L·n transitions (R replicas each) from the target values
+  /// q_next(j·R + r) = Q'(t+1) of transition j = t·n + e. One-step (td_lambda = 0): y_t = r_t +
+  /// γ(1 − d_t) Q'(t+1). TD(λ), backwards over each episode as FACMAC's build_td_lambda_targets:
+  /// y_t = r_t + γ(1 − d_t) ((1 − λ) Q'(t+1) + λ G_{t+1}), where G_{t+1} = y_{t+1} while step t+1
+  /// is filled and Q'(t+1) after the episode's last stored step (its bootstrap when truncated;
+  /// a terminated step has d_t = 1). Padded steps get the one-step value (weight 0 in the loss).
+  void td_targets(const EpisodeBatch& b, Chunk& w, const Vector& q_next, Index R, Scalar gamma) const {
+    const Index n = w.n, T = b.max_length * n;
+    w.y.resize(T * R);
+    const auto lambda = static_cast<Scalar>(cfg_.td_lambda);
+    for (Index j = T - 1; j >= 0; --j) {
+      const Index e = entry(b, w, j);
+      const Scalar bootstrap = b.terminated(e) != 0 ? Scalar(0) : gamma;
+      const bool chained = lambda != Scalar(0) && b.filled(e) != 0 && j + n < T && b.filled(entry(b, w, j + n)) != 0;
+      for (Index r = 0; r < R; ++r) {
+        const Scalar q = q_next(j * R + r);
+        const Scalar g = chained ? (Scalar(1) - lambda) * q + lambda * w.y((j + n) * R + r) : q;
+        w.y(j * R + r) = b.rewards(e) + bootstrap * g;
+      }
+    }
   }
   /// The batch entry (t·B + b0 + e) of chunk-local transition j = t·n + e.
   static Index entry(const EpisodeBatch& b, const Chunk& w, Index j) {
