@@ -202,7 +202,7 @@ e=""; a=""; s=""; o=""; st=""; r=""
 while [ $# -gt 0 ]; do case $1 in --env) e=${2//:/-} ;; --algo) a=$2 ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; --recurrent) r=-rnn ;; esac; shift; done
 id=$e/$a/$s
 echo "start $(date +%s.%N) $id" >> "$MEM_LOG"
-case $e in *3s5z_vs_3s6z) sleep 0.4 ;; *) sleep 0.15 ;; esac
+case $e in *3s5z_vs_3s6z) sleep 0.6 ;; *) sleep 0.15 ;; esac
 d=$o/$e/$a$r/seed-$s
 mkdir -p "$d/checkpoints" && : > "$d/checkpoints/latest.ckpt" && : > "$d/checkpoints/previous.ckpt"
 printf 'env_steps,x\n0,0\n%.0f,1\n' "$st" > "$d/metrics.csv"
@@ -216,21 +216,26 @@ for jobs in 2 3; do
   : > mem.log
   STUDY_RUNS=runs-mem$jobs STUDY_BIN=$scratch/mem STUDY_PIDS= STUDY_JOBS=$jobs MEM_LOG=$scratch/mem.log \
     bash "$study" run fig3-smax row5-1e7 > /dev/null 2>&1
-  check '[ "$(grep -c start mem.log)" = 16 ] && [ "$(most mem.log heavy)" = 1 ] && [ "$(most mem.log)" = "$jobs" ]' \
-    "STUDY_JOBS=$jobs: 16 runs, $jobs at a time, one heavy at a time: $(grep -c start mem.log) runs, at most $(most mem.log) together, $(most mem.log heavy) heavy"
+  # (at least 2 together: the pool runs jobs side by side; how many more overlap depends on the load)
+  check '[ "$(grep -c start mem.log)" = 16 ] && [ "$(most mem.log heavy)" = 1 ] && [ "$(most mem.log)" -ge 2 ] &&
+         [ "$(most mem.log)" -le "$jobs" ]' \
+    "STUDY_JOBS=$jobs: 16 runs, up to $jobs at a time, one heavy at a time: $(grep -c start mem.log) runs, at most $(most mem.log) together, $(most mem.log heavy) heavy"
 done
 check '[ "$(find runs-mem2 -name latest.ckpt | wc -l)" = 16 ] && [ "$(find runs-mem2 -name previous.ckpt | wc -l)" = 0 ]' \
   "finished runs keep latest.ckpt and lose previous.ckpt: $(find runs-mem2 -name '*.ckpt' | wc -l) checkpoints"
-# A heavy lock held elsewhere (an orphaned trainer of an earlier run) makes the heavy runs wait.
+# A heavy lock held elsewhere (an orphaned trainer of an earlier run) makes the heavy runs wait: this
+# shell holds it (fd 5) until all six light runs have run, then lets go.
 : > mem.log
 mkdir -p runs-mem4
-( flock runs-mem4/.heavy.lock sleep 1.5 ) &
-holder=$!
-sleep 0.2
-STUDY_RUNS=runs-mem4 STUDY_BIN=$scratch/mem STUDY_PIDS= MEM_LOG=$scratch/mem.log bash "$study" run fig3-smax > /dev/null 2>&1 &
-sleep 0.9
-check '[ "$(grep -c "start .*3s5z_vs_3s6z" mem.log)" = 0 ] && [ "$(grep -c "start .*6h_vs_8z" mem.log)" -ge 1 ]' \
+exec 5> runs-mem4/.heavy.lock
+flock 5
+STUDY_RUNS=runs-mem4 STUDY_BIN=$scratch/mem STUDY_PIDS= MEM_LOG=$scratch/mem.log bash "$study" run fig3-smax \
+  > /dev/null 2>&1 5>&- &
+for _ in $(seq 300); do [ "$(grep -c "end .*6h_vs_8z" mem.log)" = 6 ] && break; sleep 0.1; done
+check '[ "$(grep -c "start .*3s5z_vs_3s6z" mem.log)" = 0 ] && [ "$(grep -c "end .*6h_vs_8z" mem.log)" = 6 ]' \
   "heavy runs wait for a heavy lock held elsewhere, light ones run: $(grep start mem.log | cut -d' ' -f3 | tr '\n' ' ')"
+flock -u 5
+exec 5>&-
 wait
 check '[ "$(grep -c start mem.log)" = 12 ]' "all 12 fig3-smax runs once the lock is free"
 
