@@ -202,7 +202,7 @@ e=""; a=""; s=""; o=""; st=""; r=""
 while [ $# -gt 0 ]; do case $1 in --env) e=${2//:/-} ;; --algo) a=$2 ;; --seeds) s=$2 ;; --out) o=$2 ;; --steps) st=$2 ;; --recurrent) r=-rnn ;; esac; shift; done
 id=$e/$a/$s
 echo "start $(date +%s.%N) $id" >> "$MEM_LOG"
-case $e in *3s5z_vs_3s6z) sleep 0.6 ;; *) sleep 0.15 ;; esac
+case $e in *3s5z_vs_3s6z) sleep 0.3 ;; *) sleep 0.1 ;; esac
 d=$o/$e/$a$r/seed-$s
 mkdir -p "$d/checkpoints" && : > "$d/checkpoints/latest.ckpt" && : > "$d/checkpoints/previous.ckpt"
 printf 'env_steps,x\n0,0\n%.0f,1\n' "$st" > "$d/metrics.csv"
@@ -212,32 +212,26 @@ chmod +x mem
 most() {  # log -> the largest number of runs (heavy ones with $2 = heavy) running at one time
   sort -k2,2n "$1" | awk -v h="${2:-}" '{ if (h == "" || $3 ~ /3s5z_vs_3s6z/) { n += ($1 == "start") ? 1 : -1; if (n > m) m = n } } END { print m + 0 }'
 }
-for jobs in 2 3; do
-  : > mem.log
-  STUDY_RUNS=runs-mem$jobs STUDY_BIN=$scratch/mem STUDY_PIDS= STUDY_JOBS=$jobs MEM_LOG=$scratch/mem.log \
-    bash "$study" run fig3-smax row5-1e7 > /dev/null 2>&1
-  # (at least 2 together: the pool runs jobs side by side; how many more overlap depends on the load)
-  check '[ "$(grep -c start mem.log)" = 16 ] && [ "$(most mem.log heavy)" = 1 ] && [ "$(most mem.log)" -ge 2 ] &&
-         [ "$(most mem.log)" -le "$jobs" ]' \
-    "STUDY_JOBS=$jobs: 16 runs, up to $jobs at a time, one heavy at a time: $(grep -c start mem.log) runs, at most $(most mem.log) together, $(most mem.log heavy) heavy"
-done
-check '[ "$(find runs-mem2 -name latest.ckpt | wc -l)" = 16 ] && [ "$(find runs-mem2 -name previous.ckpt | wc -l)" = 0 ]' \
-  "finished runs keep latest.ckpt and lose previous.ckpt: $(find runs-mem2 -name '*.ckpt' | wc -l) checkpoints"
-# A heavy lock held elsewhere (an orphaned trainer of an earlier run) makes the heavy runs wait: this
-# shell holds it (fd 5) until all six light runs have run, then lets go.
+# One pool run, STUDY_JOBS = 2, that starts while a heavy lock is held elsewhere (as by an orphaned
+# trainer of an earlier run): this shell holds it (fd 5) until the ten light runs have ended, then
+# lets go; the six heavy runs then run one at a time.
 : > mem.log
-mkdir -p runs-mem4
-exec 5> runs-mem4/.heavy.lock
+mkdir -p runs-mem
+exec 5> runs-mem/.heavy.lock
 flock 5
-STUDY_RUNS=runs-mem4 STUDY_BIN=$scratch/mem STUDY_PIDS= MEM_LOG=$scratch/mem.log bash "$study" run fig3-smax \
-  > /dev/null 2>&1 5>&- &
-for _ in $(seq 300); do [ "$(grep -c "end .*6h_vs_8z" mem.log)" = 6 ] && break; sleep 0.1; done
-check '[ "$(grep -c "start .*3s5z_vs_3s6z" mem.log)" = 0 ] && [ "$(grep -c "end .*6h_vs_8z" mem.log)" = 6 ]' \
+STUDY_RUNS=runs-mem STUDY_BIN=$scratch/mem STUDY_PIDS= STUDY_JOBS=2 MEM_LOG=$scratch/mem.log \
+  bash "$study" run fig3-smax row5-1e7 > /dev/null 2>&1 5>&- &
+for _ in $(seq 300); do [ "$(grep -c "end .*\(6h_vs_8z\|27m_vs_30m\)" mem.log)" = 10 ] && break; sleep 0.1; done
+check '[ "$(grep -c "start .*3s5z_vs_3s6z" mem.log)" = 0 ] && [ "$(grep -c "end .*\(6h_vs_8z\|27m_vs_30m\)" mem.log)" = 10 ]' \
   "heavy runs wait for a heavy lock held elsewhere, light ones run: $(grep start mem.log | cut -d' ' -f3 | tr '\n' ' ')"
 flock -u 5
 exec 5>&-
 wait
-check '[ "$(grep -c start mem.log)" = 12 ]' "all 12 fig3-smax runs once the lock is free"
+# (that the pool runs jobs side by side is the free-slot check's above; here: never more than 2)
+check '[ "$(grep -c start mem.log)" = 16 ] && [ "$(most mem.log heavy)" = 1 ] && [ "$(most mem.log)" -le 2 ]' \
+  "16 runs, at most 2 at a time, one heavy at a time: $(grep -c start mem.log) runs, at most $(most mem.log) together, $(most mem.log heavy) heavy"
+check '[ "$(find runs-mem -name latest.ckpt | wc -l)" = 16 ] && [ "$(find runs-mem -name previous.ckpt | wc -l)" = 0 ]' \
+  "finished runs keep latest.ckpt and lose previous.ckpt: $(find runs-mem -name '*.ckpt' | wc -l) checkpoints"
 
 [ "$fail" = 0 ] && echo "study_sh_test: all checks passed"
 exit "$fail"
